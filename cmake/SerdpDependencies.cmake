@@ -1,0 +1,20 @@
+# All third-party dependencies come from Debian packages (see scripts/setup).
+include(GNUInstallDirs)
+find_package(Threads REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(spdlog REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs calib3d highgui videoio features2d)
+find_package(TBB REQUIRED)
+find_package(Boost 1.74 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(Ceres REQUIRED)
+find_package(ZLIB REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFMPEG REQUIRED IMPORTED_TARGET libavformat libavcodec libavutil libswscale)
+if(BUILD_TESTING)
+  find_package(GTest REQUIRED)
+endif()
+
+# Where the shared reference data lives (../shared beside the checkout).
+get_filename_component(_shared "${PROJECT_SOURCE_DIR}/../shared" ABSOLUTE)
+set(SERDP_SHARED_DIR "${_shared}" CACHE PATH "Folder holding shared/data and shared/reference")

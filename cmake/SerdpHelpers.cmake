@@ -1,0 +1,92 @@
+# serdp_add_library(NAME <lib> [SRCS ...] [PUBLIC_LIBS ...] [PRIVATE_LIBS ...] [PACKAGES ...])
+#   Builds target serdp_<lib> (EXPORT_NAME <lib>, alias serdp::<lib>) from src/<lib>;
+#   public headers live in include/<lib>. PACKAGES lists the find_package names the
+#   installed config must look up again for this component.
+# serdp_add_test(NAME <lib>/<test> SRCS ... LIBS ...)  -> one gtest executable, CTest name <lib>/<test>
+# serdp_add_tool(NAME <tool> SRCS ... LIBS ...)        -> one installed executable
+
+set_property(GLOBAL PROPERTY SERDP_COMPONENTS "")
+
+function(serdp_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                           -Wold-style-cast -Wcast-align -Woverloaded-virtual
+                                           -Wno-deprecated-enum-enum-conversion)
+  if(SERDP_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+function(serdp_sanitize target)
+  if(SERDP_ASAN)
+    target_compile_options(${target} PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
+  if(SERDP_TSAN)
+    target_compile_options(${target} PUBLIC -fsanitize=thread -fno-omit-frame-pointer)
+    target_link_options(${target} PUBLIC -fsanitize=thread)
+  endif()
+endfunction()
+
+function(serdp_add_library)
+  cmake_parse_arguments(A "" "NAME" "SRCS;PUBLIC_LIBS;PRIVATE_LIBS;PACKAGES" ${ARGN})
+  string(REPLACE "/" "_" id ${A_NAME})
+  set(target serdp_${id})
+  add_library(${target} ${A_SRCS})
+  add_library(serdp::${id} ALIAS ${target})
+  set_target_properties(${target} PROPERTIES EXPORT_NAME ${id} OUTPUT_NAME serdp_${id})
+  target_compile_features(${target} PUBLIC cxx_std_20)
+  target_include_directories(${target} PUBLIC
+    $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include>
+    $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+    PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_link_libraries(${target} PUBLIC ${A_PUBLIC_LIBS} PRIVATE ${A_PRIVATE_LIBS})
+  serdp_warnings(${target})
+  serdp_sanitize(${target})
+  install(TARGETS ${target} EXPORT serdpTargets
+          ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+          LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  if(EXISTS ${PROJECT_SOURCE_DIR}/include/${A_NAME})
+    install(DIRECTORY ${PROJECT_SOURCE_DIR}/include/${A_NAME}/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/${A_NAME}
+            FILES_MATCHING PATTERN "*.h")
+  endif()
+  set_property(GLOBAL APPEND PROPERTY SERDP_COMPONENTS ${id})
+  set_property(GLOBAL PROPERTY SERDP_PACKAGES_${id} "${A_PACKAGES}")
+  # Record the serdp components this one needs, so find_package pulls them in too.
+  set(comp_deps "")
+  foreach(l IN LISTS A_PUBLIC_LIBS A_PRIVATE_LIBS)
+    if(l MATCHES "^serdp::(.+)$")
+      list(APPEND comp_deps ${CMAKE_MATCH_1})
+    endif()
+  endforeach()
+  set_property(GLOBAL PROPERTY SERDP_COMPONENT_DEPS_${id} "${comp_deps}")
+endfunction()
+
+function(serdp_add_test)
+  cmake_parse_arguments(A "" "NAME;TIMEOUT" "SRCS;LIBS;LABELS" ${ARGN})
+  string(REPLACE "/" "_" exe test_${A_NAME})
+  add_executable(${exe} ${A_SRCS})
+  target_link_libraries(${exe} PRIVATE ${A_LIBS} GTest::gtest GTest::gmock serdp_test_main)
+  target_include_directories(${exe} PRIVATE ${PROJECT_SOURCE_DIR}/src ${PROJECT_SOURCE_DIR}/tests)
+  serdp_warnings(${exe})
+  serdp_sanitize(${exe})
+  add_test(NAME ${A_NAME} COMMAND ${exe})
+  if(NOT A_TIMEOUT)
+    set(A_TIMEOUT 300)
+  endif()
+  set_tests_properties(${A_NAME} PROPERTIES TIMEOUT ${A_TIMEOUT}
+    ENVIRONMENT "SERDP_SHARED_DIR=${SERDP_SHARED_DIR};SERDP_BINARY_DIR=${PROJECT_BINARY_DIR};SERDP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
+  if(A_LABELS)
+    set_tests_properties(${A_NAME} PROPERTIES LABELS "${A_LABELS}")
+  endif()
+endfunction()
+
+function(serdp_add_tool)
+  cmake_parse_arguments(A "" "NAME" "SRCS;LIBS" ${ARGN})
+  add_executable(${A_NAME} ${A_SRCS})
+  target_link_libraries(${A_NAME} PRIVATE ${A_LIBS} CLI11::CLI11)
+  target_include_directories(${A_NAME} PRIVATE ${PROJECT_SOURCE_DIR}/tools)
+  serdp_warnings(${A_NAME})
+  serdp_sanitize(${A_NAME})
+  set_target_properties(${A_NAME} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  install(TARGETS ${A_NAME} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()

@@ -1,0 +1,62 @@
+#include "core/trajectory.h"
+
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace serdp {
+
+Eigen::Isometry3d StampedPose::Pose() const {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = q.normalized().toRotationMatrix();
+  T.translation() = p;
+  return T;
+}
+
+StampedPose StampedPose::From(double t, const Eigen::Isometry3d& T) {
+  StampedPose s;
+  s.t = t;
+  s.q = Eigen::Quaterniond(T.rotation()).normalized();
+  s.p = T.translation();
+  return s;
+}
+
+Trajectory ReadTumTrajectory(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot open trajectory " + path.string());
+  Trajectory out;
+  std::string line;
+  int lineno = 0;
+  while (std::getline(in, line)) {
+    ++lineno;
+    auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    for (char& c : line)
+      if (c == ',') c = ' ';
+    std::istringstream is(line);
+    StampedPose s;
+    double qx, qy, qz, qw;
+    if (!(is >> s.t >> s.p.x() >> s.p.y() >> s.p.z() >> qx >> qy >> qz >> qw))
+      throw FormatError(path.string() + ":" + std::to_string(lineno) + ": expected 8 numbers 't tx ty tz qx qy qz qw'");
+    s.q = Eigen::Quaterniond(qw, qx, qy, qz);
+    if (s.q.norm() < 1e-9) throw FormatError(path.string() + ":" + std::to_string(lineno) + ": zero quaternion");
+    s.q.normalize();
+    out.push_back(s);
+  }
+  return out;
+}
+
+void WriteTumTrajectory(const std::filesystem::path& path, const Trajectory& traj) {
+  FILE* f = std::fopen(path.c_str(), "w");
+  if (!f) throw IoError("cannot write trajectory " + path.string());
+  std::fprintf(f, "# timestamp tx ty tz qx qy qz qw\n");
+  for (const auto& s : traj) {
+    std::fprintf(f, "%.9f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", s.t, s.p.x(), s.p.y(), s.p.z(), s.q.x(), s.q.y(),
+                 s.q.z(), s.q.w());
+  }
+  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
+}
+
+}  // namespace serdp
