@@ -1,0 +1,79 @@
+#pragma once
+// Acoustic update of the occupancy grid from one imaging-sonar ping (seed report 5.3,
+// reference lsd-slam.md 5.4): voxels in front of a beam's first strong return are carved free,
+// voxels on the arc of a strong return get a small occupied increment spread over the elevation
+// aperture, voxels beyond (shadow) are left unknown. Thresholds adapt to the ping's noise floor.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <vector>
+
+#include "fusion/voxel_grid.h"
+
+namespace serdp::fusion {
+
+// A polar sonar image: rows = range bins, cols = beams (the Oculus layout); bin i lies at
+// range i * range_resolution.
+struct PolarSonarImage {
+  int n_ranges = 0;
+  int n_beams = 0;
+  std::vector<double> bearings;   // radians, ascending, + to starboard, one per beam
+  double range_resolution = 0;    // metres per bin
+  double elevation_aperture = 0;  // radians, full angle (about 12 deg at 2.1 MHz on the M1200d)
+  std::vector<float> intensity;   // n_ranges * n_beams, any linear scale
+
+  float At(int range_bin, int beam) const { return intensity[static_cast<size_t>(range_bin) * n_beams + beam]; }
+  double MaxRange() const { return range_resolution * (n_ranges - 1); }
+  void Validate() const;
+};
+
+struct AcousticOptions {
+  double min_range = 0.15;         // m; near-field ringing is ignored
+  float log_odds_free = -0.4f;     // per ping for a carved voxel
+  float log_odds_occupied = 1.5f;  // per ping for a whole elevation arc, divided among its cells
+  // Detection: a sample is a strong return when it exceeds the ping's noise floor
+  // (median + floor_sigma * 1.4826 * MAD over the image) or, CFAR-style, cfar_scale times the
+  // mean of the cfar_train cells in front of it (after cfar_guard guard cells).
+  double floor_sigma = 6.0;
+  int cfar_train = 12;
+  int cfar_guard = 3;
+  double cfar_scale = 4.0;
+  // Only the central part of the aperture carves: the beam pattern falls off at the edges,
+  // where a real surface may return too weakly to be detected.
+  double carve_aperture_fraction = 0.8;
+  double free_margin_voxels = 1.5;  // carving stops this far in front of the first return
+  bool parallel = true;
+  void Validate() const;
+};
+
+struct BeamDetections {
+  std::vector<uint8_t> strong;    // n_ranges * n_beams, 1 = strong return
+  std::vector<int> first_return;  // per beam, range bin or -1
+  float noise_floor = 0;          // median
+  float threshold = 0;            // global detection threshold
+};
+
+struct PingUpdateStats {
+  int beams_with_return = 0;
+  size_t voxels_free = 0;
+  size_t voxels_occupied = 0;
+  size_t voxels_considered = 0;
+  float noise_floor = 0;
+  float threshold = 0;
+};
+
+BeamDetections DetectReturns(const PolarSonarImage& image, const AcousticOptions& options);
+
+class AcousticIntegrator {
+ public:
+  // bounds: the working volume in the world frame; nothing outside it is touched.
+  AcousticIntegrator(VoxelGrid& grid, const AcousticOptions& options, const Eigen::AlignedBox3d& bounds);
+  PingUpdateStats Integrate(const PolarSonarImage& image, const Eigen::Isometry3d& world_from_sonar);
+
+ private:
+  VoxelGrid& grid_;
+  AcousticOptions options_;
+  Eigen::AlignedBox3d bounds_;
+};
+
+}  // namespace serdp::fusion

@@ -1,0 +1,56 @@
+#pragma once
+// Visual update: a (stereo SLAM keyframe) inverse-depth map with its variance enters the same
+// occupancy grid as surface evidence, so where the optics see they resolve the sonar's
+// elevation ambiguity; rays carve the water in front of the surface.
+#include <Eigen/Core>
+#include <Eigen/Geometry>
+
+#include <vector>
+
+#include "fusion/voxel_grid.h"
+
+namespace serdp::fusion {
+
+struct DepthObservation {
+  int width = 0, height = 0;
+  double fx = 0, fy = 0, cx = 0, cy = 0;  // rectified pinhole
+  Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+  std::vector<float> inverse_depth;           // width * height, <= 0 or non-finite = no depth
+  std::vector<float> inverse_depth_variance;  // same size; empty = use VisualOptions::default_variance
+  // 0..1: how much to trust the optics now (tracking quality x stereo density); turbidity
+  // drives it down, and 0 disables the visual update.
+  float quality = 1.0f;
+  void Validate() const;
+};
+
+struct VisualOptions {
+  float log_odds_occupied = 0.85f;
+  float log_odds_free = -0.4f;
+  int pixel_stride = 2;           // use every n-th pixel in x and y
+  double max_depth = 4.0;         // m
+  double max_sigma_voxels = 4.0;  // depth std-dev above this many voxels: no update
+  double default_variance = 1e-4;
+  bool carve_free = true;
+  float min_quality = 0.05f;  // below this the observation is skipped
+  void Validate() const;
+};
+
+struct VisualUpdateStats {
+  size_t pixels_used = 0;
+  size_t voxels_occupied = 0;
+  size_t voxels_free = 0;
+  bool skipped = false;
+};
+
+class VisualIntegrator {
+ public:
+  VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds);
+  VisualUpdateStats Integrate(const DepthObservation& obs);
+
+ private:
+  VoxelGrid& grid_;
+  VisualOptions options_;
+  Eigen::AlignedBox3d bounds_;
+};
+
+}  // namespace serdp::fusion

@@ -1,0 +1,86 @@
+#pragma once
+// A sparse voxel grid of log-odds occupancy: hashed blocks of 8x8x8 voxels, allocated on first
+// update. Each voxel also keeps evidence counts per sensor so outputs can say which sensor saw it.
+#include <Eigen/Core>
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <unordered_map>
+#include <vector>
+
+namespace serdp::fusion {
+
+struct VoxelKey {
+  int32_t x = 0, y = 0, z = 0;
+  bool operator==(const VoxelKey&) const = default;
+};
+
+struct VoxelKeyHash {
+  size_t operator()(const VoxelKey& k) const {
+    // Large primes (Teschner et al. 2003), the usual spatial hash.
+    return (static_cast<size_t>(k.x) * 73856093u) ^ (static_cast<size_t>(k.y) * 19349663u) ^
+           (static_cast<size_t>(k.z) * 83492791u);
+  }
+};
+
+struct Voxel {
+  float log_odds = 0.f;
+  uint16_t sonar_occupied = 0;   // pings whose strong return arc covered this voxel
+  uint16_t sonar_free = 0;       // pings that carved it
+  uint16_t vision_occupied = 0;  // depth maps that put a surface point in it
+  uint16_t vision_free = 0;      // depth-map rays that passed through it
+};
+
+enum class Source : uint8_t { kNone = 0, kSonar = 1, kVision = 2, kBoth = 3 };
+
+struct VoxelGridOptions {
+  double voxel_size = 0.01;  // metres (5-10 mm suit a ~1 m object)
+  float clamp_min = -2.0f;   // log-odds clamping keeps the map responsive to change
+  float clamp_max = 3.5f;
+  float occupied_threshold = 0.4f;  // log-odds above which a voxel counts as occupied
+  void Validate() const;
+};
+
+class VoxelGrid {
+ public:
+  static constexpr int kBlockSide = 8;
+  static constexpr int kBlockVoxels = kBlockSide * kBlockSide * kBlockSide;
+  using Block = std::array<Voxel, kBlockVoxels>;
+
+  explicit VoxelGrid(const VoxelGridOptions& options = {});
+
+  const VoxelGridOptions& options() const { return options_; }
+  double voxel_size() const { return options_.voxel_size; }
+
+  VoxelKey KeyOf(const Eigen::Vector3d& p_world) const;
+  Eigen::Vector3d CenterOf(const VoxelKey& k) const;
+
+  // nullptr when the voxel's block was never allocated (unknown space).
+  const Voxel* Find(const VoxelKey& k) const;
+  // Allocates the block if needed. Not thread-safe; see AllocateBlocks + FindMutable.
+  Voxel& At(const VoxelKey& k);
+  Voxel* FindMutable(const VoxelKey& k);
+  // Applies a log-odds change with clamping.
+  void AddLogOdds(Voxel& v, float delta) const;
+
+  bool IsOccupied(const Voxel& v) const { return v.log_odds > options_.occupied_threshold; }
+  static Source SourceOf(const Voxel& v);
+
+  size_t num_blocks() const { return blocks_.size(); }
+  size_t MemoryBytes() const;
+
+  // Calls f(key, voxel) for every voxel of every allocated block.
+  void ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
+  std::vector<VoxelKey> OccupiedVoxels() const;
+
+ private:
+  static VoxelKey BlockOf(const VoxelKey& k);
+  static int IndexInBlock(const VoxelKey& k);
+
+  VoxelGridOptions options_;
+  std::unordered_map<VoxelKey, std::unique_ptr<Block>, VoxelKeyHash> blocks_;
+};
+
+}  // namespace serdp::fusion

@@ -1,0 +1,208 @@
+#include "fusion/surface.h"
+
+#include <array>
+#include <cstdio>
+#include <unordered_map>
+#include <unordered_set>
+
+#include "core/error.h"
+
+namespace serdp::fusion {
+
+namespace {
+
+struct EdgeKey {
+  VoxelKey a, b;
+  bool operator==(const EdgeKey&) const = default;
+};
+struct EdgeKeyHash {
+  size_t operator()(const EdgeKey& e) const {
+    return VoxelKeyHash{}(e.a) * 31u ^ VoxelKeyHash {}(e.b);
+  }
+};
+
+bool Less(const VoxelKey& a, const VoxelKey& b) {
+  if (a.x != b.x) return a.x < b.x;
+  if (a.y != b.y) return a.y < b.y;
+  return a.z < b.z;
+}
+
+// The six tetrahedra around the cube diagonal 0-7 (corner bit 0 = +x, bit 1 = +y, bit 2 = +z).
+constexpr std::array<std::array<int, 4>, 6> kTets{
+    {{0, 1, 3, 7}, {0, 3, 2, 7}, {0, 2, 6, 7}, {0, 6, 4, 7}, {0, 4, 5, 7}, {0, 5, 1, 7}}};
+
+class SurfaceBuilder {
+ public:
+  SurfaceBuilder(const VoxelGrid& grid, Mesh& mesh) : grid_(grid), mesh_(mesh) {}
+
+  void Cube(const VoxelKey& base) {
+    std::array<VoxelKey, 8> k;
+    std::array<float, 8> f;
+    for (int c = 0; c < 8; ++c) {
+      k[c] = {base.x + (c & 1), base.y + ((c >> 1) & 1), base.z + ((c >> 2) & 1)};
+      const Voxel* v = grid_.Find(k[c]);
+      f[c] = (v ? v->log_odds : 0.f) - grid_.options().occupied_threshold;
+    }
+    for (const auto& t : kTets) Tet(k, f, t);
+  }
+
+ private:
+  int Vertex(const VoxelKey& a, float fa, const VoxelKey& b, float fb) {
+    EdgeKey e = Less(a, b) ? EdgeKey{a, b} : EdgeKey{b, a};
+    auto it = index_.find(e);
+    if (it != index_.end()) return it->second;
+    const float s = fa / (fa - fb);
+    const Eigen::Vector3d p = grid_.CenterOf(a) + s * (grid_.CenterOf(b) - grid_.CenterOf(a));
+    mesh_.vertices.push_back(p.cast<float>());
+    const int idx = static_cast<int>(mesh_.vertices.size()) - 1;
+    index_.emplace(e, idx);
+    return idx;
+  }
+
+  void Triangle(int a, int b, int c, const Eigen::Vector3f& outward) {
+    const Eigen::Vector3f n = (mesh_.vertices[b] - mesh_.vertices[a]).cross(mesh_.vertices[c] - mesh_.vertices[a]);
+    if (n.dot(outward) < 0) std::swap(b, c);
+    mesh_.triangles.emplace_back(a, b, c);
+  }
+
+  void Tet(const std::array<VoxelKey, 8>& k, const std::array<float, 8>& f, const std::array<int, 4>& t) {
+    std::array<int, 4> in{}, out{};
+    int ni = 0, no = 0;
+    for (int c : t) (f[c] > 0 ? in[ni++] : out[no++]) = c;
+    if (ni == 0 || no == 0) return;
+    Eigen::Vector3f ci = Eigen::Vector3f::Zero(), co = Eigen::Vector3f::Zero();
+    for (int i = 0; i < ni; ++i) ci += grid_.CenterOf(k[in[i]]).cast<float>() / static_cast<float>(ni);
+    for (int i = 0; i < no; ++i) co += grid_.CenterOf(k[out[i]]).cast<float>() / static_cast<float>(no);
+    const Eigen::Vector3f outward = co - ci;
+    auto V = [&](int a, int b) { return Vertex(k[a], f[a], k[b], f[b]); };
+    if (ni == 1) {
+      Triangle(V(in[0], out[0]), V(in[0], out[1]), V(in[0], out[2]), outward);
+    } else if (no == 1) {
+      Triangle(V(in[0], out[0]), V(in[1], out[0]), V(in[2], out[0]), outward);
+    } else {
+      const int a = V(in[0], out[0]), b = V(in[0], out[1]), c = V(in[1], out[1]), d = V(in[1], out[0]);
+      Triangle(a, b, c, outward);
+      Triangle(a, c, d, outward);
+    }
+  }
+
+  const VoxelGrid& grid_;
+  Mesh& mesh_;
+  std::unordered_map<EdgeKey, int, EdgeKeyHash> index_;
+};
+
+FILE* OpenForWrite(const std::filesystem::path& path) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw IoError("cannot write " + path.string());
+  return f;
+}
+
+void Close(FILE* f, const std::filesystem::path& path) {
+  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
+}
+
+}  // namespace
+
+Mesh ExtractSurface(const VoxelGrid& grid) {
+  Mesh mesh;
+  SurfaceBuilder builder(grid, mesh);
+  std::unordered_set<VoxelKey, VoxelKeyHash> cubes;
+  // Only cubes with an occupied corner can hold a crossing.
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (!grid.IsOccupied(v)) return;
+    for (int c = 0; c < 8; ++c) cubes.insert({k.x - (c & 1), k.y - ((c >> 1) & 1), k.z - ((c >> 2) & 1)});
+  });
+  for (const auto& base : cubes) builder.Cube(base);
+  return mesh;
+}
+
+void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid) {
+  struct Rec {
+    float x, y, z;
+    uint8_t r, g, b, source;
+    float log_odds;
+  };
+  std::vector<Rec> recs;
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (!grid.IsOccupied(v)) return;
+    const Eigen::Vector3d c = grid.CenterOf(k);
+    const Source s = VoxelGrid::SourceOf(v);
+    const uint8_t red = (s == Source::kSonar || s == Source::kBoth) ? 255 : 0;
+    const uint8_t green = (s == Source::kVision || s == Source::kBoth) ? 255 : 0;
+    recs.push_back({static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()), red, green, 0,
+                    static_cast<uint8_t>(s), v.log_odds});
+  });
+  FILE* f = OpenForWrite(path);
+  std::fprintf(f,
+               "ply\nformat binary_little_endian 1.0\ncomment serdp occupancy: source 1 sonar, 2 vision, 3 both\n"
+               "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
+               "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar source\n"
+               "property float log_odds\nend_header\n",
+               recs.size());
+  for (const Rec& r : recs) {
+    std::fwrite(&r.x, 4, 3, f);
+    std::fwrite(&r.r, 1, 4, f);
+    std::fwrite(&r.log_odds, 4, 1, f);
+  }
+  Close(f, path);
+}
+
+void WriteMeshPly(const std::filesystem::path& path, const Mesh& mesh) {
+  FILE* f = OpenForWrite(path);
+  std::fprintf(f,
+               "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\nproperty float y\n"
+               "property float z\nelement face %zu\nproperty list uchar int vertex_indices\nend_header\n",
+               mesh.vertices.size(), mesh.triangles.size());
+  for (const auto& v : mesh.vertices) std::fwrite(v.data(), 4, 3, f);
+  for (const auto& t : mesh.triangles) {
+    const uint8_t n = 3;
+    std::fwrite(&n, 1, 1, f);
+    std::fwrite(t.data(), 4, 3, f);
+  }
+  Close(f, path);
+}
+
+SurfaceMetrics EvaluateSurface(const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& true_surface,
+                               const Eigen::AlignedBox3d& region) {
+  std::unordered_set<VoxelKey, VoxelKeyHash> truth, predicted;
+  for (const auto& p : true_surface)
+    if (region.contains(p)) truth.insert(grid.KeyOf(p));
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (grid.IsOccupied(v) && region.contains(grid.CenterOf(k))) predicted.insert(k);
+  });
+  auto near = [](const std::unordered_set<VoxelKey, VoxelKeyHash>& set, const VoxelKey& k) {
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (set.count({k.x + dx, k.y + dy, k.z + dz})) return true;
+    return false;
+  };
+  SurfaceMetrics m;
+  for (const auto& k : predicted) (near(truth, k) ? m.true_positive : m.false_positive)++;
+  for (const auto& k : truth)
+    if (!near(predicted, k)) ++m.false_negative;
+  const double denom = static_cast<double>(m.true_positive + m.false_positive + m.false_negative);
+  m.iou = denom > 0 ? static_cast<double>(m.true_positive) / denom : 0.0;
+  m.precision = predicted.empty() ? 0.0 : static_cast<double>(m.true_positive) / static_cast<double>(predicted.size());
+  m.recall = truth.empty() ? 0.0 : 1.0 - static_cast<double>(m.false_negative) / static_cast<double>(truth.size());
+  return m;
+}
+
+double CarvedFraction(const VoxelGrid& grid, const std::function<bool(const Eigen::Vector3d&)>& is_free,
+                      const Eigen::AlignedBox3d& region, CarveDenominator denominator, size_t* considered) {
+  size_t n = 0, carved = 0;
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    const int free_evidence = v.sonar_free + v.vision_free;
+    if (denominator == CarveDenominator::kSeenFree ? free_evidence == 0
+                                                   : free_evidence + v.sonar_occupied + v.vision_occupied == 0)
+      return;
+    const Eigen::Vector3d c = grid.CenterOf(k);
+    if (!region.contains(c) || !is_free(c)) return;
+    ++n;
+    carved += v.log_odds < 0;
+  });
+  if (considered) *considered = n;
+  return n ? static_cast<double>(carved) / static_cast<double>(n) : 0.0;
+}
+
+}  // namespace serdp::fusion

@@ -1,0 +1,83 @@
+#include "fusion/visual_fusion.h"
+
+#include <cmath>
+#include <unordered_map>
+
+#include "core/error.h"
+
+namespace serdp::fusion {
+
+void DepthObservation::Validate() const {
+  SERDP_CHECK_ARG(width > 0 && height > 0, "depth observation has no size");
+  SERDP_CHECK_ARG(fx > 0 && fy > 0, "depth observation focal lengths must be positive");
+  SERDP_CHECK_ARG(inverse_depth.size() == static_cast<size_t>(width) * height, "inverse depth has ",
+                  inverse_depth.size(), " values for ", width, "x", height);
+  SERDP_CHECK_ARG(inverse_depth_variance.empty() || inverse_depth_variance.size() == inverse_depth.size(),
+                  "inverse depth variance size mismatch");
+}
+
+void VisualOptions::Validate() const {
+  SERDP_CHECK_ARG(log_odds_occupied > 0 && log_odds_free < 0, "visual log-odds signs");
+  SERDP_CHECK_ARG(pixel_stride >= 1, "pixel_stride >= 1");
+  SERDP_CHECK_ARG(max_depth > 0 && max_sigma_voxels > 0 && default_variance > 0, "visual limits must be positive");
+}
+
+VisualIntegrator::VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds)
+    : grid_(grid), options_(options), bounds_(bounds) {
+  options_.Validate();
+}
+
+VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
+  obs.Validate();
+  VisualUpdateStats stats;
+  const float q = std::clamp(obs.quality, 0.0f, 1.0f);
+  if (q < options_.min_quality) {
+    stats.skipped = true;
+    return stats;
+  }
+  const double vs = grid_.voxel_size();
+  // One update per voxel per observation: a surface hit wins over a ray passing through.
+  std::unordered_map<VoxelKey, float, VoxelKeyHash> delta;
+  delta.reserve(1 << 16);
+  const Eigen::Vector3d origin = obs.world_from_camera.translation();
+  for (int y = 0; y < obs.height; y += options_.pixel_stride)
+    for (int x = 0; x < obs.width; x += options_.pixel_stride) {
+      const size_t i = static_cast<size_t>(y) * obs.width + x;
+      const float rho = obs.inverse_depth[i];
+      if (!std::isfinite(rho) || rho <= 0) continue;
+      const double z = 1.0 / rho;
+      if (z > options_.max_depth) continue;
+      const double var = obs.inverse_depth_variance.empty() ? options_.default_variance : obs.inverse_depth_variance[i];
+      const double sigma_z = std::sqrt(std::max(var, 0.0)) * z * z;
+      if (!(sigma_z <= options_.max_sigma_voxels * vs)) continue;
+      const double w = q * std::min(1.0, vs / std::max(sigma_z, 1e-9));
+      const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
+      const Eigen::Vector3d pw = obs.world_from_camera * (ray * z);
+      ++stats.pixels_used;
+      if (bounds_.contains(pw)) {
+        float& d = delta[grid_.KeyOf(pw)];
+        d = std::max(d, static_cast<float>(options_.log_odds_occupied * w));
+      }
+      if (!options_.carve_free) continue;
+      // Walk the ray in half-voxel steps, stopping two voxels (and 2 sigma) short of the surface.
+      const Eigen::Vector3d dir = (pw - origin).normalized();
+      const double len = (pw - origin).norm() - std::max(2 * vs, 2 * sigma_z);
+      const auto free = static_cast<float>(options_.log_odds_free * w);
+      for (double s = 0.5 * vs; s < len; s += 0.5 * vs) {
+        const Eigen::Vector3d p = origin + s * dir;
+        if (!bounds_.contains(p)) continue;
+        auto [it, inserted] = delta.try_emplace(grid_.KeyOf(p), free);
+        if (!inserted && it->second < 0) it->second = std::min(it->second, free);
+      }
+    }
+  for (const auto& [k, d] : delta) {
+    Voxel& v = grid_.At(k);
+    grid_.AddLogOdds(v, d);
+    uint16_t& c = d > 0 ? v.vision_occupied : v.vision_free;
+    if (c < UINT16_MAX) ++c;
+    ++(d > 0 ? stats.voxels_occupied : stats.voxels_free);
+  }
+  return stats;
+}
+
+}  // namespace serdp::fusion

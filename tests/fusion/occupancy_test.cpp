@@ -1,0 +1,216 @@
+// Occupancy fusion on a small analytic scene: a sphere resting on a floor, seen by a sonar and
+// a depth camera from poses around it. The sonar images come from a forward model that
+// integrates over the elevation aperture (first hit per elevation ray, cosine of incidence),
+// the same geometry the fusion inverts. The full simulated-tank evaluation lives in the sim
+// based tests.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "core/error.h"
+#include "core/sonar_geometry.h"
+#include "fusion/sonar_fusion.h"
+#include "fusion/surface.h"
+#include "fusion/visual_fusion.h"
+#include "test_util.h"
+
+namespace serdp::fusion {
+namespace {
+
+// World: y down. Floor at y = kFloor, sphere resting on it.
+constexpr double kFloor = 0.3;
+constexpr double kRadius = 0.12;
+const Eigen::Vector3d kCentre(0.0, kFloor - kRadius, 1.0);
+
+// Distance along the unit ray to the first surface, normal at the hit; false if none in range.
+bool Cast(const Eigen::Vector3d& o, const Eigen::Vector3d& d, double* t, Eigen::Vector3d* n) {
+  double best = 1e9;
+  const Eigen::Vector3d oc = o - kCentre;
+  const double b = oc.dot(d), c = oc.squaredNorm() - kRadius * kRadius, disc = b * b - c;
+  if (disc > 0) {
+    const double ts = -b - std::sqrt(disc);
+    if (ts > 1e-6) {
+      best = ts;
+      *n = (o + ts * d - kCentre).normalized();
+    }
+  }
+  if (d.y() > 1e-9) {
+    const double tf = (kFloor - o.y()) / d.y();
+    if (tf > 1e-6 && tf < best) {
+      best = tf;
+      *n = Eigen::Vector3d(0, -1, 0);
+    }
+  }
+  *t = best;
+  return best < 1e8;
+}
+
+bool TrulyFree(const Eigen::Vector3d& p) {
+  // More than two voxels (2 cm) from both surfaces, above the floor, outside the sphere.
+  return (p - kCentre).norm() > kRadius + 0.02 && p.y() < kFloor - 0.02;
+}
+
+std::vector<Eigen::Vector3d> SphereSurface() {
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 20000; ++i) {
+    // Fibonacci sphere: even, deterministic coverage.
+    const double z = 1 - 2 * (i + 0.5) / 20000, r = std::sqrt(1 - z * z), phi = i * 2.399963229728653;
+    pts.push_back(kCentre + kRadius * Eigen::Vector3d(r * std::cos(phi), z, r * std::sin(phi)));
+  }
+  return pts;
+}
+
+// Sonar (or camera) at `position` looking at the sphere, x axis horizontal.
+Eigen::Isometry3d LookAt(const Eigen::Vector3d& position, const Eigen::Vector3d& target) {
+  const Eigen::Vector3d z = (target - position).normalized();
+  const Eigen::Vector3d x = Eigen::Vector3d(0, 1, 0).cross(z).normalized();
+  const Eigen::Vector3d y = z.cross(x);
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() << x, y, z;
+  T.translation() = position;
+  return T;
+}
+
+PolarSonarImage RenderPing(const Eigen::Isometry3d& world_from_sonar, std::mt19937& rng) {
+  PolarSonarImage img;
+  img.n_beams = 128;
+  img.n_ranges = 400;
+  img.range_resolution = 0.005;
+  img.elevation_aperture = 12.0 * M_PI / 180.0;
+  for (int b = 0; b < img.n_beams; ++b) img.bearings.push_back((-30.0 + 60.0 * b / (img.n_beams - 1)) * M_PI / 180.0);
+  img.intensity.assign(static_cast<size_t>(img.n_ranges) * img.n_beams, 0.f);
+  std::uniform_real_distribution<float> noise(0.0f, 0.02f);
+  for (auto& v : img.intensity) v = noise(rng);
+  constexpr int kElev = 61;
+  for (int b = 0; b < img.n_beams; ++b)
+    for (int e = 0; e < kElev; ++e) {
+      const double phi = (-0.5 + static_cast<double>(e) / (kElev - 1)) * img.elevation_aperture;
+      const Eigen::Vector3d d = world_from_sonar.linear() * SonarPolarToCartesian({1.0, img.bearings[b], phi});
+      double t;
+      Eigen::Vector3d n;
+      if (!Cast(world_from_sonar.translation(), d, &t, &n)) continue;
+      const int bin = static_cast<int>(std::lround(t / img.range_resolution));
+      if (bin >= img.n_ranges) continue;
+      img.intensity[static_cast<size_t>(bin) * img.n_beams + b] += static_cast<float>(0.1 * std::abs(n.dot(d)));
+    }
+  return img;
+}
+
+DepthObservation RenderDepth(const Eigen::Isometry3d& world_from_camera) {
+  DepthObservation obs;
+  obs.width = 160;
+  obs.height = 120;
+  obs.fx = obs.fy = 150;
+  obs.cx = 79.5;
+  obs.cy = 59.5;
+  obs.world_from_camera = world_from_camera;
+  obs.inverse_depth.assign(static_cast<size_t>(obs.width) * obs.height, 0.f);
+  for (int y = 0; y < obs.height; ++y)
+    for (int x = 0; x < obs.width; ++x) {
+      const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
+      const Eigen::Vector3d d = world_from_camera.linear() * ray.normalized();
+      double t;
+      Eigen::Vector3d n;
+      if (!Cast(world_from_camera.translation(), d, &t, &n)) continue;
+      const double z = t / ray.norm();
+      obs.inverse_depth[static_cast<size_t>(y) * obs.width + x] = static_cast<float>(1.0 / z);
+    }
+  obs.inverse_depth_variance.assign(obs.inverse_depth.size(), 1e-6f);
+  return obs;
+}
+
+// Orbit of viewpoints 0.6 m from the sphere at two heights (pitch 20 and 35 degrees down).
+std::vector<Eigen::Isometry3d> Views() {
+  std::vector<Eigen::Isometry3d> views;
+  for (double pitch_deg : {20.0, 35.0})
+    for (int i = 0; i < 18; ++i) {
+      const double a = 2 * M_PI * i / 18, pitch = pitch_deg * M_PI / 180, r = 0.6;
+      const Eigen::Vector3d pos = kCentre + r * Eigen::Vector3d(std::cos(pitch) * std::sin(a), -std::sin(pitch),
+                                                                -std::cos(pitch) * std::cos(a));
+      views.push_back(LookAt(pos, kCentre));
+    }
+  return views;
+}
+
+const Eigen::AlignedBox3d kBounds(Eigen::Vector3d(-0.35, -0.3, 0.65), Eigen::Vector3d(0.35, 0.33, 1.35));
+const Eigen::AlignedBox3d kObjectRegion(kCentre - Eigen::Vector3d::Constant(kRadius + 0.04),
+                                        kCentre + Eigen::Vector3d(kRadius + 0.04, kRadius - 0.025, kRadius + 0.04));
+
+TEST(Detection, FindsFirstReturnAboveNoiseFloor) {
+  std::mt19937 rng(1);
+  PolarSonarImage img = RenderPing(LookAt(kCentre + Eigen::Vector3d(0, -0.2, -0.6), kCentre), rng);
+  const BeamDetections det = DetectReturns(img, AcousticOptions{});
+  // The centre beam hits the sphere at 0.6 m - radius along the line of sight, within a bin or two.
+  const int centre = img.n_beams / 2;
+  ASSERT_GE(det.first_return[centre], 0);
+  const double expected = std::sqrt(0.2 * 0.2 + 0.6 * 0.6) - kRadius;
+  EXPECT_NEAR(det.first_return[centre] * img.range_resolution, expected, 0.02);
+  EXPECT_LT(det.noise_floor, 0.02f);
+  EXPECT_GT(det.threshold, det.noise_floor);
+}
+
+TEST(Occupancy, SonarAloneCarvesFreeSpaceAndFindsTheSphere) {
+  VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01});
+  AcousticIntegrator acoustic(grid, AcousticOptions{}, kBounds);
+  std::mt19937 rng(7);
+  for (const auto& view : Views()) {
+    const auto stats = acoustic.Integrate(RenderPing(view, rng), view);
+    EXPECT_GT(stats.beams_with_return, 0);
+  }
+  size_t considered = 0, any = 0;
+  const double carved = CarvedFraction(grid, TrulyFree, kBounds, CarveDenominator::kSeenFree, &considered);
+  const double carved_any = CarvedFraction(grid, TrulyFree, kBounds, CarveDenominator::kAnyEvidence, &any);
+  std::printf("carved %.4f of %zu free voxels seen free; %.4f of %zu with any evidence\n", carved, considered,
+              carved_any, any);
+  EXPECT_GT(considered, 100000u);
+  EXPECT_GT(carved, 0.95);
+  EXPECT_GT(carved_any, 0.85);
+  const SurfaceMetrics m = EvaluateSurface(grid, SphereSurface(), kObjectRegion);
+  std::printf("sonar-only sphere: IoU %.3f precision %.3f recall %.3f (TP %zu FP %zu FN %zu)\n", m.iou, m.precision,
+              m.recall, m.true_positive, m.false_positive, m.false_negative);
+  EXPECT_GT(m.iou, 0.30);
+  EXPECT_GT(m.recall, 0.5);
+  const Mesh mesh = ExtractSurface(grid);
+  EXPECT_GT(mesh.triangles.size(), 100u);
+  WriteOccupiedPly(test::TempDir() / "sonar.ply", grid);
+  WriteMeshPly(test::TempDir("mesh") / "sonar_mesh.ply", mesh);
+}
+
+TEST(Occupancy, VisionAndSonarTogetherBeatEitherAlone) {
+  auto run = [](bool sonar, bool vision) {
+    VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01});
+    AcousticIntegrator acoustic(grid, AcousticOptions{}, kBounds);
+    VisualIntegrator visual(grid, VisualOptions{}, kBounds);
+    std::mt19937 rng(7);
+    const auto views = Views();
+    for (size_t i = 0; i < views.size(); ++i) {
+      if (sonar) acoustic.Integrate(RenderPing(views[i], rng), views[i]);
+      // Cameras see only the front half of the orbit (optics lost for the rest).
+      if (vision && i % 18 < 6) visual.Integrate(RenderDepth(views[i]));
+    }
+    return EvaluateSurface(grid, SphereSurface(), kObjectRegion);
+  };
+  const SurfaceMetrics s = run(true, false), v = run(false, true), f = run(true, true);
+  std::printf("IoU sonar %.3f vision %.3f fused %.3f\n", s.iou, v.iou, f.iou);
+  EXPECT_GT(f.iou, s.iou);
+  EXPECT_GT(f.iou, v.iou);
+}
+
+TEST(Occupancy, LowQualityObservationIsSkipped) {
+  VoxelGrid grid;
+  VisualIntegrator visual(grid, VisualOptions{}, kBounds);
+  DepthObservation obs = RenderDepth(Views()[0]);
+  obs.quality = 0.0f;
+  EXPECT_TRUE(visual.Integrate(obs).skipped);
+  EXPECT_EQ(grid.num_blocks(), 0u);
+}
+
+TEST(Occupancy, InvalidInputsThrow) {
+  PolarSonarImage img;
+  EXPECT_THROW(img.Validate(), InvalidArgument);
+  EXPECT_THROW(VoxelGrid(VoxelGridOptions{.voxel_size = 0}), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace serdp::fusion
