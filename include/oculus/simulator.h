@@ -78,20 +78,22 @@ PingContent ToPingContent(const SonarImage& image, const FireConfig& cfg);
 // aperture of albedo * beam pattern * cos(incidence), plus speckle noise; then gain and
 // gamma from the fire config.
 struct SyntheticSceneOptions {
-  double sonar_height_m = 1.0;  // above the seabed
+  double sonar_height_m = 0.8;  // above the seabed
   double tilt_down_deg = 15.0;  // sonar pitched down
   double seabed_albedo = 0.25;
-  double noise_sigma = 0.03;   // additive speckle (Rayleigh scale, 0..1 intensity)
+  double noise_sigma = 0.03;   // additive noise floor (Rayleigh scale, relative)
   int elevation_samples = 24;  // integration steps over the aperture
   uint64_t seed = 1;           // noise seed (deterministic)
   struct Sphere {
-    double x, y, z;  // sonar frame (x starboard, y down, z forward), metres
+    double x, y, z;  // level frame at the sonar: x starboard, y down, z forward (m)
     double radius;
     double albedo;
   };
-  std::vector<Sphere> spheres = {{-0.3, 0.6, 2.5, 0.12, 1.0}, {0.4, 0.7, 3.5, 0.15, 1.0}, {0.0, 0.8, 1.5, 0.08, 0.8}};
+  // Level frame at the sonar (y down to the seabed at sonar_height_m); defaults rest on it.
+  std::vector<Sphere> spheres = {
+      {0.0, 0.68, 2.5, 0.12, 1.0}, {0.4, 0.65, 3.2, 0.15, 1.0}, {-0.5, 0.72, 1.8, 0.08, 0.8}};
   // A wall across the view at this forward distance (0 = none).
-  double wall_distance_m = 6.0;
+  double wall_distance_m = 3.8;
   double wall_albedo = 0.6;
   void Validate() const;
 };
