@@ -31,9 +31,9 @@ struct AcousticOptions {
   double min_range = 0.15;         // m; near-field ringing is ignored
   float log_odds_free = -0.4f;     // per ping for a carved voxel
   float log_odds_occupied = 1.5f;  // per ping for a whole elevation arc, divided among its cells
-  // Detection: a sample is a strong return when it exceeds the ping's noise floor
-  // (median + floor_sigma * 1.4826 * MAD over the image) or, CFAR-style, cfar_scale times the
-  // mean of the cfar_train cells in front of it (after cfar_guard guard cells).
+  // Detection: a sample is a strong return when it exceeds the ping's noise floor (lower
+  // quartile + floor_sigma * 1.4826 * MAD of the lower half) or, CFAR-style, cfar_scale times
+  // the mean of the cfar_train cells in front of it (after cfar_guard guard cells).
   double floor_sigma = 6.0;
   int cfar_train = 12;
   int cfar_guard = 3;

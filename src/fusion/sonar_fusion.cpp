@@ -37,18 +37,22 @@ BeamDetections DetectReturns(const PolarSonarImage& img, const AcousticOptions& 
   img.Validate();
   BeamDetections det;
   const size_t n = img.intensity.size();
-  // Robust noise floor from a strided subsample (median and MAD).
+  // Robust noise floor from a strided subsample. Returns can fill a large part of a tank
+  // ping (the real M1200d test ping is ~40 % echo), so the median is not the floor: take the
+  // lower quartile as the floor and the spread of the lower half about it as the noise scale.
   std::vector<float> sample;
   const size_t stride = std::max<size_t>(1, n / 50000);
   for (size_t i = 0; i < n; i += stride) sample.push_back(img.intensity[i]);
-  auto mid = sample.begin() + static_cast<std::ptrdiff_t>(sample.size() / 2);
-  std::nth_element(sample.begin(), mid, sample.end());
-  const float median = *mid;
-  for (auto& v : sample) v = std::abs(v - median);
-  std::nth_element(sample.begin(), mid, sample.end());
-  const float mad = std::max(*mid, 1e-6f * std::max(1.0f, std::abs(median)));
-  det.noise_floor = median;
-  det.threshold = median + static_cast<float>(opt.floor_sigma * 1.4826) * mad;
+  std::sort(sample.begin(), sample.end());
+  const float floor = sample[sample.size() / 4];
+  std::vector<float> dev;
+  dev.reserve(sample.size() / 2 + 1);
+  for (size_t i = 0; i <= sample.size() / 2; ++i) dev.push_back(std::abs(sample[i] - floor));
+  auto mid = dev.begin() + static_cast<std::ptrdiff_t>(dev.size() / 2);
+  std::nth_element(dev.begin(), mid, dev.end());
+  const float mad = std::max(*mid, 1e-6f * std::max(1.0f, std::abs(floor)));
+  det.noise_floor = floor;
+  det.threshold = floor + static_cast<float>(opt.floor_sigma * 1.4826) * mad;
 
   det.strong.assign(n, 0);
   det.first_return.assign(img.n_beams, -1);
@@ -61,7 +65,7 @@ BeamDetections DetectReturns(const PolarSonarImage& img, const AcousticOptions& 
       if (!strong) {
         const int hi = r - opt.cfar_guard - 1;
         const int lo = hi - opt.cfar_train + 1;
-        if (lo >= 0 && v > median) {
+        if (lo >= 0 && v > floor) {
           double sum = 0;
           for (int k = lo; k <= hi; ++k) sum += img.At(k, b);
           const double mean = sum / opt.cfar_train;
