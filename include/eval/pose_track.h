@@ -56,7 +56,7 @@ void WriteEurocTrajectory(const std::filesystem::path& path, const PoseTrack& tr
 // index is used as time and has_stamps is false.
 PoseTrack ReadKittiTrajectory(const std::filesystem::path& path,
                               const std::optional<std::filesystem::path>& times_path = std::nullopt);
-// Writes the poses; when times_path is given the stamps go there ("%.6e" per line).
+// Writes the poses; when times_path is given the stamps go there ("%.9f" seconds per line).
 void WriteKittiTrajectory(const std::filesystem::path& path, const PoseTrack& track,
                           const std::optional<std::filesystem::path>& times_path = std::nullopt);
 

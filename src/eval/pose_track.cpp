@@ -234,7 +234,7 @@ void WriteKittiTrajectory(const std::filesystem::path& path, const PoseTrack& tr
   if (!times) return;
   FILE* t = std::fopen(times->c_str(), "w");
   if (!t) throw IoError("cannot write KITTI times " + times->string());
-  for (double s : track.stamps) std::fprintf(t, "%.9e\n", s);
+  for (double s : track.stamps) std::fprintf(t, "%.9f\n", s);
   if (std::fclose(t) != 0) throw IoError("write failed: " + times->string());
 }
 

@@ -1,0 +1,5 @@
+serdp_add_test(NAME eval/evo_reference SRCS evo_reference_test.cpp LIBS serdp::eval)
+serdp_add_test(NAME eval/synthetic SRCS synthetic_test.cpp LIBS serdp::eval)
+if(TARGET serdp_eval_tool)
+  add_dependencies(test_eval_evo_reference serdp_eval_tool)
+endif()
