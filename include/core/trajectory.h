@@ -2,7 +2,9 @@
 // Stamped poses and the TUM trajectory format (`t tx ty tz qx qy qz qw`, seconds).
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+
 #include <filesystem>
+#include <optional>
 #include <vector>
 
 namespace serdp {
@@ -18,6 +20,11 @@ struct StampedPose {
 };
 
 using Trajectory = std::vector<StampedPose>;
+
+// Pose at time t by linear interpolation of position and slerp of rotation between the two
+// neighbouring samples (traj sorted by time). std::nullopt when t lies outside the trajectory
+// by more than max_extrapolation seconds (then the nearest end pose is used within it).
+std::optional<Eigen::Isometry3d> InterpolatePose(const Trajectory& traj, double t, double max_extrapolation = 0.0);
 
 // Reads TUM; '#' comments and blank lines are skipped; a malformed line throws
 // FormatError naming the file and line.

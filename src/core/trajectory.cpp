@@ -1,5 +1,6 @@
 #include "core/trajectory.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -21,6 +22,27 @@ StampedPose StampedPose::From(double t, const Eigen::Isometry3d& T) {
   s.q = Eigen::Quaterniond(T.rotation()).normalized();
   s.p = T.translation();
   return s;
+}
+
+std::optional<Eigen::Isometry3d> InterpolatePose(const Trajectory& traj, double t, double max_extrapolation) {
+  if (traj.empty()) return std::nullopt;
+  if (t <= traj.front().t) {
+    if (traj.front().t - t > max_extrapolation) return std::nullopt;
+    return traj.front().Pose();
+  }
+  if (t >= traj.back().t) {
+    if (t - traj.back().t > max_extrapolation) return std::nullopt;
+    return traj.back().Pose();
+  }
+  auto it = std::lower_bound(traj.begin(), traj.end(), t, [](const StampedPose& s, double v) { return s.t < v; });
+  const StampedPose& b = *it;
+  const StampedPose& a = *(it - 1);
+  const double span = b.t - a.t;
+  const double u = span > 0 ? (t - a.t) / span : 0.0;
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = a.q.normalized().slerp(u, b.q.normalized()).toRotationMatrix();
+  T.translation() = (1 - u) * a.p + u * b.p;
+  return T;
 }
 
 Trajectory ReadTumTrajectory(const std::filesystem::path& path) {

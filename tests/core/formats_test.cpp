@@ -26,6 +26,21 @@ TEST(Trajectory, TumRoundTrip) {
   }
 }
 
+TEST(Trajectory, InterpolatesBetweenSamples) {
+  Trajectory t;
+  Eigen::Isometry3d a = Eigen::Isometry3d::Identity(), b = Eigen::Isometry3d::Identity();
+  b.linear() = Eigen::AngleAxisd(0.4, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  b.translation() = Eigen::Vector3d(1, 2, 3);
+  t.push_back(StampedPose::From(10.0, a));
+  t.push_back(StampedPose::From(11.0, b));
+  auto mid = InterpolatePose(t, 10.25);
+  ASSERT_TRUE(mid.has_value());
+  EXPECT_TRUE(mid->translation().isApprox(Eigen::Vector3d(0.25, 0.5, 0.75)));
+  EXPECT_NEAR(Eigen::AngleAxisd(mid->rotation()).angle(), 0.1, 1e-12);
+  EXPECT_FALSE(InterpolatePose(t, 9.0).has_value());
+  EXPECT_TRUE(InterpolatePose(t, 11.05, 0.1).has_value());
+}
+
 TEST(Trajectory, MalformedLineNamesTheLine) {
   auto path = test::TempDir() / "bad.tum";
   {
