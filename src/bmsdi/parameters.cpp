@@ -19,7 +19,7 @@ constexpr double kI64Min = -9.2233720368547758e18, kI64Max = 9.2233720368547758e
 
 // Per-element ranges (from the manual's "[i] = ..." columns).
 constexpr ElementInfo kVideoModeElems[] = {
-    {"frame-rate", 0, 255}, {"m-rate", 0, 1}, {"dimensions", 0, 11}, {"interlaced", 0, 1}, {"color-space", 0, 0}};
+    {"frame-rate", 0, 127}, {"m-rate", 0, 1}, {"dimensions", 0, 11}, {"interlaced", 0, 1}, {"color-space", 0, 0}};
 constexpr ElementInfo kWhiteBalanceElems[] = {{"temperature", 2500, 10000}, {"tint", -50, 50}};
 constexpr ElementInfo kRecordingFormatElems[] = {{"file-fps", 0, kI16Max},
                                                  {"sensor-fps", 0, kI16Max},
@@ -63,8 +63,8 @@ constexpr ParameterInfo kTable[] = {
   {0, 8, "absolute-zoom-normalised", "Set absolute zoom (normalised)", K::kFixed16, 1, 0, 1, nullptr, "0.0 = wide, 1.0 = tele"},
   {0, 9, "continuous-zoom-speed", "Set continuous zoom (speed)", K::kFixed16, 1, -1, 1, nullptr, "-1.0 = wider fast, 0.0 = stop, +1.0 = tele fast"},
   // 1 Video
-  {1, 0, "video-mode", "Video mode", K::kInt8, 5, 0, 255, kVideoModeElems, "frame rate, M-rate, dimensions, interlaced, colour space (0 = YUV)"},
-  {1, 1, "sensor-gain", "Gain (sensor, up to Camera 4.9)", K::kInt8, 1, 1, 128, nullptr, "1x, 2x, 4x, 8x, 16x (newer: up to 128x)"},
+  {1, 0, "video-mode", "Video mode", K::kInt8, 5, 0, 127, kVideoModeElems, "frame rate, M-rate, dimensions, interlaced, colour space (0 = YUV)"},
+  {1, 1, "sensor-gain", "Gain (sensor, up to Camera 4.9)", K::kInt8, 1, 1, 127, nullptr, "1x, 2x, 4x, 8x, 16x (newer: 32x, 64x; 128x does not fit int8, use 1.13)"},
   {1, 2, "white-balance", "Manual white balance", K::kInt16, 2, 0, 0, kWhiteBalanceElems, "colour temperature 2500-10000 K, tint -50..50"},
   {1, 3, "auto-white-balance", "Set auto WB", K::kVoid, 0, 0, 0, nullptr, "calculate and set auto white balance"},
   {1, 4, "restore-auto-white-balance", "Restore auto WB", K::kVoid, 0, 0, 0, nullptr, "use latest auto white balance"},
@@ -79,7 +79,7 @@ constexpr ParameterInfo kTable[] = {
   {1, 13, "gain-db", "Gain (dB)", K::kInt8, 1, kI8Min, kI8Max, nullptr, "gain in decibel"},
   {1, 14, "iso", "ISO", K::kInt32, 1, 0, kI32Max, nullptr, "ISO value"},
   {1, 15, "display-lut", "Display LUT", K::kInt8, 2, 0, 0, kDisplayLutElems, "selected LUT (0 none, 1 custom, 2 film to video, 3 film to extended video), enabled"},
-  {1, 16, "nd-filter", "ND filter stop", K::kFixed16, 1, 0, 15.9995, nullptr, "f-stop of the ND filter"},
+  {1, 16, "nd-filter", "ND filter stop", K::kFixed16, 1, 0, kFixed16Max, nullptr, "f-stop of the ND filter"},
   // 2 Audio
   {2, 0, "mic-level", "Mic level", K::kFixed16, 1, 0, 1, nullptr, "0.0 = minimum, 1.0 = maximum"},
   {2, 1, "headphone-level", "Headphone level", K::kFixed16, 1, 0, 1, nullptr, "0.0 = minimum, 1.0 = maximum"},
