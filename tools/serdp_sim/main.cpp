@@ -1,0 +1,155 @@
+// serdp_sim: writes a synthetic test-tank data set (EuRoC layout + Oculus pings + ground truth),
+// or benchmarks the renderer. See docs/sim.md.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <regex>
+
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "core/logging.h"
+#include "core/trajectory.h"
+#include "sim/dataset.h"
+
+namespace {
+
+bool ParseSize(const std::string& s, int* w, int* h) {
+  static const std::regex re(R"((\d{2,5})x(\d{2,5}))");
+  std::smatch m;
+  if (!std::regex_match(s, m, re)) return false;
+  *w = std::stoi(m[1]);
+  *h = std::stoi(m[2]);
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace serdp;
+  CLI::App app{"Synthetic test tank: stereo cameras + Oculus M1200d sonar with exact ground truth"};
+  std::string scene = "tank", trajectory = "orbit", size = "640x480", out_dir, sonar_mode = "hf";
+  int frames = 100, beams = 512, verbosity = 0;
+  double fps = 30, sonar_rate = 10, turbidity = 0, sonar_range = 2.0, exposure_time = 0, wobble = 0;
+  uint64_t seed = 1;
+  bool bench = false, no_depth = false, no_ply = false, quiet = false;
+  app.add_option("--scene", scene, "tank | gravel | calib-target | scene YAML file")->capture_default_str();
+  app.add_option("--trajectory", trajectory, "orbit (gantry) | TUM file (left camera, world frame)")
+      ->capture_default_str();
+  app.add_option("--frames", frames, "stereo frames to render")->capture_default_str()->check(CLI::Range(1, 1000000));
+  app.add_option("--fps", fps, "camera frame rate [Hz]")->capture_default_str()->check(CLI::Range(0.1, 1000.0));
+  app.add_option("--size", size, "image size WxH (e.g. 640x480, 1920x1080)")->capture_default_str();
+  app.add_option("--sonar-rate", sonar_rate, "pings per second (0 = none)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--turbidity", turbidity, "water attenuation coefficient [1/m] (0 = clear)")
+      ->capture_default_str()
+      ->check(CLI::Range(0.0, 20.0));
+  app.add_option("--seed", seed, "noise seed (same seed, same bytes)")->capture_default_str();
+  app.add_option("-o,--output", out_dir, "output directory");
+  app.add_option("--sonar-mode", sonar_mode, "hf (2.1 MHz, 60 deg) | lf (1.2 MHz, 130 deg)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"hf", "lf"}));
+  app.add_option("--beams", beams, "sonar beams (256 | 512)")->capture_default_str()->check(CLI::IsMember({256, 512}));
+  app.add_option("--sonar-range", sonar_range, "sonar max range [m]")->capture_default_str();
+  app.add_option("--exposure-time", exposure_time, "shutter time for motion blur [s] (0 = none)")
+      ->capture_default_str();
+  app.add_option("--wobble", wobble, "gantry wobble amplitude [deg] (position wobble = deg * 1 mm)")
+      ->capture_default_str();
+  app.add_flag("--no-depth", no_depth, "do not write the depth/disparity ground truth images");
+  app.add_flag("--no-ply", no_ply, "do not write scene.ply");
+  app.add_flag("--bench", bench, "measure stereo fps (640x480, 1280x720) and pings/s; writes nothing");
+  app.add_flag("-v,--verbose", verbosity, "more logging (-vv for trace)");
+  app.add_flag("-q,--quiet", quiet, "warnings only, no progress bar");
+  app.footer(
+      "Exit codes: 0 ok, 2 usage, 65 bad scene/trajectory file, 66 input missing, 73 cannot create output, "
+      "74 I/O error, 1 other.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
+  }
+  InitLogging({quiet ? -1 : verbosity});
+
+  try {
+    sim::SensorHeadOptions head;
+    if (!ParseSize(size, &head.cameras.width, &head.cameras.height)) {
+      std::cerr << "serdp_sim: --size must be WxH, e.g. 640x480 (got '" << size << "')\n";
+      return exit_code::kUsage;
+    }
+    head.cameras.fps = fps;
+    head.cameras.turbidity = turbidity;
+    head.cameras.exposure_time = exposure_time;
+    head.sonar_rate = sonar_rate;
+    head.seed = seed;
+    head.sonar.mode = sonar_mode == "lf" ? sim::SonarMode::kLowFrequency : sim::SonarMode::kHighFrequency;
+    head.sonar.beams = beams;
+    head.sonar.max_range = sonar_range;
+    head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
+    head.gantry.duration = frames / fps;
+    head.gantry.wobble_deg = wobble;
+    head.gantry.wobble_m = wobble * 0.001;
+
+    if (bench) {
+      const auto results = sim::RunBenchmark(head);
+      std::printf("%-34s %10s %12s %12s %8s\n", "case", "size", "parallel/s", "1-thread/s", "ratio");
+      for (const auto& r : results) {
+        std::printf("%-34s %5dx%-5d %12.2f %12.2f %8.2f\n", r.what.c_str(), r.width, r.height, r.rate_parallel,
+                    r.rate_sequential, r.rate_parallel / r.rate_sequential);
+      }
+      return exit_code::kOk;
+    }
+    if (out_dir.empty()) {
+      std::cerr << "serdp_sim: -o DIR is required (or --bench)\n";
+      return exit_code::kUsage;
+    }
+    if (scene == "calib-target") {
+      sim::CalibTargetOptions co;
+      co.head = head;
+      co.frames = frames;
+      co.quiet = quiet;
+      const auto sum = sim::WriteCalibTargetDataset(co, out_dir);
+      std::printf("%s: %lld calibration-target frames, %lld pings\n", out_dir.c_str(),
+                  static_cast<long long>(sum.frames), static_cast<long long>(sum.pings));
+      return exit_code::kOk;
+    }
+    if (scene != "tank" && scene != "gravel" && !std::filesystem::exists(scene)) {
+      std::cerr << "serdp_sim: scene file not found: " << scene << "\n";
+      return exit_code::kNoInput;
+    }
+    head.scene = sim::LoadSceneSpec(scene);
+    if (trajectory != "orbit") {
+      if (!std::filesystem::exists(trajectory)) {
+        std::cerr << "serdp_sim: trajectory file not found: " << trajectory << "\n";
+        return exit_code::kNoInput;
+      }
+      head.trajectory = ReadTumTrajectory(trajectory);
+    }
+    sim::DatasetOptions dopt;
+    dopt.head = head;
+    dopt.frames = frames;
+    dopt.write_depth = !no_depth;
+    dopt.write_ply = !no_ply;
+    dopt.quiet = quiet;
+    const auto sum = sim::WriteDataset(dopt, out_dir);
+    std::printf("%s: %lld frames, %lld pings (%.1f MB sonar), %.2f s\n", out_dir.c_str(),
+                static_cast<long long>(sum.frames), static_cast<long long>(sum.pings), sum.ping_bytes / 1e6,
+                sum.seconds);
+    return exit_code::kOk;
+  } catch (const InvalidArgument& e) {
+    std::cerr << "serdp_sim: " << e.what() << "\n";
+    return exit_code::kUsage;
+  } catch (const FormatError& e) {
+    std::cerr << "serdp_sim: " << e.what() << "\n";
+    return exit_code::kDataError;
+  } catch (const IoError& e) {
+    std::cerr << "serdp_sim: " << e.what() << "\n";
+    return exit_code::kCantCreate;
+  } catch (const std::exception& e) {
+    std::cerr << "serdp_sim: " << e.what() << "\n";
+    return exit_code::kFailure;
+  }
+}
