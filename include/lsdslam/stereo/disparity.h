@@ -1,0 +1,62 @@
+#pragma once
+// Disparity on a rectified pair: OpenCV SGBM as the dense baseline, and serdp's semi-dense
+// matcher for SLAM (only pixels with enough image gradient, census cost along the scanline,
+// sub-pixel, left-right checked, with a per-pixel confidence).
+//
+// Convention (Middlebury): a left pixel x matches right pixel x - d, d > 0. Pixels with no
+// match hold NaN.
+#include <opencv2/core.hpp>
+
+namespace serdp::lsdslam::stereo {
+
+struct DisparityMap {
+  cv::Mat disparity;       // CV_32F, pixels, NaN = no match
+  cv::Mat confidence;      // CV_32F in [0, 1], 0 where no match
+  double Density() const;  // fraction of pixels with a disparity
+};
+
+struct SgbmOptions {
+  int max_disparity = 128;  // rounded up to a multiple of 16
+  int block_size = 5;
+  int uniqueness = 10;  // percent
+  int speckle_window = 100;
+  int speckle_range = 2;
+  int disp12_max_diff = 1;
+  bool three_way = true;  // MODE_SGBM_3WAY (fast) instead of MODE_SGBM
+  void Validate() const;
+};
+
+// Grey or BGR 8-bit input; confidence is 1 wherever SGBM returned a disparity.
+DisparityMap ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const SgbmOptions& options = {});
+
+struct MatcherOptions {
+  int max_disparity = 128;  // search d in [min_disparity, max_disparity)
+  int min_disparity = 0;
+  // Pixels whose gradient magnitude (central differences, grey levels per pixel) is below
+  // this are not matched: along the scanline they carry no information.
+  float min_gradient = 6.0f;
+  // The best census cost must beat the best cost away from it (|d - d_best| > 1) by this
+  // fraction: (c2 - c1) / c2 >= min_uniqueness.
+  float min_uniqueness = 0.12f;
+  // Accept when the right-to-left search lands within this many pixels.
+  int max_lr_diff = 1;
+  // Uniqueness at which the confidence saturates at 1.
+  float full_confidence_uniqueness = 0.4f;
+  void Validate() const;
+};
+
+// Grey or BGR 8-bit input of equal size. Runs rows in parallel (TBB).
+DisparityMap ComputeSerdpDisparity(const cv::Mat& left, const cv::Mat& right, const MatcherOptions& options = {});
+
+// Accuracy against ground truth (Middlebury style). gt: CV_32F disparity, <= 0 or non-finite
+// = unknown. bad-N counts pixels with both a ground truth and an estimate whose error > N px.
+struct DisparityScore {
+  double density = 0;         // pixels with an estimate / all pixels
+  double gt_coverage = 0;     // pixels with GT that got an estimate / pixels with GT
+  double bad1 = 0, bad2 = 0;  // fractions (0..1) of the evaluated pixels
+  double mean_abs_error = 0;
+  size_t evaluated = 0;
+};
+DisparityScore ScoreDisparity(const cv::Mat& disparity, const cv::Mat& gt);
+
+}  // namespace serdp::lsdslam::stereo

@@ -1,0 +1,140 @@
+#include "lsdslam/stereo/calibration_io.h"
+
+#include <opencv2/core.hpp>
+
+#include <fstream>
+#include <sstream>
+
+#include "core/error.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+std::vector<double> ReadSeq(const cv::FileNode& n, const std::filesystem::path& path, const char* key) {
+  if (n.empty() || !n.isSeq()) throw FormatError(path.string() + ": '" + key + "' missing or not a list");
+  std::vector<double> v;
+  for (const auto& e : n) v.push_back(static_cast<double>(e));
+  return v;
+}
+
+struct EurocCamera {
+  CameraIntrinsics cam;
+  Eigen::Isometry3d T_B_S = Eigen::Isometry3d::Identity();
+};
+
+EurocCamera ReadEurocSensor(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw IoError("EuRoC sensor.yaml not found: " + path.string());
+  cv::FileStorage fs;
+  try {
+    fs.open(path.string(), cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw FormatError(path.string() + ": not a readable YAML file: " + e.what());
+  }
+  if (!fs.isOpened()) throw FormatError(path.string() + ": not a readable YAML file");
+  EurocCamera c;
+  const auto res = ReadSeq(fs["resolution"], path, "resolution");
+  const auto k = ReadSeq(fs["intrinsics"], path, "intrinsics");
+  const auto d = ReadSeq(fs["distortion_coefficients"], path, "distortion_coefficients");
+  if (res.size() != 2 || k.size() != 4 || d.size() < 4 || d.size() > 5)
+    throw FormatError(path.string() + ": expected resolution [w, h], intrinsics [fu, fv, cu, cv], 4-5 distortion");
+  const std::string model = static_cast<std::string>(fs["distortion_model"]);
+  if (!model.empty() && model != "radial-tangential" && model != "radtan")
+    throw FormatError(path.string() + ": distortion_model '" + model + "' is not supported (radial-tangential only)");
+  c.cam.width = static_cast<int>(res[0]);
+  c.cam.height = static_cast<int>(res[1]);
+  c.cam.fx = k[0], c.cam.fy = k[1], c.cam.cx = k[2], c.cam.cy = k[3];
+  for (size_t i = 0; i < d.size(); ++i) c.cam.dist[i] = d[i];
+  const auto t = ReadSeq(fs["T_BS"]["data"], path, "T_BS.data");
+  if (t.size() != 16) throw FormatError(path.string() + ": T_BS.data needs 16 values");
+  Eigen::Matrix4d M;
+  for (int i = 0; i < 16; ++i) M(i / 4, i % 4) = t[static_cast<size_t>(i)];
+  c.T_B_S.matrix() = M;
+  c.cam.Validate();
+  return c;
+}
+
+std::string Slurp(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) throw IoError("cannot open " + path.string());
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<double> RosData(const std::string& text, const std::string& key, const std::filesystem::path& path) {
+  auto pos = text.find(key + ":");
+  if (pos == std::string::npos) throw FormatError(path.string() + ": missing '" + key + "'");
+  pos = text.find("data:", pos);
+  const auto open = pos == std::string::npos ? pos : text.find('[', pos);
+  const auto close = open == std::string::npos ? open : text.find(']', open);
+  if (close == std::string::npos) throw FormatError(path.string() + ": '" + key + "' has no data list");
+  std::string body = text.substr(open + 1, close - open - 1);
+  for (char& ch : body)
+    if (ch == ',') ch = ' ';
+  std::istringstream is(body);
+  std::vector<double> v;
+  double x;
+  while (is >> x) v.push_back(x);
+  return v;
+}
+
+}  // namespace
+
+StereoCalibration ReadEurocStereoCalibration(const std::filesystem::path& cam0_yaml,
+                                             const std::filesystem::path& cam1_yaml) {
+  const auto c0 = ReadEurocSensor(cam0_yaml);
+  const auto c1 = ReadEurocSensor(cam1_yaml);
+  StereoCalibration s;
+  s.left = c0.cam;
+  s.right = c1.cam;
+  const Eigen::Isometry3d T_c1_c0 = c1.T_B_S.inverse() * c0.T_B_S;
+  s.R = T_c1_c0.linear();
+  s.T = T_c1_c0.translation();
+  s.Validate();
+  return s;
+}
+
+StereoCalibration ReadRosStereoPair(const std::filesystem::path& left_yaml, const std::filesystem::path& right_yaml) {
+  StereoCalibration s;
+  s.left = ReadRosCameraInfo(left_yaml);
+  s.right = ReadRosCameraInfo(right_yaml);
+  const std::string lt = Slurp(left_yaml), rt = Slurp(right_yaml);
+  const auto rl = RosData(lt, "rectification_matrix", left_yaml);
+  const auto rr = RosData(rt, "rectification_matrix", right_yaml);
+  const auto pr = RosData(rt, "projection_matrix", right_yaml);
+  if (rl.size() != 9 || rr.size() != 9 || pr.size() != 12)
+    throw FormatError(left_yaml.string() + " / " + right_yaml.string() +
+                      ": rectification_matrix needs 9 and projection_matrix 12 values");
+  Eigen::Matrix3d Rl, Rr;
+  for (int i = 0; i < 9; ++i)
+    Rl(i / 3, i % 3) = rl[static_cast<size_t>(i)], Rr(i / 3, i % 3) = rr[static_cast<size_t>(i)];
+  const double fx = pr[0], tx = pr[3];
+  if (!(fx > 0) || tx == 0)
+    throw FormatError(right_yaml.string() + ": projection_matrix has no baseline (P[0][3] = -fx * B must be non-zero)");
+  // Rectified frames differ by x = B: X_rect_r = X_rect_l - (B, 0, 0), X_rect = R X_cam.
+  const Eigen::Vector3d b(-tx / fx, 0, 0);
+  s.R = Rr.transpose() * Rl;
+  s.T = -Rr.transpose() * b;
+  s.Validate();
+  return s;
+}
+
+StereoCalibration LoadStereoCalibration(const std::string& spec) {
+  namespace fs = std::filesystem;
+  const auto comma = spec.find(',');
+  if (comma != std::string::npos) return ReadRosStereoPair(spec.substr(0, comma), spec.substr(comma + 1));
+  const fs::path p(spec);
+  if (!fs::exists(p)) throw IoError("calibration not found: " + spec);
+  if (fs::is_directory(p)) {
+    if (fs::exists(p / "cam0" / "sensor.yaml"))
+      return ReadEurocStereoCalibration(p / "cam0" / "sensor.yaml", p / "cam1" / "sensor.yaml");
+    if (fs::exists(p / "mav0" / "cam0" / "sensor.yaml"))
+      return ReadEurocStereoCalibration(p / "mav0" / "cam0" / "sensor.yaml", p / "mav0" / "cam1" / "sensor.yaml");
+    throw IoError(spec + ": folder has no cam0/sensor.yaml (EuRoC)");
+  }
+  if (p.filename() == "sensor.yaml" && p.parent_path().filename() == "cam0")
+    return ReadEurocStereoCalibration(p, p.parent_path().parent_path() / "cam1" / "sensor.yaml");
+  return ReadStereoCalibration(p);
+}
+
+}  // namespace serdp::lsdslam::stereo
