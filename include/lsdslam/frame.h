@@ -1,0 +1,86 @@
+#pragma once
+// A camera frame: 5-level intensity pyramid, gradients, max-gradient map (semi-dense pixel
+// selection), and per-level inverse depth + variance once it is (or was) a keyframe.
+// A Frame's image data is immutable after construction; the depth levels are written only by
+// the mapping owner through SetDepth() and read through a shared snapshot (DepthLevels).
+#include <opencv2/core/mat.hpp>
+
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "lsdslam/camera.h"
+#include "lsdslam/lie.h"
+#include "lsdslam/options.h"
+
+namespace serdp::lsdslam {
+
+// Row-major float image.
+struct ImageF {
+  int width = 0, height = 0;
+  std::vector<float> data;
+
+  ImageF() = default;
+  ImageF(int w, int h, float v = 0.f) : width(w), height(h), data(static_cast<size_t>(w) * h, v) {}
+  float& operator()(int x, int y) { return data[static_cast<size_t>(y) * width + x]; }
+  float operator()(int x, int y) const { return data[static_cast<size_t>(y) * width + x]; }
+  // Bilinear; caller keeps (x, y) inside [0, w-1) x [0, h-1).
+  float Interp(float x, float y) const {
+    const int ix = static_cast<int>(x), iy = static_cast<int>(y);
+    const float dx = x - ix, dy = y - iy;
+    const float* p = &data[static_cast<size_t>(iy) * width + ix];
+    return (1 - dy) * ((1 - dx) * p[0] + dx * p[1]) + dy * ((1 - dx) * p[width] + dx * p[width + 1]);
+  }
+};
+
+// Inverse depth per pixel (invalid where var <= 0) at every pyramid level.
+struct DepthLevels {
+  std::array<ImageF, kPyramidLevels> idepth, var;
+  float mean_idepth = 1.f;
+  int num_valid0 = 0;  // valid pixels at level 0
+};
+
+// Optional external inverse-depth measurements for this frame (e.g. static stereo), in this
+// frame's own camera at level-0 resolution. var <= 0 or NaN idepth = no measurement.
+struct DepthMeasurementImage {
+  ImageF idepth, var;
+};
+
+class Frame {
+ public:
+  // `image` is 8-bit grey (CV_8UC1) or float (CV_32FC1, 0..255) of the camera's size.
+  Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image);
+
+  int id() const { return id_; }
+  double timestamp() const { return timestamp_; }
+  const PinholeCamera& camera(int level = 0) const { return cameras_[level]; }
+  int width(int level = 0) const { return cameras_[level].width; }
+  int height(int level = 0) const { return cameras_[level].height; }
+  const ImageF& image(int level) const { return image_[level]; }
+  const ImageF& gx(int level) const { return gx_[level]; }
+  const ImageF& gy(int level) const { return gy_[level]; }
+  const ImageF& max_gradient(int level) const { return max_grad_[level]; }
+
+  // Depth snapshot (null until the frame became a keyframe). Thread-safe.
+  std::shared_ptr<const DepthLevels> depth() const;
+  // Builds all levels from level-0 idepth/var (inverse-variance weighted 2x2 means).
+  void SetDepth(const ImageF& idepth0, const ImageF& var0);
+
+  // Extension payloads, set before the frame enters the system.
+  cv::Mat right_image;                                        // e.g. for lsdslam/stereo
+  std::shared_ptr<const DepthMeasurementImage> measurements;  // fused by the mapping
+
+ private:
+  int id_;
+  double timestamp_;
+  std::array<PinholeCamera, kPyramidLevels> cameras_;
+  std::array<ImageF, kPyramidLevels> image_, gx_, gy_, max_grad_;
+  mutable std::mutex depth_mutex_;
+  std::shared_ptr<const DepthLevels> depth_;
+};
+
+using FramePtr = std::shared_ptr<Frame>;
+
+}  // namespace serdp::lsdslam

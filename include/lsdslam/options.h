@@ -1,0 +1,90 @@
+#pragma once
+// Every LSD-SLAM parameter in one validated struct. Defaults are those of
+// docs/lsdslam.md (taken from upstream settings.cpp unless noted). Inverse depths and their
+// variances are in units of the keyframe's mean inverse depth in mono mode (rescaled to 1),
+// and in m^-1 when rescale_mean_idepth is off (stereo): near 1 m the two coincide.
+#include <array>
+#include <filesystem>
+#include <string>
+
+namespace serdp::lsdslam {
+
+inline constexpr int kPyramidLevels = 5;
+
+struct Options {
+  // --- Frame / pixel selection
+  float min_use_grad = 5.f;          // min 3x3-max gradient magnitude for a depth hypothesis
+  float camera_pixel_noise2 = 16.f;  // sigma_I^2 (intensity units^2)
+
+  // --- Tracking (SE(3) direct alignment)
+  int tracking_coarsest_level = 3;  // upstream zeroes the iterations of level 4
+  int tracking_finest_level = 1;    // level 0 is never tracked upstream
+  std::array<int, kPyramidLevels> max_iterations{5, 20, 50, 100, 100};
+  double convergence_eps = 0.999;  // stop when error / last_error > eps
+  double step_size_min = 1e-8;     // stop when |step|^2 <= this
+  double lambda_initial = 0.0, lambda_success_fac = 0.5, lambda_fail_fac = 2.0;
+  float huber_d = 3.f;  // SE(3) uses huber_d / 2 on the normalised residual
+  float max_diff_constant = 40.f * 40.f, max_diff_grad_mult = 0.5f * 0.5f;  // "good pixel" test
+  float min_good_per_all = 0.04f, min_good_per_good_bad = 0.5f, min_abs_good_per_all = 0.01f;
+  bool use_affine_lighting = false;  // settings.cpp says true, ROS .cfg false; we follow the .cfg
+  bool use_motion_model = false;     // initial guess = last tracked pose
+
+  // --- Keyframes
+  float kf_dist_weight = 4.f, kf_usage_weight = 3.f;  // settings.cpp values
+  int min_num_mapped = 5;                             // mapping updates before a switch
+  int initialization_phase_count = 5;                 // keyframes before loss detection is strict
+  bool do_kf_reactivation = true;
+  float relocalization_th = 0.7f;           // good ratio for re-activation / relocalisation
+  float reactivation_max_pose_diff = 0.2f;  // allowed |tracked - predicted| (keyframe units)
+  bool rescale_mean_idepth = true;          // mono: new keyframes rescaled to mean idepth 1
+
+  // --- Depth map
+  float max_var = 0.25f, var_random_init_initial = 0.125f, var_gt_init_initial = 1e-4f;
+  float succ_var_inc_fac = 1.01f, fail_var_inc_fac = 1.1f;
+  int validity_counter_max = 5, validity_counter_max_variable = 250, validity_counter_inc = 5, validity_counter_dec = 5,
+      validity_counter_initial_observe = 5;
+  int val_sum_min_for_create = 30, val_sum_min_for_keep = 24, val_sum_min_for_unblacklist = 100;
+  int min_blacklist = -1;
+  float min_depth = 0.05f;  // search limit: idepth <= 1 / min_depth
+  float max_epl_length_crop = 30.f, min_epl_length_crop = 3.f;
+  float gradient_sample_dist = 1.f, sample_point_to_border = 7.f;
+  float max_error_stereo = 1300.f, min_distance_error_stereo = 1.5f;
+  float stereo_epl_var_fac = 2.f;
+  float min_epl_grad_squared = 4.f, min_epl_length_squared = 1.f, min_epl_angle_squared = 0.09f;
+  float depth_smoothing_factor = 1.f;  // regularisation distance variance = (0.075 f)^2
+  float diff_fac_smoothing = 1.f, diff_fac_observe = 1.f, diff_fac_prop_merge = 1.f, diff_fac_inconsistent = 1.f;
+  bool use_subpixel_stereo = true, allow_negative_idepths = true;
+  unsigned random_seed = 1;  // random initialisation (deterministic)
+
+  // --- Global mapping
+  bool do_slam = true;  // constraint search + pose-graph optimisation
+  int max_loop_closure_candidates = 10;
+  float loop_closure_strictness = 1.5f;
+  float close_candidate_dist2 = 15.f;  // (dist * mean idepth)^2 * kf_dist_weight^2 < this
+  int constraint_search_level_coarse = 3, constraint_search_level_fine = 1;
+  int opt_iterations_per_run = 5;  // Ceres iterations per chunk
+  double opt_min_change = 0.02;    // stop chunks when the largest pose change is below
+  int final_opt_iterations = 50;
+  bool pose_graph_scale_fixed = false;  // SE(3) graph (stereo); Sim(3) when false (mono)
+
+  // --- Threads / point cloud
+  bool threaded = true;             // false: deterministic sequential mode in the caller
+  bool parallel_loops = true;       // TBB row-parallel depth-map loops (deterministic)
+  int mapping_queue_capacity = 50;  // tracked frames waiting for the mapping thread
+  bool block_until_mapped = false;  // threaded mode: TrackFrame waits for the mapping
+  int relocalization_candidates_per_frame = 8;
+  float cloud_scaled_depth_var_th = -3.f, cloud_abs_depth_var_th = -1.f;  // log10 thresholds
+  int cloud_min_near_support = 7;
+  int cloud_cut_first_n_kf = 0;     // upstream viewer skips 5
+  float cloud_voxel_size = 0.005f;  // world units (m for stereo)
+
+  // Throws serdp::InvalidArgument naming the first offending field.
+  void Validate() const;
+};
+
+// OpenCV FileStorage YAML: one key per field (the names above). Missing keys keep their
+// default; unknown keys are rejected (FormatError) so typos do not pass silently.
+Options LoadOptions(const std::filesystem::path& path);
+void SaveOptions(const std::filesystem::path& path, const Options& options);
+
+}  // namespace serdp::lsdslam

@@ -1,0 +1,115 @@
+#pragma once
+// The LSD-SLAM system: tracking (caller thread), mapping, constraint search and
+// optimisation. Threaded mode: one thread per stage joined by bounded queues
+// (core/bounded_queue.h); sequential mode (options.threaded = false) runs every stage inside
+// TrackFrame() in a fixed order, so the same input gives the same output.
+//
+// Ownership: the caller owns tracking state; the mapping thread alone owns the DepthMap;
+// keyframes, the pose graph and the trajectory are shared under mutexes (see docs/lsdslam.md).
+#include <opencv2/core/mat.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "core/trajectory.h"
+#include "lsdslam/camera.h"
+#include "lsdslam/depth_map.h"
+#include "lsdslam/frame.h"
+#include "lsdslam/lie.h"
+#include "lsdslam/options.h"
+#include "lsdslam/point_cloud.h"
+#include "lsdslam/pose_graph.h"
+
+namespace serdp::lsdslam {
+
+struct FrameInput {
+  double timestamp = 0;  // seconds
+  cv::Mat image;         // CV_8UC1 or CV_32FC1, rectified/undistorted, camera size
+  cv::Mat right;         // optional second image (kept on the Frame for extensions)
+  // Optional inverse-depth measurements in this frame (e.g. static stereo). For the very first
+  // frame they initialise the first keyframe instead of the random initialisation.
+  std::shared_ptr<const DepthMeasurementImage> measurements;
+};
+
+struct KeyframePose {
+  int keyframe_id = -1;  // index in creation order
+  int frame_id = -1;
+  double timestamp = 0;
+  Sim3 world_from_kf;
+};
+
+struct TrackedFrameEvent {
+  int frame_id = -1;
+  double timestamp = 0;
+  int keyframe_id = -1;
+  SE3 world_from_frame;
+  bool good = false, lost = false;
+  float good_per_good_bad = 0, point_usage = 0;
+};
+
+struct KeyframeEvent {
+  enum class Kind { kCreated, kUpdated, kReactivated, kFinalized } kind = Kind::kCreated;
+  KeyframePose pose;
+  int num_valid_points = 0;
+};
+
+// Callbacks arrive on the thread that produced the event (tracking: caller; keyframes:
+// mapping; graph: optimisation). Keep them short; they must not call back into the system.
+class Observer {
+ public:
+  virtual ~Observer() = default;
+  virtual void OnTrackedFrame(const TrackedFrameEvent&) {}
+  virtual void OnKeyframe(const KeyframeEvent&) {}
+  virtual void OnGraphUpdated(const std::vector<KeyframePose>&) {}
+};
+
+// Hooks on the mapping thread for depth sources (lsdslam/stereo): called after a new keyframe's
+// depth was propagated/initialised, and after each tracked frame was fused into the keyframe.
+class MappingExtension {
+ public:
+  virtual ~MappingExtension() = default;
+  virtual void OnNewKeyframe(DepthMap&, const Frame&) {}
+  virtual void OnFrameMapped(DepthMap&, const MappingFrame&) {}
+};
+
+struct TimingStats {
+  double tracking_ms = 0, mapping_ms = 0, keyframe_create_ms = 0, keyframe_finalize_ms = 0, constraint_search_ms = 0,
+         optimization_ms = 0;  // means per call
+  int tracked_frames = 0, mapping_updates = 0, keyframes_created = 0, keyframes_reactivated = 0,
+      constraint_searches = 0, optimizations = 0, constraints_added = 0, frames_lost = 0, relocalizations = 0,
+      frames_not_mapped = 0;  // tracked against a keyframe that was already left (counted, not fused)
+  std::string Summary() const;
+};
+
+class SlamSystem {
+ public:
+  SlamSystem(const PinholeCamera& camera, const Options& options, Observer* observer = nullptr);
+  ~SlamSystem();
+  SlamSystem(const SlamSystem&) = delete;
+  SlamSystem& operator=(const SlamSystem&) = delete;
+
+  void AddMappingExtension(MappingExtension* extension);  // before the first frame
+  // Tracks one frame (and in sequential mode maps it). Timestamps must increase.
+  void TrackFrame(const FrameInput& input);
+  // Drains the queues, finalises the current keyframe, runs the final optimisation and
+  // joins the threads. Idempotent; TrackFrame may not be called afterwards.
+  void Finish();
+
+  // Every tracked frame, world-from-camera with current keyframe poses (lost frames skipped).
+  Trajectory GetTrajectory() const;
+  std::vector<KeyframePose> GetKeyframePoses() const;
+  std::vector<PoseGraphEdge> GetGraphEdges() const;
+  // Keyframe clouds merged in the world frame, variance-filtered and voxel-downsampled.
+  PointCloud GetPointCloud() const;
+  TimingStats timing() const;
+  const Options& options() const;
+  bool tracking_lost() const;
+  int num_keyframes() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace serdp::lsdslam

@@ -1,0 +1,54 @@
+#pragma once
+// Direct image alignment. SE(3): photometric residuals of a keyframe's semi-dense points
+// against a new frame (LSD-SLAM's odometry). Sim(3): photometric + inverse-depth residuals
+// between two keyframes (constraint search). Residuals are normalised by their propagated
+// variance, Huber-weighted, and minimised by Levenberg-Marquardt coarse to fine.
+#include <memory>
+#include <vector>
+
+#include "lsdslam/frame.h"
+#include "lsdslam/lie.h"
+#include "lsdslam/options.h"
+
+namespace serdp::lsdslam {
+
+// A keyframe's points with valid inverse depth, per level, in keyframe coordinates.
+struct TrackingReference {
+  struct Point {
+    Eigen::Vector3f p;  // ray / idepth
+    float idepth, var, intensity;
+    int pixel;  // index into the level's image
+  };
+  std::array<std::vector<Point>, kPyramidLevels> points;
+  int frame_id = -1;
+  float mean_idepth = 1.f;
+};
+std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth);
+
+struct TrackingResult {
+  Sim3 target_from_ref;  // scale 1 for SE(3) tracking
+  bool diverged = false;
+  bool good = false;
+  float good_per_all = 0, good_per_good_bad = 0;  // at the finest level
+  float point_usage = 0;                          // visible fraction of reference points
+  float mean_residual = 0;                        // mean normalised |r| at the finest level
+  float affine_a = 1, affine_b = 0;
+  Matrix7d hessian = Matrix7d::Zero();  // J^T W J at the finest level ([v w sigma])
+  int iterations = 0;
+  // Level-1 reference pixels that tracked badly (1 = bad); empty unless level 1 was tracked.
+  std::vector<uint8_t> bad_level1;
+};
+
+struct AlignmentLevels {
+  int coarsest = 3, finest = 1;
+};
+
+// SE(3) odometry: target = new frame, ref = keyframe points.
+TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const SE3& target_from_ref_init,
+                        const Options& opt, AlignmentLevels levels);
+
+// Sim(3) keyframe-to-keyframe alignment with depth residuals against `target_depth`.
+TrackingResult TrackSim3(const TrackingReference& ref, const Frame& target, const DepthLevels& target_depth,
+                         const Sim3& target_from_ref_init, const Options& opt, AlignmentLevels levels);
+
+}  // namespace serdp::lsdslam
