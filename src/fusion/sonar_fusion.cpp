@@ -95,41 +95,35 @@ AcousticIntegrator::AcousticIntegrator(VoxelGrid& grid, const AcousticOptions& o
 
 namespace {
 
-// Beam index whose angular cell (midpoints to its neighbours) contains the bearing, or -1.
+// Beam of a direction given by sin(bearing) = x / hypot(x, z): a table over sin space (the
+// Oculus spaces its beams about uniformly in sin), each entry the beam whose angular cell
+// (midpoints to its neighbours) holds that bearing. No trigonometry per voxel.
 class BeamLookup {
  public:
-  explicit BeamLookup(const std::vector<double>& bearings) : bearings_(bearings) {
-    lo_ = bearings.front() - 0.5 * (bearings[1] - bearings[0]);
+  explicit BeamLookup(const std::vector<double>& bearings) {
     const size_t n = bearings.size();
-    hi_ = bearings.back() + 0.5 * (bearings[n - 1] - bearings[n - 2]);
-    table_.resize(4096);
+    const double lo = bearings.front() - 0.5 * (bearings[1] - bearings[0]);
+    const double hi = bearings.back() + 0.5 * (bearings[n - 1] - bearings[n - 2]);
+    s_lo_ = std::sin(std::max(lo, -M_PI / 2));
+    s_hi_ = std::sin(std::min(hi, M_PI / 2));
+    table_.resize(16384);
+    scale_ = static_cast<double>(table_.size()) / (s_hi_ - s_lo_);
+    size_t b = 0;
     for (size_t i = 0; i < table_.size(); ++i) {
-      const double th = lo_ + (hi_ - lo_) * (static_cast<double>(i) + 0.5) / static_cast<double>(table_.size());
-      table_[i] = Nearest(th);
+      const double th = std::asin(s_lo_ + (static_cast<double>(i) + 0.5) / scale_);
+      while (b + 1 < n && 0.5 * (bearings[b] + bearings[b + 1]) < th) ++b;
+      table_[i] = static_cast<int>(b);
     }
   }
-  int operator()(double theta) const {
-    if (theta < lo_ || theta >= hi_) return -1;
-    const auto i = static_cast<size_t>((theta - lo_) / (hi_ - lo_) * static_cast<double>(table_.size()));
-    int b = table_[std::min(i, table_.size() - 1)];
-    // The table cell may straddle a beam boundary: refine against the neighbours.
-    if (b > 0 && std::abs(theta - bearings_[b - 1]) < std::abs(theta - bearings_[b])) --b;
-    if (b + 1 < static_cast<int>(bearings_.size()) &&
-        std::abs(theta - bearings_[b + 1]) < std::abs(theta - bearings_[b]))
-      ++b;
-    return b;
+  // -1 outside the fan.
+  int operator()(double sin_bearing) const {
+    if (sin_bearing < s_lo_ || sin_bearing >= s_hi_) return -1;
+    const auto i = static_cast<size_t>((sin_bearing - s_lo_) * scale_);
+    return table_[std::min(i, table_.size() - 1)];
   }
 
  private:
-  int Nearest(double th) const {
-    auto it = std::lower_bound(bearings_.begin(), bearings_.end(), th);
-    if (it == bearings_.end()) return static_cast<int>(bearings_.size()) - 1;
-    if (it == bearings_.begin()) return 0;
-    return (th - *(it - 1) < *it - th) ? static_cast<int>(it - bearings_.begin()) - 1
-                                       : static_cast<int>(it - bearings_.begin());
-  }
-  const std::vector<double>& bearings_;
-  double lo_, hi_;
+  double s_lo_ = 0, s_hi_ = 0, scale_ = 1;
   std::vector<int> table_;
 };
 
@@ -145,23 +139,30 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   const double vs = grid_.voxel_size();
   const double max_range = img.MaxRange();
   const double half_ap = 0.5 * img.elevation_aperture;
-  const double half_carve = half_ap * options_.carve_aperture_fraction;
+  const double tan2_ap = std::pow(std::tan(half_ap), 2);
+  const double tan2_carve = std::pow(std::tan(half_ap * options_.carve_aperture_fraction), 2);
   const int range_halfwidth = std::max(0, static_cast<int>(std::ceil(0.5 * vs / img.range_resolution)));
   const int margin_bins = static_cast<int>(std::ceil(options_.free_margin_voxels * vs / img.range_resolution));
   const BeamLookup beam_of(img.bearings);
+  const double min_r2 = options_.min_range * options_.min_range, max_r2 = max_range * max_range;
+  const double inv_res = 1.0 / img.range_resolution;
+  // Occupied increment of one arc cell, per range bin (arc length r * aperture in voxels).
+  std::vector<float> occ_delta(img.n_ranges);
+  for (int r = 0; r < img.n_ranges; ++r)
+    occ_delta[r] = static_cast<float>(options_.log_odds_occupied /
+                                      std::max(1.0, r * img.range_resolution * img.elevation_aperture / vs));
 
   // Axis-aligned box of the fan in the world, clipped to the working volume.
   Eigen::AlignedBox3d fan;
   fan.extend(world_from_sonar.translation());
-  for (double b : {img.bearings.front(), 0.5 * (img.bearings.front() + img.bearings.back()), img.bearings.back()})
-    for (double e : {-half_ap, 0.0, half_ap})
-      for (double r : {0.5 * max_range, max_range}) {
-        // The fan bulges between corner samples; pad by the chord sagitta below.
-        fan.extend(world_from_sonar * SonarPolarToCartesian({r, b, e}));
-      }
-  const double pad = max_range * (1 - std::cos(0.25 * (img.bearings.back() - img.bearings.front()))) + vs;
-  fan.min() -= Eigen::Vector3d::Constant(pad);
-  fan.max() += Eigen::Vector3d::Constant(pad);
+  const double b0 = img.bearings.front(), b1 = img.bearings.back();
+  for (int i = 0; i <= 8; ++i)
+    for (double e : {-half_ap, 0.0, half_ap}) {
+      const double b = b0 + (b1 - b0) * i / 8.0;
+      fan.extend(world_from_sonar * SonarPolarToCartesian({max_range, b, e}));
+    }
+  fan.min() -= Eigen::Vector3d::Constant(2 * vs);
+  fan.max() += Eigen::Vector3d::Constant(2 * vs);
   const Eigen::AlignedBox3d box = fan.intersection(bounds_);
   if (box.isEmpty()) return stats;
 
@@ -170,21 +171,32 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   auto fdiv = [](int a) { return a >= 0 ? a / B : -((-a + B - 1) / B); };
   const int bx0 = fdiv(kmin.x), by0 = fdiv(kmin.y), bz0 = fdiv(kmin.z);
   const int nbx = fdiv(kmax.x) - bx0 + 1, nby = fdiv(kmax.y) - by0 + 1, nbz = fdiv(kmax.z) - bz0 + 1;
-  const size_t nblocks = static_cast<size_t>(nbx) * nby * nbz;
 
-  // Serial: find existing blocks. Parallel: classify each voxel once for this ping.
-  std::vector<VoxelKey> block_keys(nblocks);
-  std::vector<Voxel*> block_first(nblocks, nullptr);
+  const Eigen::Isometry3d sonar_from_world = world_from_sonar.inverse();
+  const Eigen::Matrix3d Rsw = sonar_from_world.linear();
+  const Eigen::Vector3d step_x = Rsw.col(0) * vs, step_y = Rsw.col(1) * vs, step_z = Rsw.col(2) * vs;
+  const double block_radius = 0.5 * std::sqrt(3.0) * B * vs;
+  const double sin_half_ap = std::sin(half_ap);
+
+  // Serial: keep the blocks the fan can touch (cheap bounding-sphere cull), with any storage
+  // they already have. Parallel: classify each voxel once for this ping.
+  std::vector<VoxelKey> block_keys;
+  std::vector<Voxel*> block_first;
   for (int z = 0; z < nbz; ++z)
     for (int y = 0; y < nby; ++y)
       for (int x = 0; x < nbx; ++x) {
-        const size_t i = (static_cast<size_t>(z) * nby + y) * nbx + x;
-        block_keys[i] = {(bx0 + x) * B, (by0 + y) * B, (bz0 + z) * B};
-        block_first[i] = grid_.FindMutable(block_keys[i]);
+        const VoxelKey bk{(bx0 + x) * B, (by0 + y) * B, (bz0 + z) * B};
+        const Eigen::Vector3d c =
+            sonar_from_world * (grid_.CenterOf(bk) + Eigen::Vector3d::Constant((B - 1) * 0.5 * vs));
+        const double r = c.norm();
+        if (r - block_radius > max_range || r + block_radius < options_.min_range) continue;
+        if (r > block_radius && std::abs(c.y()) - block_radius > sin_half_ap * r + block_radius) continue;
+        if (r > block_radius && c.z() + block_radius < 0) continue;
+        block_keys.push_back(bk);
+        block_first.push_back(grid_.FindMutable(bk));
       }
-  // Per block: 0 = untouched, else a delta per voxel (NaN = no update) pending allocation.
+  const size_t nblocks = block_keys.size();
   std::vector<std::optional<std::array<float, VoxelGrid::kBlockVoxels>>> pending(nblocks);
-  const Eigen::Isometry3d sonar_from_world = world_from_sonar.inverse();
   std::vector<std::array<size_t, 2>> counts(nblocks, {0, 0});
 
   auto block_task = [&](size_t i) {
@@ -192,30 +204,34 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
     delta.fill(0.f);
     bool any = false;
     const VoxelKey& bk = block_keys[i];
+    const Eigen::Vector3d origin_w = grid_.CenterOf(bk);
+    const Eigen::Vector3d origin_s = sonar_from_world * origin_w;
     for (int z = 0; z < B; ++z)
-      for (int y = 0; y < B; ++y)
-        for (int x = 0; x < B; ++x) {
-          const VoxelKey k{bk.x + x, bk.y + y, bk.z + z};
-          const Eigen::Vector3d c = grid_.CenterOf(k);
-          if (!bounds_.contains(c)) continue;
-          const SonarPolar p = SonarCartesianToPolar(sonar_from_world * c);
-          if (p.range < options_.min_range || p.range > max_range || std::abs(p.elevation) > half_ap) continue;
-          const int beam = beam_of(p.bearing);
+      for (int y = 0; y < B; ++y) {
+        Eigen::Vector3d p = origin_s + z * step_z + y * step_y;
+        Eigen::Vector3d pw = origin_w + Eigen::Vector3d(0, y * vs, z * vs);
+        for (int x = 0; x < B; ++x, p += step_x, pw.x() += vs) {
+          const double r2 = p.squaredNorm();
+          if (r2 < min_r2 || r2 > max_r2) continue;
+          const double h2 = p.x() * p.x() + p.z() * p.z();
+          const double y2 = p.y() * p.y();
+          if (y2 > tan2_ap * h2 || p.z() <= 0) continue;
+          if (!bounds_.contains(pw)) continue;
+          const int beam = beam_of(p.x() / std::sqrt(h2));
           if (beam < 0) continue;
-          const int bin = static_cast<int>(std::lround(p.range / img.range_resolution));
+          const int bin = static_cast<int>(std::sqrt(r2) * inv_res + 0.5);
           const int first = det.first_return[beam];
           float d = 0.f;
-          if ((first < 0 || bin < first - margin_bins) && std::abs(p.elevation) <= half_carve) {
+          if ((first < 0 || bin < first - margin_bins) && y2 <= tan2_carve * h2) {
             d = options_.log_odds_free;
           } else if (first >= 0 && bin >= first - range_halfwidth) {
-            bool strong = false;
-            for (int r = std::max(0, bin - range_halfwidth); r <= std::min(img.n_ranges - 1, bin + range_halfwidth);
-                 ++r)
-              strong = strong || det.strong[static_cast<size_t>(r) * img.n_beams + beam];
-            if (strong) {
-              const double arc_cells = std::max(1.0, p.range * img.elevation_aperture / vs);
-              d = static_cast<float>(options_.log_odds_occupied / arc_cells);
-            }
+            const int r_lo = std::max(0, bin - range_halfwidth),
+                      r_hi = std::min(img.n_ranges - 1, bin + range_halfwidth);
+            for (int r = r_lo; r <= r_hi; ++r)
+              if (det.strong[static_cast<size_t>(r) * img.n_beams + beam]) {
+                d = occ_delta[std::min(bin, img.n_ranges - 1)];
+                break;
+              }
           }
           if (d != 0.f) {
             delta[(z * B + y) * B + x] = d;
@@ -223,6 +239,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
             ++counts[i][d > 0 ? 1 : 0];
           }
         }
+      }
     if (!any) return;
     if (block_first[i]) {
       // Block keys are block-aligned, so block_first[i] is element 0 of the block; each block
@@ -251,17 +268,15 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
     stats.voxels_free += counts[i][0];
     stats.voxels_occupied += counts[i][1];
     if (!pending[i]) continue;
-    const VoxelKey& bk = block_keys[i];
-    for (int z = 0; z < B; ++z)
-      for (int y = 0; y < B; ++y)
-        for (int x = 0; x < B; ++x) {
-          const float d = (*pending[i])[(z * B + y) * B + x];
-          if (d == 0.f) continue;
-          Voxel& v = grid_.At({bk.x + x, bk.y + y, bk.z + z});
-          grid_.AddLogOdds(v, d);
-          uint16_t& c = d > 0 ? v.sonar_occupied : v.sonar_free;
-          if (c < UINT16_MAX) ++c;
-        }
+    Voxel* first = &grid_.At(block_keys[i]);
+    for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
+      const float d = (*pending[i])[j];
+      if (d == 0.f) continue;
+      Voxel& v = first[j];
+      grid_.AddLogOdds(v, d);
+      uint16_t& c = d > 0 ? v.sonar_occupied : v.sonar_free;
+      if (c < UINT16_MAX) ++c;
+    }
   }
   stats.voxels_considered = stats.voxels_free + stats.voxels_occupied;
   return stats;
