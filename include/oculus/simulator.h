@@ -143,6 +143,7 @@ struct SimulatorStats {
   uint64_t fire_messages = 0;
   uint64_t invalid_messages = 0;  // unparseable bytes from clients (resyncs)
   uint64_t pings_sent = 0;
+  uint64_t pings_dropped = 0;  // not sent because the client's send queue was full
   uint64_t dummies_sent = 0;
   uint64_t status_sent = 0;
   uint64_t bytes_sent = 0;

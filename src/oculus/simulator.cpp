@@ -12,6 +12,7 @@
 #include <mutex>
 #include <random>
 #include <thread>
+#include <utility>  // before Asio: Boost 1.74 awaitable.hpp needs std::exchange
 
 #include "core/error.h"
 #include "oculus/framer.h"
@@ -389,7 +390,13 @@ struct SimulatorServer::Impl {
       pending_garbage = 0;
     }
     if (s->tx.size() >= 16) {
-      spdlog::warn("oculus simulator: client {} is slow, ping dropped", s->peer);
+      uint64_t dropped;
+      {
+        std::lock_guard lock(mu);
+        dropped = ++stats.pings_dropped;
+      }
+      if (dropped % 100 == 1)
+        spdlog::warn("oculus simulator: client {} is slow, {} pings dropped so far", s->peer, dropped);
       return;
     }
     Queue(s, {ping, false, true});
