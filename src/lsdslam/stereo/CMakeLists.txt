@@ -5,7 +5,8 @@ serdp_add_library(NAME lsdslam/stereo
   PUBLIC_LIBS serdp::core opencv_core
   PRIVATE_LIBS opencv_imgproc opencv_calib3d TBB::tbb spdlog::spdlog
   PACKAGES OpenCV)
-# Census costs are popcounts: use the instruction where the CPU family always has it.
+# Census costs are popcounts: use the instruction where the CPU family always has it; -O3
+# so GCC vectorises the census compare loops (-O2 uses the very-cheap vectoriser model).
 if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64")
-  set_source_files_properties(disparity.cpp PROPERTIES COMPILE_OPTIONS "-mpopcnt")
+  set_source_files_properties(disparity.cpp PROPERTIES COMPILE_OPTIONS "-mpopcnt;-O3")
 endif()
