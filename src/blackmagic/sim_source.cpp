@@ -1,0 +1,131 @@
+#include "blackmagic/sim_source.h"
+
+#include "core/error.h"
+
+#ifdef BLACKMAGIC_HAVE_SIM
+#include <spdlog/spdlog.h>
+
+#include <condition_variable>
+#include <mutex>
+
+#include "sim/sensor_head.h"
+#endif
+
+namespace serdp::blackmagic {
+
+#ifndef BLACKMAGIC_HAVE_SIM
+bool SimCompiled() { return false; }
+std::unique_ptr<CaptureSource> OpenSimCamera(std::shared_ptr<sim::SensorHead>, const SourceOptions&) {
+  throw Error("sim: this build of libblackmagic has no simulator");
+}
+std::unique_ptr<CaptureSource> OpenDefaultSimCamera(const SourceOptions&) {
+  throw Error("sim: this build of libblackmagic has no simulator");
+}
+#else
+bool SimCompiled() { return true; }
+
+namespace {
+
+class SimSource final : public CaptureSource {
+ public:
+  SimSource(std::shared_ptr<sim::SensorHead> head, const SourceOptions& options)
+      : head_(std::move(head)), options_(options), clock_(options.GetClock()) {
+    SERDP_CHECK_ARG(head_ != nullptr, "sim: null sensor head");
+    const auto& cams = head_->options().cameras;
+    info_.name = options.stereo ? "sim (stereo)" : "sim";
+    info_.cameras = options.stereo ? 2 : 1;
+    info_.size = cv::Size(cams.width, cams.height);
+    info_.fps = cams.fps;
+    info_.live = true;
+    info_.bit_depth = 8;
+  }
+
+  SourceInfo info() const override { return info_; }
+
+  std::optional<VideoFrame> Read() override {
+    if (!pending_.empty()) return Pop();
+    const Timestamp t = head_->FrameTime(index_);
+    if (options_.realtime) {
+      std::unique_lock lock(mutex_);
+      while (!stopped_) {
+        const int64_t left = t - clock_.Now();
+        if (left <= 0) break;
+        const int64_t step = (&clock_ == &SteadyClock::Instance()) ? left : std::min<int64_t>(left, 1'000'000);
+        cv_.wait_for(lock, std::chrono::nanoseconds(step));
+      }
+      if (stopped_) return std::nullopt;
+    } else {
+      std::lock_guard lock(mutex_);
+      if (stopped_) return std::nullopt;
+    }
+    sim::StereoFrame f = head_->RenderStereo(index_);
+    VideoFrame l, r;
+    l.t = r.t = f.t;
+    l.camera = 0;
+    r.camera = 1;
+    l.sequence = r.sequence = index_;
+    l.image = f.left;
+    r.image = f.right;
+    ++index_;
+    pending_.push_back(std::move(l));
+    if (options_.stereo) pending_.push_back(std::move(r));
+    return Pop();
+  }
+
+  void Stop() override {
+    std::lock_guard lock(mutex_);
+    stopped_ = true;
+    cv_.notify_all();
+  }
+
+  SourceStats stats() const override {
+    std::lock_guard lock(mutex_);
+    return stats_;
+  }
+
+  CameraControlOutput* camera_control() override { return &control_; }
+
+ private:
+  VideoFrame Pop() {
+    VideoFrame f = std::move(pending_.front());
+    pending_.pop_front();
+    std::lock_guard lock(mutex_);
+    ++stats_.delivered;
+    return f;
+  }
+
+  std::shared_ptr<sim::SensorHead> head_;
+  SourceOptions options_;
+  Clock& clock_;
+  SourceInfo info_;
+  int64_t index_ = 0;
+  std::deque<VideoFrame> pending_;
+  mutable std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stopped_ = false;
+  SourceStats stats_;
+  CollectingCameraControl control_;
+};
+
+}  // namespace
+
+std::unique_ptr<CaptureSource> OpenSimCamera(std::shared_ptr<sim::SensorHead> head, const SourceOptions& options) {
+  options.Validate();
+  return std::make_unique<SimSource>(std::move(head), options);
+}
+
+std::unique_ptr<CaptureSource> OpenDefaultSimCamera(const SourceOptions& options) {
+  options.Validate();
+  sim::SensorHeadOptions ho;
+  if (options.size.width > 0) {
+    ho.cameras.width = options.size.width;
+    ho.cameras.height = options.size.height;
+  }
+  if (options.fps > 0) ho.cameras.fps = options.fps;
+  ho.realtime = false;  // this source paces itself (interruptibly)
+  auto head = std::make_shared<sim::SensorHead>(ho, options.GetClock());
+  return OpenSimCamera(std::move(head), options);
+}
+#endif
+
+}  // namespace serdp::blackmagic

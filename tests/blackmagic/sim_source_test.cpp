@@ -1,0 +1,59 @@
+#include "blackmagic/sim_source.h"
+
+#include <gtest/gtest.h>
+
+#include <thread>
+
+#include "blackmagic/capture_source.h"
+#include "sim/sensor_head.h"
+
+namespace serdp::blackmagic {
+namespace {
+
+TEST(SimSource, StereoPairsCarryTheHeadsFrameTimes) {
+  ManualClock clock(Timestamp(1'000'000'000));
+  sim::SensorHeadOptions ho;
+  ho.cameras.width = 160;
+  ho.cameras.height = 120;
+  ho.cameras.fps = 20;
+  auto head = std::make_shared<sim::SensorHead>(ho, clock);
+  SourceOptions o;
+  o.clock = &clock;
+  o.stereo = true;
+  o.realtime = false;
+  SynchronizedCapture cap(OpenSimCamera(head, o));
+  EXPECT_EQ(cap.info().size, cv::Size(160, 120));
+  EXPECT_TRUE(cap.info().live);
+  for (int k = 0; k < 4; ++k) {
+    auto s = cap.Next();
+    ASSERT_TRUE(s.has_value());
+    ASSERT_TRUE(s->stereo());
+    EXPECT_EQ(s->t(), head->FrameTime(k));
+    EXPECT_EQ(s->skew_ns(), 0);
+    EXPECT_EQ(s->frames[0].image.size(), cv::Size(160, 120));
+    // Two different viewpoints: the images differ.
+    EXPECT_GT(cv::norm(s->frames[0].image, s->frames[1].image, cv::NORM_L1), 0.0);
+  }
+  EXPECT_EQ(head->FrameTime(1) - head->FrameTime(0), 50'000'000);
+  ASSERT_NE(cap.source().camera_control(), nullptr);
+}
+
+TEST(SimSource, RealtimeReadIsInterruptedByStop) {
+  ManualClock clock(Timestamp(0));
+  sim::SensorHeadOptions ho;
+  ho.cameras.width = 64;
+  ho.cameras.height = 48;
+  auto head = std::make_shared<sim::SensorHead>(ho, clock);
+  SourceOptions o;
+  o.clock = &clock;
+  auto src = OpenSimCamera(head, o);
+  ASSERT_TRUE(src->Read().has_value());  // frame 0 is due at start
+  std::optional<VideoFrame> f;
+  std::thread t([&] { f = src->Read(); });  // frame 1 never becomes due
+  src->Stop();
+  t.join();
+  EXPECT_FALSE(f.has_value());
+}
+
+}  // namespace
+}  // namespace serdp::blackmagic
