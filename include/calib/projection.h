@@ -1,0 +1,80 @@
+#pragma once
+// Sonar returns projected into the left camera image (seed report Figure 4.3): each
+// (range, bearing) cell above a threshold is placed on the centre line of the vertical
+// aperture (elevation 0), with the upper and lower aperture bounds drawn beside it.
+// Also: locating the calibration reflector in a sonar image.
+#include <Eigen/Core>
+#include <opencv2/core.hpp>
+
+#include <limits>
+#include <optional>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/sonar_geometry.h"
+
+namespace serdp::calib {
+
+// A polar sonar image independent of the wire format: rows = range bins, cols = beams
+// (the Oculus / sonar_image_proc layout). Row i is at range range_start + i * range_resolution.
+struct SonarImage {
+  cv::Mat intensity;             // CV_8U, CV_16U or CV_32F, one channel
+  std::vector<double> bearings;  // radians per beam (cols entries), + to starboard
+  double range_resolution = 0;   // metres per row
+  double range_start = 0;        // metres at row 0
+
+  double RangeOfRow(double row) const { return range_start + row * range_resolution; }
+  // Bearing at a fractional column, linear between beams.
+  double BearingOfCol(double col) const;
+  void Validate() const;
+};
+
+struct ProjectionOptions {
+  double min_range_m = 0;                                        // cells nearer are skipped
+  double max_range_m = std::numeric_limits<double>::infinity();  // e.g. 0.9 m in Fig. 4.3
+  double threshold = 128;                                        // intensity (image units), cells >= it are drawn
+  double elevation_aperture_rad = 12.0 * 3.14159265358979323846 / 180.0;  // full vertical aperture
+  bool keep_outside_image = false;  // keep points whose centre falls outside the image
+  void Validate() const;
+};
+
+struct ProjectedReturn {
+  double range = 0, bearing = 0, intensity = 0;
+  Eigen::Vector2d centre{0, 0};                   // pixel at elevation 0
+  Eigen::Vector2d upper{0, 0};                    // elevation +aperture/2 (up)
+  Eigen::Vector2d lower{0, 0};                    // elevation -aperture/2
+  bool upper_valid = false, lower_valid = false;  // bound in front of the camera
+};
+
+// Pixel of a sonar point in the left camera (with distortion); nullopt when behind the camera.
+std::optional<Eigen::Vector2d> ProjectSonarPoint(const SonarPolar& p, const CameraIntrinsics& cam,
+                                                 const SonarExtrinsic& extrinsic);
+
+std::vector<ProjectedReturn> ProjectSonarReturns(const SonarImage& sonar, const CameraIntrinsics& cam,
+                                                 const SonarExtrinsic& extrinsic, const ProjectionOptions& options);
+
+// Draws the returns onto a BGR image: centre line white, upper bound blue, lower bound red.
+void DrawProjection(cv::Mat* bgr, const std::vector<ProjectedReturn>& returns, int radius = 1);
+
+struct ReflectorSearchOptions {
+  // Search window in range around an expected range (<= 0: whole image).
+  double expected_range_m = 0;
+  double range_window_m = 0.3;
+  double min_range_m = 0.2;  // ignore the near-field ringing
+  // The blob is the connected region around the peak above peak_fraction * peak.
+  double peak_fraction = 0.5;
+  // Peak must exceed this multiple of the median intensity of the searched area.
+  double min_contrast = 4.0;
+  void Validate() const;
+};
+
+struct ReflectorDetection {
+  double range = 0, bearing = 0;  // intensity-weighted centroid of the blob
+  double peak = 0;
+  int pixels = 0;
+};
+
+// The strongest compact return (within the range window): nullopt when nothing stands out.
+std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const ReflectorSearchOptions& options);
+
+}  // namespace serdp::calib

@@ -1,0 +1,160 @@
+#include "calib/projection.h"
+
+#include <opencv2/imgproc.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <queue>
+
+#include "core/error.h"
+
+namespace serdp::calib {
+
+double SonarImage::BearingOfCol(double col) const {
+  const int n = static_cast<int>(bearings.size());
+  const double c = std::clamp(col, 0.0, static_cast<double>(n - 1));
+  const int i0 = std::min(static_cast<int>(c), n - 2 < 0 ? 0 : n - 2);
+  if (n == 1) return bearings[0];
+  const double f = c - i0;
+  return bearings[static_cast<size_t>(i0)] * (1 - f) + bearings[static_cast<size_t>(i0 + 1)] * f;
+}
+
+void SonarImage::Validate() const {
+  SERDP_CHECK_ARG(!intensity.empty() && intensity.channels() == 1, "sonar image must be a non-empty 1-channel image");
+  SERDP_CHECK_ARG(intensity.depth() == CV_8U || intensity.depth() == CV_16U || intensity.depth() == CV_32F,
+                  "sonar image must be 8-bit, 16-bit or float");
+  SERDP_CHECK_ARG(static_cast<int>(bearings.size()) == intensity.cols, "sonar image has ", intensity.cols,
+                  " beams but ", bearings.size(), " bearings");
+  SERDP_CHECK_ARG(range_resolution > 0, "sonar range resolution must be positive, got ", range_resolution);
+}
+
+void ProjectionOptions::Validate() const {
+  SERDP_CHECK_ARG(min_range_m >= 0 && max_range_m > min_range_m, "projection range limits must satisfy 0 <= min < max");
+  SERDP_CHECK_ARG(elevation_aperture_rad > 0 && elevation_aperture_rad < M_PI,
+                  "elevation aperture must be in (0, 180) deg");
+}
+
+void ReflectorSearchOptions::Validate() const {
+  SERDP_CHECK_ARG(range_window_m > 0, "reflector range window must be positive");
+  SERDP_CHECK_ARG(peak_fraction > 0 && peak_fraction < 1, "peak_fraction must be in (0, 1)");
+  SERDP_CHECK_ARG(min_contrast >= 1, "min_contrast must be >= 1");
+  SERDP_CHECK_ARG(min_range_m >= 0, "min_range_m must be >= 0");
+}
+
+std::optional<Eigen::Vector2d> ProjectSonarPoint(const SonarPolar& p, const CameraIntrinsics& cam,
+                                                 const SonarExtrinsic& extrinsic) {
+  const Eigen::Vector3d xc = extrinsic.ToCamera(SonarPolarToCartesian(p));
+  if (xc.z() <= 1e-6) return std::nullopt;
+  return cam.Project(xc);
+}
+
+namespace {
+cv::Mat AsFloat(const cv::Mat& m) {
+  cv::Mat f;
+  m.convertTo(f, CV_32F);
+  return f;
+}
+bool Inside(const Eigen::Vector2d& px, const CameraIntrinsics& cam) {
+  return px.x() >= 0 && px.y() >= 0 && px.x() < cam.width && px.y() < cam.height;
+}
+}  // namespace
+
+std::vector<ProjectedReturn> ProjectSonarReturns(const SonarImage& sonar, const CameraIntrinsics& cam,
+                                                 const SonarExtrinsic& extrinsic, const ProjectionOptions& options) {
+  sonar.Validate();
+  options.Validate();
+  cam.Validate();
+  const cv::Mat f = AsFloat(sonar.intensity);
+  const double half = options.elevation_aperture_rad / 2;
+  std::vector<ProjectedReturn> out;
+  for (int row = 0; row < f.rows; ++row) {
+    const double range = sonar.RangeOfRow(row);
+    if (range < options.min_range_m || range > options.max_range_m || range <= 0) continue;
+    const float* line = f.ptr<float>(row);
+    for (int col = 0; col < f.cols; ++col) {
+      if (line[col] < options.threshold) continue;
+      ProjectedReturn r;
+      r.range = range;
+      r.bearing = sonar.bearings[static_cast<size_t>(col)];
+      r.intensity = line[col];
+      const auto c = ProjectSonarPoint({range, r.bearing, 0.0}, cam, extrinsic);
+      if (!c || (!options.keep_outside_image && !Inside(*c, cam))) continue;
+      r.centre = *c;
+      if (const auto u = ProjectSonarPoint({range, r.bearing, half}, cam, extrinsic)) {
+        r.upper = *u;
+        r.upper_valid = true;
+      }
+      if (const auto l = ProjectSonarPoint({range, r.bearing, -half}, cam, extrinsic)) {
+        r.lower = *l;
+        r.lower_valid = true;
+      }
+      out.push_back(r);
+    }
+  }
+  return out;
+}
+
+void DrawProjection(cv::Mat* bgr, const std::vector<ProjectedReturn>& returns, int radius) {
+  SERDP_CHECK_ARG(bgr && !bgr->empty() && bgr->type() == CV_8UC3, "DrawProjection needs an 8-bit BGR image");
+  auto pt = [](const Eigen::Vector2d& p) { return cv::Point(cvRound(p.x()), cvRound(p.y())); };
+  for (const auto& r : returns) {
+    if (r.upper_valid) cv::circle(*bgr, pt(r.upper), radius, cv::Scalar(255, 0, 0), cv::FILLED);
+    if (r.lower_valid) cv::circle(*bgr, pt(r.lower), radius, cv::Scalar(0, 0, 255), cv::FILLED);
+  }
+  for (const auto& r : returns) cv::circle(*bgr, pt(r.centre), radius, cv::Scalar(255, 255, 255), cv::FILLED);
+}
+
+std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const ReflectorSearchOptions& options) {
+  sonar.Validate();
+  options.Validate();
+  const cv::Mat f = AsFloat(sonar.intensity);
+  auto row_of = [&](double range) { return (range - sonar.range_start) / sonar.range_resolution; };
+  double lo = std::max(options.min_range_m, sonar.range_start), hi = sonar.RangeOfRow(f.rows - 1);
+  if (options.expected_range_m > 0) {
+    lo = std::max(lo, options.expected_range_m - options.range_window_m);
+    hi = std::min(hi, options.expected_range_m + options.range_window_m);
+  }
+  const int r0 = std::max(0, static_cast<int>(std::ceil(row_of(lo))));
+  const int r1 = std::min(f.rows - 1, static_cast<int>(std::floor(row_of(hi))));
+  if (r1 < r0) return std::nullopt;
+  const cv::Mat roi = f.rowRange(r0, r1 + 1);
+  double peak = 0;
+  cv::Point at;
+  cv::minMaxLoc(roi, nullptr, &peak, nullptr, &at);
+  at.y += r0;
+  std::vector<float> vals(roi.begin<float>(), roi.end<float>());
+  std::nth_element(vals.begin(), vals.begin() + static_cast<long>(vals.size() / 2), vals.end());
+  const double median = std::max(1e-6, static_cast<double>(vals[vals.size() / 2]));
+  if (peak <= 0 || peak < options.min_contrast * median) return std::nullopt;
+  // Flood fill the blob above peak_fraction * peak, intensity-weighted centroid.
+  const float level = static_cast<float>(options.peak_fraction * peak);
+  cv::Mat seen = cv::Mat::zeros(f.size(), CV_8U);
+  std::queue<cv::Point> q;
+  q.push(at);
+  seen.at<uchar>(at) = 1;
+  double sw = 0, srow = 0, scol = 0;
+  int count = 0;
+  while (!q.empty()) {
+    const cv::Point p = q.front();
+    q.pop();
+    const double v = f.at<float>(p);
+    sw += v;
+    srow += v * p.y;
+    scol += v * p.x;
+    ++count;
+    const cv::Point nb[4] = {{p.x + 1, p.y}, {p.x - 1, p.y}, {p.x, p.y + 1}, {p.x, p.y - 1}};
+    for (const auto& n : nb) {
+      if (n.x < 0 || n.y < r0 || n.x >= f.cols || n.y > r1 || seen.at<uchar>(n)) continue;
+      seen.at<uchar>(n) = 1;
+      if (f.at<float>(n) >= level) q.push(n);
+    }
+  }
+  ReflectorDetection d;
+  d.range = sonar.RangeOfRow(srow / sw);
+  d.bearing = sonar.BearingOfCol(scol / sw);
+  d.peak = peak;
+  d.pixels = count;
+  return d;
+}
+
+}  // namespace serdp::calib
