@@ -175,13 +175,21 @@ TEST(SimCamera, LeftRightConsistencyWithGroundTruthDisparity) {
       mapx.at<float>(y, x) = static_cast<float>(x) - f.disparity.at<float>(y, x);
       mapy.at<float>(y, x) = static_cast<float>(y);
     }
-  cv::Mat warped;
+  cv::Mat warped, right_rad, right_depth, warped_depth;
   cv::remap(f.right, warped, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
+  // Occlusion mask from the right camera's own depth (R = I, so z agrees for a shared point).
+  r.RenderLinear(pose, 1, &right_rad, &right_depth);
+  cv::remap(right_depth, warped_depth, mapx, mapy, cv::INTER_NEAREST, cv::BORDER_CONSTANT, cv::Scalar(0));
   std::vector<double> res;
   double sum_grad = 0;
+  int occluded = 0;
   for (int y = 1; y < f.left.rows - 1; ++y)
     for (int x = 1; x < f.left.cols - 1; ++x) {
       if (mapx.at<float>(y, x) < 1) continue;
+      if (std::abs(warped_depth.at<float>(y, x) - f.depth.at<float>(y, x)) > 0.01 * f.depth.at<float>(y, x)) {
+        ++occluded;
+        continue;
+      }
       res.push_back(std::abs(static_cast<double>(warped.at<uint8_t>(y, x)) - f.left.at<uint8_t>(y, x)));
       sum_grad += std::abs(f.left.at<uint8_t>(y, x + 1) - f.left.at<uint8_t>(y, x - 1)) / 2.0;
     }
@@ -192,8 +200,8 @@ TEST(SimCamera, LeftRightConsistencyWithGroundTruthDisparity) {
   for (double v : res) mean += v;
   mean /= res.size();
   const double mean_grad = sum_grad / res.size();
-  std::printf("left/right residual: median %.2f p90 %.2f mean %.2f (mean |gradient| %.2f)\n", median, p90, mean,
-              mean_grad);
+  std::printf("left/right residual: median %.2f p90 %.2f mean %.2f (mean |gradient| %.2f, %d occluded px)\n", median,
+              p90, mean, mean_grad, occluded);
   EXPECT_LE(median, 1.0);
   EXPECT_LE(p90, 4.0);
   EXPECT_LT(mean, 2.5);

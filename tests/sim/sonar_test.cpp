@@ -3,9 +3,15 @@
 // valid Oculus messages.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <chrono>
 #include <cmath>
+#include <condition_variable>
+#include <mutex>
 
 #include "core/sonar_geometry.h"
+#include "oculus/client.h"
 #include "oculus/ping.h"
 #include "oculus/simulator.h"
 #include "sim/sensor_head.h"
@@ -204,6 +210,50 @@ TEST(SimSonar, PingSourceFollowsTheFiredConfiguration) {
     mx = std::max(mx, v);
   }
   EXPECT_GT(mx, 0.3f);
+}
+
+TEST(SimSonar, ServesPingsThroughTheOculusSimulatorOverLoopback) {
+  SensorHeadOptions ho;
+  ho.scene.tank.texture_resolution = 0.004;
+  SensorHead head(ho);  // live: steady clock, motion time 0 = now
+  oculus::SimulatorOptions so;
+  so.data_port = 0;
+  so.status_port = static_cast<uint16_t>(40000 + getpid() % 20000);  // nobody listens; unicast to loopback
+  so.broadcast = false;
+  so.source = head.MakePingSource();
+  oculus::SimulatorServer server(so);
+  server.Start();
+  std::mutex m;
+  std::condition_variable cv;
+  std::vector<oculus::Ping> got;
+  oculus::ClientOptions co;
+  co.address = "127.0.0.1";
+  co.data_port = server.data_port();
+  co.status_port = 0;
+  co.config.range_m = 1.5;
+  co.config.n_beams = 256;
+  co.config.ping_rate = oculus::PingRate::kHighest;
+  oculus::ClientCallbacks cb;
+  cb.on_ping = [&](const oculus::Ping& p) {
+    std::lock_guard lock(m);
+    got.push_back(p);
+    cv.notify_all();
+  };
+  oculus::Client client(co, cb);
+  client.Start();
+  {
+    std::unique_lock lock(m);
+    ASSERT_TRUE(cv.wait_for(lock, std::chrono::seconds(20), [&] { return got.size() >= 2; }));
+  }
+  client.Stop();
+  server.Stop();
+  const oculus::PingView v = got[1].View();
+  EXPECT_EQ(v.n_beams(), 256);
+  EXPECT_EQ(v.bearings_raw(), Quiet(SonarMode::kHighFrequency, 256).BearingsCentiDeg());
+  EXPECT_NEAR(v.max_range(), 1.5, 0.01);
+  EXPECT_NEAR(v.frequency(), 2.1e6, 1);
+  EXPECT_GT(v.image_sum(), 0u);  // the tank returns energy
+  EXPECT_GT(v.ping_id(), got[0].View().ping_id());
 }
 
 }  // namespace
