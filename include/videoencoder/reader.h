@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "core/time.h"
+#include "oculus/ping.h"
 
 namespace serdp::videoencoder {
 
@@ -47,6 +48,7 @@ struct ReaderOptions {
   bool decode_video = true;  // false: video samples carry no image (fast scans)
   int depth = 8;             // 8 -> CV_8UC3, 16 -> CV_16UC3 (BGR)
   bool sonar = true;         // include sonar samples
+  bool video = true;         // include video samples (false: sonar-only scans never read video)
   int decoder_threads = 0;   // 0 = auto
   void Validate() const;
 };
@@ -63,6 +65,10 @@ struct SonarSample {
   Timestamp pts;
   uint64_t wall_us = 0;                               // GPMF STMP (µs since the Unix epoch)
   std::shared_ptr<const std::vector<uint8_t>> bytes;  // the raw Oculus message
+  // The bytes parsed as an Oculus simple ping result; nullopt (error set) if they are not one.
+  std::optional<oculus::PingView> View(std::string* error = nullptr) const {
+    return oculus::PingView::TryParse(bytes, error);
+  }
 };
 
 using Sample = std::variant<VideoSample, SonarSample>;

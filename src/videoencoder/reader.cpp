@@ -156,7 +156,8 @@ struct MovReader::Impl {
     AssignRoles();
     CountSamples(fmt);
     Close(fmt, io);
-    for (size_t v = 0; v < video_tracks.size(); ++v) AddLane(video_tracks[v], static_cast<int>(v));
+    if (opt.video)
+      for (size_t v = 0; v < video_tracks.size(); ++v) AddLane(video_tracks[v], static_cast<int>(v));
     if (sonar_track >= 0 && opt.sonar) AddLane(sonar_track, -1);
   }
 
