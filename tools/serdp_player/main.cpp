@@ -1,0 +1,150 @@
+// serdp_player: inspect and extract a serdp recording (.mov). See docs/container.md.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/highgui.hpp>
+
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "core/logging.h"
+#include "core/progress.h"
+#include "videoencoder/extract.h"
+#include "videoencoder/reader.h"
+
+namespace {
+
+constexpr const char* kExitCodes =
+    "Exit codes: 0 ok, 2 usage, 65 not a QuickTime file / corrupt, 66 input missing or unreadable,\n"
+    "73 output cannot be created, 74 I/O error while writing, 70 internal error, 1 other.";
+
+int Fail(const std::string& msg, int code) {
+  std::cerr << "serdp_player: " << msg << "\n";
+  return code;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace serdp;
+  namespace ve = serdp::videoencoder;
+  CLI::App app{"Inspect, extract and play serdp recordings (ProRes video + gpmd sonar QuickTime files)"};
+  app.footer(kExitCodes);
+  std::string file, extract_dir, euroc_dir, format = "png";
+  double from = 0;
+  double to = -1;
+  int every = 1, verbosity = 0, threads = 0, png_level = 1;
+  bool info = false, sonar_png = false, play = false, quiet = false;
+  app.add_option("FILE", file, "recording (.mov)")->required();
+  app.add_flag("--info", info, "print tracks, counts and times as JSON on stdout");
+  app.add_option("--extract", extract_dir,
+                 "write DIR/<left|right|cam0>/NNNNNN.png, DIR/sonar/pings.raw, DIR/index.csv");
+  app.add_option("--from", from, "start time in seconds (file time)")->check(CLI::NonNegativeNumber);
+  app.add_option("--to", to, "end time in seconds, inclusive (default: end of file)")->check(CLI::NonNegativeNumber);
+  app.add_option("--every", every, "keep every Nth video frame of each track")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--format", format, "image format: png (8-bit) | tiff16 (16-bit)")
+      ->check(CLI::IsMember({"png", "tiff16"}))
+      ->capture_default_str();
+  app.add_flag("--sonar-png", sonar_png, "also write a fan image per ping: DIR/sonar/NNNNNN.png");
+  app.add_option("--euroc", euroc_dir, "write an EuRoC folder: DIR/mav0/cam0|cam1/data/<ns>.png + data.csv");
+  app.add_flag("--play", play, "pace samples in real time; show windows when a display exists");
+  app.add_option("--threads", threads, "image-writing threads (0 = all cores)")->capture_default_str();
+  app.add_option("--png-level", png_level, "PNG zlib level 0-9")->check(CLI::Range(0, 9))->capture_default_str();
+  app.add_flag("-q,--quiet", quiet, "no progress bar, warnings only");
+  app.add_flag("-v,--verbose", verbosity, "more logging (-vv: trace)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    app.exit(e);
+    return exit_code::kUsage;
+  }
+  InitLogging({quiet ? -1 : verbosity});
+  if (!info && extract_dir.empty() && euroc_dir.empty() && !play)
+    return Fail("nothing to do: give --info, --extract DIR, --euroc DIR or --play", exit_code::kUsage);
+  if (sonar_png && extract_dir.empty()) return Fail("--sonar-png needs --extract DIR", exit_code::kUsage);
+  if (to >= 0 && to < from) return Fail("--to must not be before --from", exit_code::kUsage);
+  if (!std::filesystem::is_regular_file(file)) return Fail(file + ": no such file", exit_code::kNoInput);
+  if (access(file.c_str(), R_OK) != 0) return Fail(file + ": not readable", exit_code::kNoInput);
+
+  std::unique_ptr<ve::MovReader> reader;
+  try {
+    if (info) std::cout << ve::InfoJson(file) << std::flush;
+    if (extract_dir.empty() && euroc_dir.empty() && !play) return exit_code::kOk;
+    ve::ReaderOptions ro;
+    ro.depth = format == "tiff16" ? 16 : 8;
+    reader = std::make_unique<ve::MovReader>(file, ro);
+  } catch (const FormatError& e) {
+    return Fail(e.what(), exit_code::kDataError);
+  } catch (const IoError& e) {
+    return Fail(e.what(), exit_code::kNoInput);
+  } catch (const std::exception& e) {
+    return Fail(std::string("internal error: ") + e.what(), exit_code::kSoftware);
+  }
+  if (reader->recovery().truncated) spdlog::warn("{}: {}", file, reader->recovery().ToString());
+
+  ve::ExtractOptions eo;
+  eo.out_dir = extract_dir;
+  eo.euroc_dir = euroc_dir;
+  eo.from_s = from;
+  if (to >= 0) eo.to_s = to;
+  eo.every = every;
+  eo.format = format == "tiff16" ? ve::ImageFormat::kTiff16 : ve::ImageFormat::kPng;
+  eo.sonar_png = sonar_png;
+  eo.png_compression = png_level;
+  eo.writer_threads = threads;
+  eo.play = play;
+
+  const char* display = std::getenv("DISPLAY");
+  bool windows = play && display && *display;
+  ve::SampleCallback show;
+  if (windows) {
+    show = [&](const ve::Sample& s, const ve::MovReader& r) {
+      if (!windows) return;
+      try {
+        if (auto* v = std::get_if<ve::VideoSample>(&s)) {
+          if (!v->image.empty())
+            cv::imshow(r.tracks()[static_cast<size_t>(r.video_tracks()[static_cast<size_t>(v->track)])].role,
+                       v->image);
+        } else if (auto view = std::get<ve::SonarSample>(s).View()) {
+          cv::imshow("sonar", ve::RenderSonarFan(*view));
+        }
+        cv::waitKey(1);
+      } catch (const cv::Exception& e) {
+        spdlog::warn("no display ({}); playing without windows", e.what());
+        windows = false;
+      }
+    };
+  } else if (play) {
+    spdlog::info("no display: playing without windows");
+  }
+  try {
+    int64_t total = 0;
+    for (const auto& t : reader->tracks())
+      if (t.kind == ve::TrackKind::kVideo || t.kind == ve::TrackKind::kSonar) total += t.sample_count;
+    ProgressBar bar(total, "extract", quiet || play);
+    auto res = ve::Extract(*reader, eo, show, [&](int64_t done, int64_t) { bar.Update(done); });
+    bar.Finish();
+    spdlog::info("{}: {}", file, res.ToString());
+    return exit_code::kOk;
+  } catch (const InvalidArgument& e) {
+    return Fail(e.what(), exit_code::kUsage);
+  } catch (const FormatError& e) {
+    return Fail(e.what(), exit_code::kDataError);
+  } catch (const IoError& e) {
+    const std::string msg = e.what();
+    return Fail(msg, msg.find("cannot create") != std::string::npos ? exit_code::kCantCreate : exit_code::kIoError);
+  } catch (const Error& e) {
+    return Fail(e.what(), exit_code::kFailure);
+  } catch (const std::exception& e) {
+    return Fail(std::string("internal error: ") + e.what(), exit_code::kSoftware);
+  }
+}
