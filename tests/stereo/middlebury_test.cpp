@@ -1,0 +1,133 @@
+// Accuracy and density of serdp's semi-dense matcher and of the SGBM baseline on Middlebury.
+// Bounds are the values measured at commit time plus a small margin (docs/stereo.md):
+//                    bad-2 (of matched px)   density
+//   cone   serdp     6.90 %                  32.4 %
+//   cone   SGBM      4.53 %                  81.2 %
+//   Cloth3 serdp     2.55 %                  39.4 %
+//   Cloth3 SGBM      1.33 %                  78.7 %
+#include <gtest/gtest.h>
+
+#include "core/error.h"
+#include "lsdslam/stereo/disparity.h"
+#include "stereo_test_util.h"
+#include "test_util.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using testing::GroundTruth;
+using testing::Grey;
+
+struct Case {
+  const char* left;
+  const char* right;
+  const char* gt;
+  double gt_scale;
+  int max_disp;
+};
+
+const Case kCone{"middlebury/cone/im2.png", "middlebury/cone/im6.png", "middlebury/cone/disp2.png", 4.0, 64};
+const Case kCloth{"middlebury/Cloth3/view1.png", "middlebury/Cloth3/view5.png", "middlebury/Cloth3/disp1.png", 2.0,
+                  128};
+
+struct Loaded {
+  cv::Mat left, right, gt;
+};
+
+Loaded Load(const Case& c) {
+  const auto dir = serdp::test::SharedDataDir();
+  return {Grey(dir / c.left), Grey(dir / c.right), GroundTruth(dir / c.gt, c.gt_scale)};
+}
+
+DisparityScore RunSerdp(const Case& c) {
+  const auto d = Load(c);
+  MatcherOptions o;
+  o.max_disparity = c.max_disp;
+  return ScoreDisparity(ComputeSerdpDisparity(d.left, d.right, o).disparity, d.gt);
+}
+
+DisparityScore RunSgbm(const Case& c) {
+  const auto d = Load(c);
+  SgbmOptions o;
+  o.max_disparity = c.max_disp;
+  return ScoreDisparity(ComputeSgbmDisparity(d.left, d.right, o).disparity, d.gt);
+}
+
+TEST(Middlebury, ConeSerdp) {
+  SERDP_REQUIRE_SHARED(kCone.gt);
+  const auto s = RunSerdp(kCone);
+  EXPECT_LT(s.bad2, 0.080);
+  EXPECT_LT(s.bad1, 0.095);
+  EXPECT_GT(s.density, 0.30);
+}
+
+TEST(Middlebury, ConeSgbm) {
+  SERDP_REQUIRE_SHARED(kCone.gt);
+  const auto s = RunSgbm(kCone);
+  EXPECT_LT(s.bad2, 0.055);
+  EXPECT_GT(s.density, 0.78);
+}
+
+TEST(Middlebury, Cloth3Serdp) {
+  SERDP_REQUIRE_SHARED(kCloth.gt);
+  const auto s = RunSerdp(kCloth);
+  EXPECT_LT(s.bad2, 0.035);
+  EXPECT_GT(s.density, 0.36);
+}
+
+TEST(Middlebury, Cloth3Sgbm) {
+  SERDP_REQUIRE_SHARED(kCloth.gt);
+  const auto s = RunSgbm(kCloth);
+  EXPECT_LT(s.bad2, 0.020);
+  EXPECT_GT(s.density, 0.75);
+}
+
+// The confidence must mean something: confident matches are more often right, and only
+// pixels with enough gradient are matched.
+TEST(Middlebury, ConfidenceRanksErrors) {
+  SERDP_REQUIRE_SHARED(kCone.gt);
+  const auto d = Load(kCone);
+  MatcherOptions o;
+  o.max_disparity = kCone.max_disp;
+  const auto m = ComputeSerdpDisparity(d.left, d.right, o);
+  size_t hi = 0, hi_bad = 0, lo = 0, lo_bad = 0, weak_gradient = 0;
+  for (int y = 1; y < d.gt.rows - 1; ++y)
+    for (int x = 1; x < d.gt.cols - 1; ++x) {
+      const float disp = m.disparity.at<float>(y, x), g = d.gt.at<float>(y, x);
+      if (!std::isfinite(disp)) {
+        EXPECT_EQ(m.confidence.at<float>(y, x), 0.0f);
+        continue;
+      }
+      const float gx = d.left.at<uchar>(y, x + 1) - d.left.at<uchar>(y, x - 1);
+      const float gy = d.left.at<uchar>(y + 1, x) - d.left.at<uchar>(y - 1, x);
+      weak_gradient += std::sqrt(gx * gx + gy * gy) / 2 < o.min_gradient;
+      if (!(g > 0)) continue;
+      const bool bad = std::abs(disp - g) > 2;
+      if (m.confidence.at<float>(y, x) >= 0.75f)
+        ++hi, hi_bad += bad;
+      else
+        ++lo, lo_bad += bad;
+    }
+  EXPECT_EQ(weak_gradient, 0u);
+  ASSERT_GT(hi, 1000u);
+  ASSERT_GT(lo, 1000u);
+  const double hi_rate = static_cast<double>(hi_bad) / hi, lo_rate = static_cast<double>(lo_bad) / lo;
+  EXPECT_LT(hi_rate, 0.7 * lo_rate) << "high-confidence bad-2 " << hi_rate << " vs low " << lo_rate;
+}
+
+TEST(Matcher, RejectsBadInput) {
+  cv::Mat a(20, 30, CV_8U, cv::Scalar(0)), b(21, 30, CV_8U, cv::Scalar(0));
+  EXPECT_THROW(ComputeSerdpDisparity(a, b), InvalidArgument);
+  EXPECT_THROW(ComputeSerdpDisparity(cv::Mat(), a), InvalidArgument);
+  MatcherOptions o;
+  o.max_disparity = 2;
+  EXPECT_THROW(o.Validate(), InvalidArgument);
+  cv::Mat f(20, 30, CV_32F, cv::Scalar(0));
+  EXPECT_THROW(ComputeSerdpDisparity(f, f), InvalidArgument);
+  // A flat image has no gradient: nothing is matched, nothing is invented.
+  const auto m = ComputeSerdpDisparity(a, a);
+  EXPECT_EQ(m.Density(), 0.0);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo
