@@ -1,0 +1,2 @@
+serdp_add_test(NAME videoencoder/gpmf SRCS gpmf_test.cpp LIBS serdp::videoencoder)
+serdp_add_test(NAME videoencoder/roundtrip SRCS roundtrip_test.cpp LIBS serdp::videoencoder opencv_imgproc)
