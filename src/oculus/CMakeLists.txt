@@ -1,5 +1,6 @@
 serdp_add_library(NAME oculus
-  SRCS messages.cpp ping.cpp framer.cpp files.cpp sim_source.cpp simulator.cpp client.cpp
-  PUBLIC_LIBS serdp::core
-  PRIVATE_LIBS spdlog::spdlog ZLIB::ZLIB Boost::headers Threads::Threads
-  PACKAGES spdlog ZLIB Boost Threads)
+  SRCS messages.cpp ping.cpp framer.cpp files.cpp sim_source.cpp simulator.cpp client.cpp fan_image.cpp
+       fuzz_entry.cpp
+  PUBLIC_LIBS serdp::core opencv_core
+  PRIVATE_LIBS spdlog::spdlog ZLIB::ZLIB Boost::headers Threads::Threads opencv_imgproc opencv_imgcodecs
+  PACKAGES spdlog ZLIB Boost Threads OpenCV)

@@ -3,15 +3,15 @@
 // touch a newer connection.
 #include "oculus/client.h"
 
-#include <boost/asio.hpp>
 #include <spdlog/spdlog.h>
 
 #include <future>
 #include <mutex>
 #include <thread>
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp needs std::exchange
+#include <utility>
 
 #include "core/error.h"
+#include "oculus/asio.h"
 #include "oculus/framer.h"
 
 namespace serdp::oculus {

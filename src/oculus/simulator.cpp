@@ -2,7 +2,6 @@
 // TCP client. All session state lives on the io thread; the public methods post to it.
 #include "oculus/simulator.h"
 
-#include <boost/asio.hpp>
 #include <spdlog/spdlog.h>
 
 #include <atomic>
@@ -12,9 +11,10 @@
 #include <mutex>
 #include <random>
 #include <thread>
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp needs std::exchange
+#include <utility>
 
 #include "core/error.h"
+#include "oculus/asio.h"
 #include "oculus/framer.h"
 
 namespace serdp::oculus {

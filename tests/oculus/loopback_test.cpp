@@ -1,15 +1,13 @@
 // Client <-> simulator over real loopback sockets on ephemeral ports.
 #include <gtest/gtest.h>
 
-#include <boost/asio.hpp>
-
 #include <condition_variable>
 #include <fstream>
 #include <map>
 #include <mutex>
 #include <thread>
-#include <utility>  // before Asio: Boost 1.74 awaitable.hpp needs std::exchange
 
+#include "oculus/asio.h"
 #include "oculus/client.h"
 #include "oculus/simulator.h"
 #include "test_util.h"
