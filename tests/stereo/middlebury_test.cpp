@@ -15,8 +15,8 @@
 namespace serdp::lsdslam::stereo {
 namespace {
 
-using testing::GroundTruth;
 using testing::Grey;
+using testing::GroundTruth;
 
 struct Case {
   const char* left;
