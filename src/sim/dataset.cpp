@@ -138,7 +138,7 @@ Layout MakeLayout(const fs::path& dir, bool depth) {
   l.sonar = dir / "sonar";
   MakeDirs(l.cam0 / "data");
   MakeDirs(l.cam1 / "data");
-  MakeDirs(l.sonar);
+  MakeDirs(l.sonar / "images");
   MakeDirs(dir / "mav0" / "state_groundtruth_estimate0");
   l.cam0_csv = OpenOut(l.cam0 / "data.csv");
   l.cam1_csv = OpenOut(l.cam1 / "data.csv");
@@ -191,8 +191,10 @@ void WriteFrame(const StereoFrame& f, Layout& l, PngWriter& png, bool depth) {
            << "," << q.z() << "\n";
 }
 
-void WritePing(const SonarFrame& s, const oculus::FireConfig& cfg, Layout& l, uint64_t* offset) {
+void WritePing(const SonarFrame& s, const oculus::FireConfig& cfg, Layout& l, uint64_t* offset, PngWriter* png) {
   const oculus::Bytes msg = ToOculusMessage(s, cfg);
+  // Preview: the polar image as stored (rows = range bins, cols = beams).
+  if (png) png->Write(l.sonar / "images" / (std::to_string(s.t.ns) + ".png"), s.intensity);
   l.raw.write(reinterpret_cast<const char*>(msg.data()), static_cast<std::streamsize>(msg.size()));
   l.ping_csv << s.ping_id << "," << s.t.ns << "," << *offset << "," << msg.size() << "\n";
   *offset += msg.size();
@@ -239,7 +241,7 @@ DatasetSummary WriteDataset(const DatasetOptions& options, const fs::path& dir) 
     } else {
       const SonarFrame& p = std::get<SonarFrame>(s);
       if (p.t >= end) continue;
-      WritePing(p, cfg, l, &offset);
+      WritePing(p, cfg, l, &offset, &png);
       sonar_poses.push_back(StampedPose::From(p.t.seconds(), p.world_from_sonar));
       ++sum.pings;
     }
@@ -353,7 +355,7 @@ DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const 
     board_world.push_back(StampedPose::From(f.t.seconds(), world_from_board));
     board_left.push_back(StampedPose::From(f.t.seconds(), left_from_sonar * sonar_from_board));
     SonarFrame p = head.RenderPing(f.t);
-    WritePing(p, cfg, l, &offset);
+    WritePing(p, cfg, l, &offset, &png);
     sonar_poses.push_back(StampedPose::From(p.t.seconds(), p.world_from_sonar));
     const SonarPolar pol = SonarCartesianToPolar(sonar_from_board.translation());
     const Eigen::Vector3d xs = sonar_from_board.translation();
