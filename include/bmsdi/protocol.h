@@ -14,6 +14,8 @@
 
 namespace serdp::bmsdi {
 
+struct ParameterInfo;  // parameters.h
+
 constexpr std::uint8_t kBroadcast = 255;                                   // destination "all cameras"
 constexpr std::size_t kHeaderBytes = 4;                                    // destination, length, command id, reserved
 constexpr std::size_t kConfigHeaderBytes = 4;                              // category, parameter, data type, operation
@@ -107,6 +109,7 @@ class PacketGroup {
 struct DecodedMessage {
   std::size_t offset = 0;
   Message message;
+  const ParameterInfo* parameter = nullptr;  // table entry (name, kind, range); nullptr if unknown
 };
 
 // A message with a command id other than 0, skipped by its length as the protocol requires.

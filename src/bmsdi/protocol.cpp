@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "bmsdi/error.h"
+#include "bmsdi/parameters.h"
 
 namespace serdp::bmsdi {
 namespace {
@@ -21,7 +22,7 @@ void TypeLimits(DataType type, std::int64_t* lo, std::int64_t* hi) {
       *lo = 0, *hi = 1;
       return;
     case DataType::kInt8:
-      *lo = std::numeric_limits<std::int8_t>::min(), *hi = std::numeric_limits<std::int8_t>::max();
+      *lo = -128, *hi = 127;
       return;
     case DataType::kInt16:
     case DataType::kFixed16:
@@ -263,7 +264,8 @@ DecodeResult Decode(std::span<const std::uint8_t> bytes) {
         m.ints.push_back(v);
       }
     }
-    result.messages.push_back({pos, std::move(m)});
+    const ParameterInfo* info = FindParameter(m.category, m.parameter);
+    result.messages.push_back({pos, std::move(m), info});
     pos = next;
   }
   return result;
