@@ -4,9 +4,10 @@
 // radtan camera (corners with pixel noise -> solvePnP) and measured by the sonar as
 // (range, bearing) with noise, the elevation lost.
 #include <Eigen/Geometry>
-#include <cmath>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/core/eigen.hpp>
+
+#include <cmath>
 #include <random>
 #include <vector>
 
