@@ -14,8 +14,8 @@ namespace serdp::calib {
 struct StereoCalibOptions {
   ChessboardSpec board;
   DetectOptions detect;
-  // A view is reported as an outlier when its RMS error exceeds both
-  // outlier_factor * median view error and outlier_min_px.
+  // A view is reported as an outlier when its worst RMS error (left, right or stereo)
+  // exceeds both outlier_factor * median view error and outlier_min_px.
   double outlier_factor = 3.0;
   double outlier_min_px = 0.5;
   // Recalibrate once without the outlier views (default: only report them).

@@ -58,6 +58,10 @@ double Median(std::vector<double> v) {
   return v[v.size() / 2];
 }
 
+// A view is as bad as its worst error: either camera alone, or the pair (a mismatched or
+// unsynchronised pair only shows in the stereo error).
+double ViewError(const ViewReport& v) { return std::max({v.left_rms_px, v.right_rms_px, v.stereo_rms_px}); }
+
 struct Detected {
   std::vector<std::vector<cv::Point2f>> left, right;
   std::vector<size_t> view;  // index into the report list
@@ -129,15 +133,15 @@ StereoCalibResult CalibrateStereo(const std::vector<std::filesystem::path>& left
 
   std::vector<double> errs;
   for (const auto& v : res.views)
-    if (v.used) errs.push_back(std::max(v.left_rms_px, v.right_rms_px));
+    if (v.used) errs.push_back(ViewError(v));
   const double thresh = std::max(options.outlier_min_px, options.outlier_factor * Median(errs));
   Detected kept;
   for (size_t i = 0; i < det.view.size(); ++i) {
     ViewReport& v = res.views[det.view[i]];
-    v.outlier = std::max(v.left_rms_px, v.right_rms_px) > thresh;
+    v.outlier = ViewError(v) > thresh;
     if (v.outlier) {
-      spdlog::warn("outlier view {}: {:.3f} / {:.3f} px (threshold {:.3f} px)", v.left_path, v.left_rms_px,
-                   v.right_rms_px, thresh);
+      spdlog::warn("outlier view {}: left {:.3f} right {:.3f} stereo {:.3f} px (threshold {:.3f} px)", v.left_path,
+                   v.left_rms_px, v.right_rms_px, v.stereo_rms_px, thresh);
     } else {
       kept.left.push_back(det.left[i]);
       kept.right.push_back(det.right[i]);
