@@ -1,9 +1,9 @@
 // Accuracy and density of serdp's semi-dense matcher and of the SGBM baseline on Middlebury.
 // Bounds are the values measured at commit time plus a small margin (docs/stereo.md):
 //                    bad-2 (of matched px)   density
-//   cone   serdp     6.90 %                  32.4 %
+//   cone   serdp     6.79 %                  32.4 %
 //   cone   SGBM      4.53 %                  81.2 %
-//   Cloth3 serdp     2.55 %                  39.4 %
+//   Cloth3 serdp     2.50 %                  39.4 %
 //   Cloth3 SGBM      1.33 %                  78.7 %
 #include <gtest/gtest.h>
 

@@ -179,14 +179,21 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
         }
         const int lr = std::abs(dr - d1);
         if (lr > o.max_lr_diff) continue;
-        // Sub-pixel: parabola through the costs around the minimum (only inside the range).
+        // Sub-pixel: vertex of the SAD of a 7x3 intensity window at d-1, d, d+1; the
+        // census cost is too coarse (integer, flat) for a good vertex.
         float sub = 0;
         if (d1 > o.min_disparity && d1 < dmax) {
-          const float cm = static_cast<float>(cost[static_cast<size_t>(d1 - 1)]);
-          const float c0 = static_cast<float>(c1);
-          const float cp = static_cast<float>(cost[static_cast<size_t>(d1 + 1)]);
-          const float den = cm - 2 * c0 + cp;
-          if (den > 0) sub = std::clamp(0.5f * (cm - cp) / den, -0.5f, 0.5f);
+          float sad[3] = {0, 0, 0};
+          for (int dy = -1; dy <= 1; ++dy) {
+            const std::uint8_t* lp = left.ptr<std::uint8_t>(y + dy);
+            const std::uint8_t* rp = right.ptr<std::uint8_t>(y + dy);
+            for (int dx = -3; dx <= 3; ++dx)
+              for (int k = 0; k < 3; ++k)
+                sad[k] += static_cast<float>(std::abs(static_cast<int>(lp[x + dx]) - rp[x + dx - (d1 + k - 1)]));
+          }
+          // Equiangular (V) fit: the right vertex model for an L1 cost.
+          const float den = std::max(sad[0], sad[2]) - sad[1];
+          if (den > 0) sub = std::clamp(0.5f * (sad[0] - sad[2]) / den, -0.5f, 0.5f);
         }
         dout[x] = static_cast<float>(d1) + sub;
         float conf = std::min(1.0f, uniq / o.full_confidence_uniqueness);
