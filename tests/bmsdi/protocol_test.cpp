@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "bmsdi/bmsdi.h"
@@ -238,6 +239,45 @@ TEST(Protocol, MalformedBuffersSayWhere) {
   ExpectFormatError("04 06 00 00 00 00 06 00 01 00 00 00", 6, "reserved/device-specific data type 6");
   ExpectFormatError("04 06 00 00 00 06 00 00 01 01 00 00", 8, "void/bool with 2 value bytes");
   EXPECT_NO_THROW(Decode(Bytes{}));
+}
+
+TEST(Protocol, RandomBuffersDecodeOrThrowFormatError) {
+  // Mutated valid groups and random bytes: Decode either succeeds (and the decoded messages
+  // re-encode to the same header, config and value bytes) or throws FormatError with an offset
+  // inside the buffer.
+  std::mt19937 rng(1234);
+  PacketGroup base;
+  for (const auto& g : OfficialExamples()) base.Add(g.message);
+  int ok = 0, rejected = 0;
+  for (int iter = 0; iter < 20000; ++iter) {
+    Bytes b = base.bytes();
+    if (iter % 2) {
+      b.resize(rng() % 80);
+      for (auto& x : b) x = static_cast<std::uint8_t>(rng());
+    } else {
+      for (int k = 0; k < 3; ++k) b[rng() % b.size()] = static_cast<std::uint8_t>(rng());
+      b.resize(b.size() - rng() % 5);
+    }
+    try {
+      const auto r = Decode(b);
+      for (const auto& d : r.messages) {
+        if (d.message.type == DataType::kVoidOrBool) continue;  // bool bytes other than 0/1 become 1
+        const Bytes again = EncodeMessage(d.message);
+        const std::size_t n = kHeaderBytes + kConfigHeaderBytes + d.message.ValueBytes();  // without padding
+        ASSERT_LE(d.offset + n, b.size());
+        for (std::size_t i = 0; i < n; ++i) {
+          if (i == 3) continue;  // the reserved header byte is ignored and re-encoded as 0
+          ASSERT_EQ(again[i], b[d.offset + i]) << "byte " << i << " of the message at " << d.offset;
+        }
+      }
+      ++ok;
+    } catch (const FormatError& e) {
+      EXPECT_LT(e.offset(), b.size());
+      ++rejected;
+    }
+  }
+  EXPECT_GT(ok, 1000);
+  EXPECT_GT(rejected, 1000);
 }
 
 TEST(Protocol, HexParsing) {
