@@ -36,7 +36,7 @@ struct Eval {
   Matrix7d H = Matrix7d::Zero();
   Vector7d b = Vector7d::Zero();
   // Affine fit sums (target ~ a * ref + b).
-  double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0;
+  double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
 };
 
 inline double HuberWeight(double rn, double k) { return std::abs(rn) <= k ? 1.0 : k / std::abs(rn); }
@@ -77,6 +77,7 @@ void Evaluate(const TrackingReference& ref, const Frame& target, const DepthLeve
     e->sy += I;
     e->sxx += double(pt.intensity) * pt.intensity;
     e->sxy += double(pt.intensity) * I;
+    e->syy += double(I) * I;
     // d pi / d q (2x3), then J = -g^T dpi/dq [I, -[q]x, q].
     const float du_dx = fx * iz, du_dz = -fx * q.x() * iz * iz;
     const float dv_dy = fy * iz, dv_dz = -fy * q.y() * iz * iz;
@@ -173,10 +174,13 @@ TrackingResult Align(const TrackingReference& ref, const Frame& target, const De
           cur = next;
           accepted = true;
           if (opt.use_affine_lighting && cur.sw > 10) {
-            const double den = cur.sw * cur.sxx - cur.sx * cur.sx;
-            if (den > 1e-6) {
-              aff_a = static_cast<float>((cur.sw * cur.sxy - cur.sx * cur.sy) / den);
-              aff_b = static_cast<float>((cur.sy - aff_a * cur.sx) / cur.sw);
+            // Ratio of standard deviations: unlike the regression slope it is not diluted by
+            // residual misregistration.
+            const double mx = cur.sx / cur.sw, my = cur.sy / cur.sw;
+            const double vx = cur.sxx / cur.sw - mx * mx, vy = cur.syy / cur.sw - my * my;
+            if (vx > 1e-6 && vy > 1e-6) {
+              aff_a = static_cast<float>(std::sqrt(vy / vx));
+              aff_b = static_cast<float>(my - aff_a * mx);
             }
           }
           lambda = lambda <= 0.2 ? 0.0 : lambda * opt.lambda_success_fac;

@@ -1,0 +1,136 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "lsdslam/depth_map.h"
+#include "test_scene.h"
+
+namespace serdp::lsdslam {
+namespace {
+
+using test::LookAt;
+using test::Scene;
+
+struct DepthErrors {
+  double median_rel = 0;  // median |rho - rho_gt| / rho_gt over valid pixels
+  double frac_within_3sigma = 0;
+  int valid = 0;
+};
+
+DepthErrors Compare(const DepthMap& dm, const ImageF& gt) {
+  std::vector<double> rel;
+  int within = 0;
+  for (int y = 4; y < gt.height - 4; ++y)
+    for (int x = 4; x < gt.width - 4; ++x) {
+      const auto& h = dm.at(x, y);
+      if (!h.valid || gt(x, y) <= 0) continue;
+      // Skip pixels at depth discontinuities (the box silhouette): the GT there is ambiguous.
+      bool edge = false;
+      for (int d = -2; d <= 2 && !edge; ++d)
+        edge = std::abs(gt(x + d, y) - gt(x, y)) > 0.05f * gt(x, y) || std::abs(gt(x, y + d) - gt(x, y)) > 0.05f * gt(x, y);
+      if (edge) continue;
+      const double e = h.idepth_smoothed - gt(x, y);
+      rel.push_back(std::abs(e) / gt(x, y));
+      if (e * e < 9.0 * (h.var + 1e-6)) ++within;
+    }
+  DepthErrors out;
+  out.valid = static_cast<int>(rel.size());
+  if (rel.empty()) return out;
+  std::nth_element(rel.begin(), rel.begin() + rel.size() / 2, rel.end());
+  out.median_rel = rel[rel.size() / 2];
+  out.frac_within_3sigma = static_cast<double>(within) / rel.size();
+  return out;
+}
+
+// Known motion (ground-truth poses), random initialisation: the EKF must converge.
+TEST(DepthMap, ConvergesFromRandomInitWithKnownMotion) {
+  const PinholeCamera cam = test::TestCamera(320, 240);
+  Scene scene;
+  Options opt;
+  opt.rescale_mean_idepth = false;  // metric, so errors compare with the GT directly
+  const SE3 w_from_kf = LookAt({0.0, -0.05, -1.0}, {0, 0, 0});
+  cv::Mat img;
+  ImageF gt;
+  scene.Render(cam, w_from_kf, &img, &gt);
+  auto kf = std::make_shared<Frame>(0, 0.0, cam, img);
+  DepthMap dm(cam, opt);
+  dm.InitializeRandom(kf);
+  const DepthErrors e0 = Compare(dm, gt);
+  constexpr int kFrames = 20;
+  for (int i = 1; i <= kFrames; ++i) {
+    // Sideways translation of 4 mm per frame (8 cm total) with a small rotation.
+    const SE3 kf_from_f = SE3::Exp((Vector6d() << 0.004 * i, 0.001 * i, 0.0, 0.0, 0.0015 * i, 0.0).finished());
+    cv::Mat fi;
+    scene.Render(cam, w_from_kf * kf_from_f, &fi);
+    MappingFrame mf{std::make_shared<Frame>(i, 0.033 * i, cam, fi), kf_from_f.Inverse(), {}, 0.f};
+    dm.Update({mf});
+  }
+  const DepthErrors e = Compare(dm, gt);
+  std::printf("random init: median rel err %.3f (%d px); after %d frames: %.4f (%d px), within 3 sigma %.2f\n",
+              e0.median_rel, e0.valid, kFrames, e.median_rel, e.valid, e.frac_within_3sigma);
+  EXPECT_GT(e0.median_rel, 0.15);  // the initialisation is really random
+  EXPECT_LT(e.median_rel, 0.02);   // stated bound: 2 % median inverse-depth error
+  EXPECT_GT(e.valid, 5000);
+  EXPECT_GT(e.frac_within_3sigma, 0.6);
+}
+
+// Propagation to a new keyframe keeps inverse depth within its propagated variance.
+TEST(DepthMap, PropagationPreservesDepthWithinVariance) {
+  const PinholeCamera cam = test::TestCamera(320, 240);
+  Scene scene;
+  Options opt;
+  opt.rescale_mean_idepth = false;
+  const SE3 w_from_a = LookAt({0.0, -0.05, -1.0}, {0, 0, 0});
+  const SE3 a_from_b = SE3::Exp((Vector6d() << 0.05, 0.0, 0.08, 0.0, 0.03, 0.01).finished());
+  cv::Mat ia, ib;
+  ImageF gta, gtb;
+  scene.Render(cam, w_from_a, &ia, &gta);
+  scene.Render(cam, w_from_a * a_from_b, &ib, &gtb);
+  auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
+  auto fb = std::make_shared<Frame>(1, 0.1, cam, ib);
+  ImageF var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (fa->max_gradient(0)(x, y) > opt.min_use_grad) var(x, y) = 1e-3f;
+  DepthMap da(cam, opt);
+  da.InitializeFromDepth(fa, gta, var);
+  DepthMap db(cam, opt);
+  const float factor = db.PropagateFrom(da, fb, a_from_b.Inverse(), {});
+  EXPECT_FLOAT_EQ(factor, 1.f);
+  const DepthErrors e = Compare(db, gtb);
+  std::printf("propagated: %d px, median rel err %.4f, within 3 sigma %.3f\n", e.valid, e.median_rel,
+              e.frac_within_3sigma);
+  EXPECT_GT(e.valid, 5000);
+  EXPECT_GT(e.frac_within_3sigma, 0.95);
+  // Rescaling to mean inverse depth 1 (mono) scales idepth by the returned factor.
+  Options mono = opt;
+  mono.rescale_mean_idepth = true;
+  DepthMap dc(cam, mono);
+  const float f = dc.PropagateFrom(da, fb, a_from_b.Inverse(), {});
+  EXPECT_NEAR(dc.MeanIdepth(), 1.0, 1e-3);
+  EXPECT_NEAR(f * db.MeanIdepth(), 1.0, 1e-3);
+}
+
+// The stereo hook: external measurements fuse through the EKF (variance shrinks, value moves
+// towards the more certain measurement).
+TEST(DepthMap, FuseMeasurementIsAnEkfUpdate) {
+  const PinholeCamera cam = test::TestCamera(320, 240);
+  Options opt;
+  cv::Mat img(cam.height, cam.width, CV_8UC1, cv::Scalar(100));
+  auto f = std::make_shared<Frame>(0, 0.0, cam, img);
+  DepthMap dm(cam, opt);
+  ImageF id(cam.width, cam.height, 1.f), var(cam.width, cam.height, -1.f);
+  var(10, 10) = 0.01f;
+  dm.InitializeFromDepth(f, id, var);
+  dm.FuseMeasurement(10, 10, 1.1f, 0.01f);
+  EXPECT_NEAR(dm.at(10, 10).idepth, 1.0 + 0.1 * 0.0101 / 0.0201, 1e-4);
+  EXPECT_LT(dm.at(10, 10).var, 0.0051);
+  dm.FuseMeasurement(20, 20, 2.f, 0.001f);  // creates
+  EXPECT_TRUE(dm.at(20, 20).valid);
+  EXPECT_FLOAT_EQ(dm.at(20, 20).idepth, 2.f);
+  dm.FuseMeasurement(10, 10, 3.f, 1e-4f);  // inconsistent but far more certain: replaces
+  EXPECT_FLOAT_EQ(dm.at(10, 10).idepth, 3.f);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam

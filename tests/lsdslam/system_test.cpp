@@ -1,0 +1,156 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <memory>
+
+#include "lsdslam/slam_system.h"
+#include "test_scene.h"
+#include "test_util.h"
+
+namespace serdp::lsdslam {
+namespace {
+
+using test::LookAt;
+using test::Scene;
+
+constexpr double kRadius = 0.75;  // orbit radius around the box centre (m)
+
+struct Sequence {
+  PinholeCamera cam;
+  std::vector<cv::Mat> images;
+  std::vector<SE3> gt;  // world_from_cam
+  std::vector<double> t;
+};
+
+// Orbit around the textured box inside the textured room: `degrees` of arc, `step` per frame.
+const Sequence& Orbit(double degrees, double step) {
+  static std::map<std::pair<int, int>, std::unique_ptr<Sequence>> cache;
+  auto& s = cache[{static_cast<int>(degrees * 10), static_cast<int>(step * 100)}];
+  if (s) return *s;
+  s = std::make_unique<Sequence>();
+  s->cam = test::TestCamera(320, 240);
+  Scene scene;
+  const int n = static_cast<int>(std::round(degrees / step)) + 1;
+  for (int i = 0; i < n; ++i) {
+    const double a = i * step * M_PI / 180.0;
+    const Eigen::Vector3d eye(kRadius * std::sin(a), -0.15 + 0.03 * std::sin(3 * a), -kRadius * std::cos(a));
+    const SE3 pose = LookAt(eye, {0, 0, 0});
+    cv::Mat img;
+    scene.Render(s->cam, pose, &img);
+    s->images.push_back(img);
+    s->gt.push_back(pose);
+    s->t.push_back(i / 30.0);
+  }
+  return *s;
+}
+
+struct RunResult {
+  Trajectory traj;
+  double ate = 0, scale = 0, end_error = 0;
+  int keyframes = 0;
+  TimingStats timing;
+  PointCloud cloud;
+  Sim3 gt_from_est;
+};
+
+RunResult RunSlam(const Sequence& seq, Options opt, bool want_cloud = false) {
+  SlamSystem slam(seq.cam, opt);
+  for (size_t i = 0; i < seq.images.size(); ++i) slam.TrackFrame({seq.t[i], seq.images[i], {}, nullptr});
+  slam.Finish();
+  RunResult r;
+  r.traj = slam.GetTrajectory();
+  r.keyframes = slam.num_keyframes();
+  r.timing = slam.timing();
+  std::vector<Eigen::Vector3d> est, gt;
+  for (const auto& p : r.traj) {
+    const size_t i = static_cast<size_t>(std::lround(p.t * 30.0));
+    est.push_back(p.p);
+    gt.push_back(seq.gt[i].translation());
+  }
+  if (est.size() > 3) r.ate = test::AlignedRmse(est, gt, &r.scale, &r.gt_from_est);
+  if (!est.empty()) r.end_error = ((r.gt_from_est * est.back()) - gt.back()).norm();
+  if (want_cloud) r.cloud = slam.GetPointCloud();
+  return r;
+}
+
+Options SequentialOptions() {
+  Options o;
+  o.threaded = false;
+  return o;
+}
+
+double SceneDistance(const Eigen::Vector3d& p) {
+  const Eigen::Vector3d q = p.cwiseAbs() - Eigen::Vector3d::Constant(0.2);
+  const double box = q.cwiseMax(0.0).norm() + std::min(q.maxCoeff(), 0.0);
+  const double wall = 1.5 - p.cwiseAbs().maxCoeff();
+  return std::min(std::abs(box), std::abs(wall));
+}
+
+TEST(System, MonoOrbitAteAndFusedCloud) {
+  const Sequence& seq = Orbit(360.0, 1.5);
+  const RunResult r = RunSlam(seq, SequentialOptions(), true);
+  std::printf("orbit 360 deg, %zu frames: tracked %zu, keyframes %d, ATE %.4f m (%.2f %% of radius), scale %.3f\n%s\n",
+              seq.images.size(), r.traj.size(), r.keyframes, r.ate, 100 * r.ate / kRadius, r.scale,
+              r.timing.Summary().c_str());
+  EXPECT_GE(r.traj.size(), seq.images.size() * 95 / 100);
+  EXPECT_LT(r.ate / kRadius, 0.05);  // stated bound: ATE < 5 % of the orbit radius
+  // Fused cloud, mapped to the GT frame by the trajectory alignment, lies on the scene.
+  ASSERT_GT(r.cloud.size(), 1000u);
+  std::vector<double> d;
+  for (const auto& pt : r.cloud) d.push_back(SceneDistance(r.gt_from_est * Eigen::Vector3d(pt.x, pt.y, pt.z)));
+  std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
+  std::printf("fused cloud: %zu points, median distance to the scene %.4f m\n", r.cloud.size(), d[d.size() / 2]);
+  EXPECT_LT(d[d.size() / 2], 0.02);
+}
+
+TEST(System, LoopClosureReducesEndPointError) {
+  const Sequence& seq = Orbit(360.0, 1.5);
+  Options no_slam = SequentialOptions();
+  no_slam.do_slam = false;
+  no_slam.do_kf_reactivation = false;
+  const RunResult odo = RunSlam(seq, no_slam);
+  const RunResult slam = RunSlam(seq, SequentialOptions());
+  // End point vs start point: the orbit returns to its start.
+  auto closure = [](const Trajectory& t) { return (t.back().p - t.front().p).norm(); };
+  const double path = 2 * M_PI * kRadius;
+  std::printf("loop: odometry closure gap %.4f (scale-free %.4f), slam %.4f (%.4f); edges %d vs %d, reactivated %d\n",
+              closure(odo.traj), closure(odo.traj) * odo.scale / path, closure(slam.traj),
+              closure(slam.traj) * slam.scale / path, odo.timing.constraints_added, slam.timing.constraints_added,
+              slam.timing.keyframes_reactivated);
+  EXPECT_LT(closure(slam.traj) * slam.scale, closure(odo.traj) * odo.scale);
+  EXPECT_LT(slam.end_error, odo.end_error);
+}
+
+TEST(System, SequentialModeIsDeterministic) {
+  const Sequence& seq = Orbit(60.0, 1.5);
+  const RunResult a = RunSlam(seq, SequentialOptions());
+  const RunResult b = RunSlam(seq, SequentialOptions());
+  ASSERT_EQ(a.traj.size(), b.traj.size());
+  for (size_t i = 0; i < a.traj.size(); ++i) {
+    EXPECT_EQ(a.traj[i].p, b.traj[i].p) << i;
+    EXPECT_EQ(a.traj[i].q.coeffs(), b.traj[i].q.coeffs()) << i;
+  }
+  EXPECT_EQ(a.keyframes, b.keyframes);
+}
+
+TEST(System, ThreadedMatchesSequential) {
+  const Sequence& seq = Orbit(60.0, 1.5);
+  const RunResult s = RunSlam(seq, SequentialOptions());
+  Options th;
+  th.threaded = true;
+  const RunResult t = RunSlam(seq, th);
+  std::printf("60 deg arc: sequential ATE %.4f (scale %.3f), threaded ATE %.4f (scale %.3f); threaded: %s\n", s.ate,
+              s.scale, t.ate, t.scale, t.timing.Summary().c_str());
+  ASSERT_EQ(t.traj.size(), s.traj.size());
+  EXPECT_LT(t.ate / kRadius, 0.03);
+  EXPECT_LT(s.ate / kRadius, 0.03);
+  // Same trajectory within tolerance, after putting both into the GT frame.
+  double max_diff = 0;
+  for (size_t i = 0; i < s.traj.size(); ++i)
+    max_diff = std::max(max_diff, (s.gt_from_est * s.traj[i].p - t.gt_from_est * t.traj[i].p).norm());
+  std::printf("max sequential-threaded difference: %.4f m\n", max_diff);
+  EXPECT_LT(max_diff, 0.02);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam

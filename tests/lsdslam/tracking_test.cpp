@@ -1,0 +1,87 @@
+#include <gtest/gtest.h>
+
+#include "lsdslam/depth_map.h"
+#include "lsdslam/tracker.h"
+#include "test_scene.h"
+
+namespace serdp::lsdslam {
+namespace {
+
+using test::LookAt;
+using test::Scene;
+
+// Keyframe with ground-truth depth at ~1 m from the box, second frame moved by 2 cm and 1.5 deg.
+TEST(Tracking, RenderedPairWithGroundTruthDepth) {
+  const PinholeCamera cam = test::TestCamera(640, 480);
+  Scene scene;
+  const SE3 w_from_a = LookAt({0.05, -0.05, -1.2}, {0, 0, 0});
+  const SE3 a_from_b = SE3::Exp((Vector6d() << 0.015, -0.01, 0.008, 0.01, -0.02, 0.012).finished());
+  const SE3 w_from_b = w_from_a * a_from_b;
+  cv::Mat ia, ib;
+  ImageF gt;
+  scene.Render(cam, w_from_a, &ia, &gt);
+  scene.Render(cam, w_from_b, &ib);
+  Options opt;
+  auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
+  auto fb = std::make_shared<Frame>(1, 0.033, cam, ib);
+  // Semi-dense GT depth: textured pixels only, as the depth map would hold them.
+  ImageF var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (fa->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
+  DepthMap dm(cam, opt);
+  dm.InitializeFromDepth(fa, gt, var);
+  auto ref = MakeTrackingReference(*fa, *fa->depth());
+  ASSERT_GT(ref->points[1].size(), 5000u);
+  const TrackingResult r = TrackSE3(*ref, *fb, SE3(), opt, {opt.tracking_coarsest_level, opt.tracking_finest_level});
+  ASSERT_FALSE(r.diverged);
+  EXPECT_TRUE(r.good);
+  const SE3 err = r.target_from_ref.Rigid() * a_from_b;  // b_from_a * a_from_b = identity
+  const double t_err_mm = err.translation().norm() * 1000.0;
+  const double r_err_deg = LogSO3(err.quaternion()).norm() * 180.0 / M_PI;
+  std::printf("tracking error: %.3f mm, %.4f deg, good/(good+bad) %.3f, usage %.3f, iterations %d\n", t_err_mm,
+              r_err_deg, r.good_per_good_bad, r.point_usage, r.iterations);
+  EXPECT_LT(t_err_mm, 1.0);
+  EXPECT_LT(r_err_deg, 0.1);
+  EXPECT_GT(r.good_per_good_bad, 0.9f);
+}
+
+TEST(Tracking, AffineBrightnessAndLossDetection) {
+  const PinholeCamera cam = test::TestCamera(320, 240);
+  Scene scene;
+  const SE3 w_from_a = LookAt({0.0, -0.05, -1.0}, {0, 0, 0});
+  const SE3 a_from_b = SE3::Exp((Vector6d() << 0.01, 0.005, 0.0, 0.0, 0.01, 0.0).finished());
+  cv::Mat ia, ib;
+  ImageF gt;
+  scene.Render(cam, w_from_a, &ia, &gt);
+  scene.Render(cam, w_from_a * a_from_b, &ib);
+  cv::Mat ib_bright = ib * 0.8 + 20.0;  // global gain/offset change
+  Options opt;
+  opt.use_affine_lighting = true;
+  auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
+  ImageF var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (fa->max_gradient(0)(x, y) > opt.min_use_grad) var(x, y) = 1e-4f;
+  DepthMap dm(cam, opt);
+  dm.InitializeFromDepth(fa, gt, var);
+  auto ref = MakeTrackingReference(*fa, *fa->depth());
+  Frame fb(1, 0.1, cam, ib_bright);
+  const TrackingResult r = TrackSE3(*ref, fb, SE3(), opt, {3, 1});
+  ASSERT_TRUE(r.good);
+  // The gain estimate is biased low by bilinear smoothing of the target samples (~10 %).
+  EXPECT_NEAR(r.affine_a, 0.8, 0.15);
+  std::printf("affine a %.3f b %.2f (true 0.8, 20)\n", r.affine_a, r.affine_b);
+  const SE3 err = r.target_from_ref.Rigid() * a_from_b;
+  EXPECT_LT(err.translation().norm(), 2e-3);
+  // A frame looking elsewhere (opposite wall) must be reported as not good / diverged.
+  cv::Mat other;
+  scene.Render(cam, LookAt({0.0, 0.0, 1.0}, {0, 0, 3}), &other);
+  Frame fo(2, 0.2, cam, other);
+  opt.use_affine_lighting = false;
+  const TrackingResult bad = TrackSE3(*ref, fo, SE3(), opt, {3, 1});
+  EXPECT_FALSE(bad.good);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam
