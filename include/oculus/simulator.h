@@ -81,7 +81,7 @@ struct SyntheticSceneOptions {
   double sonar_height_m = 0.8;  // above the seabed
   double tilt_down_deg = 15.0;  // sonar pitched down
   double seabed_albedo = 0.25;
-  double noise_sigma = 0.03;   // additive noise floor (Rayleigh scale, relative)
+  double noise_sigma = 0.03;   // additive noise floor (Rayleigh scale, 0..1 output units)
   int elevation_samples = 24;  // integration steps over the aperture
   uint64_t seed = 1;           // noise seed (deterministic)
   struct Sphere {

@@ -170,9 +170,9 @@ class SyntheticSource final : public PingSource {
     Rng rng(o_.seed ^ (++renders_ * 0x2545F4914F6CDD1Dull));
     for (auto& v : img.intensity) {
       const float speckle = rayleigh_[rng.Next() & 4095];
-      const double density = v * speckle + o_.noise_sigma * 1e-4 * rayleigh_[rng.Next() & 4095];
-      const double db = 10.0 * std::log10(density + 1e-12) + gain_db;
-      const double lin = std::clamp((db - floor_db) / span_db, 0.0, 1.0);
+      const double db = 10.0 * std::log10(v * speckle + 1e-12) + gain_db;
+      const double lin =
+          std::clamp((db - floor_db) / span_db + o_.noise_sigma * rayleigh_[rng.Next() & 4095], 0.0, 1.0);
       v = static_cast<float>(std::pow(lin, gamma));
     }
     if (cfg.gain_per_row) {

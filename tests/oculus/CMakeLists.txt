@@ -1,2 +1,16 @@
 serdp_add_test(NAME oculus/messages SRCS messages_test.cpp LIBS serdp::oculus)
 serdp_add_test(NAME oculus/loopback SRCS loopback_test.cpp LIBS serdp::oculus Boost::headers Threads::Threads TIMEOUT 120)
+serdp_add_test(NAME oculus/files SRCS files_test.cpp LIBS serdp::oculus opencv_imgcodecs TIMEOUT 120)
+serdp_add_test(NAME oculus/tools SRCS tools_test.cpp LIBS serdp::oculus Boost::headers Threads::Threads TIMEOUT 120)
+if(SERDP_BUILD_TOOLS)
+  add_dependencies(test_oculus_tools oc_client oculus_sim)
+endif()
+
+# libFuzzer target: cmake --preset fuzz && cmake --build build/fuzz --target fuzz_oculus_parsers
+if(SERDP_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+  add_executable(fuzz_oculus_parsers fuzz_main.cpp)
+  target_link_libraries(fuzz_oculus_parsers PRIVATE serdp::oculus)
+  target_include_directories(fuzz_oculus_parsers PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  target_compile_options(fuzz_oculus_parsers PRIVATE -fsanitize=fuzzer,address,undefined)
+  target_link_options(fuzz_oculus_parsers PRIVATE -fsanitize=fuzzer,address,undefined)
+endif()

@@ -62,9 +62,10 @@ void ParseBench(const char* name, int beams, int ranges, int bits) {
     sink = sink + v.image_sum();
   }
   const double t_sum = Seconds(t0, Clock::now());
-  std::printf("%-22s %9zu B  validate+view %10.0f pings/s  view+sum-all-samples %8.0f pings/s  memcpy peer %8.0f /s"
-              "  (sum/memcpy time ratio %.2f)\n",
-              name, msg->size(), n / t_view, n / t_sum, n / t_copy, t_sum / t_copy);
+  std::printf(
+      "%-22s %9zu B  validate+view %10.0f pings/s  view+sum-all-samples %8.0f pings/s  memcpy peer %8.0f /s"
+      "  (sum/memcpy time ratio %.2f)\n",
+      name, msg->size(), n / t_view, n / t_sum, n / t_copy, t_sum / t_copy);
 }
 
 void LatencyBench() {
@@ -110,9 +111,10 @@ void LatencyBench() {
     return;
   }
   std::sort(lat.begin(), lat.end());
-  std::printf("loopback latency sim send -> client callback, 256x703 8-bit at 40 Hz, %zu pings: median %.3f ms, "
-              "p95 %.3f ms, max %.3f ms\n",
-              lat.size(), lat[lat.size() / 2], lat[lat.size() * 95 / 100], lat.back());
+  std::printf(
+      "loopback latency sim send -> client callback, 256x703 8-bit at 40 Hz, %zu pings: median %.3f ms, "
+      "p95 %.3f ms, max %.3f ms\n",
+      lat.size(), lat[lat.size() / 2], lat[lat.size() * 95 / 100], lat.back());
 }
 
 }  // namespace

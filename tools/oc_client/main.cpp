@@ -1,6 +1,7 @@
 // oc_client: record from an Oculus sonar (or the simulator), or read a raw/.oculus file,
 // and print one line (or JSON object) per ping. Contract: docs/oculus.md.
 #include <CLI/CLI.hpp>
+
 #include <csignal>
 #include <cstdio>
 #include <filesystem>
@@ -117,15 +118,17 @@ class Sink {
           "\"bearing_min_deg\": %.2f, \"bearing_max_deg\": %.2f, \"has_gains\": %s, \"max_range\": %.9g, "
           "\"range\": %.9g, \"gain_percent\": %.9g, \"src_device_id\": %u, \"message_size\": %zu",
           v.ping_id(), v.version(), v.n_beams(), v.n_ranges(), v.data_size_bits(), v.range_resolution(), v.frequency(),
-          v.speed_of_sound(), static_cast<unsigned long long>(v.image_sum()), bmin, bmax, v.has_gains() ? "true" : "false",
-          v.max_range(), v.fire().range, v.fire().gain_percent, v.header().src_device_id, v.bytes().size());
+          v.speed_of_sound(), static_cast<unsigned long long>(v.image_sum()), bmin, bmax,
+          v.has_gains() ? "true" : "false", v.max_range(), v.fire().range, v.fire().gain_percent,
+          v.header().src_device_id, v.bytes().size());
       if (t) std::printf(", \"t\": %.9f", *t);
       std::printf("}\n");
     } else {
-      std::printf("ping %u v%d %dx%d %d-bit%s %.4g MHz range %.3f m (res %.3f mm) sos %.1f sum %llu bearings %.2f..%.2f\n",
-                  v.ping_id(), v.version(), v.n_beams(), v.n_ranges(), v.data_size_bits(), v.has_gains() ? " gains" : "",
-                  v.frequency() * 1e-6, v.max_range(), v.range_resolution() * 1e3, v.speed_of_sound(),
-                  static_cast<unsigned long long>(v.image_sum()), bmin, bmax);
+      std::printf(
+          "ping %u v%d %dx%d %d-bit%s %.4g MHz range %.3f m (res %.3f mm) sos %.1f sum %llu bearings %.2f..%.2f\n",
+          v.ping_id(), v.version(), v.n_beams(), v.n_ranges(), v.data_size_bits(), v.has_gains() ? " gains" : "",
+          v.frequency() * 1e-6, v.max_range(), v.range_resolution() * 1e3, v.speed_of_sound(),
+          static_cast<unsigned long long>(v.image_sum()), bmin, bmax);
     }
     std::fflush(stdout);
   }
@@ -239,16 +242,27 @@ int Run(int argc, char** argv) {
   app.add_option("--ping-rate", a.ping_rate, "maximum ping rate")
       ->check(CLI::IsMember({"normal", "high", "highest", "low", "lowest", "standby"}))
       ->capture_default_str();
-  app.add_option("--freq", a.freq, "frequency mode in MHz")->check(CLI::IsMember({"1.2", "2.1"}))->capture_default_str();
+  app.add_option("--freq", a.freq, "frequency mode in MHz")
+      ->check(CLI::IsMember({"1.2", "2.1"}))
+      ->capture_default_str();
   app.add_option("--beams", a.beams, "number of beams")->check(CLI::IsMember({256, 512}))->capture_default_str();
-  app.add_option("--gamma", a.gamma, "gamma correction byte (127 = 0.5)")->check(CLI::Range(0, 255))->capture_default_str();
-  app.add_option("--msg-version", a.version, "fire/ping message version")->check(CLI::IsMember({1, 2}))->capture_default_str();
+  app.add_option("--gamma", a.gamma, "gamma correction byte (127 = 0.5)")
+      ->check(CLI::Range(0, 255))
+      ->capture_default_str();
+  app.add_option("--msg-version", a.version, "fire/ping message version")
+      ->check(CLI::IsMember({1, 2}))
+      ->capture_default_str();
   app.add_flag("--gain-per-row", a.gain_per_row, "ask for a gain value per range row");
-  app.add_option("--timeout", a.timeout, "data timeout before reconnecting [s]")->check(CLI::PositiveNumber)->capture_default_str();
+  app.add_option("--timeout", a.timeout, "data timeout before reconnecting [s]")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
   app.add_flag("--json", a.json, "print one JSON object per ping");
   app.add_option("--fan-png", a.fan_dir, "write one fan image (PNG) per ping into DIR");
-  app.add_option("--fan-width", a.fan_width, "fan image width [px]")->check(CLI::Range(64, 16384))->capture_default_str();
-  app.add_option("--fan-height", a.fan_height, "fan image height [px], 0 = from the aspect ratio")->capture_default_str();
+  app.add_option("--fan-width", a.fan_width, "fan image width [px]")
+      ->check(CLI::Range(64, 16384))
+      ->capture_default_str();
+  app.add_option("--fan-height", a.fan_height, "fan image height [px], 0 = from the aspect ratio")
+      ->capture_default_str();
   app.add_flag("--bench", a.bench, "run the parse-throughput and loopback-latency benchmark");
   app.add_flag("-v,--verbose", a.verbosity, "more log output on stderr (-vv for trace)");
   try {

@@ -1,6 +1,7 @@
 // oculus_sim: an Oculus M1200d simulator speaking the real protocol (status on UDP, fire
 // messages and pings on TCP). Runs until SIGINT/SIGTERM. Contract: docs/oculus.md.
 #include <CLI/CLI.hpp>
+
 #include <csignal>
 #include <cstdio>
 #include <string>
