@@ -13,7 +13,7 @@ namespace {
 using K = ValueKind;
 
 constexpr double kI8Min = -128, kI8Max = 127;
-constexpr double kI16Min = -32768, kI16Max = 32767;
+constexpr double kI16Max = 32767;
 constexpr double kI32Min = -2147483648.0, kI32Max = 2147483647.0;
 constexpr double kI64Min = -9.2233720368547758e18, kI64Max = 9.2233720368547758e18;
 
