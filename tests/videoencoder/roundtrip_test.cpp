@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "ve_test_util.h"
+#include "videoencoder/gpmf.h"
 #include "videoencoder/reader.h"
 #include "videoencoder/writer.h"
 
@@ -25,7 +26,7 @@ struct Written {
 };
 
 Written WriteRecording(const std::filesystem::path& path, WriterOptions o, int n, int depth = 8) {
-  ManualClock clock(Timestamp(kStart));
+  ManualClock clock{Timestamp(kStart)};
   o.clock = &clock;
   o.start_time = Timestamp(kStart);
   Written w;

@@ -16,20 +16,26 @@
 
 namespace serdp::videoencoder::testing {
 
-// Smooth, moving, camera-like content (gradients, shapes, mild noise) that ProRes can code well.
+// Smooth, moving, camera-like content that ProRes can code well. Like SDI camera output it
+// has no sharp chroma edges (4:2:2 halves horizontal chroma resolution) and luma-only noise.
 inline cv::Mat MakeFrame(int i, int w, int h, int depth = 8, uint64_t seed = 1) {
   cv::Mat f(h, w, CV_8UC3);
   for (int y = 0; y < h; ++y)
     for (int x = 0; x < w; ++x)
-      f.at<cv::Vec3b>(y, x) = cv::Vec3b(static_cast<uint8_t>((x * 200) / w + 20), static_cast<uint8_t>((y * 180) / h + 30),
-                                        static_cast<uint8_t>(((x + y + 3 * i) % 128) + 60));
-  cv::circle(f, {(i * 5) % w, h / 2}, h / 5, cv::Scalar(30, 180, 90), -1, cv::LINE_AA);
-  cv::rectangle(f, {w / 4, h / 4}, {w / 4 + w / 6, h / 4 + h / 6}, cv::Scalar(200, 60, 40), -1, cv::LINE_AA);
-  cv::Mat noise(h, w, CV_8UC3);
+      f.at<cv::Vec3b>(y, x) =
+          cv::Vec3b(static_cast<uint8_t>((x * 200) / w + 20), static_cast<uint8_t>((y * 180) / h + 30),
+                    static_cast<uint8_t>(100 + 60 * std::sin(2 * M_PI * (x + y + 3 * i) / 97.0)));
+  cv::circle(f, {(i * 5) % w, h / 2}, h / 5, cv::Scalar(40, 160, 90), -1, cv::LINE_AA);
+  cv::rectangle(f, {w / 4, h / 4}, {w / 4 + w / 6, h / 4 + h / 6}, cv::Scalar(160, 80, 60), -1, cv::LINE_AA);
+  cv::GaussianBlur(f, f, {7, 7}, 1.5);
+  cv::Mat noise(h, w, CV_16SC1);
   cv::RNG rng(seed * 1000 + static_cast<uint64_t>(i));
   rng.fill(noise, cv::RNG::NORMAL, 0, 2);
-  f += noise;
-  cv::GaussianBlur(f, f, {3, 3}, 0.7);
+  cv::Mat noise3, f16;
+  cv::merge(std::vector<cv::Mat>{noise, noise, noise}, noise3);
+  f.convertTo(f16, CV_16SC3);
+  f16 += noise3;
+  f16.convertTo(f, CV_8UC3);
   if (depth == 16) f.convertTo(f, CV_16UC3, 257.0);
   return f;
 }
