@@ -154,8 +154,8 @@ TEST(Euroc, StationaryDisparityIsStable) {
   for (double d : diff) far += d > 2.0;
   std::printf("first vs last frame: %zu common pixels, median |dd| %.3f px, %.2f %% > 2 px\n", diff.size(), med,
               100.0 * static_cast<double>(far) / static_cast<double>(diff.size()));
-  EXPECT_LT(med, 0.45);                                                          // measured 0.32 px
-  EXPECT_LT(static_cast<double>(far) / static_cast<double>(diff.size()), 0.09);  // measured 6.0 %
+  EXPECT_LT(med, 0.25);                                                          // measured 0.15 px
+  EXPECT_LT(static_cast<double>(far) / static_cast<double>(diff.size()), 0.04);  // measured 2.3 %
 }
 
 }  // namespace

@@ -179,7 +179,7 @@ TEST(Tool, SerdpStereoOnCone) {
   for (const char* key : {"density ", "time_ms ", "bad1 ", "bad2 "})
     EXPECT_NE(text.find(key), std::string::npos) << key;
   const double bad2 = std::stod(text.substr(text.find("bad2 ") + 5));
-  EXPECT_LT(bad2, 0.08);
+  EXPECT_LT(bad2, 0.058);
   EXPECT_GT(bad2, 0.0);
   EXPECT_EQ(
       serdp::test::RunCommand(tool.string() + " /nonexistent.png /nonexistent.png -o " + out.string() + " 2>/dev/null"),

@@ -1,9 +1,9 @@
 // Accuracy and density of serdp's semi-dense matcher and of the SGBM baseline on Middlebury.
 // Bounds are the values measured at commit time plus a small margin (docs/stereo.md):
 //                    bad-2 (of matched px)   density
-//   cone   serdp     6.79 %                  32.4 %
+//   cone   serdp     4.84 %                  39.1 %
 //   cone   SGBM      4.53 %                  81.2 %
-//   Cloth3 serdp     2.50 %                  39.4 %
+//   Cloth3 serdp     1.24 %                  45.6 %
 //   Cloth3 SGBM      1.33 %                  78.7 %
 #include <gtest/gtest.h>
 
@@ -56,9 +56,9 @@ DisparityScore RunSgbm(const Case& c) {
 TEST(Middlebury, ConeSerdp) {
   SERDP_REQUIRE_SHARED(kCone.gt);
   const auto s = RunSerdp(kCone);
-  EXPECT_LT(s.bad2, 0.080);
-  EXPECT_LT(s.bad1, 0.095);
-  EXPECT_GT(s.density, 0.30);
+  EXPECT_LT(s.bad2, 0.058);
+  EXPECT_LT(s.bad1, 0.070);
+  EXPECT_GT(s.density, 0.37);
 }
 
 TEST(Middlebury, ConeSgbm) {
@@ -71,8 +71,8 @@ TEST(Middlebury, ConeSgbm) {
 TEST(Middlebury, Cloth3Serdp) {
   SERDP_REQUIRE_SHARED(kCloth.gt);
   const auto s = RunSerdp(kCloth);
-  EXPECT_LT(s.bad2, 0.035);
-  EXPECT_GT(s.density, 0.36);
+  EXPECT_LT(s.bad2, 0.016);
+  EXPECT_GT(s.density, 0.43);
 }
 
 TEST(Middlebury, Cloth3Sgbm) {

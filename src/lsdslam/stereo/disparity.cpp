@@ -20,6 +20,7 @@ constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 // Census window 9x7: 62 comparison bits fit one uint64; wide along the scanline where the
 // disparity search runs.
 constexpr int kCensusRx = 4, kCensusRy = 3;
+constexpr int kRowStep = 2;  // rows aggregated above and below
 
 cv::Mat ToGrey(const cv::Mat& img, const char* which) {
   SERDP_CHECK_ARG(!img.empty(), which, " image is empty");
@@ -140,11 +141,19 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
   const cv::Mat cl = Census(left), cr = Census(right);
   const float min_grad2 = 4.0f * o.min_gradient * o.min_gradient;  // compare (2 g)^2, central differences
 
-  tbb::parallel_for(tbb::blocked_range<int>(kCensusRy, h - kCensusRy), [&](const auto& range) {
+  const int y_begin = kCensusRy + kRowStep, y_end = h - kCensusRy - kRowStep;
+  if (y_end <= y_begin) return out;
+  tbb::parallel_for(tbb::blocked_range<int>(y_begin, y_end), [&](const auto& range) {
     std::vector<int> cost(static_cast<size_t>(o.max_disparity));
     for (int y = range.begin(); y != range.end(); ++y) {
       const auto* L = cl.ptr<std::uint64_t>(y);
       const auto* R = cr.ptr<std::uint64_t>(y);
+      // Cost = census of this row twice plus the rows kRowStep above and below: a 1-2-1
+      // vertical aggregation (9x11 support) that halves the bad matches at 3 popcounts per d.
+      const auto* Lu = cl.ptr<std::uint64_t>(y - kRowStep);
+      const auto* Ru = cr.ptr<std::uint64_t>(y - kRowStep);
+      const auto* Ld = cl.ptr<std::uint64_t>(y + kRowStep);
+      const auto* Rd = cr.ptr<std::uint64_t>(y + kRowStep);
       const std::uint8_t* im = left.ptr<std::uint8_t>(y);
       const std::uint8_t* up = left.ptr<std::uint8_t>(y - 1);
       const std::uint8_t* dn = left.ptr<std::uint8_t>(y + 1);
@@ -159,7 +168,7 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
         // Left -> right search along the scanline.
         int c1 = 1 << 30, d1 = -1;
         for (int d = o.min_disparity; d <= dmax; ++d) {
-          const int c = Hamming(L[x], R[x - d]);
+          const int c = 2 * Hamming(L[x], R[x - d]) + Hamming(Lu[x], Ru[x - d]) + Hamming(Ld[x], Rd[x - d]);
           cost[static_cast<size_t>(d)] = c;
           if (c < c1) c1 = c, d1 = d;
         }
@@ -174,7 +183,7 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
         const int dmax_r = std::min(o.max_disparity - 1, w - kCensusRx - 1 - xr);
         int cr1 = 1 << 30, dr = -1;
         for (int d = o.min_disparity; d <= dmax_r; ++d) {
-          const int c = Hamming(R[xr], L[xr + d]);
+          const int c = 2 * Hamming(R[xr], L[xr + d]) + Hamming(Ru[xr], Lu[xr + d]) + Hamming(Rd[xr], Ld[xr + d]);
           if (c < cr1) cr1 = c, dr = d;
         }
         const int lr = std::abs(dr - d1);
