@@ -166,8 +166,15 @@ uint64_t PingView::image_sum() const {
   const size_t nb = static_cast<size_t>(n_beams());
   for (int r = 0; r < n_ranges(); ++r) {
     const uint8_t* p = image_ + static_cast<size_t>(r) * stride_ + (has_gains_ ? 4 : 0);
+    // Per-row 32-bit accumulators vectorize; a row cannot overflow them for 8/16-bit.
     if (bytes_per_sample_ == 1) {
-      for (size_t b = 0; b < nb; ++b) sum += p[b];
+      uint32_t row = 0;
+      for (size_t b = 0; b < nb; ++b) row += p[b];
+      sum += row;
+    } else if (bytes_per_sample_ == 2) {
+      uint32_t row = 0;
+      for (size_t b = 0; b < nb; ++b) row += static_cast<uint32_t>(p[2 * b]) | (static_cast<uint32_t>(p[2 * b + 1]) << 8);
+      sum += row;
     } else {
       for (size_t b = 0; b < nb; ++b) sum += detail::GetSample(p + b * bytes_per_sample_, bytes_per_sample_);
     }
