@@ -32,7 +32,7 @@ void InstallFfmpegLogBridge() {
   std::call_once(once, [] { av_log_set_callback(LogCallback); });
 }
 
-void RemuxToIndexed(const std::string& src, const std::string& dst) {
+void RemuxToIndexed(const std::string& src, const std::string& dst, const std::vector<AVRational>& video_rates) {
   AVFormatContext* in = nullptr;
   int ret = avformat_open_input(&in, src.c_str(), nullptr, nullptr);
   SERDP_CHECK_THROW(ret >= 0, IoError, "cannot reopen ", src, " for indexing: ", AvErr(ret));
@@ -50,6 +50,7 @@ void RemuxToIndexed(const std::string& src, const std::string& dst) {
   });
   av_dict_copy(&out->metadata, in->metadata, 0);
   std::vector<int> map(in->nb_streams, -1);
+  size_t video_index = 0;
   for (unsigned i = 0; i < in->nb_streams; ++i) {
     AVStream* is = in->streams[i];
     if (is->codecpar->codec_tag == MKTAG('t', 'm', 'c', 'd')) continue;
@@ -58,6 +59,8 @@ void RemuxToIndexed(const std::string& src, const std::string& dst) {
     os->time_base = is->time_base;
     os->avg_frame_rate = is->avg_frame_rate;
     os->r_frame_rate = is->r_frame_rate;
+    if (is->codecpar->codec_type == AVMEDIA_TYPE_VIDEO && video_index < video_rates.size())
+      os->avg_frame_rate = os->r_frame_rate = video_rates[video_index++];
     av_dict_copy(&os->metadata, is->metadata, 0);
     map[i] = os->index;
   }

@@ -11,6 +11,7 @@ extern "C" {
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "core/error.h"
 
@@ -48,6 +49,8 @@ void InstallFfmpegLogBridge();
 
 // Stream-copies a (fragmented) MOV into a normally indexed one; drops tmcd streams (the muxer
 // recreates them from each video stream's "timecode" tag). Throws IoError/FormatError.
-void RemuxToIndexed(const std::string& src, const std::string& dst);
+// `video_rates`: nominal frame rate per video stream in order (for the timecode tracks); the
+// rate the demuxer measures from real capture times is not a valid timecode rate.
+void RemuxToIndexed(const std::string& src, const std::string& dst, const std::vector<AVRational>& video_rates);
 
 }  // namespace serdp::videoencoder::detail

@@ -322,6 +322,8 @@ struct MovWriter::Impl {
     AVDictionary* mo = nullptr;
     av_dict_set(&mo, "movflags", "empty_moov+default_base_moof+frag_discont+use_metadata_tags", 0);
     av_dict_set_int(&mo, "frag_duration", static_cast<int64_t>(opt.fragment_duration_s * 1e6), 0);
+    // Samples stay in time order inside a fragment too (not one run per track).
+    av_dict_set_int(&mo, "frag_interleave", 1, 0);
     av_dict_set_int(&mo, "use_editlist", 0, 0);  // with frag_discont: tfdt holds each track's true start
     fmt->max_interleave_delta = 2 * AV_TIME_BASE;
     fmt->avoid_negative_ts = AVFMT_AVOID_NEG_TS_MAKE_NON_NEGATIVE;  // never shift our clock
@@ -605,7 +607,9 @@ WriterStats MovWriter::Close() {
   if (impl_->opt.finalize_indexed) {
     const auto start = std::chrono::steady_clock::now();
     const std::string tmp = impl_->path.string() + ".indexing";
-    detail::RemuxToIndexed(impl_->path.string(), tmp);
+    std::vector<AVRational> rates;
+    for (const auto& tr : impl_->tracks) rates.push_back(av_d2q(tr->opt.nominal_fps, 1000000));
+    detail::RemuxToIndexed(impl_->path.string(), tmp, rates);
     std::filesystem::rename(tmp, impl_->path);
     impl_->stats.finalize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
