@@ -51,6 +51,10 @@ struct BenchResult {
   int width = 0, height = 0;
   double rate_parallel = 0;    // frames (or pings) per second with TBB on all cores
   double rate_sequential = 0;  // the same on one thread (the peer)
+  // Process CPU seconds per item (all threads), parallel run: on a shared machine the wall
+  // rates above depend on the load, this does not; cores / cpu_per_item is the idle-machine
+  // rate with perfect scaling.
+  double cpu_per_item = 0;
 };
 // Renders stereo frames at 640x480 and 1280x720 and pings, in parallel and sequentially.
 std::vector<BenchResult> RunBenchmark(const SensorHeadOptions& base, double seconds_per_case = 2.0);

@@ -2,6 +2,7 @@
 
 #include <opencv2/imgcodecs.hpp>
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
 
 #include <chrono>
 #include <cmath>
@@ -391,9 +392,17 @@ DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const 
 // ---------------------------------------------------------------------------------------------
 std::vector<BenchResult> RunBenchmark(const SensorHeadOptions& base, double seconds) {
   std::vector<BenchResult> out;
+  auto cpu_now = [] {
+    rusage u{};
+    getrusage(RUSAGE_SELF, &u);
+    return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+           1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+  };
+  double cpu_per_item = 0;
   auto rate = [&](const std::function<void()>& fn) {
     fn();  // warm-up
     const auto t0 = std::chrono::steady_clock::now();
+    const double c0 = cpu_now();
     int n = 0;
     double el = 0;
     do {
@@ -401,6 +410,7 @@ std::vector<BenchResult> RunBenchmark(const SensorHeadOptions& base, double seco
       ++n;
       el = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     } while (el < seconds || n < 3);
+    cpu_per_item = (cpu_now() - c0) / n;
     return n / el;
   };
   ManualClock clock(Timestamp(0));
@@ -415,6 +425,7 @@ std::vector<BenchResult> RunBenchmark(const SensorHeadOptions& base, double seco
       int64_t k = 0;
       const double v = rate([&] { (void)head.RenderStereo(k++ % 300); });
       (par ? r.rate_parallel : r.rate_sequential) = v;
+      if (par) r.cpu_per_item = cpu_per_item;
     }
     out.push_back(r);
   }
@@ -430,6 +441,7 @@ std::vector<BenchResult> RunBenchmark(const SensorHeadOptions& base, double seco
       const oculus::FireConfig cfg = FireConfigFor(o.sonar);
       const double v = rate([&] { (void)head.RenderPingMessage(Timestamp(k++ * 100'000'000), cfg); });
       (par ? r.rate_parallel : r.rate_sequential) = v;
+      if (par) r.cpu_per_item = cpu_per_item;
     }
     out.push_back(r);
   }

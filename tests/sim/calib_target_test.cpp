@@ -5,6 +5,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
+
 #include <fstream>
 #include <sstream>
 
@@ -81,8 +82,8 @@ TEST(SimCalibTarget, BoardAndReflectorAgreeWithTruth) {
     EXPECT_LT(worst, 0.5) << "frame " << k;
     // Sonar: the reflector (board origin) through the true extrinsic.
     const SonarPolar pol = SonarCartesianToPolar(ext.ToSonar(left_from_board.translation()));
-    EXPECT_NEAR(pol.range, std::stod(refl[k][2]), 1e-9);
-    EXPECT_NEAR(pol.bearing, std::stod(refl[k][3]), 1e-9);
+    EXPECT_NEAR(pol.range, std::stod(refl[k][2]), 1e-6);  // TUM text precision
+    EXPECT_NEAR(pol.bearing, std::stod(refl[k][3]), 1e-6);
     const size_t off = std::stoull(pings[k][2]), size = std::stoull(pings[k][3]);
     const auto* p = reinterpret_cast<const uint8_t*>(raw.data()) + off;
     const oculus::PingView v(oculus::MakeShared(oculus::Bytes(p, p + size)));
@@ -90,7 +91,12 @@ TEST(SimCalibTarget, BoardAndReflectorAgreeWithTruth) {
     int beam = 0;
     for (int b = 0; b < v.n_beams(); ++b)
       if (std::abs(v.bearing_rad(b) - pol.bearing) < std::abs(v.bearing_rad(beam) - pol.bearing)) beam = b;
-    EXPECT_GE(v.sample(bin, beam), 200u) << "reflector not bright at bin " << bin << " beam " << beam;
+    // Speckle modulates single cells; the reflector spreads over ~3 bins x ~4 beams.
+    uint32_t peak = 0;
+    for (int r = std::max(0, bin - 2); r <= std::min(v.n_ranges() - 1, bin + 2); ++r)
+      for (int b = std::max(0, beam - 3); b <= std::min(v.n_beams() - 1, beam + 3); ++b)
+        peak = std::max(peak, v.sample(r, b));
+    EXPECT_GE(peak, 230u) << "reflector not bright at bin " << bin << " beam " << beam;
   }
 }
 

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <iostream>
 #include <regex>
+#include <thread>
 
 #include "core/error.h"
 #include "core/exit_codes.h"
@@ -95,11 +96,15 @@ int main(int argc, char** argv) {
 
     if (bench) {
       const auto results = sim::RunBenchmark(head);
-      std::printf("%-34s %10s %12s %12s %8s\n", "case", "size", "parallel/s", "1-thread/s", "ratio");
+      const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+      std::printf("%-30s %10s %11s %11s %7s %9s %11s\n", "case", "size", "parallel/s", "1-thread/s", "ratio", "cpu-ms",
+                  "idle-est/s");
       for (const auto& r : results) {
-        std::printf("%-34s %5dx%-5d %12.2f %12.2f %8.2f\n", r.what.c_str(), r.width, r.height, r.rate_parallel,
-                    r.rate_sequential, r.rate_parallel / r.rate_sequential);
+        std::printf("%-30s %5dx%-5d %11.2f %11.2f %7.2f %9.1f %11.1f\n", r.what.c_str(), r.width, r.height,
+                    r.rate_parallel, r.rate_sequential, r.rate_parallel / r.rate_sequential, 1e3 * r.cpu_per_item,
+                    cores / r.cpu_per_item);
       }
+      std::printf("(idle-est = %u cores / cpu time per item: the rate on an otherwise idle machine)\n", cores);
       return exit_code::kOk;
     }
     if (out_dir.empty()) {
