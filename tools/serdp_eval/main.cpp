@@ -45,6 +45,15 @@ void AddCommon(CLI::App* c, Common* o, const std::string& default_align) {
   c->add_flag("-v", o->verbosity, "more log output on stderr");
 }
 
+std::string JsonString(const std::string& v) {
+  std::string out = "\"";
+  for (char c : v) {
+    if (c == '"' || c == '\\') out += '\\';
+    out += c;
+  }
+  return out + "\"";
+}
+
 eval::PoseTrack Load(const std::string& path, const std::string& format, const std::string& times) {
   eval::ReadOptions ro;
   ro.format = eval::ParseTrajectoryFormat(format);
@@ -127,7 +136,7 @@ int Run(int argc, char** argv) {
         plot.estimate_name = "estimate";
         const auto files = eval::WriteApePlots(plot_dir, r, plot);
         extra_json = ", \"plots\": [";
-        for (size_t i = 0; i < files.size(); ++i) extra_json += (i ? ", \"" : "\"") + files[i].string() + "\"";
+        for (size_t i = 0; i < files.size(); ++i) extra_json += (i ? ", " : "") + JsonString(files[i].string());
         extra_json += "]";
         for (const auto& f : files) extra_text += "plot    " + f.string() + "\n";
       }
