@@ -1,0 +1,86 @@
+#pragma once
+// Calibration observations from a recorded sequence in the simulator's data set layout
+// (docs/sim.md): mav0/cam0/data.csv + images, sonar/pings.csv + sonar/pings.raw, target.yaml.
+// Each camera frame is paired with the ping nearest in time; the reflector is found in the
+// ping automatically (strongest compact return near the board's distance) unless a manual
+// override gives its range and bearing for that frame.
+#include <cstdint>
+#include <filesystem>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "calib/board.h"
+#include "calib/camera_sonar.h"
+#include "calib/projection.h"
+#include "core/camera.h"
+
+namespace serdp::oculus {
+class PingView;
+}
+
+namespace serdp::calib {
+
+// Polar image of an Oculus ping (rows = range bins, cols = beams, CV_32F samples).
+SonarImage SonarImageFromPing(const oculus::PingView& ping);
+
+// target.yaml: inner_corners_cols, inner_corners_rows, square_size, reflector_board [x y z].
+struct TargetSpec {
+  ChessboardSpec board;
+  Eigen::Vector3d reflector_in_target = Eigen::Vector3d::Zero();
+};
+TargetSpec ReadTargetYaml(const std::filesystem::path& path);
+
+// Manual reflector positions: CSV lines "frame,range_m,bearing_deg" ('#' comments).
+struct ManualDetection {
+  double range = 0, bearing = 0;  // metres, radians
+};
+std::map<int, ManualDetection> ReadManualDetections(const std::filesystem::path& path);
+
+class SimDataset {
+ public:
+  // Throws IoError when the layout is incomplete, FormatError on malformed CSV.
+  explicit SimDataset(const std::filesystem::path& dir);
+  const std::filesystem::path& dir() const { return dir_; }
+  int num_frames() const { return static_cast<int>(frames_.size()); }
+  int64_t frame_time(int i) const { return frames_.at(static_cast<size_t>(i)).t; }
+  std::filesystem::path left_image(int i) const;
+  // The ping nearest in time to frame i.
+  SonarImage PingForFrame(int i) const;
+  bool has_target() const;
+
+ private:
+  struct Frame {
+    int64_t t;
+    std::string file;
+  };
+  struct PingIndex {
+    int64_t t;
+    uint64_t offset, size;
+  };
+  std::filesystem::path dir_;
+  std::vector<Frame> frames_;
+  std::vector<PingIndex> pings_;
+};
+
+struct DatasetObservationOptions {
+  DetectOptions detect;
+  ReflectorSearchOptions reflector;  // expected range is set per frame from the board
+  int frame_step = 1;                // use every n-th frame
+  void Validate() const;
+};
+
+// Board pose (solvePnP with the left intrinsics) and reflector for every frame in which the
+// board is found. Frames listed in `manual` take their range/bearing from it.
+std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, const CameraIntrinsics& left,
+                                                       const TargetSpec& target,
+                                                       const std::map<int, ManualDetection>& manual,
+                                                       const DatasetObservationOptions& options);
+
+// Target pose in the camera from detected corners (solvePnP, iterative), with the RMS
+// reprojection error of the corners.
+TargetObservation PoseFromCorners(const std::vector<cv::Point2f>& corners, const ChessboardSpec& board,
+                                  const CameraIntrinsics& cam);
+
+}  // namespace serdp::calib

@@ -1,0 +1,232 @@
+// serdp_calib: stereo calibration, camera-to-sonar extrinsic, sonar-into-camera projection.
+// Thin: parse, call serdp::calib, print results on stdout. Contracts in docs/calib.md.
+#include <CLI/CLI.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+
+#include <cstdio>
+#include <filesystem>
+
+#include "calib/camera_sonar.h"
+#include "calib/projection.h"
+#include "calib/sim_dataset.h"
+#include "calib/stereo.h"
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "core/logging.h"
+
+namespace fs = std::filesystem;
+using namespace serdp;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Args {
+  int verbosity = 0;
+  bool quiet = false;
+  // stereo
+  std::string left, right, board = "", out;
+  double square = 0;
+  std::string ros_dir;
+  bool drop_outliers = false;
+  // sonar / project
+  std::string input, calib, manual, extrinsic;
+  bool linear_only = false;
+  double aperture_deg = 12, sigma_range = 0.005, sigma_bearing_deg = 0.2, max_pnp = 1.0, max_transfer = 0.25;
+  double elevation_sigma_deg = 0;
+  int frame = 0;
+  double threshold = 128, min_range = 0, max_range = 1e9;
+};
+
+calib::TargetSpec TargetFor(const Args& a, const calib::SimDataset* data) {
+  if (!a.board.empty()) {
+    if (a.square <= 0) throw InvalidArgument("--board needs --square (metres)");
+    calib::TargetSpec t;
+    t.board = calib::ParseBoardSize(a.board, a.square);
+    if (data && data->has_target())
+      t.reflector_in_target = calib::ReadTargetYaml(data->dir() / "target.yaml").reflector_in_target;
+    return t;
+  }
+  if (data && data->has_target()) return calib::ReadTargetYaml(data->dir() / "target.yaml");
+  throw InvalidArgument("no target: give --board and --square, or an input with target.yaml");
+}
+
+void CheckInputIsDataset(const std::string& input) {
+  if (!fs::exists(input)) throw IoError("input not found: " + input);
+  if (fs::is_regular_file(input) && fs::path(input).extension() == ".mov")
+    throw InvalidArgument(
+        "reading .mov recordings is not supported yet by serdp_calib (needs the videoencoder "
+        "reader); extract the frames and pings into a data set directory");
+  if (!fs::is_directory(input)) throw InvalidArgument("input must be a serdp_sim data set directory: " + input);
+}
+
+int RunStereo(const Args& a) {
+  calib::StereoCalibOptions o;
+  if (a.square <= 0) throw InvalidArgument("--square must be positive (metres)");
+  o.board = calib::ParseBoardSize(a.board, a.square);
+  o.drop_outliers = a.drop_outliers;
+  const auto res = calib::CalibrateStereo(calib::ExpandGlob(a.left), calib::ExpandGlob(a.right), o);
+  WriteStereoCalibration(a.out, res.calib);
+  if (!a.ros_dir.empty()) calib::WriteRosStereoCameraInfo(a.ros_dir, res.calib);
+  std::printf("RMS reprojection error: left %.4f px, right %.4f px, stereo %.4f px (%d views)\n", res.left_rms_px,
+              res.right_rms_px, res.stereo_rms_px, res.used_views);
+  std::printf("%-4s %-40s %9s %9s %9s %s\n", "view", "left image", "left px", "right px", "stereo px", "status");
+  for (size_t i = 0; i < res.views.size(); ++i) {
+    const auto& v = res.views[i];
+    const char* status = !v.detected ? "no board" : v.outlier ? (v.used ? "OUTLIER" : "OUTLIER dropped") : "ok";
+    std::printf("%-4zu %-40s %9.4f %9.4f %9.4f %s\n", i, fs::path(v.left_path).filename().string().c_str(),
+                v.left_rms_px, v.right_rms_px, v.stereo_rms_px, status);
+  }
+  const auto& l = res.calib.left;
+  std::printf("left  fx %.3f fy %.3f cx %.3f cy %.3f\n", l.fx, l.fy, l.cx, l.cy);
+  std::printf("right fx %.3f fy %.3f cx %.3f cy %.3f\n", res.calib.right.fx, res.calib.right.fy, res.calib.right.cx,
+              res.calib.right.cy);
+  std::printf("baseline %.5f m, T [%.5f %.5f %.5f]\n", res.calib.Baseline(), res.calib.T.x(), res.calib.T.y(),
+              res.calib.T.z());
+  std::printf("wrote %s\n", a.out.c_str());
+  return exit_code::kOk;
+}
+
+int RunSonar(const Args& a) {
+  CheckInputIsDataset(a.input);
+  const StereoCalibration stereo = ReadStereoCalibration(a.calib);
+  const calib::SimDataset data(a.input);
+  const calib::TargetSpec target = TargetFor(a, &data);
+  std::map<int, calib::ManualDetection> manual;
+  if (!a.manual.empty()) manual = calib::ReadManualDetections(a.manual);
+  const auto obs = calib::ObservationsFromDataset(data, stereo.left, target, manual, {});
+  spdlog::info("{} observations from {} frames", obs.size(), data.num_frames());
+  calib::CameraSonarOptions o;
+  o.elevation_aperture_rad = a.aperture_deg * kDeg;
+  o.sigma_range_m = a.sigma_range;
+  o.sigma_bearing_rad = a.sigma_bearing_deg * kDeg;
+  o.elevation_sigma_rad = a.elevation_sigma_deg * kDeg;
+  o.max_pnp_rms_px = a.max_pnp;
+  o.max_transfer_error_m = a.max_transfer;
+  o.refine = !a.linear_only;
+  const auto res = calib::CalibrateCameraSonar(obs, o);
+  const SonarExtrinsic& e = res.refined;
+  WriteSonarExtrinsic(a.out, e);
+  std::printf("extrinsic (%s): X_sonar = R X_leftcam + t\n", a.linear_only ? "linear" : "refined");
+  for (int r = 0; r < 3; ++r) std::printf("R [% .6f % .6f % .6f]\n", e.R(r, 0), e.R(r, 1), e.R(r, 2));
+  std::printf("t [% .5f % .5f % .5f] m\n", e.t.x(), e.t.y(), e.t.z());
+  const Eigen::Vector3d c = e.ToCamera(Eigen::Vector3d::Zero());
+  std::printf("sonar origin in left camera [% .5f % .5f % .5f] m\n", c.x(), c.y(), c.z());
+  if (!a.linear_only) {
+    const Eigen::Vector3d st = res.TranslationSigmaM() * 1e3, sr = res.RotationSigmaRad() / kDeg;
+    std::printf("uncertainty (1 sigma): t [%.2f %.2f %.2f] mm, rotation [%.3f %.3f %.3f] deg\n", st.x(), st.y(), st.z(),
+                sr.x(), sr.y(), sr.z());
+    std::printf("linear solution differs by %.2f mm, %.3f deg\n", (res.linear.t - e.t).norm() * 1e3,
+                calib::RotationAngle(res.linear.R, e.R) / kDeg);
+  }
+  std::printf("accepted observations: %d of %d (RMS range %.2f mm, bearing %.3f deg)\n", res.num_accepted,
+              res.num_input, res.rms_range_m * 1e3, res.rms_bearing_rad / kDeg);
+  for (const auto& r : res.observations)
+    if (!r.accepted) std::printf("rejected frame %d: %s\n", r.frame, r.reason.c_str());
+  std::printf("wrote %s\n", a.out.c_str());
+  return exit_code::kOk;
+}
+
+int RunProject(const Args& a) {
+  CheckInputIsDataset(a.input);
+  const StereoCalibration stereo = ReadStereoCalibration(a.calib);
+  const SonarExtrinsic e = ReadSonarExtrinsic(a.extrinsic);
+  const calib::SimDataset data(a.input);
+  if (a.frame < 0 || a.frame >= data.num_frames())
+    throw InvalidArgument(
+        detail::Concat("--frame ", a.frame, " out of range (data set has ", data.num_frames(), " frames)"));
+  cv::Mat img = cv::imread(data.left_image(a.frame).string(), cv::IMREAD_COLOR);
+  if (img.empty()) throw IoError("cannot read " + data.left_image(a.frame).string());
+  calib::ProjectionOptions po;
+  po.threshold = a.threshold;
+  po.min_range_m = a.min_range;
+  po.max_range_m = a.max_range;
+  po.elevation_aperture_rad = a.aperture_deg * kDeg;
+  const auto returns = calib::ProjectSonarReturns(data.PingForFrame(a.frame), stereo.left, e, po);
+  calib::DrawProjection(&img, returns);
+  if (!cv::imwrite(a.out, img)) throw IoError("cannot write " + a.out);
+  std::printf("projected %zu sonar cells of frame %d into %s\n", returns.size(), a.frame, a.out.c_str());
+  return exit_code::kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"serdp_calib: stereo calibration, camera-to-sonar extrinsic and sonar projection"};
+  app.require_subcommand(1);
+  app.footer(
+      "Exit codes: 0 ok, 2 usage/invalid options, 65 malformed input or degenerate data, 66 missing input, "
+      "73 cannot write output, 1 other.");
+  Args a;
+  app.add_flag("-v,--verbose", a.verbosity, "more logging (stderr)");
+  app.add_flag("-q,--quiet", a.quiet, "warnings only");
+
+  auto* st = app.add_subcommand("stereo", "stereo calibration from chessboard image pairs");
+  st->add_option("--left", a.left, "glob of left images, e.g. 'DIR/left*.jpg' (quote it)")->required();
+  st->add_option("--right", a.right, "glob of right images (paired with --left in sorted order)")->required();
+  st->add_option("--board", a.board, "inner corners COLSxROWS, e.g. 9x6")->required();
+  st->add_option("--square", a.square, "square size <m>")->required();
+  st->add_option("-o,--output", a.out, "OpenCV stereo YAML to write")->required();
+  st->add_option("--ros-dir", a.ros_dir, "also write ROS camera_info left.yaml/right.yaml here");
+  st->add_flag("--drop-outliers", a.drop_outliers, "recalibrate without the outlier views");
+
+  auto* so = app.add_subcommand("sonar", "camera-to-sonar extrinsic from a target sequence");
+  so->add_option("input", a.input, "serdp_sim data set directory (a .mov needs the videoencoder reader)")->required();
+  so->add_option("--calib", a.calib, "stereo calibration YAML (left intrinsics used)")->required();
+  so->add_option("--board", a.board, "inner corners COLSxROWS (default: the input's target.yaml)");
+  so->add_option("--square", a.square, "square size <m> (with --board)");
+  so->add_option("-o,--output", a.out, "sonar extrinsic YAML to write (R, t: X_sonar = R X_leftcam + t)")->required();
+  so->add_option("--manual", a.manual, "CSV 'frame,range_m,bearing_deg' overriding the reflector detection");
+  so->add_flag("--linear-only", a.linear_only, "skip the nonlinear refinement");
+  so->add_option("--aperture", a.aperture_deg, "vertical aperture <deg>")->capture_default_str();
+  so->add_option("--sigma-range", a.sigma_range, "range noise <m>")->capture_default_str();
+  so->add_option("--sigma-bearing", a.sigma_bearing_deg, "bearing noise <deg>")->capture_default_str();
+  so->add_option("--elevation-sigma", a.elevation_sigma_deg,
+                 "poses taken at the beam-pattern peak: elevation spread <deg> (0 = free within aperture)")
+      ->capture_default_str();
+  so->add_option("--max-pnp-rms", a.max_pnp, "camera gate: board reprojection RMS <px>")->capture_default_str();
+  so->add_option("--max-transfer", a.max_transfer, "report's gate: transfer error <m>")->capture_default_str();
+
+  auto* pr = app.add_subcommand("project", "draw sonar returns of one frame into the left image");
+  pr->add_option("input", a.input, "serdp_sim data set directory")->required();
+  pr->add_option("--calib", a.calib, "stereo calibration YAML")->required();
+  pr->add_option("--extrinsic", a.extrinsic, "sonar extrinsic YAML")->required();
+  pr->add_option("--frame", a.frame, "frame index")->required();
+  pr->add_option("-o,--output", a.out, "PNG to write")->required();
+  pr->add_option("--threshold", a.threshold, "intensity threshold (sample units)")->capture_default_str();
+  pr->add_option("--min-range", a.min_range, "<m>")->capture_default_str();
+  pr->add_option("--max-range", a.max_range, "<m> (e.g. 0.9 as in the report's Fig. 4.3)");
+  pr->add_option("--aperture", a.aperture_deg, "vertical aperture <deg> for the bounds")->capture_default_str();
+
+  for (auto* sub : {st, so, pr}) sub->fallthrough();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
+  }
+  InitLogging({a.quiet ? -1 : a.verbosity});
+  try {
+    if (*st) return RunStereo(a);
+    if (*so) return RunSonar(a);
+    if (*pr) return RunProject(a);
+  } catch (const InvalidArgument& e) {
+    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
+    return (*st || *pr) ? exit_code::kUsage : exit_code::kDataError;
+  } catch (const IoError& e) {
+    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
+    const std::string m = e.what();
+    return (m.find("cannot write") != std::string::npos || m.find("cannot create") != std::string::npos)
+               ? exit_code::kCantCreate
+               : exit_code::kNoInput;
+  } catch (const FormatError& e) {
+    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
+    return exit_code::kDataError;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
+    return exit_code::kFailure;
+  }
+  return exit_code::kFailure;
+}
