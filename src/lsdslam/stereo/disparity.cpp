@@ -145,7 +145,9 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
   if (y_end <= y_begin) return out;
   tbb::parallel_for(tbb::blocked_range<int>(y_begin, y_end), [&](const auto& range) {
     std::vector<int> cost(static_cast<size_t>(o.max_disparity));
+    std::vector<int> right_best(static_cast<size_t>(w));  // per row: right pixel -> its best d
     for (int y = range.begin(); y != range.end(); ++y) {
+      std::fill(right_best.begin(), right_best.end(), -1);
       const auto* L = cl.ptr<std::uint64_t>(y);
       const auto* R = cr.ptr<std::uint64_t>(y);
       // Cost = census of this row twice plus the rows kRowStep above and below: a 1-2-1
@@ -178,13 +180,17 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
         if (c2 == (1 << 30)) continue;
         const float uniq = static_cast<float>(c2 - c1) / static_cast<float>(std::max(c2, 1));
         if (uniq < o.min_uniqueness) continue;
-        // Right -> left check from the matched right pixel.
+        // Right -> left check from the matched right pixel (memoised: neighbouring left
+        // pixels often land on the same right pixel).
         const int xr = x - d1;
-        const int dmax_r = std::min(o.max_disparity - 1, w - kCensusRx - 1 - xr);
-        int cr1 = 1 << 30, dr = -1;
-        for (int d = o.min_disparity; d <= dmax_r; ++d) {
-          const int c = 2 * Hamming(R[xr], L[xr + d]) + Hamming(Ru[xr], Lu[xr + d]) + Hamming(Rd[xr], Ld[xr + d]);
-          if (c < cr1) cr1 = c, dr = d;
+        int& dr = right_best[static_cast<size_t>(xr)];
+        if (dr < 0) {
+          const int dmax_r = std::min(o.max_disparity - 1, w - kCensusRx - 1 - xr);
+          int cr1 = 1 << 30;
+          for (int d = o.min_disparity; d <= dmax_r; ++d) {
+            const int c = 2 * Hamming(R[xr], L[xr + d]) + Hamming(Ru[xr], Lu[xr + d]) + Hamming(Rd[xr], Ld[xr + d]);
+            if (c < cr1) cr1 = c, dr = d;
+          }
         }
         const int lr = std::abs(dr - d1);
         if (lr > o.max_lr_diff) continue;
