@@ -61,7 +61,9 @@ int Run(int argc, char** argv) {
   app.add_option("--camera,-c", camera, "destination camera 0..254, or 'all' / 255 (broadcast)")->capture_default_str();
   app.add_flag("--hex", hex, "print the packet group as hex bytes on one line (default)");
   app.add_flag("--vanc", vanc, "print the v210 words of VANC line 16 carrying the packet group");
-  app.add_option("--width", width, "line width in pixels for --vanc / --decode-vanc")->capture_default_str();
+  app.add_option("--width", width, "line width in pixels for --vanc / --decode-vanc")
+      ->check(CLI::Range(6, 8192))
+      ->capture_default_str();
   app.add_option("--decode", decode, "decode hex bytes (or '-' for stdin), one line per message");
   app.add_option("--decode-vanc", decode_vanc,
                  "extract, verify and decode a v210 line given as hex words ('-' = stdin)");
