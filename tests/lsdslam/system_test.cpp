@@ -20,6 +20,7 @@ struct Sequence {
   std::vector<cv::Mat> images;
   std::vector<SE3> gt;  // world_from_cam
   std::vector<double> t;
+  std::shared_ptr<DepthMeasurementImage> first_depth;  // GT inverse depth of frame 0
 };
 
 // Orbit around the textured box inside the textured room: `degrees` of arc, `step` per frame.
@@ -36,7 +37,17 @@ const Sequence& Orbit(double degrees, double step) {
     const Eigen::Vector3d eye(kRadius * std::sin(a), -0.15 + 0.03 * std::sin(3 * a), -kRadius * std::cos(a));
     const SE3 pose = LookAt(eye, {0, 0, 0});
     cv::Mat img;
-    scene.Render(s->cam, pose, &img);
+    ImageF gt;
+    scene.Render(s->cam, pose, &img, i == 0 ? &gt : nullptr);
+    if (i == 0) {
+      s->first_depth = std::make_shared<DepthMeasurementImage>();
+      s->first_depth->idepth = gt;
+      s->first_depth->var = ImageF(gt.width, gt.height, -1.f);
+      const Frame f(0, 0, s->cam, img);
+      for (int y = 0; y < gt.height; ++y)
+        for (int x = 0; x < gt.width; ++x)
+          if (f.max_gradient(0)(x, y) > Options().min_use_grad) s->first_depth->var(x, y) = 1e-4f;
+    }
     s->images.push_back(img);
     s->gt.push_back(pose);
     s->t.push_back(i / 30.0);
@@ -53,9 +64,13 @@ struct RunResult {
   Sim3 gt_from_est;
 };
 
+// Monocular run. The first keyframe is seeded with ground-truth inverse depth (variance 1e-4,
+// upstream's VAR_GT_INIT_INITIAL) through the FrameInput measurement hook; every later depth
+// comes from monocular temporal stereo only.
 RunResult RunSlam(const Sequence& seq, Options opt, bool want_cloud = false) {
   SlamSystem slam(seq.cam, opt);
-  for (size_t i = 0; i < seq.images.size(); ++i) slam.TrackFrame({seq.t[i], seq.images[i], {}, nullptr});
+  for (size_t i = 0; i < seq.images.size(); ++i)
+    slam.TrackFrame({seq.t[i], seq.images[i], {}, i == 0 ? seq.first_depth : nullptr});
   slam.Finish();
   RunResult r;
   r.traj = slam.GetTrajectory();

@@ -34,10 +34,14 @@ inline float ValueNoise(double u, double v, uint32_t seed) {
   return static_cast<float>((1 - b) * ((1 - a) * h00 + a * h10) + b * ((1 - a) * h01 + a * h11));
 }
 
-// Texture in [0, 255]: blobs of ~3 cm and ~1.5 cm.
+// Texture in [0, 255]: flat patches (~3 cm) with soft edges and a weaker finer pattern, so only
+// part of the image has strong gradients, as in real semi-dense scenes.
 inline float Texture(double u, double v, uint32_t seed) {
-  const double n = 0.6 * ValueNoise(u / 0.03, v / 0.03, seed) + 0.4 * ValueNoise(u / 0.015, v / 0.015, seed + 7);
-  return static_cast<float>(std::clamp(30.0 + 200.0 * (n - 0.2) / 0.6, 0.0, 255.0));
+  const double n = ValueNoise(u / 0.03, v / 0.03, seed);
+  double e = std::clamp((n - 0.4) / 0.2, 0.0, 1.0);
+  e = e * e * (3 - 2 * e);
+  const double fine = ValueNoise(u / 0.012, v / 0.012, seed + 7);
+  return static_cast<float>(50.0 + 150.0 * e + 12.0 * fine);
 }
 
 struct Scene {
