@@ -1,2 +1,5 @@
 serdp_add_test(NAME calib/camera_sonar SRCS camera_sonar_test.cpp LIBS serdp::calib opencv_calib3d)
 serdp_add_test(NAME calib/stereo SRCS stereo_test.cpp LIBS serdp::calib opencv_core)
+serdp_add_test(NAME calib/projection SRCS projection_test.cpp LIBS serdp::calib opencv_calib3d opencv_core)
+serdp_add_test(NAME calib/cli SRCS cli_test.cpp LIBS serdp::core)
+add_dependencies(test_calib_cli serdp_calib_tool)
