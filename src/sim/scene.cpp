@@ -43,6 +43,9 @@ struct Part {
   Isometry3d obj_from_part = Isometry3d::Identity();
   Isometry3d part_from_world = Isometry3d::Identity();
   Material mat;
+  Vector3d bound_center_part{0, 0, 0};  // bounding sphere (part frame)
+  double bound_radius = 0;
+  Vector3d bound_center{0, 0, 0};  // world
 };
 
 struct Object {
@@ -380,7 +383,11 @@ struct Scene::Impl {
   void UpdatePose(Object& obj, const Isometry3d& world_from_obj) {
     obj.world_from_obj = world_from_obj;
     obj.obj_from_world = world_from_obj.inverse();
-    for (Part& p : obj.parts) p.part_from_world = (world_from_obj * p.obj_from_part).inverse();
+    for (Part& p : obj.parts) {
+      const Isometry3d world_from_part = world_from_obj * p.obj_from_part;
+      p.part_from_world = world_from_part.inverse();
+      p.bound_center = world_from_part * p.bound_center_part;
+    }
     obj.bound_center = world_from_obj * obj.bound_center_obj;
   }
 
@@ -592,7 +599,7 @@ Scene::Scene(const SceneSpec& spec) : impl_(std::make_unique<Impl>()) {
     }
     // Bounding sphere in object coordinates from the parts' corners.
     Eigen::AlignedBox3d box;
-    for (const Part& p : obj.parts) {
+    for (Part& p : obj.parts) {
       const double r = p.a.x();
       Vector3d half = Vector3d::Zero();
       switch (p.kind) {
@@ -611,6 +618,8 @@ Scene::Scene(const SceneSpec& spec) : impl_(std::make_unique<Impl>()) {
       }
       Vector3d center = p.kind == PrimKind::kOgive ? Vector3d(0, 0, p.a.y() / 2) : Vector3d::Zero();
       if (p.kind == PrimKind::kOgive) half.z() = p.a.y() / 2;
+      p.bound_center_part = center;
+      p.bound_radius = (p.kind == PrimKind::kSphere ? r : half.norm()) + 1e-6;
       for (int c = 0; c < 8; ++c) {
         const Vector3d corner = center + Vector3d((c & 1) ? half.x() : -half.x(), (c & 2) ? half.y() : -half.y(),
                                                   (c & 4) ? half.z() : -half.z());
@@ -721,6 +730,13 @@ bool Scene::Intersect(const Ray& ray, double t_max, Hit* hit) const {
     if (tc + obj.bound_radius < 0) continue;
     for (size_t k = 0; k < obj.parts.size(); ++k) {
       const Part& p = obj.parts[k];
+      if (obj.parts.size() > 1) {
+        const Vector3d pc = p.bound_center - o;
+        const double ptc = pc.dot(d);
+        const double pd2 = pc.squaredNorm() - ptc * ptc;
+        const double pr2 = p.bound_radius * p.bound_radius;
+        if (pd2 > pr2 || ptc - std::sqrt(pr2 - pd2) > best || ptc + p.bound_radius < 0) continue;
+      }
       const Vector3d po = p.part_from_world * o;
       const Vector3d pd = p.part_from_world.linear() * d;
       double tt;
