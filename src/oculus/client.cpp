@@ -291,7 +291,7 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
       } else {
         Count([](ClientCounters& c) { ++c.other_messages; });
       }
-      if (state != State::kConnected) return;  // a callback stopped us
+      if (state != State::kConnected) break;  // the connection went away meanwhile
     }
     const FramerStats& after = framer.stats();
     Count([&](ClientCounters& c) {

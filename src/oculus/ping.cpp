@@ -173,7 +173,8 @@ uint64_t PingView::image_sum() const {
       sum += row;
     } else if (bytes_per_sample_ == 2) {
       uint32_t row = 0;
-      for (size_t b = 0; b < nb; ++b) row += static_cast<uint32_t>(p[2 * b]) | (static_cast<uint32_t>(p[2 * b + 1]) << 8);
+      for (size_t b = 0; b < nb; ++b)
+        row += static_cast<uint32_t>(p[2 * b]) | (static_cast<uint32_t>(p[2 * b + 1]) << 8);
       sum += row;
     } else {
       for (size_t b = 0; b < nb; ++b) sum += detail::GetSample(p + b * bytes_per_sample_, bytes_per_sample_);

@@ -171,8 +171,8 @@ class SyntheticSource final : public PingSource {
     for (auto& v : img.intensity) {
       const float speckle = rayleigh_[rng.Next() & 4095];
       const double db = 10.0 * std::log10(v * speckle + 1e-12) + gain_db;
-      const double lin =
-          std::clamp((db - floor_db) / span_db + o_.noise_sigma * rayleigh_[rng.Next() & 4095], 0.0, 1.0);
+      const double signal = std::clamp((db - floor_db) / span_db, 0.0, 1.0);
+      const double lin = std::min(1.0, signal + o_.noise_sigma * rayleigh_[rng.Next() & 4095]);
       v = static_cast<float>(std::pow(lin, gamma));
     }
     if (cfg.gain_per_row) {

@@ -460,7 +460,13 @@ struct SimulatorServer::Impl {
       case Fault::kTruncatedMessage:
         for (auto& s : std::list<SessionPtr>(sessions)) {
           if (!s->fired) continue;
-          SharedBytes p = MakePing(s);
+          SharedBytes p;
+          try {
+            p = MakePing(s);
+          } catch (const std::exception& e) {
+            spdlog::error("oculus simulator: cannot make ping: {}", e.what());
+            continue;
+          }
           Queue(s,
                 {MakeShared(Bytes(p->begin(), p->begin() + static_cast<std::ptrdiff_t>(p->size() / 2))), true, false});
         }

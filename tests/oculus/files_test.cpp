@@ -152,9 +152,12 @@ TEST(OculusLog, RoundTripCompressedAndPlainWithOtherItems) {
     EXPECT_FALSE(r.Next());
     EXPECT_EQ(r.stats().skipped_items, 4u);
     EXPECT_EQ(r.stats().bad_items, 0u);
-    if (compress) {
-      EXPECT_LT(file.size(), pings[0].size() + pings[1].size());
-    }
+    // Item sizes: originalSize = the message, payloadSize = what follows (qCompress'ed or not).
+    auto u32 = [&](size_t off) {
+      return static_cast<uint32_t>(file[off] | (file[off + 1] << 8) | (file[off + 2] << 16) | (file[off + 3] << 24));
+    };
+    EXPECT_EQ(u32(48 + 28), pings[0].size());
+    EXPECT_EQ(u32(48 + 32), compress ? QCompress(pings[0]).size() : pings[0].size());
   }
 }
 
