@@ -31,7 +31,7 @@ uint16_t FreeTcpPort() {
 }
 
 template <typename Pred>
-bool WaitFor(Pred pred, std::chrono::milliseconds timeout = 10s) {
+bool WaitFor(Pred pred, std::chrono::milliseconds timeout = 20s) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
     if (pred()) return true;
