@@ -15,8 +15,9 @@ namespace serdp::videoencoder {
 inline constexpr uint32_t kGpmfSonarDeviceId = 0xAA000001;
 inline constexpr const char* kGpmfSonarDeviceName = "OculusSonar";
 inline constexpr const char* kGpmfSonarStreamName = "Oculus MB1200d";
-// Largest ping a payload can hold: 252-byte structs x 65535 repeats.
-inline constexpr size_t kGpmfMaxPingBytes = 252u * 65535u;
+// Largest ping we store: 252-byte structs x 65535 repeats is 16.5 MB; the nests need a little
+// of that, so the limit is a round 16 000 000 bytes (Oculus pings are < 2 MB).
+inline constexpr size_t kGpmfMaxPingBytes = 16'000'000;
 
 struct GpmfPingPayload {
   std::vector<uint8_t> ping;   // exact raw message bytes (padding removed when the size is known)

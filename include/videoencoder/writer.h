@@ -48,8 +48,8 @@ struct WriterOptions {
   std::string sonar_device = "Oculus M1200d";
   ProresEncoder encoder = ProresEncoder::kAw;
   ProresProfile profile = ProresProfile::kStandard;
-  // Fragment length: at most this much is lost on a crash. Must be in (0, 10].
-  double fragment_duration_s = 1.0;
+  // Fragment length: at most this much (plus what is still queued) is lost on a crash. (0, 10].
+  double fragment_duration_s = 0.5;
   // Rewrite into a normally indexed file on Close(); false keeps the fragmented file.
   bool finalize_indexed = true;
   // Queue capacities (frames per video track; pings; encoded packets to the muxer).

@@ -67,7 +67,7 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
   ret = avio_open(&out->pb, dst.c_str(), AVIO_FLAG_WRITE);
   SERDP_CHECK_THROW(ret >= 0, IoError, "cannot create ", dst, ": ", AvErr(ret));
   AVDictionary* mo = nullptr;
-  av_dict_set(&mo, "movflags", "use_metadata_tags", 0);
+  av_dict_set(&mo, "movflags", "use_metadata_tags+write_colr", 0);
   av_dict_set_int(&mo, "movie_timescale", 90000, 0);
   out->max_interleave_delta = 2 * AV_TIME_BASE;
   out->avoid_negative_ts = AVFMT_AVOID_NEG_TS_MAKE_NON_NEGATIVE;

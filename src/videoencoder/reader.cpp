@@ -262,7 +262,10 @@ struct MovReader::Impl {
       l.sws.reset(
           sws_getContext(f->width, f->height, src, f->width, f->height, dst, SWS_BICUBIC, nullptr, nullptr, nullptr));
       SERDP_CHECK_THROW(l.sws, Error, "cannot convert pixel format ", av_get_pix_fmt_name(src));
-      const AVColorSpace cs = l.dec->colorspace;
+      // Tagged matrix (frame, then container); untagged: BT.709 for HD, BT.601 for SD, as FFmpeg.
+      AVColorSpace cs = f->colorspace != AVCOL_SPC_UNSPECIFIED ? f->colorspace : l.dec->colorspace;
+      if (cs == AVCOL_SPC_UNSPECIFIED || cs == AVCOL_SPC_RESERVED)
+        cs = f->height >= 720 ? AVCOL_SPC_BT709 : AVCOL_SPC_BT470BG;
       const int* coef = sws_getCoefficients(cs == AVCOL_SPC_BT709 ? SWS_CS_ITU709 : SWS_CS_ITU601);
       const int src_full = l.dec->color_range == AVCOL_RANGE_JPEG ? 1 : 0;
       sws_setColorspaceDetails(l.sws.get(), coef, src_full, coef, 1, 0, 1 << 16, 1 << 16);

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cmath>
 #include <ctime>
+#include <deque>
 #include <exception>
 #include <map>
 #include <mutex>
@@ -188,6 +189,7 @@ struct MovWriter::Impl {
     std::thread thread;
     std::mutex add_mutex;  // serialises the monotonic check with the push
     int64_t last_pts = INT64_MIN;
+    std::deque<int64_t> in_flight;  // pts of frames inside the encoder, in order
   };
 
   std::filesystem::path path;
@@ -275,9 +277,10 @@ struct MovWriter::Impl {
     c->framerate = av_d2q(vo.nominal_fps, 1000000);
     c->profile = static_cast<int>(opt.profile);  // FF_PROFILE_PRORES_PROXY..HQ = 0..3
     c->thread_count = opt.encoder_threads;
-    c->color_primaries = AVCOL_PRI_BT709;
-    c->color_trc = AVCOL_TRC_BT709;
-    c->colorspace = AVCOL_SPC_BT709;
+    const bool hd = vo.height >= 720;
+    c->color_primaries = hd ? AVCOL_PRI_BT709 : AVCOL_PRI_SMPTE170M;
+    c->color_trc = hd ? AVCOL_TRC_BT709 : AVCOL_TRC_SMPTE170M;
+    c->colorspace = hd ? AVCOL_SPC_BT709 : AVCOL_SPC_SMPTE170M;
     c->color_range = AVCOL_RANGE_MPEG;
     c->field_order = AV_FIELD_PROGRESSIVE;
     if (opt.encoder == ProresEncoder::kKs) av_opt_set(c->priv_data, "profile", ToString(opt.profile).c_str(), 0);
@@ -320,7 +323,7 @@ struct MovWriter::Impl {
     for (const auto& [k, v] : opt.metadata) av_dict_set(&fmt->metadata, k.c_str(), v.c_str(), 0);
 
     AVDictionary* mo = nullptr;
-    av_dict_set(&mo, "movflags", "empty_moov+default_base_moof+frag_discont+use_metadata_tags", 0);
+    av_dict_set(&mo, "movflags", "empty_moov+default_base_moof+frag_discont+use_metadata_tags+write_colr", 0);
     av_dict_set_int(&mo, "frag_duration", static_cast<int64_t>(opt.fragment_duration_s * 1e6), 0);
     // Samples stay in time order inside a fragment too (not one run per track).
     av_dict_set_int(&mo, "frag_interleave", 1, 0);
@@ -356,7 +359,8 @@ struct MovWriter::Impl {
         tr.sws.reset(sws_getContext(c->width, c->height, in, c->width, c->height, c->pix_fmt, SWS_BICUBIC, nullptr,
                                     nullptr, nullptr));
         SERDP_CHECK_THROW(tr.sws, Error, "cannot create colour converter for track '", tr.opt.title, "'");
-        const int* coef = sws_getCoefficients(SWS_CS_ITU709);
+        // Same rule as the reader for untagged files: BT.709 for HD, BT.601 for SD.
+        const int* coef = sws_getCoefficients(c->height >= 720 ? SWS_CS_ITU709 : SWS_CS_ITU601);
         sws_setColorspaceDetails(tr.sws.get(), coef, 1, coef, 0, 0, 1 << 16, 1 << 16);
         tr.sws_in = in;
       }
@@ -366,6 +370,7 @@ struct MovWriter::Impl {
       const int stride[4] = {static_cast<int>(f->image.step[0]), 0, 0, 0};
       sws_scale(tr.sws.get(), src, stride, 0, c->height, tr.frame->data, tr.frame->linesize);
       tr.frame->pts = f->pts;
+      tr.in_flight.push_back(f->pts);
       f->image.release();
       ret = avcodec_send_frame(c, tr.frame.get());
     } else {
@@ -377,7 +382,12 @@ struct MovWriter::Impl {
       ret = avcodec_receive_packet(c, pkt.get());
       if (ret == AVERROR(EAGAIN) || ret == AVERROR_EOF) break;
       SERDP_CHECK_THROW(ret >= 0, Error, "encoder for '", tr.opt.title, "' failed: ", AvErr(ret));
-      pkt->flags |= AV_PKT_FLAG_KEY;  // ProRes is intra-only
+      // ProRes is intra-only and never reorders: packets come out in input order, so take the
+      // pts from our FIFO (frame-threaded encoders may leave the first packets unstamped).
+      SERDP_CHECK_THROW(!tr.in_flight.empty(), Error, "encoder for '", tr.opt.title, "' produced an extra packet");
+      pkt->pts = pkt->dts = tr.in_flight.front();
+      tr.in_flight.pop_front();
+      pkt->flags |= AV_PKT_FLAG_KEY;
       if (!mux_queue->Push(VideoPacket{index, std::move(pkt)})) CountDrop(VideoStats(index), DropReason::kEncodeError);
     }
   }
