@@ -115,7 +115,7 @@ TEST(Crash, SigkillLosesAtMostTheOpenFragment) {
   // encoder queue (8 frames = 0.27 s at 30 fps) limits.
   for (int k = 0; k < 2; ++k) EXPECT_GE(got_v[k], last_v - 1.0 - 0.27);
   EXPECT_GE(got_s, last_s - 1.0 - 0.27);
-  EXPECT_EQ(count_v[0], count_v[1]);
+  EXPECT_LE(std::abs(count_v[0] - count_v[1]), 1);  // the kill may split a stereo pair
   EXPECT_GE(count_v[0], sent_v - 30 - 8 - 1);
 
   // A copy cut in the middle of its last fragment is still read up to the fragment before.

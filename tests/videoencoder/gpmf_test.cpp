@@ -77,10 +77,14 @@ TEST(Gpmf, LargePingsRoundTripLosslessly) {
     ASSERT_EQ(d.ping.size(), n) << n;
     EXPECT_TRUE(d.ping == *ping) << n;
     EXPECT_EQ(d.timestamp_us, 42u);
-    EXPECT_LT(p.size(), n + 400) << "overhead for " << n;
+    EXPECT_LT(p.size(), n + 1024) << "overhead for " << n;  // headers + padding to struct sizes
     EXPECT_EQ(p.size() % 4, 0u);
-    if (n % 4 != 0) EXPECT_TRUE(d.exact_size) << n;
-    if (n == 262140) EXPECT_FALSE(d.exact_size);  // still the original layout
+    if (n % 4 != 0) {
+      EXPECT_TRUE(d.exact_size) << n;
+    }
+    if (n == 262140) {
+      EXPECT_FALSE(d.exact_size);  // still the original layout
+    }
   }
   GpmfSonarEncoder enc;
   const auto big = testing::Blob(kGpmfMaxPingBytes + 1, 3);

@@ -77,7 +77,9 @@ TEST(Interleave, SonarTenHzVideoThirtyFpsTwentySeconds) {
         const int64_t t = 400'000'000LL + i * 33'333'333LL;
         ASSERT_TRUE(w.AddVideoFrame(0, Timestamp(t), f));
         ASSERT_TRUE(w.AddVideoFrame(1, Timestamp(t + 200'000), f));
-        if (i % 3 == 0) ASSERT_TRUE(w.AddSonar(Timestamp((i / 3) * 100'000'000LL + 17'000'000), ping));
+        if (i % 3 == 0) {
+          ASSERT_TRUE(w.AddSonar(Timestamp((i / 3) * 100'000'000LL + 17'000'000), ping));
+        }
       }
       const auto s = w.Close();
       EXPECT_EQ(s.sonar.written, 200u);
