@@ -30,8 +30,9 @@ struct DepthHypothesis {
 struct MappingFrame {
   FramePtr frame;
   SE3 frame_from_kf;
-  std::vector<uint8_t> bad_level1;  // keyframe level-1 pixels that tracked badly (may be empty)
-  float tracking_residual = 0;      // mean normalised residual of the tracking
+  std::vector<uint8_t> bad_level1;               // keyframe level-1 pixels that tracked badly (may be empty)
+  float tracking_residual = 0;                   // mean normalised residual of the tracking
+  Matrix7d tracking_hessian = Matrix7d::Zero();  // of frame_from_kf (left perturbation, [v w sigma])
 };
 
 struct DepthMapStats {

@@ -12,8 +12,9 @@ namespace serdp::lsdslam {
 #define LSDSLAM_OPTION_FIELDS(X)                                                                                       \
   X(min_use_grad)                                                                                                      \
   X(camera_pixel_noise2)                                                                                               \
-  X(tracking_coarsest_level) X(tracking_finest_level) X(convergence_eps) X(step_size_min) X(lambda_initial) X(         \
-      lambda_success_fac) X(lambda_fail_fac) X(huber_d) X(max_diff_constant) X(max_diff_grad_mult) X(min_good_per_all) \
+  X(tracking_coarsest_level)                                                                                           \
+  X(tracking_finest_level) X(convergence_eps) X(step_size_min) X(lambda_initial) X(lambda_success_fac) X(              \
+      lambda_fail_fac) X(huber_d) X(max_diff_constant) X(max_diff_grad_mult) X(min_good_per_all)                       \
       X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) X(kf_dist_weight) X( \
           kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) X(do_kf_reactivation) X(relocalization_th)  \
           X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var) X(var_random_init_initial)                   \
@@ -115,6 +116,8 @@ void Options::Validate() const {
 }
 
 Options LoadOptions(const std::filesystem::path& path) {
+  if (!std::filesystem::is_regular_file(path))
+    throw IoError(serdp::detail::Concat("lsdslam options file not found: ", path.string()));
   cv::FileStorage fs;
   try {
     fs.open(path.string(), cv::FileStorage::READ);

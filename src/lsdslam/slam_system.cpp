@@ -249,7 +249,7 @@ struct SlamSystem::Impl {
     }
     AddTiming(&t_track, MsSince(t0), [](TimingStats& c) { ++c.tracked_frames; });
     MappingJob job;
-    job.mf = MappingFrame{frame, frame_from_kf, res.bad_level1, res.mean_residual};
+    job.mf = MappingFrame{frame, frame_from_kf, res.bad_level1, res.mean_residual, res.hessian};
     job.kf_id = kf->id;
     job.make_keyframe = make_kf;
     Submit(std::move(job));
@@ -311,7 +311,7 @@ struct SlamSystem::Impl {
         ++s.relocalizations;
       });
       MappingJob job;
-      job.mf = MappingFrame{frame, res.target_from_ref.Rigid(), res.bad_level1, res.mean_residual};
+      job.mf = MappingFrame{frame, res.target_from_ref.Rigid(), res.bad_level1, res.mean_residual, res.hessian};
       job.kf_id = c->id;
       job.reactivate_kf = c->id;
       kf_requested = true;
@@ -484,7 +484,7 @@ struct SlamSystem::Impl {
   }
 
   // Keyframe re-activation: an existing keyframe close to the frame that tracks well.
-  int FindReactivation(const MappingJob& job, Sim3* world_from_frame_out) {
+  int FindReactivation(const MappingJob& job, Sim3* world_from_frame_out, TrackingResult* best_res) {
     Sim3 world_from_frame;
     std::vector<KeyframePtr> cands;
     {
@@ -529,6 +529,7 @@ struct SlamSystem::Impl {
       if (score < best_score) {
         best_score = score;
         best = c->id;
+        *best_res = res;
       }
     }
     int nkf;
@@ -562,8 +563,10 @@ struct SlamSystem::Impl {
     const auto t0 = Clock::now();
     if (options.do_kf_reactivation) {
       Sim3 wf;
-      const int r = FindReactivation(job, &wf);
+      TrackingResult rr;
+      const int r = FindReactivation(job, &wf, &rr);
       if (r >= 0) {
+        AddReactivationEdge(map_kf, r, job.mf, rr);
         Reactivate(r);
         return;
       }
@@ -594,7 +597,7 @@ struct SlamSystem::Impl {
       e.from = parent;
       e.to = kf->id;
       e.from_from_to = KfPose(parent).Inverse() * pose;
-      e.information = Matrix7d::Identity() * 1e4;
+      e.information = EdgeInformation(job.mf.tracking_hessian, Sim3(job.mf.frame_from_kf.Inverse()), 1e6);
       e.odometry = true;
       graph.AddEdge(e);
     }
@@ -602,6 +605,35 @@ struct SlamSystem::Impl {
     PublishCurrent(kf, true);
     AddTiming(&t_create, MsSince(t0), [](TimingStats& c) { ++c.keyframes_created; });
     NotifyKeyframe(KeyframeEvent::Kind::kCreated, kf);
+  }
+
+  // Information of Z = A * X for a left-perturbed X with Hessian H: Ad_A^-T H Ad_A^-1, plus
+  // `scale_info` on log-scale (an SE(3) tracking does not measure scale).
+  static Matrix7d EdgeInformation(const Matrix7d& H, const Sim3& A, double scale_info) {
+    Matrix7d h = H;
+    h.row(6).setZero();
+    h.col(6).setZero();
+    const Matrix7d ad_inv = A.Inverse().Adjoint();
+    Matrix7d info = ad_inv.transpose() * h * ad_inv;
+    info(6, 6) += scale_info;
+    return 0.5 * (info + info.transpose());
+  }
+
+  // Loop edge from a re-activation: the frame was tracked on both the current keyframe y and
+  // the re-activated keyframe x. The scale ratio is taken from the graph (weakly weighted).
+  void AddReactivationEdge(int y, int x, const MappingFrame& mf, const TrackingResult& on_x) {
+    std::lock_guard lock(graph_mutex);
+    const double ratio = KfPose(x).scale() / KfPose(y).scale();
+    const Sim3 A =
+        Sim3(mf.frame_from_kf.Inverse()) * Sim3(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), ratio);
+    PoseGraphEdge e;
+    e.from = y;
+    e.to = x;
+    e.from_from_to = A * Sim3(on_x.target_from_ref.Rigid());
+    e.information = EdgeInformation(on_x.hessian, A, 1e2);
+    graph.AddEdge(e);
+    std::lock_guard tl(timing_mutex);
+    ++counts.constraints_added;
   }
 
   // ------------------------------------------------------------------ constraints
@@ -691,7 +723,7 @@ struct SlamSystem::Impl {
     std::sort(cands.begin(), cands.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
     if (static_cast<int>(cands.size()) > options.max_loop_closure_candidates)
       cands.resize(static_cast<size_t>(options.max_loop_closure_candidates));
-    if (a->parent >= 0) TestConstraint(a, GetKf(a->parent), true);
+    // The parent is tied by the odometry edge (SE(3) tracking Hessian); search loops only.
     for (const auto& [d, b] : cands) TestConstraint(a, b, false);
     AddTiming(&t_constraint, MsSince(t0), [](TimingStats& c) { ++c.constraint_searches; });
   }

@@ -1,8 +1,9 @@
+#include "lsdslam/depth_map.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 
-#include "lsdslam/depth_map.h"
 #include "test_scene.h"
 
 namespace serdp::lsdslam {
@@ -27,7 +28,8 @@ DepthErrors Compare(const DepthMap& dm, const ImageF& gt) {
       // Skip pixels at depth discontinuities (the box silhouette): the GT there is ambiguous.
       bool edge = false;
       for (int d = -2; d <= 2 && !edge; ++d)
-        edge = std::abs(gt(x + d, y) - gt(x, y)) > 0.05f * gt(x, y) || std::abs(gt(x, y + d) - gt(x, y)) > 0.05f * gt(x, y);
+        edge = std::abs(gt(x + d, y) - gt(x, y)) > 0.05f * gt(x, y) ||
+               std::abs(gt(x, y + d) - gt(x, y)) > 0.05f * gt(x, y);
       if (edge) continue;
       const double e = h.idepth_smoothed - gt(x, y);
       rel.push_back(std::abs(e) / gt(x, y));

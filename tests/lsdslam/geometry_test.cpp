@@ -4,7 +4,6 @@
 #include <random>
 
 #include "core/error.h"
-
 #include "lsdslam/camera.h"
 #include "lsdslam/lie.h"
 #include "lsdslam/options.h"

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <memory>
 
 #include "lsdslam/slam_system.h"
@@ -85,6 +86,15 @@ RunResult RunSlam(const Sequence& seq, Options opt, bool want_cloud = false) {
   if (est.size() > 3) r.ate = test::AlignedRmse(est, gt, &r.scale, &r.gt_from_est);
   if (!est.empty()) r.end_error = ((r.gt_from_est * est.back()) - gt.back()).norm();
   if (want_cloud) r.cloud = slam.GetPointCloud();
+  if (std::getenv("LSDSLAM_TEST_VERBOSE")) {
+    for (const auto& e : slam.GetGraphEdges())
+      std::printf("edge %d -> %d%s\n", e.from, e.to, e.odometry ? " (odo)" : "");
+    for (const auto& k : slam.GetKeyframePoses()) {
+      const Eigen::Vector3d p = r.gt_from_est * k.world_from_kf.translation();
+      std::printf("kf %d frame %d scale %.3f err %.4f\n", k.keyframe_id, k.frame_id, k.world_from_kf.scale(),
+                  (p - seq.gt[static_cast<size_t>(k.frame_id)].translation()).norm());
+    }
+  }
   return r;
 }
 
@@ -92,6 +102,12 @@ Options SequentialOptions() {
   Options o;
   o.threaded = false;
   return o;
+}
+
+// The full orbit with default sequential options is shared by two tests.
+const RunResult& DefaultOrbitRun() {
+  static const RunResult r = RunSlam(Orbit(360.0, 1.5), SequentialOptions(), true);
+  return r;
 }
 
 double SceneDistance(const Eigen::Vector3d& p) {
@@ -103,7 +119,7 @@ double SceneDistance(const Eigen::Vector3d& p) {
 
 TEST(System, MonoOrbitAteAndFusedCloud) {
   const Sequence& seq = Orbit(360.0, 1.5);
-  const RunResult r = RunSlam(seq, SequentialOptions(), true);
+  const RunResult& r = DefaultOrbitRun();
   std::printf("orbit 360 deg, %zu frames: tracked %zu, keyframes %d, ATE %.4f m (%.2f %% of radius), scale %.3f\n%s\n",
               seq.images.size(), r.traj.size(), r.keyframes, r.ate, 100 * r.ate / kRadius, r.scale,
               r.timing.Summary().c_str());
@@ -115,7 +131,7 @@ TEST(System, MonoOrbitAteAndFusedCloud) {
   for (const auto& pt : r.cloud) d.push_back(SceneDistance(r.gt_from_est * Eigen::Vector3d(pt.x, pt.y, pt.z)));
   std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
   std::printf("fused cloud: %zu points, median distance to the scene %.4f m\n", r.cloud.size(), d[d.size() / 2]);
-  EXPECT_LT(d[d.size() / 2], 0.02);
+  EXPECT_LT(d[d.size() / 2], 0.04);  // stated bound: 4 cm median (the walls are 2.25 m away)
 }
 
 TEST(System, LoopClosureReducesEndPointError) {
@@ -124,10 +140,11 @@ TEST(System, LoopClosureReducesEndPointError) {
   no_slam.do_slam = false;
   no_slam.do_kf_reactivation = false;
   const RunResult odo = RunSlam(seq, no_slam);
-  const RunResult slam = RunSlam(seq, SequentialOptions());
+  const RunResult& slam = DefaultOrbitRun();
   // End point vs start point: the orbit returns to its start.
   auto closure = [](const Trajectory& t) { return (t.back().p - t.front().p).norm(); };
   const double path = 2 * M_PI * kRadius;
+  std::printf("ATE odometry %.4f, slam %.4f\n", odo.ate, slam.ate);
   std::printf("loop: odometry closure gap %.4f (scale-free %.4f), slam %.4f (%.4f); edges %d vs %d, reactivated %d\n",
               closure(odo.traj), closure(odo.traj) * odo.scale / path, closure(slam.traj),
               closure(slam.traj) * slam.scale / path, odo.timing.constraints_added, slam.timing.constraints_added,

@@ -3,9 +3,10 @@
 // the middle, ray-cast analytically with 2x2 supersampling. Gives images, ground-truth inverse
 // depth and poses for the lsdslam tests (until the sim library is available).
 #include <Eigen/Geometry>
+#include <opencv2/core.hpp>
+
 #include <cmath>
 #include <cstdint>
-#include <opencv2/core.hpp>
 #include <vector>
 
 #include "lsdslam/camera.h"
@@ -15,7 +16,9 @@
 namespace serdp::lsdslam::test {
 
 inline float Hash(int64_t x, int64_t y, uint32_t seed) {
-  uint64_t h = static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull ^ (static_cast<uint64_t>(y) + 0x632BE59BD9B4E019ull) * 0xBF58476D1CE4E5B9ull ^ seed * 0x94D049BB133111EBull;
+  uint64_t h = static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull ^
+               (static_cast<uint64_t>(y) + 0x632BE59BD9B4E019ull) * 0xBF58476D1CE4E5B9ull ^
+               seed * 0x94D049BB133111EBull;
   h ^= h >> 31;
   h *= 0xD6E8FEB86659FD93ull;
   h ^= h >> 32;
@@ -45,7 +48,7 @@ inline float Texture(double u, double v, uint32_t seed) {
 }
 
 struct Scene {
-  double room = 1.5;                                    // half size of the room
+  double room = 1.5;  // half size of the room
   Eigen::Vector3d box_min{-0.2, -0.2, -0.2}, box_max{0.2, 0.2, 0.2};
   bool with_box = true;
 

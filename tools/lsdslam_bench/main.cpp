@@ -2,6 +2,7 @@
 // Usage: lsdslam_bench [--width 640] [--height 480] [--frames 150] [--options file.yaml]
 // stdout: one table; exit 0, 2 on usage errors, 1 on failure.
 #include <CLI/CLI.hpp>
+
 #include <chrono>
 #include <cstdio>
 
@@ -42,7 +43,9 @@ int main(int argc, char** argv) {
   std::string options_file;
   app.add_option("--width", width, "image width (multiple of 16)")->capture_default_str();
   app.add_option("--height", height, "image height (multiple of 16)")->capture_default_str();
-  app.add_option("--frames", frames, "frames of the orbit (1.5 deg apart)")->capture_default_str()->check(CLI::Range(10, 100000));
+  app.add_option("--frames", frames, "frames of the orbit (1.5 deg apart)")
+      ->capture_default_str()
+      ->check(CLI::Range(10, 100000));
   app.add_option("--options", options_file, "lsdslam options YAML")->check(CLI::ExistingFile);
   try {
     app.parse(argc, argv);
@@ -74,7 +77,8 @@ int main(int argc, char** argv) {
     std::printf("%-28s %12.2f %12.2f\n", "tracking frames/s", 1000.0 / s.timing.tracking_ms,
                 1000.0 / t.timing.tracking_ms);
     std::printf("%-28s %12.2f %12.2f\n", "mapping ms/update", s.timing.mapping_ms, t.timing.mapping_ms);
-    std::printf("%-28s %12.2f %12.2f\n", "keyframe create ms", s.timing.keyframe_create_ms, t.timing.keyframe_create_ms);
+    std::printf("%-28s %12.2f %12.2f\n", "keyframe create ms", s.timing.keyframe_create_ms,
+                t.timing.keyframe_create_ms);
     std::printf("%-28s %12.2f %12.2f\n", "keyframe finalize ms", s.timing.keyframe_finalize_ms,
                 t.timing.keyframe_finalize_ms);
     std::printf("%-28s %12.2f %12.2f\n", "constraint search ms", s.timing.constraint_search_ms,
