@@ -247,6 +247,13 @@ DatasetSummary WriteDataset(const DatasetOptions& options, const fs::path& dir) 
       ++sum.pings;
     }
   }
+  // Pings after the last frame but before its end (frames win ties in Next()).
+  while (ho.sonar_rate > 0 && head.PingTime(sum.pings) < end) {
+    const SonarFrame p = head.RenderPing(head.PingTime(sum.pings));
+    WritePing(p, cfg, l, &offset, &png);
+    sonar_poses.push_back(StampedPose::From(p.t.seconds(), p.world_from_sonar));
+    ++sum.pings;
+  }
   bar.Finish();
   png.Finish();
   CheckStreams(l, dir);

@@ -193,7 +193,7 @@ struct SonarRenderer::Impl {
     img.world_from_sonar = world_from_sonar;
     const cv::Mat lin = Linear(world_from_sonar, parallel);
     // Range blur from the pulse length (3-tap), then spreading, absorption and TVG.
-    const double k = 50.0 * (opt.gain_percent / 50.0);
+    const double k = 150.0 * (opt.gain_percent / 50.0);
     const double alpha = opt.absorption_db_per_m / 8.685889638;  // nepers per metre, two-way
     const double noise_i = opt.noise_floor > 0 ? std::pow(opt.noise_floor / 255.0, 1.0 / opt.gamma) / k : 0.0;
     const uint64_t key = SplitMix(seed * 0x2545F4914F6CDD1Dull + static_cast<uint64_t>(ping_id) * 0x9E37ull + 0x50ull);
