@@ -57,6 +57,19 @@ Peak FindPeak(const cv::Mat& img) {
   return p;
 }
 
+// Peak of the linear (unsaturated, noise-free) image.
+Peak FindLinearPeak(const cv::Mat& lin) {
+  Peak p;
+  double best = 0;
+  for (int r = 0; r < lin.rows; ++r)
+    for (int b = 0; b < lin.cols; ++b)
+      if (lin.at<float>(r, b) > best) {
+        best = lin.at<float>(r, b);
+        p = {r, b, 1};
+      }
+  return p;
+}
+
 int NearestBeam(const std::vector<double>& bearings, double theta) {
   int best = 0;
   for (size_t i = 0; i < bearings.size(); ++i)
@@ -88,14 +101,23 @@ TEST(SimSonar, BearingTableSpansApertureNonUniformly) {
   }
 }
 
+TEST(SimSonar, BearingTableMatchesTheOculusSimulator) {
+  for (int beams : {256, 512}) {
+    EXPECT_EQ(Quiet(SonarMode::kHighFrequency, beams).BearingsCentiDeg(),
+              oculus::DefaultBearings(oculus::FreqMode::kHighFrequency, beams));
+    EXPECT_EQ(Quiet(SonarMode::kLowFrequency, beams).BearingsCentiDeg(),
+              oculus::DefaultBearings(oculus::FreqMode::kLowFrequency, beams));
+  }
+}
+
 TEST(SimSonar, SphereReflectorLandsInItsRangeBinAndBeam) {
   for (auto [range, bearing] : {std::pair{1.0, 10.0}, std::pair{0.7, -22.0}, std::pair{1.6, 0.3}}) {
     const double radius = 0.015;
     Scene scene(SphereAt(range, bearing, 1.0, radius));
     SonarRenderer r(scene, Quiet());
     const SonarFrame f = r.Render(Eigen::Isometry3d::Identity(), 1, 0);
-    const Peak p = FindPeak(f.intensity);
-    ASSERT_GT(p.value, 40) << "reflector not visible";
+    ASSERT_GT(FindPeak(f.intensity).value, 40) << "reflector not visible";
+    const Peak p = FindLinearPeak(r.RenderLinear(Eigen::Isometry3d::Identity()));
     const int expect_bin = static_cast<int>((range - radius) / f.range_resolution);
     const int expect_beam = NearestBeam(f.bearings, bearing * kDeg);
     EXPECT_NEAR(p.bin, expect_bin, 2) << "range " << range;
@@ -122,7 +144,8 @@ TEST(SimSonar, PointReflectorLandsInExactBin) {
   Scene scene(s);
   SonarRenderer r(scene, Quiet(SonarMode::kHighFrequency, 256));
   const SonarFrame f = r.Render(Eigen::Isometry3d::Identity(), 1, 0);
-  const Peak p = FindPeak(f.intensity);
+  EXPECT_GT(FindPeak(f.intensity).value, 200);
+  const Peak p = FindLinearPeak(r.RenderLinear(Eigen::Isometry3d::Identity()));
   EXPECT_EQ(p.bin, static_cast<int>(range / f.range_resolution));
   EXPECT_NEAR(p.beam, NearestBeam(f.bearings, bearing), 1);
 }
