@@ -61,6 +61,9 @@ struct ReflectorSearchOptions {
   double expected_range_m = 0;
   double range_window_m = 0.3;
   double min_range_m = 0.2;  // ignore the near-field ringing
+  // Search window in bearing around an expected bearing (bearing_window_rad <= 0: all beams).
+  double expected_bearing_rad = 0;
+  double bearing_window_rad = 0;
   // The blob is the connected region around the peak above peak_fraction * peak.
   double peak_fraction = 0.5;
   // Peak must exceed this multiple of the median intensity of the searched area.

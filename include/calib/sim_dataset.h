@@ -78,6 +78,13 @@ std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, c
                                                        const std::map<int, ManualDetection>& manual,
                                                        const DatasetObservationOptions& options);
 
+// Second pass once an extrinsic is known: looks for each automatically detected reflector
+// again within +-range_window / +-bearing_window of where the extrinsic predicts it, which
+// separates it from the board's own return. Observations listed in `manual` are kept.
+void RedetectReflectors(const SimDataset& data, const SonarExtrinsic& extrinsic,
+                        const std::map<int, ManualDetection>& manual, double range_window_m, double bearing_window_rad,
+                        std::vector<TargetObservation>* obs);
+
 // Target pose in the camera from detected corners (solvePnP, iterative), with the RMS
 // reprojection error of the corners.
 TargetObservation PoseFromCorners(const std::vector<cv::Point2f>& corners, const ChessboardSpec& board,

@@ -116,12 +116,24 @@ std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const R
   }
   const int r0 = std::max(0, static_cast<int>(std::ceil(row_of(lo))));
   const int r1 = std::min(f.rows - 1, static_cast<int>(std::floor(row_of(hi))));
-  if (r1 < r0) return std::nullopt;
-  const cv::Mat roi = f.rowRange(r0, r1 + 1);
+  int c0 = 0, c1 = f.cols - 1;
+  if (options.bearing_window_rad > 0) {
+    c0 = f.cols;
+    c1 = -1;
+    for (int c = 0; c < f.cols; ++c)
+      if (std::abs(sonar.bearings[static_cast<size_t>(c)] - options.expected_bearing_rad) <=
+          options.bearing_window_rad) {
+        c0 = std::min(c0, c);
+        c1 = std::max(c1, c);
+      }
+  }
+  if (r1 < r0 || c1 < c0) return std::nullopt;
+  const cv::Mat roi = f(cv::Range(r0, r1 + 1), cv::Range(c0, c1 + 1));
   double peak = 0;
   cv::Point at;
   cv::minMaxLoc(roi, nullptr, &peak, nullptr, &at);
   at.y += r0;
+  at.x += c0;
   std::vector<float> vals(roi.begin<float>(), roi.end<float>());
   std::nth_element(vals.begin(), vals.begin() + static_cast<long>(vals.size() / 2), vals.end());
   const double median = std::max(1e-6, static_cast<double>(vals[vals.size() / 2]));
@@ -144,7 +156,7 @@ std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const R
     ++count;
     const cv::Point nb[4] = {{p.x + 1, p.y}, {p.x - 1, p.y}, {p.x, p.y + 1}, {p.x, p.y - 1}};
     for (const auto& n : nb) {
-      if (n.x < 0 || n.y < r0 || n.x >= f.cols || n.y > r1 || seen.at<uchar>(n)) continue;
+      if (n.x < c0 || n.y < r0 || n.x > c1 || n.y > r1 || seen.at<uchar>(n)) continue;
       seen.at<uchar>(n) = 1;
       if (f.at<float>(n) >= level) q.push(n);
     }

@@ -153,6 +153,27 @@ void DatasetObservationOptions::Validate() const {
   SERDP_CHECK_ARG(frame_step >= 1, "frame_step must be >= 1, got ", frame_step);
 }
 
+void RedetectReflectors(const SimDataset& data, const SonarExtrinsic& extrinsic,
+                        const std::map<int, ManualDetection>& manual, double range_window_m, double bearing_window_rad,
+                        std::vector<TargetObservation>* obs) {
+  for (auto& o : *obs) {
+    if (manual.count(o.frame)) continue;
+    const SonarPolar p = SonarCartesianToPolar(extrinsic.ToSonar(o.ReflectorInCamera()));
+    ReflectorSearchOptions ro;
+    ro.expected_range_m = p.range;
+    ro.range_window_m = range_window_m;
+    ro.expected_bearing_rad = p.bearing;
+    ro.bearing_window_rad = bearing_window_rad;
+    ro.min_contrast = 1.5;
+    if (const auto det = FindReflector(data.PingForFrame(o.frame), ro)) {
+      o.range = det->range;
+      o.bearing = det->bearing;
+    } else {
+      o.range = 0;  // rejected by the calibration's gate ("no sonar range")
+    }
+  }
+}
+
 TargetObservation PoseFromCorners(const std::vector<cv::Point2f>& corners, const ChessboardSpec& board,
                                   const CameraIntrinsics& cam) {
   const auto obj = BoardObjectPoints(board);
@@ -206,6 +227,8 @@ std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, c
       }
       o.range = det->range;
       o.bearing = det->bearing;
+      spdlog::debug("frame {}: reflector at {:.4f} m {:.3f} deg (peak {:.0f}, {} cells)", i, o.range,
+                    o.bearing * 180 / M_PI, det->peak, det->pixels);
     }
     out.push_back(o);
   }

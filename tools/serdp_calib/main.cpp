@@ -36,6 +36,7 @@ struct Args {
   bool linear_only = false;
   double aperture_deg = 12, sigma_range = 0.005, sigma_bearing_deg = 0.2, max_pnp = 1.0, max_transfer = 0.25;
   double elevation_sigma_deg = 0;
+  int redetect = 2;
   int frame = 0;
   double threshold = 128, min_range = 0, max_range = 1e9;
 };
@@ -96,7 +97,7 @@ int RunSonar(const Args& a) {
   const calib::TargetSpec target = TargetFor(a, &data);
   std::map<int, calib::ManualDetection> manual;
   if (!a.manual.empty()) manual = calib::ReadManualDetections(a.manual);
-  const auto obs = calib::ObservationsFromDataset(data, stereo.left, target, manual, {});
+  auto obs = calib::ObservationsFromDataset(data, stereo.left, target, manual, {});
   spdlog::info("{} observations from {} frames", obs.size(), data.num_frames());
   calib::CameraSonarOptions o;
   o.elevation_aperture_rad = a.aperture_deg * kDeg;
@@ -106,7 +107,12 @@ int RunSonar(const Args& a) {
   o.max_pnp_rms_px = a.max_pnp;
   o.max_transfer_error_m = a.max_transfer;
   o.refine = !a.linear_only;
-  const auto res = calib::CalibrateCameraSonar(obs, o);
+  auto res = calib::CalibrateCameraSonar(obs, o);
+  // Second pass: look for the reflector where the first estimate predicts it.
+  for (int pass = 0; pass < a.redetect; ++pass) {
+    calib::RedetectReflectors(data, res.refined, manual, 0.05, 3 * kDeg, &obs);
+    res = calib::CalibrateCameraSonar(obs, o);
+  }
   const SonarExtrinsic& e = res.refined;
   WriteSonarExtrinsic(a.out, e);
   std::printf("extrinsic (%s): X_sonar = R X_leftcam + t\n", a.linear_only ? "linear" : "refined");
@@ -185,6 +191,8 @@ int main(int argc, char** argv) {
   so->add_option("--sigma-bearing", a.sigma_bearing_deg, "bearing noise <deg>")->capture_default_str();
   so->add_option("--elevation-sigma", a.elevation_sigma_deg,
                  "poses taken at the beam-pattern peak: elevation spread <deg> (0 = free within aperture)")
+      ->capture_default_str();
+  so->add_option("--redetect", a.redetect, "passes re-detecting the reflector where the estimate predicts it")
       ->capture_default_str();
   so->add_option("--max-pnp-rms", a.max_pnp, "camera gate: board reprojection RMS <px>")->capture_default_str();
   so->add_option("--max-transfer", a.max_transfer, "report's gate: transfer error <m>")->capture_default_str();
