@@ -26,6 +26,9 @@ class StreamFramer {
   void Push(std::span<const uint8_t> data);
   // Next complete message (header + payload), or nullopt if more bytes are needed.
   std::optional<SharedBytes> Pop();
+  // Removes exactly n raw bytes from the front if that many are buffered (for peers whose
+  // header understates the message, e.g. Blueprint's zeroed v1 fire message), else nullopt.
+  std::optional<Bytes> Take(size_t n);
   // Drops a partial message (after a disconnect). Returns the number of bytes dropped.
   size_t Reset();
   // Bytes buffered but not yet emitted.

@@ -62,6 +62,13 @@ std::optional<SharedBytes> StreamFramer::Pop() {
   }
 }
 
+std::optional<Bytes> StreamFramer::Take(size_t n) {
+  if (pending() < n) return std::nullopt;
+  Bytes out(buf_.begin() + static_cast<std::ptrdiff_t>(pos_), buf_.begin() + static_cast<std::ptrdiff_t>(pos_ + n));
+  pos_ += n;
+  return out;
+}
+
 size_t StreamFramer::Reset() {
   const size_t n = buf_.size() - pos_;
   buf_.clear();

@@ -9,6 +9,7 @@
 #include <future>
 #include <list>
 #include <mutex>
+#include <optional>
 #include <random>
 #include <thread>
 #include <utility>
@@ -63,6 +64,7 @@ struct SimulatorServer::Impl {
     bool closed = false;
     bool timer_armed = false;
     FireConfig cfg;
+    std::optional<Bytes> v1_tail_header;  // a zero-payload fire header waiting for its body
     SteadyTime next_ping{};
     std::string peer;
   };
@@ -267,7 +269,27 @@ struct SimulatorServer::Impl {
       }
       const uint64_t resyncs_before = s->framer.stats().resyncs;
       s->framer.Push(std::span<const uint8_t>(s->rx.data(), n));
-      while (auto msg = s->framer.Pop()) HandleMessage(s, **msg);
+      while (true) {
+        if (s->v1_tail_header) {
+          // Blueprint's viewer sends a zeroed v1 fire struct: header says 0 payload bytes,
+          // but the 37 fire bytes follow anyway.
+          auto tail = s->framer.Take(kFireV1Size - kHeaderSize);
+          if (!tail) break;
+          Bytes whole = *s->v1_tail_header;
+          whole.insert(whole.end(), tail->begin(), tail->end());
+          s->v1_tail_header.reset();
+          HandleMessage(s, whole);
+          continue;
+        }
+        auto msg = s->framer.Pop();
+        if (!msg) break;
+        const MessageHeader h = DecodeHeader(**msg);
+        if (h.msg_id == static_cast<uint16_t>(MessageId::kSimpleFire) && h.payload_size == 0) {
+          s->v1_tail_header = **msg;
+          continue;
+        }
+        HandleMessage(s, **msg);
+      }
       const uint64_t dr = s->framer.stats().resyncs - resyncs_before;
       if (dr) Bump(&SimulatorStats::invalid_messages, dr);
       DoRead(s);

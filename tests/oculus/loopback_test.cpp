@@ -391,3 +391,46 @@ TEST(Loopback, ReplaySourceSendsRecordedPingsVerbatim) {
 
 }  // namespace
 }  // namespace serdp::oculus
+
+namespace serdp::oculus {
+namespace {
+
+// A third-party client in the style of Blueprint's viewer: a zeroed v1 fire struct whose
+// header says msgVersion 0 and payloadSize 0, then the 37 fire bytes anyway.
+TEST(Loopback, BlueprintStyleZeroPayloadFireIsAccepted) {
+  const uint16_t sport = FreeUdpPort();
+  SimulatorServer sim(SimOptions(sport));
+  sim.Start();
+  FireConfig want = FastConfig();
+  want.range_m = 1.25;
+  want.version = 1;
+  FireMessage m = want.ToMessage();
+  m.header.msg_version = 0;
+  m.header.payload_size = 0;
+  const Bytes fire = EncodeFireMessage(m, 1, /*fix_header=*/false);
+  ASSERT_EQ(fire.size(), 53u);
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket sock(io);
+  sock.connect({boost::asio::ip::make_address("127.0.0.1"), sim.data_port()});
+  // Split the write so the body arrives separately from the header.
+  boost::asio::write(sock, boost::asio::buffer(fire.data(), 20));
+  std::this_thread::sleep_for(20ms);
+  boost::asio::write(sock, boost::asio::buffer(fire.data() + 20, fire.size() - 20));
+  Bytes head(16);
+  boost::asio::read(sock, boost::asio::buffer(head));
+  const MessageHeader h = DecodeHeader(head);
+  ASSERT_EQ(h.msg_id, 0x23);
+  Bytes msg = head;
+  msg.resize(16 + h.payload_size);
+  boost::asio::read(sock, boost::asio::buffer(msg.data() + 16, h.payload_size));
+  const PingView v(MakeShared(msg));
+  EXPECT_EQ(v.version(), 1);
+  EXPECT_NEAR(v.max_range(), 1.25, 0.003);
+  EXPECT_EQ(sim.stats().invalid_messages, 0u);
+  EXPECT_TRUE(sim.last_config().SameImaging(want));
+  sock.close();
+  sim.Stop();
+}
+
+}  // namespace
+}  // namespace serdp::oculus
