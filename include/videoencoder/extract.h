@@ -1,13 +1,13 @@
 #pragma once
 // What serdp_player does with a recording: --info JSON, --extract frame folders + pings.raw +
 // index.csv, --euroc data sets, sonar fan images. Kept in the library so the tool stays thin.
+#include <opencv2/core/mat.hpp>
+
 #include <cstdint>
 #include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
-
-#include <opencv2/core/mat.hpp>
 
 #include "oculus/ping.h"
 #include "videoencoder/reader.h"
@@ -28,7 +28,7 @@ struct ExtractOptions {
   std::optional<double> to_s;       // last pts (s), inclusive; unset = to the end
   int every = 1;                    // every Nth video frame per track (by sample index)
   ImageFormat format = ImageFormat::kPng;
-  bool sonar_png = false;  // also DIR/sonar/NNNNNN.png fan images
+  bool sonar_png = false;   // also DIR/sonar/NNNNNN.png fan images
   int png_compression = 1;  // zlib level for PNGs (OpenCV); 1 = fast
   int writer_threads = 0;   // image-writing threads; 0 = hardware concurrency
   bool play = false;        // pace samples in real time (pts) while extracting/showing
@@ -36,9 +36,9 @@ struct ExtractOptions {
 };
 
 struct ExtractResult {
-  int64_t frames = 0;  // video frames written (all tracks)
-  int64_t pings = 0;   // pings written to pings.raw
-  int64_t samples = 0; // samples visited in range
+  int64_t frames = 0;   // video frames written (all tracks)
+  int64_t pings = 0;    // pings written to pings.raw
+  int64_t samples = 0;  // samples visited in range
   std::string ToString() const;
 };
 

@@ -1,5 +1,7 @@
 #include "videoencoder/extract.h"
 
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cmath>
@@ -7,8 +9,6 @@
 #include <fstream>
 #include <iomanip>
 #include <mutex>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <sstream>
 #include <thread>
 
@@ -24,11 +24,21 @@ std::string JsonEscape(const std::string& s) {
   std::string o;
   for (unsigned char c : s) {
     switch (c) {
-      case '"': o += "\\\""; break;
-      case '\\': o += "\\\\"; break;
-      case '\n': o += "\\n"; break;
-      case '\r': o += "\\r"; break;
-      case '\t': o += "\\t"; break;
+      case '"':
+        o += "\\\"";
+        break;
+      case '\\':
+        o += "\\\\";
+        break;
+      case '\n':
+        o += "\\n";
+        break;
+      case '\r':
+        o += "\\r";
+        break;
+      case '\t':
+        o += "\\t";
+        break;
       default:
         if (c < 0x20) {
           char b[8];
@@ -158,8 +168,7 @@ void ExtractOptions::Validate() const {
   SERDP_CHECK_ARG(from_s >= 0, "--from ", from_s, " must be >= 0");
   SERDP_CHECK_ARG(!to_s || *to_s >= from_s, "--to ", to_s.value_or(0), " must be >= --from ", from_s);
   SERDP_CHECK_ARG(every >= 1, "--every ", every, " must be >= 1");
-  SERDP_CHECK_ARG(png_compression >= 0 && png_compression <= 9, "PNG compression ", png_compression,
-                  " not in [0, 9]");
+  SERDP_CHECK_ARG(png_compression >= 0 && png_compression <= 9, "PNG compression ", png_compression, " not in [0, 9]");
   SERDP_CHECK_ARG(writer_threads >= 0 && writer_threads <= 64, "writer_threads not in [0, 64]");
 }
 
@@ -321,8 +330,8 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
   if (frames) {
     index.flush();
     pings.flush();
-    SERDP_CHECK_THROW(index.good() && (!pings.is_open() || pings.good()), IoError, "writing to ",
-                      opt.out_dir.string(), " failed");
+    SERDP_CHECK_THROW(index.good() && (!pings.is_open() || pings.good()), IoError, "writing to ", opt.out_dir.string(),
+                      " failed");
   }
   for (auto& c : euroc_csv)
     if (c) c->flush();

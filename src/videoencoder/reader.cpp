@@ -106,7 +106,12 @@ struct MovReader::Impl {
       fmt->flags |= AVFMT_FLAG_CUSTOM_IO;
     }
     const AVInputFormat* mov = av_find_input_format("mov");
-    int ret = avformat_open_input(&fmt, path.c_str(), mov, nullptr);
+    // Edit lists only shift time: files that never set the last sample's duration (the
+    // original recorder) would otherwise lose that sample to the edit's end.
+    AVDictionary* o = nullptr;
+    av_dict_set(&o, "advanced_editlist", "0", 0);
+    int ret = avformat_open_input(&fmt, path.c_str(), mov, &o);
+    av_dict_free(&o);
     if (ret < 0) {
       detail::FreeClippedIo(io);
       throw FormatError(::serdp::detail::Concat(path, ": cannot open as QuickTime: ", AvErr(ret)));

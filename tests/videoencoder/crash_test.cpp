@@ -1,7 +1,8 @@
 // A writer process killed with SIGKILL mid-recording leaves a file that ffprobe and our reader
 // read, missing at most the last (open) fragment of about one second.
-#include <fcntl.h>
 #include <gtest/gtest.h>
+
+#include <fcntl.h>
 #include <signal.h>
 #include <sys/wait.h>
 #include <unistd.h>

@@ -3,12 +3,14 @@
 // things that are not QuickTime at all.
 #include <gtest/gtest.h>
 
-#include <fstream>
 #include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
 
 extern "C" {
 #include <libavcodec/avcodec.h>
 #include <libavformat/avformat.h>
+#include <libavutil/opt.h>
 #include <libswscale/swscale.h>
 }
 
@@ -24,9 +26,11 @@ TEST(Foreign, FfmpegCliProresMov) {
   const auto dir = test::TempDir();
   const auto path = dir / "plain.mov";
   ASSERT_EQ(test::RunCommand("ffmpeg -v error -y -f lavfi -i testsrc=size=160x120:rate=25 -frames:v 10 -c:v prores_ks "
-                             "-profile:v 3 " + path.string()),
+                             "-profile:v 3 " +
+                             path.string()),
             0);
-  ASSERT_EQ(test::RunCommand("ffmpeg -v error -y -i " + path.string() + " -frames:v 1 " + (dir / "f0.png").string()), 0);
+  ASSERT_EQ(test::RunCommand("ffmpeg -v error -y -i " + path.string() + " -frames:v 1 " + (dir / "f0.png").string()),
+            0);
   MovReader r(path);
   ASSERT_EQ(r.video_tracks().size(), 1u);
   const auto& t = r.tracks()[static_cast<size_t>(r.video_tracks()[0])];
@@ -69,10 +73,12 @@ void WriteOriginalLayout(const std::string& path, const std::vector<std::shared_
     enc[k]->time_base = {100, 2997};
     enc[k]->framerate = {2997, 100};
     enc[k]->profile = 2;
+    av_opt_set(enc[k]->priv_data, "profile", "standard", 0);
     ASSERT_GE(avcodec_open2(enc[k], codec, nullptr), 0);
     vs[k] = avformat_new_stream(fmt, nullptr);
     avcodec_parameters_from_context(vs[k]->codecpar, enc[k]);
     vs[k]->time_base = enc[k]->time_base;
+    vs[k]->avg_frame_rate = vs[k]->r_frame_rate = enc[k]->framerate;
   }
   av_dict_set(&fmt->metadata, "timecode", "05:23:02.00", 0);
   ASSERT_GE(avio_open(&fmt->pb, path.c_str(), AVIO_FLAG_WRITE), 0);

@@ -52,7 +52,8 @@ void CheckInterleaving(const std::filesystem::path& path, int sonar_stream, doub
         if (pk[static_cast<size_t>(j)].stream == sonar_stream) continue;
         const double gap = std::abs(pk[static_cast<size_t>(j)].pts - pk[i].pts);
         worst = std::max(worst, gap);
-        EXPECT_LE(gap, max_gap_s) << "sonar at " << pk[i].pts << " s next to video at " << pk[static_cast<size_t>(j)].pts;
+        EXPECT_LE(gap, max_gap_s) << "sonar at " << pk[i].pts << " s next to video at "
+                                  << pk[static_cast<size_t>(j)].pts;
         break;
       }
     }

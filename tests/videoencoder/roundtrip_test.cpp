@@ -100,8 +100,7 @@ void CheckRoundTrip(const std::filesystem::path& path, const Written& w, double 
   EXPECT_LE(worst_dt, 1e6) << "pts error " << worst_dt << " ns";
   EXPECT_LE(worst_dt, 20e3) << "pts error larger than the 90 kHz / 1 MHz time bases allow";
   EXPECT_GE(worst_psnr, min_psnr);
-  std::cout << path.filename() << ": worst PSNR " << worst_psnr << " dB, worst pts error " << worst_dt / 1e3
-            << " us\n";
+  std::cout << path.filename() << ": worst PSNR " << worst_psnr << " dB, worst pts error " << worst_dt / 1e3 << " us\n";
 }
 
 TEST(RoundTrip, StereoWithSonarIndexed) {

@@ -1,6 +1,8 @@
 // serdp_videoencoder_bench: writer throughput (2 x WxH ProRes) and PNG extraction speed, each
 // against the ffmpeg CLI doing the same work on the same data in the same run. Not a test.
 #include <CLI/CLI.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -8,8 +10,6 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
-#include <opencv2/core.hpp>
-#include <opencv2/imgproc.hpp>
 
 #include "core/exit_codes.h"
 #include "core/logging.h"

@@ -1,5 +1,7 @@
 // serdp_player: inspect and extract a serdp recording (.mov). See docs/container.md.
 #include <CLI/CLI.hpp>
+#include <opencv2/core/utility.hpp>
+#include <opencv2/highgui.hpp>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -7,8 +9,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
-#include <opencv2/core/utility.hpp>
-#include <opencv2/highgui.hpp>
 
 #include "core/error.h"
 #include "core/exit_codes.h"
@@ -112,8 +112,7 @@ int main(int argc, char** argv) {
       try {
         if (auto* v = std::get_if<ve::VideoSample>(&s)) {
           if (!v->image.empty())
-            cv::imshow(r.tracks()[static_cast<size_t>(r.video_tracks()[static_cast<size_t>(v->track)])].role,
-                       v->image);
+            cv::imshow(r.tracks()[static_cast<size_t>(r.video_tracks()[static_cast<size_t>(v->track)])].role, v->image);
         } else if (auto view = std::get<ve::SonarSample>(s).View()) {
           cv::imshow("sonar", ve::RenderSonarFan(*view));
         }
