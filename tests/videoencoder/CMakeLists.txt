@@ -3,3 +3,4 @@ serdp_add_test(NAME videoencoder/roundtrip SRCS roundtrip_test.cpp LIBS serdp::v
 serdp_add_test(NAME videoencoder/interleave SRCS interleave_test.cpp LIBS serdp::videoencoder opencv_imgproc)
 serdp_add_test(NAME videoencoder/crash SRCS crash_test.cpp LIBS serdp::videoencoder opencv_imgproc)
 serdp_add_test(NAME videoencoder/foreign SRCS foreign_test.cpp LIBS serdp::videoencoder opencv_imgproc opencv_imgcodecs PkgConfig::FFMPEG)
+serdp_add_test(NAME videoencoder/player SRCS player_test.cpp LIBS serdp::videoencoder opencv_imgproc opencv_imgcodecs)
