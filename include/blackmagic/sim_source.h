@@ -1,7 +1,9 @@
 #pragma once
 // The simulated sensor head (library `sim`) as a capture source: stereo frame k is due at
 // head.FrameTime(k) on the shared clock; Read waits for that time (interruptible by Stop),
-// renders the pair and stamps both frames with it. Available when blackmagic is built with
+// renders the pair and stamps both frames with it. When rendering falls behind real time,
+// frames that are already overdue are skipped and counted ("render_late"), as a camera would
+// lose them. Available when blackmagic is built with
 // sim (BLACKMAGIC_HAVE_SIM); OpenSource("sim") builds a default head.
 //
 // camera_control(): the simulator's render settings are fixed at construction, so packets

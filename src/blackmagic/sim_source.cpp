@@ -44,6 +44,23 @@ class SimSource final : public CaptureSource {
 
   std::optional<VideoFrame> Read() override {
     if (!pending_.empty()) return Pop();
+    if (options_.realtime) {
+      // Like a camera, the simulator cannot deliver frames late: when rendering falls behind,
+      // skip to the newest frame that is due and count the ones passed over.
+      // Streaming starts at the first Read: frames due before it were never "captured".
+      const Timestamp now = clock_.Now();
+      int64_t skipped = 0;
+      while (head_->FrameTime(index_ + 1) <= now) {
+        ++index_;
+        ++skipped;
+      }
+      if (!streaming_) skipped = 0;
+      streaming_ = true;
+      if (skipped > 0) {
+        std::lock_guard lock(mutex_);
+        stats_.drops["render_late"] += skipped;
+      }
+    }
     const Timestamp t = head_->FrameTime(index_);
     if (options_.realtime) {
       std::unique_lock lock(mutex_);
@@ -99,6 +116,7 @@ class SimSource final : public CaptureSource {
   Clock& clock_;
   SourceInfo info_;
   int64_t index_ = 0;
+  bool streaming_ = false;
   std::deque<VideoFrame> pending_;
   mutable std::mutex mutex_;
   std::condition_variable cv_;
@@ -122,7 +140,8 @@ std::unique_ptr<CaptureSource> OpenDefaultSimCamera(const SourceOptions& options
     ho.cameras.height = options.size.height;
   }
   if (options.fps > 0) ho.cameras.fps = options.fps;
-  ho.realtime = false;  // this source paces itself (interruptibly)
+  ho.realtime = false;                       // this source paces itself (interruptibly)
+  ho.scene.tank.texture_resolution = 0.004;  // 4 mm texels: builds in a fraction of the time
   auto head = std::make_shared<sim::SensorHead>(ho, options.GetClock());
   return OpenSimCamera(std::move(head), options);
 }

@@ -13,6 +13,7 @@ namespace {
 TEST(SimSource, StereoPairsCarryTheHeadsFrameTimes) {
   ManualClock clock(Timestamp(1'000'000'000));
   sim::SensorHeadOptions ho;
+  ho.scene.tank.texture_resolution = 0.004;  // fast scene build
   ho.cameras.width = 160;
   ho.cameras.height = 120;
   ho.cameras.fps = 20;
@@ -41,6 +42,7 @@ TEST(SimSource, StereoPairsCarryTheHeadsFrameTimes) {
 TEST(SimSource, RealtimeReadIsInterruptedByStop) {
   ManualClock clock(Timestamp(0));
   sim::SensorHeadOptions ho;
+  ho.scene.tank.texture_resolution = 0.004;  // fast scene build
   ho.cameras.width = 64;
   ho.cameras.height = 48;
   auto head = std::make_shared<sim::SensorHead>(ho, clock);

@@ -1,0 +1,5 @@
+# End-to-end tests of serdp_recorder (run the built tool; read files back with MovReader).
+if(TARGET serdp_recorder AND TARGET serdp::videoencoder)
+  serdp_add_test(NAME recorder/recorder SRCS recorder_test.cpp LIBS serdp::videoencoder serdp::core TIMEOUT 240)
+  add_dependencies(test_recorder_recorder serdp_recorder)
+endif()

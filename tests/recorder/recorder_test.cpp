@@ -1,0 +1,342 @@
+// End-to-end tests of serdp_recorder: the real binary, the embedded simulated sensor head
+// (cameras in process, Oculus simulator on loopback reached through the real client), the
+// real MOV writer, checked by reading the files back with MovReader.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+#include <sys/resource.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <fstream>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include "test_util.h"
+#include "videoencoder/reader.h"
+
+namespace serdp {
+namespace {
+
+namespace fs = std::filesystem;
+namespace ve = serdp::videoencoder;
+
+constexpr int64_t kPairTolNs = 1'000'000'000LL / 120;
+
+std::string Slurp(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Integer value of "key": N in a JSON text (first occurrence after the key `after`).
+int64_t JsonInt(const std::string& json, const std::string& key, const std::string& after = "") {
+  const size_t from = after.empty() ? 0 : json.find("\"" + after + "\"");
+  if (from == std::string::npos) return -1;
+  std::smatch m;
+  const std::string tail = json.substr(from);
+  if (!std::regex_search(tail, m, std::regex("\"" + key + "\": (-?[0-9]+)"))) return -1;
+  return std::stoll(m[1]);
+}
+double JsonNum(const std::string& json, const std::string& key) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"" + key + "\": (-?[0-9.eE+-]+)"))) return -1;
+  return std::stod(m[1]);
+}
+std::string JsonStr(const std::string& json, const std::string& key) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"" + key + "\": \"([^\"]*)\""))) return "";
+  return m[1];
+}
+std::string DropsObject(const std::string& json) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"drops\": \\{([^}]*)\\}"))) return "?";
+  return m[1];
+}
+// Drops other than frames the simulator could not render in time (a CPU-load effect that is
+// counted at the source, like a camera losing frames): the pipeline itself must drop none.
+std::string PipelineDrops(const std::string& json) {
+  return std::regex_replace(DropsObject(json), std::regex("\"source_render_late\": [0-9]+,? ?"), "");
+}
+
+struct Child {
+  pid_t pid = -1;
+  fs::path out, err;
+};
+
+// Starts the recorder with stdout/stderr to files; optional file-size limit (bytes).
+Child Spawn(const std::vector<std::string>& args, const fs::path& dir, rlim_t fsize_limit = 0) {
+  Child c;
+  c.out = dir / "stdout.json";
+  c.err = dir / "stderr.log";
+  const std::string exe = (test::ToolDir() / "serdp_recorder").string();
+  std::vector<std::string> argv_s = {exe};
+  argv_s.insert(argv_s.end(), args.begin(), args.end());
+  c.pid = fork();
+  if (c.pid == 0) {
+    if (!freopen(c.out.c_str(), "w", stdout) || !freopen(c.err.c_str(), "w", stderr)) _exit(127);
+    if (fsize_limit > 0) {
+      rlimit rl{fsize_limit, fsize_limit};
+      setrlimit(RLIMIT_FSIZE, &rl);
+    }
+    std::vector<char*> argv;
+    for (auto& s : argv_s) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    execv(argv[0], argv.data());
+    _exit(127);
+  }
+  return c;
+}
+
+int Wait(const Child& c) {
+  int status = 0;
+  waitpid(c.pid, &status, 0);
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
+  return -1;
+}
+
+// Runs to completion.
+int RunRecorder(const std::vector<std::string>& args, const fs::path& dir, std::string* json, rlim_t fsize_limit = 0) {
+  Child c = Spawn(args, dir, fsize_limit);
+  const int rc = Wait(c);
+  *json = Slurp(c.out);
+  if (rc != 0) std::cerr << "recorder exit " << rc << ", stderr:\n" << Slurp(c.err) << "\n";
+  return rc;
+}
+
+struct FileContents {
+  std::vector<std::vector<Timestamp>> video;  // per video track
+  std::vector<std::string> roles;
+  std::vector<std::string> codecs;
+  int64_t pings = 0;
+  int64_t valid_pings = 0;
+  bool fragmented = false;
+  bool truncated = false;
+  std::vector<Timestamp> ping_times;
+};
+
+FileContents ReadBack(const fs::path& file) {
+  ve::ReaderOptions ro;
+  ro.decode_video = false;
+  ve::MovReader r(file, ro);
+  FileContents fc;
+  fc.video.resize(r.video_tracks().size());
+  for (int idx : r.video_tracks()) {
+    fc.roles.push_back(r.tracks()[static_cast<size_t>(idx)].role);
+    fc.codecs.push_back(r.tracks()[static_cast<size_t>(idx)].codec_tag);
+  }
+  fc.fragmented = r.recovery().fragmented;
+  fc.truncated = r.recovery().truncated;
+  while (auto s = r.Next()) {
+    if (auto* v = std::get_if<ve::VideoSample>(&*s)) {
+      fc.video.at(static_cast<size_t>(v->track)).push_back(v->pts);
+    } else if (auto* p = std::get_if<ve::SonarSample>(&*s)) {
+      ++fc.pings;
+      fc.ping_times.push_back(p->pts);
+      // The raw Oculus message: starts with the "SO" magic (0x4F53 little-endian).
+      if (p->bytes && p->bytes->size() > 16 && (*p->bytes)[0] == 0x53 && (*p->bytes)[1] == 0x4F) ++fc.valid_pings;
+    }
+  }
+  return fc;
+}
+
+class RecorderTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    if (!fs::exists(test::ToolDir() / "serdp_recorder")) GTEST_SKIP() << "serdp_recorder not built";
+    dir_ = test::TempDir();
+  }
+  fs::path dir_;
+};
+
+TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) {
+  const fs::path file = dir_ / "rec.mov";
+  std::string json;
+  ASSERT_EQ(
+      RunRecorder({"--sim", "--stereo", "--sonar", "auto", "--duration", "4", "--size", "320x240", "-o", file.string()},
+                  dir_, &json),
+      0)
+      << json;
+  ASSERT_FALSE(json.empty());
+  EXPECT_EQ(JsonStr(json, "stop_reason"), "duration");
+  EXPECT_EQ(JsonStr(json, "file"), file.string());
+  const int64_t left = JsonInt(json, "left", "frames"), right = JsonInt(json, "right", "frames");
+  const int64_t pings = JsonInt(json, "pings");
+  // 4 s at the simulator's 30 fps: 120 instants, each recorded or counted as not rendered in
+  // time (on a loaded machine the ray tracer is slower than real time).
+  const int64_t late = std::max<int64_t>(0, JsonInt(json, "source_render_late"));
+  EXPECT_GE(left + late, 118) << json;
+  EXPECT_LE(left + late, 122) << json;
+  EXPECT_GE(left, 10);
+  EXPECT_EQ(left, right);
+  EXPECT_EQ(left, JsonInt(json, "samples_captured"));
+  EXPECT_GE(pings, 4);  // the simulator pings at the normal rate (up to 10 Hz)
+  EXPECT_EQ(PipelineDrops(json), "") << json;
+  EXPECT_LE(JsonNum(json, "max_pair_skew_ms"), 1000.0 / 120.0);
+
+  const FileContents fc = ReadBack(file);
+  EXPECT_FALSE(fc.fragmented) << "a finished recording is rewritten with a full index";
+  ASSERT_EQ(fc.video.size(), 2u);
+  EXPECT_EQ(fc.roles[0], "left");
+  EXPECT_EQ(fc.roles[1], "right");
+  EXPECT_EQ(fc.codecs[0], "apcn");  // ProRes 422 standard
+  EXPECT_EQ(fc.codecs[1], "apcn");
+  EXPECT_EQ(static_cast<int64_t>(fc.video[0].size()), left);
+  EXPECT_EQ(static_cast<int64_t>(fc.video[1].size()), right);
+  EXPECT_EQ(fc.pings, pings);
+  EXPECT_EQ(fc.valid_pings, pings);
+  for (size_t i = 0; i < fc.video[0].size() && i < fc.video[1].size(); ++i)
+    ASSERT_LE(std::abs(fc.video[0][i] - fc.video[1][i]), kPairTolNs) << "pair " << i;
+  // Frames 1/30 s apart on the shared clock; pings spread over the same span.
+  ASSERT_GE(fc.video[0].size(), 2u);
+  EXPECT_NEAR(static_cast<double>(fc.video[0][1] - fc.video[0][0]), 1e9 / 30, 1e6);
+  ASSERT_FALSE(fc.ping_times.empty());
+  EXPECT_LT(fc.ping_times.front().seconds(), 1.5);
+  EXPECT_GT(fc.ping_times.back().seconds(), 2.5);
+  EXPECT_LT(fc.ping_times.back().seconds(), 4.5);
+}
+
+TEST_F(RecorderTest, SigintFinalizesAFullyIndexedFile) {
+  const fs::path file = dir_ / "int.mov";
+  Child c = Spawn({"--sim", "--stereo", "--size", "320x240", "-o", file.string()}, dir_);
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  kill(c.pid, SIGINT);
+  EXPECT_EQ(Wait(c), 130);
+  const std::string json = Slurp(c.out);
+  EXPECT_EQ(JsonStr(json, "stop_reason"), "signal");
+  EXPECT_NE(json.find("\"finalized\": true"), std::string::npos) << json;
+  const FileContents fc = ReadBack(file);
+  EXPECT_FALSE(fc.fragmented);
+  EXPECT_FALSE(fc.truncated);
+  ASSERT_EQ(fc.video.size(), 2u);
+  EXPECT_GT(fc.video[0].size(), 5u);
+  EXPECT_EQ(static_cast<int64_t>(fc.video[0].size()), JsonInt(json, "left", "frames"));
+  EXPECT_EQ(static_cast<int64_t>(fc.video[1].size()), JsonInt(json, "right", "frames"));
+  EXPECT_EQ(fc.pings, JsonInt(json, "pings"));
+}
+
+TEST_F(RecorderTest, SigkillLeavesAReadableFile) {
+  const fs::path file = dir_ / "kill.mov";
+  Child c = Spawn({"--sim", "--stereo", "--size", "320x240", "-o", file.string()}, dir_);
+  std::this_thread::sleep_for(std::chrono::seconds(3));
+  kill(c.pid, SIGKILL);
+  EXPECT_EQ(Wait(c), 128 + SIGKILL);
+  const FileContents fc = ReadBack(file);
+  EXPECT_TRUE(fc.fragmented);
+  ASSERT_EQ(fc.video.size(), 2u);
+  // At most the open fragment (<= 1 s) is lost.
+  EXPECT_GT(fc.video[0].size(), 3u);
+  EXPECT_LE(fc.video[0].size() > fc.video[1].size() ? fc.video[0].size() - fc.video[1].size()
+                                                    : fc.video[1].size() - fc.video[0].size(),
+            31u);
+  EXPECT_GT(fc.pings, 0);
+}
+
+TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
+  const fs::path file = dir_ / "outage.mov";
+  std::string json;
+  ASSERT_EQ(RunRecorder({"--sim", "--stereo", "--duration", "8", "--size", "320x240", "--sim-sonar-outage", "2:3", "-o",
+                         file.string()},
+                        dir_, &json),
+            0);
+  const int64_t left = JsonInt(json, "left", "frames");
+  const int64_t late = std::max<int64_t>(0, JsonInt(json, "source_render_late"));
+  EXPECT_GE(left + late, 238) << json;  // 8 s at 30 fps, every instant accounted for
+  EXPECT_EQ(left, JsonInt(json, "right", "frames"));
+  EXPECT_EQ(left, JsonInt(json, "samples_captured")) << "every captured pair is in the file";
+  EXPECT_EQ(PipelineDrops(json), "") << json;
+  EXPECT_GE(JsonInt(json, "reconnects"), 1) << json;
+  // One gap of about 3 s starting near 2 s.
+  std::smatch m;
+  ASSERT_TRUE(std::regex_search(json, m, std::regex("\"start_s\": ([0-9.]+), \"end_s\": ([0-9.]+)"))) << json;
+  const double start = std::stod(m[1]), end = std::stod(m[2]);
+  EXPECT_NEAR(start, 2.0, 0.5);
+  EXPECT_GE(end - start, 2.9);
+  EXPECT_LT(end, 7.5) << "pings must resume after the restart";
+  const FileContents fc = ReadBack(file);
+  ASSERT_EQ(fc.video.size(), 2u);
+  EXPECT_EQ(static_cast<int64_t>(fc.video[0].size()), left);
+  EXPECT_EQ(fc.pings, JsonInt(json, "pings"));
+  // Video keeps coming during the outage (frames inside the gap are in the file).
+  int64_t during = 0;
+  for (auto t : fc.video[0]) during += (t.seconds() > start + 0.5 && t.seconds() < end - 0.5) ? 1 : 0;
+  EXPECT_GT(during, 0);
+  // The file has pings on both sides of the gap.
+  bool before = false, after = false;
+  for (auto t : fc.ping_times) {
+    before |= t.seconds() < start + 0.01;
+    after |= t.seconds() > end - 0.01;
+  }
+  EXPECT_TRUE(before && after);
+}
+
+TEST_F(RecorderTest, WriteFailureStopsCleanlyWithAReadableFile) {
+  const fs::path file = dir_ / "full.mov";
+  std::string json;
+  // A 3 MB file-size limit in the child: writes past it fail with EFBIG.
+  const int rc = RunRecorder({"--sim", "--stereo", "--duration", "30", "--size", "320x240", "-o", file.string()}, dir_,
+                             &json, 3'000'000);
+  EXPECT_EQ(rc, 74);
+  EXPECT_EQ(JsonStr(json, "stop_reason"), "write_error") << json;
+  const std::string err = Slurp(dir_ / "stderr.log");
+  EXPECT_NE(err.find("failed"), std::string::npos) << err;
+  EXPECT_LT(JsonNum(json, "duration_s"), 25.0);
+  const FileContents fc = ReadBack(file);
+  ASSERT_EQ(fc.video.size(), 2u);
+  EXPECT_GT(fc.video[0].size(), 5u);
+}
+
+TEST_F(RecorderTest, StartPausedWaitsForSigusr1AndOutputDirNaming) {
+  Child c =
+      Spawn({"--sim", "--size", "160x120", "--start-paused", "--frames", "15", "--output-dir", (dir_ / "out").string()},
+            dir_);
+  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  EXPECT_TRUE(!fs::exists(dir_ / "out") || fs::is_empty(dir_ / "out")) << "nothing recorded while paused";
+  kill(c.pid, SIGUSR1);
+  EXPECT_EQ(Wait(c), 0);
+  const std::string json = Slurp(c.out);
+  EXPECT_EQ(JsonStr(json, "stop_reason"), "frames");
+  EXPECT_EQ(JsonInt(json, "cam0", "frames"), 15);
+  const std::string name = fs::path(JsonStr(json, "file")).filename().string();
+  EXPECT_TRUE(std::regex_match(name, std::regex("vid_[0-9]{8}_[0-9]{6}\\.mov"))) << name;
+  EXPECT_TRUE(fs::exists(dir_ / "out" / name));
+}
+
+TEST_F(RecorderTest, EurocFolderStereoRecordsEveryPair) {
+  SERDP_REQUIRE_SHARED("euroc-v101-micro/mav0/cam0/data.csv");
+  const fs::path file = dir_ / "euroc.mov";
+  std::string json;
+  ASSERT_EQ(RunRecorder({"--camera", "euroc:" + (test::SharedDataDir() / "euroc-v101-micro").string(), "--stereo",
+                         "--fast", "-o", file.string()},
+                        dir_, &json),
+            0);
+  EXPECT_EQ(JsonStr(json, "stop_reason"), "end_of_input");
+  EXPECT_EQ(JsonInt(json, "left", "frames"), 95);
+  EXPECT_EQ(JsonInt(json, "right", "frames"), 95);
+  EXPECT_EQ(JsonInt(json, "source_missing_file"), 4);  // reported, not silent
+  const FileContents fc = ReadBack(file);
+  ASSERT_EQ(fc.video.size(), 2u);
+  ASSERT_EQ(fc.video[0].size(), 95u);
+  // File time keeps the dataset's 20 Hz spacing, whatever the read speed.
+  EXPECT_NEAR(static_cast<double>(fc.video[0][94] - fc.video[0][0]), 1403715277962142976.0 - 1403715273262142976.0,
+              1e6);
+}
+
+TEST_F(RecorderTest, BadCommandLinesGiveClearExitCodes) {
+  std::string json;
+  EXPECT_EQ(RunRecorder({"--camera", "nonsense:x"}, dir_, &json), 2);
+  EXPECT_EQ(RunRecorder({"--sim", "--duration", "1", "--frames", "3"}, dir_, &json), 2);
+  EXPECT_EQ(RunRecorder({"--sim", "--size", "320by240"}, dir_, &json), 2);
+  EXPECT_EQ(RunRecorder({"--sim", "--codec", "h264"}, dir_, &json), 2);
+  EXPECT_EQ(RunRecorder({"--camera", "folder:/nonexistent/serdp"}, dir_, &json), 66);
+  EXPECT_EQ(RunRecorder({"--sim", "--size", "160x120", "--frames", "2", "-o", "/nonexistent/dir/x.mov"}, dir_, &json),
+            73);
+}
+
+}  // namespace
+}  // namespace serdp

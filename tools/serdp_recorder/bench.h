@@ -1,0 +1,24 @@
+#pragma once
+// serdp_recorder --bench: sustained-rate and encode-throughput benchmark (docs/recorder.md).
+#include <opencv2/core.hpp>
+
+#include <string>
+#include <vector>
+
+namespace serdp::recorder {
+
+struct BenchOptions {
+  // Stereo sizes tried in order (largest sustained one is reported).
+  std::vector<cv::Size> sizes = {{640, 480}, {1280, 720}, {1920, 1080}};
+  double fps = 30;
+  double seconds = 60;         // per size, real time
+  double sonar_hz = 40;        // embedded simulator ping rate
+  int throughput_frames = 60;  // stereo pairs for the as-fast-as-possible comparison with ffmpeg
+  std::string codec = "prores_aw";
+  std::string profile = "standard";
+};
+
+// Runs the benchmark, returns a JSON report.
+std::string RunBenchmark(const BenchOptions& options);
+
+}  // namespace serdp::recorder

@@ -1,0 +1,191 @@
+// serdp_recorder: record synchronized stereo video + sonar into one QuickTime file.
+// Contract and exit codes: docs/recorder.md.
+#include <CLI/CLI.hpp>
+#include <pthread.h>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <cstdio>
+#include <iostream>
+#include <thread>
+
+#include "bench.h"
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "core/logging.h"
+#include "recorder.h"
+
+namespace {
+
+bool ParseSize(const std::string& s, cv::Size* out) {
+  int w = 0, h = 0;
+  char x = 0, extra = 0;
+  if (std::sscanf(s.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w <= 0 || h <= 0)
+    return false;
+  *out = cv::Size(w, h);
+  return true;
+}
+
+bool ParseOutage(const std::string& s, double* at, double* dur) {
+  char extra = 0;
+  return std::sscanf(s.c_str(), "%lf:%lf%c", at, dur, &extra) == 2 && *at >= 0 && *dur >= 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  using namespace serdp;
+  // Signals go to one watcher thread (sigwait), never to a worker: block them before any
+  // thread starts. A file-size limit must become an EFBIG write error, not a kill.
+  sigset_t sigs;
+  sigemptyset(&sigs);
+  for (int s : {SIGINT, SIGTERM, SIGUSR1, SIGUSR2}) sigaddset(&sigs, s);
+  pthread_sigmask(SIG_BLOCK, &sigs, nullptr);
+  std::signal(SIGXFSZ, SIG_IGN);
+  std::signal(SIGPIPE, SIG_IGN);
+
+  CLI::App app{
+      "Record synchronized stereo video and imaging sonar into one QuickTime file (ProRes tracks + gpmd sonar "
+      "track). Headless: records at once and stops on --duration/--frames, SIGINT or SIGTERM, always finalizing "
+      "the file. Prints a JSON summary on stdout."};
+  recorder::RecorderOptions o;
+  std::string size_str, outage_str, output, output_dir;
+  int verbosity = 0;
+  bool quiet = false, fast = false, bench = false;
+  int camera_address = 255;
+  recorder::BenchOptions bo;
+  app.add_option("--camera", o.camera,
+                 "sim | folder:DIR | euroc:DIR | video:FILE[,FILE2] | v4l2:DEV[,DEV2] | decklink[:N]")
+      ->capture_default_str();
+  app.add_flag("--stereo", o.stereo, "record two cameras (left, right) paired by timestamp within 1/120 s");
+  auto* sonar_opt =
+      app.add_option("--sonar", o.sonar, "none | auto | IP[:PORT] (Oculus sonar; default none, auto with --sim)");
+  app.add_flag("--sim", o.sim, "embedded sensor head: simulated cameras + an Oculus simulator on loopback");
+  auto* dur =
+      app.add_option("--duration", o.duration_s, "stop after S seconds of recording")->check(CLI::NonNegativeNumber);
+  auto* frames = app.add_option("--frames", o.max_frames, "stop after N capture instants (pairs when stereo)")
+                     ->check(CLI::NonNegativeNumber);
+  dur->excludes(frames);
+  auto* out_opt = app.add_option("-o,--output", output, "output file (FILE.mov)");
+  auto* dir_opt =
+      app.add_option("--output-dir", output_dir, "output directory; file vid_YYYYMMDD_HHMMSS.mov (local time)");
+  out_opt->excludes(dir_opt);
+  app.add_option("--size", size_str, "frame size WxH (sim/V4L2: requested; files: resized)");
+  app.add_option("--fps", o.fps, "frame rate (sim/V4L2/image folders)")->check(CLI::NonNegativeNumber);
+  app.add_option("--codec", o.codec, "ProRes encoder")
+      ->check(CLI::IsMember({"prores_aw", "prores_ks"}))
+      ->capture_default_str();
+  app.add_option("--profile", o.profile, "ProRes profile")
+      ->check(CLI::IsMember({"proxy", "lt", "standard", "hq"}))
+      ->capture_default_str();
+  app.add_flag("--start-paused", o.start_paused, "wait for SIGUSR1 (or \\ in the preview) before recording");
+  app.add_option("--min-free-mb", o.min_free_mb,
+                 "stop cleanly when free disk space (beyond what finalizing needs) drops below this")
+      ->capture_default_str();
+  app.add_flag("--display", o.display, "preview window with camera-control keys (needs DISPLAY)");
+  app.add_option("--queue", o.queue_depth, "capture samples buffered in front of the encoders")->capture_default_str();
+  app.add_option("--camera-address", camera_address, "camera-control destination: 1, 2 or 255 (all)")
+      ->check(CLI::IsMember({1, 2, 255}))
+      ->capture_default_str();
+  app.add_flag("--fast", fast, "file sources: read as fast as possible instead of at the recorded speed");
+  app.add_flag("--loop", o.loop, "file sources: start over at the end");
+  app.add_option("--sonar-gap", o.sonar_gap_s, "report sonar silences longer than this (s)")->capture_default_str();
+  app.add_option("--ping-rate", o.ping_rate, "sonar ping rate asked for")
+      ->check(CLI::IsMember({"normal", "high", "highest", "low", "lowest"}))
+      ->capture_default_str();
+  app.add_flag("--sim-head-sonar", o.sim_head_sonar,
+               "embedded simulator: render pings from the simulated tank (slow) instead of the synthetic scene");
+  app.add_option("--sim-ping-hz", o.sim_ping_hz, "embedded simulator: cap the ping rate (Hz)");
+  app.add_option("--sim-sonar-outage", outage_str,
+                 "test hook: AT:SECONDS stop the embedded sonar simulator at AT s for SECONDS")
+      ->group("");
+  app.add_flag("--bench", bench,
+               "benchmark instead of recording: sustained stereo rates (--size, --fps, --duration per size) and "
+               "encode throughput vs the ffmpeg CLI; JSON on stdout");
+  app.add_flag("-v", verbosity, "more logging (-vv trace)");
+  app.add_flag("-q,--quiet", quiet, "warnings and errors only");
+  app.footer(
+      "Exit codes: 0 done, 2 bad command line, 66 camera/sonar input cannot be opened, 73 output cannot be "
+      "created, 74 write error or disk nearly full (file kept readable/finalized up to there), 130 stopped by "
+      "SIGINT/SIGTERM (file finalized), 1 other errors.");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? 0 : exit_code::kUsage;
+  }
+  InitLogging(LogOptions{quiet ? -1 : verbosity});
+  o.realtime = !fast;
+  o.camera_address = static_cast<uint8_t>(camera_address);
+  o.output = output;
+  o.output_dir = output_dir;
+  if (o.sim && sonar_opt->count() == 0) o.sonar = "auto";
+  if (!size_str.empty() && !ParseSize(size_str, &o.size)) {
+    std::cerr << "serdp_recorder: --size must be WxH (e.g. 1920x1080), got '" << size_str << "'\n";
+    return exit_code::kUsage;
+  }
+  if (!outage_str.empty() && !ParseOutage(outage_str, &o.sim_sonar_outage_at_s, &o.sim_sonar_outage_s)) {
+    std::cerr << "serdp_recorder: --sim-sonar-outage must be AT:SECONDS\n";
+    return exit_code::kUsage;
+  }
+
+  if (bench) {
+    try {
+      bo.codec = o.codec;
+      bo.profile = o.profile;
+      if (o.size.width > 0) bo.sizes = {o.size};
+      if (o.fps > 0) bo.fps = o.fps;
+      if (o.duration_s > 0) bo.seconds = o.duration_s;
+      std::cout << recorder::RunBenchmark(bo) << std::flush;
+      return exit_code::kOk;
+    } catch (const std::exception& e) {
+      std::cerr << "serdp_recorder: benchmark: " << e.what() << "\n";
+      return exit_code::kFailure;
+    }
+  }
+
+  try {
+    recorder::Recorder rec(o);
+    // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
+    std::thread watcher([&rec, sigs] {
+      while (true) {
+        int sig = 0;
+        if (sigwait(&sigs, &sig) != 0) continue;
+        if (sig == SIGUSR2) return;
+        if (sig == SIGUSR1) {
+          rec.ToggleRecording();
+        } else {
+          spdlog::warn("{} received: stopping and finalizing", sig == SIGINT ? "SIGINT" : "SIGTERM");
+          rec.RequestStop("signal");
+        }
+      }
+    });
+    auto stop_watcher = [&watcher] {
+      pthread_kill(watcher.native_handle(), SIGUSR2);
+      watcher.join();
+    };
+    recorder::RecorderSummary summary;
+    try {
+      summary = rec.Run();
+    } catch (...) {
+      stop_watcher();
+      throw;
+    }
+    stop_watcher();
+    std::cout << summary.ToJson() << std::flush;
+    if (!summary.error.empty()) std::cerr << "serdp_recorder: " << summary.error << "\n";
+    return summary.exit_code;
+  } catch (const InvalidArgument& e) {
+    std::cerr << "serdp_recorder: " << e.what() << "\n";
+    return exit_code::kUsage;
+  } catch (const recorder::OutputError& e) {
+    std::cerr << "serdp_recorder: cannot create output: " << e.what() << "\n";
+    return exit_code::kCantCreate;
+  } catch (const IoError& e) {
+    std::cerr << "serdp_recorder: " << e.what() << "\n";
+    return exit_code::kNoInput;
+  } catch (const std::exception& e) {
+    std::cerr << "serdp_recorder: " << e.what() << "\n";
+    return exit_code::kFailure;
+  }
+}
