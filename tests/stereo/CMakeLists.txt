@@ -4,3 +4,8 @@ serdp_add_test(NAME stereo/formats SRCS formats_test.cpp LIBS serdp::lsdslam_ste
 if(TARGET serdp_stereo)
   add_dependencies(test_stereo_formats serdp_stereo)
 endif()
+serdp_add_test(NAME stereo/slam_euroc SRCS slam_euroc_test.cpp LIBS serdp::lsdslam_stereo serdp::eval TIMEOUT 180)
+serdp_add_test(NAME stereo/slam_orbit SRCS slam_orbit_test.cpp LIBS serdp::lsdslam_stereo serdp::eval serdp::sim TIMEOUT 240)
+if(TARGET lsd_slam_cli)
+  add_dependencies(test_stereo_slam_orbit lsd_slam_cli)
+endif()

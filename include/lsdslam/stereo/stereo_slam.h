@@ -1,0 +1,85 @@
+#pragma once
+// Metric stereo LSD-SLAM: rectifies each pair, matches it (serdp's semi-dense matcher) and
+// feeds the left image to lsdslam::SlamSystem together with the static-stereo inverse depth
+// as a *measurement* (sigma_rho = sigma_d / (f B), inflated by low confidence). The core fuses
+// it through the same per-pixel EKF as its temporal stereo: it seeds the first keyframe (metric
+// from frame 1), is fused into every new keyframe after propagation and, on frames that carry
+// it, into the current keyframe. Nothing is overwritten. Stereo mode also fixes the keyframe
+// scale (SE(3) pose graph, no mean-inverse-depth rescaling); see docs/stereo.md.
+//
+// Poses and points are reported for the *original* (unrectified) left camera, world frame =
+// the first frame's left camera.
+#include <opencv2/core.hpp>
+
+#include <memory>
+#include <vector>
+
+#include "core/camera.h"
+#include "core/trajectory.h"
+#include "lsdslam/options.h"
+#include "lsdslam/point_cloud.h"
+#include "lsdslam/slam_system.h"
+#include "lsdslam/stereo/depth.h"
+#include "lsdslam/stereo/disparity.h"
+#include "lsdslam/stereo/rectifier.h"
+
+namespace serdp::lsdslam::stereo {
+
+struct StereoSlamOptions {
+  // Core options. In stereo mode rescale_mean_idepth is forced off and
+  // pose_graph_scale_fixed on (a metric map has no scale freedom).
+  Options slam = DefaultStereoSlamOptions();
+  // Rectified output size; 0 = the calibration size rounded down to a multiple of 16 (the
+  // pyramid needs 5 exact halvings).
+  RectifierOptions rectifier;
+  MatcherOptions matcher;
+  double sigma_d_px = 0.5;       // disparity noise of a fully confident match
+  double min_confidence = 0.05;  // floor of the confidence used to inflate the variance
+  // Static stereo on tracked frames: every N-th frame carries the measurement (fused into the
+  // current keyframe by the EKF). 0 = keyframes only (computed on the mapping thread when a
+  // frame becomes a keyframe). Keyframes and frame 0 always get it.
+  int stereo_every_n_frames = 1;
+  // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
+  bool mono = false;
+  void Validate() const;
+
+  static Options DefaultStereoSlamOptions();
+};
+
+struct StereoTiming {
+  double rectify_ms = 0, stereo_ms = 0;  // means per frame (stereo: frames that ran the matcher)
+  int frames = 0, stereo_frames = 0;
+  TimingStats slam;
+};
+
+class StereoSlam {
+ public:
+  // Throws InvalidArgument for bad options or calibration.
+  StereoSlam(const StereoCalibration& calibration, const StereoSlamOptions& options, Observer* observer = nullptr);
+  ~StereoSlam();
+  StereoSlam(const StereoSlam&) = delete;
+  StereoSlam& operator=(const StereoSlam&) = delete;
+
+  // Raw (distorted) pair as recorded, 8-bit grey or BGR of the calibration size; `right` may
+  // be empty in mono mode. Timestamps (seconds) must increase.
+  void ProcessFrame(double timestamp, const cv::Mat& left, const cv::Mat& right);
+  void Finish();
+
+  // Every tracked frame (lost frames skipped), original left camera, world = first left camera.
+  Trajectory GetTrajectory() const;
+  Trajectory GetKeyframeTrajectory() const;
+  // Keyframe Sim(3) scales (1 in stereo mode unless something is wrong).
+  std::vector<double> GetKeyframeScales() const;
+  PointCloud GetPointCloud() const;  // world frame as above
+  StereoTiming timing() const;
+  const RectifiedGeometry& geometry() const;
+  const StereoSlamOptions& options() const;
+  // The inverse-depth measurement of a rectified pair (what ProcessFrame feeds the core).
+  DepthMeasurementImage Measure(const cv::Mat& left_rect, const cv::Mat& right_rect) const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace serdp::lsdslam::stereo

@@ -1,0 +1,234 @@
+#include "lsdslam/stereo/stereo_slam.h"
+
+#include <opencv2/imgproc.hpp>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <mutex>
+
+#include "core/error.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+
+cv::Mat Grey(const cv::Mat& img) {
+  if (img.channels() == 1) return img;
+  cv::Mat g;
+  cv::cvtColor(img, g, img.channels() == 4 ? cv::COLOR_BGRA2GRAY : cv::COLOR_BGR2GRAY);
+  return g;
+}
+
+}  // namespace
+
+Options StereoSlamOptions::DefaultStereoSlamOptions() {
+  Options o;
+  o.rescale_mean_idepth = false;
+  o.pose_graph_scale_fixed = true;
+  return o;
+}
+
+void StereoSlamOptions::Validate() const {
+  slam.Validate();
+  rectifier.Validate();
+  matcher.Validate();
+  SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "StereoSlamOptions.sigma_d_px must be > 0");
+  SERDP_CHECK_ARG(min_confidence > 0 && min_confidence <= 1, "StereoSlamOptions.min_confidence must be in (0, 1]");
+  SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
+}
+
+// Adds the static-stereo measurement to keyframes whose frame did not carry one (mode
+// stereo_every_n_frames = 0 or a frame between two measured ones), on the mapping thread.
+class KeyframeStereoExtension final : public MappingExtension {
+ public:
+  explicit KeyframeStereoExtension(const StereoSlam* owner) : owner_(owner) {}
+  void OnNewKeyframe(DepthMap& map, const Frame& frame) override {
+    if (frame.measurements || frame.right_image.empty()) return;
+    const ImageF& im = frame.image(0);
+    cv::Mat left(im.height, im.width, CV_32F, const_cast<float*>(im.data.data())), left8;
+    left.convertTo(left8, CV_8U);
+    const DepthMeasurementImage m = owner_->Measure(left8, frame.right_image);
+    map.FuseMeasurementImage(m, frame.camera(), SE3());
+    map.Regularize(false);
+  }
+
+ private:
+  const StereoSlam* owner_;
+};
+
+struct StereoSlam::Impl {
+  StereoSlamOptions opt;
+  StereoRectifier rectifier;
+  StereoDepthModel model;
+  PinholeCamera camera;
+  Eigen::Matrix3d R_rect;  // rect_left_from_cam_left
+  std::unique_ptr<KeyframeStereoExtension> extension;
+  std::unique_ptr<SlamSystem> system;
+  int frames = 0;
+  mutable std::mutex timing_mutex;
+  double rectify_ms = 0, stereo_ms = 0;
+  int stereo_frames = 0;
+
+  static RectifierOptions RectOptions(const StereoCalibration& c, RectifierOptions r) {
+    if (r.width == 0) r.width = c.left.width / 16 * 16;
+    if (r.height == 0) r.height = c.left.height / 16 * 16;
+    return r;
+  }
+
+  Impl(const StereoCalibration& c, const StereoSlamOptions& o) : opt(o), rectifier(c, RectOptions(c, o.rectifier)) {
+    const RectifiedGeometry& g = rectifier.Geometry();
+    camera = PinholeCamera{g.width, g.height, g.f, g.f, g.cx, g.cy};
+    camera.Validate(kPyramidLevels);
+    R_rect = g.R_left;
+    model.focal_px = g.f;
+    model.baseline_m = g.baseline;
+    model.doffs_px = 0;  // CALIB_ZERO_DISPARITY
+    model.sigma_d_px = opt.sigma_d_px;
+    model.min_confidence = opt.min_confidence;
+    model.Validate();
+    if (opt.mono) {
+      opt.slam.rescale_mean_idepth = true;
+      opt.slam.pose_graph_scale_fixed = false;
+    } else {
+      opt.slam.rescale_mean_idepth = false;
+      opt.slam.pose_graph_scale_fixed = true;
+    }
+  }
+
+  // rect world -> camera world (world = first original left camera).
+  Eigen::Isometry3d ToCam(const Eigen::Isometry3d& world_from_rect) const {
+    Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+    r.linear() = R_rect;
+    return r.inverse() * world_from_rect * r;
+  }
+};
+
+StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOptions& options, Observer* observer) {
+  options.Validate();
+  calibration.Validate();
+  impl_ = std::make_unique<Impl>(calibration, options);
+  impl_->system = std::make_unique<SlamSystem>(impl_->camera, impl_->opt.slam, observer);
+  if (!impl_->opt.mono) {
+    impl_->extension = std::make_unique<KeyframeStereoExtension>(this);
+    impl_->system->AddMappingExtension(impl_->extension.get());
+  }
+  const auto& g = impl_->rectifier.Geometry();
+  spdlog::info("stereo_slam: {} {}x{}, f {:.3f} px, baseline {:.6f} m, sigma_rho {:.5f} 1/m",
+               options.mono ? "mono" : "stereo", g.width, g.height, g.f, g.baseline,
+               impl_->model.SigmaInverseDepth(1.f));
+}
+
+StereoSlam::~StereoSlam() {
+  try {
+    if (impl_ && impl_->system) impl_->system->Finish();
+  } catch (const std::exception& e) {
+    spdlog::error("stereo_slam: finishing failed: {}", e.what());
+  }
+}
+
+DepthMeasurementImage StereoSlam::Measure(const cv::Mat& left_rect, const cv::Mat& right_rect) const {
+  const DisparityMap d = ComputeSerdpDisparity(left_rect, right_rect, impl_->opt.matcher);
+  const InverseDepthMap inv = DisparityToInverseDepth(d, impl_->model);
+  DepthMeasurementImage m;
+  m.idepth = ImageF(inv.idepth.cols, inv.idepth.rows, 0.f);
+  m.var = ImageF(inv.idepth.cols, inv.idepth.rows, 0.f);
+  for (int y = 0; y < inv.idepth.rows; ++y) {
+    const float* r = inv.idepth.ptr<float>(y);
+    const float* v = inv.variance.ptr<float>(y);
+    for (int x = 0; x < inv.idepth.cols; ++x)
+      if (std::isfinite(r[x]) && r[x] > 0 && std::isfinite(v[x]) && v[x] > 0) {
+        m.idepth(x, y) = r[x];
+        m.var(x, y) = v[x];
+      }
+  }
+  return m;
+}
+
+void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::Mat& right) {
+  Impl& s = *impl_;
+  SERDP_CHECK_ARG(!left.empty(), "StereoSlam::ProcessFrame: empty left image");
+  SERDP_CHECK_ARG(s.opt.mono || !right.empty(), "StereoSlam::ProcessFrame: empty right image in stereo mode");
+  const auto t0 = Clock::now();
+  cv::Mat lr, rr;
+  const cv::Mat lg = Grey(left);
+  s.rectifier.Rectify(lg, s.opt.mono ? lg : Grey(right), &lr, &rr);
+  const double t_rect = MsSince(t0);
+  FrameInput in;
+  in.timestamp = timestamp;
+  in.image = lr;
+  double t_stereo = -1;
+  if (!s.opt.mono) {
+    in.right = rr;
+    const bool measure =
+        s.frames == 0 || (s.opt.stereo_every_n_frames > 0 && s.frames % s.opt.stereo_every_n_frames == 0);
+    if (measure) {
+      const auto t1 = Clock::now();
+      in.measurements = std::make_shared<const DepthMeasurementImage>(Measure(lr, rr));
+      t_stereo = MsSince(t1);
+    }
+  }
+  {
+    std::lock_guard lock(s.timing_mutex);
+    s.rectify_ms += t_rect;
+    if (t_stereo >= 0) {
+      s.stereo_ms += t_stereo;
+      ++s.stereo_frames;
+    }
+  }
+  ++s.frames;
+  s.system->TrackFrame(in);
+}
+
+void StereoSlam::Finish() { impl_->system->Finish(); }
+
+Trajectory StereoSlam::GetTrajectory() const {
+  Trajectory t = impl_->system->GetTrajectory();
+  for (auto& p : t) p = StampedPose::From(p.t, impl_->ToCam(p.Pose()));
+  return t;
+}
+
+Trajectory StereoSlam::GetKeyframeTrajectory() const {
+  Trajectory t;
+  for (const auto& k : impl_->system->GetKeyframePoses())
+    t.push_back(StampedPose::From(k.timestamp, impl_->ToCam(k.world_from_kf.Rigid().Isometry())));
+  return t;
+}
+
+std::vector<double> StereoSlam::GetKeyframeScales() const {
+  std::vector<double> s;
+  for (const auto& k : impl_->system->GetKeyframePoses()) s.push_back(k.world_from_kf.scale());
+  return s;
+}
+
+PointCloud StereoSlam::GetPointCloud() const {
+  PointCloud c = impl_->system->GetPointCloud();
+  const Eigen::Matrix3f Rt = impl_->R_rect.transpose().cast<float>();
+  for (auto& p : c) {
+    const Eigen::Vector3f q = Rt * Eigen::Vector3f(p.x, p.y, p.z);
+    p.x = q.x();
+    p.y = q.y();
+    p.z = q.z();
+  }
+  return c;
+}
+
+StereoTiming StereoSlam::timing() const {
+  StereoTiming t;
+  {
+    std::lock_guard lock(impl_->timing_mutex);
+    t.frames = impl_->frames;
+    t.stereo_frames = impl_->stereo_frames;
+    t.rectify_ms = t.frames ? impl_->rectify_ms / t.frames : 0;
+    t.stereo_ms = t.stereo_frames ? impl_->stereo_ms / t.stereo_frames : 0;
+  }
+  t.slam = impl_->system->timing();
+  return t;
+}
+
+const RectifiedGeometry& StereoSlam::geometry() const { return impl_->rectifier.Geometry(); }
+const StereoSlamOptions& StereoSlam::options() const { return impl_->opt; }
+
+}  // namespace serdp::lsdslam::stereo

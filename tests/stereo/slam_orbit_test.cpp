@@ -1,0 +1,103 @@
+// Metric stereo SLAM on the simulated 0.75 m gantry orbit: sequential, and through
+// lsd_slam_cli in threaded real-time mode; CLI error codes.
+#include "sim/dataset.h"
+#include "slam_test_util.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using namespace testing;
+namespace fs = std::filesystem;
+
+// Writes the orbit data set once per process (320x240, 10 fps, 100 frames = the gantry's
+// 120 deg arc of the 0.75 m circle over 10 s).
+const fs::path& OrbitDataset() {
+  static const fs::path dir = [] {
+    const fs::path d = serdp::test::TempDir("stereo_slam_orbit_data");
+    sim::DatasetOptions o;
+    o.head.cameras.width = 320;
+    o.head.cameras.height = 240;
+    o.head.cameras.fps = 10;
+    o.head.sonar_rate = 0;
+    o.frames = 100;
+    o.write_depth = false;
+    o.write_ply = false;
+    o.quiet = true;
+    sim::WriteDataset(o, d);
+    return d;
+  }();
+  return dir;
+}
+
+struct OrbitScore {
+  double ate_se3 = NAN, scale = NAN, path_ratio = NAN;
+  size_t pairs = 0;
+};
+
+OrbitScore Score(const Trajectory& traj) {
+  const eval::PoseTrack gt = eval::ReadPoseTrack(OrbitDataset() / "groundtruth.tum");
+  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
+  eval::ApeOptions o;
+  o.align = eval::AlignMode::kSe3;
+  const auto a = eval::ComputeApe(gt, est, o);
+  o.align = eval::AlignMode::kSim3;
+  const auto b = eval::ComputeApe(gt, est, o);
+  double lg = 0, le = 0;
+  for (size_t i = 1; i < a.reference.size(); ++i) {
+    lg += (a.reference.Position(i) - a.reference.Position(i - 1)).norm();
+    le += (a.estimate.Position(i) - a.estimate.Position(i - 1)).norm();
+  }
+  return {a.stats.rmse, b.alignment.s, le / lg, a.stats.count};
+}
+
+TEST(StereoSlam, SimulatedOrbitMetricScaleSequential) {
+  auto src = OpenEurocSource(OrbitDataset() / "mav0");
+  const RunResult r = RunSequential(*src, StereoSlamOptions{});
+  const OrbitScore s = Score(r.traj);
+  spdlog::info("orbit sequential: {} poses, {} keyframes, ATE(SE3) {:.5f} m, sim3 scale {:.5f}, path ratio {:.5f}",
+               s.pairs, r.keyframes.size(), s.ate_se3, s.scale, s.path_ratio);
+  EXPECT_GE(s.pairs, 95u);
+  EXPECT_GT(s.scale, 0.99);
+  EXPECT_LT(s.scale, 1.01);
+  EXPECT_LT(s.ate_se3, 0.01 * 0.75);  // < 1 % of the orbit radius
+  for (double k : r.scales) EXPECT_DOUBLE_EQ(k, 1.0);
+}
+
+TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
+  const fs::path out = serdp::test::TempDir() / "stereo_slam_orbit_rt";
+  const std::string cmd = (serdp::test::ToolDir() / "lsd_slam_cli").string() + " " +
+                          (OrbitDataset() / "mav0").string() + " --realtime -q -o " + out.string() + " --gt " +
+                          (OrbitDataset() / "groundtruth.tum").string();
+  std::string stdout_text;
+  ASSERT_EQ(serdp::test::RunCommand(cmd, &stdout_text), 0) << cmd << "\n" << stdout_text;
+  for (const char* f : {"trajectory.tum", "keyframes.tum", "cloud.ply", "stats.json", "options.yaml"})
+    EXPECT_TRUE(fs::exists(out / f)) << f;
+  const std::string js = ReadAll(out / "stats.json");
+  const double scale = JsonNumber(js, "sim3_scale");
+  const double dropped = JsonNumber(js, "frames_dropped");
+  const double frames = JsonNumber(js, "frames");
+  EXPECT_EQ(frames, 100);
+  // Real-time drops are allowed (counted), but most of the orbit must be tracked.
+  const Trajectory traj = ReadTumTrajectory(out / "trajectory.tum");
+  EXPECT_EQ(static_cast<double>(traj.size()) + dropped + JsonNumber(js, "tracking_losses"), frames);
+  const OrbitScore s = Score(traj);
+  spdlog::info("orbit realtime: {} poses ({} dropped), ATE(SE3) {:.5f} m, sim3 scale {:.5f} (stats.json {:.5f})",
+               s.pairs, dropped, s.ate_se3, s.scale, scale);
+  EXPECT_GE(s.pairs, 50u);
+  EXPECT_NEAR(scale, s.scale, 1e-6);
+  EXPECT_GT(s.scale, 0.99);
+  EXPECT_LT(s.scale, 1.01);
+  EXPECT_LT(s.ate_se3, 0.01 * 0.75);
+}
+
+TEST(StereoSlam, CliErrors) {
+  const std::string tool = (serdp::test::ToolDir() / "lsd_slam_cli").string();
+  std::string o;
+  EXPECT_EQ(serdp::test::RunCommand(tool + " /nonexistent/mav0 -q -o " + (serdp::test::TempDir() / "x").string(), &o),
+            66);
+  EXPECT_EQ(serdp::test::RunCommand(tool + " --bogus", &o), 2);
+  EXPECT_EQ(serdp::test::RunCommand(tool + " --left " + serdp::test::TempDir().string(), &o), 2);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo

@@ -1,0 +1,323 @@
+// lsd_slam_cli: metric stereo (or mono) LSD-SLAM on a recording (docs/stereo.md).
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "core/logging.h"
+#include "core/progress.h"
+#include "core/trajectory.h"
+#include "eval/metrics.h"
+#include "eval/pose_track.h"
+#include "lsdslam/options.h"
+#include "lsdslam/point_cloud.h"
+#include "lsdslam/stereo/calibration_io.h"
+#include "lsdslam/stereo/sources.h"
+#include "lsdslam/stereo/stereo_slam.h"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace serdp;
+using namespace serdp::lsdslam::stereo;
+using Clock = std::chrono::steady_clock;
+
+struct Args {
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
+  bool mono = false, realtime = false, quiet = false, sequential = false;
+  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 128;
+  double fps = 30, sigma_d = 0.5;
+};
+
+class NoInput : public Error {
+ public:
+  using Error::Error;
+};
+class CantCreate : public Error {
+ public:
+  using Error::Error;
+};
+
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.9g", v);
+  return b;
+}
+std::string Str(const std::string& s) {
+  std::string o = "\"";
+  for (char c : s) {
+    if (c == '"' || c == '\\') o += '\\';
+    if (static_cast<unsigned char>(c) < 0x20) {
+      char b[8];
+      std::snprintf(b, sizeof b, "\\u%04x", c);
+      o += b;
+      continue;
+    }
+    o += c;
+  }
+  return o + "\"";
+}
+
+std::string StatsJson(const eval::ErrorStatistics& s) {
+  std::ostringstream o;
+  o << "{\"count\": " << s.count << ", \"rmse\": " << Num(s.rmse) << ", \"mean\": " << Num(s.mean)
+    << ", \"median\": " << Num(s.median) << ", \"std\": " << Num(s.std) << ", \"min\": " << Num(s.min)
+    << ", \"max\": " << Num(s.max) << "}";
+  return o.str();
+}
+
+double PathLength(const eval::PoseTrack& t) {
+  double l = 0;
+  for (size_t i = 1; i < t.size(); ++i) l += (t.Position(i) - t.Position(i - 1)).norm();
+  return l;
+}
+
+// SE(3)-aligned ATE (headline: stereo is metric), Sim(3) scale, RPE per frame; JSON object.
+std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::string* summary) {
+  const eval::PoseTrack gt = eval::ReadPoseTrack(gt_path);
+  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
+  eval::ApeOptions se3;
+  se3.align = eval::AlignMode::kSe3;
+  const eval::ApeResult a = eval::ComputeApe(gt, est, se3);
+  eval::ApeOptions sim3 = se3;
+  sim3.align = eval::AlignMode::kSim3;
+  const eval::ApeResult b = eval::ComputeApe(gt, est, sim3);
+  eval::RpeOptions ro;
+  ro.delta = 1;
+  ro.unit = eval::DeltaUnit::kFrames;
+  const eval::RpeResult r = eval::ComputeRpe(gt, est, ro);
+  const double gt_len = PathLength(a.reference), est_len = PathLength(a.estimate);
+  std::ostringstream o;
+  o << "{\"gt\": " << Str(gt_path.string()) << ", \"pairs\": " << a.stats.count
+    << ", \"ate_se3\": " << StatsJson(a.stats) << ", \"ate_sim3\": " << StatsJson(b.stats)
+    << ", \"sim3_scale\": " << Num(b.alignment.s) << ", \"rpe_1frame\": " << StatsJson(r.stats)
+    << ", \"gt_path_length_m\": " << Num(gt_len) << ", \"est_path_length_m\": " << Num(est_len)
+    << ", \"path_length_ratio\": " << Num(gt_len > 0 ? est_len / gt_len : NAN) << "}";
+  char line[256];
+  std::snprintf(line, sizeof line, "ate_se3_rmse %.6f m, sim3_scale %.6f, rpe_rmse %.6f m, path_ratio %.6f",
+                a.stats.rmse, b.alignment.s, r.stats.rmse, gt_len > 0 ? est_len / gt_len : NAN);
+  *summary = line;
+  return o.str();
+}
+
+int Run(int argc, char** argv) {
+  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an EuRoC mav0 folder or two image folders"};
+  app.footer(
+      "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml.\n"
+      "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable, 1 other.");
+  Args a;
+  app.add_option("INPUT", a.input, ".mov recording or EuRoC mav0 folder (or use --left/--right)");
+  app.add_option("--left", a.left, "folder of left images (with --right)");
+  app.add_option("--right", a.right, "folder of right images (with --left)");
+  app.add_option("--calib", a.calib,
+                 "stereo calibration: OpenCV stereo YAML, EuRoC mav0 folder, or LEFT.yaml,RIGHT.yaml (ROS); "
+                 "default: the one embedded in / beside the input");
+  app.add_flag("--mono", a.mono, "monocular LSD-SLAM on the left camera (scale arbitrary)");
+  app.add_option("-o,--output", a.out, "output folder")->capture_default_str();
+  app.add_flag("--realtime", a.realtime, "pace input at its timestamps, drop frames when behind (counted)");
+  app.add_option("--gt", a.gt, "ground-truth trajectory (TUM, EuRoC CSV, KITTI) to evaluate against");
+  app.add_option("--config", a.config, "lsdslam options YAML (keys of options.yaml; missing keys = defaults)");
+  app.add_option("--fps", a.fps, "frame rate for image folders without ns file names")->capture_default_str();
+  app.add_option("--max-frames", a.max_frames, "stop after N pairs (0 = all)")->check(CLI::NonNegativeNumber);
+  app.add_option("--stereo-every", a.stereo_every, "static stereo on every N-th tracked frame (0 = keyframes only)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--max-disp", a.max_disp, "disparity search range [px]")
+      ->check(CLI::Range(8, 1024))
+      ->capture_default_str();
+  app.add_option("--sigma-d", a.sigma_d, "disparity noise of a confident match [px]")->capture_default_str();
+  app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
+  app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
+  app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
+  }
+  InitLogging(LogOptions{a.quiet ? -1 : a.verbosity});
+  const bool folders = !a.left.empty() || !a.right.empty();
+  if (folders && (a.left.empty() || a.right.empty())) {
+    std::fprintf(stderr, "lsd_slam_cli: --left and --right go together\n");
+    return exit_code::kUsage;
+  }
+  if (folders == !a.input.empty()) {
+    std::fprintf(stderr, "lsd_slam_cli: give INPUT or --left DIR --right DIR (one of them)\n");
+    return exit_code::kUsage;
+  }
+  if (a.realtime && a.sequential) {
+    std::fprintf(stderr, "lsd_slam_cli: --realtime needs the threaded mode (drop --sequential)\n");
+    return exit_code::kUsage;
+  }
+
+  // --- input and calibration
+  std::unique_ptr<StereoSource> source;
+  try {
+    source = folders ? OpenFolderPairSource(a.left, a.right, a.fps) : OpenStereoSource(a.input);
+  } catch (const IoError& e) {
+    throw NoInput(e.what());
+  }
+  StereoCalibration calib;
+  if (!a.calib.empty()) {
+    try {
+      calib = LoadStereoCalibration(a.calib);
+    } catch (const IoError& e) {
+      throw NoInput(e.what());
+    }
+  } else if (auto c = source->Calibration()) {
+    calib = *c;
+  } else {
+    std::fprintf(stderr, "lsd_slam_cli: %s carries no calibration: give --calib FILE\n", source->Describe().c_str());
+    return exit_code::kUsage;
+  }
+
+  StereoSlamOptions so;
+  if (!a.config.empty()) {
+    if (!fs::exists(a.config)) throw NoInput("config not found: " + a.config);
+    so.slam = lsdslam::LoadOptions(a.config);
+  }
+  so.mono = a.mono;
+  so.stereo_every_n_frames = a.stereo_every;
+  so.sigma_d_px = a.sigma_d;
+  so.matcher.max_disparity = a.max_disp;
+  if (a.sequential) so.slam.threaded = false;
+  if (a.realtime) so.slam.threaded = true;
+
+  std::error_code ec;
+  fs::create_directories(a.out, ec);
+  if (ec || !fs::is_directory(a.out)) throw CantCreate("cannot create output folder " + a.out);
+  const fs::path out(a.out);
+
+  StereoSlam slam(calib, so);
+  lsdslam::SaveOptions(out / "options.yaml", slam.options().slam);
+
+  // --- run
+  const int64_t total = a.max_frames > 0 && source->size() > 0 ? std::min<int64_t>(a.max_frames, source->size())
+                                                               : (a.max_frames > 0 ? a.max_frames : source->size());
+  ProgressBar bar(total > 0 ? total : 0, "lsd_slam", a.quiet);
+  int64_t read = 0, processed = 0, dropped = 0;
+  double first_t = NAN, last_t = NAN, prev_t = NAN, period = 0;
+  const auto wall0 = Clock::now();
+  while (a.max_frames == 0 || read < a.max_frames) {
+    auto f = source->Next();
+    if (!f) break;
+    ++read;
+    if (std::isnan(first_t)) first_t = f->timestamp;
+    if (!std::isnan(prev_t)) period = f->timestamp - prev_t;
+    prev_t = last_t = f->timestamp;
+    if (a.realtime) {
+      const auto due =
+          wall0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(f->timestamp - first_t));
+      const auto now = Clock::now();
+      // Behind by more than a frame period: this frame is stale, skip it (counted).
+      if (processed > 0 && now > due + std::chrono::duration_cast<Clock::duration>(
+                                           std::chrono::duration<double>(std::max(period, 1e-3)))) {
+        ++dropped;
+        bar.Update(read);
+        continue;
+      }
+      if (now < due) std::this_thread::sleep_until(due);
+    }
+    slam.ProcessFrame(f->timestamp, f->left, f->right);
+    ++processed;
+    bar.Update(read);
+  }
+  slam.Finish();
+  bar.Finish();
+  const double wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  if (processed == 0) throw FormatError(source->Describe() + ": no frames");
+
+  // --- outputs
+  const Trajectory traj = slam.GetTrajectory();
+  const Trajectory kfs = slam.GetKeyframeTrajectory();
+  try {
+    WriteTumTrajectory(out / "trajectory.tum", traj);
+    WriteTumTrajectory(out / "keyframes.tum", kfs);
+    lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
+  } catch (const IoError& e) {
+    throw CantCreate(e.what());
+  }
+  const StereoTiming t = slam.timing();
+  const auto scales = slam.GetKeyframeScales();
+  double smin = 1, smax = 1;
+  if (!scales.empty()) {
+    smin = *std::min_element(scales.begin(), scales.end());
+    smax = *std::max_element(scales.begin(), scales.end());
+  }
+  const double duration = std::isnan(first_t) ? 0 : last_t - first_t + (period > 0 ? period : 0);
+  const auto& g = slam.geometry();
+  std::ostringstream js;
+  js << "{\n  \"input\": " << Str(source->Describe()) << ",\n  \"mode\": " << Str(a.mono ? "mono" : "stereo")
+     << ",\n  \"realtime\": " << (a.realtime ? "true" : "false")
+     << ",\n  \"threaded\": " << (slam.options().slam.threaded ? "true" : "false")
+     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height << ", \"f_px\": " << Num(g.f)
+     << ", \"baseline_m\": " << Num(g.baseline) << "},\n  \"frames\": " << read
+     << ",\n  \"frames_processed\": " << processed << ",\n  \"frames_dropped\": " << dropped
+     << ",\n  \"frames_unpaired\": " << source->unpaired() << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
+     << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()
+     << ",\n  \"keyframe_scale_min\": " << Num(smin) << ",\n  \"keyframe_scale_max\": " << Num(smax)
+     << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
+     << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped << ",\n  \"stereo_frames\": " << t.stereo_frames
+     << ",\n  \"timing_ms\": {\"rectify\": " << Num(t.rectify_ms) << ", \"stereo\": " << Num(t.stereo_ms)
+     << ", \"tracking\": " << Num(t.slam.tracking_ms) << ", \"mapping\": " << Num(t.slam.mapping_ms)
+     << ", \"keyframe_create\": " << Num(t.slam.keyframe_create_ms)
+     << ", \"keyframe_finalize\": " << Num(t.slam.keyframe_finalize_ms)
+     << ", \"constraint_search\": " << Num(t.slam.constraint_search_ms)
+     << ", \"optimization\": " << Num(t.slam.optimization_ms) << "},\n  \"wall_s\": " << Num(wall_s)
+     << ",\n  \"sequence_s\": " << Num(duration) << ",\n  \"fps\": " << Num(processed / std::max(wall_s, 1e-9))
+     << ",\n  \"realtime_factor\": " << Num(duration / std::max(wall_s, 1e-9));
+  std::string summary;
+  if (!a.gt.empty()) {
+    if (!fs::exists(a.gt)) throw NoInput("ground truth not found: " + a.gt);
+    js << ",\n  \"eval\": " << Evaluate(a.gt, traj, &summary);
+  }
+  js << "\n}\n";
+  {
+    std::ofstream f(out / "stats.json");
+    f << js.str();
+    if (!f) throw CantCreate("cannot write " + (out / "stats.json").string());
+  }
+  std::printf("frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
+              static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
+              kfs.size(), t.slam.frames_lost, processed / std::max(wall_s, 1e-9), duration / std::max(wall_s, 1e-9));
+  if (!summary.empty()) std::printf("%s\n", summary.c_str());
+  std::printf("output %s\n", out.string().c_str());
+  return exit_code::kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return Run(argc, argv);
+  } catch (const NoInput& e) {
+    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
+    return serdp::exit_code::kNoInput;
+  } catch (const CantCreate& e) {
+    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
+    return serdp::exit_code::kCantCreate;
+  } catch (const serdp::InvalidArgument& e) {
+    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
+    return serdp::exit_code::kUsage;
+  } catch (const serdp::FormatError& e) {
+    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
+    return serdp::exit_code::kDataError;
+  } catch (const serdp::IoError& e) {
+    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
+    return serdp::exit_code::kNoInput;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
+    return serdp::exit_code::kFailure;
+  }
+}
