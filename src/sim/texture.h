@@ -18,12 +18,10 @@ inline uint32_t Mix32(uint32_t h) {
   return h;
 }
 
+// One finalizer round over a linear combination: cheap enough for per-pixel noise.
 inline uint32_t Hash3(int x, int y, int z, uint32_t seed) {
-  uint32_t h = seed * 0x9E3779B1u;
-  h = Mix32(h ^ static_cast<uint32_t>(x) * 0x85EBCA77u);
-  h = Mix32(h ^ static_cast<uint32_t>(y) * 0xC2B2AE3Du);
-  h = Mix32(h ^ static_cast<uint32_t>(z) * 0x27D4EB2Fu);
-  return h;
+  return Mix32(seed * 0x9E3779B1u + static_cast<uint32_t>(x) * 0x85EBCA77u + static_cast<uint32_t>(y) * 0xC2B2AE3Du +
+               static_cast<uint32_t>(z) * 0x27D4EB2Fu);
 }
 
 inline double Unit(uint32_t h) { return static_cast<double>(h >> 8) * (1.0 / 16777216.0); }
