@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
@@ -90,7 +91,9 @@ int main(int argc, char** argv) {
     head.sonar.beams = beams;
     head.sonar.max_range = sonar_range;
     head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
+    // The arm sweeps at most 120 deg, at up to 15 deg/s (a hand-driven gantry, ~6 mm/frame at 30 fps).
     head.gantry.duration = frames / fps;
+    head.gantry.arm_yaw_end_deg = head.gantry.arm_yaw_start_deg + std::min(120.0, 15.0 * head.gantry.duration);
     head.gantry.wobble_deg = wobble;
     head.gantry.wobble_m = wobble * 0.001;
 
