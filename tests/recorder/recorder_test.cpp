@@ -100,6 +100,16 @@ int Wait(const Child& c) {
   return -1;
 }
 
+// Waits until the recorder logs that it started recording (start-up time depends on the
+// machine's load), at most 60 s.
+void WaitForRecordingStart(const Child& c) {
+  for (int i = 0; i < 600; ++i) {
+    if (Slurp(c.err).find("recording to ") != std::string::npos) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  ADD_FAILURE() << "recorder did not start recording";
+}
+
 // Runs to completion.
 int RunRecorder(const std::vector<std::string>& args, const fs::path& dir, std::string* json, rlim_t fsize_limit = 0) {
   Child c = Spawn(args, dir, fsize_limit);
@@ -193,8 +203,13 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
   for (size_t i = 0; i < fc.video[0].size() && i < fc.video[1].size(); ++i)
     ASSERT_LE(std::abs(fc.video[0][i] - fc.video[1][i]), kPairTolNs) << "pair " << i;
   // Frames 1/30 s apart on the shared clock; pings spread over the same span.
+  // Frame times are whole simulator periods (1/30 s) apart on the shared clock.
   ASSERT_GE(fc.video[0].size(), 2u);
-  EXPECT_NEAR(static_cast<double>(fc.video[0][1] - fc.video[0][0]), 1e9 / 30, 1e6);
+  for (size_t i = 1; i < fc.video[0].size(); ++i) {
+    const double periods = static_cast<double>(fc.video[0][i] - fc.video[0][i - 1]) / (1e9 / 30);
+    ASSERT_GE(periods, 0.97) << "frame " << i;
+    ASSERT_NEAR(periods, std::round(periods), 0.03) << "frame " << i;
+  }
   ASSERT_FALSE(fc.ping_times.empty());
   EXPECT_LT(fc.ping_times.front().seconds(), 1.5);
   EXPECT_GT(fc.ping_times.back().seconds(), 2.5);
@@ -204,6 +219,7 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
 TEST_F(RecorderTest, SigintFinalizesAFullyIndexedFile) {
   const fs::path file = dir_ / "int.mov";
   Child c = Spawn({"--sim", "--stereo", "--size", "320x240", "-o", file.string()}, dir_);
+  WaitForRecordingStart(c);
   std::this_thread::sleep_for(std::chrono::seconds(3));
   kill(c.pid, SIGINT);
   EXPECT_EQ(Wait(c), 130);
@@ -223,6 +239,7 @@ TEST_F(RecorderTest, SigintFinalizesAFullyIndexedFile) {
 TEST_F(RecorderTest, SigkillLeavesAReadableFile) {
   const fs::path file = dir_ / "kill.mov";
   Child c = Spawn({"--sim", "--stereo", "--size", "320x240", "-o", file.string()}, dir_);
+  WaitForRecordingStart(c);
   std::this_thread::sleep_for(std::chrono::seconds(3));
   kill(c.pid, SIGKILL);
   EXPECT_EQ(Wait(c), 128 + SIGKILL);
@@ -251,9 +268,13 @@ TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
   EXPECT_EQ(left, JsonInt(json, "samples_captured")) << "every captured pair is in the file";
   EXPECT_EQ(PipelineDrops(json), "") << json;
   EXPECT_GE(JsonInt(json, "reconnects"), 1) << json;
-  // One gap of about 3 s starting near 2 s.
+  // The outage is reported as a disconnect gap of about 3 s starting near 2 s (plus the
+  // time to reconnect).
   std::smatch m;
-  ASSERT_TRUE(std::regex_search(json, m, std::regex("\"start_s\": ([0-9.]+), \"end_s\": ([0-9.]+)"))) << json;
+  ASSERT_TRUE(std::regex_search(
+      json, m,
+      std::regex("\"start_s\": ([0-9.]+), \"end_s\": ([0-9.]+), \"duration_s\": [0-9.]+, \"reason\": \"disconnect")))
+      << json;
   const double start = std::stod(m[1]), end = std::stod(m[2]);
   EXPECT_NEAR(start, 2.0, 0.5);
   EXPECT_GE(end - start, 2.9);
@@ -295,7 +316,9 @@ TEST_F(RecorderTest, StartPausedWaitsForSigusr1AndOutputDirNaming) {
   Child c =
       Spawn({"--sim", "--size", "160x120", "--start-paused", "--frames", "15", "--output-dir", (dir_ / "out").string()},
             dir_);
-  std::this_thread::sleep_for(std::chrono::milliseconds(2500));
+  for (int i = 0; i < 600 && Slurp(c.err).find("waiting for SIGUSR1") == std::string::npos; ++i)
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
   EXPECT_TRUE(!fs::exists(dir_ / "out") || fs::is_empty(dir_ / "out")) << "nothing recorded while paused";
   kill(c.pid, SIGUSR1);
   EXPECT_EQ(Wait(c), 0);
