@@ -94,6 +94,7 @@ int main(int argc, char** argv) {
     // The arm sweeps at most 120 deg, at up to 15 deg/s (a hand-driven gantry, ~6 mm/frame at 30 fps).
     head.gantry.duration = frames / fps;
     head.gantry.arm_yaw_end_deg = head.gantry.arm_yaw_start_deg + std::min(120.0, 15.0 * head.gantry.duration);
+    head.gantry.head_yaw_sweep_deg *= std::min(1.0, head.gantry.duration / 10.0);  // same rate limit for the head
     head.gantry.wobble_deg = wobble;
     head.gantry.wobble_m = wobble * 0.001;
 
