@@ -124,14 +124,14 @@ TEST(System, MonoOrbitAteAndFusedCloud) {
               seq.images.size(), r.traj.size(), r.keyframes, r.ate, 100 * r.ate / kRadius, r.scale,
               r.timing.Summary().c_str());
   EXPECT_GE(r.traj.size(), seq.images.size() * 95 / 100);
-  EXPECT_LT(r.ate / kRadius, 0.05);  // stated bound: ATE < 5 % of the orbit radius
+  EXPECT_LT(r.ate / kRadius, 0.01);  // stated bound: ATE < 1 % of the orbit radius
   // Fused cloud, mapped to the GT frame by the trajectory alignment, lies on the scene.
   ASSERT_GT(r.cloud.size(), 1000u);
   std::vector<double> d;
   for (const auto& pt : r.cloud) d.push_back(SceneDistance(r.gt_from_est * Eigen::Vector3d(pt.x, pt.y, pt.z)));
   std::nth_element(d.begin(), d.begin() + d.size() / 2, d.end());
   std::printf("fused cloud: %zu points, median distance to the scene %.4f m\n", r.cloud.size(), d[d.size() / 2]);
-  EXPECT_LT(d[d.size() / 2], 0.04);  // stated bound: 4 cm median (the walls are 2.25 m away)
+  EXPECT_LT(d[d.size() / 2], 0.025);  // stated bound: 2.5 cm median (the walls are up to 2.25 m away)
 }
 
 TEST(System, LoopClosureReducesEndPointError) {
@@ -151,6 +151,7 @@ TEST(System, LoopClosureReducesEndPointError) {
               slam.timing.keyframes_reactivated);
   EXPECT_LT(closure(slam.traj) * slam.scale, closure(odo.traj) * odo.scale);
   EXPECT_LT(slam.end_error, odo.end_error);
+  EXPECT_LT(slam.ate, odo.ate);
 }
 
 TEST(System, SequentialModeIsDeterministic) {
