@@ -2,8 +2,9 @@
 // --from/--to/--every, exit codes.
 #include <gtest/gtest.h>
 
-#include <fstream>
 #include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
 
 #include "ve_test_util.h"
 #include "videoencoder/writer.h"
@@ -71,8 +72,7 @@ TEST_F(PlayerTest, InfoJson) {
 TEST_F(PlayerTest, ExtractWritesFramesPingsAndIndex) {
   const fs::path x = dir_ / "x";
   std::string out;
-  ASSERT_EQ(test::RunCommand(Player() + " " + file_.string() + " --extract " + x.string() + " --sonar-png -q", &out),
-            0)
+  ASSERT_EQ(test::RunCommand(Player() + " " + file_.string() + " --extract " + x.string() + " --sonar-png -q", &out), 0)
       << out;
   EXPECT_EQ(CountFiles(x / "left", ".png"), 30u);
   EXPECT_EQ(CountFiles(x / "right", ".png"), 30u);
@@ -98,7 +98,9 @@ TEST_F(PlayerTest, ExtractWritesFramesPingsAndIndex) {
       ++fans;
     }
   }
-  if (!test::SharedDataDir().empty()) EXPECT_GT(fans, 0);
+  if (!test::SharedDataDir().empty()) {
+    EXPECT_GT(fans, 0);
+  }
   // Extracted frames are the recorded ones.
   const cv::Mat f0 = cv::imread((x / "left" / "000000.png").string());
   EXPECT_GE(testing::Psnr(f0, testing::MakeFrame(0, 160, 120)), 40.0);
@@ -120,7 +122,7 @@ TEST_F(PlayerTest, RangeEveryTiffAndEuroc) {
   const auto csv = testing::Csv(Slurp(e / "mav0" / "cam1" / "data.csv"));
   ASSERT_EQ(csv.size(), 7u);
   EXPECT_EQ(csv[0][0], "#timestamp [ns]");
-  EXPECT_EQ(csv[1][0], std::to_string(10'000'000LL + 10 * 33'333'333LL + 100'000));
+  EXPECT_NEAR(std::stod(csv[1][0]), 10'000'000.0 + 10 * 33'333'333.0 + 100'000, 1000.0);  // ns, 90 kHz ticks
   EXPECT_TRUE(fs::exists(e / "mav0" / "cam1" / "data" / csv[1][1]));
   EXPECT_EQ(CountFiles(e / "mav0" / "cam0" / "data", ".png"), 6u);
 }
@@ -135,8 +137,9 @@ TEST_F(PlayerTest, ExitCodes) {
   EXPECT_EQ(test::RunCommand(Player() + " " + (dir_ / "text.mov").string() + " --info", &out), 65);
   EXPECT_NE(out.find("not a QuickTime"), std::string::npos) << out;
   { std::ofstream(dir_ / "blocker") << "x"; }
-  EXPECT_EQ(test::RunCommand(Player() + " " + file_.string() + " --extract " + (dir_ / "blocker" / "out").string(), &out),
-            73);
+  EXPECT_EQ(
+      test::RunCommand(Player() + " " + file_.string() + " --extract " + (dir_ / "blocker" / "out").string(), &out),
+      73);
 }
 
 }  // namespace
