@@ -214,6 +214,23 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
   EXPECT_LT(fc.ping_times.front().seconds(), 1.5);
   EXPECT_GT(fc.ping_times.back().seconds(), 2.5);
   EXPECT_LT(fc.ping_times.back().seconds(), 4.5);
+
+  // serdp_player extracts every frame of both tracks and the sonar messages.
+  const fs::path player = test::ToolDir() / "serdp_player";
+  if (!fs::exists(player)) GTEST_SKIP() << "serdp_player not built";
+  const fs::path ex = dir_ / "extract";
+  std::string out;
+  ASSERT_EQ(test::RunCommand(player.string() + " -q " + file.string() + " --extract " + ex.string(), &out), 0) << out;
+  auto count = [](const fs::path& d) {
+    int64_t n = 0;
+    if (fs::is_directory(d))
+      for (const auto& e : fs::directory_iterator(d)) n += e.path().extension() == ".png" ? 1 : 0;
+    return n;
+  };
+  EXPECT_EQ(count(ex / "left"), left);
+  EXPECT_EQ(count(ex / "right"), right);
+  ASSERT_TRUE(fs::exists(ex / "sonar" / "pings.raw"));
+  EXPECT_GT(fs::file_size(ex / "sonar" / "pings.raw"), static_cast<uintmax_t>(16 * pings));
 }
 
 TEST_F(RecorderTest, SigintFinalizesAFullyIndexedFile) {
