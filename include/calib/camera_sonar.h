@@ -74,6 +74,9 @@ struct CameraSonarOptions {
   double min_normal_spread_deg = 3.0;
   // Reciprocal condition number of the (row-normalised) A below which A is rank deficient.
   double min_rcond = 1e-6;
+  // After the refinement, observations with a range or bearing residual above this many
+  // sigmas are dropped and the solution recomputed (<= 0: off).
+  double max_residual_sigmas = 5.0;
   // Nonlinear refinement (false = linear only).
   bool refine = true;
   int max_iterations = 100;

@@ -238,53 +238,84 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
   res.num_accepted = static_cast<int>(idx.size());
   res.refined = res.linear;
 
-  if (options.refine) {
-    const Eigen::Matrix3d r0 = res.linear.R;
-    double w[3] = {0, 0, 0};
-    double t[3] = {res.linear.t.x(), res.linear.t.y(), res.linear.t.z()};
-    ceres::Problem problem;
-    for (const auto& o : acc) {
-      auto* f = new SonarResidual{r0 * o.ReflectorInCamera(),
-                                  o.range,
-                                  o.bearing,
-                                  options.sigma_range_m,
-                                  options.sigma_bearing_rad,
-                                  options.elevation_aperture_rad / 2,
-                                  0.05 * kDeg,
-                                  options.elevation_sigma_rad};
-      problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SonarResidual, 4, 3, 3>(f), nullptr, w, t);
-    }
-    ceres::Solver::Options so;
-    so.max_num_iterations = options.max_iterations;
-    so.linear_solver_type = ceres::DENSE_QR;
-    so.logging_type = ceres::SILENT;
-    so.function_tolerance = 1e-12;
-    so.parameter_tolerance = 1e-12;
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    if (!summary.IsSolutionUsable()) throw Error("camera-sonar refinement failed: " + summary.message);
-    const Eigen::Vector3d wv(w[0], w[1], w[2]);
-    const Eigen::Matrix3d dr =
-        wv.norm() > 0 ? Eigen::AngleAxisd(wv.norm(), wv.normalized()).toRotationMatrix() : Eigen::Matrix3d::Identity();
-    res.refined.R = dr * r0;
-    res.refined.t = Eigen::Vector3d(t[0], t[1], t[2]);
-    const int dof = (options.elevation_sigma_rad > 0 ? 3 : 2) * res.num_accepted - 6;
-    res.variance_factor = dof > 0 ? 2.0 * summary.final_cost / dof : 1.0;
-    spdlog::info("camera-sonar refinement: {} iterations, cost {:.4g} -> {:.4g}, variance factor {:.3f}",
-                 summary.iterations.size(), summary.initial_cost, summary.final_cost, res.variance_factor);
+  // Refine; then drop observations whose residual exceeds max_residual_sigmas (a reflector
+  // detection caught on the board's own return) and refine again.
+  for (int round = 0; round < 4; ++round) {
+    if (options.refine) {
+      const Eigen::Matrix3d r0 = res.linear.R;
+      double w[3] = {0, 0, 0};
+      double t[3] = {res.linear.t.x(), res.linear.t.y(), res.linear.t.z()};
+      ceres::Problem problem;
+      for (const auto& o : acc) {
+        auto* f = new SonarResidual{r0 * o.ReflectorInCamera(),
+                                    o.range,
+                                    o.bearing,
+                                    options.sigma_range_m,
+                                    options.sigma_bearing_rad,
+                                    options.elevation_aperture_rad / 2,
+                                    0.05 * kDeg,
+                                    options.elevation_sigma_rad};
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SonarResidual, 4, 3, 3>(f), nullptr, w, t);
+      }
+      ceres::Solver::Options so;
+      so.max_num_iterations = options.max_iterations;
+      so.linear_solver_type = ceres::DENSE_QR;
+      so.logging_type = ceres::SILENT;
+      so.function_tolerance = 1e-12;
+      so.parameter_tolerance = 1e-12;
+      ceres::Solver::Summary summary;
+      ceres::Solve(so, &problem, &summary);
+      if (!summary.IsSolutionUsable()) throw Error("camera-sonar refinement failed: " + summary.message);
+      const Eigen::Vector3d wv(w[0], w[1], w[2]);
+      const Eigen::Matrix3d dr = wv.norm() > 0 ? Eigen::AngleAxisd(wv.norm(), wv.normalized()).toRotationMatrix()
+                                               : Eigen::Matrix3d::Identity();
+      res.refined.R = dr * r0;
+      res.refined.t = Eigen::Vector3d(t[0], t[1], t[2]);
+      const int dof = (options.elevation_sigma_rad > 0 ? 3 : 2) * res.num_accepted - 6;
+      res.variance_factor = dof > 0 ? 2.0 * summary.final_cost / dof : 1.0;
+      spdlog::info("camera-sonar refinement: {} iterations, cost {:.4g} -> {:.4g}, variance factor {:.3f}",
+                   summary.iterations.size(), summary.initial_cost, summary.final_cost, res.variance_factor);
 
-    ceres::Covariance::Options co;
-    co.algorithm_type = ceres::DENSE_SVD;
-    ceres::Covariance cov(co);
-    std::vector<std::pair<const double*, const double*>> blocks = {{w, w}, {w, t}, {t, t}};
-    if (cov.Compute(blocks, &problem)) {
-      Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
-      cov.GetCovarianceMatrix({w, t}, c.data());
-      res.covariance = c;
-      if (options.scale_covariance) res.covariance *= res.variance_factor;
-    } else {
-      spdlog::warn("camera-sonar covariance could not be computed (rank-deficient Jacobian)");
+      ceres::Covariance::Options co;
+      co.algorithm_type = ceres::DENSE_SVD;
+      ceres::Covariance cov(co);
+      std::vector<std::pair<const double*, const double*>> blocks = {{w, w}, {w, t}, {t, t}};
+      if (cov.Compute(blocks, &problem)) {
+        Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
+        cov.GetCovarianceMatrix({w, t}, c.data());
+        res.covariance = c;
+        if (options.scale_covariance) res.covariance *= res.variance_factor;
+      } else {
+        spdlog::warn("camera-sonar covariance could not be computed (rank-deficient Jacobian)");
+      }
     }
+    if (!options.refine || options.max_residual_sigmas <= 0) break;
+    std::vector<size_t> kept;
+    for (size_t i : idx) {
+      ObservationReport r;
+      FillReport(obs[i], res.refined, options.elevation_aperture_rad, &r);
+      const double k = std::max(std::abs(r.range_residual_m) / options.sigma_range_m,
+                                std::abs(r.bearing_residual_rad) / options.sigma_bearing_rad);
+      if (k > options.max_residual_sigmas) {
+        res.observations[i].accepted = false;
+        res.observations[i].reason =
+            detail::Concat("residual ", k, " sigma > ", options.max_residual_sigmas, " after refinement");
+      } else {
+        kept.push_back(i);
+      }
+    }
+    if (kept.size() == idx.size()) break;
+    spdlog::info("residual gate dropped {} of {} observations; refining again", idx.size() - kept.size(), idx.size());
+    idx = kept;
+    acc = subset();
+    try {
+      res.linear = SolveLinear(acc, options);
+    } catch (const InvalidArgument& e) {
+      throw InvalidArgument(
+          detail::Concat(e.what(), " [", acc.size(), " of ", obs.size(), " observations passed the gates]"));
+    }
+    res.refined = res.linear;
+    res.num_accepted = static_cast<int>(idx.size());
   }
 
   double sr = 0, sb = 0;

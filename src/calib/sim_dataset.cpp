@@ -168,6 +168,8 @@ void RedetectReflectors(const SimDataset& data, const SonarExtrinsic& extrinsic,
     if (const auto det = FindReflector(data.PingForFrame(o.frame), ro)) {
       o.range = det->range;
       o.bearing = det->bearing;
+      spdlog::debug("frame {}: reflector re-detected at {:.4f} m {:.3f} deg (predicted {:.4f} m {:.3f} deg)", o.frame,
+                    o.range, o.bearing * 180 / M_PI, p.range, p.bearing * 180 / M_PI);
     } else {
       o.range = 0;  // rejected by the calibration's gate ("no sonar range")
     }
