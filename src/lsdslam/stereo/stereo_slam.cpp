@@ -28,6 +28,10 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   Options o;
   o.rescale_mean_idepth = false;
   o.pose_graph_scale_fixed = true;
+  // Measured on the simulated orbit (docs/stereo.md): tracking down to full resolution and
+  // keyframes twice as often as upstream keep the fast part of the gantry arc trackable.
+  o.tracking_finest_level = 0;
+  o.kf_dist_weight = 8.f;
   return o;
 }
 
