@@ -9,7 +9,21 @@ namespace serdp::lsdslam {
 
 namespace {
 constexpr float kEps = 1e-10f;
+
+// Row loops: TBB when enabled. Under ThreadSanitizer the (uninstrumented) TBB scheduler yields
+// false reports, so TSan builds run rows serially and check only our own threads.
+template <typename F>
+void ForRows(bool parallel, int y0, int y1, F&& f) {
+#if defined(__SANITIZE_THREAD__)
+  parallel = false;
+#endif
+  if (parallel) {
+    tbb::parallel_for(y0, y1, f);
+  } else {
+    for (int y = y0; y < y1; ++y) f(y);
+  }
 }
+}  // namespace
 
 DepthMap::DepthMap(const PinholeCamera& camera, const Options& options)
     : camera_(camera),
@@ -325,7 +339,7 @@ DepthMapStats DepthMap::Update(const std::vector<MappingFrame>& frames) {
   const int y0 = 3, y1 = height_ - 3;
   if (opt_.parallel_loops) {
     std::vector<DepthMapStats> rows(static_cast<size_t>(height_));
-    tbb::parallel_for(y0, y1, [&](int y) {
+    ForRows(true, y0, y1, [&](int y) {
       for (int x = 3; x < width_ - 3; ++x) ObservePixel(x, y, frames, &rows[y]);
     });
     for (const auto& r : rows) {
@@ -509,11 +523,7 @@ void DepthMap::Regularize(bool remove_occlusions) {
       o.var_smoothed = 1.f / sw;
     }
   };
-  if (opt_.parallel_loops) {
-    tbb::parallel_for(2, height_ - 2, row);
-  } else {
-    for (int y = 2; y < height_ - 2; ++y) row(y);
-  }
+  ForRows(opt_.parallel_loops, 2, height_ - 2, row);
   hyp_ = std::move(out);
 }
 
@@ -546,11 +556,7 @@ void DepthMap::FillHoles() {
       o.blacklist = 0;
     }
   };
-  if (opt_.parallel_loops) {
-    tbb::parallel_for(2, height_ - 2, row);
-  } else {
-    for (int y = 2; y < height_ - 2; ++y) row(y);
-  }
+  ForRows(opt_.parallel_loops, 2, height_ - 2, row);
   hyp_ = std::move(out);
 }
 
