@@ -28,9 +28,9 @@ struct PolarSonarImage {
 };
 
 struct AcousticOptions {
-  double min_range = 0.15;         // m; near-field ringing is ignored
-  float log_odds_free = -0.4f;     // per ping for a carved voxel
-  float log_odds_occupied = 1.5f;  // per ping for a whole elevation arc, divided among its cells
+  double min_range = 0.15;          // m; near-field ringing is ignored
+  float log_odds_free = -0.4f;      // per ping for a carved voxel
+  float log_odds_occupied = 0.75f;  // per ping for a whole elevation arc, divided among its cells
   // Detection: a sample is a strong return when it exceeds the ping's noise floor (lower
   // quartile + floor_sigma * 1.4826 * MAD of the lower half) or, CFAR-style, cfar_scale times
   // the mean of the cfar_train cells in front of it (after cfar_guard guard cells).
@@ -40,7 +40,7 @@ struct AcousticOptions {
   double cfar_scale = 4.0;
   // Only the central part of the aperture carves: the beam pattern falls off at the edges,
   // where a real surface may return too weakly to be detected.
-  double carve_aperture_fraction = 0.8;
+  double carve_aperture_fraction = 0.95;
   double free_margin_voxels = 1.5;  // carving stops this far in front of the first return
   bool parallel = true;
   void Validate() const;

@@ -25,8 +25,13 @@ struct VoxelKeyHash {
   }
 };
 
+// Sonar and vision keep separate log-odds: where the cameras have observed a voxel they decide
+// (sonar evidence only supports them, weighted by VoxelGridOptions::sonar_weight_where_seen),
+// elsewhere the sonar does. The sonar's elevation ambiguity so never outvotes a camera that saw
+// the voxel, and with the optics lost the model is the sonar's.
 struct Voxel {
-  float log_odds = 0.f;
+  float sonar_log_odds = 0.f;
+  float vision_log_odds = 0.f;
   uint16_t sonar_occupied = 0;   // pings whose strong return arc covered this voxel
   uint16_t sonar_free = 0;       // pings that carved it
   uint16_t vision_occupied = 0;  // depth maps that put a surface point in it
@@ -39,7 +44,8 @@ struct VoxelGridOptions {
   double voxel_size = 0.01;  // metres (5-10 mm suit a ~1 m object)
   float clamp_min = -2.0f;   // log-odds clamping keeps the map responsive to change
   float clamp_max = 3.5f;
-  float occupied_threshold = 0.4f;  // log-odds above which a voxel counts as occupied
+  float occupied_threshold = 0.4f;        // log-odds above which a voxel counts as occupied
+  float sonar_weight_where_seen = 0.25f;  // sonar log-odds weight where vision has evidence
   void Validate() const;
 };
 
@@ -62,10 +68,15 @@ class VoxelGrid {
   // Allocates the block if needed. Not thread-safe; see AllocateBlocks + FindMutable.
   Voxel& At(const VoxelKey& k);
   Voxel* FindMutable(const VoxelKey& k);
-  // Applies a log-odds change with clamping.
-  void AddLogOdds(Voxel& v, float delta) const;
-
-  bool IsOccupied(const Voxel& v) const { return v.log_odds > options_.occupied_threshold; }
+  // Apply a log-odds change with clamping (and count the evidence).
+  void AddSonar(Voxel& v, float delta) const;
+  void AddVision(Voxel& v, float delta) const;
+  // The fused log-odds of a voxel (see Voxel).
+  float LogOdds(const Voxel& v) const {
+    return (v.vision_free | v.vision_occupied) ? v.vision_log_odds + options_.sonar_weight_where_seen * v.sonar_log_odds
+                                               : v.sonar_log_odds;
+  }
+  bool IsOccupied(const Voxel& v) const { return LogOdds(v) > options_.occupied_threshold; }
   static Source SourceOf(const Voxel& v);
 
   size_t num_blocks() const { return blocks_.size(); }

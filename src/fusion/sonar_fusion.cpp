@@ -248,9 +248,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
         const float d = delta[j];
         if (d == 0.f) continue;
         Voxel& v = block_first[i][j];
-        grid_.AddLogOdds(v, d);
-        uint16_t& c = d > 0 ? v.sonar_occupied : v.sonar_free;
-        if (c < UINT16_MAX) ++c;
+        grid_.AddSonar(v, d);
       }
     } else {
       pending[i] = delta;
@@ -273,9 +271,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
       const float d = (*pending[i])[j];
       if (d == 0.f) continue;
       Voxel& v = first[j];
-      grid_.AddLogOdds(v, d);
-      uint16_t& c = d > 0 ? v.sonar_occupied : v.sonar_free;
-      if (c < UINT16_MAX) ++c;
+      grid_.AddSonar(v, d);
     }
   }
   stats.voxels_considered = stats.voxels_free + stats.voxels_occupied;

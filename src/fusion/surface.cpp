@@ -41,7 +41,7 @@ class SurfaceBuilder {
     for (int c = 0; c < 8; ++c) {
       k[c] = {base.x + (c & 1), base.y + ((c >> 1) & 1), base.z + ((c >> 2) & 1)};
       const Voxel* v = grid_.Find(k[c]);
-      f[c] = (v ? v->log_odds : 0.f) - grid_.options().occupied_threshold;
+      f[c] = (v ? grid_.LogOdds(*v) : 0.f) - grid_.options().occupied_threshold;
     }
     for (const auto& t : kTets) Tet(k, f, t);
   }
@@ -130,7 +130,7 @@ void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid) 
     const uint8_t red = (s == Source::kSonar || s == Source::kBoth) ? 255 : 0;
     const uint8_t green = (s == Source::kVision || s == Source::kBoth) ? 255 : 0;
     recs.push_back({static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()), red, green, 0,
-                    static_cast<uint8_t>(s), v.log_odds});
+                    static_cast<uint8_t>(s), grid.LogOdds(v)});
   });
   FILE* f = OpenForWrite(path);
   std::fprintf(f,
@@ -199,7 +199,7 @@ double CarvedFraction(const VoxelGrid& grid, const std::function<bool(const Eige
     const Eigen::Vector3d c = grid.CenterOf(k);
     if (!region.contains(c) || !is_free(c)) return;
     ++n;
-    carved += v.log_odds < 0;
+    carved += grid.LogOdds(v) < 0;
   });
   if (considered) *considered = n;
   return n ? static_cast<double>(carved) / static_cast<double>(n) : 0.0;

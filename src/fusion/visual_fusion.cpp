@@ -72,9 +72,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     }
   for (const auto& [k, d] : delta) {
     Voxel& v = grid_.At(k);
-    grid_.AddLogOdds(v, d);
-    uint16_t& c = d > 0 ? v.vision_occupied : v.vision_free;
-    if (c < UINT16_MAX) ++c;
+    grid_.AddVision(v, d);
     ++(d > 0 ? stats.voxels_occupied : stats.voxels_free);
   }
   return stats;

@@ -12,6 +12,7 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(clamp_min < 0 && clamp_max > 0, "log-odds clamp must straddle 0");
   SERDP_CHECK_ARG(occupied_threshold > 0 && occupied_threshold < clamp_max,
                   "occupied_threshold must be in (0, clamp_max)");
+  SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
 }
 
 VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
@@ -57,8 +58,16 @@ Voxel& VoxelGrid::At(const VoxelKey& k) {
   return (*block)[IndexInBlock(k)];
 }
 
-void VoxelGrid::AddLogOdds(Voxel& v, float delta) const {
-  v.log_odds = std::clamp(v.log_odds + delta, options_.clamp_min, options_.clamp_max);
+void VoxelGrid::AddSonar(Voxel& v, float delta) const {
+  v.sonar_log_odds = std::clamp(v.sonar_log_odds + delta, options_.clamp_min, options_.clamp_max);
+  uint16_t& c = delta > 0 ? v.sonar_occupied : v.sonar_free;
+  if (c < UINT16_MAX) ++c;
+}
+
+void VoxelGrid::AddVision(Voxel& v, float delta) const {
+  v.vision_log_odds = std::clamp(v.vision_log_odds + delta, options_.clamp_min, options_.clamp_max);
+  uint16_t& c = delta > 0 ? v.vision_occupied : v.vision_free;
+  if (c < UINT16_MAX) ++c;
 }
 
 Source VoxelGrid::SourceOf(const Voxel& v) {

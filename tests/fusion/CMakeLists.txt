@@ -1,2 +1,5 @@
 serdp_add_test(NAME fusion/occupancy SRCS occupancy_test.cpp LIBS serdp::fusion)
 serdp_add_test(NAME fusion/oculus_adapter SRCS oculus_adapter_test.cpp LIBS serdp::fusion)
+if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
+  serdp_add_test(NAME fusion/sim_tank SRCS sim_tank_test.cpp LIBS serdp::fusion serdp::sim serdp::lsdslam_stereo TIMEOUT 600)
+endif()
