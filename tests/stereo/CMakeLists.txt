@@ -9,3 +9,5 @@ serdp_add_test(NAME stereo/slam_orbit SRCS slam_orbit_test.cpp LIBS serdp::lsdsl
 if(TARGET lsd_slam_cli)
   add_dependencies(test_stereo_slam_orbit lsd_slam_cli)
 endif()
+# The real-time case drops frames when other tests load the machine.
+set_tests_properties(stereo/slam_orbit PROPERTIES RUN_SERIAL TRUE)
