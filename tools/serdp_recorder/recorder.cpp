@@ -23,6 +23,7 @@
 #include "core/bounded_queue.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
+#include "core/json.h"
 #include "oculus/client.h"
 #include "oculus/simulator.h"
 #include "sim/sensor_head.h"
@@ -68,35 +69,6 @@ fs::path TimestampedOutput(const fs::path& dir) {
 }
 
 namespace {
-
-std::string JsonEscape(const std::string& s) {
-  std::string o;
-  for (char c : s) {
-    switch (c) {
-      case '"':
-        o += "\\\"";
-        break;
-      case '\\':
-        o += "\\\\";
-        break;
-      case '\n':
-        o += "\\n";
-        break;
-      case '\t':
-        o += "\\t";
-        break;
-      default:
-        if (static_cast<unsigned char>(c) < 0x20) {
-          char buf[8];
-          std::snprintf(buf, sizeof(buf), "\\u%04x", c);
-          o += buf;
-        } else {
-          o += c;
-        }
-    }
-  }
-  return o;
-}
 
 std::string Num(double v) {
   char buf[32];
