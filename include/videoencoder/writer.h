@@ -96,7 +96,7 @@ struct TrackStats {
 struct WriterStats {
   std::vector<TrackStats> video;  // one per video track
   TrackStats sonar;
-  uint64_t fragments = 0;        // fragments flushed (approximate, by duration)
+  uint64_t fragments = 0;        // fragments cut while recording (the trailer writes one more)
   double finalize_seconds = 0;   // time spent rewriting to the indexed file
   std::string ToString() const;  // one line per track with drop reasons
 };

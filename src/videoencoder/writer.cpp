@@ -323,17 +323,18 @@ struct MovWriter::Impl {
     for (const auto& [k, v] : opt.metadata) av_dict_set(&fmt->metadata, k.c_str(), v.c_str(), 0);
 
     AVDictionary* mo = nullptr;
-    av_dict_set(&mo, "movflags", "empty_moov+default_base_moof+frag_discont+use_metadata_tags+write_colr", 0);
-    av_dict_set_int(&mo, "frag_duration", static_cast<int64_t>(opt.fragment_duration_s * 1e6), 0);
+    // frag_custom: we cut the fragments ourselves (CutFragmentBefore); see Interleave().
+    av_dict_set(&mo, "movflags", "empty_moov+default_base_moof+frag_discont+frag_custom+use_metadata_tags+write_colr",
+                0);
     // Samples stay in time order inside a fragment too (not one run per track).
     av_dict_set_int(&mo, "frag_interleave", 1, 0);
     av_dict_set_int(&mo, "use_editlist", 0, 0);  // with frag_discont: tfdt holds each track's true start
-    fmt->max_interleave_delta = 2 * AV_TIME_BASE;
     fmt->avoid_negative_ts = AVFMT_AVOID_NEG_TS_MAKE_NON_NEGATIVE;  // never shift our clock
     int ret = avformat_write_header(fmt, &mo);
     av_dict_free(&mo);
     SERDP_CHECK_THROW(ret >= 0, IoError, "cannot write MOV header to ", path, ": ", AvErr(ret));
     header_written = true;
+    ready.resize(fmt->nb_streams);
   }
 
   void EncoderLoop(int index) {
@@ -420,21 +421,18 @@ struct MovWriter::Impl {
         }
       }
       if (!header_written) WriteHeader();
-      for (auto& [index, held] : pending) Write(held.pkt.get(), *held.stats, held.bytes);
+      for (auto& [index, held] : pending) ready[static_cast<size_t>(index)].push_back(std::move(held));
       pending.clear();
-      int ret = av_interleaved_write_frame(fmt, nullptr);  // flush the interleaver
-      SERDP_CHECK_THROW(ret >= 0, IoError, "writing ", path, " failed: ", AvErr(ret));
-      ret = av_write_trailer(fmt);
+      Interleave(true);
+      if (!first_stream_seen && stats.sonar.written > 0 && sonar_st && sonar_st->index != 0)
+        spdlog::error("{}: no frame on the first video track; the fragmented file's sonar samples may be unreadable",
+                      path.string());
+      const int ret = av_write_trailer(fmt);  // writes the last fragment
       SERDP_CHECK_THROW(ret >= 0, IoError, "cannot finish ", path, ": ", AvErr(ret));
     } catch (...) {
       SetError(std::current_exception());
       mux_queue->Stop();
-      while (auto item = mux_queue->TryPop()) {
-        if (auto* v = std::get_if<VideoPacket>(&*item))
-          CountDrop(VideoStats(v->track), DropReason::kEncodeError);
-        else
-          CountDrop(stats.sonar, DropReason::kEncodeError);
-      }
+      DropHeld();
     }
   }
 
@@ -458,14 +456,85 @@ struct MovWriter::Impl {
       }
       Held out = std::move(prev);
       it->second = Held{std::move(pkt), ts, bytes};
-      Write(out.pkt.get(), *out.stats, out.bytes);
+      ready[static_cast<size_t>(index)].push_back(std::move(out));
+      Interleave(false);
     } else {
       pending.emplace(index, Held{std::move(pkt), ts, bytes});
     }
   }
 
+  // Our own interleaver (dts order across streams, at most kMaxInterleaveUs apart) in front of
+  // av_write_frame, so we know which samples each fragment holds. Why not FFmpeg's interleaver
+  // + frag_duration: with frag_interleave, FFmpeg 5.1's mov muxer writes a fragment's mdat
+  // payload *before* its moof when the first stream has no sample in that fragment (sonar after
+  // the last video frame, or during a video stall), and readers lose those samples. So a
+  // fragment is only cut right before a stream-0 sample, once it already holds one.
+  static constexpr int64_t kMaxInterleaveUs = 2'000'000;
+  std::vector<std::deque<Held>> ready;  // per stream, dts order
+  bool first_stream_seen = false;       // the open fragment holds a stream-0 sample
+  int64_t fragment_start_us = 0;
+
+  int64_t DtsUs(const Held& h) const {
+    return av_rescale_q(h.pkt->dts, fmt->streams[h.pkt->stream_index]->time_base, AV_TIME_BASE_Q);
+  }
+  void Interleave(bool drain) {
+    for (;;) {
+      int best = -1;
+      int64_t best_us = 0, newest_us = INT64_MIN;
+      bool all_streams = true;
+      for (size_t i = 0; i < ready.size(); ++i) {
+        if (ready[i].empty()) {
+          all_streams = false;
+          continue;
+        }
+        const int64_t head = DtsUs(ready[i].front());
+        newest_us = std::max(newest_us, DtsUs(ready[i].back()));
+        if (best < 0 || head < best_us) {
+          best = static_cast<int>(i);
+          best_us = head;
+        }
+      }
+      if (best < 0) return;
+      if (!drain && !all_streams && newest_us - best_us < kMaxInterleaveUs) return;
+      Held h = std::move(ready[static_cast<size_t>(best)].front());
+      ready[static_cast<size_t>(best)].pop_front();
+      if (best == 0) CutFragmentBefore(best_us);
+      Write(h.pkt.get(), *h.stats, h.bytes);
+    }
+  }
+  // After a muxer error: what waits here is counted as lost, never silently. (noinline: GCC 12
+  // warns maybe-uninitialized on the inlined optional<variant> otherwise.)
+  [[gnu::noinline]] void DropHeld() {
+    for (auto& [index, held] : pending) CountDrop(*held.stats, DropReason::kEncodeError);
+    pending.clear();
+    for (auto& q : ready)
+      for (auto& held : q) CountDrop(*held.stats, DropReason::kEncodeError);
+    ready.clear();
+    while (auto item = mux_queue->TryPop()) {
+      if (auto* v = std::get_if<VideoPacket>(&*item))
+        CountDrop(VideoStats(v->track), DropReason::kEncodeError);
+      else
+        CountDrop(stats.sonar, DropReason::kEncodeError);
+    }
+  }
+  void CutFragmentBefore(int64_t dts_us) {
+    const auto max_us = static_cast<int64_t>(opt.fragment_duration_s * 1e6);
+    if (first_stream_seen && dts_us - fragment_start_us >= max_us) {
+      const int ret = av_write_frame(fmt, nullptr);  // frag_custom: flush the fragment now
+      SERDP_CHECK_THROW(ret >= 0, IoError, "writing a fragment of ", path, " failed: ", AvErr(ret));
+      avio_flush(fmt->pb);
+      std::lock_guard l(stats_mutex);
+      ++stats.fragments;
+      first_stream_seen = false;
+    }
+    if (!first_stream_seen) {
+      first_stream_seen = true;
+      fragment_start_us = dts_us;
+    }
+  }
+
   void Write(AVPacket* p, TrackStats& ts, size_t bytes) {
-    int ret = av_interleaved_write_frame(fmt, p);
+    int ret = av_write_frame(fmt, p);
     if (ret < 0) {
       CountDrop(ts, DropReason::kEncodeError);
       throw IoError(::serdp::detail::Concat("writing ", path, " failed: ", AvErr(ret)));

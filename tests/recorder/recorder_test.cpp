@@ -178,14 +178,21 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
   const int64_t left = JsonInt(json, "left", "frames"), right = JsonInt(json, "right", "frames");
   const int64_t pings = JsonInt(json, "pings");
   // 4 s at the simulator's 30 fps: 120 instants, each recorded or counted as not rendered in
-  // time (on a loaded machine the ray tracer is slower than real time).
+  // time (on a loaded machine -- or under TSan -- the ray tracer is slower than real time; the
+  // source also counts late instants outside the recording window, so only a lower bound on the
+  // sum holds at any speed).
   const int64_t late = std::max<int64_t>(0, JsonInt(json, "source_render_late"));
   EXPECT_GE(left + late, 118) << json;
-  EXPECT_LE(left + late, 122) << json;
+  EXPECT_LE(left, 121) << json;  // never more frames than instants in [0, 4 s)
   EXPECT_GE(left, 10);
   EXPECT_EQ(left, right);
   EXPECT_EQ(left, JsonInt(json, "samples_captured"));
   EXPECT_GE(pings, 4);  // the simulator pings at the normal rate (up to 10 Hz)
+  // Every ping received is written, outside the recording window, or a counted writer drop.
+  int64_t sonar_drops = 0;
+  for (const char* r : {"queue_full", "before_start", "non_monotonic", "too_large", "closed", "encode_error"})
+    sonar_drops += std::max<int64_t>(0, JsonInt(json, std::string("writer_sonar_") + r));
+  EXPECT_EQ(JsonInt(json, "pings_received"), pings + JsonInt(json, "pings_not_recording") + sonar_drops) << json;
   EXPECT_EQ(PipelineDrops(json), "") << json;
   EXPECT_LE(JsonNum(json, "max_pair_skew_ms"), 1000.0 / 120.0);
 
@@ -213,7 +220,7 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
   ASSERT_FALSE(fc.ping_times.empty());
   EXPECT_LT(fc.ping_times.front().seconds(), 1.5);
   EXPECT_GT(fc.ping_times.back().seconds(), 2.5);
-  EXPECT_LT(fc.ping_times.back().seconds(), 4.5);
+  EXPECT_LT(fc.ping_times.back().seconds(), 4.0) << "pings after the recording window are not recorded";
 
   // serdp_player extracts every frame of both tracks and the sonar messages.
   const fs::path player = test::ToolDir() / "serdp_player";

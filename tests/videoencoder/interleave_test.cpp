@@ -43,9 +43,12 @@ void CheckInterleaving(const std::filesystem::path& path, int sonar_stream, doub
   EXPECT_EQ(video, 2 * 600);
   EXPECT_EQ(sonar, 200);
   double worst = 0;
+  int sonar_after_video = 0;
   for (size_t i = 0; i < pk.size(); ++i) {
     if (pk[i].stream != sonar_stream) continue;
-    EXPECT_LT(pk[i].pos, last_video_pos) << "sonar at " << pk[i].pts << " s written after the last video sample";
+    // The muxer keeps each track's newest sample until the fragment ends, so at most the last
+    // ping may follow the last video sample (no block of late sonar at the end).
+    if (pk[i].pos > last_video_pos) ++sonar_after_video;
     // The video samples next to it in file order, before and after.
     for (int dir : {-1, 1}) {
       for (long j = static_cast<long>(i) + dir; j >= 0 && j < static_cast<long>(pk.size()); j += dir) {
@@ -58,6 +61,7 @@ void CheckInterleaving(const std::filesystem::path& path, int sonar_stream, doub
       }
     }
   }
+  EXPECT_LE(sonar_after_video, 1) << path;
   std::cout << path.filename() << ": worst sonar-to-neighbouring-video gap in file order " << worst << " s\n";
 }
 
@@ -86,6 +90,56 @@ TEST(Interleave, SonarTenHzVideoThirtyFpsTwentySeconds) {
       EXPECT_EQ(s.sonar.written, 200u);
     }
     CheckInterleaving(path, 2, 0.5);
+  }
+}
+
+// Sonar that keeps coming while the video stalls (1.2 s mid-recording) and after the last video
+// frame (1.4 s) must all be in the file. FFmpeg 5.1's mov muxer with frag_interleave loses the
+// samples of a fragment without a first-stream sample; the writer never cuts such a fragment.
+TEST(Interleave, SonarDuringVideoStallAndAfterLastFrameIsKept) {
+  const auto dir = test::TempDir();
+  for (bool indexed : {true, false}) {
+    const auto path = dir / (indexed ? "indexed.mov" : "fragmented.mov");
+    WriterOptions o;
+    o.video = {{"left", 160, 120, 30, ""}, {"right", 160, 120, 30, ""}};
+    o.finalize_indexed = indexed;
+    o.start_time = Timestamp(0);
+    const cv::Mat f = testing::MakeFrame(0, 160, 120);
+    const auto ping = testing::Blob(2000, 5);
+    WriterStats s;
+    {
+      MovWriter w(path, o);
+      int64_t next_ping = 5'000'000;
+      const int64_t video_end = 4'000'000'000LL, sonar_end = 5'400'000'000LL;
+      for (int64_t t = 0; t < video_end; t += 33'333'333) {
+        for (; next_ping <= t; next_ping += 100'000'000) ASSERT_TRUE(w.AddSonar(Timestamp(next_ping), ping));
+        if (t >= 1'500'000'000 && t < 2'700'000'000LL) continue;  // video stall
+        ASSERT_TRUE(w.AddVideoFrame(0, Timestamp(t), f));
+        ASSERT_TRUE(w.AddVideoFrame(1, Timestamp(t + 100'000), f));
+      }
+      for (; next_ping < sonar_end; next_ping += 100'000'000) ASSERT_TRUE(w.AddSonar(Timestamp(next_ping), ping));
+      s = w.Close();
+    }
+    EXPECT_EQ(s.sonar.written, 54u);
+    EXPECT_EQ(s.sonar.total_dropped(), 0u);
+    int rc = 0;
+    const std::string out =
+        testing::Ffprobe("-show_entries packet=stream_index,pts_time -of csv=p=0 " + path.string(), &rc);
+    ASSERT_EQ(rc, 0);
+    int64_t sonar = 0, video = 0;
+    double last_ping = 0;
+    for (const auto& row : testing::Csv(out)) {
+      ASSERT_EQ(row.size(), 2u);
+      if (row[0] == "2") {
+        ++sonar;
+        last_ping = std::stod(row[1]);
+      } else if (row[0] == "0" || row[0] == "1") {
+        ++video;
+      }
+    }
+    EXPECT_EQ(sonar, static_cast<int64_t>(s.sonar.written)) << path;
+    EXPECT_EQ(video, static_cast<int64_t>(s.video[0].written + s.video[1].written)) << path;
+    EXPECT_NEAR(last_ping, 5.305, 0.001) << path;
   }
 }
 

@@ -153,6 +153,7 @@ std::string RecorderSummary::ToJson() const {
   o << "},\n";
   o << "  \"pings\": " << pings_written << ",\n";
   o << "  \"pings_received\": " << pings_received << ",\n";
+  o << "  \"pings_not_recording\": " << pings_not_recording << ",\n";
   o << "  \"max_pair_skew_ms\": " << Num(max_pair_skew_ms) << ",\n";
   o << "  \"drops\": {";
   bool first = true;
@@ -200,6 +201,7 @@ struct Recorder::Impl {
   std::mutex state_mutex;
   std::condition_variable state_cv;
   bool stop = false;
+  int64_t stop_ns = 0;  // clock time of the first stop request
   std::string stop_reason;
   std::string stop_error;
   std::atomic<bool> recording{false};
@@ -215,6 +217,7 @@ struct Recorder::Impl {
   // Sonar state (io thread vs main).
   std::mutex sonar_mutex;
   int64_t pings_received = 0;
+  int64_t pings_not_recording = 0;
   std::optional<Timestamp> last_ping;
   std::string pending_disconnect;
   std::vector<SonarGap> gaps;
@@ -229,6 +232,7 @@ struct Recorder::Impl {
     std::lock_guard l(state_mutex);
     if (!stop) {
       stop = true;
+      stop_ns = clock.Now().ns;
       stop_reason = reason;
       stop_error = error;
     }
@@ -351,9 +355,15 @@ struct Recorder::Impl {
     }
     std::lock_guard l(sonar_mutex);
     ++pings_received;
-    if (!recording.load()) return;
+    auto w = Writer();
     const Timestamp start(record_start_ns.load());
-    if (p.t < start) return;
+    // The recording window: [start, start + duration) and not after a stop request.
+    const bool past_end =
+        (opt.duration_s > 0 && p.t - start >= static_cast<int64_t>(opt.duration_s * 1e9)) || Stopping();
+    if (!recording.load() || !w || p.t < start || past_end) {
+      ++pings_not_recording;
+      return;
+    }
     const Timestamp prev = last_ping ? *last_ping : start;
     if (p.t - prev > static_cast<int64_t>(opt.sonar_gap_s * 1e9)) {
       SonarGap g{RecSeconds(prev), RecSeconds(p.t),
@@ -363,7 +373,7 @@ struct Recorder::Impl {
     }
     pending_disconnect.clear();
     last_ping = p.t;
-    if (auto w = Writer()) w->AddSonar(p.t, p.data);
+    w->AddSonar(p.t, p.data);  // written, or counted by the writer as a drop with its reason
   }
 
   void StartRecording() {
@@ -745,12 +755,23 @@ RecorderSummary Recorder::Run() {
   {
     std::lock_guard l(m.sonar_mutex);
     s.pings_received = m.pings_received;
+    s.pings_not_recording = m.pings_not_recording;
     s.sonar_gaps = m.gaps;
     s.sonar_disconnects = m.disconnects;
     if (w && opt.sonar != "none") {
       const Timestamp last = m.last_ping ? *m.last_ping : Timestamp(m.record_start_ns.load());
-      if (end - last > static_cast<int64_t>(opt.sonar_gap_s * 1e9))
-        s.sonar_gaps.push_back({m.RecSeconds(last), m.RecSeconds(end),
+      // End of the recording window (pings after it are not recorded): the stop request, or
+      // start + duration.
+      Timestamp window_end = end;
+      {
+        std::lock_guard sl(m.state_mutex);
+        if (m.stop_ns > 0) window_end = Timestamp(std::min(window_end.ns, m.stop_ns));
+      }
+      if (opt.duration_s > 0)
+        window_end =
+            Timestamp(std::min(window_end.ns, m.record_start_ns.load() + static_cast<int64_t>(opt.duration_s * 1e9)));
+      if (window_end - last > static_cast<int64_t>(opt.sonar_gap_s * 1e9))
+        s.sonar_gaps.push_back({m.RecSeconds(last), m.RecSeconds(window_end),
                                 m.pending_disconnect.empty() ? "no pings at end" : m.pending_disconnect});
     }
   }

@@ -91,6 +91,9 @@ struct RecorderSummary {
   int64_t samples_captured = 0;         // capture instants taken into the queue
   int64_t pings_written = 0;
   int64_t pings_received = 0;
+  // Received outside the recording window (before the start, paused, after the stop): pings_received ==
+  // pings_written + pings_not_recording + every writer_sonar_* drop.
+  int64_t pings_not_recording = 0;
   std::map<std::string, int64_t> drops;  // reason -> count (only non-zero)
   double max_pair_skew_ms = 0;
   std::vector<SonarGap> sonar_gaps;
