@@ -93,6 +93,7 @@ class DepthMap {
   int width_, height_;
   FramePtr keyframe_;
   std::vector<DepthHypothesis> hyp_;
+  std::vector<DepthHypothesis> scratch_;  // output buffer of Regularize / FillHoles
   int num_updates_ = 0;
   bool reactivated_ = false;
   std::mt19937 rng_;

@@ -5,6 +5,7 @@
 // the mapping owner through SetDepth() and read through a shared snapshot (DepthLevels).
 #include <opencv2/core/mat.hpp>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <memory>
@@ -17,13 +18,49 @@
 
 namespace serdp::lsdslam {
 
-// Row-major float image.
+namespace detail {
+// Process-wide recycler of large image buffers (upstream's FrameMemory): frames come and go at
+// camera rate and fresh pages cost page faults (tens of ms per 640x480 frame on a VM). Bounded:
+// buffers beyond the cache limit (128 MiB) are freed. Thread-safe.
+std::vector<float> AcquireBuffer(size_t n);
+void ReleaseBuffer(std::vector<float>&& buffer) noexcept;
+}  // namespace detail
+
+// Row-major float image; its buffer comes from / returns to the recycler.
 struct ImageF {
   int width = 0, height = 0;
   std::vector<float> data;
 
   ImageF() = default;
-  ImageF(int w, int h, float v = 0.f) : width(w), height(h), data(static_cast<size_t>(w) * h, v) {}
+  ImageF(int w, int h, float v = 0.f) : width(w), height(h), data(detail::AcquireBuffer(static_cast<size_t>(w) * h)) {
+    std::fill(data.begin(), data.end(), v);
+  }
+  ImageF(const ImageF& o) : width(o.width), height(o.height), data(detail::AcquireBuffer(o.data.size())) {
+    std::copy(o.data.begin(), o.data.end(), data.begin());
+  }
+  ImageF(ImageF&& o) noexcept : width(o.width), height(o.height), data(std::move(o.data)) { o.data.clear(); }
+  ImageF& operator=(const ImageF& o) {
+    if (this == &o) return *this;
+    if (data.size() != o.data.size()) {
+      detail::ReleaseBuffer(std::move(data));
+      data = detail::AcquireBuffer(o.data.size());
+    }
+    std::copy(o.data.begin(), o.data.end(), data.begin());
+    width = o.width;
+    height = o.height;
+    return *this;
+  }
+  ImageF& operator=(ImageF&& o) noexcept {
+    if (this == &o) return *this;
+    detail::ReleaseBuffer(std::move(data));
+    data = std::move(o.data);
+    o.data.clear();
+    width = o.width;
+    height = o.height;
+    return *this;
+  }
+  ~ImageF() { detail::ReleaseBuffer(std::move(data)); }
+
   float& operator()(int x, int y) { return data[static_cast<size_t>(y) * width + x]; }
   float operator()(int x, int y) const { return data[static_cast<size_t>(y) * width + x]; }
   // Bilinear; caller keeps (x, y) inside [0, w-1) x [0, h-1).

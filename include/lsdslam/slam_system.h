@@ -75,7 +75,10 @@ class MappingExtension {
 
 struct TimingStats {
   double tracking_ms = 0, mapping_ms = 0, keyframe_create_ms = 0, keyframe_finalize_ms = 0, constraint_search_ms = 0,
-         optimization_ms = 0;  // means per call
+         optimization_ms = 0;  // wall-clock means per call
+  double frame_build_ms = 0;   // pyramid + gradients per input frame (before tracking)
+  // CPU time of the calling / mapping thread per call: the load-independent cost on a shared machine.
+  double tracking_cpu_ms = 0, mapping_cpu_ms = 0;
   int tracked_frames = 0, mapping_updates = 0, keyframes_created = 0, keyframes_reactivated = 0,
       constraint_searches = 0, optimizations = 0, constraints_added = 0, frames_lost = 0, relocalizations = 0,
       frames_not_mapped = 0;  // tracked against a keyframe that was already left (counted, not fused)

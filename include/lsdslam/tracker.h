@@ -43,9 +43,18 @@ struct AlignmentLevels {
   int coarsest = 3, finest = 1;
 };
 
-// SE(3) odometry: target = new frame, ref = keyframe points.
+// SE(3) odometry: target = new frame, ref = keyframe points. Float residuals and Jacobians,
+// normal equations accumulated 4 points at a time (float within blocks of 64 points, double
+// across blocks); the residual pass and the normal equations are separate, so a rejected LM
+// step costs one warp + weight pass only. Deterministic; no allocation after the first call on
+// a thread (per-thread workspace).
 TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const SE3& target_from_ref_init,
                         const Options& opt, AlignmentLevels levels);
+// The straightforward double-precision implementation of the same alignment (normal equations
+// rebuilt for every trial step, one extra evaluation per level). Kept as the oracle for tests
+// and the peer in lsdslam_bench; TrackSE3 must agree with it.
+TrackingResult TrackSE3Reference(const TrackingReference& ref, const Frame& target, const SE3& target_from_ref_init,
+                                 const Options& opt, AlignmentLevels levels);
 
 // Sim(3) keyframe-to-keyframe alignment with depth residuals against `target_depth`.
 TrackingResult TrackSim3(const TrackingReference& ref, const Frame& target, const DepthLevels& target_depth,

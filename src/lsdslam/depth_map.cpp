@@ -491,7 +491,8 @@ void DepthMap::Finalize() {
 
 void DepthMap::Regularize(bool remove_occlusions) {
   const float reg_var = 0.075f * 0.075f * opt_.depth_smoothing_factor * opt_.depth_smoothing_factor;
-  std::vector<DepthHypothesis> out = hyp_;
+  scratch_ = hyp_;  // reuses its capacity: no fresh pages per call
+  std::vector<DepthHypothesis>& out = scratch_;
   auto row = [&](int y) {
     for (int x = 2; x < width_ - 2; ++x) {
       const DepthHypothesis& c = at(x, y);
@@ -524,11 +525,12 @@ void DepthMap::Regularize(bool remove_occlusions) {
     }
   };
   ForRows(opt_.parallel_loops, 2, height_ - 2, row);
-  hyp_ = std::move(out);
+  hyp_.swap(scratch_);
 }
 
 void DepthMap::FillHoles() {
-  std::vector<DepthHypothesis> out = hyp_;
+  scratch_ = hyp_;  // reuses its capacity: no fresh pages per call
+  std::vector<DepthHypothesis>& out = scratch_;
   const ImageF& mg = keyframe_->max_gradient(0);
   auto row = [&](int y) {
     for (int x = 2; x < width_ - 2; ++x) {
@@ -557,7 +559,7 @@ void DepthMap::FillHoles() {
     }
   };
   ForRows(opt_.parallel_loops, 2, height_ - 2, row);
-  hyp_ = std::move(out);
+  hyp_.swap(scratch_);
 }
 
 void DepthMap::WriteToKeyframe() {

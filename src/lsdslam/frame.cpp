@@ -4,10 +4,58 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
+#include <mutex>
 
 #include "core/error.h"
 
 namespace serdp::lsdslam {
+
+namespace detail {
+namespace {
+constexpr size_t kMinPooled = 4096;                    // floats; smaller buffers are cheap to allocate
+constexpr size_t kMaxCachedBytes = size_t{128} << 20;  // bound of the recycler
+
+struct BufferPool {
+  std::mutex mutex;
+  std::map<size_t, std::vector<std::vector<float>>> free;  // by size
+  size_t cached_bytes = 0;
+};
+BufferPool& Pool() {
+  static BufferPool* pool = new BufferPool;  // never destroyed: images may outlive static destruction
+  return *pool;
+}
+}  // namespace
+
+std::vector<float> AcquireBuffer(size_t n) {
+  if (n >= kMinPooled) {
+    BufferPool& p = Pool();
+    std::lock_guard lock(p.mutex);
+    auto it = p.free.find(n);
+    if (it != p.free.end() && !it->second.empty()) {
+      std::vector<float> v = std::move(it->second.back());
+      it->second.pop_back();
+      p.cached_bytes -= v.capacity() * sizeof(float);
+      return v;
+    }
+  }
+  return std::vector<float>(n);
+}
+
+void ReleaseBuffer(std::vector<float>&& buffer) noexcept {
+  if (buffer.size() < kMinPooled || buffer.size() != buffer.capacity()) return;  // freed by the caller's vector
+  try {
+    BufferPool& p = Pool();
+    std::lock_guard lock(p.mutex);
+    const size_t bytes = buffer.capacity() * sizeof(float);
+    if (p.cached_bytes + bytes > kMaxCachedBytes) return;
+    p.free[buffer.size()].push_back(std::move(buffer));
+    p.cached_bytes += bytes;
+  } catch (...) {
+    // Out of memory while caching: the buffer is simply freed.
+  }
+}
+}  // namespace detail
 
 void PinholeCamera::Validate(int levels) const {
   SERDP_CHECK_ARG(width > 0 && height > 0, "camera size must be positive, got ", width, "x", height);
@@ -20,33 +68,52 @@ void PinholeCamera::Validate(int levels) const {
 namespace {
 
 void Downsample(const ImageF& in, ImageF* out) {
-  *out = ImageF(in.width / 2, in.height / 2);
-  for (int y = 0; y < out->height; ++y)
-    for (int x = 0; x < out->width; ++x)
-      (*out)(x, y) =
-          0.25f * (in(2 * x, 2 * y) + in(2 * x + 1, 2 * y) + in(2 * x, 2 * y + 1) + in(2 * x + 1, 2 * y + 1));
+  const int w = in.width / 2, h = in.height / 2;
+  *out = ImageF(w, h);
+  for (int y = 0; y < h; ++y) {
+    const float* a = &in.data[static_cast<size_t>(2 * y) * in.width];
+    const float* b = a + in.width;
+    float* o = &out->data[static_cast<size_t>(y) * w];
+    for (int x = 0; x < w; ++x) o[x] = 0.25f * ((a[2 * x] + a[2 * x + 1]) + (b[2 * x] + b[2 * x + 1]));
+  }
 }
 
+// Central differences / 2 (zero on the border) and their magnitude passed through a separable
+// 3x3 max filter (zero on the border rows/columns the filter cannot cover).
 void Gradients(const ImageF& img, ImageF* gx, ImageF* gy, ImageF* maxg) {
   const int w = img.width, h = img.height;
   *gx = ImageF(w, h);
   *gy = ImageF(w, h);
-  ImageF mag(w, h);
-  for (int y = 1; y < h - 1; ++y)
-    for (int x = 1; x < w - 1; ++x) {
-      const float dx = 0.5f * (img(x + 1, y) - img(x - 1, y));
-      const float dy = 0.5f * (img(x, y + 1) - img(x, y - 1));
-      (*gx)(x, y) = dx;
-      (*gy)(x, y) = dy;
-      mag(x, y) = std::sqrt(dx * dx + dy * dy);
-    }
-  // Separable 3x3 max filter.
-  ImageF tmp(w, h);
-  for (int y = 0; y < h; ++y)
-    for (int x = 1; x < w - 1; ++x) tmp(x, y) = std::max({mag(x - 1, y), mag(x, y), mag(x + 1, y)});
   *maxg = ImageF(w, h);
-  for (int y = 1; y < h - 1; ++y)
-    for (int x = 0; x < w; ++x) (*maxg)(x, y) = std::max({tmp(x, y - 1), tmp(x, y), tmp(x, y + 1)});
+  ImageF mag_img(w, h), tmp_img(w, h);
+  std::vector<float>& mag = mag_img.data;
+  std::vector<float>& tmp = tmp_img.data;
+  for (int y = 1; y < h - 1; ++y) {
+    const size_t o = static_cast<size_t>(y) * w;
+    const float* c = &img.data[o];
+    const float* up = c - w;
+    const float* dn = c + w;
+    float* ox = &gx->data[o];
+    float* oy = &gy->data[o];
+    float* om = &mag[o];
+    for (int x = 1; x < w - 1; ++x) {
+      const float dx = 0.5f * (c[x + 1] - c[x - 1]);
+      const float dy = 0.5f * (dn[x] - up[x]);
+      ox[x] = dx;
+      oy[x] = dy;
+      om[x] = std::sqrt(dx * dx + dy * dy);
+    }
+  }
+  for (int y = 0; y < h; ++y) {
+    const float* m = &mag[static_cast<size_t>(y) * w];
+    float* t = &tmp[static_cast<size_t>(y) * w];
+    for (int x = 1; x < w - 1; ++x) t[x] = std::max(std::max(m[x - 1], m[x]), m[x + 1]);
+  }
+  for (int y = 1; y < h - 1; ++y) {
+    const float* t = &tmp[static_cast<size_t>(y) * w];
+    float* o = &maxg->data[static_cast<size_t>(y) * w];
+    for (int x = 0; x < w; ++x) o[x] = std::max(std::max(t[x - w], t[x]), t[x + w]);
+  }
 }
 
 }  // namespace

@@ -1,6 +1,7 @@
 #include "lsdslam/slam_system.h"
 
 #include <spdlog/spdlog.h>
+#include <time.h>
 
 #include <algorithm>
 #include <atomic>
@@ -22,6 +23,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 double MsSince(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
 
 struct Keyframe {
   int id = -1;
@@ -65,7 +71,8 @@ std::string TimingStats::Summary() const {
   std::ostringstream os;
   os.setf(std::ios::fixed);
   os.precision(2);
-  os << "tracking " << tracking_ms << " ms/frame (" << tracked_frames << "), mapping " << mapping_ms << " ms/update ("
+  os << "frame build " << frame_build_ms << " ms, tracking " << tracking_ms << " ms/frame (cpu " << tracking_cpu_ms
+     << ", " << tracked_frames << "), mapping " << mapping_ms << " ms/update (cpu " << mapping_cpu_ms << ", "
      << mapping_updates << "), keyframe create " << keyframe_create_ms << " ms (" << keyframes_created
      << ", reactivated " << keyframes_reactivated << "), finalize " << keyframe_finalize_ms << " ms, constraint search "
      << constraint_search_ms << " ms (" << constraint_searches << ", edges " << constraints_added << "), optimization "
@@ -124,7 +131,7 @@ struct SlamSystem::Impl {
 
   // ---- timing
   mutable std::mutex timing_mutex;
-  Acc t_track, t_map, t_create, t_finalize, t_constraint, t_opt;
+  Acc t_track, t_map, t_create, t_finalize, t_constraint, t_opt, t_frame, c_track, c_map;
   TimingStats counts;
 
   // ---- threads
@@ -176,7 +183,13 @@ struct SlamSystem::Impl {
 
   // ------------------------------------------------------------------ tracking
   void Track(const FrameInput& in) {
+    const auto tf = Clock::now();
     auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image);
+    {
+      const double ms = MsSince(tf);
+      std::lock_guard lock(timing_mutex);
+      t_frame.Add(ms);
+    }
     frame->right_image = in.right;
     frame->measurements = in.measurements;
     if (!initialized) {
@@ -184,6 +197,7 @@ struct SlamSystem::Impl {
       return;
     }
     const auto t0 = Clock::now();
+    const double c0 = ThreadCpuMs();
     KeyframePtr kf;
     std::shared_ptr<const TrackingReference> ref;
     int mapped;
@@ -248,6 +262,7 @@ struct SlamSystem::Impl {
       }
     }
     AddTiming(&t_track, MsSince(t0), [](TimingStats& c) { ++c.tracked_frames; });
+    AddTiming(&c_track, ThreadCpuMs() - c0, [](TimingStats&) {});
     MappingJob job;
     job.mf = MappingFrame{frame, frame_from_kf, res.bad_level1, res.mean_residual, res.hessian};
     job.kf_id = kf->id;
@@ -474,12 +489,14 @@ struct SlamSystem::Impl {
       return;
     }
     const auto t0 = Clock::now();
+    const double c0 = ThreadCpuMs();
     depth_map->Update({job.mf});
     for (auto* e : extensions) e->OnFrameMapped(*depth_map, job.mf);
     if (!extensions.empty()) depth_map->WriteToKeyframe();
     KeyframePtr kf = GetKf(map_kf);
     PublishCurrent(kf, false);
     AddTiming(&t_map, MsSince(t0), [](TimingStats& c) { ++c.mapping_updates; });
+    AddTiming(&c_map, ThreadCpuMs() - c0, [](TimingStats&) {});
     NotifyKeyframe(KeyframeEvent::Kind::kUpdated, kf);
   }
 
@@ -865,6 +882,9 @@ TimingStats SlamSystem::timing() const {
   t.keyframe_finalize_ms = impl_->t_finalize.Mean();
   t.constraint_search_ms = impl_->t_constraint.Mean();
   t.optimization_ms = impl_->t_opt.Mean();
+  t.frame_build_ms = impl_->t_frame.Mean();
+  t.tracking_cpu_ms = impl_->c_track.Mean();
+  t.mapping_cpu_ms = impl_->c_map.Mean();
   return t;
 }
 

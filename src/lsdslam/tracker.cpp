@@ -221,8 +221,8 @@ TrackingResult Align(const TrackingReference& ref, const Frame& target, const De
 
 }  // namespace
 
-TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const SE3& init, const Options& opt,
-                        AlignmentLevels levels) {
+TrackingResult TrackSE3Reference(const TrackingReference& ref, const Frame& target, const SE3& init, const Options& opt,
+                                 AlignmentLevels levels) {
   return Align(ref, target, nullptr, Sim3(init), opt, levels, false);
 }
 

@@ -44,6 +44,24 @@ TEST(Tracking, RenderedPairWithGroundTruthDepth) {
   EXPECT_LT(t_err_mm, 1.0);
   EXPECT_LT(r_err_deg, 0.1);
   EXPECT_GT(r.good_per_good_bad, 0.9f);
+
+  // The fast path (float, batched) agrees with the double-precision reference implementation.
+  const TrackingResult rr =
+      TrackSE3Reference(*ref, *fb, SE3(), opt, {opt.tracking_coarsest_level, opt.tracking_finest_level});
+  const SE3 diff = r.target_from_ref.Rigid() * rr.target_from_ref.Rigid().Inverse();
+  const double h_rel = (r.hessian - rr.hessian).norm() / rr.hessian.norm();
+  std::printf("fast vs reference: %.2e mm, Hessian relative difference %.2e, iterations %d vs %d\n",
+              diff.translation().norm() * 1e3, h_rel, r.iterations, rr.iterations);
+  EXPECT_LT(diff.translation().norm(), 1e-5);  // 0.01 mm
+  EXPECT_LT(LogSO3(diff.quaternion()).norm(), 1e-5);
+  EXPECT_LT(h_rel, 1e-3);
+  EXPECT_NEAR(r.good_per_good_bad, rr.good_per_good_bad, 1e-3);
+  EXPECT_NEAR(r.point_usage, rr.point_usage, 1e-3);
+  EXPECT_NEAR(r.mean_residual, rr.mean_residual, 1e-3 * rr.mean_residual);
+  ASSERT_EQ(r.bad_level1.size(), rr.bad_level1.size());
+  size_t flag_diff = 0;
+  for (size_t i = 0; i < r.bad_level1.size(); ++i) flag_diff += r.bad_level1[i] != rr.bad_level1[i];
+  EXPECT_LT(flag_diff, r.bad_level1.size() / 1000);
 }
 
 TEST(Tracking, AffineBrightnessAndLossDetection) {
