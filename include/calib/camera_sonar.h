@@ -121,6 +121,13 @@ void CheckObservability(const std::vector<TargetObservation>& obs, const CameraS
 // no gating. Throws InvalidArgument as CheckObservability.
 SonarExtrinsic SolveLinear(const std::vector<TargetObservation>& obs, const CameraSonarOptions& options);
 
+// The linear solution again with each reflector at the elevation the current estimate
+// implies (clamped to the aperture) instead of 0, iterated: 12 unknowns (R^T and R^T t),
+// 3 rows per observation. Removes the zero-elevation bias of SolveLinear when reflectors sit
+// off the centre plane; the start of the refinement. No gating.
+SonarExtrinsic RelinearizeElevations(const std::vector<TargetObservation>& obs, const SonarExtrinsic& start,
+                                     const CameraSonarOptions& options, int max_iterations = 20);
+
 // Distance (m) from the reflector transferred into the sonar to the arc of points at the
 // measured range and bearing with elevation within the aperture.
 double TransferError(const TargetObservation& o, const SonarExtrinsic& e, double elevation_aperture_rad);

@@ -56,6 +56,12 @@ std::vector<ProjectedReturn> ProjectSonarReturns(const SonarImage& sonar, const 
 // Draws the returns onto a BGR image: centre line white, upper bound blue, lower bound red.
 void DrawProjection(cv::Mat* bgr, const std::vector<ProjectedReturn>& returns, int radius = 1);
 
+// Sub-cell position of the reflector.
+enum class SubCellMethod {
+  kCentroid,      // intensity-weighted centroid of the blob
+  kGaussianPeak,  // 3-point Gaussian fit through the peak per axis (centroid where clipped)
+};
+
 struct ReflectorSearchOptions {
   // Search window in range around an expected range (<= 0: whole image).
   double expected_range_m = 0;
@@ -68,11 +74,18 @@ struct ReflectorSearchOptions {
   double peak_fraction = 0.5;
   // Peak must exceed this multiple of the median intensity of the searched area.
   double min_contrast = 4.0;
+  // The centroid averages the speckle over the blob; measured better on simulated pings
+  // (docs/calib.md). The Gaussian fit suits clean, unspeckled returns.
+  SubCellMethod subcell = SubCellMethod::kCentroid;
+  // Box average (odd rows x cols, 1 = none) before the search: suppresses single-cell speckle
+  // peaks on the board's own return; about the reflector's spread (3 range bins, ~0.5 deg).
+  int smooth_rows = 3;
+  int smooth_cols = 5;
   void Validate() const;
 };
 
 struct ReflectorDetection {
-  double range = 0, bearing = 0;  // intensity-weighted centroid of the blob
+  double range = 0, bearing = 0;  // sub-cell peak (ReflectorSearchOptions::subcell)
   double peak = 0;
   int pixels = 0;
 };

@@ -14,6 +14,7 @@
 #include "calib/board.h"
 #include "calib/camera_sonar.h"
 #include "calib/projection.h"
+#include "calib/sequence.h"
 #include "core/camera.h"
 
 namespace serdp::oculus {
@@ -25,11 +26,6 @@ namespace serdp::calib {
 // Polar image of an Oculus ping (rows = range bins, cols = beams, CV_32F samples).
 SonarImage SonarImageFromPing(const oculus::PingView& ping);
 
-// target.yaml: inner_corners_cols, inner_corners_rows, square_size, reflector_board [x y z].
-struct TargetSpec {
-  ChessboardSpec board;
-  Eigen::Vector3d reflector_in_target = Eigen::Vector3d::Zero();
-};
 TargetSpec ReadTargetYaml(const std::filesystem::path& path);
 
 // Manual reflector positions: CSV lines "frame,range_m,bearing_deg" ('#' comments).
@@ -38,16 +34,22 @@ struct ManualDetection {
 };
 std::map<int, ManualDetection> ReadManualDetections(const std::filesystem::path& path);
 
-class SimDataset {
+// Each camera frame is paired with the ping nearest in time (the simulator renders the ping
+// at the frame's timestamp).
+class SimDataset : public CalibSequence {
  public:
   // Throws IoError when the layout is incomplete, FormatError on malformed CSV.
   explicit SimDataset(const std::filesystem::path& dir);
   const std::filesystem::path& dir() const { return dir_; }
-  int num_frames() const { return static_cast<int>(frames_.size()); }
+  int num_frames() const override { return static_cast<int>(frames_.size()); }
   int64_t frame_time(int i) const { return frames_.at(static_cast<size_t>(i)).t; }
   std::filesystem::path left_image(int i) const;
+  std::vector<int> PairedFrames() const override;
+  void ForEachPairedFrame(const std::function<void(int frame, const cv::Mat& grey)>& fn) const override;
+  cv::Mat LeftImage(int frame) const override;
   // The ping nearest in time to frame i.
-  SonarImage PingForFrame(int i) const;
+  SonarImage PingForFrame(int i) const override;
+  std::optional<TargetSpec> Target() const override;
   bool has_target() const;
 
  private:
@@ -71,9 +73,9 @@ struct DatasetObservationOptions {
   void Validate() const;
 };
 
-// Board pose (solvePnP with the left intrinsics) and reflector for every frame in which the
-// board is found. Frames listed in `manual` take their range/bearing from it.
-std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, const CameraIntrinsics& left,
+// Board pose (solvePnP with the left intrinsics) and reflector for every paired frame in
+// which the board is found. Frames listed in `manual` take their range/bearing from it.
+std::vector<TargetObservation> ObservationsFromDataset(const CalibSequence& data, const CameraIntrinsics& left,
                                                        const TargetSpec& target,
                                                        const std::map<int, ManualDetection>& manual,
                                                        const DatasetObservationOptions& options);
@@ -81,9 +83,9 @@ std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, c
 // Second pass once an extrinsic is known: looks for each automatically detected reflector
 // again within +-range_window / +-bearing_window of where the extrinsic predicts it, which
 // separates it from the board's own return. Observations listed in `manual` are kept.
-void RedetectReflectors(const SimDataset& data, const SonarExtrinsic& extrinsic,
+void RedetectReflectors(const CalibSequence& data, const SonarExtrinsic& extrinsic,
                         const std::map<int, ManualDetection>& manual, double range_window_m, double bearing_window_rad,
-                        std::vector<TargetObservation>* obs);
+                        std::vector<TargetObservation>* obs, SubCellMethod subcell = SubCellMethod::kCentroid);
 
 // Target pose in the camera from detected corners (solvePnP, iterative), with the RMS
 // reprojection error of the corners.

@@ -189,6 +189,48 @@ SonarExtrinsic SolveLinear(const std::vector<TargetObservation>& obs, const Came
   return e;
 }
 
+SonarExtrinsic RelinearizeElevations(const std::vector<TargetObservation>& obs, const SonarExtrinsic& start,
+                                     const CameraSonarOptions& options, int max_iterations) {
+  options.Validate();
+  const double half = options.elevation_aperture_rad / 2;
+  SonarExtrinsic e = start;
+  const auto n = static_cast<Eigen::Index>(obs.size());
+  for (int it = 0; it < max_iterations; ++it) {
+    // Each reflector at the elevation the current estimate gives it (inside the aperture):
+    // then w^T R^T (m' - t) = w^T X_c is linear in R^T and R^T t (12 unknowns).
+    Eigen::MatrixXd a(3 * n, 12);
+    Eigen::VectorXd b(3 * n);
+    std::vector<Eigen::Vector3d> ms(obs.size());
+    Eigen::Index row = 0;
+    for (size_t i = 0; i < obs.size(); ++i) {
+      const auto& o = obs[i];
+      const double phi = std::clamp(SonarCartesianToPolar(e.ToSonar(o.ReflectorInCamera())).elevation, -half, half);
+      ms[i] = SonarPolarToCartesian({o.range, o.bearing, phi});
+      for (const Eigen::Vector3d& w : RowDirections(o, true)) {
+        for (int j = 0; j < 3; ++j) {
+          a.block<1, 3>(row, 3 * j) = w[j] * ms[i].transpose();
+          a(row, 9 + j) = -w[j];
+        }
+        b[row] = w.dot(o.ReflectorInCamera());
+        ++row;
+      }
+    }
+    const Eigen::VectorXd x = a.colPivHouseholderQr().solve(b);
+    Eigen::Matrix3d rt;
+    rt << x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8];
+    SonarExtrinsic next;
+    next.R = NearestRotation(rt).transpose();
+    // With R fixed, t is the mean offset (the three row directions span 3-D).
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (size_t i = 0; i < obs.size(); ++i) sum += ms[i] - next.R * obs[i].ReflectorInCamera();
+    next.t = sum / static_cast<double>(obs.size());
+    const double dt = (next.t - e.t).norm(), dr = RotationAngle(next.R, e.R);
+    e = next;
+    if (dt < 1e-6 && dr < 1e-7) break;
+  }
+  return e;
+}
+
 CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs, const CameraSonarOptions& options) {
   options.Validate();
   CameraSonarResult res;
@@ -212,12 +254,14 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
     return s;
   };
   std::vector<TargetObservation> acc = subset();
+  SonarExtrinsic start;  // refinement start: the linear solution with re-linearised elevations
   try {
     res.linear = SolveLinear(acc, options);
+    start = RelinearizeElevations(acc, res.linear, options);
     // The report's gate: drop observations that the linear solution cannot transfer.
     std::vector<size_t> kept;
     for (size_t i : idx) {
-      const double err = TransferError(obs[i], res.linear, options.elevation_aperture_rad);
+      const double err = TransferError(obs[i], start, options.elevation_aperture_rad);
       if (err > options.max_transfer_error_m)
         res.observations[i].reason =
             detail::Concat("transfer error ", err, " m > ", options.max_transfer_error_m, " m (linear solution)");
@@ -229,6 +273,7 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
       idx = kept;
       acc = subset();
       res.linear = SolveLinear(acc, options);
+      start = RelinearizeElevations(acc, res.linear, options);
     }
   } catch (const InvalidArgument& e) {
     throw InvalidArgument(
@@ -236,15 +281,15 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
   }
   for (size_t i : idx) res.observations[i].accepted = true;
   res.num_accepted = static_cast<int>(idx.size());
-  res.refined = res.linear;
+  res.refined = options.refine ? start : res.linear;
 
   // Refine; then drop observations whose residual exceeds max_residual_sigmas (a reflector
   // detection caught on the board's own return) and refine again.
   for (int round = 0; round < 4; ++round) {
     if (options.refine) {
-      const Eigen::Matrix3d r0 = res.linear.R;
+      const Eigen::Matrix3d r0 = start.R;
       double w[3] = {0, 0, 0};
-      double t[3] = {res.linear.t.x(), res.linear.t.y(), res.linear.t.z()};
+      double t[3] = {start.t.x(), start.t.y(), start.t.z()};
       ceres::Problem problem;
       for (const auto& o : acc) {
         auto* f = new SonarResidual{r0 * o.ReflectorInCamera(),
@@ -310,11 +355,12 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
     acc = subset();
     try {
       res.linear = SolveLinear(acc, options);
+      start = RelinearizeElevations(acc, res.linear, options);
     } catch (const InvalidArgument& e) {
       throw InvalidArgument(
           detail::Concat(e.what(), " [", acc.size(), " of ", obs.size(), " observations passed the gates]"));
     }
-    res.refined = res.linear;
+    res.refined = start;
     res.num_accepted = static_cast<int>(idx.size());
   }
 

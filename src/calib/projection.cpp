@@ -38,6 +38,8 @@ void ReflectorSearchOptions::Validate() const {
   SERDP_CHECK_ARG(range_window_m > 0, "reflector range window must be positive");
   SERDP_CHECK_ARG(peak_fraction > 0 && peak_fraction < 1, "peak_fraction must be in (0, 1)");
   SERDP_CHECK_ARG(min_contrast >= 1, "min_contrast must be >= 1");
+  SERDP_CHECK_ARG(smooth_rows >= 1 && smooth_cols >= 1 && smooth_rows % 2 == 1 && smooth_cols % 2 == 1,
+                  "reflector smoothing window must be odd (rows ", smooth_rows, ", cols ", smooth_cols, ")");
   SERDP_CHECK_ARG(min_range_m >= 0, "min_range_m must be >= 0");
 }
 
@@ -107,7 +109,14 @@ void DrawProjection(cv::Mat* bgr, const std::vector<ProjectedReturn>& returns, i
 std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const ReflectorSearchOptions& options) {
   sonar.Validate();
   options.Validate();
-  const cv::Mat f = AsFloat(sonar.intensity);
+  cv::Mat f = AsFloat(sonar.intensity);
+  // Speckle is independent per cell, the reflector spans a few rows and beams: average first.
+  if (options.smooth_rows > 1 || options.smooth_cols > 1) {
+    cv::Mat sm;
+    cv::blur(f, sm, cv::Size(std::max(1, options.smooth_cols), std::max(1, options.smooth_rows)), cv::Point(-1, -1),
+             cv::BORDER_REPLICATE);
+    f = sm;
+  }
   auto row_of = [&](double range) { return (range - sonar.range_start) / sonar.range_resolution; };
   double lo = std::max(options.min_range_m, sonar.range_start), hi = sonar.RangeOfRow(f.rows - 1);
   if (options.expected_range_m > 0) {
@@ -161,9 +170,33 @@ std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const R
       if (f.at<float>(n) >= level) q.push(n);
     }
   }
+  double row = srow / sw, col = scol / sw;
+  if (options.subcell == SubCellMethod::kGaussianPeak) {
+    // Three-point Gaussian fit through the peak cell and its neighbours, per axis: exact for a
+    // Gaussian beam pattern (also after a power-law gain); the centroid stays where the peak is
+    // clipped (saturated neighbours) or at the image border.
+    auto fit = [&](float lo_v, float c_v, float hi_v, double* out) {
+      if (!(lo_v > 0 && hi_v > 0 && c_v > lo_v && c_v > hi_v)) return;
+      const double l = std::log(lo_v), c = std::log(c_v), h = std::log(hi_v);
+      const double den = l - 2 * c + h;
+      if (den >= 0) return;
+      const double off = 0.5 * (l - h) / den;
+      if (std::abs(off) <= 0.5) *out = off;
+    };
+    if (at.x > 0 && at.x < f.cols - 1) {
+      double off = col - at.x;
+      fit(f.at<float>(at.y, at.x - 1), f.at<float>(at), f.at<float>(at.y, at.x + 1), &off);
+      col = at.x + off;
+    }
+    if (at.y > 0 && at.y < f.rows - 1) {
+      double off = row - at.y;
+      fit(f.at<float>(at.y - 1, at.x), f.at<float>(at), f.at<float>(at.y + 1, at.x), &off);
+      row = at.y + off;
+    }
+  }
   ReflectorDetection d;
-  d.range = sonar.RangeOfRow(srow / sw);
-  d.bearing = sonar.BearingOfCol(scol / sw);
+  d.range = sonar.RangeOfRow(row);
+  d.bearing = sonar.BearingOfCol(col);
   d.peak = peak;
   d.pixels = count;
   return d;

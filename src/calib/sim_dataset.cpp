@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "calib/mov_sequence.h"
 #include "core/error.h"
 #include "oculus/ping.h"
 
@@ -25,7 +26,8 @@ SonarImage SonarImageFromPing(const oculus::PingView& ping) {
   s.bearings.resize(static_cast<size_t>(ping.n_beams()));
   for (int b = 0; b < ping.n_beams(); ++b) s.bearings[static_cast<size_t>(b)] = ping.bearing_rad(b);
   s.range_resolution = ping.range_resolution();
-  s.range_start = 0;
+  // Row i is the bin [i, i+1) * resolution; its centre (APL's oculus_sonar_driver convention).
+  s.range_start = 0.5 * ping.range_resolution();
   return s;
 }
 
@@ -129,11 +131,40 @@ SimDataset::SimDataset(const std::filesystem::path& dir) : dir_(dir) {
 
 bool SimDataset::has_target() const { return std::filesystem::exists(dir_ / "target.yaml"); }
 
+std::optional<TargetSpec> SimDataset::Target() const {
+  if (!has_target()) return std::nullopt;
+  return ReadTargetYaml(dir_ / "target.yaml");
+}
+
+std::vector<int> SimDataset::PairedFrames() const {
+  std::vector<int> v(frames_.size());
+  for (size_t i = 0; i < v.size(); ++i) v[i] = static_cast<int>(i);
+  return v;
+}
+
+void SimDataset::ForEachPairedFrame(const std::function<void(int, const cv::Mat&)>& fn) const {
+  for (int i = 0; i < num_frames(); ++i) {
+    const cv::Mat img = cv::imread(left_image(i).string(), cv::IMREAD_GRAYSCALE);
+    if (img.empty()) throw IoError("cannot read image " + left_image(i).string());
+    fn(i, img);
+  }
+}
+
+cv::Mat SimDataset::LeftImage(int frame) const {
+  SERDP_CHECK_ARG(frame >= 0 && frame < num_frames(), "frame ", frame, " out of range (data set ", dir_.string(),
+                  " has ", num_frames(), " frames)");
+  cv::Mat img = cv::imread(left_image(frame).string(), cv::IMREAD_COLOR);
+  if (img.empty()) throw IoError("cannot read image " + left_image(frame).string());
+  return img;
+}
+
 std::filesystem::path SimDataset::left_image(int i) const {
   return dir_ / "mav0" / "cam0" / "data" / frames_.at(static_cast<size_t>(i)).file;
 }
 
 SonarImage SimDataset::PingForFrame(int i) const {
+  SERDP_CHECK_ARG(i >= 0 && i < num_frames(), "frame ", i, " out of range (data set ", dir_.string(), " has ",
+                  num_frames(), " frames)");
   const int64_t t = frame_time(i);
   auto it = std::lower_bound(pings_.begin(), pings_.end(), t, [](const PingIndex& p, int64_t v) { return p.t < v; });
   if (it == pings_.end() || (it != pings_.begin() && std::llabs(std::prev(it)->t - t) < std::llabs(it->t - t))) --it;
@@ -153,9 +184,9 @@ void DatasetObservationOptions::Validate() const {
   SERDP_CHECK_ARG(frame_step >= 1, "frame_step must be >= 1, got ", frame_step);
 }
 
-void RedetectReflectors(const SimDataset& data, const SonarExtrinsic& extrinsic,
+void RedetectReflectors(const CalibSequence& data, const SonarExtrinsic& extrinsic,
                         const std::map<int, ManualDetection>& manual, double range_window_m, double bearing_window_rad,
-                        std::vector<TargetObservation>* obs) {
+                        std::vector<TargetObservation>* obs, SubCellMethod subcell) {
   for (auto& o : *obs) {
     if (manual.count(o.frame)) continue;
     const SonarPolar p = SonarCartesianToPolar(extrinsic.ToSonar(o.ReflectorInCamera()));
@@ -165,6 +196,7 @@ void RedetectReflectors(const SimDataset& data, const SonarExtrinsic& extrinsic,
     ro.expected_bearing_rad = p.bearing;
     ro.bearing_window_rad = bearing_window_rad;
     ro.min_contrast = 1.5;
+    ro.subcell = subcell;
     if (const auto det = FindReflector(data.PingForFrame(o.frame), ro)) {
       o.range = det->range;
       o.bearing = det->bearing;
@@ -198,19 +230,19 @@ TargetObservation PoseFromCorners(const std::vector<cv::Point2f>& corners, const
   return o;
 }
 
-std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, const CameraIntrinsics& left,
+std::vector<TargetObservation> ObservationsFromDataset(const CalibSequence& data, const CameraIntrinsics& left,
                                                        const TargetSpec& target,
                                                        const std::map<int, ManualDetection>& manual,
                                                        const DatasetObservationOptions& options) {
   options.Validate();
   std::vector<TargetObservation> out;
-  for (int i = 0; i < data.num_frames(); i += options.frame_step) {
-    const cv::Mat img = cv::imread(data.left_image(i).string(), cv::IMREAD_GRAYSCALE);
-    if (img.empty()) throw IoError("cannot read image " + data.left_image(i).string());
+  int visited = 0;
+  data.ForEachPairedFrame([&](int i, const cv::Mat& img) {
+    if (visited++ % options.frame_step != 0) return;
     std::vector<cv::Point2f> corners;
     if (!DetectChessboard(img, target.board, &corners, options.detect)) {
       spdlog::info("frame {}: board not found", i);
-      continue;
+      return;
     }
     TargetObservation o = PoseFromCorners(corners, target.board, left);
     o.frame = i;
@@ -225,7 +257,7 @@ std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, c
       const auto det = FindReflector(data.PingForFrame(i), ro);
       if (!det) {
         spdlog::info("frame {}: no reflector near {:.2f} m in the sonar", i, ro.expected_range_m);
-        continue;
+        return;
       }
       o.range = det->range;
       o.bearing = det->bearing;
@@ -233,8 +265,23 @@ std::vector<TargetObservation> ObservationsFromDataset(const SimDataset& data, c
                     o.bearing * 180 / M_PI, det->peak, det->pixels);
     }
     out.push_back(o);
-  }
+  });
   return out;
+}
+
+std::unique_ptr<CalibSequence> OpenCalibSequence(const std::filesystem::path& input, const SequenceOptions& options) {
+  options.Validate();
+  if (!std::filesystem::exists(input)) throw IoError("input not found: " + input.string());
+  if (std::filesystem::is_directory(input)) return std::make_unique<SimDataset>(input);
+  std::string ext = input.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  if (std::filesystem::is_regular_file(input) && (ext == ".mov" || ext == ".mp4"))
+    return std::make_unique<MovSequence>(input, options);
+  throw InvalidArgument("input must be a serdp_sim data set directory or a .mov recording: " + input.string());
+}
+
+void SequenceOptions::Validate() const {
+  SERDP_CHECK_ARG(max_pair_dt_ns > 0, "max_pair_dt_ns must be positive, got ", max_pair_dt_ns);
 }
 
 }  // namespace serdp::calib

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <fstream>
@@ -26,6 +27,13 @@ namespace fs = std::filesystem;
 namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+// k-th element (k >= 1) of the van der Corput sequence in the given base, in [0, 1).
+double VanDerCorput(int k, int base) {
+  double v = 0, f = 1.0 / base;
+  for (; k > 0; k /= base, f /= base) v += f * (k % base);
+  return v;
+}
 
 void MakeDirs(const fs::path& p) {
   std::error_code ec;
@@ -270,18 +278,21 @@ void CalibTargetOptions::Validate() const {
   SERDP_CHECK_ARG(frames >= 1 && frames <= 10000, "frames must be in [1, 10000], got ", frames);
   SERDP_CHECK_ARG(board.cols >= 3 && board.rows >= 3 && board.square > 0.005, "board must have >= 3x3 inner corners");
   SERDP_CHECK_ARG(min_distance > 0.2 && max_distance > min_distance, "need 0.2 < min_distance < max_distance");
+  SERDP_CHECK_ARG(sonar_gain_percent > 0 && sonar_gain_percent <= 100, "sonar_gain_percent must be in (0, 100]");
 }
 
 DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const fs::path& dir) {
   options.Validate();
   const auto t0 = std::chrono::steady_clock::now();
   SensorHeadOptions ho = options.head;
+  ho.sonar.gain_percent = options.sonar_gain_percent;
   // The head is fixed, looking horizontally along +X from the tank edge.
   SceneSpec scene;
   scene.name = "calib-target";
   ObjectSpec board;
   board.type = ObjectType::kChessboard;
   board.board = options.board;
+  board.acoustic = options.board_acoustic;
   board.pose = PoseFromXyzYpr({0.3, 0.1, 0.4}, 0);
   scene.objects.push_back(board);
   ho.scene = scene;
@@ -337,15 +348,29 @@ DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const 
   for (int k = 0; k < options.frames; ++k) {
     Eigen::Isometry3d sonar_from_board;
     bool ok = false;
+    // Informative poses (docs/calib.md): ranges, bearings and elevations stratified over the
+    // field of view by low-discrepancy sequences, the reflector alternately in the upper and
+    // lower part of the elevation aperture (a range depends on the sonar's vertical offset only
+    // through sin(elevation)), and the board tilted about both axes in all four sign
+    // combinations. Each attempt perturbs the design until both cameras see the whole board.
+    const double fd = VanDerCorput(k + 1, 2), fb = VanDerCorput(k + 1, 3), fe = VanDerCorput(k + 1, 5);
+    const double elev_sign = k % 2 == 0 ? 1.0 : -1.0;
+    const int quadrant = (k / 2) % 4;
+    const double sx = (quadrant & 1) ? 1.0 : -1.0, sy = (quadrant & 2) ? 1.0 : -1.0;
     for (int attempt = 0; attempt < 5000 && !ok; ++attempt) {
-      const double d = options.min_distance + u(rng) * (options.max_distance - options.min_distance);
-      const double th = (2 * u(rng) - 1) * 0.75 * az_half * 0.6;
-      const double ph = (2 * u(rng) - 1) * 0.7 * el_half;
+      const double relax = 1.0 - 0.8 * attempt / 5000.0;  // toward the beam centre if needed
+      const double jit = attempt == 0 ? 0.0 : 1.0;
+      // Near poses may not fit the view: later attempts also move the board farther away.
+      const double fd_try = std::clamp(fd + jit * 0.15 * (2 * u(rng) - 1) + (1 - relax) * u(rng), 0.0, 1.0);
+      const double d = options.min_distance + fd_try * (options.max_distance - options.min_distance);
+      const double th = std::clamp((2 * fb - 1) + jit * 0.3 * (2 * u(rng) - 1), -1.0, 1.0) * 0.7 * az_half * relax;
+      const double ph = elev_sign * std::clamp(0.6 + 0.35 * fe + jit * 0.1 * (2 * u(rng) - 1), 0.3, 0.95) * el_half *
+                        (0.5 + 0.5 * relax);
       const Eigen::Vector3d origin = SonarPolarToCartesian({d, th, ph});
       // Board z (into the board) roughly along the sonar's z, tilted and rolled.
       const Eigen::Matrix3d base =
-          (Eigen::AngleAxisd((2 * u(rng) - 1) * 35 * kDeg, Eigen::Vector3d::UnitY()) *
-           Eigen::AngleAxisd((2 * u(rng) - 1) * 30 * kDeg, Eigen::Vector3d::UnitX()) *
+          (Eigen::AngleAxisd(sy * (12 + 23 * u(rng)) * kDeg * relax, Eigen::Vector3d::UnitY()) *
+           Eigen::AngleAxisd(sx * (12 + 18 * u(rng)) * kDeg * relax, Eigen::Vector3d::UnitX()) *
            Eigen::AngleAxisd((2 * u(rng) - 1) * 25 * kDeg + (u(rng) < 0.5 ? 3.14159265358979323846 : 0.0),
                              Eigen::Vector3d::UnitZ()))
               .toRotationMatrix();
@@ -354,7 +379,9 @@ DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const 
       sonar_from_board.translation() = origin;
       ok = visible(left_from_sonar * sonar_from_board);
     }
-    if (!ok) throw Error("calib-target: could not find a visible board pose (board too large for the view?)");
+    if (!ok)
+      throw Error(detail::Concat("calib-target: could not find a visible board pose for frame ", k,
+                                 " (board too large for the view?)"));
     const Eigen::Isometry3d world_from_board = world_from_sonar * sonar_from_board;
     sc.SetObjectPose(0, world_from_board);
     const StereoFrame f = head.RenderStereo(k);

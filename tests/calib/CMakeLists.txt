@@ -3,3 +3,5 @@ serdp_add_test(NAME calib/stereo SRCS stereo_test.cpp LIBS serdp::calib opencv_c
 serdp_add_test(NAME calib/projection SRCS projection_test.cpp LIBS serdp::calib opencv_calib3d opencv_core)
 serdp_add_test(NAME calib/cli SRCS cli_test.cpp LIBS serdp::core)
 add_dependencies(test_calib_cli serdp_calib_tool)
+serdp_add_test(NAME calib/pipeline SRCS pipeline_test.cpp LIBS serdp::calib serdp::videoencoder opencv_imgcodecs TIMEOUT 300)
+add_dependencies(test_calib_pipeline serdp_calib_tool serdp_sim_tool)

@@ -7,8 +7,11 @@
 
 #include <cstdio>
 #include <filesystem>
+#include <memory>
+#include <optional>
 
 #include "calib/camera_sonar.h"
+#include "calib/mov_sequence.h"
 #include "calib/projection.h"
 #include "calib/sim_dataset.h"
 #include "calib/stereo.h"
@@ -37,30 +40,40 @@ struct Args {
   double aperture_deg = 12, sigma_range = 0.005, sigma_bearing_deg = 0.2, max_pnp = 1.0, max_transfer = 0.25;
   double elevation_sigma_deg = 0;
   int redetect = 2;
+  double max_pair_dt_ms = 20;
+  std::string subcell = "centroid";
   int frame = 0;
   double threshold = 128, min_range = 0, max_range = 1e9;
 };
 
-calib::TargetSpec TargetFor(const Args& a, const calib::SimDataset* data) {
+calib::TargetSpec TargetFor(const Args& a, const calib::CalibSequence& data) {
+  const std::optional<calib::TargetSpec> stored = data.Target();
   if (!a.board.empty()) {
     if (a.square <= 0) throw InvalidArgument("--board needs --square (metres)");
     calib::TargetSpec t;
     t.board = calib::ParseBoardSize(a.board, a.square);
-    if (data && data->has_target())
-      t.reflector_in_target = calib::ReadTargetYaml(data->dir() / "target.yaml").reflector_in_target;
+    if (stored) t.reflector_in_target = stored->reflector_in_target;
     return t;
   }
-  if (data && data->has_target()) return calib::ReadTargetYaml(data->dir() / "target.yaml");
-  throw InvalidArgument("no target: give --board and --square, or an input with target.yaml");
+  if (stored) return *stored;
+  throw InvalidArgument("no target: give --board and --square (a .mov carries no target.yaml)");
 }
 
-void CheckInputIsDataset(const std::string& input) {
-  if (!fs::exists(input)) throw IoError("input not found: " + input);
-  if (fs::is_regular_file(input) && fs::path(input).extension() == ".mov")
-    throw InvalidArgument(
-        "reading .mov recordings is not supported yet by serdp_calib (needs the videoencoder "
-        "reader); extract the frames and pings into a data set directory");
-  if (!fs::is_directory(input)) throw InvalidArgument("input must be a serdp_sim data set directory: " + input);
+std::unique_ptr<calib::CalibSequence> Open(const Args& a) {
+  if (!(a.max_pair_dt_ms > 0)) throw InvalidArgument("--max-pair-dt must be positive (ms)");
+  calib::SequenceOptions so;
+  so.max_pair_dt_ns = static_cast<int64_t>(a.max_pair_dt_ms * 1e6);
+  auto seq = calib::OpenCalibSequence(a.input, so);
+  if (const auto* mov = dynamic_cast<const calib::MovSequence*>(seq.get())) {
+    const auto& p = mov->pairing();
+    std::printf(
+        "pairing: %lld left frames, %lld pings -> %lld pairs within %.1f ms (worst %.2f ms); rejected pings: %lld "
+        "too far from a frame, %lld superseded by a nearer ping, %lld not ping results\n",
+        static_cast<long long>(p.left_frames), static_cast<long long>(p.pings), static_cast<long long>(p.pairs),
+        a.max_pair_dt_ms, p.worst_pair_dt_ns * 1e-6, static_cast<long long>(p.too_far),
+        static_cast<long long>(p.superseded), static_cast<long long>(p.unparsable));
+  }
+  return seq;
 }
 
 int RunStereo(const Args& a) {
@@ -91,13 +104,15 @@ int RunStereo(const Args& a) {
 }
 
 int RunSonar(const Args& a) {
-  CheckInputIsDataset(a.input);
   const StereoCalibration stereo = ReadStereoCalibration(a.calib);
-  const calib::SimDataset data(a.input);
-  const calib::TargetSpec target = TargetFor(a, &data);
+  const auto seq = Open(a);
+  const calib::CalibSequence& data = *seq;
+  const calib::TargetSpec target = TargetFor(a, data);
   std::map<int, calib::ManualDetection> manual;
   if (!a.manual.empty()) manual = calib::ReadManualDetections(a.manual);
-  auto obs = calib::ObservationsFromDataset(data, stereo.left, target, manual, {});
+  calib::DatasetObservationOptions dopt;
+  dopt.reflector.subcell = a.subcell == "peak" ? calib::SubCellMethod::kGaussianPeak : calib::SubCellMethod::kCentroid;
+  auto obs = calib::ObservationsFromDataset(data, stereo.left, target, manual, dopt);
   spdlog::info("{} observations from {} frames", obs.size(), data.num_frames());
   calib::CameraSonarOptions o;
   o.elevation_aperture_rad = a.aperture_deg * kDeg;
@@ -110,7 +125,7 @@ int RunSonar(const Args& a) {
   auto res = calib::CalibrateCameraSonar(obs, o);
   // Second pass: look for the reflector where the first estimate predicts it.
   for (int pass = 0; pass < a.redetect; ++pass) {
-    calib::RedetectReflectors(data, res.refined, manual, 0.05, 3 * kDeg, &obs);
+    calib::RedetectReflectors(data, res.refined, manual, 0.05, 3 * kDeg, &obs, dopt.reflector.subcell);
     res = calib::CalibrateCameraSonar(obs, o);
   }
   const SonarExtrinsic& e = res.refined;
@@ -136,24 +151,41 @@ int RunSonar(const Args& a) {
 }
 
 int RunProject(const Args& a) {
-  CheckInputIsDataset(a.input);
   const StereoCalibration stereo = ReadStereoCalibration(a.calib);
   const SonarExtrinsic e = ReadSonarExtrinsic(a.extrinsic);
-  const calib::SimDataset data(a.input);
+  const auto seq = Open(a);
+  const calib::CalibSequence& data = *seq;
   if (a.frame < 0 || a.frame >= data.num_frames())
     throw InvalidArgument(
-        detail::Concat("--frame ", a.frame, " out of range (data set has ", data.num_frames(), " frames)"));
-  cv::Mat img = cv::imread(data.left_image(a.frame).string(), cv::IMREAD_COLOR);
-  if (img.empty()) throw IoError("cannot read " + data.left_image(a.frame).string());
+        detail::Concat("--frame ", a.frame, " out of range (input has ", data.num_frames(), " frames)"));
+  cv::Mat img = data.LeftImage(a.frame);
   calib::ProjectionOptions po;
   po.threshold = a.threshold;
   po.min_range_m = a.min_range;
   po.max_range_m = a.max_range;
   po.elevation_aperture_rad = a.aperture_deg * kDeg;
-  const auto returns = calib::ProjectSonarReturns(data.PingForFrame(a.frame), stereo.left, e, po);
+  const calib::SonarImage ping = data.PingForFrame(a.frame);
+  const auto returns = calib::ProjectSonarReturns(ping, stereo.left, e, po);
+  // The reflector: near the board's distance when the target is known, else the strongest blob.
+  calib::ReflectorSearchOptions ro;
+  if (a.min_range > 0) ro.min_range_m = a.min_range;
+  if (data.Target() || !a.board.empty()) {
+    const calib::TargetSpec target = TargetFor(a, data);
+    std::vector<cv::Point2f> corners;
+    if (calib::DetectChessboard(img, target.board, &corners)) {
+      calib::TargetObservation o = calib::PoseFromCorners(corners, target.board, stereo.left);
+      o.reflector_in_target = target.reflector_in_target;
+      ro.expected_range_m = o.ReflectorInCamera().norm();
+    }
+  }
   calib::DrawProjection(&img, returns);
   if (!cv::imwrite(a.out, img)) throw IoError("cannot write " + a.out);
   std::printf("projected %zu sonar cells of frame %d into %s\n", returns.size(), a.frame, a.out.c_str());
+  if (const auto det = calib::FindReflector(ping, ro)) {
+    if (const auto px = calib::ProjectSonarPoint({det->range, det->bearing, 0.0}, stereo.left, e))
+      std::printf("reflector: range %.4f m, bearing %.3f deg -> centre-line pixel (%.2f, %.2f)\n", det->range,
+                  det->bearing / kDeg, px->x(), px->y());
+  }
   return exit_code::kOk;
 }
 
@@ -179,7 +211,7 @@ int main(int argc, char** argv) {
   st->add_flag("--drop-outliers", a.drop_outliers, "recalibrate without the outlier views");
 
   auto* so = app.add_subcommand("sonar", "camera-to-sonar extrinsic from a target sequence");
-  so->add_option("input", a.input, "serdp_sim data set directory (a .mov needs the videoencoder reader)")->required();
+  so->add_option("input", a.input, "serdp_sim data set directory or serdp_recorder .mov")->required();
   so->add_option("--calib", a.calib, "stereo calibration YAML (left intrinsics used)")->required();
   so->add_option("--board", a.board, "inner corners COLSxROWS (default: the input's target.yaml)");
   so->add_option("--square", a.square, "square size <m> (with --board)");
@@ -196,17 +228,26 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   so->add_option("--max-pnp-rms", a.max_pnp, "camera gate: board reprojection RMS <px>")->capture_default_str();
   so->add_option("--max-transfer", a.max_transfer, "report's gate: transfer error <m>")->capture_default_str();
+  so->add_option("--max-pair-dt", a.max_pair_dt_ms, ".mov: max ping-to-left-frame time difference <ms>")
+      ->capture_default_str();
+  so->add_option("--subcell", a.subcell, "reflector position within the cells: centroid | peak (Gaussian fit)")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"centroid", "peak"}));
 
   auto* pr = app.add_subcommand("project", "draw sonar returns of one frame into the left image");
-  pr->add_option("input", a.input, "serdp_sim data set directory")->required();
+  pr->add_option("input", a.input, "serdp_sim data set directory or serdp_recorder .mov")->required();
   pr->add_option("--calib", a.calib, "stereo calibration YAML")->required();
   pr->add_option("--extrinsic", a.extrinsic, "sonar extrinsic YAML")->required();
-  pr->add_option("--frame", a.frame, "frame index")->required();
+  pr->add_option("--frame", a.frame, "frame index (left video frame of a .mov)")->required();
+  pr->add_option("--board", a.board, "inner corners COLSxROWS to locate the reflector (default: target.yaml)");
+  pr->add_option("--square", a.square, "square size <m> (with --board)");
   pr->add_option("-o,--output", a.out, "PNG to write")->required();
   pr->add_option("--threshold", a.threshold, "intensity threshold (sample units)")->capture_default_str();
   pr->add_option("--min-range", a.min_range, "<m>")->capture_default_str();
   pr->add_option("--max-range", a.max_range, "<m> (e.g. 0.9 as in the report's Fig. 4.3)");
   pr->add_option("--aperture", a.aperture_deg, "vertical aperture <deg> for the bounds")->capture_default_str();
+  pr->add_option("--max-pair-dt", a.max_pair_dt_ms, ".mov: max ping-to-left-frame time difference <ms>")
+      ->capture_default_str();
 
   for (auto* sub : {st, so, pr}) sub->fallthrough();
   try {
