@@ -15,6 +15,9 @@
 #include <sstream>
 #include <thread>
 
+#include "core/camera.h"
+#include "core/sonar_geometry.h"
+#include "core/trajectory.h"
 #include "test_util.h"
 #include "videoencoder/reader.h"
 
@@ -182,7 +185,9 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
   // source also counts late instants outside the recording window, so only a lower bound on the
   // sum holds at any speed).
   const int64_t late = std::max<int64_t>(0, JsonInt(json, "source_render_late"));
-  EXPECT_GE(left + late, 118) << json;
+  // (The source counts a skipped instant when it notices it, so up to a frame-render time at the
+  // window's ends may be missed: 10% slack.)
+  EXPECT_GE(left + late, 108) << json;
   EXPECT_LE(left, 121) << json;  // never more frames than instants in [0, 4 s)
   EXPECT_GE(left, 10);
   EXPECT_EQ(left, right);
@@ -221,6 +226,37 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
   EXPECT_LT(fc.ping_times.front().seconds(), 1.5);
   EXPECT_GT(fc.ping_times.back().seconds(), 2.5);
   EXPECT_LT(fc.ping_times.back().seconds(), 4.0) << "pings after the recording window are not recorded";
+
+  // Ground truth beside the file: one left-camera pose per recorded left frame, stamped with
+  // the frame's file pts (the time base lsd_slam_cli writes), on the gantry orbit (r = 0.75 m
+  // about the tank centre (0.1, 0.1), camera 0.55 m above the floor, arm sweeping).
+  EXPECT_EQ(JsonStr(json, "ground_truth"), (dir_ / "rec.groundtruth.tum").string());
+  const Trajectory gt = ReadTumTrajectory(dir_ / "rec.groundtruth.tum");
+  ASSERT_EQ(gt.size(), fc.video[0].size());
+  EXPECT_EQ(JsonInt(json, "ground_truth_poses"), left);
+  double min_yaw = 1e9, max_yaw = -1e9;
+  for (size_t i = 0; i < gt.size(); ++i) {
+    ASSERT_NEAR(gt[i].t, fc.video[0][i].seconds(), 1e-8) << "pose " << i;
+    const Eigen::Vector2d arm = gt[i].p.head<2>() - Eigen::Vector2d(0.1, 0.1);
+    EXPECT_NEAR(arm.norm(), 0.75, 1e-6) << "pose " << i;
+    EXPECT_NEAR(gt[i].p.z(), 0.55, 1e-6) << "pose " << i;
+    EXPECT_NEAR(gt[i].q.norm(), 1.0, 1e-6);
+    const double yaw = std::atan2(arm.y(), arm.x()) * 180 / M_PI;
+    min_yaw = std::min(min_yaw, yaw);
+    max_yaw = std::max(max_yaw, yaw);
+  }
+  EXPECT_GT(max_yaw - min_yaw, 10.0) << "the head orbits while recording";
+  const StereoCalibration calib = ReadStereoCalibration(dir_ / "rec.calibration.yaml");
+  EXPECT_EQ(calib.left.width, 320);
+  EXPECT_EQ(calib.left.height, 240);
+  EXPECT_NEAR(calib.T.norm(), 0.15, 1e-9);  // the simulated rig's baseline
+  const SonarExtrinsic ext = ReadSonarExtrinsic(dir_ / "rec.sonar_extrinsic.yaml");
+  EXPECT_NEAR(ext.t.norm(), std::hypot(0.075, 0.10, 0.03), 1e-9);  // sonar under the rig, behind the lens
+  {
+    ve::MovReader r(file);
+    ASSERT_TRUE(r.metadata().count("serdp_calibration"));
+    EXPECT_EQ(r.metadata().at("serdp_calibration"), Slurp(dir_ / "rec.calibration.yaml"));
+  }
 
   // serdp_player extracts every frame of both tracks and the sonar messages.
   const fs::path player = test::ToolDir() / "serdp_player";
@@ -287,7 +323,10 @@ TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
             0);
   const int64_t left = JsonInt(json, "left", "frames");
   const int64_t late = std::max<int64_t>(0, JsonInt(json, "source_render_late"));
-  EXPECT_GE(left + late, 238) << json;  // 8 s at 30 fps, every instant accounted for
+  // 8 s at 30 fps: every instant recorded or counted late (10% slack at the window's ends, see
+  // above); never more frames than instants.
+  EXPECT_GE(left + late, 216) << json;
+  EXPECT_LE(left, 241) << json;
   EXPECT_EQ(left, JsonInt(json, "right", "frames"));
   EXPECT_EQ(left, JsonInt(json, "samples_captured")) << "every captured pair is in the file";
   EXPECT_EQ(PipelineDrops(json), "") << json;

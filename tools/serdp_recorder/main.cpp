@@ -96,6 +96,9 @@ int main(int argc, char** argv) {
   app.add_flag("--sim-head-sonar", o.sim_head_sonar,
                "embedded simulator: render pings from the simulated tank (slow) instead of the synthetic scene");
   app.add_option("--sim-ping-hz", o.sim_ping_hz, "embedded simulator: cap the ping rate (Hz)");
+  app.add_option("--sim-trajectory", o.sim_trajectory,
+                 "simulated head motion: orbit (tank gantry, r = 0.75 m, over --duration) | static | TUM file")
+      ->capture_default_str();
   app.add_option("--sim-sonar-outage", outage_str,
                  "test hook: AT:SECONDS stop the embedded sonar simulator at AT s for SECONDS")
       ->group("");

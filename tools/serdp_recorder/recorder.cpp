@@ -12,6 +12,7 @@
 #include <condition_variable>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
 #include <mutex>
 #include <optional>
 #include <sstream>
@@ -21,9 +22,12 @@
 #include "blackmagic/capture_source.h"
 #include "blackmagic/sim_source.h"
 #include "core/bounded_queue.h"
+#include "core/camera.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/json.h"
+#include "core/sonar_geometry.h"
+#include "core/trajectory.h"
 #include "oculus/client.h"
 #include "oculus/simulator.h"
 #include "sim/sensor_head.h"
@@ -57,9 +61,22 @@ void RecorderOptions::Validate() const {
   oculus::ParsePingRate(ping_rate);  // throws InvalidArgument for an unknown name
   SERDP_CHECK_ARG(!sim || camera == "sim", "--sim uses the simulated cameras; --camera ", camera,
                   " cannot be combined with it");
+  SERDP_CHECK_ARG(sim_trajectory == "orbit" || sim_trajectory == "static" || fs::exists(sim_trajectory),
+                  "--sim-trajectory must be orbit, static or an existing TUM file, got '", sim_trajectory, "'");
   SERDP_CHECK_ARG(!sim || sonar == "none" || sonar == "auto",
                   "--sim provides its own sonar: use --sonar auto or none, not '", sonar, "'");
 }
+
+namespace {
+fs::path Beside(const fs::path& mov, const std::string& suffix) {
+  fs::path p = mov;
+  p.replace_extension();
+  return p.string() + suffix;
+}
+}  // namespace
+fs::path GroundTruthPath(const fs::path& mov) { return Beside(mov, ".groundtruth.tum"); }
+fs::path CalibrationPath(const fs::path& mov) { return Beside(mov, ".calibration.yaml"); }
+fs::path SonarExtrinsicPath(const fs::path& mov) { return Beside(mov, ".sonar_extrinsic.yaml"); }
 
 fs::path TimestampedOutput(const fs::path& dir) {
   const std::string stamp = LocalTimeStamp();
@@ -154,6 +171,9 @@ std::string RecorderSummary::ToJson() const {
   o << "  \"pings\": " << pings_written << ",\n";
   o << "  \"pings_received\": " << pings_received << ",\n";
   o << "  \"pings_not_recording\": " << pings_not_recording << ",\n";
+  if (!ground_truth.empty())
+    o << "  \"ground_truth\": \"" << JsonEscape(ground_truth) << "\",\n  \"ground_truth_poses\": " << ground_truth_poses
+      << ",\n";
   o << "  \"max_pair_skew_ms\": " << Num(max_pair_skew_ms) << ",\n";
   o << "  \"drops\": {";
   bool first = true;
@@ -196,6 +216,21 @@ struct Recorder::Impl {
   std::vector<std::string> track_names;
 
   std::unique_ptr<BoundedQueue<bm::CaptureSample>> queue;
+  std::vector<Timestamp> gt_frame_times;  // capture times of the left frames the writer took (feed thread)
+
+  // X.groundtruth.tum: per recorded left frame, its file pts (90 kHz ticks from the recording
+  // start, exactly what MovReader and lsd_slam_cli report) and the left camera's world pose.
+  int64_t WriteGroundTruth() {
+    Trajectory traj;
+    traj.reserve(gt_frame_times.size());
+    const int64_t start = record_start_ns.load();
+    for (const Timestamp t : gt_frame_times) {
+      const int64_t ticks = static_cast<int64_t>(std::llround(static_cast<double>(t.ns - start) * 90000.0 / 1e9));
+      traj.push_back(StampedPose::From(static_cast<double>(ticks) / 90000.0, head->WorldFromLeft(t)));
+    }
+    WriteTumTrajectory(GroundTruthPath(path), traj);
+    return static_cast<int64_t>(traj.size());
+  }
 
   // Stop / record state.
   std::mutex state_mutex;
@@ -272,6 +307,15 @@ struct Recorder::Impl {
       // 16 elevation rays per sonar beam.
       ho.scene.tank.texture_resolution = 0.004;
       ho.sonar.elevation_samples = 16;
+      if (opt.sim_trajectory == "orbit" || opt.sim_trajectory == "static") {
+        // Same limits as serdp_sim's orbit: the arm sweeps at most 120 deg at up to 15 deg/s.
+        if (opt.duration_s > 0) ho.gantry.duration = opt.duration_s;
+        const double sweep = opt.sim_trajectory == "static" ? 0.0 : std::min(120.0, 15.0 * ho.gantry.duration);
+        ho.gantry.arm_yaw_end_deg = ho.gantry.arm_yaw_start_deg + sweep;
+        ho.gantry.head_yaw_sweep_deg *= opt.sim_trajectory == "static" ? 0.0 : std::min(1.0, ho.gantry.duration / 10.0);
+      } else {
+        ho.trajectory = ReadTumTrajectory(opt.sim_trajectory);
+      }
       head = std::make_shared<sim::SensorHead>(ho, clock);
       src = bm::OpenSimCamera(head, so);
     } else {
@@ -409,6 +453,21 @@ struct Recorder::Impl {
     wo.metadata["recorder.camera"] = opt.camera;
     wo.metadata["recorder.sonar"] = opt.sim ? "sim" : opt.sonar;
     wo.metadata["recorder.camera_control_destination"] = std::to_string(opt.camera_address);
+    if (head) {
+      // The simulator's calibration and sonar extrinsic, beside the file and (calibration)
+      // embedded, so SLAM and fusion can run on the recording itself.
+      try {
+        WriteStereoCalibration(CalibrationPath(path), head->calibration());
+        WriteSonarExtrinsic(SonarExtrinsicPath(path), head->extrinsic());
+      } catch (const Error& e) {
+        throw OutputError(e.what());
+      }
+      std::ifstream in(CalibrationPath(path));
+      std::stringstream text;
+      text << in.rdbuf();
+      wo.calibration = text.str();
+      wo.metadata["recorder.sim_trajectory"] = opt.sim_trajectory;
+    }
     try {
       writer = std::make_shared<ve::MovWriter>(path, wo);
     } catch (const InvalidArgument&) {
@@ -472,7 +531,8 @@ struct Recorder::Impl {
       if (!w) continue;
       for (size_t k = 0; k < s->frames.size(); ++k) {
         try {
-          w->AddVideoFrame(static_cast<int>(k), s->frames[k].t, s->frames[k].image);
+          const bool ok = w->AddVideoFrame(static_cast<int>(k), s->frames[k].t, s->frames[k].image);
+          if (ok && k == 0 && head) gt_frame_times.push_back(s->frames[k].t);
         } catch (const InvalidArgument& e) {
           const int64_t n = dropped_bad_frame.fetch_add(1) + 1;
           if (n == 1) spdlog::error("frame rejected by the writer: {}", e.what());
@@ -739,6 +799,15 @@ RecorderSummary Recorder::Run() {
             static_cast<int64_t>(st.sonar.dropped[r]);
     std::error_code ec;
     s.file_bytes = static_cast<int64_t>(fs::file_size(m.path, ec));
+    if (m.head) {
+      try {
+        s.ground_truth_poses = m.WriteGroundTruth();
+        s.ground_truth = GroundTruthPath(m.path).string();
+      } catch (const std::exception& e) {
+        spdlog::error("cannot write the ground truth: {}", e.what());
+        if (s.error.empty()) s.error = e.what();
+      }
+    }
   } else {
     s.file.clear();
     s.track_names.clear();

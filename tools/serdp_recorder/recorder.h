@@ -69,6 +69,10 @@ struct RecorderOptions {
   // Embedded simulator pings rendered from the simulated tank (same scene as the cameras)
   // instead of the oculus library's synthetic scene (default, cheaper).
   bool sim_head_sonar = false;
+  // Simulated head motion (camera sim): orbit = the tank gantry orbit serdp_sim uses (r = 0.75 m
+  // about the tank centre, <= 120 deg at <= 15 deg/s over --duration, 10 s when unset) |
+  // static = the orbit's start pose | a TUM file (world_from_left_camera).
+  std::string sim_trajectory = "orbit";
 
   void Validate() const;
 };
@@ -100,6 +104,9 @@ struct RecorderSummary {
   int64_t sonar_connects = 0;
   int64_t sonar_reconnects = 0;
   int64_t sonar_disconnects = 0;
+  // Camera sim: X.groundtruth.tum, X.calibration.yaml, X.sonar_extrinsic.yaml beside X.mov.
+  std::string ground_truth;
+  int64_t ground_truth_poses = 0;
   bool finalized = false;  // file rewritten with a full index
   int64_t file_bytes = 0;
   int exit_code = 0;
@@ -112,6 +119,11 @@ class OutputError : public IoError {
  public:
   using IoError::IoError;
 };
+
+// Ground-truth files written beside a --sim recording X.mov (docs/recorder.md).
+std::filesystem::path GroundTruthPath(const std::filesystem::path& mov);     // X.groundtruth.tum
+std::filesystem::path CalibrationPath(const std::filesystem::path& mov);     // X.calibration.yaml
+std::filesystem::path SonarExtrinsicPath(const std::filesystem::path& mov);  // X.sonar_extrinsic.yaml
 
 class Recorder {
  public:
