@@ -42,6 +42,16 @@ struct AcousticOptions {
   // where a real surface may return too weakly to be detected.
   double carve_aperture_fraction = 0.95;
   double free_margin_voxels = 1.5;  // carving stops this far in front of the first return
+  // Elevation ambiguity (Guerneve-style carving): a voxel carved by at least known_free_pings
+  // pings whose sonar log-odds is below known_free_log_odds is known free water. A return arc
+  // through it is explained by the other cells of the arc (a closer or farther surface), so it
+  // gets no occupied increment, and the arc's increment is spread over the cells not known free
+  // only (the per-cell increment grows by total / unresolved cells of the arc, at most
+  // max_arc_boost times). 0 known_free_pings disables this (the plain recipe).
+  int known_free_pings = 1;
+  float known_free_log_odds = 0.0f;
+  double max_arc_boost = 2.0;
+  int arc_beam_window = 3;  // beams either side pooled when counting an arc's cells
   bool parallel = true;
   void Validate() const;
 };
@@ -57,6 +67,7 @@ struct PingUpdateStats {
   int beams_with_return = 0;
   size_t voxels_free = 0;
   size_t voxels_occupied = 0;
+  size_t voxels_explained = 0;  // on a return arc but known free: no occupied increment
   size_t voxels_considered = 0;
   float noise_floor = 0;
   float threshold = 0;

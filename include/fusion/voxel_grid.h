@@ -3,6 +3,7 @@
 // update. Each voxel also keeps evidence counts per sensor so outputs can say which sensor saw it.
 #include <Eigen/Core>
 
+#include <algorithm>
 #include <array>
 #include <cstdint>
 #include <functional>
@@ -46,6 +47,10 @@ struct VoxelGridOptions {
   float clamp_max = 3.5f;
   float occupied_threshold = 0.4f;        // log-odds above which a voxel counts as occupied
   float sonar_weight_where_seen = 0.25f;  // sonar log-odds weight where vision has evidence
+  // Space carving (Guerneve's min filter): a voxel that at least this many pings saw as free
+  // water counts as free for the sonar (log-odds at most -occupied_threshold), whatever the
+  // ambiguous return arcs through it added, in any order. 0 = off (plain log-odds sum).
+  int sonar_carved_pings = 2;
   void Validate() const;
 };
 
@@ -72,9 +77,14 @@ class VoxelGrid {
   void AddSonar(Voxel& v, float delta) const;
   void AddVision(Voxel& v, float delta) const;
   // The fused log-odds of a voxel (see Voxel).
+  float SonarLogOdds(const Voxel& v) const {
+    return options_.sonar_carved_pings > 0 && v.sonar_free >= options_.sonar_carved_pings
+               ? std::min(v.sonar_log_odds, -options_.occupied_threshold)
+               : v.sonar_log_odds;
+  }
   float LogOdds(const Voxel& v) const {
-    return (v.vision_free | v.vision_occupied) ? v.vision_log_odds + options_.sonar_weight_where_seen * v.sonar_log_odds
-                                               : v.sonar_log_odds;
+    return (v.vision_free | v.vision_occupied) ? v.vision_log_odds + options_.sonar_weight_where_seen * SonarLogOdds(v)
+                                               : SonarLogOdds(v);
   }
   bool IsOccupied(const Voxel& v) const { return LogOdds(v) > options_.occupied_threshold; }
   static Source SourceOf(const Voxel& v);

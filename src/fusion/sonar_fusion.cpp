@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <optional>
 
@@ -31,6 +32,9 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(log_odds_occupied > 0, "log_odds_occupied must be positive");
   SERDP_CHECK_ARG(cfar_train > 0 && cfar_guard >= 0, "CFAR window sizes must be positive");
   SERDP_CHECK_ARG(carve_aperture_fraction > 0 && carve_aperture_fraction <= 1, "carve_aperture_fraction in (0, 1]");
+  SERDP_CHECK_ARG(known_free_pings >= 0, "known_free_pings must be >= 0");
+  SERDP_CHECK_ARG(max_arc_boost >= 1, "max_arc_boost must be >= 1");
+  SERDP_CHECK_ARG(arc_beam_window >= 0, "arc_beam_window must be >= 0");
 }
 
 BeamDetections DetectReturns(const PolarSonarImage& img, const AcousticOptions& opt) {
@@ -196,13 +200,18 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
         block_first.push_back(grid_.FindMutable(bk));
       }
   const size_t nblocks = block_keys.size();
-  std::vector<std::optional<std::array<float, VoxelGrid::kBlockVoxels>>> pending(nblocks);
-  std::vector<std::array<size_t, 2>> counts(nblocks, {0, 0});
+  // Pass 1 classifies each voxel once for this ping: free, or a cell of a return arc (range bin
+  // x beam), noting whether it is already known free; arc cells are counted per (bin, beam).
+  // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
+  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30;
+  std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
+  const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;
+  std::vector<int32_t> arc_total(n_cells, 0), arc_known_free(n_cells, 0);
+  const bool resolve = options_.known_free_pings > 0;
 
-  auto block_task = [&](size_t i) {
-    std::array<float, VoxelGrid::kBlockVoxels> delta;
-    delta.fill(0.f);
-    bool any = false;
+  auto classify = [&](size_t i) {
+    auto& c = cls[i];
+    c.fill(kNone);
     const VoxelKey& bk = block_keys[i];
     const Eigen::Vector3d origin_w = grid_.CenterOf(bk);
     const Eigen::Vector3d origin_s = sonar_from_world * origin_w;
@@ -219,62 +228,110 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
           if (!bounds_.contains(pw)) continue;
           const int beam = beam_of(p.x() / std::sqrt(h2));
           if (beam < 0) continue;
-          const int bin = static_cast<int>(std::sqrt(r2) * inv_res + 0.5);
+          const int bin = std::min(static_cast<int>(std::sqrt(r2) * inv_res + 0.5), img.n_ranges - 1);
           const int first = det.first_return[beam];
-          float d = 0.f;
+          const int j = (z * B + y) * B + x;
           if ((first < 0 || bin < first - margin_bins) && y2 <= tan2_carve * h2) {
-            d = options_.log_odds_free;
+            c[j] = kFree;
           } else if (first >= 0 && bin >= first - range_halfwidth) {
             const int r_lo = std::max(0, bin - range_halfwidth),
                       r_hi = std::min(img.n_ranges - 1, bin + range_halfwidth);
             for (int r = r_lo; r <= r_hi; ++r)
               if (det.strong[static_cast<size_t>(r) * img.n_beams + beam]) {
-                d = occ_delta[std::min(bin, img.n_ranges - 1)];
+                const int32_t cell = bin * img.n_beams + beam;
+                bool known_free = false;
+                if (resolve && block_first[i]) {
+                  const Voxel& v = block_first[i][j];
+                  known_free =
+                      v.sonar_free >= options_.known_free_pings && grid_.SonarLogOdds(v) < options_.known_free_log_odds;
+                }
+                c[j] = cell | (known_free ? kKnownFreeBit : 0);
+                if (resolve) {
+                  std::atomic_ref<int32_t>(arc_total[cell]).fetch_add(1, std::memory_order_relaxed);
+                  if (known_free)
+                    std::atomic_ref<int32_t>(arc_known_free[cell]).fetch_add(1, std::memory_order_relaxed);
+                }
                 break;
               }
           }
-          if (d != 0.f) {
-            delta[(z * B + y) * B + x] = d;
-            any = true;
-            ++counts[i][d > 0 ? 1 : 0];
-          }
         }
       }
+  };
+
+  // Occupied increment of an unresolved arc cell: the per-cell share of the whole arc, grown
+  // by the fraction of the arc (pooled over neighbouring beams) already known free.
+  auto arc_delta = [&](int32_t cell) {
+    const int bin = cell / img.n_beams, beam = cell % img.n_beams;
+    float d = occ_delta[bin];
+    if (!resolve) return d;
+    int64_t total = 0, known = 0;
+    const int b_lo = std::max(0, beam - options_.arc_beam_window),
+              b_hi = std::min(img.n_beams - 1, beam + options_.arc_beam_window);
+    for (int b = b_lo; b <= b_hi; ++b) {
+      total += arc_total[static_cast<size_t>(bin) * img.n_beams + b];
+      known += arc_known_free[static_cast<size_t>(bin) * img.n_beams + b];
+    }
+    const double boost = static_cast<double>(total) / static_cast<double>(std::max<int64_t>(1, total - known));
+    return static_cast<float>(d * std::min(boost, options_.max_arc_boost));
+  };
+
+  std::vector<std::optional<std::array<float, VoxelGrid::kBlockVoxels>>> pending(nblocks);
+  std::vector<std::array<size_t, 3>> counts(nblocks, {0, 0, 0});
+  auto apply = [&](size_t i) {
+    std::array<float, VoxelGrid::kBlockVoxels> delta;
+    bool any = false;
+    for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
+      const int32_t c = cls[i][j];
+      float d = 0.f;
+      if (c == kFree) {
+        d = options_.log_odds_free;
+      } else if (c >= 0) {
+        if (c & kKnownFreeBit) {
+          ++counts[i][2];
+        } else {
+          d = arc_delta(c);
+        }
+      }
+      delta[j] = d;
+      if (d != 0.f) {
+        any = true;
+        ++counts[i][d > 0 ? 1 : 0];
+      }
+    }
     if (!any) return;
     if (block_first[i]) {
       // Block keys are block-aligned, so block_first[i] is element 0 of the block; each block
       // belongs to one task, so no other thread writes these voxels.
-      for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
-        const float d = delta[j];
-        if (d == 0.f) continue;
-        Voxel& v = block_first[i][j];
-        grid_.AddSonar(v, d);
-      }
+      for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j)
+        if (delta[j] != 0.f) grid_.AddSonar(block_first[i][j], delta[j]);
     } else {
       pending[i] = delta;
     }
   };
-  if (options_.parallel) {
-    tbb::parallel_for(tbb::blocked_range<size_t>(0, nblocks), [&](const tbb::blocked_range<size_t>& r) {
-      for (size_t i = r.begin(); i != r.end(); ++i) block_task(i);
-    });
-  } else {
-    for (size_t i = 0; i < nblocks; ++i) block_task(i);
-  }
+  auto run = [&](const auto& task) {
+    if (options_.parallel) {
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, nblocks), [&](const tbb::blocked_range<size_t>& r) {
+        for (size_t i = r.begin(); i != r.end(); ++i) task(i);
+      });
+    } else {
+      for (size_t i = 0; i < nblocks; ++i) task(i);
+    }
+  };
+  run(classify);
+  run(apply);
   // Serial: allocate the blocks this ping touched for the first time.
   for (size_t i = 0; i < nblocks; ++i) {
     stats.voxels_free += counts[i][0];
     stats.voxels_occupied += counts[i][1];
+    stats.voxels_explained += counts[i][2];
     if (!pending[i]) continue;
     Voxel* first = &grid_.At(block_keys[i]);
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
       const float d = (*pending[i])[j];
-      if (d == 0.f) continue;
-      Voxel& v = first[j];
-      grid_.AddSonar(v, d);
+      if (d != 0.f) grid_.AddSonar(first[j], d);
     }
   }
-  stats.voxels_considered = stats.voxels_free + stats.voxels_occupied;
+  stats.voxels_considered = stats.voxels_free + stats.voxels_occupied + stats.voxels_explained;
   return stats;
 }
 

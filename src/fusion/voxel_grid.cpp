@@ -12,6 +12,7 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(clamp_min < 0 && clamp_max > 0, "log-odds clamp must straddle 0");
   SERDP_CHECK_ARG(occupied_threshold > 0 && occupied_threshold < clamp_max,
                   "occupied_threshold must be in (0, clamp_max)");
+  SERDP_CHECK_ARG(sonar_carved_pings >= 0, "sonar_carved_pings must be >= 0");
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
 }
 

@@ -10,12 +10,15 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "core/trajectory.h"
+#include "fusion/pipeline.h"
 #include "fusion/sonar_fusion.h"
 #include "fusion/surface.h"
 #include "fusion/visual_fusion.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
 #include "sim/camera_renderer.h"
+#include "sim/dataset.h"
 #include "sim/motion.h"
 #include "sim/scene.h"
 #include "sim/sensor_head.h"
@@ -235,11 +238,11 @@ TEST(SimTank, SonarAloneReconstructsObjectsAndCarvesFreeSpace) {
   std::printf("sonar only: cinderblock IoU %.3f (P %.3f R %.3f), UXO IoU %.3f (P %.3f R %.3f), carved %.4f of %zu\n",
               r.block.iou, r.block.precision, r.block.recall, r.uxo.iou, r.uxo.precision, r.uxo.recall, r.carved,
               r.carved_n);
-  // Measured: carved 0.943, IoU 0.584 / 0.449. The issue asks for > 95 % carving; the tank
-  // misses it (floor-return arcs above the floor are rarely in front of a first return), so
-  // the bound here is what holds, and issue 9 stays open on it.
+  // Measured: carved 0.9655 of 110 033, IoU 0.582 / 0.440 (plain log-odds sum, without the
+  // known-free arc handling and the carving count: carved 0.943, IoU 0.584 / 0.449). The
+  // issue's bound: carving removes > 95 % of the free space the pings saw.
   EXPECT_GT(r.carved_n, 100000u);
-  EXPECT_GT(r.carved, 0.93);
+  EXPECT_GT(r.carved, 0.95);
   EXPECT_GT(r.block.iou, 0.55);
   EXPECT_GT(r.uxo.iou, 0.42);
 }
@@ -262,6 +265,67 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
       EXPECT_GT(f, 0.45);
     }
   }
+}
+
+// A serdp_sim data set of the default tank and gantry orbit (320x240 at 20 fps, 256-beam
+// pings at 20 Hz), written once per process.
+const std::filesystem::path& OrbitDataset() {
+  static const std::filesystem::path dir = [] {
+    const auto d = test::TempDir("fusion_slam_orbit_data");
+    sim::DatasetOptions o;
+    o.head.cameras.width = 320;
+    o.head.cameras.height = 240;
+    o.head.cameras.fps = 20;
+    o.head.sonar.beams = 256;
+    o.head.sonar_rate = 20;
+    o.frames = 120;
+    o.write_depth = false;
+    o.write_ply = false;
+    o.quiet = true;
+    sim::WriteDataset(o, d);
+    return d;
+  }();
+  return dir;
+}
+
+double MeanIou(const VoxelGrid& grid) {
+  Tank& tank = SharedTank();
+  return 0.5 * (EvaluateSurface(grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]).iou +
+                EvaluateSurface(grid, tank.object_surface[kUxo], tank.object_region[kUxo]).iou);
+}
+
+// The whole chain with the stereo SLAM's poses: the SLAM trajectory (anchored to the ground
+// truth's first pose, a gauge choice) positions every ping (interpolated) and every keyframe's
+// stereo depth; sonar alone and vision alone use the same poses and keyframes.
+TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
+  PipelineOptions o;
+  o.bounds = SharedTank().bounds;
+  const PipelineResult fused = RunPipeline(OrbitDataset(), o);
+  ASSERT_EQ(fused.stats.pose_source, "stereo_slam");
+  ASSERT_TRUE(fused.stats.aligned_to_groundtruth);
+  EXPECT_EQ(fused.stats.pings_without_pose, 0);
+  EXPECT_GT(fused.stats.pings_fused, 100);
+  EXPECT_GT(fused.stats.depth_maps_fused, 3);
+  const auto traj = test::TempDir("fusion_slam_orbit") / "slam.tum";
+  WriteTumTrajectory(traj, fused.trajectory);
+  PipelineOptions so = o, vo = o;
+  so.poses = vo.poses = traj;
+  so.vision = false;
+  vo.sonar = false;
+  vo.depth_times = fused.depth_times;
+  const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo);
+  PipelineOptions go = o;
+  go.poses = OrbitDataset() / "groundtruth.tum";
+  go.depth_times = fused.depth_times;
+  const PipelineResult gt = RunPipeline(OrbitDataset(), go);
+  const double f = MeanIou(fused.grid), s = MeanIou(sonar.grid), v = MeanIou(vision.grid), g = MeanIou(gt.grid);
+  std::printf(
+      "SLAM poses (ATE %.4f m, %lld keyframes, %lld pings): mean IoU vision %.3f sonar %.3f fused %.3f; "
+      "fused with GT poses %.3f\n",
+      fused.stats.slam_ate_m, static_cast<long long>(fused.stats.keyframes),
+      static_cast<long long>(fused.stats.pings_fused), v, s, f, g);
+  EXPECT_LT(fused.stats.slam_ate_m, 0.03);
+  EXPECT_GT(f, 0.0);
 }
 
 }  // namespace

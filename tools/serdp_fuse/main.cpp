@@ -1,23 +1,42 @@
 // serdp_fuse: sonar (+ vision) occupancy fusion on a data set, and its benchmark.
+//   serdp_fuse INPUT -o DIR [--poses TRAJ.tum] [--extrinsic E.yaml] [--calib C.yaml] [--voxel M] [--no-vision]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
+// Contract and outputs: docs/fusion.md.
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
+#include <fstream>
 #include <memory>
+#include <optional>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/exit_codes.h"
+#include "core/json.h"
 #include "core/logging.h"
 #include "fusion/oculus_adapter.h"
+#include "fusion/pipeline.h"
 #include "fusion/sonar_fusion.h"
+#include "fusion/surface.h"
 #include "fusion/voxel_grid.h"
 #include "oculus/simulator.h"
 
 namespace {
 
 using namespace serdp;
+
+class NoInput : public Error {
+ public:
+  using Error::Error;
+};
+class CantCreate : public Error {
+ public:
+  using Error::Error;
+};
 
 struct BenchResult {
   double pings_per_s = 0;
@@ -75,6 +94,103 @@ int Bench(int n_pings, int beams, double voxel) {
   return exit_code::kOk;
 }
 
+std::string Num(double v) {
+  char b[64];
+  std::snprintf(b, sizeof b, "%.6g", std::isfinite(v) ? v : -1.0);
+  return b;
+}
+
+std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
+  if (s.empty()) return std::nullopt;
+  double v[6];
+  if (std::sscanf(s.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]) != 6)
+    throw InvalidArgument("--bounds expects xmin,ymin,zmin,xmax,ymax,zmax, got '" + s + "'");
+  Eigen::AlignedBox3d b(Eigen::Vector3d(v[0], v[1], v[2]), Eigen::Vector3d(v[3], v[4], v[5]));
+  if (b.isEmpty() || (b.max() - b.min()).minCoeff() <= 0) throw InvalidArgument("--bounds box is empty: " + s);
+  return b;
+}
+
+struct FuseArgs {
+  std::string input, out, poses, extrinsic, calib, bounds;
+  double voxel = 0.01;
+  bool no_vision = false;
+  int max_frames = 0;
+};
+
+int Fuse(const FuseArgs& a) {
+  namespace fs = std::filesystem;
+  if (!fs::exists(a.input)) throw NoInput("input not found: " + a.input);
+  for (const std::string* p : {&a.poses, &a.extrinsic, &a.calib})
+    if (!p->empty() && !fs::exists(*p)) throw NoInput("file not found: " + *p);
+  fusion::PipelineOptions o;
+  o.grid.voxel_size = a.voxel;
+  o.vision = !a.no_vision;
+  o.max_frames = a.max_frames;
+  if (!a.poses.empty()) o.poses = a.poses;
+  if (!a.extrinsic.empty()) o.extrinsic = a.extrinsic;
+  if (!a.calib.empty()) o.calibration = a.calib;
+  o.bounds = ParseBounds(a.bounds);
+  const fs::path out(a.out);
+  std::error_code ec;
+  fs::create_directories(out, ec);
+  if (ec || !fs::is_directory(out)) throw CantCreate("cannot create output directory " + out.string());
+
+  const auto t0 = std::chrono::steady_clock::now();
+  fusion::PipelineResult r = fusion::RunPipeline(a.input, o);
+  const auto t1 = std::chrono::steady_clock::now();
+  fusion::WriteOccupiedPly(out / "occupied.ply", r.grid);
+  const fusion::Mesh mesh = fusion::ExtractSurface(r.grid);
+  fusion::WriteMeshPly(out / "mesh.ply", mesh);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+
+  const auto& s = r.stats;
+  size_t occ[4] = {0, 0, 0, 0};
+  r.grid.ForEach([&](const fusion::VoxelKey&, const fusion::Voxel& v) {
+    if (r.grid.IsOccupied(v)) ++occ[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
+  });
+  const double block_m3 = std::pow(fusion::VoxelGrid::kBlockSide * a.voxel, 3);
+  std::ostringstream js;
+  js << "{\n  \"input\": \"" << JsonEscape(a.input) << "\",\n  \"input_kind\": \"" << s.input_kind
+     << "\",\n  \"pose_source\": \"" << s.pose_source
+     << "\",\n  \"aligned_to_groundtruth\": " << (s.aligned_to_groundtruth ? "true" : "false")
+     << ",\n  \"frames\": " << s.frames << ",\n  \"keyframes\": " << s.keyframes
+     << ",\n  \"depth_maps_fused\": " << s.depth_maps_fused << ",\n  \"depth_maps_skipped\": " << s.depth_maps_skipped
+     << ",\n  \"pings\": " << s.pings << ",\n  \"pings_fused\": " << s.pings_fused
+     << ",\n  \"pings_without_pose\": " << s.pings_without_pose << ",\n  \"pings_unparsable\": " << s.pings_unparsable
+     << ",\n  \"voxel_m\": " << Num(a.voxel) << ",\n  \"bounds\": [" << Num(s.bounds.min().x()) << ", "
+     << Num(s.bounds.min().y()) << ", " << Num(s.bounds.min().z()) << ", " << Num(s.bounds.max().x()) << ", "
+     << Num(s.bounds.max().y()) << ", " << Num(s.bounds.max().z()) << "],\n  \"blocks\": " << r.grid.num_blocks()
+     << ",\n  \"voxels_allocated\": " << r.grid.num_blocks() * fusion::VoxelGrid::kBlockVoxels
+     << ",\n  \"voxels_occupied\": {\"sonar\": " << occ[1] << ", \"vision\": " << occ[2] << ", \"both\": " << occ[3]
+     << "},\n  \"mesh_vertices\": " << mesh.vertices.size() << ", \"mesh_triangles\": " << mesh.triangles.size()
+     << ",\n  \"memory_bytes\": " << r.grid.MemoryBytes()
+     << ",\n  \"mapped_m3\": " << Num(static_cast<double>(r.grid.num_blocks()) * block_m3)
+     << ",\n  \"timing_s\": {\"slam\": " << Num(s.seconds_slam) << ", \"sonar\": " << Num(s.seconds_sonar)
+     << ", \"vision\": " << Num(s.seconds_vision)
+     << ", \"pipeline\": " << Num(std::chrono::duration<double>(t1 - t0).count()) << ", \"total\": " << Num(wall)
+     << "},\n  \"sonar_pings_per_s\": " << Num(s.pings_fused / std::max(s.seconds_sonar, 1e-9));
+  if (s.slam_ate_m >= 0) js << ",\n  \"slam_ate_m\": " << Num(s.slam_ate_m);
+  double iou = -1;
+  if (!r.true_surface.empty()) {
+    const fusion::SurfaceMetrics m = fusion::EvaluateSurface(r.grid, r.true_surface, s.bounds);
+    iou = m.iou;
+    js << ",\n  \"iou\": " << Num(m.iou) << ",\n  \"precision\": " << Num(m.precision)
+       << ",\n  \"recall\": " << Num(m.recall);
+  }
+  js << "\n}\n";
+  {
+    std::ofstream f(out / "stats.json");
+    f << js.str();
+    if (!f) throw CantCreate("cannot write " + (out / "stats.json").string());
+  }
+  std::printf("pings %lld fused %lld depth_maps %lld occupied %zu poses %s", static_cast<long long>(s.pings),
+              static_cast<long long>(s.pings_fused), static_cast<long long>(s.depth_maps_fused),
+              occ[1] + occ[2] + occ[3], s.pose_source.c_str());
+  if (iou >= 0) std::printf(" iou %.4f", iou);
+  std::printf("\noutput %s\n", out.string().c_str());
+  return exit_code::kOk;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -82,6 +198,15 @@ int main(int argc, char** argv) {
   bool bench = false;
   int pings = 80, beams = 512, verbosity = 0;
   double voxel = 0.01;
+  FuseArgs fa;
+  app.add_option("input", fa.input, "serdp_sim data set folder or a serdp_recorder .mov");
+  app.add_option("-o,--output", fa.out, "output directory (occupied.ply, mesh.ply, stats.json)");
+  app.add_option("--poses", fa.poses, "left-camera trajectory (TUM); default: run the stereo SLAM");
+  app.add_option("--extrinsic", fa.extrinsic, "camera-to-sonar extrinsic YAML (default: beside the input)");
+  app.add_option("--calib", fa.calib, "stereo calibration YAML (default: beside the input / .mov metadata)");
+  app.add_flag("--no-vision", fa.no_vision, "sonar only (the stereo SLAM still gives poses without --poses)");
+  app.add_option("--bounds", fa.bounds, "working volume xmin,ymin,zmin,xmax,ymax,zmax (m); default: from the returns");
+  app.add_option("--max-frames", fa.max_frames, "stereo frames to read (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_flag("--bench", bench, "benchmark the acoustic update (pings/s, memory per m^3)");
   app.add_option("--pings", pings, "benchmark: number of pings")->check(CLI::Range(1, 100000));
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));
@@ -95,13 +220,32 @@ int main(int argc, char** argv) {
   InitLogging({verbosity});
   try {
     if (bench) return Bench(pings, beams, voxel);
-    std::fprintf(stderr, "serdp_fuse: nothing to do (use --bench)\n");
-    return exit_code::kUsage;
+    if (fa.input.empty() || fa.out.empty()) {
+      std::fprintf(stderr, "serdp_fuse: need INPUT and -o DIR (or --bench); see --help\n");
+      return exit_code::kUsage;
+    }
+    fa.voxel = voxel;
+    return Fuse(fa);
   } catch (const InvalidArgument& e) {
     std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
     return exit_code::kUsage;
+  } catch (const NoInput& e) {
+    std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
+    return exit_code::kNoInput;
+  } catch (const CantCreate& e) {
+    std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
+    return exit_code::kCantCreate;
+  } catch (const IoError& e) {
+    std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
+    return exit_code::kNoInput;
+  } catch (const FormatError& e) {
+    std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
+    return exit_code::kDataError;
   } catch (const Error& e) {
     std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
     return exit_code::kFailure;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
+    return exit_code::kSoftware;
   }
 }

@@ -1,0 +1,79 @@
+#pragma once
+// Sonar (+ vision) occupancy fusion on a whole data set, what `serdp_fuse INPUT -o DIR` runs:
+// a serdp_sim data set folder or a .mov recorded by serdp_recorder. Poses come from a TUM
+// trajectory of the left camera or, without one, from the stereo SLAM run on the input's
+// stereo frames; each ping's pose is the camera pose interpolated at the ping time x the
+// camera-to-sonar extrinsic. See docs/fusion.md.
+#include <Eigen/Geometry>
+
+#include <filesystem>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/trajectory.h"
+#include "fusion/sonar_fusion.h"
+#include "fusion/surface.h"
+#include "fusion/visual_fusion.h"
+#include "fusion/voxel_grid.h"
+
+namespace serdp::fusion {
+
+struct PipelineOptions {
+  // Left-camera trajectory (TUM, world_from_left, seconds on the input's clock); unset = run
+  // the stereo SLAM (serdp::lsdslam::stereo) for poses.
+  std::optional<std::filesystem::path> poses;
+  // Unset = the file beside the input: DIR/sonar_extrinsic.yaml, DIR/calibration.yaml for a
+  // data set folder, X.sonar_extrinsic.yaml, X.calibration.yaml for X.mov (the .mov's
+  // serdp_calibration tag is the calibration fallback).
+  std::optional<std::filesystem::path> extrinsic, calibration;
+  VoxelGridOptions grid;
+  AcousticOptions acoustic;
+  VisualOptions visual;
+  bool vision = true;  // false: sonar only (the SLAM still runs for poses when needed)
+  bool sonar = true;   // false: vision only (for comparisons)
+  int max_frames = 0;  // stereo frames read (0 = all)
+  // Without a SLAM (poses given) every depth_every-th frame gives a depth map; with the SLAM
+  // the keyframes do.
+  int depth_every = 5;
+  // Explicit frame times (s) for the depth maps, overriding both (e.g. a previous run's keyframes).
+  std::vector<double> depth_times;
+  // Stereo density of clear water: quality = min(1, density / this) weighs the visual update
+  // (the turbidity signal); frames the SLAM lost get quality 0.
+  double clear_density = 0.08;
+  // Working volume; unset = the 2..98 % box of the pings' strongest returns (one per beam, at
+  // elevation 0), grown by bounds_margin (covers the elevation spread and the water in front).
+  std::optional<Eigen::AlignedBox3d> bounds;
+  double bounds_margin = 0.15;  // m
+  double max_volume_m3 = 12.0;  // guard against a runaway automatic box
+  double max_pose_gap = 0.2;    // s; pings farther than this outside the trajectory are skipped (counted)
+  void Validate() const;
+};
+
+struct PipelineStats {
+  std::string input_kind;               // "sim" or "mov"
+  std::string pose_source;              // "file", "stereo_slam"
+  bool aligned_to_groundtruth = false;  // SLAM world anchored to the ground truth's first pose
+  int64_t frames = 0, keyframes = 0, depth_maps_fused = 0, depth_maps_skipped = 0;
+  int64_t pings = 0, pings_fused = 0, pings_without_pose = 0, pings_unparsable = 0;
+  double seconds_slam = 0, seconds_sonar = 0, seconds_vision = 0;
+  double slam_ate_m = -1;  // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown
+  Eigen::AlignedBox3d bounds;
+};
+
+struct PipelineResult {
+  VoxelGrid grid;
+  PipelineStats stats;
+  Trajectory trajectory;                      // the left-camera poses used (world frame of the model)
+  std::vector<double> depth_times;            // frames whose depth entered (keyframes with the SLAM)
+  std::optional<Trajectory> groundtruth;      // when the input has one
+  std::vector<Eigen::Vector3d> true_surface;  // scene.ply samples when the input has them
+};
+
+// Throws IoError (missing input or side file), FormatError (malformed data), InvalidArgument.
+PipelineResult RunPipeline(const std::filesystem::path& input, const PipelineOptions& options);
+
+// x y z of every vertex of a binary little-endian or ASCII PLY (other properties skipped).
+std::vector<Eigen::Vector3d> ReadPlyVertices(const std::filesystem::path& path);
+
+}  // namespace serdp::fusion

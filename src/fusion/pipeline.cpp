@@ -1,0 +1,402 @@
+#include "fusion/pipeline.h"
+
+#include <opencv2/core.hpp>
+#include <spdlog/spdlog.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "core/camera.h"
+#include "core/error.h"
+#include "core/sonar_geometry.h"
+#include "fusion/oculus_adapter.h"
+#include "lsdslam/stereo/depth.h"
+#include "lsdslam/stereo/disparity.h"
+#include "lsdslam/stereo/rectifier.h"
+#include "lsdslam/stereo/sources.h"
+#include "lsdslam/stereo/stereo_slam.h"
+#include "oculus/ping.h"
+#include "videoencoder/reader.h"
+
+namespace serdp::fusion {
+
+namespace fs = std::filesystem;
+
+void PipelineOptions::Validate() const {
+  grid.Validate();
+  acoustic.Validate();
+  visual.Validate();
+  SERDP_CHECK_ARG(max_frames >= 0, "max_frames must be >= 0");
+  SERDP_CHECK_ARG(depth_every >= 1, "depth_every must be >= 1");
+  SERDP_CHECK_ARG(clear_density > 0 && clear_density <= 1, "clear_density must be in (0, 1]");
+  SERDP_CHECK_ARG(bounds_margin >= 0 && max_volume_m3 > 0 && max_pose_gap >= 0, "bounds/pose limits must be >= 0");
+  SERDP_CHECK_ARG(!bounds || !bounds->isEmpty(), "bounds are empty");
+}
+
+std::vector<Eigen::Vector3d> ReadPlyVertices(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError("cannot open " + path.string());
+  std::string line;
+  size_t n = 0, record = 0;
+  bool in_vertex = false, binary = true;
+  int xyz_offset[3] = {-1, -1, -1};
+  int prop = 0;
+  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) throw FormatError(path.string() + ": not a PLY file");
+  while (std::getline(in, line) && line != "end_header") {
+    std::istringstream is(line);
+    std::string a, b, c;
+    is >> a >> b >> c;
+    if (a == "format") binary = b == "binary_little_endian";
+    if (a == "element") {
+      in_vertex = b == "vertex";
+      if (in_vertex) n = std::stoul(c);
+    }
+    if (a == "property" && in_vertex) {
+      if (b == "list") throw FormatError(path.string() + ": list property in the vertex element");
+      const size_t size = (b == "float" || b == "int" || b == "uint" || b == "float32")  ? 4
+                          : (b == "double" || b == "float64")                            ? 8
+                          : (b == "uchar" || b == "char" || b == "uint8" || b == "int8") ? 1
+                          : (b == "short" || b == "ushort")                              ? 2
+                                                                                         : 0;
+      if (size == 0) throw FormatError(path.string() + ": unknown property type " + b);
+      for (int k = 0; k < 3; ++k)
+        if (c == std::string(1, static_cast<char>('x' + k))) {
+          if (size != 4) throw FormatError(path.string() + ": vertex " + c + " must be float");
+          xyz_offset[k] = binary ? static_cast<int>(record) : prop;
+        }
+      record += size;
+      ++prop;
+    }
+  }
+  if (xyz_offset[0] < 0 || xyz_offset[1] < 0 || xyz_offset[2] < 0)
+    throw FormatError(path.string() + ": vertices have no x y z");
+  std::vector<Eigen::Vector3d> pts;
+  pts.reserve(n);
+  if (binary) {
+    std::vector<char> buf(record);
+    for (size_t i = 0; i < n; ++i) {
+      if (!in.read(buf.data(), static_cast<std::streamsize>(record)))
+        throw FormatError(path.string() + ": truncated at vertex " + std::to_string(i));
+      float v[3];
+      for (int k = 0; k < 3; ++k) std::memcpy(&v[k], buf.data() + xyz_offset[k], 4);
+      pts.emplace_back(v[0], v[1], v[2]);
+    }
+  } else {
+    for (size_t i = 0; i < n && std::getline(in, line); ++i) {
+      std::istringstream is(line);
+      std::vector<double> vals(static_cast<size_t>(prop));
+      for (auto& v : vals) is >> v;
+      pts.emplace_back(vals[xyz_offset[0]], vals[xyz_offset[1]], vals[xyz_offset[2]]);
+    }
+  }
+  return pts;
+}
+
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+struct Inputs {
+  std::string kind;  // "sim" or "mov"
+  fs::path path;     // the folder or the .mov
+  fs::path extrinsic, calibration, groundtruth, scene_ply;
+};
+
+fs::path Beside(const fs::path& mov, const std::string& suffix) {
+  return mov.parent_path() / (mov.stem().string() + suffix);
+}
+
+Inputs Resolve(const fs::path& input, const PipelineOptions& o) {
+  Inputs in;
+  in.path = input;
+  if (fs::is_directory(input)) {
+    if (!fs::exists(input / "sonar" / "pings.csv"))
+      throw IoError("not a serdp_sim data set (no sonar/pings.csv): " + input.string());
+    in.kind = "sim";
+    in.extrinsic = input / "sonar_extrinsic.yaml";
+    in.calibration = input / "calibration.yaml";
+    in.groundtruth = input / "groundtruth.tum";
+    in.scene_ply = input / "scene.ply";
+  } else if (fs::is_regular_file(input)) {
+    in.kind = "mov";
+    in.extrinsic = Beside(input, ".sonar_extrinsic.yaml");
+    in.calibration = Beside(input, ".calibration.yaml");
+    in.groundtruth = Beside(input, ".groundtruth.tum");
+  } else {
+    throw IoError("input not found: " + input.string());
+  }
+  if (o.extrinsic) in.extrinsic = *o.extrinsic;
+  if (o.calibration) in.calibration = *o.calibration;
+  if (!fs::exists(in.extrinsic))
+    throw IoError("no camera-to-sonar extrinsic: " + in.extrinsic.string() + " (give --extrinsic)");
+  if (o.calibration && !fs::exists(in.calibration)) throw IoError("calibration not found: " + in.calibration.string());
+  return in;
+}
+
+std::unique_ptr<lsdslam::stereo::StereoSource> OpenStereo(const Inputs& in) {
+  return in.kind == "sim" ? lsdslam::stereo::OpenEurocSource(in.path / "mav0")
+                          : lsdslam::stereo::OpenMovSource(in.path);
+}
+
+StereoCalibration Calibration(const Inputs& in, const lsdslam::stereo::StereoSource& src) {
+  if (fs::exists(in.calibration)) return ReadStereoCalibration(in.calibration);
+  if (auto c = src.Calibration()) return *c;
+  throw IoError("no stereo calibration: " + in.calibration.string() + " missing and the input carries none");
+}
+
+// Calls fn(t_seconds, ping) for every ping of the input, in time order.
+void ForEachPing(const Inputs& in, PipelineStats* stats,
+                 const std::function<void(double, const oculus::PingView&)>& fn) {
+  if (in.kind == "sim") {
+    const fs::path csv = in.path / "sonar" / "pings.csv", raw = in.path / "sonar" / "pings.raw";
+    std::ifstream index(csv), data(raw, std::ios::binary);
+    if (!index) throw IoError("cannot open " + csv.string());
+    if (!data) throw IoError("cannot open " + raw.string());
+    std::string line;
+    int line_no = 0;
+    while (std::getline(index, line)) {
+      ++line_no;
+      if (line.empty() || line[0] == '#') continue;
+      long long id = 0, t = 0, offset = 0, size = 0;
+      if (std::sscanf(line.c_str(), "%lld,%lld,%lld,%lld", &id, &t, &offset, &size) != 4 || size <= 0)
+        throw FormatError(csv.string() + ":" + std::to_string(line_no) + ": expected ping_id,t_ns,offset,size");
+      oculus::Bytes b(static_cast<size_t>(size));
+      data.seekg(offset);
+      if (!data.read(reinterpret_cast<char*>(b.data()), size))
+        throw FormatError(raw.string() + ": cannot read " + std::to_string(size) + " bytes at offset " +
+                          std::to_string(offset));
+      std::string err;
+      const auto view = oculus::PingView::TryParse(oculus::MakeShared(std::move(b)), &err);
+      ++stats->pings;
+      if (!view) {
+        ++stats->pings_unparsable;
+        spdlog::warn("{}: ping {} not parsable: {}", raw.string(), id, err);
+        continue;
+      }
+      fn(static_cast<double>(t) * 1e-9, *view);
+    }
+    return;
+  }
+  videoencoder::ReaderOptions ro;
+  ro.video = false;
+  ro.decode_video = false;
+  videoencoder::MovReader reader(in.path, ro);
+  while (auto s = reader.Next()) {
+    const auto* sonar = std::get_if<videoencoder::SonarSample>(&*s);
+    if (!sonar) continue;
+    ++stats->pings;
+    std::string err;
+    const auto view = sonar->View(&err);
+    if (!view) {
+      ++stats->pings_unparsable;
+      continue;
+    }
+    fn(static_cast<double>(sonar->pts.ns) * 1e-9, *view);
+  }
+  stats->pings_unparsable += reader.corrupt_samples();
+}
+
+Eigen::Isometry3d LeftFromSonar(const SonarExtrinsic& e) {
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  T.linear() = e.R.transpose();
+  T.translation() = -e.R.transpose() * e.t;
+  return T;
+}
+
+// The SLAM world (first left camera) re-expressed in the ground truth's world by the ground
+// truth pose at the first SLAM pose: a gauge choice for evaluation, no drift correction.
+void AnchorToGroundTruth(const Trajectory& gt, Trajectory* traj, PipelineStats* stats) {
+  if (traj->empty()) return;
+  const auto g0 = InterpolatePose(gt, traj->front().t, 0.05);
+  if (!g0) return;
+  const Eigen::Isometry3d A = *g0 * traj->front().Pose().inverse();
+  double se = 0;
+  int n = 0;
+  for (auto& p : *traj) {
+    p = StampedPose::From(p.t, A * p.Pose());
+    if (const auto g = InterpolatePose(gt, p.t, 0.05)) {
+      se += (g->translation() - p.p).squaredNorm();
+      ++n;
+    }
+  }
+  stats->aligned_to_groundtruth = true;
+  if (n) stats->slam_ate_m = std::sqrt(se / n);
+}
+
+}  // namespace
+
+PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options) {
+  options.Validate();
+  const Inputs in = Resolve(input, options);
+  PipelineResult res{VoxelGrid(options.grid), {}, {}, {}, {}, {}};
+  PipelineStats& st = res.stats;
+  st.input_kind = in.kind;
+  if (fs::exists(in.groundtruth)) res.groundtruth = ReadTumTrajectory(in.groundtruth);
+  if (!in.scene_ply.empty() && fs::exists(in.scene_ply)) res.true_surface = ReadPlyVertices(in.scene_ply);
+  const Eigen::Isometry3d left_from_sonar = LeftFromSonar(ReadSonarExtrinsic(in.extrinsic));
+
+  // Poses: a trajectory file, or the stereo SLAM on the input's frames.
+  std::vector<double> depth_times;  // frames whose stereo depth enters the visual update
+  const bool need_stereo = !options.poses || options.vision;
+  std::unique_ptr<lsdslam::stereo::StereoSource> src;
+  std::optional<StereoCalibration> calib;
+  if (need_stereo) {
+    src = OpenStereo(in);
+    calib = Calibration(in, *src);
+  }
+  auto t0 = std::chrono::steady_clock::now();
+  if (options.poses) {
+    res.trajectory = ReadTumTrajectory(*options.poses);
+    st.pose_source = "file";
+  } else {
+    lsdslam::stereo::StereoSlamOptions so;
+    so.slam.threaded = false;  // deterministic, and no frame dropped
+    lsdslam::stereo::StereoSlam slam(*calib, so);
+    while (auto f = src->Next()) {
+      if (options.max_frames > 0 && st.frames >= options.max_frames) break;
+      slam.ProcessFrame(f->timestamp, f->left, f->right);
+      ++st.frames;
+    }
+    slam.Finish();
+    res.trajectory = slam.GetTrajectory();
+    const Trajectory kfs = slam.GetKeyframeTrajectory();
+    st.keyframes = static_cast<int64_t>(kfs.size());
+    for (const auto& k : kfs) depth_times.push_back(k.t);
+    st.pose_source = "stereo_slam";
+    st.seconds_slam = Seconds(t0);
+    spdlog::info("stereo SLAM: {} frames, {} poses, {} keyframes ({:.1f} s)", st.frames, res.trajectory.size(),
+                 st.keyframes, st.seconds_slam);
+    if (res.groundtruth) AnchorToGroundTruth(*res.groundtruth, &res.trajectory, &st);
+  }
+  if (res.trajectory.size() < 2) throw FormatError("fewer than 2 camera poses: nothing to fuse");
+  std::sort(res.trajectory.begin(), res.trajectory.end(),
+            [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
+
+  // Working volume: the robust box of the first returns (one pass of detection only).
+  if (options.bounds) {
+    st.bounds = *options.bounds;
+  } else {
+    std::vector<double> xs[3];
+    ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
+      const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
+      if (!pose) return;
+      const PolarSonarImage img = ToPolarImage(ping);
+      const BeamDetections det = DetectReturns(img, options.acoustic);
+      const Eigen::Isometry3d ws = *pose * left_from_sonar;
+      // The strongest return of each beam (the scene, not near-field clutter), at elevation 0.
+      const int r0 = std::max(1, static_cast<int>(std::ceil(options.acoustic.min_range / img.range_resolution)));
+      for (int b = 0; b < img.n_beams; b += 4) {
+        int best = -1;
+        float best_v = det.threshold;
+        for (int r = r0; r < img.n_ranges; ++r)
+          if (img.At(r, b) > best_v) best_v = img.At(best = r, b);
+        if (best < 0) continue;
+        const Eigen::Vector3d p = ws * SonarPolarToCartesian({best * img.range_resolution, img.bearings[b], 0});
+        for (int k = 0; k < 3; ++k) xs[k].push_back(p[k]);
+      }
+    });
+    st.pings = st.pings_unparsable = 0;
+    if (xs[0].size() < 10) throw FormatError("the pings show (almost) no returns: cannot bound the working volume");
+    for (int k = 0; k < 3; ++k) {
+      auto& v = xs[k];
+      std::sort(v.begin(), v.end());
+      st.bounds.min()[k] = v[v.size() * 2 / 100] - options.bounds_margin;
+      st.bounds.max()[k] = v[v.size() * 98 / 100] + options.bounds_margin;
+    }
+    if (st.bounds.volume() > options.max_volume_m3)
+      throw InvalidArgument("automatic working volume of " + std::to_string(st.bounds.volume()) +
+                            " m^3 exceeds max_volume_m3 (give the bounds)");
+  }
+  spdlog::info("working volume [{:.2f} {:.2f} {:.2f}] .. [{:.2f} {:.2f} {:.2f}] m", st.bounds.min().x(),
+               st.bounds.min().y(), st.bounds.min().z(), st.bounds.max().x(), st.bounds.max().y(), st.bounds.max().z());
+
+  // Acoustic update, ping by ping.
+  t0 = std::chrono::steady_clock::now();
+  AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
+  if (options.sonar)
+    ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
+      const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
+      if (!pose) {
+        ++st.pings_without_pose;
+        return;
+      }
+      acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
+      ++st.pings_fused;
+    });
+  st.seconds_sonar = Seconds(t0);
+  spdlog::info("sonar: {} of {} pings fused ({} without a pose, {} unparsable) in {:.1f} s", st.pings_fused, st.pings,
+               st.pings_without_pose, st.pings_unparsable, st.seconds_sonar);
+
+  // Visual update: the stereo depth (with variance) of the keyframes, or every n-th frame.
+  if (options.vision) {
+    t0 = std::chrono::steady_clock::now();
+    src = OpenStereo(in);
+    lsdslam::stereo::StereoRectifier rectifier(*calib);
+    const auto& g = rectifier.Geometry();
+    lsdslam::stereo::StereoDepthModel model;
+    model.focal_px = g.f;
+    model.baseline_m = g.baseline;
+    lsdslam::stereo::MatcherOptions mo;
+    mo.max_disparity = 96;
+    VisualIntegrator visual(res.grid, options.visual, st.bounds);
+    int64_t index = 0;
+    size_t next_kf = 0;
+    if (!options.depth_times.empty()) depth_times = options.depth_times;
+    const bool explicit_times = !depth_times.empty() || !options.poses;
+    std::sort(depth_times.begin(), depth_times.end());
+    while (auto f = src->Next()) {
+      if (options.max_frames > 0 && index >= options.max_frames) break;
+      bool use = false;
+      if (!explicit_times) {
+        use = index % options.depth_every == 0;
+      } else {
+        while (next_kf < depth_times.size() && depth_times[next_kf] < f->timestamp - 1e-6) ++next_kf;
+        use = next_kf < depth_times.size() && std::abs(depth_times[next_kf] - f->timestamp) < 1e-6;
+      }
+      ++index;
+      if (!use) continue;
+      const auto pose = InterpolatePose(res.trajectory, f->timestamp, 0.0);
+      if (!pose) {
+        ++st.depth_maps_skipped;
+        continue;
+      }
+      cv::Mat lr, rr;
+      rectifier.Rectify(f->left, f->right, &lr, &rr);
+      const auto disp = lsdslam::stereo::ComputeSerdpDisparity(lr, rr, mo);
+      const auto inv = lsdslam::stereo::DisparityToInverseDepth(disp, model);
+      DepthObservation obs;
+      obs.width = g.width;
+      obs.height = g.height;
+      obs.fx = obs.fy = g.f;
+      obs.cx = g.cx;
+      obs.cy = g.cy;
+      Eigen::Isometry3d left_from_rect = Eigen::Isometry3d::Identity();
+      left_from_rect.linear() = g.R_left.transpose();
+      obs.world_from_camera = *pose * left_from_rect;
+      cv::Mat id = inv.idepth.isContinuous() ? inv.idepth : inv.idepth.clone();
+      cv::Mat var = inv.variance.isContinuous() ? inv.variance : inv.variance.clone();
+      obs.inverse_depth.assign(id.ptr<float>(), id.ptr<float>() + id.total());
+      obs.inverse_depth_variance.assign(var.ptr<float>(), var.ptr<float>() + var.total());
+      obs.quality = static_cast<float>(std::min(1.0, disp.Density() / options.clear_density));
+      res.depth_times.push_back(f->timestamp);
+      const auto vs = visual.Integrate(obs);
+      ++(vs.skipped ? st.depth_maps_skipped : st.depth_maps_fused);
+    }
+    if (!options.poses)
+      st.frames = std::max(st.frames, index);
+    else
+      st.frames = index;
+    st.seconds_vision = Seconds(t0);
+    spdlog::info("vision: {} depth maps fused, {} skipped in {:.1f} s", st.depth_maps_fused, st.depth_maps_skipped,
+                 st.seconds_vision);
+  }
+  return res;
+}
+
+}  // namespace serdp::fusion
