@@ -60,4 +60,9 @@ TrackingResult TrackSE3Reference(const TrackingReference& ref, const Frame& targ
 TrackingResult TrackSim3(const TrackingReference& ref, const Frame& target, const DepthLevels& target_depth,
                          const Sim3& target_from_ref_init, const Options& opt, AlignmentLevels levels);
 
+// Reciprocal consistency of a keyframe pair: ab = b_from_a, ba = a_from_b (both TrackSim3);
+// the Mahalanobis norm of Log(b_from_a * a_from_b) under both alignments' covariances (the
+// inverse Hessians, the second mapped through the adjoint of the first).
+double ReciprocalMahalanobis(const TrackingResult& ab, const TrackingResult& ba);
+
 }  // namespace serdp::lsdslam

@@ -681,19 +681,23 @@ struct SlamSystem::Impl {
     const double strict = parent_edge ? 100.0 : options.loop_closure_strictness;
     const AlignmentLevels lv{options.constraint_search_level_coarse, options.constraint_search_level_fine};
     const TrackingResult ab = TrackSim3(*ra, *b->frame, *db, b_from_a, options, lv);  // b_from_a
-    if (ab.diverged || ab.good_per_good_bad < 0.5f) return false;
+    if (ab.diverged || ab.good_per_good_bad < 0.5f) {
+      spdlog::debug("lsdslam: constraint {}-{} rejected (a->b diverged {}, good {:.2f})", a->id, b->id, ab.diverged,
+                    ab.good_per_good_bad);
+      return false;
+    }
     const TrackingResult ba = TrackSim3(*rb, *a->frame, *da, b_from_a.Inverse(), options, lv);  // a_from_b
-    if (ba.diverged || ba.good_per_good_bad < 0.5f) return false;
+    if (ba.diverged || ba.good_per_good_bad < 0.5f) {
+      spdlog::debug("lsdslam: constraint {}-{} rejected (b->a diverged {}, good {:.2f})", a->id, b->id, ba.diverged,
+                    ba.good_per_good_bad);
+      return false;
+    }
     // Reciprocal consistency: b_from_a * a_from_b should be identity.
-    const Sim3 loop = ab.target_from_ref * ba.target_from_ref;
-    const Vector7d e = loop.Log();
-    const Matrix7d cov_ab = (ab.hessian + Matrix7d::Identity() * 1e-6).inverse();
-    const Matrix7d cov_ba = (ba.hessian + Matrix7d::Identity() * 1e-6).inverse();
-    const Matrix7d Ad = ab.target_from_ref.Adjoint();
-    const Matrix7d cov = cov_ab + Ad * cov_ba * Ad.transpose();
-    const double maha = e.dot(cov.ldlt().solve(e));
+    const Vector7d e = (ab.target_from_ref * ba.target_from_ref).Log();
+    const double maha = ReciprocalMahalanobis(ab, ba);
     if (!(maha < 6000.0 * strict)) {
-      spdlog::debug("lsdslam: constraint {}-{} rejected (reciprocal {:.1f})", a->id, b->id, maha);
+      spdlog::debug("lsdslam: constraint {}-{} rejected (reciprocal {:.1f}; |v| {:.4f} |w| {:.4f} sigma {:.4f})", a->id,
+                    b->id, maha, e.head<3>().norm(), e.segment<3>(3).norm(), e(6));
       return false;
     }
     PoseGraphEdge edge;

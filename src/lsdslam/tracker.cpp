@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 
+#include <algorithm>
 #include <cmath>
 
 namespace serdp::lsdslam {
@@ -38,6 +39,9 @@ struct Eval {
   // Affine fit sums (target ~ a * ref + b).
   double sw = 0, sx = 0, sy = 0, sxx = 0, sxy = 0, syy = 0;
 };
+
+constexpr float kDepthEdgeFac = 4.f;    // corners farther apart than 2 sigma: an edge
+constexpr double kDepthOutlier = 10.0;  // |normalised depth residual| beyond 10 Huber widths: outlier
 
 inline double HuberWeight(double rn, double k) { return std::abs(rn) <= k ? 1.0 : k / std::abs(rn); }
 inline double HuberCost(double rn, double k) {
@@ -102,9 +106,15 @@ void Evaluate(const TrackingReference& ref, const Frame& target, const DepthLeve
       const ImageF &td = tdepth->idepth[level], &tv = tdepth->var[level];
       const int ix = static_cast<int>(u), iy = static_cast<int>(v);
       const float v00 = tv(ix, iy), v10 = tv(ix + 1, iy), v01 = tv(ix, iy + 1), v11 = tv(ix + 1, iy + 1);
-      if (v00 > 0 && v10 > 0 && v01 > 0 && v11 > 0) {
+      const float d00 = td(ix, iy), d10 = td(ix + 1, iy), d01 = td(ix, iy + 1), d11 = td(ix + 1, iy + 1);
+      // No depth residual across a depth discontinuity of the target map (the interpolated value
+      // belongs to neither surface) nor for occluded points: there the residual is not zero at
+      // the true pose, and such points pulled the alignment off by centimetres (tracking test).
+      const float dmin = std::min({d00, d10, d01, d11}), dmax = std::max({d00, d10, d01, d11});
+      const float vmax = std::max({v00, v10, v01, v11});
+      const bool continuous = (dmax - dmin) * (dmax - dmin) < kDepthEdgeFac * vmax;
+      if (v00 > 0 && v10 > 0 && v01 > 0 && v11 > 0 && continuous) {
         const float dx = u - ix, dy = v - iy;
-        const float d00 = td(ix, iy), d10 = td(ix + 1, iy), d01 = td(ix, iy + 1), d11 = td(ix + 1, iy + 1);
         const float rho_t = (1 - dy) * ((1 - dx) * d00 + dx * d10) + dy * ((1 - dx) * d01 + dx * d11);
         const float var_t = (1 - dy) * ((1 - dx) * v00 + dx * v10) + dy * ((1 - dx) * v01 + dx * v11);
         const float drx = (1 - dy) * (d10 - d00) + dy * (d11 - d01), dry = (1 - dx) * (d01 - d00) + dx * (d11 - d10);
@@ -112,6 +122,7 @@ void Evaluate(const TrackingReference& ref, const Frame& target, const DepthLeve
         const float drd_drho = -iz * iz * dq_drho.z();
         const double var_d = var_t + pt.var * drd_drho * drd_drho;
         const double rdn = rd / std::sqrt(var_d);
+        if (std::abs(rdn) > kDepthOutlier * k_depth) continue;  // occluded / not the same surface
         const double wd = HuberWeight(rdn, k_depth) / var_d;
         e->cost += HuberCost(rdn, k_depth);
         // d(1/qz)/dq = (0, 0, -iz^2); minus the target map's slope through the projection.
@@ -229,6 +240,16 @@ TrackingResult TrackSE3Reference(const TrackingReference& ref, const Frame& targ
 TrackingResult TrackSim3(const TrackingReference& ref, const Frame& target, const DepthLevels& target_depth,
                          const Sim3& init, const Options& opt, AlignmentLevels levels) {
   return Align(ref, target, &target_depth, init, opt, levels, true);
+}
+
+double ReciprocalMahalanobis(const TrackingResult& ab, const TrackingResult& ba) {
+  const Sim3 loop = ab.target_from_ref * ba.target_from_ref;
+  const Vector7d e = loop.Log();
+  const Matrix7d cov_ab = (ab.hessian + Matrix7d::Identity() * 1e-6).inverse();
+  const Matrix7d cov_ba = (ba.hessian + Matrix7d::Identity() * 1e-6).inverse();
+  const Matrix7d Ad = ab.target_from_ref.Adjoint();
+  const Matrix7d cov = cov_ab + Ad * cov_ba * Ad.transpose();
+  return e.dot(cov.ldlt().solve(e));
 }
 
 }  // namespace serdp::lsdslam

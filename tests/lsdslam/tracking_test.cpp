@@ -101,5 +101,49 @@ TEST(Tracking, AffineBrightnessAndLossDetection) {
   EXPECT_FALSE(bad.good);
 }
 
+// Two keyframes with ground-truth depth (box in front of the walls: depth edges and occlusions):
+// the Sim(3) alignment both ways recovers the relative pose, and the pair passes the constraint
+// search's reciprocal test (threshold 6000 * 1.5). Before the depth-edge/occlusion gates the
+// alignment ended 3 cm / 3 deg off with a Mahalanobis value of 1.7e5 (no edge was ever accepted).
+TEST(Tracking, Sim3KeyframePairWithGroundTruthDepthIsReciprocal) {
+  const PinholeCamera cam = test::TestCamera(320, 240);
+  Scene scene;
+  const SE3 w_from_a = LookAt({0.0, -0.1, -0.8}, {0, 0, 0});
+  const SE3 a_from_b = SE3::Exp((Vector6d() << 0.04, 0.01, 0.01, 0.0, -0.05, 0.01).finished());
+  cv::Mat ia, ib;
+  ImageF ga, gb;
+  scene.Render(cam, w_from_a, &ia, &ga);
+  scene.Render(cam, w_from_a * a_from_b, &ib, &gb);
+  Options opt;
+  auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
+  auto fb = std::make_shared<Frame>(1, 0.1, cam, ib);
+  auto seed = [&](const std::shared_ptr<Frame>& f, const ImageF& gt) {
+    ImageF var(cam.width, cam.height, -1.f);
+    for (int y = 0; y < cam.height; ++y)
+      for (int x = 0; x < cam.width; ++x)
+        if (f->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
+    DepthMap dm(cam, opt);
+    dm.InitializeFromDepth(f, gt, var);
+  };
+  seed(fa, ga);
+  seed(fb, gb);
+  const auto ra = MakeTrackingReference(*fa, *fa->depth());
+  const auto rb = MakeTrackingReference(*fb, *fb->depth());
+  const AlignmentLevels lv{opt.constraint_search_level_coarse, opt.constraint_search_level_fine};
+  const TrackingResult ab = TrackSim3(*ra, *fb, *fb->depth(), Sim3(), opt, lv);
+  const TrackingResult ba = TrackSim3(*rb, *fa, *fa->depth(), Sim3(), opt, lv);
+  ASSERT_FALSE(ab.diverged);
+  ASSERT_FALSE(ba.diverged);
+  const Sim3 err = ab.target_from_ref * Sim3(a_from_b);
+  const double maha = ReciprocalMahalanobis(ab, ba);
+  std::printf("Sim3 a->b error %.3f mm, %.4f deg, scale %.5f; reciprocal Mahalanobis %.1f, good %.2f / %.2f\n",
+              err.translation().norm() * 1e3, LogSO3(err.quaternion()).norm() * 180 / M_PI, err.scale(), maha,
+              ab.good_per_good_bad, ba.good_per_good_bad);
+  EXPECT_LT(err.translation().norm(), 1e-3);
+  EXPECT_LT(LogSO3(err.quaternion()).norm(), 0.1 * M_PI / 180);
+  EXPECT_NEAR(err.scale(), 1.0, 2e-3);
+  EXPECT_LT(maha, 6000.0 * opt.loop_closure_strictness);
+}
+
 }  // namespace
 }  // namespace serdp::lsdslam
