@@ -185,5 +185,107 @@ TEST(System, ThreadedMatchesSequential) {
   EXPECT_LT(max_diff, 0.02);
 }
 
+// Out and back along a 45 deg arc: with re-activation off, the keyframes created on the way
+// back must be tied to those of the way out by constraint-search edges (reciprocal Sim(3)
+// test), and those edges must agree with the true relative rotation.
+TEST(System, ConstraintSearchFindsEdgeWhenTheCameraReturns) {
+  Sequence seq;
+  seq.cam = test::TestCamera(320, 240);
+  Scene scene;
+  const int half = 30;
+  for (int i = 0; i <= 2 * half; ++i) {
+    const double deg = 1.5 * (i <= half ? i : 2 * half - i);
+    const double a = deg * M_PI / 180.0;
+    const SE3 pose = LookAt({kRadius * std::sin(a), -0.15 - 0.02 * (i > half), -kRadius * std::cos(a)}, {0, 0, 0});
+    cv::Mat img;
+    ImageF gt;
+    scene.Render(seq.cam, pose, &img, i == 0 ? &gt : nullptr);
+    if (i == 0) {
+      seq.first_depth = std::make_shared<DepthMeasurementImage>();
+      seq.first_depth->idepth = gt;
+      seq.first_depth->var = ImageF(gt.width, gt.height, -1.f);
+      const Frame f(0, 0, seq.cam, img);
+      for (int y = 0; y < gt.height; ++y)
+        for (int x = 0; x < gt.width; ++x)
+          if (f.max_gradient(0)(x, y) > Options().min_use_grad) seq.first_depth->var(x, y) = 1e-4f;
+    }
+    seq.images.push_back(img);
+    seq.gt.push_back(pose);
+    seq.t.push_back(i / 30.0);
+  }
+  Options opt = SequentialOptions();
+  opt.do_kf_reactivation = false;
+  SlamSystem slam(seq.cam, opt);
+  for (size_t i = 0; i < seq.images.size(); ++i)
+    slam.TrackFrame({seq.t[i], seq.images[i], {}, i == 0 ? seq.first_depth : nullptr});
+  slam.Finish();
+  const auto kfs = slam.GetKeyframePoses();
+  int loop_edges = 0;
+  double worst_rot_deg = 0;
+  for (const auto& e : slam.GetGraphEdges()) {
+    if (e.odometry) continue;
+    const int fa = kfs[static_cast<size_t>(e.from)].frame_id, fb = kfs[static_cast<size_t>(e.to)].frame_id;
+    if ((fa <= half) == (fb <= half)) continue;  // both on the same leg
+    ++loop_edges;
+    const SE3 gt_rel = seq.gt[static_cast<size_t>(fa)].Inverse() * seq.gt[static_cast<size_t>(fb)];
+    const double rot = LogSO3((e.from_from_to.quaternion().conjugate() * gt_rel.quaternion())).norm();
+    worst_rot_deg = std::max(worst_rot_deg, rot * 180 / M_PI);
+    std::printf("return edge kf %d (frame %d) -> kf %d (frame %d): rotation error %.3f deg\n", e.from, fa, e.to, fb,
+                rot * 180 / M_PI);
+  }
+  std::printf("keyframes %zu, return edges %d, %s\n", kfs.size(), loop_edges, slam.timing().Summary().c_str());
+  EXPECT_GE(loop_edges, 1);
+  EXPECT_LT(worst_rot_deg, 0.5);  // stated bound
+}
+
+// Tracking is lost on blank frames (camera covered) and the system relocalises against a stored
+// keyframe when the view comes back near the start; the relocalised poses are accurate.
+TEST(System, RelocalizesAfterBlankFrames) {
+  const Sequence& orbit = Orbit(60.0, 1.5);  // 41 frames
+  Options opt = SequentialOptions();
+  opt.initialization_phase_count = 0;  // loss detection from the start (the arc makes few keyframes)
+  SlamSystem slam(orbit.cam, opt);
+  const cv::Mat blank = cv::Mat::zeros(orbit.cam.height, orbit.cam.width, CV_32FC1);
+  std::vector<SE3> gt;  // per trajectory entry
+  double t = 0;
+  int fed = 0;
+  auto feed = [&](const cv::Mat& img, const SE3& pose, std::shared_ptr<const DepthMeasurementImage> m = nullptr) {
+    slam.TrackFrame({t, img, {}, m});
+    t += 1 / 30.0;
+    ++fed;
+    gt.push_back(pose);
+  };
+  for (int i = 0; i <= 30; ++i)
+    feed(orbit.images[static_cast<size_t>(i)], orbit.gt[static_cast<size_t>(i)], i == 0 ? orbit.first_depth : nullptr);
+  const int lost_before = slam.timing().frames_lost;
+  for (int k = 0; k < 3; ++k) feed(blank, SE3());
+  EXPECT_TRUE(slam.tracking_lost());
+  // The view returns at the start of the arc (a jump of 45 deg from the last tracked frame).
+  for (int i = 2; i <= 12; ++i) feed(orbit.images[static_cast<size_t>(i)], orbit.gt[static_cast<size_t>(i)]);
+  EXPECT_FALSE(slam.tracking_lost());
+  slam.Finish();
+  const TimingStats ts = slam.timing();
+  std::printf("lost %d (before the blank frames %d), relocalized %d; %s\n", ts.frames_lost, lost_before,
+              ts.relocalizations, ts.Summary().c_str());
+  EXPECT_EQ(lost_before, 0);
+  EXPECT_GE(ts.frames_lost, 3);
+  EXPECT_GE(ts.relocalizations, 1);
+  // Every non-lost frame, including those after the relocalisation, against the truth (Sim(3)-aligned).
+  const Trajectory traj = slam.GetTrajectory();
+  std::vector<Eigen::Vector3d> est, ref;
+  size_t after = 0;
+  for (const auto& p : traj) {
+    const size_t i = static_cast<size_t>(std::lround(p.t * 30.0));
+    est.push_back(p.p);
+    ref.push_back(gt[i].translation());
+    after += i > 33;
+  }
+  double scale = 0;
+  const double ate = test::AlignedRmse(est, ref, &scale);
+  std::printf("tracked %zu of %d frames (%zu after the loss), ATE %.4f m\n", traj.size(), fed, after, ate);
+  EXPECT_GE(after, 9u);
+  EXPECT_LT(ate / kRadius, 0.01);  // stated bound: 1 % of the radius, as for the orbit
+}
+
 }  // namespace
 }  // namespace serdp::lsdslam
