@@ -29,16 +29,16 @@ const fs::path& OrbitDataset() {
   return dir;
 }
 
-// Issue 8 asks for a Sim(3) scale in 0.99..1.01 and ATE < 7.5 mm (1 % of 0.75 m). NOT MET
-// yet: measured with lsdslam core 42b2cb7 (sequential) scale 0.9745, ATE 12.0 mm, path ratio
-// 1.030 (the estimate is ~3 % too long; 0.988 / 8.6 mm with the core before 42b2cb7); threaded
-// real-time on a loaded 2-core VM: 22 of 150 frames dropped, scale 0.987, ATE 31 mm. These
-// bounds are the measured values plus a margin (regression guards, see docs/stereo.md).
-constexpr double kMinScale = 0.96, kMaxScale = 1.04;
-constexpr double kMaxAte = 0.016;  // m, sequential
-// Real time drops frames when the machine is busy (counted), so its accuracy depends on the
-// load: measured 22-51 drops, scale 0.925-0.987, ATE 31-53 mm on the loaded VM. Only a gross
-// failure guard here; the accounting of every frame is asserted exactly.
+// Issue 8's bounds: Sim(3) scale in 0.99..1.01 with no scale correction and SE(3) ATE < 1 % of
+// the 0.75 m radius. Before the illumination normalisation (the head's own lights move the
+// shading with the camera, which direct tracking read as motion) this run gave scale 0.9745,
+// ATE 12.0 mm; with it 0.997 / 1.8 mm (docs/stereo.md).
+constexpr double kMinScale = 0.99, kMaxScale = 1.01;
+constexpr double kMaxAte = 0.0075;  // m
+// Real time drops frames when the machine is busy (counted). The same bounds apply while most
+// frames are processed; when more than a third are dropped (an overloaded machine) only a gross
+// guard is asserted and the run is reported.
+constexpr double kMaxDropFraction = 1.0 / 3.0;
 constexpr double kMinScaleRt = 0.85, kMaxScaleRt = 1.15;
 constexpr double kMaxAteRt = 0.10;  // m
 
@@ -101,6 +101,14 @@ TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
   EXPECT_GT(s.scale, kMinScaleRt);
   EXPECT_LT(s.scale, kMaxScaleRt);
   EXPECT_LT(s.ate_se3, kMaxAteRt);
+  if (dropped <= kMaxDropFraction * frames) {
+    EXPECT_GT(s.scale, kMinScale);
+    EXPECT_LT(s.scale, kMaxScale);
+    EXPECT_LT(s.ate_se3, kMaxAte);
+  } else {
+    spdlog::warn("orbit realtime: {} of {} frames dropped (machine overloaded): issue bounds not asserted", dropped,
+                 frames);
+  }
 }
 
 TEST(StereoSlam, CliErrors) {

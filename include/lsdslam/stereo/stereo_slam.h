@@ -39,6 +39,14 @@ struct StereoSlamOptions {
   // current keyframe by the EKF). 0 = keyframes only (computed on the mapping thread when a
   // frame becomes a keyframe). Keyframes and frame 0 always get it.
   int stereo_every_n_frames = 1;
+  // Illumination normalisation of the image the tracker and the temporal stereo see:
+  // left / GaussianBlur(left, sigma) (local-mean division). The sensor head carries its own
+  // lights, so the smooth shading on the scene changes as the head moves; direct tracking reads
+  // that change as motion (measured on the simulated orbit with ground-truth depth: odometry
+  // 4.5 % too long, docs/stereo.md). Dividing by the local mean removes multiplicative
+  // shading that is smooth over the window. sigma in pixels of the rectified image per 320 px
+  // of width (scaled with the image); 0 = off. The matcher always sees the plain images.
+  double illumination_sigma_px = 4.0;
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
   void Validate() const;

@@ -22,6 +22,16 @@ cv::Mat Grey(const cv::Mat& img) {
   return g;
 }
 
+// Local-mean division (see StereoSlamOptions::illumination_sigma_px); float 0..255, mean ~100.
+cv::Mat NormalizeIllumination(const cv::Mat& grey8, double sigma) {
+  cv::Mat f, blur;
+  grey8.convertTo(f, CV_32F);
+  cv::GaussianBlur(f, blur, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
+  cv::Mat n = f / (blur + 1.0f) * 100.0f;
+  cv::min(n, 255.0f, n);
+  return n;
+}
+
 }  // namespace
 
 Options StereoSlamOptions::DefaultStereoSlamOptions() {
@@ -42,6 +52,8 @@ void StereoSlamOptions::Validate() const {
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "StereoSlamOptions.sigma_d_px must be > 0");
   SERDP_CHECK_ARG(min_confidence > 0 && min_confidence <= 1, "StereoSlamOptions.min_confidence must be in (0, 1]");
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
+  SERDP_CHECK_ARG(illumination_sigma_px >= 0 && std::isfinite(illumination_sigma_px),
+                  "StereoSlamOptions.illumination_sigma_px must be >= 0");
 }
 
 // Adds the static-stereo measurement to keyframes whose frame did not carry one (mode
@@ -54,7 +66,9 @@ class KeyframeStereoExtension final : public MappingExtension {
     const ImageF& im = frame.image(0);
     cv::Mat left(im.height, im.width, CV_32F, const_cast<float*>(im.data.data())), left8;
     left.convertTo(left8, CV_8U);
-    const DepthMeasurementImage m = owner_->Measure(left8, frame.right_image);
+    cv::Mat right8 = frame.right_image;
+    if (right8.depth() != CV_8U) frame.right_image.convertTo(right8, CV_8U);
+    const DepthMeasurementImage m = owner_->Measure(left8, right8);
     map.FuseMeasurementImage(m, frame.camera(), SE3());
     map.Regularize(false);
   }
@@ -163,9 +177,12 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   FrameInput in;
   in.timestamp = timestamp;
   in.image = lr;
+  const double sigma = s.opt.illumination_sigma_px * lr.cols / 320.0;
+  if (sigma > 0) in.image = NormalizeIllumination(lr, sigma);
   double t_stereo = -1;
   if (!s.opt.mono) {
-    in.right = rr;
+    // The keyframe extension matches Frame::image against this, so both are normalised alike.
+    in.right = sigma > 0 ? NormalizeIllumination(rr, sigma) : rr;
     const bool measure =
         s.frames == 0 || (s.opt.stereo_every_n_frames > 0 && s.frames % s.opt.stereo_every_n_frames == 0);
     if (measure) {
