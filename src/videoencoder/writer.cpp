@@ -184,7 +184,6 @@ struct MovWriter::Impl {
     AVStream* st = nullptr;
     detail::SwsPtr sws;
     AVPixelFormat sws_in = AV_PIX_FMT_NONE;
-    detail::FramePtr frame;
     std::unique_ptr<BoundedQueue<Frame>> queue;
     std::thread thread;
     std::mutex add_mutex;  // serialises the monotonic check with the push
@@ -296,12 +295,6 @@ struct MovWriter::Impl {
     tr->st->r_frame_rate = c->framerate;
     av_dict_set(&tr->st->metadata, "title", vo.title.c_str(), 0);
     av_dict_set(&tr->st->metadata, "handler_name", vo.title.c_str(), 0);
-    tr->frame.reset(av_frame_alloc());
-    tr->frame->format = c->pix_fmt;
-    tr->frame->width = c->width;
-    tr->frame->height = c->height;
-    ret = av_frame_get_buffer(tr->frame.get(), 0);
-    SERDP_CHECK_THROW(ret >= 0, Error, "cannot allocate frame: ", AvErr(ret));
     tr->queue = std::make_unique<BoundedQueue<Frame>>(opt.video_queue);
     tracks.push_back(std::move(tr));
   }
@@ -365,15 +358,24 @@ struct MovWriter::Impl {
         sws_setColorspaceDetails(tr.sws.get(), coef, 1, coef, 0, 0, 1 << 16, 1 << 16);
         tr.sws_in = in;
       }
-      ret = av_frame_make_writable(tr.frame.get());
-      SERDP_CHECK_THROW(ret >= 0, Error, "frame not writable: ", AvErr(ret));
+      // A fresh picture per frame: the frame-threaded encoder still references the previous
+      // one, so reusing it (av_frame_make_writable) copied the whole old picture only to
+      // overwrite it, from this thread while an FFmpeg worker could free it -- ordered only by
+      // refcount atomics inside libavutil, which TSan cannot see.
+      detail::FramePtr frame(av_frame_alloc());
+      SERDP_CHECK_THROW(frame, Error, "out of memory for a frame of track '", tr.opt.title, "'");
+      frame->format = c->pix_fmt;
+      frame->width = c->width;
+      frame->height = c->height;
+      ret = av_frame_get_buffer(frame.get(), 0);
+      SERDP_CHECK_THROW(ret >= 0, Error, "cannot allocate a frame for track '", tr.opt.title, "': ", AvErr(ret));
       const uint8_t* src[4] = {f->image.data, nullptr, nullptr, nullptr};
       const int stride[4] = {static_cast<int>(f->image.step[0]), 0, 0, 0};
-      sws_scale(tr.sws.get(), src, stride, 0, c->height, tr.frame->data, tr.frame->linesize);
-      tr.frame->pts = f->pts;
+      sws_scale(tr.sws.get(), src, stride, 0, c->height, frame->data, frame->linesize);
+      frame->pts = f->pts;
       tr.in_flight.push_back(f->pts);
       f->image.release();
-      ret = avcodec_send_frame(c, tr.frame.get());
+      ret = avcodec_send_frame(c, frame.get());
     } else {
       ret = avcodec_send_frame(c, nullptr);
     }
