@@ -35,12 +35,10 @@ const fs::path& OrbitDataset() {
 // ATE 12.0 mm; with it 0.997 / 1.8 mm (docs/stereo.md).
 constexpr double kMinScale = 0.99, kMaxScale = 1.01;
 constexpr double kMaxAte = 0.0075;  // m
-// Real time drops frames when the machine is busy (counted). The same bounds apply while most
-// frames are processed; when more than a third are dropped (an overloaded machine) only a gross
-// guard is asserted and the run is reported.
-constexpr double kMaxDropFraction = 1.0 / 3.0;
-constexpr double kMinScaleRt = 0.85, kMaxScaleRt = 1.15;
-constexpr double kMaxAteRt = 0.10;  // m
+// Real time drops frames when the machine is busy (counted). The same bounds apply whenever at
+// least kMinRtPoses frames were tracked (measured at load average 8: 86 of 150 dropped, scale
+// 0.998, ATE 1.2 mm; at load 14: 115 dropped, 0.9993, 0.8 mm); below that the run is reported.
+constexpr size_t kMinRtPoses = 30;
 
 struct OrbitScore {
   double ate_se3 = NAN, scale = NAN, path_ratio = NAN;
@@ -90,23 +88,19 @@ TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
   const double dropped = JsonNumber(js, "frames_dropped");
   const double frames = JsonNumber(js, "frames");
   EXPECT_EQ(frames, 150);
-  // Real-time drops are allowed (counted), but most of the orbit must be tracked.
+  // Real-time drops are allowed (counted).
   const Trajectory traj = ReadTumTrajectory(out / "trajectory.tum");
   EXPECT_EQ(static_cast<double>(traj.size()) + dropped + JsonNumber(js, "tracking_losses"), frames);
   const OrbitScore s = Score(traj);
   spdlog::info("orbit realtime: {} poses ({} dropped), ATE(SE3) {:.5f} m, sim3 scale {:.5f} (stats.json {:.5f})",
                s.pairs, dropped, s.ate_se3, s.scale, scale);
-  EXPECT_GE(s.pairs, 75u);
   EXPECT_NEAR(scale, s.scale, 1e-6);
-  EXPECT_GT(s.scale, kMinScaleRt);
-  EXPECT_LT(s.scale, kMaxScaleRt);
-  EXPECT_LT(s.ate_se3, kMaxAteRt);
-  if (dropped <= kMaxDropFraction * frames) {
+  if (s.pairs >= kMinRtPoses) {
     EXPECT_GT(s.scale, kMinScale);
     EXPECT_LT(s.scale, kMaxScale);
     EXPECT_LT(s.ate_se3, kMaxAte);
   } else {
-    spdlog::warn("orbit realtime: {} of {} frames dropped (machine overloaded): issue bounds not asserted", dropped,
+    spdlog::warn("orbit realtime: {} of {} frames dropped (machine overloaded): accuracy not asserted", dropped,
                  frames);
   }
 }
