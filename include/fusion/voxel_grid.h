@@ -83,8 +83,9 @@ class VoxelGrid {
                : v.sonar_log_odds;
   }
   float LogOdds(const Voxel& v) const {
-    return (v.vision_free | v.vision_occupied) ? v.vision_log_odds + options_.sonar_weight_where_seen * SonarLogOdds(v)
-                                               : SonarLogOdds(v);
+    return (v.vision_free | v.vision_occupied)
+               ? v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, SonarLogOdds(v))
+               : SonarLogOdds(v);
   }
   bool IsOccupied(const Voxel& v) const { return LogOdds(v) > options_.occupied_threshold; }
   static Source SourceOf(const Voxel& v);
