@@ -42,7 +42,7 @@ struct CalibTargetOptions {
   double min_distance = 0.6, max_distance = 1.3;  // board distance from the sonar [m]
   // Sonar gain for the sequence: low enough that the reflector's return does not clip at 255
   // (as one sets the gain when calibrating), so its peak can be located to a fraction of a cell.
-  double sonar_gain_percent = 6;
+  double sonar_gain_percent = 9;
   // Acoustic albedo of the board (the scene default is 0.5): a quiet board (plastic) makes the
   // reflector stand out of the board's own return.
   double board_acoustic = 0.3;

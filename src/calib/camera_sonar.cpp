@@ -258,10 +258,19 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
   try {
     res.linear = SolveLinear(acc, options);
     start = RelinearizeElevations(acc, res.linear, options);
-    // The report's gate: drop observations that the linear solution cannot transfer.
+    // The report's gate: drop observations that the linear solution cannot transfer. Gated
+    // with whichever of the two linear solutions transfers the median observation better
+    // (the re-linearisation helps off-centre reflectors but can be pulled by gross outliers).
+    auto median_transfer = [&](const SonarExtrinsic& e) {
+      std::vector<double> v;
+      for (size_t i : idx) v.push_back(TransferError(obs[i], e, options.elevation_aperture_rad));
+      std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+      return v[v.size() / 2];
+    };
+    const SonarExtrinsic gate = median_transfer(start) < median_transfer(res.linear) ? start : res.linear;
     std::vector<size_t> kept;
     for (size_t i : idx) {
-      const double err = TransferError(obs[i], start, options.elevation_aperture_rad);
+      const double err = TransferError(obs[i], gate, options.elevation_aperture_rad);
       if (err > options.max_transfer_error_m)
         res.observations[i].reason =
             detail::Concat("transfer error ", err, " m > ", options.max_transfer_error_m, " m (linear solution)");
@@ -285,7 +294,7 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
 
   // Refine; then drop observations whose residual exceeds max_residual_sigmas (a reflector
   // detection caught on the board's own return) and refine again.
-  for (int round = 0; round < 4; ++round) {
+  for (size_t round = 0; round <= obs.size(); ++round) {
     if (options.refine) {
       const Eigen::Matrix3d r0 = start.R;
       double w[3] = {0, 0, 0};
@@ -300,7 +309,10 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
                                     options.elevation_aperture_rad / 2,
                                     0.05 * kDeg,
                                     options.elevation_sigma_rad};
-        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SonarResidual, 4, 3, 3>(f), nullptr, w, t);
+        // Cauchy loss (scale 3 sigma): a detection caught on the board return must not bend the fit
+        // before the residual gate can see it.
+        problem.AddResidualBlock(new ceres::AutoDiffCostFunction<SonarResidual, 4, 3, 3>(f), new ceres::CauchyLoss(3.0),
+                                 w, t);
       }
       ceres::Solver::Options so;
       so.max_num_iterations = options.max_iterations;
@@ -335,22 +347,29 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
       }
     }
     if (!options.refine || options.max_residual_sigmas <= 0) break;
-    std::vector<size_t> kept;
+    // Drop only the worst observation per round: one gross outlier (a detection caught on the
+    // board's own return) inflates the others' residuals until it is gone.
+    double worst_k = 0;
+    size_t worst = 0;
     for (size_t i : idx) {
       ObservationReport r;
       FillReport(obs[i], res.refined, options.elevation_aperture_rad, &r);
       const double k = std::max(std::abs(r.range_residual_m) / options.sigma_range_m,
                                 std::abs(r.bearing_residual_rad) / options.sigma_bearing_rad);
-      if (k > options.max_residual_sigmas) {
-        res.observations[i].accepted = false;
-        res.observations[i].reason =
-            detail::Concat("residual ", k, " sigma > ", options.max_residual_sigmas, " after refinement");
-      } else {
-        kept.push_back(i);
+      if (k > worst_k) {
+        worst_k = k;
+        worst = i;
       }
     }
-    if (kept.size() == idx.size()) break;
-    spdlog::info("residual gate dropped {} of {} observations; refining again", idx.size() - kept.size(), idx.size());
+    if (worst_k <= options.max_residual_sigmas) break;
+    res.observations[worst].accepted = false;
+    res.observations[worst].reason =
+        detail::Concat("residual ", worst_k, " sigma > ", options.max_residual_sigmas, " after refinement");
+    std::vector<size_t> kept;
+    for (size_t i : idx)
+      if (i != worst) kept.push_back(i);
+    spdlog::info("residual gate dropped frame {} ({:.1f} sigma) of {} observations; refining again", obs[worst].frame,
+                 worst_k, idx.size());
     idx = kept;
     acc = subset();
     try {

@@ -37,7 +37,7 @@ struct Args {
   // sonar / project
   std::string input, calib, manual, extrinsic;
   bool linear_only = false;
-  double aperture_deg = 12, sigma_range = 0.005, sigma_bearing_deg = 0.2, max_pnp = 1.0, max_transfer = 0.25;
+  double aperture_deg = 12, sigma_range = 0.002, sigma_bearing_deg = 0.1, max_pnp = 1.0, max_transfer = 0.25;
   double elevation_sigma_deg = 0;
   int redetect = 2;
   double max_pair_dt_ms = 20;
