@@ -324,11 +324,11 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
       "fused with GT poses %.3f\n",
       fused.stats.slam_ate_m, static_cast<long long>(fused.stats.keyframes),
       static_cast<long long>(fused.stats.pings_fused), v, s, f, g);
-  // Measured: ATE 5.6 mm; vision 0.471, sonar 0.006 (the 6 s of the orbit keep the objects at
-  // the fan's edge), fused 0.403, fused with GT poses 0.388. NOT MET: fused better than either
-  // sensor (it misses vision alone by 0.07; sonar-only voxels the cameras never saw add false
-  // positives). Asserted: the SLAM poses are as good as the ground truth for the fusion, the
-  // fused model is far better than sonar alone and within 0.1 of vision alone.
+  // Measured (two runs): ATE 2.4-5.6 mm; vision 0.447-0.471, sonar 0.006 (the 6 s of the orbit
+  // keep the objects at the fan's edge), fused 0.384-0.403, fused with GT poses 0.388. NOT MET: fused better than
+  // either sensor (it misses vision alone by 0.07; sonar-only voxels the cameras never saw add false positives).
+  // Asserted: the SLAM poses are as good as the ground truth for the fusion, the fused model is far better than sonar
+  // alone and within 0.1 of vision alone.
   EXPECT_LT(fused.stats.slam_ate_m, 0.02);
   EXPECT_NEAR(f, g, 0.05);
   EXPECT_GT(f, s + 0.3);
