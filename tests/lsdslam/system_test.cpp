@@ -68,10 +68,10 @@ struct RunResult {
 // Monocular run. The first keyframe is seeded with ground-truth inverse depth (variance 1e-4,
 // upstream's VAR_GT_INIT_INITIAL) through the FrameInput measurement hook; every later depth
 // comes from monocular temporal stereo only.
-RunResult RunSlam(const Sequence& seq, Options opt, bool want_cloud = false) {
+RunResult RunSlam(const Sequence& seq, Options opt, bool want_cloud = false, bool gt_seed = true) {
   SlamSystem slam(seq.cam, opt);
   for (size_t i = 0; i < seq.images.size(); ++i)
-    slam.TrackFrame({seq.t[i], seq.images[i], {}, i == 0 ? seq.first_depth : nullptr});
+    slam.TrackFrame({seq.t[i], seq.images[i], {}, i == 0 && gt_seed ? seq.first_depth : nullptr});
   slam.Finish();
   RunResult r;
   r.traj = slam.GetTrajectory();
@@ -285,6 +285,21 @@ TEST(System, RelocalizesAfterBlankFrames) {
   std::printf("tracked %zu of %d frames (%zu after the loss), ATE %.4f m\n", traj.size(), fed, after, ate);
   EXPECT_GE(after, 9u);
   EXPECT_LT(ate / kRadius, 0.01);  // stated bound: 1 % of the radius, as for the orbit
+}
+
+// As LSD-SLAM starts: the first keyframe gets random inverse depth (uniform [0.5, 1.5], variance
+// 0.125) and everything else comes from monocular temporal stereo. Measured: 90 deg arc ATE
+// 5.6 cm = 7.5 % of the radius (30 deg: 1.7 %), against 0.15 % with a GT-seeded first keyframe:
+// the first frames are tracked on random depth while the orbit moves 2 cm per frame, and that
+// early error (mostly scale drift across the first keyframes) stays in the trajectory.
+TEST(System, MonoFromRandomInitialization) {
+  const Sequence& seq = Orbit(90.0, 1.5);
+  const RunResult r = RunSlam(seq, SequentialOptions(), false, false);
+  std::printf("random init, %zu frames: tracked %zu, keyframes %d, ATE %.4f m (%.2f %% of radius), scale %.3f\n%s\n",
+              seq.images.size(), r.traj.size(), r.keyframes, r.ate, 100 * r.ate / kRadius, r.scale,
+              r.timing.Summary().c_str());
+  EXPECT_GE(r.traj.size(), seq.images.size() * 95 / 100);
+  EXPECT_LT(r.ate / kRadius, 0.10);  // stated bound: 10 % of the radius on the 90 deg arc
 }
 
 }  // namespace
