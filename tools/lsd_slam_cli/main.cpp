@@ -36,7 +36,7 @@ struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
   bool mono = false, realtime = false, quiet = false, sequential = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 128;
-  double fps = 30, sigma_d = 0.5;
+  double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0;
 };
 
 class NoInput : public Error {
@@ -137,6 +137,9 @@ int Run(int argc, char** argv) {
       ->check(CLI::Range(8, 1024))
       ->capture_default_str();
   app.add_option("--sigma-d", a.sigma_d, "disparity noise of a confident match [px]")->capture_default_str();
+  app.add_option("--illumination-sigma", a.illumination_sigma,
+                 "tracking image = image / blur(sigma px per 320 px width) against head-light shading; 0 = off")
+      ->capture_default_str();
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
@@ -190,6 +193,7 @@ int Run(int argc, char** argv) {
   so.mono = a.mono;
   so.stereo_every_n_frames = a.stereo_every;
   so.sigma_d_px = a.sigma_d;
+  so.illumination_sigma_px = a.illumination_sigma;
   so.matcher.max_disparity = a.max_disp;
   if (a.sequential) so.slam.threaded = false;
   if (a.realtime) so.slam.threaded = true;
