@@ -1,7 +1,8 @@
 #pragma once
 // Test-only renderer: a textured room (walls 1.5 m from the centre) with a textured box in
 // the middle, ray-cast analytically with 2x2 supersampling. Gives images, ground-truth inverse
-// depth and poses for the lsdslam tests (until the sim library is available).
+// depth and poses. The tests use the sim library (sim_sequence.h); this renderer is kept only for
+// tools/lsdslam_bench (no sim dependency, speed-independent of the sim's renderer).
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 

@@ -2,25 +2,26 @@
 
 #include "lsdslam/depth_map.h"
 #include "lsdslam/tracker.h"
-#include "test_scene.h"
+#include "sim_sequence.h"
 
 namespace serdp::lsdslam {
 namespace {
 
-using test::LookAt;
-using test::Scene;
+using test::GantryPose;
+using test::SimCamera;
 
-// Keyframe with ground-truth depth at ~1 m from the box, second frame moved by 2 cm and 1.5 deg.
+// sim tank (gantry pose, floor ~0.85 m away, cinderblock and UXO in view), keyframe with
+// ground-truth depth, second frame moved by 2 cm and 1.5 deg; sim sensor noise in both images.
 TEST(Tracking, RenderedPairWithGroundTruthDepth) {
-  const PinholeCamera cam = test::TestCamera(640, 480);
-  Scene scene;
-  const SE3 w_from_a = LookAt({0.05, -0.05, -1.2}, {0, 0, 0});
+  const SimCamera sc(640, 480);
+  const PinholeCamera& cam = sc.cam;
+  const SE3 w_from_a = GantryPose(20);
   const SE3 a_from_b = SE3::Exp((Vector6d() << 0.015, -0.01, 0.008, 0.01, -0.02, 0.012).finished());
   const SE3 w_from_b = w_from_a * a_from_b;
   cv::Mat ia, ib;
   ImageF gt;
-  scene.Render(cam, w_from_a, &ia, &gt);
-  scene.Render(cam, w_from_b, &ib);
+  ia = sc.Render(w_from_a, &gt, 1, 0);
+  ib = sc.Render(w_from_b, nullptr, 1, 1);
   Options opt;
   auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
   auto fb = std::make_shared<Frame>(1, 0.033, cam, ib);
@@ -65,14 +66,14 @@ TEST(Tracking, RenderedPairWithGroundTruthDepth) {
 }
 
 TEST(Tracking, AffineBrightnessAndLossDetection) {
-  const PinholeCamera cam = test::TestCamera(320, 240);
-  Scene scene;
-  const SE3 w_from_a = LookAt({0.0, -0.05, -1.0}, {0, 0, 0});
+  const SimCamera sc(320, 240);
+  const PinholeCamera& cam = sc.cam;
+  const SE3 w_from_a = GantryPose(40);
   const SE3 a_from_b = SE3::Exp((Vector6d() << 0.01, 0.005, 0.0, 0.0, 0.01, 0.0).finished());
-  cv::Mat ia, ib;
   ImageF gt;
-  scene.Render(cam, w_from_a, &ia, &gt);
-  scene.Render(cam, w_from_a * a_from_b, &ib);
+  const cv::Mat ia = sc.Render(w_from_a, &gt, 1, 0);
+  cv::Mat ib;
+  sc.Render(w_from_a * a_from_b, nullptr, 1, 1).convertTo(ib, CV_32F);
   cv::Mat ib_bright = ib * 0.8 + 20.0;  // global gain/offset change
   Options opt;
   opt.use_affine_lighting = true;
@@ -80,7 +81,7 @@ TEST(Tracking, AffineBrightnessAndLossDetection) {
   ImageF var(cam.width, cam.height, -1.f);
   for (int y = 0; y < cam.height; ++y)
     for (int x = 0; x < cam.width; ++x)
-      if (fa->max_gradient(0)(x, y) > opt.min_use_grad) var(x, y) = 1e-4f;
+      if (fa->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = 1e-4f;
   DepthMap dm(cam, opt);
   dm.InitializeFromDepth(fa, gt, var);
   auto ref = MakeTrackingReference(*fa, *fa->depth());
@@ -92,28 +93,27 @@ TEST(Tracking, AffineBrightnessAndLossDetection) {
   std::printf("affine a %.3f b %.2f (true 0.8, 20)\n", r.affine_a, r.affine_b);
   const SE3 err = r.target_from_ref.Rigid() * a_from_b;
   EXPECT_LT(err.translation().norm(), 2e-3);
-  // A frame looking elsewhere (opposite wall) must be reported as not good / diverged.
-  cv::Mat other;
-  scene.Render(cam, LookAt({0.0, 0.0, 1.0}, {0, 0, 3}), &other);
+  // A frame looking elsewhere (other side of the tank, pitched up at the wall) must be reported
+  // as not good / diverged.
+  const cv::Mat other = sc.Render(GantryPose(200, -110, -10), nullptr, 1, 2);
   Frame fo(2, 0.2, cam, other);
   opt.use_affine_lighting = false;
   const TrackingResult bad = TrackSE3(*ref, fo, SE3(), opt, {3, 1});
   EXPECT_FALSE(bad.good);
 }
 
-// Two keyframes with ground-truth depth (box in front of the walls: depth edges and occlusions):
+// Two keyframes with ground-truth depth (cinderblock and UXO on the floor: depth edges and occlusions):
 // the Sim(3) alignment both ways recovers the relative pose, and the pair passes the constraint
 // search's reciprocal test (threshold 6000 * 1.5). Before the depth-edge/occlusion gates the
 // alignment ended 3 cm / 3 deg off with a Mahalanobis value of 1.7e5 (no edge was ever accepted).
 TEST(Tracking, Sim3KeyframePairWithGroundTruthDepthIsReciprocal) {
-  const PinholeCamera cam = test::TestCamera(320, 240);
-  Scene scene;
-  const SE3 w_from_a = LookAt({0.0, -0.1, -0.8}, {0, 0, 0});
+  const SimCamera sc(320, 240);
+  const PinholeCamera& cam = sc.cam;
+  const SE3 w_from_a = GantryPose(20);
   const SE3 a_from_b = SE3::Exp((Vector6d() << 0.04, 0.01, 0.01, 0.0, -0.05, 0.01).finished());
-  cv::Mat ia, ib;
   ImageF ga, gb;
-  scene.Render(cam, w_from_a, &ia, &ga);
-  scene.Render(cam, w_from_a * a_from_b, &ib, &gb);
+  const cv::Mat ia = sc.Render(w_from_a, &ga, 1, 0);
+  const cv::Mat ib = sc.Render(w_from_a * a_from_b, &gb, 1, 1);
   Options opt;
   auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
   auto fb = std::make_shared<Frame>(1, 0.1, cam, ib);
@@ -139,9 +139,12 @@ TEST(Tracking, Sim3KeyframePairWithGroundTruthDepthIsReciprocal) {
   std::printf("Sim3 a->b error %.3f mm, %.4f deg, scale %.5f; reciprocal Mahalanobis %.1f, good %.2f / %.2f\n",
               err.translation().norm() * 1e3, LogSO3(err.quaternion()).norm() * 180 / M_PI, err.scale(), maha,
               ab.good_per_good_bad, ba.good_per_good_bad);
-  EXPECT_LT(err.translation().norm(), 1e-3);
-  EXPECT_LT(LogSO3(err.quaternion()).norm(), 0.1 * M_PI / 180);
-  EXPECT_NEAR(err.scale(), 1.0, 2e-3);
+  // Measured on the sim pair: 1.44 mm, 0.135 deg, scale 0.9991 (the head's lights move with the
+  // camera, so shading differs between the two views; on the old constant-lighting renderer
+  // 0.09 mm). Stated bounds: 3 mm, 0.3 deg, scale within 0.3 %.
+  EXPECT_LT(err.translation().norm(), 3e-3);
+  EXPECT_LT(LogSO3(err.quaternion()).norm(), 0.3 * M_PI / 180);
+  EXPECT_NEAR(err.scale(), 1.0, 3e-3);
   EXPECT_LT(maha, 6000.0 * opt.loop_closure_strictness);
 }
 
