@@ -31,7 +31,12 @@ struct VisualOptions {
   double max_sigma_voxels = 4.0;  // depth std-dev above this many voxels: no update
   double default_variance = 1e-4;
   bool carve_free = true;
-  float min_quality = 0.05f;  // below this the observation is skipped
+  // Voxels from occlusion_start_voxels voxels (and as many sigma) to occlusion_depth behind a surface hit along the
+  // camera ray are marked occluded (see Voxel::vision_occluded); 0 = off.
+  double occlusion_depth = 0.10;       // m
+  double occlusion_start_voxels = 3;   // inside the surface's one-voxel tolerance the sonar confirms it
+  float min_quality_occlusion = 0.5f;  // only depth maps this good mark occlusion
+  float min_quality = 0.05f;           // below this the observation is skipped
   void Validate() const;
 };
 

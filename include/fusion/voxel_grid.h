@@ -33,10 +33,15 @@ struct VoxelKeyHash {
 struct Voxel {
   float sonar_log_odds = 0.f;
   float vision_log_odds = 0.f;
-  uint16_t sonar_occupied = 0;   // pings whose strong return arc covered this voxel
-  uint16_t sonar_free = 0;       // pings that carved it
-  uint16_t vision_occupied = 0;  // depth maps that put a surface point in it
-  uint16_t vision_free = 0;      // depth-map rays that passed through it
+  uint16_t sonar_occupied = 0;  // pings whose strong return arc covered this voxel
+  uint16_t sonar_free = 0;      // pings that carved it
+  // Depth maps are far fewer than pings; these saturate at 255 (they are used as evidence flags).
+  uint8_t vision_occupied = 0;  // depth maps that put a surface point in it
+  uint8_t vision_free = 0;      // depth-map rays that passed through it
+  // Depth maps that saw a surface in front of it (within VisualOptions::occlusion_depth behind
+  // the surface along the camera ray) without observing it: the sonar's elevation smear and the
+  // object interior lie there.
+  uint8_t vision_occluded = 0;
 };
 
 enum class Source : uint8_t { kNone = 0, kSonar = 1, kVision = 2, kBoth = 3 };
@@ -51,6 +56,13 @@ struct VoxelGridOptions {
   // water counts as free for the sonar (log-odds at most -occupied_threshold), whatever the
   // ambiguous return arcs through it added, in any order. 0 = off (plain log-odds sum).
   int sonar_carved_pings = 2;
+  // Sonar-only evidence in a voxel the cameras never observed but saw a surface in front of
+  // (occluded by at least min_occluding_depth_maps depth maps) must exceed occupied_threshold
+  // by this much: there the sonar's arcs smear the front surface backwards (the cameras resolve
+  // its elevation) and fill the object interior. The default (> clamp_max - threshold) means
+  // the sonar alone never makes an occluded voxel occupied.
+  float sonar_margin_where_occluded = 2.0f;
+  int min_occluding_depth_maps = 2;
   void Validate() const;
 };
 
@@ -76,6 +88,9 @@ class VoxelGrid {
   // Apply a log-odds change with clamping (and count the evidence).
   void AddSonar(Voxel& v, float delta) const;
   void AddVision(Voxel& v, float delta) const;
+  static void AddVisionOccluded(Voxel& v) {
+    if (v.vision_occluded < UINT8_MAX) ++v.vision_occluded;
+  }
   // The fused log-odds of a voxel (see Voxel).
   float SonarLogOdds(const Voxel& v) const {
     return options_.sonar_carved_pings > 0 && v.sonar_free >= options_.sonar_carved_pings
@@ -83,9 +98,11 @@ class VoxelGrid {
                : v.sonar_log_odds;
   }
   float LogOdds(const Voxel& v) const {
-    return (v.vision_free | v.vision_occupied)
-               ? v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, SonarLogOdds(v))
-               : SonarLogOdds(v);
+    if (v.vision_free | v.vision_occupied)
+      return v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, SonarLogOdds(v));
+    const float s = SonarLogOdds(v);
+    return v.vision_occluded >= options_.min_occluding_depth_maps && s > 0 ? s - options_.sonar_margin_where_occluded
+                                                                           : s;
   }
   bool IsOccupied(const Voxel& v) const { return LogOdds(v) > options_.occupied_threshold; }
   static Source SourceOf(const Voxel& v);

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <unordered_map>
+#include <unordered_set>
 
 #include "core/error.h"
 
@@ -19,6 +20,7 @@ void DepthObservation::Validate() const {
 void VisualOptions::Validate() const {
   SERDP_CHECK_ARG(log_odds_occupied > 0 && log_odds_free < 0, "visual log-odds signs");
   SERDP_CHECK_ARG(pixel_stride >= 1, "pixel_stride >= 1");
+  SERDP_CHECK_ARG(occlusion_depth >= 0, "occlusion_depth must be >= 0, got ", occlusion_depth);
   SERDP_CHECK_ARG(max_depth > 0 && max_sigma_voxels > 0 && default_variance > 0, "visual limits must be positive");
 }
 
@@ -39,6 +41,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
   // One update per voxel per observation: a surface hit wins over a ray passing through.
   std::unordered_map<VoxelKey, float, VoxelKeyHash> delta;
   delta.reserve(1 << 16);
+  std::unordered_set<VoxelKey, VoxelKeyHash> occluded;
   const Eigen::Vector3d origin = obs.world_from_camera.translation();
   for (int y = 0; y < obs.height; y += options_.pixel_stride)
     for (int x = 0; x < obs.width; x += options_.pixel_stride) {
@@ -58,6 +61,14 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
         float& d = delta[grid_.KeyOf(pw)];
         d = std::max(d, static_cast<float>(options_.log_odds_occupied * w));
       }
+      if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion) {
+        const Eigen::Vector3d dir = (pw - origin).normalized();
+        for (double s = options_.occlusion_start_voxels * std::max(vs, sigma_z); s <= options_.occlusion_depth;
+             s += 0.5 * vs) {
+          const Eigen::Vector3d p = pw + s * dir;
+          if (bounds_.contains(p)) occluded.insert(grid_.KeyOf(p));
+        }
+      }
       if (!options_.carve_free) continue;
       // Walk the ray in half-voxel steps, stopping two voxels (and 2 sigma) short of the surface.
       const Eigen::Vector3d dir = (pw - origin).normalized();
@@ -70,6 +81,10 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
         if (!inserted && it->second < 0) it->second = std::min(it->second, free);
       }
     }
+  for (const auto& k : occluded) {
+    if (delta.count(k)) continue;  // observed in this depth map through another pixel
+    VoxelGrid::AddVisionOccluded(grid_.At(k));
+  }
   for (const auto& [k, d] : delta) {
     Voxel& v = grid_.At(k);
     grid_.AddVision(v, d);

@@ -12,6 +12,8 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(clamp_min < 0 && clamp_max > 0, "log-odds clamp must straddle 0");
   SERDP_CHECK_ARG(occupied_threshold > 0 && occupied_threshold < clamp_max,
                   "occupied_threshold must be in (0, clamp_max)");
+  SERDP_CHECK_ARG(sonar_margin_where_occluded >= 0, "sonar_margin_where_occluded must be >= 0, got ",
+                  sonar_margin_where_occluded);
   SERDP_CHECK_ARG(sonar_carved_pings >= 0, "sonar_carved_pings must be >= 0");
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
 }
@@ -67,8 +69,8 @@ void VoxelGrid::AddSonar(Voxel& v, float delta) const {
 
 void VoxelGrid::AddVision(Voxel& v, float delta) const {
   v.vision_log_odds = std::clamp(v.vision_log_odds + delta, options_.clamp_min, options_.clamp_max);
-  uint16_t& c = delta > 0 ? v.vision_occupied : v.vision_free;
-  if (c < UINT16_MAX) ++c;
+  uint8_t& c = delta > 0 ? v.vision_occupied : v.vision_free;
+  if (c < UINT8_MAX) ++c;
 }
 
 Source VoxelGrid::SourceOf(const Voxel& v) {

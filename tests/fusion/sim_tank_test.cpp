@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -206,12 +207,59 @@ struct Result {
   size_t carved_n = 0;
 };
 
+// Splits the fused grid's errors inside `region` by which sensor alone would call the voxel
+// occupied (s = sonar log-odds, v = vision log-odds above the threshold) and by the cameras'
+// coverage, to see which voxels cost the IoU.
+void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& surface,
+                         const Eigen::AlignedBox3d& region) {
+  std::unordered_set<VoxelKey, VoxelKeyHash> truth, predicted;
+  for (const auto& p : surface)
+    if (region.contains(p)) truth.insert(grid.KeyOf(p));
+  auto near = [](const std::unordered_set<VoxelKey, VoxelKeyHash>& set, const VoxelKey& k) {
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx)
+          if (set.count({k.x + dx, k.y + dy, k.z + dz})) return true;
+    return false;
+  };
+  const float thr = grid.options().occupied_threshold;
+  // [category][coverage]: category 0 sonar-only, 1 vision-only, 2 both, 3 neither alone;
+  // coverage 0 none, 1 vision saw free only, 2 vision saw a hit.
+  size_t tp[4][3] = {}, fp[4][3] = {};
+  std::unordered_set<VoxelKey, VoxelKeyHash> vision_pred, sonar_pred;
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (!region.contains(grid.CenterOf(k))) return;
+    const bool s = grid.SonarLogOdds(v) > thr, c = (v.vision_free | v.vision_occupied) && v.vision_log_odds > thr;
+    if (s) sonar_pred.insert(k);
+    if (c) vision_pred.insert(k);
+    if (!grid.IsOccupied(v)) return;
+    predicted.insert(k);
+    const int cat = s && !c ? 0 : c && !s ? 1 : s && c ? 2 : 3;
+    const int cov = v.vision_occupied ? 2 : v.vision_free ? 1 : 0;
+    (near(truth, k) ? tp : fp)[cat][cov]++;
+  });
+  size_t fn = 0, fn_vision_had = 0, fn_sonar_had = 0;
+  for (const auto& k : truth)
+    if (!near(predicted, k)) {
+      ++fn;
+      fn_vision_had += near(vision_pred, k);
+      fn_sonar_had += near(sonar_pred, k);
+    }
+  std::printf("%s: FN %zu (vision alone had %zu, sonar alone %zu)\n", name, fn, fn_vision_had, fn_sonar_had);
+  const char* cats[4] = {"sonar-only", "vision-only", "both", "neither"};
+  for (int c = 0; c < 4; ++c)
+    std::printf("  %-11s TP %5zu/%5zu/%5zu FP %5zu/%5zu/%5zu (vision coverage none/free/hit)\n", cats[c], tp[c][0],
+                tp[c][1], tp[c][2], fp[c][0], fp[c][1], fp[c][2]);
+}
+
 Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density) {
   Tank& tank = SharedTank();
-  VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel});
+  VoxelGridOptions go{.voxel_size = kVoxel};
+  VisualOptions vo;
+  VoxelGrid grid(go);
   AcousticOptions ao;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
-  VisualIntegrator visual(grid, VisualOptions{}, tank.bounds);
+  VisualIntegrator visual(grid, vo, tank.bounds);
   if (sonar)
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
   if (depths)
@@ -220,6 +268,10 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density) 
       d.obs.quality = static_cast<float>(std::min(1.0, d.density / std::max(clear_density, 1e-6)));
       visual.Integrate(d.obs);
     }
+  if (sonar && depths && std::getenv("SERDP_FUSION_BREAKDOWN")) {
+    PrintErrorBreakdown("cinderblock", grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
+    PrintErrorBreakdown("uxo", grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
+  }
   Result r;
   r.block = EvaluateSurface(grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
   r.uxo = EvaluateSurface(grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
@@ -257,8 +309,21 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
     const Result vision = Fuse(false, &depths, clear_density), fused = Fuse(true, &depths, clear_density);
     const double v = 0.5 * (vision.block.iou + vision.uxo.iou), s = 0.5 * (sonar.block.iou + sonar.uxo.iou),
                  f = 0.5 * (fused.block.iou + fused.uxo.iou);
-    std::printf("turbidity %.1f /m: stereo density %.3f, mean IoU vision %.3f sonar %.3f fused %.3f\n", c,
-                MeanDensity(depths), v, s, f);
+    std::printf(
+        "turbidity %.1f /m: stereo density %.3f, mean IoU vision %.3f sonar %.3f fused %.3f (cinderblock %.3f %.3f "
+        "%.3f, UXO %.3f %.3f %.3f)\n",
+        c, MeanDensity(depths), v, s, f, vision.block.iou, sonar.block.iou, fused.block.iou, vision.uxo.iou,
+        sonar.uxo.iou, fused.uxo.iou);
+    if (c == 0.0) {
+      // Measured (occlusion rule, see docs/fusion.md): vision 0.756 / 0.907, sonar 0.582 / 0.440,
+      // fused 0.818 / 0.877 (mean 0.848 vs vision 0.831; before the rule fused 0.806). The
+      // cinderblock beats either sensor; the UXO misses vision alone by 0.03 (sonar-only voxels
+      // the cameras never observed where the cylinder meets the floor).
+      EXPECT_GT(f, std::max(v, s) + 0.01);
+      EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.04);
+      EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.3);
+      EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.05);
+    }
     EXPECT_GE(f, std::max(v, s) - 0.03) << "turbidity " << c;
     // With the optics lost the model keeps what the sonar gives.
     if (c >= 2.5) {
@@ -318,12 +383,23 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   go.poses = OrbitDataset() / "groundtruth.tum";
   go.depth_times = fused.depth_times;
   const PipelineResult gt = RunPipeline(OrbitDataset(), go);
+  if (std::getenv("SERDP_FUSION_BREAKDOWN")) {
+    Tank& tank = SharedTank();
+    PrintErrorBreakdown("slam cinderblock", fused.grid, tank.object_surface[kCinderblock],
+                        tank.object_region[kCinderblock]);
+    PrintErrorBreakdown("slam uxo", fused.grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
+  }
   const double f = MeanIou(fused.grid), s = MeanIou(sonar.grid), v = MeanIou(vision.grid), g = MeanIou(gt.grid);
+  Tank& tank = SharedTank();
+  auto iou = [&](const PipelineResult& r, int obj) {
+    return EvaluateSurface(r.grid, tank.object_surface[obj], tank.object_region[obj]).iou;
+  };
   std::printf(
       "SLAM poses (ATE %.4f m, %lld keyframes, %lld pings): mean IoU vision %.3f sonar %.3f fused %.3f; "
-      "fused with GT poses %.3f\n",
+      "fused with GT poses %.3f (cinderblock %.3f %.3f %.3f, UXO %.3f %.3f %.3f)\n",
       fused.stats.slam_ate_m, static_cast<long long>(fused.stats.keyframes),
-      static_cast<long long>(fused.stats.pings_fused), v, s, f, g);
+      static_cast<long long>(fused.stats.pings_fused), v, s, f, g, iou(vision, kCinderblock), iou(sonar, kCinderblock),
+      iou(fused, kCinderblock), iou(vision, kUxo), iou(sonar, kUxo), iou(fused, kUxo));
   // Measured (two runs): ATE 2.4-5.6 mm; vision 0.447-0.471, sonar 0.006 (the 6 s of the orbit
   // keep the objects at the fan's edge), fused 0.384-0.403, fused with GT poses 0.388. NOT MET: fused better than
   // either sensor (it misses vision alone by 0.07; sonar-only voxels the cameras never saw add false positives).
