@@ -5,9 +5,11 @@
 // noise, 1 % gain jitter) and z-depth ground truth; poses from the gantry (radial arm orbiting the tank centre).
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
+#include <tbb/global_control.h>
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include "lsdslam/camera.h"
@@ -27,6 +29,21 @@ inline Eigen::Isometry3d ToIso(const SE3& p) {
   return o;
 }
 
+// Under TSan the test data is generated on the calling thread only: the sim's tbb::parallel_for
+// loops (texture baking, rendering) join inside the uninstrumented libtbb, so TSan reports the
+// caller's reuse of stack slots a worker read (a false positive in the test-data generation, not
+// in lsdslam, whose own TBB loops stay parallel).
+#if defined(__SANITIZE_THREAD__)
+inline constexpr bool kParallelRender = false;
+#else
+inline constexpr bool kParallelRender = true;
+#endif
+inline std::optional<tbb::global_control> SerialTbbUnderTsan() {
+  std::optional<tbb::global_control> c;
+  if (!kParallelRender) c.emplace(tbb::global_control::max_allowed_parallelism, 1);
+  return c;
+}
+
 // A motion holding one pose (single renders).
 class FixedMotion final : public sim::Motion {
  public:
@@ -40,7 +57,8 @@ class FixedMotion final : public sim::Motion {
 
 struct SimCamera {
   explicit SimCamera(int w = 320, int h = 240, bool head_lights = true)
-      : scene(Spec()), renderer(scene, Rig(w, h, head_lights)) {
+      : serial_(SerialTbbUnderTsan()), scene(Spec()), renderer(scene, Rig(w, h, head_lights)) {
+    serial_.reset();
     const CameraIntrinsics k = renderer.calibration().left;
     cam = PinholeCamera{k.width, k.height, k.fx, k.fy, k.cx, k.cy};
   }
@@ -70,7 +88,7 @@ struct SimCamera {
   }
   // 8-bit left image at the pose; optional ground-truth inverse depth (1 / z, 0 = no surface).
   cv::Mat Render(const SE3& world_from_cam, ImageF* idepth = nullptr, uint64_t seed = 1, int64_t index = 0) const {
-    const sim::StereoFrame f = renderer.Render(FixedMotion(ToIso(world_from_cam)), 0, seed, index);
+    const sim::StereoFrame f = renderer.Render(FixedMotion(ToIso(world_from_cam)), 0, seed, index, kParallelRender);
     if (idepth) {
       *idepth = ImageF(cam.width, cam.height, 0.f);
       for (int y = 0; y < cam.height; ++y)
@@ -81,6 +99,7 @@ struct SimCamera {
     }
     return f.left;
   }
+  std::optional<tbb::global_control> serial_;  // only during construction (declared first)
   sim::Scene scene;
   sim::StereoRenderer renderer;
   PinholeCamera cam;
