@@ -78,6 +78,11 @@ function(serdp_add_test)
   if(A_LABELS)
     set_tests_properties(${A_NAME} PROPERTIES LABELS "${A_LABELS}")
   endif()
+  if(SERDP_TSAN)
+    # Same as the tsan test preset, so `ctest --test-dir build/tsan` applies the suppressions too.
+    set_property(TEST ${A_NAME} APPEND PROPERTY ENVIRONMENT
+      "TSAN_OPTIONS=halt_on_error=1 second_deadlock_stack=1 suppressions=${PROJECT_SOURCE_DIR}/tests/sanitizers/tsan.supp")
+  endif()
 endfunction()
 
 # The executable file is always <tool>; the target is <tool>, or <tool>_tool when a library

@@ -330,16 +330,18 @@ TEST_F(RecorderTest, SigkillLeavesAReadableFile) {
 TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
   const fs::path file = dir_ / "outage.mov";
   std::string json;
-  ASSERT_EQ(RunRecorder({"--sim", "--stereo", "--duration", "8", "--size", "320x240", "--sim-sonar-outage", "2:3", "-o",
-                         file.string()},
+  // Under TSan the reconnect itself takes seconds: a longer recording leaves room after it.
+  const int duration = kSlowBuild ? 14 : 8;
+  ASSERT_EQ(RunRecorder({"--sim", "--stereo", "--duration", std::to_string(duration), "--size", "320x240",
+                         "--sim-sonar-outage", "2:3", "-o", file.string()},
                         dir_, &json),
             0);
   const int64_t left = JsonInt(json, "left", "frames");
   const int64_t late = std::max<int64_t>(0, JsonInt(json, "source_render_late"));
-  // 8 s at 30 fps: every instant recorded or counted late (10% slack at the window's ends, see
+  // 30 fps: every instant recorded or counted late (10% slack at the window's ends, see
   // above); never more frames than instants.
-  EXPECT_GE(left + late, 216) << json;
-  EXPECT_LE(left, 241) << json;
+  EXPECT_GE(left + late, duration * 27) << json;
+  EXPECT_LE(left, duration * 30 + 1) << json;
   EXPECT_EQ(left, JsonInt(json, "right", "frames"));
   EXPECT_EQ(left, JsonInt(json, "samples_captured")) << "every captured pair is in the file";
   EXPECT_EQ(PipelineDrops(json), "") << json;
@@ -354,7 +356,7 @@ TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
   const double start = std::stod(m[1]), end = std::stod(m[2]);
   EXPECT_NEAR(start, 2.0, 0.5);
   EXPECT_GE(end - start, 2.9);
-  EXPECT_LT(end, 7.5) << "pings must resume after the restart";
+  EXPECT_LT(end, duration - 0.5) << "pings must resume after the restart";
   const FileContents fc = ReadBack(file);
   ASSERT_EQ(fc.video.size(), 2u);
   EXPECT_EQ(static_cast<int64_t>(fc.video[0].size()), left);
@@ -375,14 +377,15 @@ TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
 TEST_F(RecorderTest, WriteFailureStopsCleanlyWithAReadableFile) {
   const fs::path file = dir_ / "full.mov";
   std::string json;
-  // A 3 MB file-size limit in the child: writes past it fail with EFBIG.
-  const int rc = RunRecorder({"--sim", "--stereo", "--duration", "30", "--size", "320x240", "-o", file.string()}, dir_,
-                             &json, 3'000'000);
+  // A 3 MB file-size limit in the child (1 MB under TSan's slowdown): writes past it fail with EFBIG.
+  const int rc = RunRecorder(
+      {"--sim", "--stereo", "--duration", kSlowBuild ? "90" : "30", "--size", "320x240", "-o", file.string()}, dir_,
+      &json, kSlowBuild ? 1'000'000 : 3'000'000);
   EXPECT_EQ(rc, 74);
   EXPECT_EQ(JsonStr(json, "stop_reason"), "write_error") << json;
   const std::string err = Slurp(dir_ / "stderr.log");
   EXPECT_NE(err.find("failed"), std::string::npos) << err;
-  EXPECT_LT(JsonNum(json, "duration_s"), kSlowBuild ? 31.0 : 25.0);  // stopped by the error, not the duration
+  EXPECT_LT(JsonNum(json, "duration_s"), kSlowBuild ? 85.0 : 25.0);  // stopped by the error, not the duration
   const FileContents fc = ReadBack(file);
   ASSERT_EQ(fc.video.size(), 2u);
   EXPECT_GT(fc.video[0].size(), kSlowBuild ? 0u : 5u);
