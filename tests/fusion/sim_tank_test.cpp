@@ -246,6 +246,28 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
       fn_sonar_had += near(sonar_pred, k);
     }
   std::printf("%s: FN %zu (vision alone had %zu, sonar alone %zu)\n", name, fn, fn_vision_had, fn_sonar_had);
+  // What-if (not in the library yet): drop unobserved sonar-only voxels farther than one voxel
+  // from a vision surface but within four (where the cameras saw surfaces nearby).
+  auto vision_within = [&](const VoxelKey& k, int r) {
+    for (int dz = -r; dz <= r; ++dz)
+      for (int dy = -r; dy <= r; ++dy)
+        for (int dx = -r; dx <= r; ++dx)
+          if (vision_pred.count({k.x + dx, k.y + dy, k.z + dz})) return true;
+    return false;
+  };
+  std::unordered_set<VoxelKey, VoxelKeyHash> pruned;
+  for (const auto& k : predicted) {
+    const Voxel* v = grid.Find(k);
+    const bool unobserved_sonar = !(v->vision_free | v->vision_occupied) && !vision_pred.count(k);
+    if (unobserved_sonar && !vision_within(k, 1) && vision_within(k, 4)) continue;
+    pruned.insert(k);
+  }
+  size_t ptp = 0, pfp = 0, pfn = 0;
+  for (const auto& k : pruned) (near(truth, k) ? ptp : pfp)++;
+  for (const auto& k : truth)
+    if (!near(pruned, k)) ++pfn;
+  std::printf("%s: what-if neighbourhood pruning: IoU %.3f (TP %zu FP %zu FN %zu)\n", name,
+              static_cast<double>(ptp) / static_cast<double>(std::max<size_t>(1, ptp + pfp + pfn)), ptp, pfp, pfn);
   const char* cats[4] = {"sonar-only", "vision-only", "both", "neither"};
   for (int c = 0; c < 4; ++c)
     std::printf("  %-11s TP %5zu/%5zu/%5zu FP %5zu/%5zu/%5zu (vision coverage none/free/hit)\n", cats[c], tp[c][0],
