@@ -1,12 +1,12 @@
 #include "sim/camera_renderer.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <vector>
 
 #include "core/error.h"
+#include "parallel.h"
 #include "sim/texture.h"
 
 namespace serdp::sim {
@@ -73,7 +73,7 @@ struct StereoRenderer::Impl {
     calib = opt.Calibration();
     const CameraIntrinsics& k = calib.left;
     rays.resize(static_cast<size_t>(opt.width) * opt.height);
-    tbb::parallel_for(0, opt.height, [&](int y) {
+    detail::ParallelFor(0, opt.height, [&](int y) {
       for (int x = 0; x < opt.width; ++x) {
         const Eigen::Vector3d r = k.Unproject(Eigen::Vector2d(x, y)).normalized();
         rays[static_cast<size_t>(y) * opt.width + x] = r.cast<float>();
@@ -146,7 +146,7 @@ struct StereoRenderer::Impl {
     float* rp = radiance->ptr<float>();
     float* dp = depth ? depth->ptr<float>() : nullptr;
     if (parallel) {
-      tbb::parallel_for(tbb::blocked_range<int>(0, opt.height, 8), [&](const tbb::blocked_range<int>& r) {
+      detail::ParallelFor(tbb::blocked_range<int>(0, opt.height, 8), [&](const tbb::blocked_range<int>& r) {
         RenderRows(world_from_cam, world_from_left, r.begin(), r.end(), rp, dp);
       });
     } else {
@@ -169,8 +169,8 @@ struct StereoRenderer::Impl {
       }
     };
     if (parallel) {
-      tbb::parallel_for(tbb::blocked_range<int>(0, radiance.rows, 16),
-                        [&](const tbb::blocked_range<int>& r) { rows(r.begin(), r.end()); });
+      detail::ParallelFor(tbb::blocked_range<int>(0, radiance.rows, 16),
+                          [&](const tbb::blocked_range<int>& r) { rows(r.begin(), r.end()); });
     } else {
       rows(0, radiance.rows);
     }

@@ -3,13 +3,13 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
-#include <tbb/parallel_for.h>
 
 #include <cmath>
 #include <cstring>
 #include <fstream>
 
 #include "core/error.h"
+#include "parallel.h"
 #include "sim/texture.h"
 
 namespace serdp::sim {
@@ -640,7 +640,7 @@ Scene::Scene(const SceneSpec& spec) : impl_(std::make_unique<Impl>()) {
     const TankSpec& t = spec.tank;
     auto bake = [](int w, int h, const auto& fn) {
       cv::Mat m(h, w, CV_32F);
-      tbb::parallel_for(0, h, [&](int y) {
+      detail::ParallelFor(0, h, [&](int y) {
         float* row = m.ptr<float>(y);
         for (int x = 0; x < w; ++x) row[x] = static_cast<float>(fn(x, y));
       });

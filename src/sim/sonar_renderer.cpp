@@ -1,12 +1,12 @@
 #include "sim/sonar_renderer.h"
 
 #include <tbb/blocked_range.h>
-#include <tbb/parallel_for.h>
 
 #include <cmath>
 
 #include "core/error.h"
 #include "core/sonar_geometry.h"
+#include "parallel.h"
 
 namespace serdp::sim {
 namespace {
@@ -137,8 +137,8 @@ struct SonarRenderer::Impl {
       }
     };
     if (parallel) {
-      tbb::parallel_for(tbb::blocked_range<int>(0, n_az, 16),
-                        [&](const tbb::blocked_range<int>& r) { columns(r.begin(), r.end()); });
+      detail::ParallelFor(tbb::blocked_range<int>(0, n_az, 16),
+                          [&](const tbb::blocked_range<int>& r) { columns(r.begin(), r.end()); });
     } else {
       columns(0, n_az);
     }
@@ -153,8 +153,8 @@ struct SonarRenderer::Impl {
         }
     };
     if (parallel) {
-      tbb::parallel_for(tbb::blocked_range<int>(0, nb, 32),
-                        [&](const tbb::blocked_range<int>& r) { beams(r.begin(), r.end()); });
+      detail::ParallelFor(tbb::blocked_range<int>(0, nb, 32),
+                          [&](const tbb::blocked_range<int>& r) { beams(r.begin(), r.end()); });
     } else {
       beams(0, nb);
     }
@@ -232,8 +232,8 @@ struct SonarRenderer::Impl {
       }
     };
     if (parallel) {
-      tbb::parallel_for(tbb::blocked_range<int>(0, lin.rows, 32),
-                        [&](const tbb::blocked_range<int>& r) { rows(r.begin(), r.end()); });
+      detail::ParallelFor(tbb::blocked_range<int>(0, lin.rows, 32),
+                          [&](const tbb::blocked_range<int>& r) { rows(r.begin(), r.end()); });
     } else {
       rows(0, lin.rows);
     }

@@ -377,7 +377,8 @@ TEST_F(RecorderTest, SonarOutageIsReportedAndNoVideoFrameIsLost) {
 TEST_F(RecorderTest, WriteFailureStopsCleanlyWithAReadableFile) {
   const fs::path file = dir_ / "full.mov";
   std::string json;
-  // A 3 MB file-size limit in the child (1 MB under TSan's slowdown): writes past it fail with EFBIG.
+  // A 3 MB file-size limit in the child: writes past it fail with EFBIG (a fragment holds up to
+  // ~1 s of video + sonar, so the limit must leave room for a few).
   const int rc = RunRecorder(
       {"--sim", "--stereo", "--duration", kSlowBuild ? "90" : "30", "--size", "320x240", "-o", file.string()}, dir_,
       &json, kSlowBuild ? 1'000'000 : 3'000'000);
