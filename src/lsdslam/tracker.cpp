@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "affine_brightness.h"
+
 namespace serdp::lsdslam {
 
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth) {
@@ -184,16 +186,7 @@ TrackingResult Align(const TrackingReference& ref, const Frame& target, const De
           T = Tn;
           cur = next;
           accepted = true;
-          if (opt.use_affine_lighting && cur.sw > 10) {
-            // Ratio of standard deviations: unlike the regression slope it is not diluted by
-            // residual misregistration.
-            const double mx = cur.sx / cur.sw, my = cur.sy / cur.sw;
-            const double vx = cur.sxx / cur.sw - mx * mx, vy = cur.syy / cur.sw - my * my;
-            if (vx > 1e-6 && vy > 1e-6) {
-              aff_a = static_cast<float>(std::sqrt(vy / vx));
-              aff_b = static_cast<float>(my - aff_a * mx);
-            }
-          }
+          if (opt.use_affine_lighting) detail::UpdateAffineBrightness(cur, &aff_a, &aff_b);
           lambda = lambda <= 0.2 ? 0.0 : lambda * opt.lambda_success_fac;
           if (ratio > opt.convergence_eps) level_done = true;
           break;

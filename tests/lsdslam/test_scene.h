@@ -146,26 +146,4 @@ inline PinholeCamera TestCamera(int w = 320, int h = 240) {
   return PinholeCamera{w, h, 0.8 * w, 0.8 * w, 0.5 * w - 0.5, 0.5 * h - 0.5};
 }
 
-// Umeyama alignment (with scale) of est onto gt; returns RMSE of the aligned positions.
-inline double AlignedRmse(const std::vector<Eigen::Vector3d>& est, const std::vector<Eigen::Vector3d>& gt,
-                          double* scale_out = nullptr, Sim3* gt_from_est = nullptr) {
-  const size_t n = est.size();
-  Eigen::Matrix3Xd A(3, n), B(3, n);
-  for (size_t i = 0; i < n; ++i) {
-    A.col(static_cast<Eigen::Index>(i)) = est[i];
-    B.col(static_cast<Eigen::Index>(i)) = gt[i];
-  }
-  const Eigen::Matrix4d T = Eigen::umeyama(A, B, true);
-  const double s = T.topLeftCorner<3, 3>().determinant() > 0 ? std::cbrt(T.topLeftCorner<3, 3>().determinant()) : 0;
-  if (scale_out) *scale_out = s;
-  if (gt_from_est)
-    *gt_from_est = Sim3(Eigen::Quaterniond(Eigen::Matrix3d(T.topLeftCorner<3, 3>() / s)), T.topRightCorner<3, 1>(), s);
-  double sse = 0;
-  for (size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3d p = T.topLeftCorner<3, 3>() * est[i] + T.topRightCorner<3, 1>();
-    sse += (p - gt[i]).squaredNorm();
-  }
-  return std::sqrt(sse / static_cast<double>(n));
-}
-
 }  // namespace serdp::lsdslam::test
