@@ -1,11 +1,14 @@
 #include "test_util.h"
 
 #include <gtest/gtest.h>
+
 #include <sys/wait.h>
 
 #include <array>
 #include <cstdio>
 #include <cstdlib>
+#include <fstream>
+#include <sstream>
 
 namespace serdp::test {
 
@@ -18,8 +21,8 @@ std::filesystem::path SharedDataDir() {
 
 std::filesystem::path TempDir(const std::string& name) {
   const char* bin = std::getenv("SERDP_BINARY_DIR");
-  std::filesystem::path base = bin ? std::filesystem::path(bin) / "Testing" / "tmp"
-                                   : std::filesystem::temp_directory_path() / "serdp_tests";
+  std::filesystem::path base =
+      bin ? std::filesystem::path(bin) / "Testing" / "tmp" : std::filesystem::temp_directory_path() / "serdp_tests";
   const auto* info = testing::UnitTest::GetInstance()->current_test_info();
   std::string leaf = name;
   if (leaf.empty() && info) leaf = std::string(info->test_suite_name()) + "." + info->name();
@@ -49,6 +52,21 @@ int RunCommand(const std::string& cmd, std::string* output) {
   if (WIFEXITED(status)) return WEXITSTATUS(status);
   if (WIFSIGNALED(status)) return 128 + WTERMSIG(status);
   return -1;
+}
+
+std::vector<std::vector<std::string>> ReadCsv(const std::filesystem::path& path) {
+  std::ifstream f(path);
+  std::vector<std::vector<std::string>> rows;
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    std::vector<std::string> cells;
+    std::stringstream ss(line);
+    std::string c;
+    while (std::getline(ss, c, ',')) cells.push_back(c);
+    rows.push_back(cells);
+  }
+  return rows;
 }
 
 }  // namespace serdp::test

@@ -30,20 +30,7 @@ constexpr double kMaxRotationErrorDeg = 0.5;
 
 std::string Tools() { return serdp::test::ToolDir().string(); }
 
-std::vector<std::vector<std::string>> ReadCsv(const fs::path& p) {
-  std::ifstream f(p);
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
+using serdp::test::ReadCsv;
 
 class Pipeline : public ::testing::Test {
  protected:

@@ -20,20 +20,7 @@ namespace serdp::sim {
 namespace {
 namespace fs = std::filesystem;
 
-std::vector<std::vector<std::string>> ReadCsv(const fs::path& p) {
-  std::ifstream f(p);
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cells.push_back(c);
-    rows.push_back(cells);
-  }
-  return rows;
-}
+using serdp::test::ReadCsv;
 
 TEST(SimCalibTarget, BoardAndReflectorAgreeWithTruth) {
   CalibTargetOptions o;
