@@ -39,15 +39,6 @@ struct Args {
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0;
 };
 
-class NoInput : public Error {
- public:
-  using Error::Error;
-};
-class CantCreate : public Error {
- public:
-  using Error::Error;
-};
-
 std::string Num(double v) {
   if (!std::isfinite(v)) return "null";
   char b[64];
@@ -169,14 +160,14 @@ int Run(int argc, char** argv) {
   try {
     source = folders ? OpenFolderPairSource(a.left, a.right, a.fps) : OpenStereoSource(a.input);
   } catch (const IoError& e) {
-    throw NoInput(e.what());
+    throw serdp::NoInputError(e.what());
   }
   StereoCalibration calib;
   if (!a.calib.empty()) {
     try {
       calib = LoadStereoCalibration(a.calib);
     } catch (const IoError& e) {
-      throw NoInput(e.what());
+      throw serdp::NoInputError(e.what());
     }
   } else if (auto c = source->Calibration()) {
     calib = *c;
@@ -187,7 +178,7 @@ int Run(int argc, char** argv) {
 
   StereoSlamOptions so;
   if (!a.config.empty()) {
-    if (!fs::exists(a.config)) throw NoInput("config not found: " + a.config);
+    if (!fs::exists(a.config)) throw serdp::NoInputError("config not found: " + a.config);
     so.slam = lsdslam::LoadOptions(a.config);
   }
   so.mono = a.mono;
@@ -200,7 +191,7 @@ int Run(int argc, char** argv) {
 
   std::error_code ec;
   fs::create_directories(a.out, ec);
-  if (ec || !fs::is_directory(a.out)) throw CantCreate("cannot create output folder " + a.out);
+  if (ec || !fs::is_directory(a.out)) throw serdp::CantCreateError("cannot create output folder " + a.out);
   const fs::path out(a.out);
 
   StereoSlam slam(calib, so);
@@ -250,7 +241,7 @@ int Run(int argc, char** argv) {
     WriteTumTrajectory(out / "keyframes.tum", kfs);
     lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
   } catch (const IoError& e) {
-    throw CantCreate(e.what());
+    throw serdp::CantCreateError(e.what());
   }
   const StereoTiming t = slam.timing();
   const auto scales = slam.GetKeyframeScales();
@@ -283,14 +274,14 @@ int Run(int argc, char** argv) {
      << ",\n  \"realtime_factor\": " << Num(duration / std::max(wall_s, 1e-9));
   std::string summary;
   if (!a.gt.empty()) {
-    if (!fs::exists(a.gt)) throw NoInput("ground truth not found: " + a.gt);
+    if (!fs::exists(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);
     js << ",\n  \"eval\": " << Evaluate(a.gt, traj, &summary);
   }
   js << "\n}\n";
   {
     std::ofstream f(out / "stats.json");
     f << js.str();
-    if (!f) throw CantCreate("cannot write " + (out / "stats.json").string());
+    if (!f) throw serdp::CantCreateError("cannot write " + (out / "stats.json").string());
   }
   std::printf("frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
               static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
@@ -305,10 +296,10 @@ int Run(int argc, char** argv) {
 int main(int argc, char** argv) {
   try {
     return Run(argc, argv);
-  } catch (const NoInput& e) {
+  } catch (const serdp::NoInputError& e) {
     std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
     return serdp::exit_code::kNoInput;
-  } catch (const CantCreate& e) {
+  } catch (const serdp::CantCreateError& e) {
     std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
     return serdp::exit_code::kCantCreate;
   } catch (const serdp::InvalidArgument& e) {

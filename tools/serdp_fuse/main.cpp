@@ -29,15 +29,6 @@ namespace {
 
 using namespace serdp;
 
-class NoInput : public Error {
- public:
-  using Error::Error;
-};
-class CantCreate : public Error {
- public:
-  using Error::Error;
-};
-
 struct BenchResult {
   double pings_per_s = 0;
   size_t bytes = 0;
@@ -119,9 +110,9 @@ struct FuseArgs {
 
 int Fuse(const FuseArgs& a) {
   namespace fs = std::filesystem;
-  if (!fs::exists(a.input)) throw NoInput("input not found: " + a.input);
+  if (!fs::exists(a.input)) throw serdp::NoInputError("input not found: " + a.input);
   for (const std::string* p : {&a.poses, &a.extrinsic, &a.calib})
-    if (!p->empty() && !fs::exists(*p)) throw NoInput("file not found: " + *p);
+    if (!p->empty() && !fs::exists(*p)) throw serdp::NoInputError("file not found: " + *p);
   fusion::PipelineOptions o;
   o.grid.voxel_size = a.voxel;
   o.vision = !a.no_vision;
@@ -133,7 +124,7 @@ int Fuse(const FuseArgs& a) {
   const fs::path out(a.out);
   std::error_code ec;
   fs::create_directories(out, ec);
-  if (ec || !fs::is_directory(out)) throw CantCreate("cannot create output directory " + out.string());
+  if (ec || !fs::is_directory(out)) throw serdp::CantCreateError("cannot create output directory " + out.string());
 
   const auto t0 = std::chrono::steady_clock::now();
   fusion::PipelineResult r = fusion::RunPipeline(a.input, o);
@@ -181,7 +172,7 @@ int Fuse(const FuseArgs& a) {
   {
     std::ofstream f(out / "stats.json");
     f << js.str();
-    if (!f) throw CantCreate("cannot write " + (out / "stats.json").string());
+    if (!f) throw serdp::CantCreateError("cannot write " + (out / "stats.json").string());
   }
   std::printf("pings %lld fused %lld depth_maps %lld occupied %zu poses %s", static_cast<long long>(s.pings),
               static_cast<long long>(s.pings_fused), static_cast<long long>(s.depth_maps_fused),
@@ -229,10 +220,10 @@ int main(int argc, char** argv) {
   } catch (const InvalidArgument& e) {
     std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
     return exit_code::kUsage;
-  } catch (const NoInput& e) {
+  } catch (const serdp::NoInputError& e) {
     std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
     return exit_code::kNoInput;
-  } catch (const CantCreate& e) {
+  } catch (const serdp::CantCreateError& e) {
     std::fprintf(stderr, "serdp_fuse: %s\n", e.what());
     return exit_code::kCantCreate;
   } catch (const IoError& e) {
