@@ -6,6 +6,7 @@
 
 #include <filesystem>
 #include <functional>
+#include <unordered_set>
 #include <vector>
 
 #include "fusion/voxel_grid.h"
@@ -26,6 +27,10 @@ Mesh ExtractSurface(const VoxelGrid& grid);
 // both yellow), source (uchar 1 sonar, 2 vision, 3 both), log_odds (float).
 void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid);
 void WriteMeshPly(const std::filesystem::path& path, const Mesh& mesh);
+
+using VoxelSet = std::unordered_set<VoxelKey, VoxelKeyHash>;
+// k or one of its 26 neighbours is in the set (the "within one voxel" of EvaluateSurface).
+bool WithinOneVoxel(const VoxelSet& set, const VoxelKey& k);
 
 struct SurfaceMetrics {
   size_t true_positive = 0;   // occupied voxels within one voxel of the true surface

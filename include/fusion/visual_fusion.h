@@ -36,6 +36,7 @@ struct VisualOptions {
   double occlusion_depth = 0.10;       // m
   double occlusion_start_voxels = 3;   // inside the surface's one-voxel tolerance the sonar confirms it
   float min_quality_occlusion = 0.5f;  // only depth maps this good mark occlusion
+  float min_quality_confident = 0.7f;  // ... and count their hits in Voxel::vision_confident
   float min_quality = 0.05f;           // below this the observation is skipped
   void Validate() const;
 };

@@ -42,6 +42,11 @@ struct Voxel {
   // the surface along the camera ray) without observing it: the sonar's elevation smear and the
   // object interior lie there.
   uint8_t vision_occluded = 0;
+  // What depth maps of good quality (VisualOptions::min_quality_confident) saw here: a
+  // surface point (kConfidentHit, the anchors of VoxelGridOptions::sonar_isolation_radius) or
+  // a ray passing through (kConfidentFree).
+  uint8_t vision_confident = 0;
+  static constexpr uint8_t kConfidentHit = 1, kConfidentFree = 2;
 };
 
 enum class Source : uint8_t { kNone = 0, kSonar = 1, kVision = 2, kBoth = 3 };
@@ -61,8 +66,15 @@ struct VoxelGridOptions {
   // by this much: there the sonar's arcs smear the front surface backwards (the cameras resolve
   // its elevation) and fill the object interior. The default (> clamp_max - threshold) means
   // the sonar alone never makes an occluded voxel occupied.
-  float sonar_margin_where_occluded = 2.0f;
+  float sonar_margin_where_occluded = 4.0f;
   int min_occluding_depth_maps = 2;
+  // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
+  // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within
+  // this many voxels but none within one voxel: where the cameras mapped the surroundings, a
+  // surface they missed joins one they saw, and the sonar's arcs through the surfaces they saw
+  // leave ghosts a few voxels off them. Farther from every camera surface the sonar decides
+  // alone. 0 = off.
+  int sonar_isolation_radius = 4;
   void Validate() const;
 };
 
@@ -88,23 +100,24 @@ class VoxelGrid {
   // Apply a log-odds change with clamping (and count the evidence).
   void AddSonar(Voxel& v, float delta) const;
   void AddVision(Voxel& v, float delta) const;
+  // Sets Voxel::kConfidentHit or kConfidentFree on the voxel k (allocated).
+  void MarkVisionConfident(const VoxelKey& k, uint8_t flag);
   static void AddVisionOccluded(Voxel& v) {
     if (v.vision_occluded < UINT8_MAX) ++v.vision_occluded;
   }
-  // The fused log-odds of a voxel (see Voxel).
+  // The sonar's log-odds of a voxel, with the carving count applied.
   float SonarLogOdds(const Voxel& v) const {
     return options_.sonar_carved_pings > 0 && v.sonar_free >= options_.sonar_carved_pings
                ? std::min(v.sonar_log_odds, -options_.occupied_threshold)
                : v.sonar_log_odds;
   }
-  float LogOdds(const Voxel& v) const {
-    if (v.vision_free | v.vision_occupied)
-      return v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, SonarLogOdds(v));
-    const float s = SonarLogOdds(v);
-    return v.vision_occluded >= options_.min_occluding_depth_maps && s > 0 ? s - options_.sonar_margin_where_occluded
-                                                                           : s;
-  }
-  bool IsOccupied(const Voxel& v) const { return LogOdds(v) > options_.occupied_threshold; }
+  // The fused log-odds of voxel k (see Voxel); v = *Find(k). Looks at k's neighbourhood only
+  // for sonar-only evidence the cameras never observed (sonar_isolation_radius).
+  float LogOdds(const VoxelKey& k, const Voxel& v) const;
+  bool IsOccupied(const VoxelKey& k, const Voxel& v) const { return LogOdds(k, v) > options_.occupied_threshold; }
+  // A confident camera surface (Voxel::vision_confident, vision log-odds above the threshold)
+  // within `radius` voxels (Chebyshev) of k.
+  bool VisionSurfaceWithin(const VoxelKey& k, int radius) const;
   static Source SourceOf(const Voxel& v);
 
   size_t num_blocks() const { return blocks_.size(); }
@@ -119,7 +132,11 @@ class VoxelGrid {
   static int IndexInBlock(const VoxelKey& k);
 
   VoxelGridOptions options_;
-  std::unordered_map<VoxelKey, std::unique_ptr<Block>, VoxelKeyHash> blocks_;
+  struct BlockData {
+    Block voxels;
+    int32_t confident_hits = 0;  // voxels with Voxel::kConfidentHit: most blocks have none
+  };
+  std::unordered_map<VoxelKey, std::unique_ptr<BlockData>, VoxelKeyHash> blocks_;
 };
 
 }  // namespace serdp::fusion

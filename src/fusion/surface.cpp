@@ -41,7 +41,7 @@ class SurfaceBuilder {
     for (int c = 0; c < 8; ++c) {
       k[c] = {base.x + (c & 1), base.y + ((c >> 1) & 1), base.z + ((c >> 2) & 1)};
       const Voxel* v = grid_.Find(k[c]);
-      f[c] = (v ? grid_.LogOdds(*v) : 0.f) - grid_.options().occupied_threshold;
+      f[c] = (v ? grid_.LogOdds(k[c], *v) : 0.f) - grid_.options().occupied_threshold;
     }
     for (const auto& t : kTets) Tet(k, f, t);
   }
@@ -109,7 +109,7 @@ Mesh ExtractSurface(const VoxelGrid& grid) {
   std::unordered_set<VoxelKey, VoxelKeyHash> cubes;
   // Only cubes with an occupied corner can hold a crossing.
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
-    if (!grid.IsOccupied(v)) return;
+    if (!grid.IsOccupied(k, v)) return;
     for (int c = 0; c < 8; ++c) cubes.insert({k.x - (c & 1), k.y - ((c >> 1) & 1), k.z - ((c >> 2) & 1)});
   });
   for (const auto& base : cubes) builder.Cube(base);
@@ -124,13 +124,13 @@ void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid) 
   };
   std::vector<Rec> recs;
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
-    if (!grid.IsOccupied(v)) return;
+    if (!grid.IsOccupied(k, v)) return;
     const Eigen::Vector3d c = grid.CenterOf(k);
     const Source s = VoxelGrid::SourceOf(v);
     const uint8_t red = (s == Source::kSonar || s == Source::kBoth) ? 255 : 0;
     const uint8_t green = (s == Source::kVision || s == Source::kBoth) ? 255 : 0;
     recs.push_back({static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()), red, green, 0,
-                    static_cast<uint8_t>(s), grid.LogOdds(v)});
+                    static_cast<uint8_t>(s), grid.LogOdds(k, v)});
   });
   FILE* f = OpenForWrite(path);
   std::fprintf(f,
@@ -162,25 +162,26 @@ void WriteMeshPly(const std::filesystem::path& path, const Mesh& mesh) {
   Close(f, path);
 }
 
+bool WithinOneVoxel(const VoxelSet& set, const VoxelKey& k) {
+  for (int dz = -1; dz <= 1; ++dz)
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx)
+        if (set.count({k.x + dx, k.y + dy, k.z + dz})) return true;
+  return false;
+}
+
 SurfaceMetrics EvaluateSurface(const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& true_surface,
                                const Eigen::AlignedBox3d& region) {
-  std::unordered_set<VoxelKey, VoxelKeyHash> truth, predicted;
+  VoxelSet truth, predicted;
   for (const auto& p : true_surface)
     if (region.contains(p)) truth.insert(grid.KeyOf(p));
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
-    if (grid.IsOccupied(v) && region.contains(grid.CenterOf(k))) predicted.insert(k);
+    if (grid.IsOccupied(k, v) && region.contains(grid.CenterOf(k))) predicted.insert(k);
   });
-  auto near = [](const std::unordered_set<VoxelKey, VoxelKeyHash>& set, const VoxelKey& k) {
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx)
-          if (set.count({k.x + dx, k.y + dy, k.z + dz})) return true;
-    return false;
-  };
   SurfaceMetrics m;
-  for (const auto& k : predicted) (near(truth, k) ? m.true_positive : m.false_positive)++;
+  for (const auto& k : predicted) (WithinOneVoxel(truth, k) ? m.true_positive : m.false_positive)++;
   for (const auto& k : truth)
-    if (!near(predicted, k)) ++m.false_negative;
+    if (!WithinOneVoxel(predicted, k)) ++m.false_negative;
   const double denom = static_cast<double>(m.true_positive + m.false_positive + m.false_negative);
   m.iou = denom > 0 ? static_cast<double>(m.true_positive) / denom : 0.0;
   m.precision = predicted.empty() ? 0.0 : static_cast<double>(m.true_positive) / static_cast<double>(predicted.size());
@@ -199,7 +200,7 @@ double CarvedFraction(const VoxelGrid& grid, const std::function<bool(const Eige
     const Eigen::Vector3d c = grid.CenterOf(k);
     if (!region.contains(c) || !is_free(c)) return;
     ++n;
-    carved += grid.LogOdds(v) < 0;
+    carved += grid.LogOdds(k, v) < 0;
   });
   if (considered) *considered = n;
   return n ? static_cast<double>(carved) / static_cast<double>(n) : 0.0;

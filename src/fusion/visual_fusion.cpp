@@ -85,9 +85,11 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     if (delta.count(k)) continue;  // observed in this depth map through another pixel
     VoxelGrid::AddVisionOccluded(grid_.At(k));
   }
+  const bool confident = q >= options_.min_quality_confident;
   for (const auto& [k, d] : delta) {
     Voxel& v = grid_.At(k);
     grid_.AddVision(v, d);
+    if (confident) grid_.MarkVisionConfident(k, d > 0 ? Voxel::kConfidentHit : Voxel::kConfidentFree);
     ++(d > 0 ? stats.voxels_occupied : stats.voxels_free);
   }
   return stats;

@@ -15,6 +15,9 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(sonar_margin_where_occluded >= 0, "sonar_margin_where_occluded must be >= 0, got ",
                   sonar_margin_where_occluded);
   SERDP_CHECK_ARG(sonar_carved_pings >= 0, "sonar_carved_pings must be >= 0");
+  SERDP_CHECK_ARG(sonar_isolation_radius >= 0 && sonar_isolation_radius < VoxelGrid::kBlockSide,
+                  "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
+                  sonar_isolation_radius);
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
 }
 
@@ -46,19 +49,66 @@ int VoxelGrid::IndexInBlock(const VoxelKey& k) {
 const Voxel* VoxelGrid::Find(const VoxelKey& k) const {
   auto it = blocks_.find(BlockOf(k));
   if (it == blocks_.end()) return nullptr;
-  return &(*it->second)[IndexInBlock(k)];
+  return &it->second->voxels[IndexInBlock(k)];
 }
 
 Voxel* VoxelGrid::FindMutable(const VoxelKey& k) {
   auto it = blocks_.find(BlockOf(k));
   if (it == blocks_.end()) return nullptr;
-  return &(*it->second)[IndexInBlock(k)];
+  return &it->second->voxels[IndexInBlock(k)];
 }
 
 Voxel& VoxelGrid::At(const VoxelKey& k) {
   auto& block = blocks_[BlockOf(k)];
-  if (!block) block = std::make_unique<Block>();
-  return (*block)[IndexInBlock(k)];
+  if (!block) block = std::make_unique<BlockData>();
+  return block->voxels[IndexInBlock(k)];
+}
+
+void VoxelGrid::MarkVisionConfident(const VoxelKey& k, uint8_t flag) {
+  Voxel& v = At(k);
+  if ((flag & Voxel::kConfidentHit) && !(v.vision_confident & Voxel::kConfidentHit))
+    ++blocks_.find(BlockOf(k))->second->confident_hits;
+  v.vision_confident |= flag;
+}
+
+float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
+  const float s = SonarLogOdds(v);
+  if (v.vision_free | v.vision_occupied) {
+    // A voxel the cameras only ever saw as water, at least once in a good depth map, stays
+    // theirs; elsewhere the sonar supports them.
+    if (v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)) return v.vision_log_odds;
+    return v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, s);
+  }
+  if (s <= 0) return s;
+  if (v.vision_occluded >= options_.min_occluding_depth_maps) return s - options_.sonar_margin_where_occluded;
+  if (s > options_.occupied_threshold && options_.sonar_isolation_radius > 0 && !VisionSurfaceWithin(k, 1) &&
+      VisionSurfaceWithin(k, options_.sonar_isolation_radius))
+    return 0.f;
+  return s;
+}
+
+bool VoxelGrid::VisionSurfaceWithin(const VoxelKey& k, int radius) const {
+  // The neighbourhood spans at most two blocks per axis (radius < kBlockSide): look each up once.
+  const VoxelKey lo{k.x - radius, k.y - radius, k.z - radius}, hi{k.x + radius, k.y + radius, k.z + radius};
+  const VoxelKey blo = BlockOf(lo), bhi = BlockOf(hi);
+  for (int bz = blo.z; bz <= bhi.z; ++bz)
+    for (int by = blo.y; by <= bhi.y; ++by)
+      for (int bx = blo.x; bx <= bhi.x; ++bx) {
+        auto it = blocks_.find({bx, by, bz});
+        if (it == blocks_.end() || it->second->confident_hits == 0) continue;
+        const Block& block = it->second->voxels;
+        const int x0 = std::max(lo.x, bx * kBlockSide), x1 = std::min(hi.x, bx * kBlockSide + kBlockSide - 1);
+        const int y0 = std::max(lo.y, by * kBlockSide), y1 = std::min(hi.y, by * kBlockSide + kBlockSide - 1);
+        const int z0 = std::max(lo.z, bz * kBlockSide), z1 = std::min(hi.z, bz * kBlockSide + kBlockSide - 1);
+        for (int z = z0; z <= z1; ++z)
+          for (int y = y0; y <= y1; ++y)
+            for (int x = x0; x <= x1; ++x) {
+              const Voxel& n = block[IndexInBlock({x, y, z})];
+              if ((n.vision_confident & Voxel::kConfidentHit) && n.vision_log_odds > options_.occupied_threshold)
+                return true;
+            }
+      }
+  return false;
 }
 
 void VoxelGrid::AddSonar(Voxel& v, float delta) const {
@@ -83,7 +133,7 @@ Source VoxelGrid::SourceOf(const Voxel& v) {
 
 size_t VoxelGrid::MemoryBytes() const {
   // Block storage plus the hash node (key, pointer, bucket overhead).
-  return blocks_.size() * (sizeof(Block) + sizeof(VoxelKey) + 4 * sizeof(void*));
+  return blocks_.size() * (sizeof(BlockData) + sizeof(VoxelKey) + 4 * sizeof(void*));
 }
 
 void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const {
@@ -92,7 +142,7 @@ void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>
       for (int y = 0; y < kBlockSide; ++y)
         for (int x = 0; x < kBlockSide; ++x) {
           VoxelKey k{bk.x * kBlockSide + x, bk.y * kBlockSide + y, bk.z * kBlockSide + z};
-          f(k, (*block)[(z * kBlockSide + y) * kBlockSide + x]);
+          f(k, block->voxels[(z * kBlockSide + y) * kBlockSide + x]);
         }
   }
 }
@@ -100,7 +150,7 @@ void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>
 std::vector<VoxelKey> VoxelGrid::OccupiedVoxels() const {
   std::vector<VoxelKey> out;
   ForEach([&](const VoxelKey& k, const Voxel& v) {
-    if (IsOccupied(v)) out.push_back(k);
+    if (IsOccupied(k, v)) out.push_back(k);
   });
   return out;
 }

@@ -197,6 +197,47 @@ TEST(Occupancy, VisionAndSonarTogetherBeatEitherAlone) {
   EXPECT_GT(f.iou, v.iou);
 }
 
+// The rules that combine the sensors, on hand-set voxels: a confident camera surface at z = 0,
+// sonar-only evidence (log-odds 2) at z = 1, 3 and 6 voxels above it.
+TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
+  VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01});
+  for (int x = -8; x <= 8; ++x) {
+    const VoxelKey k{x, 0, 0};
+    grid.AddVision(grid.At(k), 0.85f);
+    grid.MarkVisionConfident(k, Voxel::kConfidentHit);
+  }
+  for (int z : {1, 3, 6}) grid.AddSonar(grid.At({0, 0, z}), 2.0f);
+  auto occupied = [&](const VoxelKey& k) { return grid.IsOccupied(k, *grid.Find(k)); };
+  EXPECT_TRUE(occupied({0, 0, 0}));
+  EXPECT_TRUE(occupied({0, 0, 1}));   // joins the camera surface
+  EXPECT_FALSE(occupied({0, 0, 3}));  // a ghost a few voxels off it
+  EXPECT_TRUE(occupied({0, 0, 6}));   // beyond sonar_isolation_radius the sonar decides
+  // The same without the rule.
+  VoxelGrid plain(VoxelGridOptions{.voxel_size = 0.01, .sonar_isolation_radius = 0});
+  for (int x = -8; x <= 8; ++x) {
+    plain.AddVision(plain.At({x, 0, 0}), 0.85f);
+    plain.MarkVisionConfident({x, 0, 0}, Voxel::kConfidentHit);
+  }
+  plain.AddSonar(plain.At({0, 0, 3}), 2.0f);
+  EXPECT_TRUE(plain.IsOccupied({0, 0, 3}, *plain.Find({0, 0, 3})));
+  // Water a good depth map saw stays water whatever the sonar adds; a weak (turbid) ray does not.
+  Voxel& water = grid.At({20, 0, 0});
+  grid.AddVision(water, -0.1f);
+  grid.MarkVisionConfident({20, 0, 0}, Voxel::kConfidentFree);
+  grid.AddSonar(water, 3.0f);
+  EXPECT_FALSE(occupied({20, 0, 0}));
+  Voxel& murky = grid.At({20, 10, 0});
+  grid.AddVision(murky, -0.1f);
+  grid.AddSonar(murky, 3.0f);
+  EXPECT_TRUE(occupied({20, 10, 0}));
+  // Behind camera surfaces (occluded by 2 depth maps) the sonar alone never makes a voxel occupied.
+  Voxel& hidden = grid.At({40, 0, 0});
+  grid.AddSonar(hidden, 3.5f);
+  VoxelGrid::AddVisionOccluded(hidden);
+  VoxelGrid::AddVisionOccluded(hidden);
+  EXPECT_FALSE(occupied({40, 0, 0}));
+}
+
 TEST(Occupancy, LowQualityObservationIsSkipped) {
   VoxelGrid grid;
   VisualIntegrator visual(grid, VisualOptions{}, kBounds);

@@ -87,9 +87,10 @@ TEST(SerdpFuse, StereoSlamPosesWithVision) {
   EXPECT_GT(JsonNumber(js, "pings_fused"), 50);
   const double ate = JsonNumber(js, "slam_ate_m"), iou = JsonNumber(js, "iou");
   std::printf("serdp_fuse SLAM poses + vision: ATE %.4f m, scene IoU %.3f\n", ate, iou);
-  // Measured: ATE 2.1 mm, scene IoU 0.186 (sonar + keyframe stereo depth).
+  // Measured: ATE 0.9 mm, scene IoU 0.253 (sonar + keyframe stereo depth; 0.186 before the isolation and
+  // camera-water rules of docs/fusion.md).
   EXPECT_LT(ate, 0.02);
-  EXPECT_GT(iou, 0.15);
+  EXPECT_GT(iou, 0.22);
 }
 
 TEST(SerdpFuse, Errors) {

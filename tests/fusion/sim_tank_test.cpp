@@ -212,27 +212,21 @@ struct Result {
 // coverage, to see which voxels cost the IoU.
 void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& surface,
                          const Eigen::AlignedBox3d& region) {
-  std::unordered_set<VoxelKey, VoxelKeyHash> truth, predicted;
+  VoxelSet truth, predicted;
   for (const auto& p : surface)
     if (region.contains(p)) truth.insert(grid.KeyOf(p));
-  auto near = [](const std::unordered_set<VoxelKey, VoxelKeyHash>& set, const VoxelKey& k) {
-    for (int dz = -1; dz <= 1; ++dz)
-      for (int dy = -1; dy <= 1; ++dy)
-        for (int dx = -1; dx <= 1; ++dx)
-          if (set.count({k.x + dx, k.y + dy, k.z + dz})) return true;
-    return false;
-  };
+  const auto near = WithinOneVoxel;
   const float thr = grid.options().occupied_threshold;
   // [category][coverage]: category 0 sonar-only, 1 vision-only, 2 both, 3 neither alone;
   // coverage 0 none, 1 vision saw free only, 2 vision saw a hit.
   size_t tp[4][3] = {}, fp[4][3] = {};
-  std::unordered_set<VoxelKey, VoxelKeyHash> vision_pred, sonar_pred;
+  VoxelSet vision_pred, sonar_pred;
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
     if (!region.contains(grid.CenterOf(k))) return;
     const bool s = grid.SonarLogOdds(v) > thr, c = (v.vision_free | v.vision_occupied) && v.vision_log_odds > thr;
     if (s) sonar_pred.insert(k);
     if (c) vision_pred.insert(k);
-    if (!grid.IsOccupied(v)) return;
+    if (!grid.IsOccupied(k, v)) return;
     predicted.insert(k);
     const int cat = s && !c ? 0 : c && !s ? 1 : s && c ? 2 : 3;
     const int cov = v.vision_occupied ? 2 : v.vision_free ? 1 : 0;
@@ -246,28 +240,6 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
       fn_sonar_had += near(sonar_pred, k);
     }
   std::printf("%s: FN %zu (vision alone had %zu, sonar alone %zu)\n", name, fn, fn_vision_had, fn_sonar_had);
-  // What-if (not in the library yet): drop unobserved sonar-only voxels farther than one voxel
-  // from a vision surface but within four (where the cameras saw surfaces nearby).
-  auto vision_within = [&](const VoxelKey& k, int r) {
-    for (int dz = -r; dz <= r; ++dz)
-      for (int dy = -r; dy <= r; ++dy)
-        for (int dx = -r; dx <= r; ++dx)
-          if (vision_pred.count({k.x + dx, k.y + dy, k.z + dz})) return true;
-    return false;
-  };
-  std::unordered_set<VoxelKey, VoxelKeyHash> pruned;
-  for (const auto& k : predicted) {
-    const Voxel* v = grid.Find(k);
-    const bool unobserved_sonar = !(v->vision_free | v->vision_occupied) && !vision_pred.count(k);
-    if (unobserved_sonar && !vision_within(k, 1) && vision_within(k, 4)) continue;
-    pruned.insert(k);
-  }
-  size_t ptp = 0, pfp = 0, pfn = 0;
-  for (const auto& k : pruned) (near(truth, k) ? ptp : pfp)++;
-  for (const auto& k : truth)
-    if (!near(pruned, k)) ++pfn;
-  std::printf("%s: what-if neighbourhood pruning: IoU %.3f (TP %zu FP %zu FN %zu)\n", name,
-              static_cast<double>(ptp) / static_cast<double>(std::max<size_t>(1, ptp + pfp + pfn)), ptp, pfp, pfn);
   const char* cats[4] = {"sonar-only", "vision-only", "both", "neither"};
   for (int c = 0; c < 4; ++c)
     std::printf("  %-11s TP %5zu/%5zu/%5zu FP %5zu/%5zu/%5zu (vision coverage none/free/hit)\n", cats[c], tp[c][0],
@@ -337,14 +309,14 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
         c, MeanDensity(depths), v, s, f, vision.block.iou, sonar.block.iou, fused.block.iou, vision.uxo.iou,
         sonar.uxo.iou, fused.uxo.iou);
     if (c == 0.0) {
-      // Measured (occlusion rule, see docs/fusion.md): vision 0.756 / 0.907, sonar 0.582 / 0.440,
-      // fused 0.818 / 0.877 (mean 0.848 vs vision 0.831; before the rule fused 0.806). The
-      // cinderblock beats either sensor; the UXO misses vision alone by 0.03 (sonar-only voxels
-      // the cameras never observed where the cylinder meets the floor).
-      EXPECT_GT(f, std::max(v, s) + 0.01);
-      EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.04);
+      // Measured (docs/fusion.md): vision 0.756 / 0.907, sonar 0.582 / 0.440, fused 0.858 /
+      // 0.896 (mean 0.877 vs vision 0.831). The cinderblock beats either sensor by 0.10; the UXO,
+      // which these 32 views see almost whole, misses vision alone by 0.011 (sonar-only voxels
+      // next to the surfaces the cameras saw).
+      EXPECT_GT(f, std::max(v, s) + 0.03);
+      EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.07);
       EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.3);
-      EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.05);
+      EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.02);
     }
     EXPECT_GE(f, std::max(v, s) - 0.03) << "turbidity " << c;
     // With the optics lost the model keeps what the sonar gives.
@@ -354,18 +326,21 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
   }
 }
 
-// A serdp_sim data set of the default tank and gantry orbit (320x240 at 20 fps, 256-beam
-// pings at 20 Hz), written once per process.
+// A serdp_sim data set of the default tank, one gantry orbit around it in 24 s (head pitch
+// 40 deg; 320x240 stereo at 8 fps, 256-beam pings at 8 Hz), written once per process. Both
+// sensors see the objects from every side, as in a survey around a target.
 const std::filesystem::path& OrbitDataset() {
   static const std::filesystem::path dir = [] {
     const auto d = test::TempDir("fusion_slam_orbit_data");
     sim::DatasetOptions o;
     o.head.cameras.width = 320;
     o.head.cameras.height = 240;
-    o.head.cameras.fps = 20;
+    o.head.cameras.fps = 8;
     o.head.sonar.beams = 256;
-    o.head.sonar_rate = 20;
-    o.frames = 120;
+    o.head.sonar_rate = 8;
+    o.head.gantry = Orbit(40);
+    o.head.gantry.duration = 24;
+    o.frames = 192;
     o.write_depth = false;
     o.write_ply = false;
     o.quiet = true;
@@ -422,15 +397,15 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
       fused.stats.slam_ate_m, static_cast<long long>(fused.stats.keyframes),
       static_cast<long long>(fused.stats.pings_fused), v, s, f, g, iou(vision, kCinderblock), iou(sonar, kCinderblock),
       iou(fused, kCinderblock), iou(vision, kUxo), iou(sonar, kUxo), iou(fused, kUxo));
-  // Measured (two runs): ATE 2.4-5.6 mm; vision 0.447-0.471, sonar 0.006 (the 6 s of the orbit
-  // keep the objects at the fan's edge), fused 0.384-0.403, fused with GT poses 0.388. NOT MET: fused better than
-  // either sensor (it misses vision alone by 0.07; sonar-only voxels the cameras never saw add false positives).
-  // Asserted: the SLAM poses are as good as the ground truth for the fusion, the fused model is far better than sonar
-  // alone and within 0.1 of vision alone.
+  // Measured: ATE 4.9 mm, 25 keyframes; mean IoU vision 0.887, sonar 0.418, fused 0.927 (GT
+  // poses 0.915); cinderblock 0.841 / 0.463 / 0.907, UXO 0.933 / 0.372 / 0.946. Noise seeds 2
+  // and 3: fused 0.915 / 0.914 vs vision 0.877 / 0.886, both objects better too. The fused model
+  // is better than either sensor, overall and for each object.
   EXPECT_LT(fused.stats.slam_ate_m, 0.02);
-  EXPECT_NEAR(f, g, 0.05);
-  EXPECT_GT(f, s + 0.3);
-  EXPECT_GT(f, v - 0.1);
+  EXPECT_NEAR(f, g, 0.03);
+  EXPECT_GT(f, std::max(v, s) + 0.02);
+  EXPECT_GT(iou(fused, kCinderblock), std::max(iou(vision, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
+  EXPECT_GT(iou(fused, kUxo), std::max(iou(vision, kUxo), iou(sonar, kUxo)));
 }
 
 }  // namespace

@@ -136,8 +136,8 @@ int Fuse(const FuseArgs& a) {
 
   const auto& s = r.stats;
   size_t occ[4] = {0, 0, 0, 0};
-  r.grid.ForEach([&](const fusion::VoxelKey&, const fusion::Voxel& v) {
-    if (r.grid.IsOccupied(v)) ++occ[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
+  r.grid.ForEach([&](const fusion::VoxelKey& k, const fusion::Voxel& v) {
+    if (r.grid.IsOccupied(k, v)) ++occ[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
   });
   const double block_m3 = std::pow(fusion::VoxelGrid::kBlockSide * a.voxel, 3);
   std::ostringstream js;
