@@ -27,6 +27,9 @@ struct PipelineOptions {
   // data set folder, X.sonar_extrinsic.yaml, X.calibration.yaml for X.mov (the .mov's
   // serdp_calibration tag is the calibration fallback).
   std::optional<std::filesystem::path> extrinsic, calibration;
+  // True surface to evaluate against (PLY points, e.g. serdp_sim's scene.ply); unset = the data
+  // set's scene.ply (a .mov has none).
+  std::optional<std::filesystem::path> scene;
   VoxelGridOptions grid;
   AcousticOptions acoustic;
   VisualOptions visual;

@@ -133,6 +133,10 @@ Inputs Resolve(const fs::path& input, const PipelineOptions& o) {
   }
   if (o.extrinsic) in.extrinsic = *o.extrinsic;
   if (o.calibration) in.calibration = *o.calibration;
+  if (o.scene) {
+    in.scene_ply = *o.scene;
+    if (!fs::exists(in.scene_ply)) throw IoError("scene not found: " + in.scene_ply.string());
+  }
   if (!fs::exists(in.extrinsic))
     throw IoError("no camera-to-sonar extrinsic: " + in.extrinsic.string() + " (give --extrinsic)");
   if (o.calibration && !fs::exists(in.calibration)) throw IoError("calibration not found: " + in.calibration.string());

@@ -3,5 +3,5 @@ serdp_add_test(NAME fusion/oculus_adapter SRCS oculus_adapter_test.cpp LIBS serd
 if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
   serdp_add_test(NAME fusion/sim_tank SRCS sim_tank_test.cpp LIBS serdp::fusion serdp::sim serdp::lsdslam_stereo TIMEOUT 600)
   serdp_add_test(NAME fusion/serdp_fuse SRCS serdp_fuse_test.cpp LIBS serdp::sim TIMEOUT 300)
-  add_dependencies(test_fusion_serdp_fuse serdp_fuse)
+  add_dependencies(test_fusion_serdp_fuse serdp_fuse serdp_recorder)
 endif()

@@ -93,6 +93,54 @@ TEST(SerdpFuse, StereoSlamPosesWithVision) {
   EXPECT_GT(iou, 0.22);
 }
 
+// The recorder's own output: serdp_recorder --sim (simulated tank, sonar rendered from it by the
+// Oculus simulator over loopback) records 6 s into a .mov with its side files, serdp_fuse reads
+// it (video tracks = stereo pair, sonar track = pings with their pts) and is scored against the
+// tank's surface (--scene).
+TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
+  const fs::path dir = test::TempDir("serdp_fuse_mov");
+  const fs::path mov = dir / "rec.mov", scene = TinyDataset() / "scene.ply";
+  std::string so;
+  const std::string rec = (test::ToolDir() / "serdp_recorder").string() +
+                          " --sim --stereo --sonar auto --sim-head-sonar --sim-ping-hz 8 --sim-trajectory orbit"
+                          " --duration 6 --size 320x240 --fps 10 -q -o " +
+                          mov.string();
+  ASSERT_EQ(test::RunCommand(rec, &so), 0) << rec << "\n" << so;
+  auto fuse = [&](const std::string& name, const std::string& extra) {
+    const fs::path out = dir / name;
+    const std::string cmd = Tool() + " " + mov.string() + " -o " + out.string() + " --scene " + scene.string() + extra;
+    std::string o;
+    EXPECT_EQ(test::RunCommand(cmd, &o), 0) << cmd << "\n" << o;
+    return ReadAll(out / "stats.json");
+  };
+  const std::string fused = fuse("fused", ""), vision = fuse("vision", " --no-sonar"),
+                    sonar = fuse("sonar", " --no-vision");
+  EXPECT_NE(fused.find("\"input_kind\": \"mov\""), std::string::npos) << fused;
+  EXPECT_NE(fused.find("\"pose_source\": \"stereo_slam\""), std::string::npos);
+  EXPECT_NE(fused.find("\"aligned_to_groundtruth\": true"), std::string::npos);  // rec.groundtruth.tum
+  EXPECT_GE(JsonNumber(fused, "pings_fused"), 30);  // 8 Hz over 6 s, minus the sonar's start-up
+  EXPECT_EQ(JsonNumber(fused, "pings_without_pose"), 0);
+  EXPECT_GT(JsonNumber(fused, "depth_maps_fused"), 3);
+  EXPECT_EQ(JsonNumber(vision, "pings_fused"), 0);
+  EXPECT_EQ(JsonNumber(sonar, "depth_maps_fused"), 0);
+  const double ate = JsonNumber(fused, "slam_ate_m");
+  std::printf(
+      "serdp_fuse on a recorder .mov: ATE %.4f m; scene IoU / precision / recall: fused %.3f / %.3f / %.3f, "
+      "vision %.3f / %.3f / %.3f, sonar %.3f / %.3f / %.3f\n",
+      ate, JsonNumber(fused, "iou"), JsonNumber(fused, "precision"), JsonNumber(fused, "recall"),
+      JsonNumber(vision, "iou"), JsonNumber(vision, "precision"), JsonNumber(vision, "recall"),
+      JsonNumber(sonar, "iou"), JsonNumber(sonar, "precision"), JsonNumber(sonar, "recall"));
+  // Measured: ATE 4.0 mm; fused 0.420 / 0.596 / 0.556, vision 0.440 / 0.940 / 0.514, sonar
+  // 0.189 / 0.230 / 0.303 (a hand run against serdp_sim's 5 mm scene.ply: fused 0.464, vision
+  // 0.528, sonar 0.197; the recording is real-time, so pings fall differently). Scene-wide (floor and walls included) the sonar adds surface the
+  // cameras did not see (recall) but, where they never looked, at its own low precision: fused
+  // is below vision alone here (docs/fusion.md).
+  EXPECT_LT(ate, 0.02);
+  EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.02);
+  EXPECT_GT(JsonNumber(fused, "iou"), JsonNumber(sonar, "iou") + 0.2);
+  EXPECT_GT(JsonNumber(fused, "precision"), JsonNumber(sonar, "precision") + 0.2);
+}
+
 TEST(SerdpFuse, Errors) {
   std::string o;
   const std::string out = (test::TempDir("serdp_fuse_err") / "x").string();
@@ -103,6 +151,9 @@ TEST(SerdpFuse, Errors) {
   EXPECT_EQ(
       test::RunCommand(Tool() + " " + TinyDataset().string() + " -o " + out + " --extrinsic /nonexistent.yaml", &o),
       66);
+  EXPECT_EQ(test::RunCommand(Tool() + " " + TinyDataset().string() + " -o " + out + " --scene /nonexistent.ply", &o),
+            66);
+  EXPECT_EQ(test::RunCommand(Tool() + " " + TinyDataset().string() + " -o " + out + " --no-vision --no-sonar", &o), 2);
   // A folder that is not a data set.
   EXPECT_EQ(test::RunCommand(Tool() + " " + test::TempDir("serdp_fuse_empty").string() + " -o " + out, &o), 66);
 }

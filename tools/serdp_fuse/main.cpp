@@ -1,5 +1,6 @@
 // serdp_fuse: sonar (+ vision) occupancy fusion on a data set, and its benchmark.
-//   serdp_fuse INPUT -o DIR [--poses TRAJ.tum] [--extrinsic E.yaml] [--calib C.yaml] [--voxel M] [--no-vision]
+//   serdp_fuse INPUT -o DIR [--poses TRAJ.tum] [--extrinsic E.yaml] [--calib C.yaml] [--scene S.ply] [--voxel M]
+//              [--no-vision | --no-sonar]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
 // Contract and outputs: docs/fusion.md.
 #include <CLI/CLI.hpp>
@@ -102,24 +103,26 @@ std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
 }
 
 struct FuseArgs {
-  std::string input, out, poses, extrinsic, calib, bounds;
+  std::string input, out, poses, extrinsic, calib, scene, bounds;
   double voxel = 0.01;
-  bool no_vision = false;
+  bool no_vision = false, no_sonar = false;
   int max_frames = 0;
 };
 
 int Fuse(const FuseArgs& a) {
   namespace fs = std::filesystem;
   if (!fs::exists(a.input)) throw serdp::NoInputError("input not found: " + a.input);
-  for (const std::string* p : {&a.poses, &a.extrinsic, &a.calib})
+  for (const std::string* p : {&a.poses, &a.extrinsic, &a.calib, &a.scene})
     if (!p->empty() && !fs::exists(*p)) throw serdp::NoInputError("file not found: " + *p);
   fusion::PipelineOptions o;
   o.grid.voxel_size = a.voxel;
   o.vision = !a.no_vision;
+  o.sonar = !a.no_sonar;
   o.max_frames = a.max_frames;
   if (!a.poses.empty()) o.poses = a.poses;
   if (!a.extrinsic.empty()) o.extrinsic = a.extrinsic;
   if (!a.calib.empty()) o.calibration = a.calib;
+  if (!a.scene.empty()) o.scene = a.scene;
   o.bounds = ParseBounds(a.bounds);
   const fs::path out(a.out);
   std::error_code ec;
@@ -195,7 +198,10 @@ int main(int argc, char** argv) {
   app.add_option("--poses", fa.poses, "left-camera trajectory (TUM); default: run the stereo SLAM");
   app.add_option("--extrinsic", fa.extrinsic, "camera-to-sonar extrinsic YAML (default: beside the input)");
   app.add_option("--calib", fa.calib, "stereo calibration YAML (default: beside the input / .mov metadata)");
-  app.add_flag("--no-vision", fa.no_vision, "sonar only (the stereo SLAM still gives poses without --poses)");
+  app.add_option("--scene", fa.scene, "true surface PLY to evaluate against (default: the data set's scene.ply)");
+  auto* nv =
+      app.add_flag("--no-vision", fa.no_vision, "sonar only (the stereo SLAM still gives poses without --poses)");
+  app.add_flag("--no-sonar", fa.no_sonar, "vision only (for comparisons)")->excludes(nv);
   app.add_option("--bounds", fa.bounds, "working volume xmin,ymin,zmin,xmax,ymax,zmax (m); default: from the returns");
   app.add_option("--max-frames", fa.max_frames, "stereo frames to read (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_flag("--bench", bench, "benchmark the acoustic update (pings/s, memory per m^3)");
