@@ -118,6 +118,7 @@ int main(int argc, char** argv) {
     return rc == 0 ? 0 : exit_code::kUsage;
   }
   InitLogging(LogOptions{quiet ? -1 : verbosity});
+  o.status_line = !quiet;
   o.realtime = !fast;
   o.camera_address = static_cast<uint8_t>(camera_address);
   o.output = output;

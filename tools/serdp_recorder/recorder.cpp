@@ -735,7 +735,7 @@ RecorderSummary Recorder::Run() {
       line << " | queue " << m.queue->size() << "/" << m.queue->capacity() << " | drops " << drops << " | "
            << Num(static_cast<double>(file_bytes) / 1e6) << " MB | disk free " << Num(static_cast<double>(free_b) / 1e9)
            << " GB";
-      std::fprintf(stderr, "%s\n", line.str().c_str());
+      if (opt.status_line) std::fprintf(stderr, "%s\n", line.str().c_str());
       // Disk watchdog: keep room for the final index rewrite (about the file's size).
       if (w && free_b >= 0 && free_b < opt.min_free_mb * 1'000'000 + file_bytes) {
         const std::string msg = "disk nearly full (" + Num(static_cast<double>(free_b) / 1e6) + " MB free, need " +

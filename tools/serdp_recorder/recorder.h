@@ -49,6 +49,7 @@ struct RecorderOptions {
   bool display = false;     // preview window (only when a display exists)
   size_t queue_depth = 16;  // capture samples buffered in front of the encoders
   double status_interval_s = 1.0;
+  bool status_line = true;       // the once-per-interval status line on stderr (-q: off)
   uint8_t camera_address = 255;  // camera-control destination: 1, 2 or 255 (all)
   bool realtime = true;          // file sources: play at recorded speed
   bool loop = false;             // file sources: loop
