@@ -39,6 +39,10 @@ struct PipelineOptions {
   // Without a SLAM (poses given) every depth_every-th frame gives a depth map; with the SLAM
   // the keyframes do.
   int depth_every = 5;
+  // With the stereo SLAM: its keyframe inverse-depth maps (the stereo measurement refined by
+  // the frames tracked on the keyframe, semi-dense). false, or poses from a file: the stereo
+  // measurement of the pair at the keyframe's time.
+  bool slam_keyframe_depth = true;
   // Explicit frame times (s) for the depth maps, overriding both (e.g. a previous run's keyframes).
   std::vector<double> depth_times;
   // Stereo density of clear water: quality = min(1, density / this) weighs the visual update
@@ -58,6 +62,7 @@ struct PipelineStats {
   std::string pose_source;              // "file", "stereo_slam"
   bool aligned_to_groundtruth = false;  // SLAM world anchored to the ground truth's first pose
   int64_t frames = 0, keyframes = 0, depth_maps_fused = 0, depth_maps_skipped = 0;
+  int64_t depth_maps_from_slam = 0;  // of depth_maps_fused: SLAM keyframe maps (the rest: stereo measurements)
   int64_t pings = 0, pings_fused = 0, pings_without_pose = 0, pings_unparsable = 0;
   double seconds_slam = 0, seconds_sonar = 0, seconds_vision = 0;
   double slam_ate_m = -1;  // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown

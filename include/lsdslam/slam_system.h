@@ -39,6 +39,14 @@ struct KeyframePose {
   Sim3 world_from_kf;
 };
 
+// A keyframe's inverse-depth map (level 0, the keyframe's camera, keyframe units: multiply
+// depths by pose.world_from_kf.scale() for world units) with its pose in the graph now.
+struct KeyframeDepthMap {
+  KeyframePose pose;
+  PinholeCamera camera;
+  std::shared_ptr<const DepthLevels> depth;
+};
+
 struct TrackedFrameEvent {
   int frame_id = -1;
   double timestamp = 0;
@@ -102,6 +110,8 @@ class SlamSystem {
   // Every tracked frame, world-from-camera with current keyframe poses (lost frames skipped).
   Trajectory GetTrajectory() const;
   std::vector<KeyframePose> GetKeyframePoses() const;
+  // Keyframes that have a depth map (all but a failed initialisation), in creation order.
+  std::vector<KeyframeDepthMap> GetKeyframeDepthMaps() const;
   std::vector<PoseGraphEdge> GetGraphEdges() const;
   // Keyframe clouds merged in the world frame, variance-filtered and voxel-downsampled.
   PointCloud GetPointCloud() const;

@@ -247,6 +247,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
 
   // Poses: a trajectory file, or the stereo SLAM on the input's frames.
   std::vector<double> depth_times;  // frames whose stereo depth enters the visual update
+  std::vector<lsdslam::stereo::StereoSlam::KeyframeDepth> keyframe_maps;
   const bool need_stereo = !options.poses || options.vision;
   std::unique_ptr<lsdslam::stereo::StereoSource> src;
   std::optional<StereoCalibration> calib;
@@ -270,6 +271,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     slam.Finish();
     res.trajectory = slam.GetTrajectory();
     const Trajectory kfs = slam.GetKeyframeTrajectory();
+    if (options.slam_keyframe_depth) keyframe_maps = slam.GetKeyframeDepthMaps();
     st.keyframes = static_cast<int64_t>(kfs.size());
     for (const auto& k : kfs) depth_times.push_back(k.t);
     st.pose_source = "stereo_slam";
@@ -373,7 +375,6 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       cv::Mat lr, rr;
       rectifier.Rectify(f->left, f->right, &lr, &rr);
       const auto disp = lsdslam::stereo::ComputeSerdpDisparity(lr, rr, mo);
-      const auto inv = lsdslam::stereo::DisparityToInverseDepth(disp, model);
       DepthObservation obs;
       obs.width = g.width;
       obs.height = g.height;
@@ -383,14 +384,34 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       Eigen::Isometry3d left_from_rect = Eigen::Isometry3d::Identity();
       left_from_rect.linear() = g.R_left.transpose();
       obs.world_from_camera = *pose * left_from_rect;
-      cv::Mat id = inv.idepth.isContinuous() ? inv.idepth : inv.idepth.clone();
-      cv::Mat var = inv.variance.isContinuous() ? inv.variance : inv.variance.clone();
-      obs.inverse_depth.assign(id.ptr<float>(), id.ptr<float>() + id.total());
-      obs.inverse_depth_variance.assign(var.ptr<float>(), var.ptr<float>() + var.total());
+      const auto kf = std::find_if(keyframe_maps.begin(), keyframe_maps.end(),
+                                   [&](const auto& k) { return std::abs(k.timestamp - f->timestamp) < 1e-6; });
+      if (kf != keyframe_maps.end()) {
+        // The SLAM's keyframe map (same rectified camera); var <= 0 marks pixels without depth.
+        const lsdslam::ImageF &id = kf->depth->idepth[0], &var = kf->depth->var[0];
+        obs.width = kf->camera.width;
+        obs.height = kf->camera.height;
+        obs.fx = kf->camera.fx;
+        obs.fy = kf->camera.fy;
+        obs.cx = kf->camera.cx;
+        obs.cy = kf->camera.cy;
+        obs.inverse_depth = id.data;
+        obs.inverse_depth_variance = var.data;
+        for (size_t i = 0; i < obs.inverse_depth.size(); ++i)
+          if (!(obs.inverse_depth_variance[i] > 0)) obs.inverse_depth[i] = 0.f;
+      } else {
+        const auto inv = lsdslam::stereo::DisparityToInverseDepth(disp, model);
+        cv::Mat id = inv.idepth.isContinuous() ? inv.idepth : inv.idepth.clone();
+        cv::Mat var = inv.variance.isContinuous() ? inv.variance : inv.variance.clone();
+        obs.inverse_depth.assign(id.ptr<float>(), id.ptr<float>() + id.total());
+        obs.inverse_depth_variance.assign(var.ptr<float>(), var.ptr<float>() + var.total());
+      }
+      // The turbidity signal is the stereo density of the pair, whichever depth enters.
       obs.quality = static_cast<float>(std::min(1.0, disp.Density() / options.clear_density));
       res.depth_times.push_back(f->timestamp);
       const auto vs = visual.Integrate(obs);
       ++(vs.skipped ? st.depth_maps_skipped : st.depth_maps_fused);
+      if (!vs.skipped && kf != keyframe_maps.end()) ++st.depth_maps_from_slam;
     }
     if (!options.poses)
       st.frames = std::max(st.frames, index);

@@ -851,6 +851,18 @@ std::vector<KeyframePose> SlamSystem::GetKeyframePoses() const {
   return out;
 }
 
+std::vector<KeyframeDepthMap> SlamSystem::GetKeyframeDepthMaps() const {
+  std::lock_guard lock(impl_->graph_mutex);
+  std::vector<KeyframeDepthMap> out;
+  for (const auto& k : impl_->keyframes) {
+    auto d = k->frame->depth();
+    if (!d) continue;
+    out.push_back(KeyframeDepthMap{KeyframePose{k->id, k->frame->id(), k->frame->timestamp(), impl_->graph.Pose(k->id)},
+                                   k->frame->camera(0), std::move(d)});
+  }
+  return out;
+}
+
 std::vector<PoseGraphEdge> SlamSystem::GetGraphEdges() const {
   std::lock_guard lock(impl_->graph_mutex);
   return impl_->graph.edges();

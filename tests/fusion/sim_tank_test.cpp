@@ -9,6 +9,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 #include <unordered_set>
 
 #include "core/trajectory.h"
@@ -358,7 +359,9 @@ double MeanIou(const VoxelGrid& grid) {
 
 // The whole chain with the stereo SLAM's poses: the SLAM trajectory (anchored to the ground
 // truth's first pose, a gauge choice) positions every ping (interpolated) and every keyframe's
-// stereo depth; sonar alone and vision alone use the same poses and keyframes.
+// depth. Two visual inputs: the SLAM's keyframe depth maps (the default) and the stereo
+// measurement of the pair at each keyframe. Sonar alone and vision alone use the same poses
+// and keyframes.
 TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   PipelineOptions o;
   o.bounds = SharedTank().bounds;
@@ -368,44 +371,59 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_EQ(fused.stats.pings_without_pose, 0);
   EXPECT_GT(fused.stats.pings_fused, 100);
   EXPECT_GT(fused.stats.depth_maps_fused, 3);
+  EXPECT_EQ(fused.stats.depth_maps_from_slam, fused.stats.depth_maps_fused);
   const auto traj = test::TempDir("fusion_slam_orbit") / "slam.tum";
   WriteTumTrajectory(traj, fused.trajectory);
-  PipelineOptions so = o, vo = o;
-  so.poses = vo.poses = traj;
+  PipelineOptions so = o, vo = o, fs = o, vs = o, go = o;
+  so.poses = fs.poses = vs.poses = traj;  // poses from a file: stereo measurements at the keyframes
+  fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
-  vo.sonar = false;
-  vo.depth_times = fused.depth_times;
-  const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo);
-  PipelineOptions go = o;
+  vo.sonar = vs.sonar = false;  // vo: the SLAM again (deterministic), the same keyframe depth maps
   go.poses = OrbitDataset() / "groundtruth.tum";
-  go.depth_times = fused.depth_times;
-  const PipelineResult gt = RunPipeline(OrbitDataset(), go);
+  const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo),
+                       fused_st = RunPipeline(OrbitDataset(), fs), vision_st = RunPipeline(OrbitDataset(), vs),
+                       gt = RunPipeline(OrbitDataset(), go);
+  ASSERT_EQ(fused_st.stats.depth_maps_from_slam, 0);
   if (std::getenv("SERDP_FUSION_BREAKDOWN")) {
     Tank& tank = SharedTank();
-    PrintErrorBreakdown("slam cinderblock", fused.grid, tank.object_surface[kCinderblock],
-                        tank.object_region[kCinderblock]);
-    PrintErrorBreakdown("slam uxo", fused.grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
+    for (const PipelineResult* r : {&fused, &fused_st}) {
+      PrintErrorBreakdown("slam cinderblock", r->grid, tank.object_surface[kCinderblock],
+                          tank.object_region[kCinderblock]);
+      PrintErrorBreakdown("slam uxo", r->grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
+    }
   }
-  const double f = MeanIou(fused.grid), s = MeanIou(sonar.grid), v = MeanIou(vision.grid), g = MeanIou(gt.grid);
   Tank& tank = SharedTank();
   auto iou = [&](const PipelineResult& r, int obj) {
     return EvaluateSurface(r.grid, tank.object_surface[obj], tank.object_region[obj]).iou;
   };
+  const double s = MeanIou(sonar.grid);
   std::printf(
-      "SLAM poses (ATE %.4f m, %lld keyframes, %lld pings): mean IoU vision %.3f sonar %.3f fused %.3f; "
-      "fused with GT poses %.3f (cinderblock %.3f %.3f %.3f, UXO %.3f %.3f %.3f)\n",
+      "SLAM poses (ATE %.4f m, %lld keyframes, %lld pings), mean IoU (cinderblock, UXO): sonar %.3f (%.3f %.3f)\n",
       fused.stats.slam_ate_m, static_cast<long long>(fused.stats.keyframes),
-      static_cast<long long>(fused.stats.pings_fused), v, s, f, g, iou(vision, kCinderblock), iou(sonar, kCinderblock),
-      iou(fused, kCinderblock), iou(vision, kUxo), iou(sonar, kUxo), iou(fused, kUxo));
-  // Measured: ATE 4.9 mm, 25 keyframes; mean IoU vision 0.887, sonar 0.418, fused 0.927 (GT
-  // poses 0.915); cinderblock 0.841 / 0.463 / 0.907, UXO 0.933 / 0.372 / 0.946. Noise seeds 2
-  // and 3: fused 0.915 / 0.914 vs vision 0.877 / 0.886, both objects better too. The fused model
-  // is better than either sensor, overall and for each object.
+      static_cast<long long>(fused.stats.pings_fused), s, iou(sonar, kCinderblock), iou(sonar, kUxo));
+  for (const auto& [name, v, f] :
+       {std::tuple{"SLAM keyframe maps", &vision, &fused}, std::tuple{"stereo at keyframes", &vision_st, &fused_st}})
+    std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
+                iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
+  std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
+  // Measured: ATE 4.9 mm, 25 keyframes, sonar 0.418 (0.463 0.372).
+  // SLAM keyframe maps: vision 0.924 (0.901 0.947), fused 0.921 (0.902 0.939): the semi-dense
+  //   maps see these objects almost whole from the orbit; the sonar adds nothing (its support
+  //   of the cameras' hits costs the UXO 0.008; with sonar_weight_where_seen 0 fused = vision).
+  // Stereo at keyframes: vision 0.887 (0.841 0.933), fused 0.927 (0.907 0.946), better than either
+  //   sensor for each object (noise seeds 2, 3: fused 0.915 / 0.914 vs vision 0.877 / 0.886);
+  //   ground-truth poses 0.915.
+  const double f = MeanIou(fused.grid), v = MeanIou(vision.grid), fst = MeanIou(fused_st.grid),
+               vst = MeanIou(vision_st.grid);
   EXPECT_LT(fused.stats.slam_ate_m, 0.02);
-  EXPECT_NEAR(f, g, 0.03);
-  EXPECT_GT(f, std::max(v, s) + 0.02);
-  EXPECT_GT(iou(fused, kCinderblock), std::max(iou(vision, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
-  EXPECT_GT(iou(fused, kUxo), std::max(iou(vision, kUxo), iou(sonar, kUxo)));
+  EXPECT_GT(v, vst + 0.02);  // the keyframe maps are the better visual input
+  EXPECT_GT(f, v - 0.01);    // NOT better than vision alone here (see above)
+  EXPECT_GT(f, s + 0.4);
+  EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
+  EXPECT_GT(fst, std::max(vst, s) + 0.02);
+  EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
+  EXPECT_GT(iou(fused_st, kUxo), std::max(iou(vision_st, kUxo), iou(sonar, kUxo)));
+  EXPECT_GT(fst, v);  // and better than the best vision we have
 }
 
 }  // namespace

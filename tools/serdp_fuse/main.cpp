@@ -149,11 +149,12 @@ int Fuse(const FuseArgs& a) {
      << "\",\n  \"aligned_to_groundtruth\": " << (s.aligned_to_groundtruth ? "true" : "false")
      << ",\n  \"frames\": " << s.frames << ",\n  \"keyframes\": " << s.keyframes
      << ",\n  \"depth_maps_fused\": " << s.depth_maps_fused << ",\n  \"depth_maps_skipped\": " << s.depth_maps_skipped
-     << ",\n  \"pings\": " << s.pings << ",\n  \"pings_fused\": " << s.pings_fused
-     << ",\n  \"pings_without_pose\": " << s.pings_without_pose << ",\n  \"pings_unparsable\": " << s.pings_unparsable
-     << ",\n  \"voxel_m\": " << Num(a.voxel) << ",\n  \"bounds\": [" << Num(s.bounds.min().x()) << ", "
-     << Num(s.bounds.min().y()) << ", " << Num(s.bounds.min().z()) << ", " << Num(s.bounds.max().x()) << ", "
-     << Num(s.bounds.max().y()) << ", " << Num(s.bounds.max().z()) << "],\n  \"blocks\": " << r.grid.num_blocks()
+     << ",\n  \"depth_maps_from_slam\": " << s.depth_maps_from_slam << ",\n  \"pings\": " << s.pings
+     << ",\n  \"pings_fused\": " << s.pings_fused << ",\n  \"pings_without_pose\": " << s.pings_without_pose
+     << ",\n  \"pings_unparsable\": " << s.pings_unparsable << ",\n  \"voxel_m\": " << Num(a.voxel)
+     << ",\n  \"bounds\": [" << Num(s.bounds.min().x()) << ", " << Num(s.bounds.min().y()) << ", "
+     << Num(s.bounds.min().z()) << ", " << Num(s.bounds.max().x()) << ", " << Num(s.bounds.max().y()) << ", "
+     << Num(s.bounds.max().z()) << "],\n  \"blocks\": " << r.grid.num_blocks()
      << ",\n  \"voxels_allocated\": " << r.grid.num_blocks() * fusion::VoxelGrid::kBlockVoxels
      << ",\n  \"voxels_occupied\": {\"sonar\": " << occ[1] << ", \"vision\": " << occ[2] << ", \"both\": " << occ[3]
      << "},\n  \"mesh_vertices\": " << mesh.vertices.size() << ", \"mesh_triangles\": " << mesh.triangles.size()

@@ -79,6 +79,15 @@ class StereoSlam {
   // Keyframe Sim(3) scales (1 in stereo mode unless something is wrong).
   std::vector<double> GetKeyframeScales() const;
   PointCloud GetPointCloud() const;  // world frame as above
+  // Keyframe inverse-depth maps (level 0, metric in stereo mode) in the rectified left camera;
+  // world_from_camera is that camera's pose in the world above (first original left camera).
+  struct KeyframeDepth {
+    double timestamp = 0;
+    Eigen::Isometry3d world_from_camera = Eigen::Isometry3d::Identity();
+    PinholeCamera camera;
+    std::shared_ptr<const DepthLevels> depth;  // idepth[0], var[0]: inverse depth and its variance
+  };
+  std::vector<KeyframeDepth> GetKeyframeDepthMaps() const;
   StereoTiming timing() const;
   const RectifiedGeometry& geometry() const;
   const StereoSlamOptions& options() const;

@@ -218,6 +218,16 @@ Trajectory StereoSlam::GetKeyframeTrajectory() const {
   return t;
 }
 
+std::vector<StereoSlam::KeyframeDepth> StereoSlam::GetKeyframeDepthMaps() const {
+  std::vector<KeyframeDepth> out;
+  Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+  r.linear() = impl_->R_rect;
+  for (auto& k : impl_->system->GetKeyframeDepthMaps())
+    out.push_back(
+        {k.pose.timestamp, r.inverse() * k.pose.world_from_kf.Rigid().Isometry(), k.camera, std::move(k.depth)});
+  return out;
+}
+
 std::vector<double> StereoSlam::GetKeyframeScales() const {
   std::vector<double> s;
   for (const auto& k : impl_->system->GetKeyframePoses()) s.push_back(k.world_from_kf.scale());
