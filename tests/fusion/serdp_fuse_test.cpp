@@ -76,6 +76,32 @@ TEST(SerdpFuse, GroundTruthPosesSonarOnly) {
   EXPECT_GT(iou, 0.12);
 }
 
+// Optics lost for good half-way (the pose track stops): by default the later pings have no pose
+// and are counted; with --max-pose-gap the sonar keeps mapping from the last good pose.
+TEST(SerdpFuse, LastGoodPoseKeepsTheSonarMapping) {
+  const fs::path dir = test::TempDir("serdp_fuse_lost");
+  std::ifstream in(TinyDataset() / "groundtruth.tum");
+  std::ofstream half(dir / "half.tum");
+  std::string line;
+  for (int n = 0; std::getline(in, line);)
+    if (line.empty() || line[0] == '#' || n++ < 30) half << line << "\n";
+  half.close();
+  auto run = [&](const std::string& extra) {
+    const fs::path out = dir / "out";
+    const std::string cmd = Tool() + " " + TinyDataset().string() + " -o " + out.string() + " --no-vision --poses " +
+                            (dir / "half.tum").string() + extra;
+    std::string o;
+    EXPECT_EQ(test::RunCommand(cmd, &o), 0) << cmd << "\n" << o;
+    return ReadAll(out / "stats.json");
+  };
+  const std::string strict = run(""), held = run(" --max-pose-gap 1e9");
+  const double pings = JsonNumber(strict, "pings");
+  EXPECT_GT(JsonNumber(strict, "pings_without_pose"), pings / 3);  // the last ~half, past 0.2 s
+  EXPECT_EQ(JsonNumber(strict, "pings_fused") + JsonNumber(strict, "pings_without_pose"), pings);
+  EXPECT_EQ(JsonNumber(held, "pings_without_pose"), 0);
+  EXPECT_EQ(JsonNumber(held, "pings_fused"), pings);
+}
+
 TEST(SerdpFuse, StereoSlamPosesWithVision) {
   const fs::path out = test::TempDir("serdp_fuse_slam");
   const std::string cmd = Tool() + " " + TinyDataset().string() + " -o " + out.string();
@@ -156,6 +182,7 @@ TEST(SerdpFuse, Errors) {
   EXPECT_EQ(test::RunCommand(Tool() + " " + TinyDataset().string() + " -o " + out + " --scene /nonexistent.ply", &o),
             66);
   EXPECT_EQ(test::RunCommand(Tool() + " " + TinyDataset().string() + " -o " + out + " --no-vision --no-sonar", &o), 2);
+  EXPECT_EQ(test::RunCommand(Tool() + " " + TinyDataset().string() + " -o " + out + " --max-pose-gap -1", &o), 2);
   // A folder that is not a data set.
   EXPECT_EQ(test::RunCommand(Tool() + " " + test::TempDir("serdp_fuse_empty").string() + " -o " + out, &o), 66);
 }

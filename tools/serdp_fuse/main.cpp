@@ -107,6 +107,7 @@ struct FuseArgs {
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
+  double max_pose_gap = 0.2;
 };
 
 int Fuse(const FuseArgs& a) {
@@ -119,6 +120,7 @@ int Fuse(const FuseArgs& a) {
   o.vision = !a.no_vision;
   o.sonar = !a.no_sonar;
   o.max_frames = a.max_frames;
+  o.max_pose_gap = a.max_pose_gap;
   if (!a.poses.empty()) o.poses = a.poses;
   if (!a.extrinsic.empty()) o.extrinsic = a.extrinsic;
   if (!a.calib.empty()) o.calibration = a.calib;
@@ -205,6 +207,10 @@ int main(int argc, char** argv) {
   app.add_flag("--no-sonar", fa.no_sonar, "vision only (for comparisons)")->excludes(nv);
   app.add_option("--bounds", fa.bounds, "working volume xmin,ymin,zmin,xmax,ymax,zmax (m); default: from the returns");
   app.add_option("--max-frames", fa.max_frames, "stereo frames to read (0 = all)")->check(CLI::NonNegativeNumber);
+  app.add_option("--max-pose-gap", fa.max_pose_gap,
+                 "pings up to this many seconds past either end of the trajectory use the end pose (the last good "
+                 "pose when the optics are lost); farther ones are skipped and counted")
+      ->check(CLI::NonNegativeNumber);
   app.add_flag("--bench", bench, "benchmark the acoustic update (pings/s, memory per m^3)");
   app.add_option("--pings", pings, "benchmark: number of pings")->check(CLI::Range(1, 100000));
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));
