@@ -45,6 +45,17 @@ struct SurfaceMetrics {
 SurfaceMetrics EvaluateSurface(const VoxelGrid& grid, const std::vector<Eigen::Vector3d>& true_surface,
                                const Eigen::AlignedBox3d& region);
 
+// Mesh against the true surface inside `region`: accuracy = distance of each mesh vertex to the
+// nearest true-surface sample (capped at max_distance), completeness = fraction of the true
+// samples with a mesh vertex within `tolerance`.
+struct MeshMetrics {
+  size_t vertices = 0;
+  double median_m = 0, p90_m = 0;  // vertex-to-surface distance
+  double completeness = 0;
+};
+MeshMetrics EvaluateMesh(const Mesh& mesh, const std::vector<Eigen::Vector3d>& true_surface,
+                         const Eigen::AlignedBox3d& region, double tolerance, double max_distance = 0.05);
+
 // Among truly free voxels (is_free(centre)) inside region, the fraction the model now holds as
 // free (log-odds < 0). kSeenFree counts the voxels that at least one update saw as free water
 // (in front of a first return, or along a camera ray): "the free space the pings saw".

@@ -1,6 +1,8 @@
 #include "fusion/surface.h"
 
+#include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <unordered_map>
 #include <unordered_set>
@@ -186,6 +188,62 @@ SurfaceMetrics EvaluateSurface(const VoxelGrid& grid, const std::vector<Eigen::V
   m.iou = denom > 0 ? static_cast<double>(m.true_positive) / denom : 0.0;
   m.precision = predicted.empty() ? 0.0 : static_cast<double>(m.true_positive) / static_cast<double>(predicted.size());
   m.recall = truth.empty() ? 0.0 : 1.0 - static_cast<double>(m.false_negative) / static_cast<double>(truth.size());
+  return m;
+}
+
+namespace {
+
+// Points hashed into cubic cells of side `cell`; Nearest searches the 27 cells around q.
+class PointHash {
+ public:
+  PointHash(const std::vector<Eigen::Vector3d>& pts, double cell) : cell_(cell) {
+    for (const auto& p : pts) cells_[Key(p)].push_back(p);
+  }
+  double Nearest(const Eigen::Vector3d& q, double cap) const {
+    double best2 = cap * cap;
+    const VoxelKey k = Key(q);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          auto it = cells_.find({k.x + dx, k.y + dy, k.z + dz});
+          if (it == cells_.end()) continue;
+          for (const auto& p : it->second) best2 = std::min(best2, (p - q).squaredNorm());
+        }
+    return std::sqrt(best2);
+  }
+
+ private:
+  VoxelKey Key(const Eigen::Vector3d& p) const {
+    return {static_cast<int32_t>(std::floor(p.x() / cell_)), static_cast<int32_t>(std::floor(p.y() / cell_)),
+            static_cast<int32_t>(std::floor(p.z() / cell_))};
+  }
+  double cell_;
+  std::unordered_map<VoxelKey, std::vector<Eigen::Vector3d>, VoxelKeyHash> cells_;
+};
+
+}  // namespace
+
+MeshMetrics EvaluateMesh(const Mesh& mesh, const std::vector<Eigen::Vector3d>& true_surface,
+                         const Eigen::AlignedBox3d& region, double tolerance, double max_distance) {
+  SERDP_CHECK_ARG(tolerance > 0 && max_distance >= tolerance, "mesh tolerance must be in (0, max_distance]");
+  std::vector<Eigen::Vector3d> truth, verts;
+  for (const auto& p : true_surface)
+    if (region.contains(p)) truth.push_back(p);
+  for (const auto& v : mesh.vertices)
+    if (region.contains(v.cast<double>())) verts.push_back(v.cast<double>());
+  MeshMetrics m;
+  m.vertices = verts.size();
+  if (verts.empty() || truth.empty()) return m;
+  const PointHash truth_hash(truth, max_distance), vert_hash(verts, tolerance);
+  std::vector<double> d;
+  d.reserve(verts.size());
+  for (const auto& v : verts) d.push_back(truth_hash.Nearest(v, max_distance));
+  std::sort(d.begin(), d.end());
+  m.median_m = d[d.size() / 2];
+  m.p90_m = d[d.size() * 9 / 10];
+  size_t covered = 0;
+  for (const auto& p : truth) covered += vert_hash.Nearest(p, tolerance) < tolerance;
+  m.completeness = static_cast<double>(covered) / static_cast<double>(truth.size());
   return m;
 }
 

@@ -204,6 +204,7 @@ std::vector<Depth> StereoDepths(double turbidity) {
 
 struct Result {
   SurfaceMetrics block, uxo;
+  MeshMetrics block_mesh, uxo_mesh;  // with_mesh only
   double carved = 0;
   size_t carved_n = 0;
 };
@@ -247,7 +248,7 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
                 tp[c][1], tp[c][2], fp[c][0], fp[c][1], fp[c][2]);
 }
 
-Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density) {
+Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false) {
   Tank& tank = SharedTank();
   VoxelGridOptions go{.voxel_size = kVoxel};
   VisualOptions vo;
@@ -271,6 +272,11 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density) 
   r.block = EvaluateSurface(grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
   r.uxo = EvaluateSurface(grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
   r.carved = CarvedFraction(grid, tank.FreePredicate(grid), tank.bounds, CarveDenominator::kSeenFree, &r.carved_n);
+  if (with_mesh) {
+    const Mesh mesh = ExtractSurface(grid);
+    r.block_mesh = EvaluateMesh(mesh, tank.object_surface[kCinderblock], tank.object_region[kCinderblock], kVoxel);
+    r.uxo_mesh = EvaluateMesh(mesh, tank.object_surface[kUxo], tank.object_region[kUxo], kVoxel);
+  }
   return r;
 }
 
@@ -301,7 +307,8 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
   ASSERT_GT(clear_density, 0.05);
   for (double c : {0.0, 1.0, 2.5, 6.0}) {
     const auto depths = c == 0.0 ? clear : StereoDepths(c);
-    const Result vision = Fuse(false, &depths, clear_density), fused = Fuse(true, &depths, clear_density);
+    const Result vision = Fuse(false, &depths, clear_density, c == 0.0),
+                 fused = Fuse(true, &depths, clear_density, c == 0.0);
     const double v = 0.5 * (vision.block.iou + vision.uxo.iou), s = 0.5 * (sonar.block.iou + sonar.uxo.iou),
                  f = 0.5 * (fused.block.iou + fused.uxo.iou);
     std::printf(
@@ -318,6 +325,23 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
       EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.07);
       EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.3);
       EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.02);
+      // The mesh (marching tetrahedra on the same field): vertex-to-surface distance and the
+      // share of the true surface with a vertex within one voxel.
+      for (const auto& [name, r] : {std::pair{"vision", &vision}, std::pair{"fused", &fused}})
+        std::printf(
+            "  mesh %s: cinderblock median %.4f m p90 %.4f m complete %.3f, UXO median %.4f m p90 %.4f m "
+            "complete %.3f\n",
+            name, r->block_mesh.median_m, r->block_mesh.p90_m, r->block_mesh.completeness, r->uxo_mesh.median_m,
+            r->uxo_mesh.p90_m, r->uxo_mesh.completeness);
+      // Measured: vision median 6.9 / 8.2 mm, p90 12.8 / 21.1 mm, complete 0.749 / 0.837; fused
+      // 7.8 / 9.6 mm, 16.4 / 31.4 mm, 0.804 / 0.869: more of the objects, a little less tight.
+      EXPECT_GT(fused.block_mesh.completeness, vision.block_mesh.completeness + 0.03);
+      EXPECT_GT(fused.uxo_mesh.completeness, vision.uxo_mesh.completeness + 0.02);
+      for (const MeshMetrics& m : {fused.block_mesh, fused.uxo_mesh}) {
+        EXPECT_GT(m.vertices, 1000u);
+        EXPECT_LT(m.median_m, 1.2 * kVoxel);
+        EXPECT_LT(m.p90_m, 4 * kVoxel);
+      }
     }
     EXPECT_GE(f, std::max(v, s) - 0.03) << "turbidity " << c;
     // With the optics lost the model keeps what the sonar gives.
