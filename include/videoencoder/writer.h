@@ -69,6 +69,10 @@ struct WriterOptions {
   std::string calibration;                      // e.g. stereo YAML text, stored as metadata
   std::map<std::string, std::string> metadata;  // extra global tags (key -> value)
   int encoder_threads = 0;                      // FFmpeg threads per encoder; 0 = auto
+  // Nice increment (Linux, per thread) of the encoder threads and FFmpeg's workers: when the
+  // encoders saturate the CPU, capture and the sonar client (normal priority) still run, so
+  // frames are dropped and counted rather than pings starved. 0 = same priority as the caller.
+  int encoder_nice = 5;
   void Validate() const;
 };
 

@@ -1,10 +1,15 @@
 #include "videoencoder/writer.h"
 
 #include <spdlog/spdlog.h>
+#include <sys/resource.h>
+#include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <ctime>
 #include <deque>
 #include <exception>
@@ -161,7 +166,23 @@ void WriterOptions::Validate() const {
   SERDP_CHECK_ARG(video_queue > 0 && sonar_queue > 0 && mux_queue > 0, "queue capacities must be > 0");
   SERDP_CHECK_ARG(encoder_threads >= 0 && encoder_threads <= 64, "encoder_threads ", encoder_threads,
                   " not in [0, 64]");
+  SERDP_CHECK_ARG(encoder_nice >= 0 && encoder_nice <= 19, "encoder_nice ", encoder_nice, " not in [0, 19]");
 }
+
+namespace {
+
+// Raises the calling thread's nice value (Linux: nice is per thread, and threads inherit it
+// from the thread that creates them). Best effort: a failure only costs the priority.
+void LowerThisThreadPriority(int increment) {
+  if (increment <= 0) return;
+  const auto tid = static_cast<id_t>(gettid());
+  errno = 0;
+  const int current = getpriority(PRIO_PROCESS, tid);
+  if (errno != 0 || setpriority(PRIO_PROCESS, tid, std::min(19, current + increment)) != 0)
+    spdlog::debug("could not lower the encoder thread priority: {}", std::strerror(errno));
+}
+
+}  // namespace
 
 struct MovWriter::Impl {
   struct Frame {
@@ -331,6 +352,7 @@ struct MovWriter::Impl {
   }
 
   void EncoderLoop(int index) {
+    LowerThisThreadPriority(opt.encoder_nice);
     VideoTrack& tr = *tracks[static_cast<size_t>(index)];
     try {
       while (auto f = tr.queue->Pop()) Encode(index, &*f);
@@ -555,7 +577,19 @@ MovWriter::MovWriter(std::filesystem::path path, WriterOptions options) : impl_(
   impl_->clock = impl_->opt.clock ? impl_->opt.clock : &SteadyClock::Instance();
   impl_->mux_queue = std::make_unique<BoundedQueue<Impl::MuxItem>>(impl_->opt.mux_queue);
   try {
-    impl_->Open();
+    // Codecs open on a thread of their own at the encoders' priority, so the FFmpeg worker
+    // threads avcodec_open2 creates inherit it and the caller's priority stays as it was.
+    std::exception_ptr error;
+    std::thread opener([&] {
+      LowerThisThreadPriority(impl_->opt.encoder_nice);
+      try {
+        impl_->Open();
+      } catch (...) {
+        error = std::current_exception();
+      }
+    });
+    opener.join();
+    if (error) std::rethrow_exception(error);
   } catch (...) {
     if (impl_->fmt) {
       if (impl_->fmt->pb) avio_closep(&impl_->fmt->pb);
