@@ -1,5 +1,6 @@
 #include "fusion/visual_fusion.h"
 
+#include <algorithm>
 #include <cmath>
 #include <unordered_map>
 #include <unordered_set>
@@ -41,7 +42,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
   // One update per voxel per observation: a surface hit wins over a ray passing through.
   std::unordered_map<VoxelKey, float, VoxelKeyHash> delta;
   delta.reserve(1 << 16);
-  std::unordered_set<VoxelKey, VoxelKeyHash> occluded;
+  std::vector<VoxelKey> occluded;  // with repeats; made unique below
   const Eigen::Vector3d origin = obs.world_from_camera.translation();
   for (int y = 0; y < obs.height; y += options_.pixel_stride)
     for (int x = 0; x < obs.width; x += options_.pixel_stride) {
@@ -66,7 +67,9 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
         for (double s = options_.occlusion_start_voxels * std::max(vs, sigma_z); s <= options_.occlusion_depth;
              s += 0.5 * vs) {
           const Eigen::Vector3d p = pw + s * dir;
-          if (bounds_.contains(p)) occluded.insert(grid_.KeyOf(p));
+          if (!bounds_.contains(p)) break;  // the working volume is convex: the ray does not come back
+          const VoxelKey k = grid_.KeyOf(p);
+          if (occluded.empty() || !(occluded.back() == k)) occluded.push_back(k);
         }
       }
       if (!options_.carve_free) continue;
@@ -81,6 +84,11 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
         if (!inserted && it->second < 0) it->second = std::min(it->second, free);
       }
     }
+  auto less = [](const VoxelKey& a, const VoxelKey& b) {
+    return a.x != b.x ? a.x < b.x : a.y != b.y ? a.y < b.y : a.z < b.z;
+  };
+  std::sort(occluded.begin(), occluded.end(), less);
+  occluded.erase(std::unique(occluded.begin(), occluded.end()), occluded.end());
   for (const auto& k : occluded) {
     if (delta.count(k)) continue;  // observed in this depth map through another pixel
     VoxelGrid::AddVisionOccluded(grid_.At(k));

@@ -34,7 +34,7 @@ int main(int argc, char** argv) {
   CLI::App app{"Synthetic test tank: stereo cameras + Oculus M1200d sonar with exact ground truth"};
   std::string scene = "tank", trajectory = "orbit", size = "640x480", out_dir, sonar_mode = "hf";
   int frames = 100, beams = 512, verbosity = 0;
-  double fps = 30, sonar_rate = 10, turbidity = 0, sonar_range = 2.0, exposure_time = 0, wobble = 0;
+  double fps = 30, sonar_rate = 10, turbidity = 0, sonar_range = 2.0, exposure_time = 0, wobble = 0, orbit_deg = 0;
   uint64_t seed = 1;
   bool bench = false, no_depth = false, no_ply = false, quiet = false;
   app.add_option("--scene", scene, "tank | gravel | calib-target | scene YAML file")->capture_default_str();
@@ -58,6 +58,9 @@ int main(int argc, char** argv) {
   app.add_option("--sonar-range", sonar_range, "sonar max range [m]")->capture_default_str();
   app.add_option("--exposure-time", exposure_time, "shutter time for motion blur [s] (0 = none)")
       ->capture_default_str();
+  app.add_option("--orbit-deg", orbit_deg,
+                 "gantry arm sweep [deg] over the run (360 = a survey around the tank); default min(120, 15 deg/s)")
+      ->check(CLI::Range(0.0, 720.0));
   app.add_option("--wobble", wobble, "gantry wobble amplitude [deg] (position wobble = deg * 1 mm)")
       ->capture_default_str();
   app.add_flag("--no-depth", no_depth, "do not write the depth/disparity ground truth images");
@@ -93,7 +96,8 @@ int main(int argc, char** argv) {
     head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
     // The arm sweeps at most 120 deg, at up to 15 deg/s (a hand-driven gantry, ~6 mm/frame at 30 fps).
     head.gantry.duration = frames / fps;
-    head.gantry.arm_yaw_end_deg = head.gantry.arm_yaw_start_deg + std::min(120.0, 15.0 * head.gantry.duration);
+    head.gantry.arm_yaw_end_deg =
+        head.gantry.arm_yaw_start_deg + (orbit_deg > 0 ? orbit_deg : std::min(120.0, 15.0 * head.gantry.duration));
     head.gantry.head_yaw_sweep_deg *= std::min(1.0, head.gantry.duration / 10.0);  // same rate limit for the head
     head.gantry.wobble_deg = wobble;
     head.gantry.wobble_m = wobble * 0.001;
