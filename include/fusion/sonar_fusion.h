@@ -52,6 +52,16 @@ struct AcousticOptions {
   float known_free_log_odds = 0.0f;
   double max_arc_boost = 2.0;
   int arc_beam_window = 3;  // beams either side pooled when counting an arc's cells
+  // Acoustic shadow: an arc cell behind a confident camera surface along the straight line from
+  // the sonar (nearer by more than shadow_margin_voxels, within +-1 beam and the same one of
+  // shadow_elevation_bins across the aperture) is treated like known free water for this ping:
+  // the sound cannot reach it, so the return came from the arc's other cells. Without it the
+  // floor's returns fill the ground below the floor, which no ping can carve. A margin of 4
+  // voxels keeps most of what the sonar gives on faces the cameras missed (2: the floor in front
+  // of an object shadows its base). Integrate the depth maps before the pings for it to act.
+  bool shadow_from_vision = true;
+  int shadow_elevation_bins = 24;
+  double shadow_margin_voxels = 4.0;
   bool parallel = true;
   void Validate() const;
 };
@@ -68,6 +78,7 @@ struct PingUpdateStats {
   size_t voxels_free = 0;
   size_t voxels_occupied = 0;
   size_t voxels_explained = 0;  // on a return arc but known free: no occupied increment
+  size_t voxels_shadowed = 0;   // on a return arc but behind a camera surface: no increment
   size_t voxels_considered = 0;
   float noise_floor = 0;
   float threshold = 0;

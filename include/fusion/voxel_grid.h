@@ -123,6 +123,9 @@ class VoxelGrid {
   size_t num_blocks() const { return blocks_.size(); }
   size_t MemoryBytes() const;
 
+  // Calls f(key, voxel) for every confident camera surface voxel (Voxel::kConfidentHit, vision
+  // log-odds above the threshold), visiting only the blocks that hold one.
+  void ForEachConfidentSurface(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
   // Calls f(key, voxel) for every voxel of every allocated block.
   void ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
   std::vector<VoxelKey> OccupiedVoxels() const;

@@ -322,23 +322,6 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   spdlog::info("working volume [{:.2f} {:.2f} {:.2f}] .. [{:.2f} {:.2f} {:.2f}] m", st.bounds.min().x(),
                st.bounds.min().y(), st.bounds.min().z(), st.bounds.max().x(), st.bounds.max().y(), st.bounds.max().z());
 
-  // Acoustic update, ping by ping.
-  t0 = std::chrono::steady_clock::now();
-  AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
-  if (options.sonar)
-    ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
-      const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
-      if (!pose) {
-        ++st.pings_without_pose;
-        return;
-      }
-      acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
-      ++st.pings_fused;
-    });
-  st.seconds_sonar = Seconds(t0);
-  spdlog::info("sonar: {} of {} pings fused ({} without a pose, {} unparsable) in {:.1f} s", st.pings_fused, st.pings,
-               st.pings_without_pose, st.pings_unparsable, st.seconds_sonar);
-
   // Visual update: the stereo depth (with variance) of the keyframes, or every n-th frame.
   if (options.vision) {
     t0 = std::chrono::steady_clock::now();
@@ -421,6 +404,24 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     spdlog::info("vision: {} depth maps fused, {} skipped in {:.1f} s", st.depth_maps_fused, st.depth_maps_skipped,
                  st.seconds_vision);
   }
+  // Acoustic update, ping by ping, after the visual one: the cameras' surfaces cast the acoustic
+  // shadows (AcousticOptions::shadow_from_vision).
+  t0 = std::chrono::steady_clock::now();
+  AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
+  if (options.sonar)
+    ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
+      const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
+      if (!pose) {
+        ++st.pings_without_pose;
+        return;
+      }
+      acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
+      ++st.pings_fused;
+    });
+  st.seconds_sonar = Seconds(t0);
+  spdlog::info("sonar: {} of {} pings fused ({} without a pose, {} unparsable) in {:.1f} s", st.pings_fused, st.pings,
+               st.pings_without_pose, st.pings_unparsable, st.seconds_sonar);
+
   return res;
 }
 

@@ -7,6 +7,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <limits>
 #include <optional>
 
 #include "core/error.h"
@@ -35,6 +36,8 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(known_free_pings >= 0, "known_free_pings must be >= 0");
   SERDP_CHECK_ARG(max_arc_boost >= 1, "max_arc_boost must be >= 1");
   SERDP_CHECK_ARG(arc_beam_window >= 0, "arc_beam_window must be >= 0");
+  SERDP_CHECK_ARG(shadow_elevation_bins >= 1 && shadow_elevation_bins <= 1024, "shadow_elevation_bins in [1, 1024]");
+  SERDP_CHECK_ARG(shadow_margin_voxels >= 0, "shadow_margin_voxels must be >= 0");
 }
 
 BeamDetections DetectReturns(const PolarSonarImage& img, const AcousticOptions& opt) {
@@ -182,6 +185,39 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   const double block_radius = 0.5 * std::sqrt(3.0) * B * vs;
   const double sin_half_ap = std::sin(half_ap);
 
+  // Shadow map of this ping: per (beam, elevation bin) the range of the nearest confident
+  // camera surface (tan(elevation) binned over the aperture).
+  const int ne = options_.shadow_elevation_bins;
+  const double tan_half_ap = std::tan(half_ap);
+  auto elevation_bin = [&](double tan_e) {
+    return std::clamp(static_cast<int>((tan_e / tan_half_ap + 1.0) * 0.5 * ne), 0, ne - 1);
+  };
+  std::vector<float> shadow;
+  if (options_.shadow_from_vision) {
+    grid_.ForEachConfidentSurface([&](const VoxelKey& k, const Voxel&) {
+      const Eigen::Vector3d p = sonar_from_world * grid_.CenterOf(k);
+      const double r2 = p.squaredNorm();
+      if (p.z() <= 0 || r2 > max_r2) return;
+      const double h = std::sqrt(p.x() * p.x() + p.z() * p.z());
+      const double tan_e = p.y() / h;
+      if (std::abs(tan_e) > 1.1 * tan_half_ap) return;
+      const int beam = beam_of(p.x() / h);
+      if (beam < 0) return;
+      if (shadow.empty()) shadow.assign(static_cast<size_t>(img.n_beams) * ne, std::numeric_limits<float>::max());
+      float& s = shadow[static_cast<size_t>(beam) * ne + elevation_bin(tan_e)];
+      s = std::min(s, static_cast<float>(std::sqrt(r2)));
+    });
+  }
+  const double shadow_margin = options_.shadow_margin_voxels * vs;
+  auto shadowed = [&](int beam, double tan_e, double r) {
+    if (shadow.empty()) return false;
+    const size_t eb = static_cast<size_t>(elevation_bin(tan_e));
+    float nearest = std::numeric_limits<float>::max();
+    for (int b = std::max(0, beam - 1); b <= std::min(img.n_beams - 1, beam + 1); ++b)
+      nearest = std::min(nearest, shadow[static_cast<size_t>(b) * ne + eb]);
+    return nearest < r - shadow_margin;
+  };
+
   // Serial: keep the blocks the fan can touch (cheap bounding-sphere cull), with any storage
   // they already have. Parallel: classify each voxel once for this ping.
   std::vector<VoxelKey> block_keys;
@@ -203,7 +239,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   // Pass 1 classifies each voxel once for this ping: free, or a cell of a return arc (range bin
   // x beam), noting whether it is already known free; arc cells are counted per (bin, beam).
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
-  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30;
+  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
   const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;
   std::vector<int32_t> arc_total(n_cells, 0), arc_known_free(n_cells, 0);
@@ -245,8 +281,11 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
                   known_free =
                       v.sonar_free >= options_.known_free_pings && grid_.SonarLogOdds(v) < options_.known_free_log_odds;
                 }
-                c[j] = cell | (known_free ? kKnownFreeBit : 0);
-                if (resolve) {
+                // Behind a camera surface: like known free water, not where this return came from.
+                const bool shade = shadowed(beam, p.y() / std::sqrt(h2), std::sqrt(r2));
+                c[j] = cell | (known_free || shade ? kKnownFreeBit : 0) | (shade ? kShadowBit : 0);
+                known_free = known_free || shade;
+                if (resolve || !shadow.empty()) {
                   std::atomic_ref<int32_t>(arc_total[cell]).fetch_add(1, std::memory_order_relaxed);
                   if (known_free)
                     std::atomic_ref<int32_t>(arc_known_free[cell]).fetch_add(1, std::memory_order_relaxed);
@@ -276,7 +315,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   };
 
   std::vector<std::optional<std::array<float, VoxelGrid::kBlockVoxels>>> pending(nblocks);
-  std::vector<std::array<size_t, 3>> counts(nblocks, {0, 0, 0});
+  std::vector<std::array<size_t, 4>> counts(nblocks, {0, 0, 0, 0});
   auto apply = [&](size_t i) {
     std::array<float, VoxelGrid::kBlockVoxels> delta;
     bool any = false;
@@ -287,7 +326,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
         d = options_.log_odds_free;
       } else if (c >= 0) {
         if (c & kKnownFreeBit) {
-          ++counts[i][2];
+          ++counts[i][(c & kShadowBit) ? 3 : 2];
         } else {
           d = arc_delta(c);
         }
@@ -324,6 +363,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
     stats.voxels_free += counts[i][0];
     stats.voxels_occupied += counts[i][1];
     stats.voxels_explained += counts[i][2];
+    stats.voxels_shadowed += counts[i][3];
     if (!pending[i]) continue;
     Voxel* first = &grid_.At(block_keys[i]);
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
@@ -331,7 +371,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
       if (d != 0.f) grid_.AddSonar(first[j], d);
     }
   }
-  stats.voxels_considered = stats.voxels_free + stats.voxels_occupied + stats.voxels_explained;
+  stats.voxels_considered = stats.voxels_free + stats.voxels_occupied + stats.voxels_explained + stats.voxels_shadowed;
   return stats;
 }
 

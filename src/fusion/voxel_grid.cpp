@@ -147,6 +147,19 @@ void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>
   }
 }
 
+void VoxelGrid::ForEachConfidentSurface(const std::function<void(const VoxelKey&, const Voxel&)>& f) const {
+  for (const auto& [bk, block] : blocks_) {
+    if (block->confident_hits == 0) continue;
+    for (int z = 0; z < kBlockSide; ++z)
+      for (int y = 0; y < kBlockSide; ++y)
+        for (int x = 0; x < kBlockSide; ++x) {
+          const Voxel& v = block->voxels[(z * kBlockSide + y) * kBlockSide + x];
+          if ((v.vision_confident & Voxel::kConfidentHit) && v.vision_log_odds > options_.occupied_threshold)
+            f({bk.x * kBlockSide + x, bk.y * kBlockSide + y, bk.z * kBlockSide + z}, v);
+        }
+  }
+}
+
 std::vector<VoxelKey> VoxelGrid::OccupiedVoxels() const {
   std::vector<VoxelKey> out;
   ForEach([&](const VoxelKey& k, const Voxel& v) {

@@ -113,11 +113,11 @@ TEST(SerdpFuse, StereoSlamPosesWithVision) {
   EXPECT_GT(JsonNumber(js, "pings_fused"), 50);
   const double ate = JsonNumber(js, "slam_ate_m"), iou = JsonNumber(js, "iou");
   std::printf("serdp_fuse SLAM poses + vision: ATE %.4f m, scene IoU %.3f\n", ate, iou);
-  // Measured: ATE 0.9 mm, scene IoU 0.361 (sonar + the SLAM's keyframe depth maps; with the stereo
-  // measurement at the keyframes 0.253, and 0.186 before the isolation and camera-water rules of
-  // docs/fusion.md).
+  // Measured: ATE 0.9 mm, scene IoU 0.515 (sonar + the SLAM's keyframe depth maps + the acoustic
+  // shadow; 0.361 without the shadow, 0.253 with the stereo measurement at the keyframes, 0.186
+  // before the isolation and camera-water rules of docs/fusion.md).
   EXPECT_LT(ate, 0.02);
-  EXPECT_GT(iou, 0.3);
+  EXPECT_GT(iou, 0.45);
 }
 
 // The recorder's own output: serdp_recorder --sim (simulated tank, sonar rendered from it by the
@@ -157,12 +157,12 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
       ate, JsonNumber(fused, "iou"), JsonNumber(fused, "precision"), JsonNumber(fused, "recall"),
       JsonNumber(vision, "iou"), JsonNumber(vision, "precision"), JsonNumber(vision, "recall"),
       JsonNumber(sonar, "iou"), JsonNumber(sonar, "precision"), JsonNumber(sonar, "recall"));
-  // Measured: ATE 4.0 mm; fused 0.515 / 0.654 / 0.658, vision 0.629 / 0.883 / 0.640, sonar
-  // 0.189 / 0.231 / 0.302 (the recording is real-time, so pings fall a little differently from
-  // run to run; with the stereo measurement at the keyframes instead of the SLAM's keyframe maps:
-  // fused 0.420, vision 0.440). Scene-wide (floor and walls included) the sonar adds surface the
-  // cameras did not see (recall) but, where they never looked, at its own low precision: fused
-  // is below vision alone here (docs/fusion.md).
+  // Measured: ATE 4.0 mm; fused 0.612 / 0.813 / 0.662, vision 0.632 / 0.883 / 0.644, sonar
+  // 0.189 / 0.230 / 0.303 (the recording is real-time, so pings fall a little differently from
+  // run to run; without the acoustic shadow fused 0.515; with the stereo measurement at the
+  // keyframes instead of the SLAM's keyframe maps: fused 0.420, vision 0.440). Scene-wide (floor and walls included)
+  // the sonar adds surface the cameras did not see (recall) but, where they never looked, at its own low precision:
+  // fused is below vision alone here (docs/fusion.md).
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.01);
   EXPECT_GT(JsonNumber(fused, "iou"), JsonNumber(sonar, "iou") + 0.2);
