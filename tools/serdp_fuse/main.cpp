@@ -36,11 +36,21 @@ struct BenchResult {
   double mapped_m3 = 0;
 };
 
-BenchResult RunBench(const std::vector<fusion::PolarSonarImage>& pings, double voxel, bool parallel) {
+// camera_surface: a wall of confident camera hits 1.6 m ahead (2 m x 1.5 m, ~30 000 voxels at
+// 10 mm), so each ping also builds its acoustic shadow map.
+BenchResult RunBench(const std::vector<fusion::PolarSonarImage>& pings, double voxel, bool parallel,
+                     bool camera_surface = false) {
   fusion::VoxelGrid grid(fusion::VoxelGridOptions{.voxel_size = voxel});
   fusion::AcousticOptions opt;
   opt.parallel = parallel;
   const Eigen::AlignedBox3d bounds(Eigen::Vector3d(-1.0, -0.5, 0.0), Eigen::Vector3d(1.0, 1.0, 2.2));
+  if (camera_surface)
+    for (double x = -1.0; x < 1.0; x += voxel)
+      for (double y = -0.5; y < 1.0; y += voxel) {
+        const fusion::VoxelKey k = grid.KeyOf(Eigen::Vector3d(x, y, 1.6));
+        grid.AddVision(grid.At(k), 0.85f);
+        grid.MarkVisionConfident(k, fusion::Voxel::kConfidentHit);
+      }
   fusion::AcousticIntegrator integrator(grid, opt, bounds);
   const auto t0 = std::chrono::steady_clock::now();
   for (size_t i = 0; i < pings.size(); ++i) {
@@ -77,10 +87,13 @@ int Bench(int n_pings, int beams, double voxel) {
   }
   const BenchResult seq = RunBench(pings, voxel, false);
   const BenchResult par = RunBench(pings, voxel, true);
+  const BenchResult shadow = RunBench(pings, voxel, true, true);
   std::printf("{\"pings\": %d, \"beams\": %d, \"ranges\": %d, \"voxel_m\": %.4f,\n", n_pings, beams,
               pings.front().n_ranges, voxel);
   std::printf(" \"pings_per_s_parallel\": %.1f, \"pings_per_s_sequential\": %.1f, \"parallel_speedup\": %.2f,\n",
               par.pings_per_s, seq.pings_per_s, par.pings_per_s / seq.pings_per_s);
+  std::printf(" \"pings_per_s_parallel_with_camera_surface\": %.1f, \"realtime_ratio_with_camera_surface\": %.2f,\n",
+              shadow.pings_per_s, shadow.pings_per_s / 40.0);
   std::printf(" \"realtime_ratio_vs_40hz\": %.2f, \"mapped_m3\": %.3f, \"bytes\": %zu, \"mb_per_m3\": %.1f}\n",
               par.pings_per_s / 40.0, par.mapped_m3, par.bytes, par.bytes / 1e6 / std::max(par.mapped_m3, 1e-9));
   return exit_code::kOk;
