@@ -51,6 +51,17 @@ class GantryMotion final : public Motion {
   GantryOptions options_;
 };
 
+// One pose held for ever (single renders, a static head).
+class FixedMotion final : public Motion {
+ public:
+  explicit FixedMotion(const Eigen::Isometry3d& world_from_head) : pose_(world_from_head) {}
+  Eigen::Isometry3d WorldFromHead(double) const override { return pose_; }
+  double Duration() const override { return 1; }
+
+ private:
+  Eigen::Isometry3d pose_;
+};
+
 // Interpolates a TUM trajectory (linear position, slerp rotation); times are shifted so the
 // first pose is at t = 0.
 class TrajectoryMotion final : public Motion {

@@ -44,17 +44,6 @@ inline std::optional<tbb::global_control> SerialTbbUnderTsan() {
   return c;
 }
 
-// A motion holding one pose (single renders).
-class FixedMotion final : public sim::Motion {
- public:
-  explicit FixedMotion(const Eigen::Isometry3d& p) : p_(p) {}
-  Eigen::Isometry3d WorldFromHead(double) const override { return p_; }
-  double Duration() const override { return 1; }
-
- private:
-  Eigen::Isometry3d p_;
-};
-
 struct SimCamera {
   explicit SimCamera(int w = 320, int h = 240, bool head_lights = true)
       : serial_(SerialTbbUnderTsan()), scene(Spec()), renderer(scene, Rig(w, h, head_lights)) {
@@ -88,7 +77,8 @@ struct SimCamera {
   }
   // 8-bit left image at the pose; optional ground-truth inverse depth (1 / z, 0 = no surface).
   cv::Mat Render(const SE3& world_from_cam, ImageF* idepth = nullptr, uint64_t seed = 1, int64_t index = 0) const {
-    const sim::StereoFrame f = renderer.Render(FixedMotion(ToIso(world_from_cam)), 0, seed, index, kParallelRender);
+    const sim::StereoFrame f =
+        renderer.Render(sim::FixedMotion(ToIso(world_from_cam)), 0, seed, index, kParallelRender);
     if (idepth) {
       *idepth = ImageF(cam.width, cam.height, 0.f);
       for (int y = 0; y < cam.height; ++y)

@@ -24,16 +24,6 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& eye, const Eigen::Vector3d& targ
   return p;
 }
 
-class FixedMotion : public Motion {
- public:
-  explicit FixedMotion(const Eigen::Isometry3d& p) : p_(p) {}
-  Eigen::Isometry3d WorldFromHead(double) const override { return p_; }
-  double Duration() const override { return 1; }
-
- private:
-  Eigen::Isometry3d p_;
-};
-
 SceneSpec FastTank() {
   SceneSpec s = DefaultTankScene();
   s.tank.texture_resolution = 0.002;
