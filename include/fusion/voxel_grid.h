@@ -124,8 +124,10 @@ class VoxelGrid {
   size_t MemoryBytes() const;
 
   // Calls f(key, voxel) for every confident camera surface voxel (Voxel::kConfidentHit, vision
-  // log-odds above the threshold), visiting only the blocks that hold one.
-  void ForEachConfidentSurface(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
+  // log-odds above the threshold), visiting only the blocks that hold one and that
+  // keep_block(key of the block's first voxel) accepts.
+  void ForEachConfidentSurface(const std::function<bool(const VoxelKey&)>& keep_block,
+                               const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
   // Calls f(key, voxel) for every voxel of every allocated block.
   void ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
   std::vector<VoxelKey> OccupiedVoxels() const;

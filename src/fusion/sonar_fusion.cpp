@@ -184,6 +184,14 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   const Eigen::Vector3d step_x = Rsw.col(0) * vs, step_y = Rsw.col(1) * vs, step_z = Rsw.col(2) * vs;
   const double block_radius = 0.5 * std::sqrt(3.0) * B * vs;
   const double sin_half_ap = std::sin(half_ap);
+  // Cheap bounding-sphere cull of a block (key of its first voxel) against the fan.
+  auto block_in_fan = [&](const VoxelKey& bk, double min_range) {
+    const Eigen::Vector3d c = sonar_from_world * (grid_.CenterOf(bk) + Eigen::Vector3d::Constant((B - 1) * 0.5 * vs));
+    const double r = c.norm();
+    if (r - block_radius > max_range || r + block_radius < min_range) return false;
+    if (r > block_radius && std::abs(c.y()) - block_radius > sin_half_ap * r + block_radius) return false;
+    return !(r > block_radius && c.z() + block_radius < 0);
+  };
 
   // Shadow map of this ping: per (beam, elevation bin) the range of the nearest confident
   // camera surface (tan(elevation) binned over the aperture).
@@ -194,7 +202,9 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
   };
   std::vector<float> shadow;
   if (options_.shadow_from_vision) {
-    grid_.ForEachConfidentSurface([&](const VoxelKey& k, const Voxel&) {
+    // Surfaces nearer than min_range cast shadows too.
+    auto keep = [&](const VoxelKey& bk) { return block_in_fan(bk, 0.0); };
+    grid_.ForEachConfidentSurface(keep, [&](const VoxelKey& k, const Voxel&) {
       const Eigen::Vector3d p = sonar_from_world * grid_.CenterOf(k);
       const double r2 = p.squaredNorm();
       if (p.z() <= 0 || r2 > max_r2) return;
@@ -226,12 +236,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const 
     for (int y = 0; y < nby; ++y)
       for (int x = 0; x < nbx; ++x) {
         const VoxelKey bk{(bx0 + x) * B, (by0 + y) * B, (bz0 + z) * B};
-        const Eigen::Vector3d c =
-            sonar_from_world * (grid_.CenterOf(bk) + Eigen::Vector3d::Constant((B - 1) * 0.5 * vs));
-        const double r = c.norm();
-        if (r - block_radius > max_range || r + block_radius < options_.min_range) continue;
-        if (r > block_radius && std::abs(c.y()) - block_radius > sin_half_ap * r + block_radius) continue;
-        if (r > block_radius && c.z() + block_radius < 0) continue;
+        if (!block_in_fan(bk, options_.min_range)) continue;
         block_keys.push_back(bk);
         block_first.push_back(grid_.FindMutable(bk));
       }

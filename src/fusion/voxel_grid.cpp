@@ -147,9 +147,10 @@ void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>
   }
 }
 
-void VoxelGrid::ForEachConfidentSurface(const std::function<void(const VoxelKey&, const Voxel&)>& f) const {
+void VoxelGrid::ForEachConfidentSurface(const std::function<bool(const VoxelKey&)>& keep_block,
+                                        const std::function<void(const VoxelKey&, const Voxel&)>& f) const {
   for (const auto& [bk, block] : blocks_) {
-    if (block->confident_hits == 0) continue;
+    if (block->confident_hits == 0 || !keep_block({bk.x * kBlockSide, bk.y * kBlockSide, bk.z * kBlockSide})) continue;
     for (int z = 0; z < kBlockSide; ++z)
       for (int y = 0; y < kBlockSide; ++y)
         for (int x = 0; x < kBlockSide; ++x) {
