@@ -14,14 +14,21 @@
 namespace serdp::oculus {
 
 struct FanImageOptions {
-  int width = 800;      // output width in pixels (>= 64)
-  int height = 0;       // 0 = derived from the fan's aspect ratio
-  int range_rings = 4;  // rings at "nice" steps, about this many (0 = none)
-  bool labels = true;   // range labels next to the rings
+  int width = 800;       // output width in pixels (>= 64)
+  int height = 0;        // 0 = derived from the fan's aspect ratio
+  int range_rings = 4;   // rings at "nice" steps, about this many (0 = none)
+  bool labels = true;    // range labels (metres) on the rings, bearing labels (degrees) on the lines
+  bool bearings = true;  // bearing lines at "nice" angles and the fan's edges
   // Sample scaling: false = 0..max value of the data size; true = 0..max of this ping.
   bool auto_contrast = false;
   void Validate() const;  // InvalidArgument
 };
+
+// Draws the overlay of `options` (range rings with metre labels, bearing lines with degree
+// labels) onto a fan image of `ping` whose apex is at `apex` with `px_per_m` pixels per metre,
+// range up, port on the left. Shared by every fan renderer so they read the same.
+void DrawFanOverlay(cv::Mat& image, const PingView& ping, cv::Point2d apex, double px_per_m,
+                    const FanImageOptions& options);
 
 class FanImageRenderer {
  public:

@@ -28,10 +28,11 @@ struct ExtractOptions {
   std::optional<double> to_s;       // last pts (s), inclusive; unset = to the end
   int every = 1;                    // every Nth video frame per track (by sample index)
   ImageFormat format = ImageFormat::kPng;
-  bool sonar_png = false;   // also DIR/sonar/NNNNNN.png fan images
-  int png_compression = 1;  // zlib level for PNGs (OpenCV); 1 = fast
-  int writer_threads = 0;   // image-writing threads; 0 = hardware concurrency
-  bool play = false;        // pace samples in real time (pts) while extracting/showing
+  bool sonar_png = false;     // also DIR/sonar/NNNNNN.png fan images
+  bool sonar_overlay = true;  // range rings (m) and bearing labels (deg) on those fans
+  int png_compression = 1;    // zlib level for PNGs (OpenCV); 1 = fast
+  int writer_threads = 0;     // image-writing threads; 0 = hardware concurrency
+  bool play = false;          // pace samples in real time (pts) while extracting/showing
   void Validate() const;
 };
 
@@ -52,7 +53,8 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& options, const Sa
                       const ProgressCallback& progress = {});
 
 // Fan image of a ping (range 0 at the bottom centre, zero bearing up, inferno colour map),
-// height = n_ranges pixels. CV_8UC3.
-cv::Mat RenderSonarFan(const oculus::PingView& ping);
+// height = n_ranges pixels. CV_8UC3. `overlay`: range rings in metres and bearing labels
+// (oculus::DrawFanOverlay).
+cv::Mat RenderSonarFan(const oculus::PingView& ping, bool overlay = false);
 
 }  // namespace serdp::videoencoder

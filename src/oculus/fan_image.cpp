@@ -18,6 +18,83 @@ void FanImageOptions::Validate() const {
   SERDP_CHECK_ARG(range_rings >= 0 && range_rings <= 50, "FanImageOptions.range_rings must be in [0, 50]");
 }
 
+namespace {
+
+double NiceStep(double span, int n) {
+  const double raw = span / std::max(n, 1);
+  const double p10 = std::pow(10.0, std::floor(std::log10(raw)));
+  for (double m : {1.0, 2.0, 2.5, 5.0, 10.0})
+    if (m * p10 >= raw) return m * p10;
+  return 10 * p10;
+}
+
+// Light text on a dark outline: readable on any part of the colour map.
+void Label(cv::Mat& img, const std::string& txt, cv::Point at, double font, bool degree = false) {
+  const int thick = std::max(1, static_cast<int>(std::lround(font * 2.5)));
+  cv::putText(img, txt, at, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA);
+  cv::putText(img, txt, at, cv::FONT_HERSHEY_SIMPLEX, font, cv::Scalar(235, 235, 235), thick, cv::LINE_AA);
+  if (degree) {  // Hershey fonts have no degree sign
+    int base = 0;
+    const cv::Size sz = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, font, thick, &base);
+    const cv::Point c(at.x + sz.width + thick + 2, at.y - sz.height + 2);
+    const int r = std::max(2, static_cast<int>(std::lround(font * 5)));
+    cv::circle(img, c, r, cv::Scalar(0, 0, 0), thick + 2, cv::LINE_AA);
+    cv::circle(img, c, r, cv::Scalar(235, 235, 235), thick, cv::LINE_AA);
+  }
+}
+
+cv::Point At(cv::Point2d apex, double r_px, double deg) {
+  const double t = deg * M_PI / 180.0;
+  return {static_cast<int>(std::lround(apex.x + r_px * std::sin(t))),
+          static_cast<int>(std::lround(apex.y - r_px * std::cos(t)))};
+}
+
+}  // namespace
+
+void DrawFanOverlay(cv::Mat& img, const PingView& p, cv::Point2d apex, double px_per_m, const FanImageOptions& opt) {
+  SERDP_CHECK_ARG(p.valid() && p.n_beams() > 1, "DrawFanOverlay: empty ping view");
+  const double rmax = p.max_range();
+  const double rmax_px = rmax * px_per_m;
+  const double a0 = p.bearing_deg(0), a1 = p.bearing_deg(p.n_beams() - 1);
+  const cv::Scalar line(190, 190, 190);
+  // Text scales with the fan so labels stay readable on a 400 or a 2000 pixel image.
+  const double font = std::clamp(rmax_px / 1400.0, 0.35, 1.2);
+  int base = 0;
+  if (opt.bearings) {
+    const double step = NiceStep(a1 - a0, 4);
+    for (double a = std::ceil(a0 / step) * step; a <= a1 + 1e-9; a += step)
+      if (a > a0 + step * 0.3 && a < a1 - step * 0.3) cv::line(img, apex, At(apex, rmax_px, a), line, 1, cv::LINE_AA);
+    for (double a : {a0, a1}) cv::line(img, apex, At(apex, rmax_px, a), line, 1, cv::LINE_AA);
+    if (opt.labels) {
+      // Inside the outer arc, centred on each line (the fan may touch the image's edge).
+      for (double a = std::ceil(a0 / step) * step; a <= a1 + 1e-9; a += step) {
+        if (a < a0 + step * 0.3 || a > a1 - step * 0.3) continue;
+        char txt[16];
+        std::snprintf(txt, sizeof txt, "%+.0f", std::abs(a) < 1e-9 ? 0.0 : a);
+        if (std::abs(a) < 1e-9) std::snprintf(txt, sizeof txt, "0");
+        const cv::Size sz = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, font, 1, &base);
+        const cv::Point c = At(apex, rmax_px - sz.height * 2.0, a);
+        Label(img, txt, {c.x - sz.width / 2, c.y + sz.height / 2}, font, true);
+      }
+    }
+  }
+  if (opt.range_rings > 0) {
+    const double step = NiceStep(rmax, opt.range_rings);
+    for (double r = step; r <= rmax + 1e-9; r += step) {
+      const double rp = r * px_per_m;
+      cv::ellipse(img, apex, cv::Size(static_cast<int>(std::lround(rp)), static_cast<int>(std::lround(rp))), 0,
+                  -90 + a0, -90 + a1, line, 1, cv::LINE_AA);
+      if (!opt.labels) continue;
+      char txt[32];
+      std::snprintf(txt, sizeof txt, step < 1 ? "%.2f m" : "%.1f m", r);
+      // Just inside the starboard edge, above the ring.
+      const cv::Size sz = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, font, 1, &base);
+      const cv::Point e = At(apex, rp, a1);
+      Label(img, txt, {e.x - sz.width - 6, e.y - 4}, font);
+    }
+  }
+}
+
 struct FanImageRenderer::Impl {
   FanImageOptions opt;
   // Cache key.
@@ -87,14 +164,6 @@ struct FanImageRenderer::Impl {
     return true;
   }
 
-  static double NiceStep(double span, int n) {
-    const double raw = span / std::max(n, 1);
-    const double p10 = std::pow(10.0, std::floor(std::log10(raw)));
-    for (double m : {1.0, 2.0, 2.5, 5.0, 10.0})
-      if (m * p10 >= raw) return m * p10;
-    return 10 * p10;
-  }
-
   cv::Mat Render(const PingView& p) {
     if (!Matches(p)) Build(p);
     // Range x beam intensity image, 8-bit.
@@ -122,33 +191,8 @@ struct FanImageRenderer::Impl {
     cv::applyColorMap(fan, color, cv::COLORMAP_INFERNO);
     cv::Mat out(color.size(), color.type(), cv::Scalar(0, 0, 0));
     color.copyTo(out, mask);
-    if (opt.range_rings > 0) DrawRings(out, p);
+    DrawFanOverlay(out, p, apex, scale, opt);
     return out;
-  }
-
-  void DrawRings(cv::Mat& img, const PingView& p) const {
-    const double rmax = p.max_range();
-    const double step = NiceStep(rmax, opt.range_rings);
-    const double a0 = p.bearing_deg(0), a1 = p.bearing_deg(p.n_beams() - 1);
-    const cv::Scalar ring(200, 200, 200);
-    // OpenCV angles: 0 = +x, clockwise in image coordinates; bearing 0 points up (-90).
-    for (double r = step; r <= rmax + 1e-9; r += step) {
-      const int rp = static_cast<int>(std::lround(r * scale));
-      cv::ellipse(img, apex, cv::Size(rp, rp), 0, -90 + a0, -90 + a1, ring, 1, cv::LINE_AA);
-      if (opt.labels) {
-        char txt[32];
-        std::snprintf(txt, sizeof txt, step < 1 ? "%.2f m" : "%.1f m", r);
-        const double a = (a1 + 2.0) * M_PI / 180.0;
-        const cv::Point at(static_cast<int>(apex.x + rp * std::sin(a)), static_cast<int>(apex.y - rp * std::cos(a)));
-        cv::putText(img, txt, at, cv::FONT_HERSHEY_SIMPLEX, 0.4, ring, 1, cv::LINE_AA);
-      }
-    }
-    for (double a : {a0, a1}) {
-      const double t = a * M_PI / 180.0;
-      const cv::Point end(static_cast<int>(apex.x + rmax * scale * std::sin(t)),
-                          static_cast<int>(apex.y - rmax * scale * std::cos(t)));
-      cv::line(img, apex, end, ring, 1, cv::LINE_AA);
-    }
   }
 };
 

@@ -15,6 +15,7 @@
 #include "core/bounded_queue.h"
 #include "core/error.h"
 #include "core/json.h"
+#include "oculus/fan_image.h"
 
 namespace serdp::videoencoder {
 namespace fs = std::filesystem;
@@ -147,7 +148,7 @@ std::string ExtractResult::ToString() const {
   return os.str();
 }
 
-cv::Mat RenderSonarFan(const oculus::PingView& ping) {
+cv::Mat RenderSonarFan(const oculus::PingView& ping, bool overlay) {
   const int nr = ping.n_ranges(), nb = ping.n_beams();
   SERDP_CHECK_ARG(nr > 0 && nb > 1, "RenderSonarFan: empty ping");
   // Rect image: rows = range bins, cols = beams, scaled to 8 bit.
@@ -185,6 +186,8 @@ cv::Mat RenderSonarFan(const oculus::PingView& ping) {
   cv::remap(rect, fan, mapx, mapy, cv::INTER_LINEAR, cv::BORDER_CONSTANT, cv::Scalar(0));
   cv::applyColorMap(fan, color, cv::COLORMAP_INFERNO);
   color.setTo(cv::Scalar(0, 0, 0), (mapx < 0) | (mapy < 0));
+  // One pixel per range bin, apex at the bottom centre.
+  if (overlay) oculus::DrawFanOverlay(color, ping, {cx, static_cast<double>(h)}, 1.0 / ping.range_resolution(), {});
   return color;
 }
 
@@ -281,7 +284,7 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
           std::string err;
           if (auto view = p.View(&err)) {
             file = "sonar/" + Index6(p.index) + ".png";
-            fan_pool.Write(opt.out_dir / file, RenderSonarFan(*view));
+            fan_pool.Write(opt.out_dir / file, RenderSonarFan(*view, opt.sonar_overlay));
           } else {
             spdlog::warn("ping {} is not an Oculus ping result ({}); no fan image", p.index, err);
           }

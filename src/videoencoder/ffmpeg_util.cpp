@@ -11,21 +11,76 @@
 namespace serdp::videoencoder::detail {
 namespace {
 
+struct KnownMessage {
+  std::string_view text;  // substring of FFmpeg's message
+  spdlog::level::level_enum level;
+  std::string_view meaning;  // empty for noise
+};
+
+// FFmpeg messages we have met, at the level they deserve. Noise says nothing a user can act
+// on; the rest says a sample's data or timing was altered or lost.
+constexpr KnownMessage kKnown[] = {
+    // Timecode tracks at rates outside SMPTE's list (15 fps, 90000/6000): harmless.
+    {"Using non-standard frame rate", spdlog::level::debug, {}},
+    // The GPMF sonar track has no codec FFmpeg knows; the reader parses it itself.
+    {"Could not find codec parameters for stream", spdlog::level::debug, {}},
+    {"Consider increasing the value for the 'analyzeduration'", spdlog::level::debug, {}},
+    {"not enough frames to estimate rate", spdlog::level::debug, {}},
+    {"Estimating duration from bitrate", spdlog::level::debug, {}},
+    {"is out of range", spdlog::level::warn,
+     "the muxer moved a sample's decode time and dropped its pts: its timing in the file is altered"},
+    {"pts has no value", spdlog::level::warn,
+     "a sample was written without a presentation time: the muxer used its decode time"},
+    {"non monotonically increasing dts", spdlog::level::warn,
+     "samples out of time order: their timing in the file is altered"},
+    {"Invalid data found", spdlog::level::warn, "a sample could not be parsed: its data is lost on this read"},
+    {"error while decoding", spdlog::level::warn, "a frame could not be decoded: it is lost on this read"},
+};
+
+// FFmpeg may log one line in several calls; each thread assembles its own.
+thread_local std::string t_pending;
+
 void LogCallback(void* avcl, int level, const char* fmt, va_list vl) {
-  if (level > AV_LOG_WARNING) return;
-  char line[1024];
-  int print_prefix = 1;
-  av_log_format_line2(avcl, level, fmt, vl, line, sizeof(line), &print_prefix);
-  std::string s(line);
+  if (level > AV_LOG_VERBOSE) return;  // FFmpeg's debug/trace: far too chatty
+  if (level >= AV_LOG_INFO && !spdlog::should_log(spdlog::level::debug)) return;
+  char buf[1024];
+  std::vsnprintf(buf, sizeof(buf), fmt, vl);
+  if (t_pending.empty() && avcl) {
+    // "[mov] ..." without the context pointer FFmpeg's own prefix carries.
+    const AVClass* cls = *static_cast<const AVClass* const*>(avcl);
+    if (cls && cls->item_name) t_pending = std::string("[") + cls->item_name(avcl) + "] ";
+  }
+  t_pending += buf;
+  if (t_pending.empty() || t_pending.back() != '\n') return;
+  std::string s;
+  s.swap(t_pending);
   while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
   if (s.empty()) return;
-  if (level <= AV_LOG_ERROR)
-    spdlog::error("ffmpeg: {}", s);
+  const FfmpegLogClass c = ClassifyFfmpegLog(level, s);
+  const auto lvl = static_cast<spdlog::level::level_enum>(c.spdlog_level);
+  if (c.meaning.empty())
+    spdlog::log(lvl, "ffmpeg: {}", s);
   else
-    spdlog::warn("ffmpeg: {}", s);
+    spdlog::log(lvl, "ffmpeg: {} ({})", s, c.meaning);
 }
 
 }  // namespace
+
+FfmpegLogClass ClassifyFfmpegLog(int av_level, std::string_view message) {
+  for (const auto& k : kKnown)
+    if (message.find(k.text) != std::string_view::npos) {
+      // A data problem FFmpeg calls an error stays an error.
+      auto lvl = k.level;
+      if (av_level <= AV_LOG_ERROR && lvl == spdlog::level::warn) lvl = spdlog::level::err;
+      return {static_cast<int>(lvl), std::string(k.meaning)};
+    }
+  spdlog::level::level_enum lvl = spdlog::level::debug;
+  if (av_level <= AV_LOG_ERROR)
+    lvl = spdlog::level::err;
+  else if (av_level <= AV_LOG_WARNING)
+    lvl = spdlog::level::warn;
+  return {static_cast<int>(lvl), {}};
+}
 
 void InstallFfmpegLogBridge() {
   static std::once_flag once;

@@ -11,6 +11,7 @@ extern "C" {
 
 #include <memory>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "core/error.h"
@@ -44,8 +45,17 @@ struct SwsDeleter {
 };
 using SwsPtr = std::unique_ptr<SwsContext, SwsDeleter>;
 
-// Routes FFmpeg's own log to spdlog once per process (warnings and worse).
+// Routes FFmpeg's own log to spdlog once per process, each message at the level it deserves
+// (ClassifyFfmpegLog): noise at debug, lost or altered data at warning with what it means.
 void InstallFfmpegLogBridge();
+
+// Where one FFmpeg log line goes: spdlog level and, for known data problems, a short sentence
+// on what it means for the file (empty otherwise). `av_level` is FFmpeg's (AV_LOG_*).
+struct FfmpegLogClass {
+  int spdlog_level;  // spdlog::level::level_enum as int (kept int: no spdlog in this header)
+  std::string meaning;
+};
+FfmpegLogClass ClassifyFfmpegLog(int av_level, std::string_view message);
 
 // Stream-copies a (fragmented) MOV into a normally indexed one; drops tmcd streams (the muxer
 // recreates them from each video stream's "timecode" tag). Throws IoError/FormatError.

@@ -42,13 +42,11 @@ struct Args {
   int beams = 256;
   int gamma = 127;
   int version = 2;
-  bool gain_per_row = false;
-  bool json = false;
+  bool gain_per_row = false, json = false;
   std::string fan_dir;
-  int fan_width = 800;
-  int fan_height = 0;
+  int fan_width = 800, fan_height = 0;
+  bool no_overlay = false, bench = false;
   double timeout = 2.0;
-  bool bench = false;
   int verbosity = 0;
 };
 
@@ -70,6 +68,7 @@ class Sink {
       FanImageOptions fo;
       fo.width = a.fan_width;
       fo.height = a.fan_height;
+      if (a.no_overlay) fo.range_rings = 0, fo.bearings = false;
       fan_ = std::make_unique<FanImageRenderer>(fo);
     }
   }
@@ -257,7 +256,8 @@ int Run(int argc, char** argv) {
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_flag("--json", a.json, "print one JSON object per ping");
-  app.add_option("--fan-png", a.fan_dir, "write one fan image (PNG) per ping into DIR");
+  app.add_option("--fan-png", a.fan_dir, "write one fan image (PNG) per ping into DIR (range rings in m, bearings)");
+  app.add_flag("--no-overlay", a.no_overlay, "fan images without range rings and labels (the raw fan)");
   app.add_option("--fan-width", a.fan_width, "fan image width [px]")
       ->check(CLI::Range(64, 16384))
       ->capture_default_str();

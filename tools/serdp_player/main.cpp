@@ -39,7 +39,7 @@ int main(int argc, char** argv) {
   double from = 0;
   double to = -1;
   int every = 1, verbosity = 0, threads = 0, png_level = 1;
-  bool info = false, sonar_png = false, play = false, quiet = false;
+  bool info = false, sonar_png = false, no_overlay = false, play = false, quiet = false;
   app.add_option("FILE", file, "recording (.mov)")->required();
   app.add_flag("--info", info, "print tracks, counts and times as JSON on stdout");
   app.add_option("--extract", extract_dir,
@@ -52,7 +52,9 @@ int main(int argc, char** argv) {
   app.add_option("--format", format, "image format: png (8-bit) | tiff16 (16-bit)")
       ->check(CLI::IsMember({"png", "tiff16"}))
       ->capture_default_str();
-  app.add_flag("--sonar-png", sonar_png, "also write a fan image per ping: DIR/sonar/NNNNNN.png");
+  app.add_flag("--sonar-png", sonar_png,
+               "also write a fan image per ping: DIR/sonar/NNNNNN.png, with range rings (m) and bearing labels");
+  app.add_flag("--no-overlay", no_overlay, "fan images without range rings and labels (the raw fan)");
   app.add_option("--euroc", euroc_dir, "write an EuRoC folder: DIR/mav0/cam0|cam1/data/<ns>.png + data.csv");
   app.add_flag("--play", play, "pace samples in real time; show windows when a display exists");
   app.add_option("--threads", threads, "image-writing threads (0 = all cores)")->capture_default_str();
@@ -99,6 +101,7 @@ int main(int argc, char** argv) {
   eo.every = every;
   eo.format = format == "tiff16" ? ve::ImageFormat::kTiff16 : ve::ImageFormat::kPng;
   eo.sonar_png = sonar_png;
+  eo.sonar_overlay = !no_overlay;
   eo.png_compression = png_level;
   eo.writer_threads = threads;
   eo.play = play;
@@ -114,7 +117,7 @@ int main(int argc, char** argv) {
           if (!v->image.empty())
             cv::imshow(r.tracks()[static_cast<size_t>(r.video_tracks()[static_cast<size_t>(v->track)])].role, v->image);
         } else if (auto view = std::get<ve::SonarSample>(s).View()) {
-          cv::imshow("sonar", ve::RenderSonarFan(*view));
+          cv::imshow("sonar", ve::RenderSonarFan(*view, !no_overlay));
         }
         cv::waitKey(1);
       } catch (const cv::Exception& e) {

@@ -1,0 +1,546 @@
+#!/usr/bin/env python3
+"""The demo report as one HTML page, readable offline in any browser.
+
+    serdp_report.py DEMO_OUT [-o DEMO_OUT/report.html] [--three /usr/share/javascript/three/three.min.js]
+
+Reads what scripts/demo wrote (recorder summary, playback extract, SLAM trajectory + cloud,
+serdp_eval numbers and plots, fusion models and stats, the fusion benchmark) and writes
+report.html with every picture and model embedded, plus three.min.js and viewer3d.js beside it
+(the only files the page loads). A stage whose outputs are missing is shown as such, in red.
+Standard library only (Debian's python3, no pip).
+"""
+import argparse
+import base64
+import json
+import math
+import os
+import shutil
+import struct
+import sys
+import zlib
+from html import escape
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+THREE_DEFAULT = "/usr/share/javascript/three/three.min.js"
+
+# Source labels of fusion/occupied.ply (docs/fusion.md) and the colours the page uses for them.
+SOURCES = {1: ("sonar", (240, 140, 30)), 2: ("vision", (40, 120, 230)), 3: ("both", (40, 180, 80))}
+
+
+# ----------------------------------------------------------------------------- inputs
+def read_json(path):
+    try:
+        with open(path) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return None
+
+
+def read_kv(path):
+    """serdp_eval's text output: one `key value` per line -> {key: float or str}."""
+    out = {}
+    try:
+        with open(path) as f:
+            for line in f:
+                parts = line.split(None, 1)
+                if len(parts) != 2:
+                    continue
+                k, v = parts[0], parts[1].strip()
+                try:
+                    out[k] = float(v)
+                except ValueError:
+                    out[k] = v
+    except OSError:
+        return None
+    return out
+
+
+PLY_TYPES = {"char": "b", "int8": "b", "uchar": "B", "uint8": "B", "short": "h", "int16": "h",
+             "ushort": "H", "uint16": "H", "int": "i", "int32": "i", "uint": "I", "uint32": "I",
+             "float": "f", "float32": "f", "double": "d", "float64": "d"}
+
+
+def read_ply(path):
+    """Vertex element of a binary little-endian (or ASCII) PLY -> (names, rows as tuples)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    end = data.find(b"end_header\n")
+    if not data.startswith(b"ply") or end < 0:
+        raise ValueError(path + ": not a PLY file")
+    header = data[:end].decode("ascii", "replace").splitlines()
+    body = data[end + len(b"end_header\n"):]
+    fmt, count, names, types, in_vertex = None, 0, [], [], False
+    for line in header:
+        w = line.split()
+        if not w:
+            continue
+        if w[0] == "format":
+            fmt = w[1]
+        elif w[0] == "element":
+            in_vertex = w[1] == "vertex"
+            if in_vertex:
+                count = int(w[2])
+        elif w[0] == "property" and in_vertex:
+            if w[1] == "list":
+                raise ValueError(path + ": list property in the vertex element")
+            types.append(PLY_TYPES[w[1]])
+            names.append(w[2])
+    if fmt == "ascii":
+        lines = body.decode("ascii").split("\n")[:count]
+        rows = [tuple(float(x) for x in ln.split()[:len(names)]) for ln in lines]
+    elif fmt == "binary_little_endian":
+        st = struct.Struct("<" + "".join(types))
+        need = st.size * count
+        if len(body) < need:
+            raise ValueError(path + ": truncated (%d of %d bytes)" % (len(body), need))
+        rows = list(st.iter_unpack(body[:need]))
+    else:
+        raise ValueError(path + ": unsupported PLY format " + str(fmt))
+    return names, rows
+
+
+def read_tum(path):
+    """TUM trajectory -> [(t, x, y, z)]."""
+    out = []
+    try:
+        with open(path) as f:
+            for line in f:
+                w = line.split()
+                if len(w) >= 4 and not line.startswith("#"):
+                    out.append(tuple(float(x) for x in w[:4]))
+    except OSError:
+        return None
+    return out
+
+
+def subsample(rows, n_max):
+    if len(rows) <= n_max:
+        return rows
+    step = len(rows) / float(n_max)
+    return [rows[int(i * step)] for i in range(n_max)]
+
+
+# ----------------------------------------------------------------------------- checks
+class Check:
+    """One key number against its target."""
+
+    def __init__(self, stage, name, value, target, ok, source=""):
+        self.stage, self.name, self.value, self.target, self.ok, self.source = stage, name, value, target, ok, source
+
+
+def fmt_num(v, digits=3):
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "yes" if v else "no"
+    if isinstance(v, int):
+        return str(v)
+    if abs(v) >= 1000 or v == int(v):
+        return "%.0f" % v if abs(v - round(v)) < 1e-9 else "%.1f" % v
+    return ("%." + str(digits) + "f") % v
+
+
+def num(d, *keys):
+    """d[k1][k2]... as a number, or None."""
+    for k in keys:
+        if not isinstance(d, dict) or k not in d:
+            return None
+        d = d[k]
+    return d if isinstance(d, (int, float)) and not isinstance(d, bool) else None
+
+
+def recording_checks(rec):
+    c = []
+    if rec is None:
+        return [Check("recording", "recorder summary", None, "present", False)]
+    drops = rec.get("drops") or {}
+    total_drops = sum(v for v in drops.values() if isinstance(v, (int, float)))
+    c.append(Check("recording", "file finalized", bool(rec.get("finalized")), "yes", bool(rec.get("finalized"))))
+    c.append(Check("recording", "capture drops (all reasons)", int(total_drops), "0", total_drops == 0,
+                   "docs/recorder.md: no drop is silent; a lossless run drops none"))
+    gaps = rec.get("sonar_gaps") or []
+    c.append(Check("recording", "sonar gaps", len(gaps), "0", len(gaps) == 0))
+    frames = rec.get("frames") or {}
+    if frames:
+        lo, hi = min(frames.values()), max(frames.values())
+        c.append(Check("recording", "stereo frames (left / right)", " / ".join(str(v) for v in frames.values()),
+                       "equal counts", lo == hi))
+    return c
+
+
+def playback_checks(rec, extract_counts):
+    if extract_counts is None:
+        return [Check("playback", "extracted frames", None, "present", False)]
+    frames = (rec or {}).get("frames") or {}
+    c = []
+    for role, n in sorted(extract_counts.items()):
+        want = frames.get(role)
+        c.append(Check("playback", "extracted %s frames" % role, n,
+                       "= recorded (%s)" % want if want is not None else "> 0",
+                       n == want if want is not None else n > 0))
+    return c
+
+
+def slam_checks(se3, sim3, radius):
+    if se3 is None:
+        return [Check("slam", "SE(3) ATE", None, "present", False, "lsd_slam_cli or serdp_eval failed")]
+    c = []
+    rmse = se3.get("rmse")
+    if isinstance(rmse, float):
+        bound = 0.015 * radius
+        c.append(Check("slam", "ATE rmse, SE(3) [m]", rmse, "< %.4f (1.5 %% of the %.2f m radius)" % (bound, radius),
+                       rmse < bound, "tests/lsdslam/system_test.cpp: ATE < 1.5 % of the orbit radius"))
+    scale = (sim3 or {}).get("scale")
+    if isinstance(scale, float):
+        c.append(Check("slam", "Sim(3) scale (1 = metric)", scale, "within 2 % of 1", abs(scale - 1) < 0.02,
+                       "stereo is metric: a scale error shows a baseline or calibration fault"))
+    return c
+
+
+def fusion_checks(fused, vision, sonar, bench):
+    if fused is None:
+        return [Check("fusion", "fusion stats", None, "present", False, "serdp_fuse failed")]
+    c = []
+    fi, vi, si = num(fused, "iou"), num(vision, "iou"), num(sonar, "iou")
+    if fi is not None and si is not None:
+        c.append(Check("fusion", "IoU fused vs sonar alone", "%s vs %s" % (fmt_num(fi), fmt_num(si)),
+                       "fused > sonar + 0.2", fi > si + 0.2, "tests/fusion/serdp_fuse_test.cpp"))
+    if fi is not None and vi is not None:
+        c.append(Check("fusion", "IoU fused vs vision alone", "%s vs %s" % (fmt_num(fi), fmt_num(vi)),
+                       "fused >= vision - 0.02", fi >= vi - 0.02,
+                       "scene-wide the cameras dominate; per-object gains: docs/fusion.md"))
+    npose = num(fused, "pings_without_pose")
+    if npose is not None:
+        c.append(Check("fusion", "pings without a pose", int(npose), "0", npose == 0))
+    if bench is not None:
+        rate = None
+        for k in ("pings_per_s", "parallel_pings_per_s", "pings_per_s_parallel"):
+            rate = num(bench, k) if rate is None else rate
+        if rate is None:
+            rate = num(bench, "parallel", "pings_per_s")
+        if rate is not None:
+            c.append(Check("fusion", "fusion rate [pings/s]", rate, ">= 40 (the sonar's rate)", rate >= 40,
+                           "serdp_fuse --bench, 512 beams x 703 ranges"))
+    return c
+
+
+# ----------------------------------------------------------------------------- pictures
+def png_bytes(width, height, rgb):
+    """RGB bytes (row-major) -> PNG file bytes."""
+    raw = b"".join(b"\x00" + bytes(rgb[y * width * 3:(y + 1) * width * 3]) for y in range(height))
+
+    def chunk(tag, payload):
+        return struct.pack(">I", len(payload)) + tag + payload + struct.pack(">I", zlib.crc32(tag + payload))
+
+    return (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)) +
+            chunk(b"IDAT", zlib.compress(raw, 6)) + chunk(b"IEND", b""))
+
+
+def projection_png(layers, bounds, axes, px_per_m, background=(250, 250, 250)):
+    """Orthographic view of point layers [(points [(x,y,z)], rgb)], later layers on top.
+
+    axes = (i, j, k): image right = axis i, image up = axis j, k = depth (larger k wins, drawn
+    over smaller: for a top view k = z, the highest voxel of each column shows)."""
+    i, j, k = axes
+    lo, hi = bounds
+    w = max(8, int(math.ceil((hi[i] - lo[i]) * px_per_m)))
+    h = max(8, int(math.ceil((hi[j] - lo[j]) * px_per_m)))
+    rgb = bytearray(bytes(background) * (w * h))
+    depth = [-1e30] * (w * h)
+    for pts, colour, use_depth in layers:
+        cr, cg, cb = colour if isinstance(colour, tuple) else (0, 0, 0)
+        per_point = not isinstance(colour, tuple)
+        for n, p in enumerate(pts):
+            u = int((p[i] - lo[i]) * px_per_m)
+            v = h - 1 - int((p[j] - lo[j]) * px_per_m)
+            if u < 0 or v < 0 or u >= w or v >= h:
+                continue
+            o = v * w + u
+            if use_depth and p[k] < depth[o]:
+                continue
+            depth[o] = p[k] if use_depth else depth[o]
+            if per_point:
+                cr, cg, cb = colour[n]
+            rgb[3 * o:3 * o + 3] = bytes((cr, cg, cb))
+    return w, h, png_bytes(w, h, rgb)
+
+
+def data_uri(png, mime="image/png"):
+    return "data:%s;base64,%s" % (mime, base64.b64encode(png).decode("ascii"))
+
+
+def file_uri(path):
+    try:
+        with open(path, "rb") as f:
+            return data_uri(f.read(), "image/png" if path.endswith(".png") else "image/jpeg")
+    except OSError:
+        return None
+
+
+def f32_b64(values):
+    return base64.b64encode(struct.pack("<%df" % len(values), *values)).decode("ascii")
+
+
+def u8_b64(values):
+    return base64.b64encode(bytes(values)).decode("ascii")
+
+
+# ----------------------------------------------------------------------------- models
+def voxel_model(path, n_max):
+    """occupied.ply -> (points [(x,y,z)], sources [1..3]), subsampled to n_max."""
+    names, rows = read_ply(path)
+    ix, iy, iz = names.index("x"), names.index("y"), names.index("z")
+    isrc = names.index("source") if "source" in names else None
+    rows = subsample(rows, n_max)
+    return [(r[ix], r[iy], r[iz]) for r in rows], [int(r[isrc]) if isrc is not None else 2 for r in rows]
+
+
+def cloud_model(path, n_max):
+    names, rows = read_ply(path)
+    ix, iy, iz = names.index("x"), names.index("y"), names.index("z")
+    ii = names.index("intensity") if "intensity" in names else None
+    rows = subsample(rows, n_max)
+    pts = [(r[ix], r[iy], r[iz]) for r in rows]
+    grey = [max(0, min(255, int(r[ii]))) if ii is not None else 200 for r in rows]
+    return pts, grey
+
+
+def layer_json(name, pts, rgb, size, kind="points", visible=True):
+    flat = [c for p in pts for c in p]
+    col = [c for x in rgb for c in x]
+    return {"name": name, "kind": kind, "size": size, "visible": visible, "positions": f32_b64(flat),
+            "colors": u8_b64(col)}
+
+
+def bounds_of(pts, pad=0.0):
+    lo = [min(p[a] for p in pts) - pad for a in range(3)]
+    hi = [max(p[a] for p in pts) + pad for a in range(3)]
+    return lo, hi
+
+
+def comparison_pictures(models, scene_pts):
+    """Top views and a vertical slice of each model, coloured by source, over the true scene.
+
+    models: [(title, points, sources)]. Returns [(title, view, data uri, w, h)]."""
+    allpts = [p for _, pts, _ in models for p in pts]
+    if not allpts:
+        return []
+    lo, hi = bounds_of(allpts, 0.05)
+    span = max(hi[0] - lo[0], hi[1] - lo[1], 1e-3)
+    px = 300.0 / span
+    truth = [p for p in scene_pts if all(lo[a] <= p[a] <= hi[a] for a in range(3))] if scene_pts else []
+    # Slice: a band through the middle of the volume (y), seen from the side.
+    yc = 0.5 * (lo[1] + hi[1])
+    band = 0.5 * max(0.02, (hi[1] - lo[1]) / 12.0)
+    out = []
+    for title, pts, src in models:
+        cols = [SOURCES.get(s, ("?", (120, 120, 120)))[1] for s in src]
+        top = [(truth, (205, 205, 205), False), (pts, cols, True)]
+        w, h, png = projection_png(top, (lo, hi), (0, 1, 2), px)
+        out.append((title, "top view (x right, y up; highest voxel of each column)", data_uri(png), w, h))
+        sel = [n for n, p in enumerate(pts) if abs(p[1] - yc) <= band]
+        tsl = [p for p in truth if abs(p[1] - yc) <= band]
+        side = [(tsl, (205, 205, 205), False), ([pts[n] for n in sel], [cols[n] for n in sel], False)]
+        w, h, png = projection_png(side, (lo, hi), (0, 2, 1), px)
+        out.append((title, "slice y = %.2f +- %.2f m (x right, z up)" % (yc, band), data_uri(png), w, h))
+    return out
+
+
+# ----------------------------------------------------------------------------- page
+CSS = """
+body{font:15px/1.45 system-ui,sans-serif;margin:0 auto;max-width:1180px;padding:16px 22px;color:#1c1c1c}
+h1{font-size:24px;margin:4px 0} h2{font-size:19px;margin:26px 0 8px;border-bottom:1px solid #ddd}
+table{border-collapse:collapse;margin:6px 0} td,th{padding:3px 10px;border-bottom:1px solid #eee;text-align:left}
+td.v{font-variant-numeric:tabular-nums;text-align:right}
+tr.pass td.r{background:#d7f5dc;color:#11621f;font-weight:600} tr.fail td.r{background:#fcd9d6;color:#9b1c12;font-weight:600}
+.src{color:#666;font-size:12px} .row{display:flex;flex-wrap:wrap;gap:12px;align-items:flex-start}
+figure{margin:0} figcaption{font-size:13px;color:#444} img{max-width:100%;border:1px solid #ccc}
+.view{width:100%;height:460px;border:1px solid #bbb;background:#101418;position:relative}
+.verdict{display:inline-block;padding:4px 12px;border-radius:4px;font-weight:700}
+.verdict.pass{background:#d7f5dc;color:#11621f} .verdict.fail{background:#fcd9d6;color:#9b1c12}
+.legend span{display:inline-block;width:12px;height:12px;margin:0 4px 0 12px;vertical-align:-1px}
+#status{font-size:12px;color:#666} pre{background:#f6f6f6;padding:8px;overflow:auto;font-size:12px}
+"""
+
+
+def checks_table(checks):
+    rows = []
+    for c in checks:
+        cls = "pass" if c.ok else "fail"
+        value = c.value if isinstance(c.value, str) else fmt_num(c.value)
+        rows.append('<tr class="%s"><td>%s</td><td class="v">%s</td><td>%s</td><td class="r">%s</td>'
+                    '<td class="src">%s</td></tr>' % (cls, escape(c.name), escape(value), escape(c.target),
+                                                     "pass" if c.ok else "FAIL", escape(c.source)))
+    return ('<table><tr><th>measure</th><th>value</th><th>target</th><th></th><th>why this target</th></tr>%s'
+            '</table>' % "".join(rows))
+
+
+def figure(uri, caption, width=None):
+    if not uri:
+        return '<p class="src">missing: %s</p>' % escape(caption)
+    style = ' style="width:%dpx"' % width if width else ""
+    return '<figure%s><img src="%s" alt="%s"><figcaption>%s</figcaption></figure>' % (
+        style, uri, escape(caption), escape(caption))
+
+
+def first_file(folder, ext=".png", index=0):
+    try:
+        names = sorted(n for n in os.listdir(folder) if n.endswith(ext))
+    except OSError:
+        return None
+    if not names:
+        return None
+    return os.path.join(folder, names[min(index, len(names) - 1)])
+
+
+def count_files(folder, ext=".png"):
+    try:
+        return sum(1 for n in os.listdir(folder) if n.endswith(ext))
+    except OSError:
+        return None
+
+
+def build(demo, out_html, three_path, max_points):
+    j = lambda *p: os.path.join(demo, *p)  # noqa: E731
+    rec = read_json(j("recorder_summary.json"))
+    extract = None
+    if os.path.isdir(j("extract")):
+        extract = {r: count_files(j("extract", r)) for r in ("left", "right", "cam0") if os.path.isdir(j("extract", r))}
+    se3, sim3 = read_kv(j("ate_se3.txt")), read_kv(j("ate_sim3.txt"))
+    fused, vision, sonar = (read_json(j(d, "stats.json")) for d in ("fusion", "fusion_vision", "fusion_sonar"))
+    bench = read_json(j("fusion_bench.json"))
+    radius = 0.75
+    meta = read_json(j("report_meta.json")) or {}
+    radius = float(meta.get("orbit_radius_m", radius))
+
+    stages = [("1. Recording", "serdp_recorder --sim: stereo cameras + sonar through the real protocol, one .mov",
+               recording_checks(rec)),
+              ("2. Playback", "serdp_player --info / --extract --sonar-png", playback_checks(rec, extract)),
+              ("3. Stereo SLAM", "lsd_slam_cli on the recording, scored by serdp_eval against ground truth",
+               slam_checks(se3, sim3, radius)),
+              ("4. Fusion", "serdp_fuse: sonar + vision occupancy on a simulated orbit of the tank",
+               fusion_checks(fused, vision, sonar, bench))]
+    allc = [c for _, _, cs in stages for c in cs]
+    n_ok = sum(1 for c in allc if c.ok)
+
+    # 3D layers: the SLAM view (recording) and the fusion view (its own data set and world).
+    views = {}
+    slam_layers = []
+    if os.path.exists(j("slam", "cloud.ply")):
+        pts, grey = cloud_model(j("slam", "cloud.ply"), max_points)
+        slam_layers.append(layer_json("SLAM cloud", pts, [(g, g, g) for g in grey], 2))
+    for name, path, rgb in (("SLAM trajectory", j("slam", "trajectory.tum"), (255, 80, 60)),
+                            ("ground truth", j("rec.groundtruth.tum"), (90, 220, 255))):
+        t = read_tum(path)
+        if t:
+            slam_layers.append(layer_json(name, [p[1:] for p in t], [rgb] * len(t), 1, "line"))
+    if slam_layers:
+        views["slam"] = {"layers": slam_layers, "up": "-y"}
+    fusion_layers = []
+    models = []
+    for title, d, vis in (("fused", "fusion", True), ("vision alone", "fusion_vision", False),
+                          ("sonar alone", "fusion_sonar", False)):
+        if os.path.exists(j(d, "occupied.ply")):
+            pts, src = voxel_model(j(d, "occupied.ply"), max_points)
+            models.append((title, pts, src))
+            fusion_layers.append(layer_json("%s model" % title, pts, [SOURCES.get(s, ("", (128, 128, 128)))[1]
+                                                                     for s in src], 3, visible=vis))
+    if fusion_layers:
+        views["fusion"] = {"layers": fusion_layers, "up": "z"}
+    scene_pts = []
+    if os.path.exists(j("sim", "scene.ply")) and models:
+        pts, _ = cloud_model(j("sim", "scene.ply"), 400000)
+        scene_pts = pts
+    comparison = comparison_pictures([m for m in models if m[0] in ("fused", "vision alone")], scene_pts)
+
+    h = ['<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>serdp demo report</title>',
+         '<style>%s</style></head><body>' % CSS,
+         '<h1>serdp demo: the simulated tank end to end</h1>',
+         '<p>%s <span class="verdict %s">%d of %d targets met</span> <span id="status" data-state="loading">'
+         'loading the 3D views...</span></p>' % (escape(meta.get("generated", "")), "pass" if n_ok == len(allc)
+                                                  else "fail", n_ok, len(allc)),
+         '<h2>Summary</h2>', checks_table(allc)]
+    for title, what, checks in stages:
+        h.append('<h2>%s</h2><p>%s</p>' % (escape(title), escape(what)))
+        h.append(checks_table(checks))
+        if title.startswith("1."):
+            left = first_file(j("extract", "left"), index=10**9)
+            right = left.replace(os.sep + "left" + os.sep, os.sep + "right" + os.sep) if left else None
+            fan = first_file(j("extract", "sonar"), index=10**9)
+            h.append('<div class="row">%s%s%s</div>' % (
+                figure(file_uri(left) if left else None, "left camera, last frame", 360),
+                figure(file_uri(right) if right else None, "right camera, same pair", 360),
+                figure(file_uri(fan) if fan else None, "sonar fan, last ping (range rings in m, bearings in deg)",
+                       300)))
+        if title.startswith("3."):
+            figs = []
+            for name in ("xy", "xz", "yz", "ate", "error", "errors", "translation"):
+                pth = j("plots", name + ".png")
+                if os.path.exists(pth):
+                    figs.append(figure(file_uri(pth), "plots/%s.png" % name, 540))
+            for pth in sorted(os.listdir(j("plots"))) if os.path.isdir(j("plots")) else []:
+                if pth.endswith(".png") and pth[:-4] not in ("xy", "xz", "yz", "ate", "error", "errors",
+                                                              "translation"):
+                    figs.append(figure(file_uri(j("plots", pth)), "plots/" + pth, 540))
+            h.append('<div class="row">%s</div>' % "".join(figs) if figs else '<p class="src">no plots</p>')
+            if "slam" in views:
+                h.append('<p>The SLAM cloud (grey), its trajectory (red) and the ground truth (cyan). Drag to orbit, '
+                         'right-drag or shift-drag to pan, wheel to zoom.</p><div class="view" id="view-slam"></div>')
+        if title.startswith("4."):
+            if "fusion" in views:
+                h.append('<p>The fused model, voxels coloured by the sensor that made them:<span class="legend">'
+                         '%s</span>. Toggle the vision-alone and sonar-alone models under the view.</p>'
+                         '<div class="view" id="view-fusion"></div>' % "".join(
+                             '<span style="background:rgb%s"></span>%s' % (str(c), n) for n, c in SOURCES.values()))
+            if comparison:
+                h.append('<h3>Fused vs vision alone</h3><p>Each model over the true scene (grey); where they '
+                         'differ is what the sonar added (orange, green) or removed.</p><div class="row">')
+                for t, view, uri, w, hh in comparison:
+                    h.append(figure(uri, "%s: %s" % (t, view), min(w, 360)))
+                h.append('</div>')
+            if fused:
+                h.append('<details><summary>fusion stats.json</summary><pre>%s</pre></details>' %
+                         escape(json.dumps(fused, indent=1)))
+    h.append('<h2>Files</h2><p>Everything above is in <code>%s</code>: report.md, rec.mov, slam/, plots/, fusion/'
+             '.</p>' % escape(os.path.abspath(demo)))
+    h.append('<script src="three.min.js"></script><script src="viewer3d.js"></script>')
+    h.append('<script>window.SERDP_VIEWS = %s;</script>' % json.dumps(views))
+    h.append('<script>SerdpReport.start(window.SERDP_VIEWS);</script></body></html>')
+
+    out_dir = os.path.dirname(os.path.abspath(out_html))
+    os.makedirs(out_dir, exist_ok=True)
+    if views:
+        shutil.copyfile(three_path, os.path.join(out_dir, "three.min.js"))
+    shutil.copyfile(os.path.join(HERE, "viewer3d.js"), os.path.join(out_dir, "viewer3d.js"))
+    with open(out_html, "w") as f:
+        f.write("\n".join(h))
+    return n_ok, len(allc), allc
+
+
+def main(argv):
+    ap = argparse.ArgumentParser(description="serdp demo report as one HTML page")
+    ap.add_argument("demo", help="the demo's output folder (scripts/demo)")
+    ap.add_argument("-o", "--output", help="report file (default DEMO/report.html)")
+    ap.add_argument("--three", default=THREE_DEFAULT, help="three.min.js (Debian libjs-three)")
+    ap.add_argument("--max-points", type=int, default=150000, help="points per 3D layer at most")
+    a = ap.parse_args(argv)
+    if not os.path.isdir(a.demo):
+        print("serdp_report: %s: no such folder" % a.demo, file=sys.stderr)
+        return 66
+    if not os.path.exists(a.three):
+        print("serdp_report: %s missing (install libjs-three)" % a.three, file=sys.stderr)
+        return 66
+    out = a.output or os.path.join(a.demo, "report.html")
+    try:
+        ok, total, checks = build(a.demo, out, a.three, a.max_points)
+    except (OSError, ValueError) as e:
+        print("serdp_report: %s" % e, file=sys.stderr)
+        return 65
+    failed = [c.name for c in checks if not c.ok]
+    print("report %s: %d of %d targets met%s" % (out, ok, total, (" (failed: %s)" % ", ".join(failed))
+                                                  if failed else ""))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
