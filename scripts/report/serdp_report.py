@@ -375,6 +375,17 @@ def checks_table(checks):
             '</table>' % "".join(rows))
 
 
+def summary_table(stages):
+    rows = []
+    for title, _, checks in stages:
+        ok = sum(1 for c in checks if c.ok)
+        failed = [c.name for c in checks if not c.ok]
+        rows.append('<tr class="%s"><td>%s</td><td class="v">%d of %d</td><td class="r">%s</td><td class="src">%s</td>'
+                    '</tr>' % ("pass" if not failed else "fail", escape(title), ok, len(checks),
+                               "pass" if not failed else "FAIL", escape(", ".join(failed))))
+    return '<table><tr><th>stage</th><th>targets met</th><th></th><th>failed</th></tr>%s</table>' % "".join(rows)
+
+
 def figure(uri, caption, width=None):
     if not uri:
         return '<p class="src">missing: %s</p>' % escape(caption)
@@ -459,7 +470,7 @@ def build(demo, out_html, three_path, max_points):
          '<p>%s <span class="verdict %s">%d of %d targets met</span> <span id="status" data-state="loading">'
          'loading the 3D views...</span></p>' % (escape(meta.get("generated", "")), "pass" if n_ok == len(allc)
                                                   else "fail", n_ok, len(allc)),
-         '<h2>Summary</h2>', checks_table(allc)]
+         '<h2>Summary</h2>', summary_table(stages)]
     for title, what, checks in stages:
         h.append('<h2>%s</h2><p>%s</p>' % (escape(title), escape(what)))
         h.append(checks_table(checks))

@@ -39,6 +39,9 @@ constexpr KnownMessage kKnown[] = {
 
 // FFmpeg may log one line in several calls; each thread assembles its own.
 thread_local std::string t_pending;
+// Set while RemuxToIndexed writes the header: the only samples muxed then are the muxer's own
+// timecode samples (see there).
+thread_local bool t_in_indexed_header = false;
 
 void LogCallback(void* avcl, int level, const char* fmt, va_list vl) {
   if (level > AV_LOG_VERBOSE) return;  // FFmpeg's debug/trace: far too chatty
@@ -56,7 +59,10 @@ void LogCallback(void* avcl, int level, const char* fmt, va_list vl) {
   s.swap(t_pending);
   while (!s.empty() && (s.back() == '\n' || s.back() == '\r')) s.pop_back();
   if (s.empty()) return;
-  const FfmpegLogClass c = ClassifyFfmpegLog(level, s);
+  FfmpegLogClass c = ClassifyFfmpegLog(level, s);
+  if (t_in_indexed_header && c.spdlog_level == spdlog::level::warn &&
+      (s.find("is out of range") != std::string::npos || s.find("pts has no value") != std::string::npos))
+    c = {spdlog::level::debug, "the muxer's own timecode sample: it lands at pts 0 with its timecode intact"};
   const auto lvl = static_cast<spdlog::level::level_enum>(c.spdlog_level);
   if (c.meaning.empty())
     spdlog::log(lvl, "ffmpeg: {}", s);
@@ -126,7 +132,13 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
   av_dict_set_int(&mo, "movie_timescale", 90000, 0);
   out->max_interleave_delta = 2 * AV_TIME_BASE;
   out->avoid_negative_ts = AVFMT_AVOID_NEG_TS_MAKE_NON_NEGATIVE;
+  // FFmpeg 5.1 gives the timecode sample it creates for each video track (from the "timecode"
+  // tag; the documented layout) a dts of time-of-day x movie_timescale, which its own range
+  // check rejects past 06:37 at 90 kHz and resets to pts 0, the right value. A movie timescale
+  // below 24855 would avoid that but round every track's start (edit list) by up to 20 us.
+  t_in_indexed_header = true;
   ret = avformat_write_header(out, &mo);
+  t_in_indexed_header = false;
   av_dict_free(&mo);
   SERDP_CHECK_THROW(ret >= 0, IoError, "cannot write header of ", dst, ": ", AvErr(ret));
   // Each stream's newest packet waits for the next one so its duration is exact: the demuxer

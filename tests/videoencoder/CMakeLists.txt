@@ -4,3 +4,4 @@ serdp_add_test(NAME videoencoder/interleave SRCS interleave_test.cpp LIBS serdp:
 serdp_add_test(NAME videoencoder/crash SRCS crash_test.cpp LIBS serdp::videoencoder opencv_imgproc)
 serdp_add_test(NAME videoencoder/foreign SRCS foreign_test.cpp LIBS serdp::videoencoder opencv_imgproc opencv_imgcodecs PkgConfig::FFMPEG)
 serdp_add_test(NAME videoencoder/player SRCS player_test.cpp LIBS serdp::videoencoder opencv_imgproc opencv_imgcodecs)
+serdp_add_test(NAME videoencoder/log SRCS log_test.cpp LIBS serdp::videoencoder opencv_imgproc PkgConfig::FFMPEG spdlog::spdlog)
