@@ -168,11 +168,14 @@ def recording_checks(rec):
     return c
 
 
-def playback_checks(rec, extract_counts):
+def playback_checks(rec, extract_counts, fans=None):
     if extract_counts is None:
         return [Check("playback", "extracted frames", None, "present", False)]
     frames = (rec or {}).get("frames") or {}
     c = []
+    pings = (rec or {}).get("pings")
+    if fans is not None and pings is not None:
+        c.append(Check("playback", "sonar fan images", fans, "= recorded pings (%d)" % pings, fans == pings))
     for role, n in sorted(extract_counts.items()):
         want = frames.get(role)
         c.append(Check("playback", "extracted %s frames" % role, n,
@@ -213,14 +216,12 @@ def fusion_checks(fused, vision, sonar, bench):
     if npose is not None:
         c.append(Check("fusion", "pings without a pose", int(npose), "0", npose == 0))
     if bench is not None:
-        rate = None
-        for k in ("pings_per_s", "parallel_pings_per_s", "pings_per_s_parallel"):
-            rate = num(bench, k) if rate is None else rate
-        if rate is None:
-            rate = num(bench, "parallel", "pings_per_s")
-        if rate is not None:
-            c.append(Check("fusion", "fusion rate [pings/s]", rate, ">= 40 (the sonar's rate)", rate >= 40,
-                           "serdp_fuse --bench, 512 beams x 703 ranges"))
+        for key, what in (("pings_per_s_parallel", "fusion rate [pings/s]"),
+                          ("pings_per_s_parallel_with_camera_surface", "fusion rate with a camera surface [pings/s]")):
+            rate = num(bench, key)
+            if rate is not None:
+                c.append(Check("fusion", what, rate, ">= 40 (the sonar's rate)", rate >= 40,
+                               "serdp_fuse --bench, 512 beams x 703 ranges: keeps up with the sonar"))
     return c
 
 
@@ -426,7 +427,7 @@ def build(demo, out_html, three_path, max_points):
 
     stages = [("1. Recording", "serdp_recorder --sim: stereo cameras + sonar through the real protocol, one .mov",
                recording_checks(rec)),
-              ("2. Playback", "serdp_player --info / --extract --sonar-png", playback_checks(rec, extract)),
+              ("2. Playback", "serdp_player --info / --extract --sonar-png", playback_checks(rec, extract, count_files(j("extract", "sonar")))),
               ("3. Stereo SLAM", "lsd_slam_cli on the recording, scored by serdp_eval against ground truth",
                slam_checks(se3, sim3, radius)),
               ("4. Fusion", "serdp_fuse: sonar + vision occupancy on a simulated orbit of the tank",
