@@ -238,31 +238,29 @@ def png_bytes(width, height, rgb):
 
 
 def projection_png(layers, bounds, axes, px_per_m, background=(250, 250, 250)):
-    """Orthographic view of point layers [(points [(x,y,z)], rgb)], later layers on top.
+    """Orthographic view of point layers [(points [(x,y,z)], rgb or [rgb], square px, use depth)].
 
-    axes = (i, j, k): image right = axis i, image up = axis j, k = depth (larger k wins, drawn
-    over smaller: for a top view k = z, the highest voxel of each column shows)."""
+    axes = (i, j, k): image right = axis i, image up = axis j; with use depth, the point with the
+    larger k wins a pixel (a top view with k = z shows the highest voxel of each column). Later
+    layers draw over earlier ones; each point is a square of `square` pixels."""
     i, j, k = axes
     lo, hi = bounds
     w = max(8, int(math.ceil((hi[i] - lo[i]) * px_per_m)))
     h = max(8, int(math.ceil((hi[j] - lo[j]) * px_per_m)))
     rgb = bytearray(bytes(background) * (w * h))
-    depth = [-1e30] * (w * h)
-    for pts, colour, use_depth in layers:
-        cr, cg, cb = colour if isinstance(colour, tuple) else (0, 0, 0)
+    for pts, colour, square, use_depth in layers:
         per_point = not isinstance(colour, tuple)
-        for n, p in enumerate(pts):
-            u = int((p[i] - lo[i]) * px_per_m)
-            v = h - 1 - int((p[j] - lo[j]) * px_per_m)
-            if u < 0 or v < 0 or u >= w or v >= h:
-                continue
-            o = v * w + u
-            if use_depth and p[k] < depth[o]:
-                continue
-            depth[o] = p[k] if use_depth else depth[o]
-            if per_point:
-                cr, cg, cb = colour[n]
-            rgb[3 * o:3 * o + 3] = bytes((cr, cg, cb))
+        sq = max(1, int(square))
+        order = sorted(range(len(pts)), key=lambda n: pts[n][k]) if use_depth else range(len(pts))
+        for n in order:
+            p = pts[n]
+            u0 = int((p[i] - lo[i]) * px_per_m) - sq // 2
+            v0 = h - 1 - int((p[j] - lo[j]) * px_per_m) - sq // 2
+            px = bytes(colour[n] if per_point else colour)
+            for v in range(max(0, v0), min(h, v0 + sq)):
+                a0, a1 = max(0, u0), min(w, u0 + sq)
+                if a1 > a0:
+                    rgb[3 * (v * w + a0):3 * (v * w + a1)] = px * (a1 - a0)
     return w, h, png_bytes(w, h, rgb)
 
 
@@ -319,31 +317,60 @@ def bounds_of(pts, pad=0.0):
     return lo, hi
 
 
-def comparison_pictures(models, scene_pts):
-    """Top views and a vertical slice of each model, coloured by source, over the true scene.
+def comparison_pictures(models, scene_pts, voxel_m):
+    """Top and side views of the fused and the vision-alone model, coloured by source, over the
+    true scene (grey), and a top view of where they differ.
 
-    models: [(title, points, sources)]. Returns [(title, view, data uri, w, h)]."""
-    allpts = [p for _, pts, _ in models for p in pts]
+    models: {"fused": (points, sources), "vision alone": (...)}. Returns [(caption, data uri)]."""
+    allpts = [p for pts, _ in models.values() for p in pts]
     if not allpts:
         return []
-    lo, hi = bounds_of(allpts, 0.05)
-    span = max(hi[0] - lo[0], hi[1] - lo[1], 1e-3)
-    px = 300.0 / span
+    lo, hi = bounds_of(allpts, 2 * voxel_m)
+    px = 420.0 / max(hi[0] - lo[0], 1e-3)
+    sq = max(2, int(math.ceil(voxel_m * px)))
     truth = [p for p in scene_pts if all(lo[a] <= p[a] <= hi[a] for a in range(3))] if scene_pts else []
-    # Slice: a band through the middle of the volume (y), seen from the side.
-    yc = 0.5 * (lo[1] + hi[1])
-    band = 0.5 * max(0.02, (hi[1] - lo[1]) / 12.0)
+    grey = (200, 200, 200)
+    # Top views show what stands on the floor: the floor (the most common height of the true
+    # scene, else the model's low end) would cover every object.
+    zs = sorted(p[2] for p in (truth or allpts))
+    if truth:
+        bins = {}
+        for z in zs:
+            bins[int(round(z / voxel_m))] = bins.get(int(round(z / voxel_m)), 0) + 1
+        floor = max(bins, key=bins.get) * voxel_m
+    else:
+        floor = zs[len(zs) // 20]
+    above = floor + 2.5 * voxel_m
+    up = lambda pts: [p for p in pts if p[2] > above]  # noqa: E731
+    truth_up = up(truth)
     out = []
-    for title, pts, src in models:
+    for title in ("fused", "vision alone"):
+        if title not in models:
+            continue
+        pts, src = models[title]
         cols = [SOURCES.get(s, ("?", (120, 120, 120)))[1] for s in src]
-        top = [(truth, (205, 205, 205), False), (pts, cols, True)]
-        w, h, png = projection_png(top, (lo, hi), (0, 1, 2), px)
-        out.append((title, "top view (x right, y up; highest voxel of each column)", data_uri(png), w, h))
-        sel = [n for n, p in enumerate(pts) if abs(p[1] - yc) <= band]
-        tsl = [p for p in truth if abs(p[1] - yc) <= band]
-        side = [(tsl, (205, 205, 205), False), ([pts[n] for n in sel], [cols[n] for n in sel], False)]
-        w, h, png = projection_png(side, (lo, hi), (0, 2, 1), px)
-        out.append((title, "slice y = %.2f +- %.2f m (x right, z up)" % (yc, band), data_uri(png), w, h))
+        keep = [n for n, p in enumerate(pts) if p[2] > above]
+        _, _, png = projection_png([(truth_up, grey, sq, False), ([pts[n] for n in keep], [cols[n] for n in keep], sq,
+                                                                  True)], (lo, hi), (0, 1, 2), px)
+        out.append(("%s: top view above the floor (z > %.2f m; x right, y up)" % (title, above), data_uri(png)))
+        # Side view from -y: the nearest voxel of each row wins (depth = -y).
+        near = [(p[0], p[2], -p[1]) for p in pts]
+        tside = [(p[0], p[2], -p[1]) for p in truth]
+        blo, bhi = (lo[0], lo[2], -hi[1]), (hi[0], hi[2], -lo[1])
+        _, _, png = projection_png([(tside, grey, 1, False), (near, cols, sq, True)], (blo, bhi), (0, 1, 2), px)
+        out.append(("%s: side view (x right, z up)" % title, data_uri(png)))
+    if "fused" in models and "vision alone" in models:
+        key = lambda p: tuple(int(round(c / voxel_m)) for c in p)  # noqa: E731
+        f = {key(p): p for p in up(models["fused"][0])}
+        v = {key(p): p for p in up(models["vision alone"][0])}
+        layers = [(truth_up, grey, sq, False),
+                  ([f[q] for q in f if q in v], (120, 120, 120), sq, True),
+                  ([v[q] for q in v if q not in f], (220, 40, 40), sq, True),
+                  ([f[q] for q in f if q not in v], (240, 140, 30), sq, True)]
+        _, _, png = projection_png(layers, (lo, hi), (0, 1, 2), px)
+        out.append(("difference, top view above the floor: in both (dark grey), added by fusion (orange), removed by "
+                    "fusion (red); true scene light grey",
+                    data_uri(png)))
     return out
 
 
@@ -463,7 +490,8 @@ def build(demo, out_html, three_path, max_points):
     if os.path.exists(j("sim", "scene.ply")) and models:
         pts, _ = cloud_model(j("sim", "scene.ply"), 400000)
         scene_pts = pts
-    comparison = comparison_pictures([m for m in models if m[0] in ("fused", "vision alone")], scene_pts)
+    voxel_m = num(fused, "voxel_m") or 0.01
+    comparison = comparison_pictures({t: (p, s) for t, p, s in models}, scene_pts, voxel_m)
 
     h = ['<!DOCTYPE html><html lang="en"><head><meta charset="utf-8"><title>serdp demo report</title>',
          '<style>%s</style></head><body>' % CSS,
@@ -473,7 +501,7 @@ def build(demo, out_html, three_path, max_points):
                                                   else "fail", n_ok, len(allc)),
          '<h2>Summary</h2>', summary_table(stages)]
     for title, what, checks in stages:
-        h.append('<h2>%s</h2><p>%s</p>' % (escape(title), escape(what)))
+        h.append('<h2 id="stage-%s">%s</h2><p>%s</p>' % (title[0], escape(title), escape(what)))
         h.append(checks_table(checks))
         if title.startswith("1."):
             left = first_file(j("extract", "left"), index=10**9)
@@ -505,10 +533,11 @@ def build(demo, out_html, three_path, max_points):
                          '<div class="view" id="view-fusion"></div>' % "".join(
                              '<span style="background:rgb%s"></span>%s' % (str(c), n) for n, c in SOURCES.values()))
             if comparison:
-                h.append('<h3>Fused vs vision alone</h3><p>Each model over the true scene (grey); where they '
-                         'differ is what the sonar added (orange, green) or removed.</p><div class="row">')
-                for t, view, uri, w, hh in comparison:
-                    h.append(figure(uri, "%s: %s" % (t, view), min(w, 360)))
+                h.append('<h3>Fused vs vision alone</h3><p>Both models over the true scene (light grey), voxels '
+                         'coloured by source as above; the last picture shows where they differ.</p>'
+                         '<div class="row">')
+                for caption, uri in comparison:
+                    h.append(figure(uri, caption, 420))
                 h.append('</div>')
             if fused:
                 h.append('<details><summary>fusion stats.json</summary><pre>%s</pre></details>' %

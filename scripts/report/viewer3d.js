@@ -115,22 +115,29 @@
     return n;
   };
 
-  // Frames every visible layer.
+  // Frames every visible layer: the box of the 2-98 % quantiles on each axis, so that a few
+  // stray points (SLAM outliers) do not shrink the model to a dot.
   SerdpView.prototype.fit = function () {
-    const box = new THREE.Box3();
-    const v = new THREE.Vector3();
+    const axes = [[], [], []];
     for (const k of this.order) {
       const l = this.layers[k];
       if (!l.visible) continue;
-      const p = l.positions;
-      for (let i = 0; i + 2 < p.length; i += 3) box.expandByPoint(v.set(p[i], p[i + 1], p[i + 2]));
+      const p = l.positions, n = p.length / 3, step = Math.max(1, Math.floor(n / 20000));
+      for (let i = 0; i < n; i += step) for (let a = 0; a < 3; ++a) axes[a].push(p[3 * i + a]);
     }
-    if (box.isEmpty()) return;
+    if (!axes[0].length) return;
+    const lo = [], hi = [];
+    for (let a = 0; a < 3; ++a) {
+      const v = axes[a].sort(function (x, y) { return x - y; });
+      lo.push(v[Math.floor(0.02 * (v.length - 1))]);
+      hi.push(v[Math.ceil(0.98 * (v.length - 1))]);
+    }
+    const box = new THREE.Box3(new THREE.Vector3(lo[0], lo[1], lo[2]), new THREE.Vector3(hi[0], hi[1], hi[2]));
     const s = box.getBoundingSphere(new THREE.Sphere());
     this.target.copy(s.center);
     this.radius = Math.max(1e-3, s.radius) / Math.sin((this.camera.fov * Math.PI) / 360) * 1.05;
     this.camera.near = this.radius / 1000;
-    this.camera.far = this.radius * 10;
+    this.camera.far = this.radius * 20;
     this.camera.updateProjectionMatrix();
     this.requestRender();
   };

@@ -69,7 +69,7 @@ class Generator(unittest.TestCase):
             R.read_ply(p)
 
     def test_png_is_valid_and_draws_where_told(self):
-        w, h, png = R.projection_png([([(0.0, 0.0, 0.0), (0.95, 0.95, 1.0)], (255, 0, 0), True)],
+        w, h, png = R.projection_png([([(0.0, 0.0, 0.0), (0.95, 0.95, 1.0)], (255, 0, 0), 1, True)],
                                      ([0, 0, 0], [1, 1, 1]), (0, 1, 2), 20.0)
         self.assertEqual((w, h), (20, 20))
         pw, ph, rows = png_size_and_pixels(png)
@@ -77,6 +77,13 @@ class Generator(unittest.TestCase):
         self.assertEqual(rows[19][0:3], b"\xff\x00\x00")  # (0, 0) bottom left
         self.assertEqual(rows[0][57:60], b"\xff\x00\x00")  # (0.95, 0.95) top right
         self.assertEqual(rows[10][30:33], b"\xfa\xfa\xfa")  # background elsewhere
+        # Depth: the higher point wins its pixel whatever the order; squares of 3 px.
+        _, _, png = R.projection_png([([(0.5, 0.5, 1.0), (0.5, 0.5, 0.0)], [(0, 255, 0), (0, 0, 255)], 3, True)],
+                                     ([0, 0, 0], [1, 1, 1]), (0, 1, 2), 20.0)
+        _, _, rows = png_size_and_pixels(png)
+        for v in (8, 9, 10):
+            self.assertEqual(rows[v][27:36], b"\x00\xff\x00" * 3, v)
+        self.assertEqual(rows[11][30:33], b"\xfa\xfa\xfa")
 
     def test_targets_pass_and_fail(self):
         ok = R.slam_checks({"rmse": 0.005}, {"scale": 1.004}, 0.75)
