@@ -355,7 +355,11 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
       if (was_connected) ++counters.disconnects;
     }
     if (was_connected) {
-      spdlog::warn("oculus client: disconnected: {}", why);
+      // Our own Stop() is no news; a connection the sonar or the network lost is.
+      if (notify)
+        spdlog::warn("oculus client: disconnected: {}", why);
+      else
+        spdlog::debug("oculus client: disconnected: {}", why);
       if (notify && cb.on_disconnect) cb.on_disconnect(why);
     }
   }

@@ -285,6 +285,7 @@ TEST(FanImage, GeometryColoursAndCache) {
   FanImageOptions o;
   o.width = 600;
   o.range_rings = 0;
+  o.bearings = false;  // the raw fan
   FanImageRenderer r(o);
   const cv::Mat img = r.Render(v);
   EXPECT_EQ(img.cols, 600);
@@ -314,6 +315,51 @@ TEST(FanImage, GeometryColoursAndCache) {
   FanImageOptions bad;
   bad.width = 10;
   EXPECT_THROW(FanImageRenderer{bad}, InvalidArgument);
+}
+
+// Grey (the overlay's colour), which the inferno map never is.
+bool Grey(const cv::Vec3b& p) { return p[0] > 120 && std::abs(p[0] - p[1]) < 16 && std::abs(p[1] - p[2]) < 16; }
+
+TEST(FanImage, OverlayRingsInMetresAndBearingLines) {
+  SERDP_REQUIRE_SHARED("oculus/one_ping_8bit.raw");
+  const SharedBytes buf = MakeShared(ReadAll(test::SharedDataDir() / "oculus/one_ping_8bit.raw"));
+  const PingView v(buf);
+  FanImageOptions o;
+  o.width = 600;
+  const cv::Mat img = FanImageRenderer(o).Render(v);
+  o.range_rings = 0;
+  o.bearings = false;
+  const cv::Mat raw = FanImageRenderer(o).Render(v);
+  ASSERT_EQ(img.size(), raw.size());
+  const double scale = 552.0 / (2 * 1.998 * 0.5);
+  const cv::Point2d apex(300, img.rows - 24);
+  auto at = [&](double r_m, double deg) {
+    const double t = deg * M_PI / 180;
+    return cv::Point(static_cast<int>(std::lround(apex.x + r_m * scale * std::sin(t))),
+                     static_cast<int>(std::lround(apex.y - r_m * scale * std::cos(t))));
+  };
+  // 2 m fan, about 4 rings: at 0.5 m steps; the 1.0 m ring at -7 deg (between bearing lines).
+  bool ring = false;
+  for (int d = -1; d <= 1; ++d) ring |= Grey(img.at<cv::Vec3b>(at(1.0, -7.0) + cv::Point(0, d)));
+  EXPECT_TRUE(ring);
+  EXPECT_FALSE(Grey(raw.at<cv::Vec3b>(at(1.0, -7.0))));
+  // Bearing lines every 15 deg: the 0 deg line at 0.8 m, not at 0.8 m and -7 deg.
+  EXPECT_TRUE(Grey(img.at<cv::Vec3b>(at(0.8, 0.0))));
+  EXPECT_FALSE(Grey(img.at<cv::Vec3b>(at(0.8, -7.0))));
+  // Labels: light text pixels near the starboard edge of the 1.5 m ring, absent from the raw fan.
+  const cv::Point lab = at(1.5, 30.0);
+  const cv::Rect box(lab.x - 60, lab.y - 14, 56, 12);
+  int light = 0, light_raw = 0;
+  for (int y = box.y; y < box.y + box.height; ++y)
+    for (int x = box.x; x < box.x + box.width; ++x) {
+      light += Grey(img.at<cv::Vec3b>(y, x)) && img.at<cv::Vec3b>(y, x)[0] > 200;
+      light_raw += Grey(raw.at<cv::Vec3b>(y, x)) && raw.at<cv::Vec3b>(y, x)[0] > 200;
+    }
+  EXPECT_GT(light, 20);
+  EXPECT_EQ(light_raw, 0);
+  // Elsewhere the overlay leaves the data alone.
+  const cv::Point clear = at(1.25, -22.0);
+  EXPECT_EQ(img.at<cv::Vec3b>(clear), raw.at<cv::Vec3b>(clear));
 }
 
 // In-suite fuzzing: the libFuzzer entry point over random bytes and mutations of valid
