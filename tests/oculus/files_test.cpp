@@ -339,10 +339,13 @@ TEST(FanImage, OverlayRingsInMetresAndBearingLines) {
                      static_cast<int>(std::lround(apex.y - r_m * scale * std::cos(t))));
   };
   // 2 m fan, about 4 rings: at 0.5 m steps; the 1.0 m ring at -7 deg (between bearing lines).
-  bool ring = false;
-  for (int d = -1; d <= 1; ++d) ring |= Grey(img.at<cv::Vec3b>(at(1.0, -7.0) + cv::Point(0, d)));
-  EXPECT_TRUE(ring);
-  EXPECT_FALSE(Grey(raw.at<cv::Vec3b>(at(1.0, -7.0))));
+  // An anti-aliased 1 px ring blends with the data: look for a strong change within 2 px.
+  double ring = 0;
+  for (int d = -2; d <= 2; ++d) {
+    const cv::Point q = at(1.0, -7.0) + cv::Point(0, d);
+    ring = std::max(ring, cv::norm(cv::Vec3d(img.at<cv::Vec3b>(q)) - cv::Vec3d(raw.at<cv::Vec3b>(q)), cv::NORM_L1));
+  }
+  EXPECT_GT(ring, 150);
   // Bearing lines every 15 deg: the 0 deg line at 0.8 m, not at 0.8 m and -7 deg.
   EXPECT_TRUE(Grey(img.at<cv::Vec3b>(at(0.8, 0.0))));
   EXPECT_FALSE(Grey(img.at<cv::Vec3b>(at(0.8, -7.0))));
