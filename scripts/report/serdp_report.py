@@ -100,17 +100,33 @@ def read_ply(path):
 
 
 def read_tum(path):
-    """TUM trajectory -> [(t, x, y, z)]."""
+    """TUM trajectory -> [(t, x, y, z, qx, qy, qz, qw)]."""
     out = []
     try:
         with open(path) as f:
             for line in f:
                 w = line.split()
-                if len(w) >= 4 and not line.startswith("#"):
-                    out.append(tuple(float(x) for x in w[:4]))
+                if len(w) >= 8 and not line.startswith("#"):
+                    out.append(tuple(float(x) for x in w[:8]))
     except OSError:
         return None
     return out
+
+
+def quat_matrix(qx, qy, qz, qw):
+    n = math.sqrt(qx * qx + qy * qy + qz * qz + qw * qw) or 1.0
+    x, y, z, w = qx / n, qy / n, qz / n, qw / n
+    return [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+            [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+            [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+
+
+def in_frame_of(traj, t0):
+    """Positions of `traj` in the frame of its pose nearest time t0 (where a SLAM run that
+    starts at t0 puts its origin): p' = R0^T (p - c0)."""
+    ref = min(traj, key=lambda r: abs(r[0] - t0))
+    r, c = quat_matrix(*ref[4:8]), ref[1:4]
+    return [tuple(sum(r[k][a] * (p[1 + k] - c[k]) for k in range(3)) for a in range(3)) for p in traj]
 
 
 def subsample(rows, n_max):
@@ -468,11 +484,13 @@ def build(demo, out_html, three_path, max_points):
     if os.path.exists(j("slam", "cloud.ply")):
         pts, grey = cloud_model(j("slam", "cloud.ply"), max_points)
         slam_layers.append(layer_json("SLAM cloud", pts, [(g, g, g) for g in grey], 2))
-    for name, path, rgb in (("SLAM trajectory", j("slam", "trajectory.tum"), (255, 80, 60)),
-                            ("ground truth", j("rec.groundtruth.tum"), (90, 220, 255))):
-        t = read_tum(path)
-        if t:
-            slam_layers.append(layer_json(name, [p[1:] for p in t], [rgb] * len(t), 1, "line"))
+    est, gt = read_tum(j("slam", "trajectory.tum")), read_tum(j("rec.groundtruth.tum"))
+    if est:
+        slam_layers.append(layer_json("SLAM trajectory", [p[1:4] for p in est], [(255, 80, 60)] * len(est), 1, "line"))
+    if gt:
+        # In the SLAM's frame (its first camera pose) so that both paths share the view.
+        pts = in_frame_of(gt, est[0][0]) if est else [p[1:4] for p in gt]
+        slam_layers.append(layer_json("ground truth", pts, [(90, 220, 255)] * len(gt), 1, "line"))
     if slam_layers:
         views["slam"] = {"layers": slam_layers, "up": "-y"}
     fusion_layers = []
@@ -524,7 +542,7 @@ def build(demo, out_html, three_path, max_points):
                     figs.append(figure(file_uri(j("plots", pth)), "plots/" + pth, 540))
             h.append('<div class="row">%s</div>' % "".join(figs) if figs else '<p class="src">no plots</p>')
             if "slam" in views:
-                h.append('<p>The SLAM cloud (grey), its trajectory (red) and the ground truth (cyan). Drag to orbit, '
+                h.append('<p>The SLAM cloud (grey), its trajectory (red) and the ground truth (cyan, in the frame of the first camera pose, where the SLAM starts; no alignment). Drag to orbit, '
                          'right-drag or shift-drag to pan, wheel to zoom.</p><div class="view" id="view-slam"></div>')
         if title.startswith("4."):
             if "fusion" in views:
