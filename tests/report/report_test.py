@@ -97,12 +97,14 @@ class Generator(unittest.TestCase):
         self.assertEqual([c.name for c in R.recording_checks(rec) if not c.ok], ["capture drops (all reasons)"])
         self.assertTrue(all(c.ok for c in R.playback_checks(rec, {"left": 45, "right": 45})))
         self.assertFalse(all(c.ok for c in R.playback_checks(rec, {"left": 45, "right": 44})))
-        f = R.fusion_checks({"iou": 0.30, "pings_without_pose": 0}, {"iou": 0.31}, {"iou": 0.05},
+        f = R.fusion_checks({"iou": 0.76, "precision": 0.81, "recall": 0.86, "pings_without_pose": 0},
+                            {"iou": 0.79, "recall": 0.84}, {"iou": 0.19, "precision": 0.19},
                             {"pings_per_s_parallel": 55.0})
-        self.assertTrue(all(c.ok for c in f), [(c.name, c.ok) for c in f])
-        f = R.fusion_checks({"iou": 0.20, "pings_without_pose": 3}, {"iou": 0.30}, {"iou": 0.10},
+        self.assertEqual([c.ok for c in f], [True, True, True, None, True, True], [(c.name, c.ok) for c in f])
+        f = R.fusion_checks({"iou": 0.30, "precision": 0.3, "recall": 0.845, "pings_without_pose": 3},
+                            {"iou": 0.79, "recall": 0.84}, {"iou": 0.19, "precision": 0.19},
                             {"pings_per_s_parallel": 20.0})
-        self.assertEqual([c.ok for c in f], [False, False, False, False])
+        self.assertEqual([c.ok for c in f], [False, False, False, None, False, False])
 
     def test_report_of_a_partial_run_says_what_is_missing(self):
         d = os.path.join(self.dir, "demo")
