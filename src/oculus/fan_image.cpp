@@ -69,9 +69,8 @@ void DrawFanOverlay(cv::Mat& img, const PingView& p, cv::Point2d apex, double px
       // Inside the outer arc, centred on each line (the fan may touch the image's edge).
       for (double a = std::ceil(a0 / step) * step; a <= a1 + 1e-9; a += step) {
         if (a < a0 + step * 0.3 || a > a1 - step * 0.3) continue;
-        char txt[16];
-        std::snprintf(txt, sizeof txt, "%+.0f", std::abs(a) < 1e-9 ? 0.0 : a);
-        if (std::abs(a) < 1e-9) std::snprintf(txt, sizeof txt, "0");
+        char txt[16] = "0";
+        if (std::abs(a) > 1e-9) std::snprintf(txt, sizeof txt, "%+.0f", a);
         const cv::Size sz = cv::getTextSize(txt, cv::FONT_HERSHEY_SIMPLEX, font, 1, &base);
         const cv::Point c = At(apex, rmax_px - sz.height * 2.0, a);
         Label(img, txt, {c.x - sz.width / 2, c.y + sz.height / 2}, font, true);
