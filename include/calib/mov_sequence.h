@@ -1,5 +1,5 @@
 #pragma once
-// Calibration input from a serdp_recorder .mov (videoencoder::MovReader): the left video track
+// Calibration input from a serdp_recorder .mov (read through serdp::input): the left video track
 // (the first video track) and the sonar track's raw Oculus pings with their timestamps. Each
 // ping is paired with the left frame nearest in time; pairs farther apart than
 // SequenceOptions::max_pair_dt_ns are rejected, and a frame keeps only its nearest ping.

@@ -1,7 +1,8 @@
 #pragma once
 // A calibration recording: left camera frames, each paired with one sonar ping. Two sources:
 // a serdp_sim data set directory (SimDataset, sim_dataset.h) and a serdp_recorder .mov
-// (MovSequence, mov_sequence.h). The calibration pipeline sees only this interface.
+// (MovSequence, mov_sequence.h), both read through serdp::input. The calibration pipeline
+// sees only this interface.
 #include <opencv2/core.hpp>
 
 #include <cstdint>

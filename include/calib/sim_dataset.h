@@ -1,12 +1,13 @@
 #pragma once
 // Calibration observations from a recorded sequence in the simulator's data set layout
-// (docs/sim.md): mav0/cam0/data.csv + images, sonar/pings.csv + sonar/pings.raw, target.yaml.
+// (docs/sim.md: mav0/cam0 images, sonar pings, target.yaml), read through serdp::input.
 // Each camera frame is paired with the ping nearest in time; the reflector is found in the
 // ping automatically (strongest compact return near the board's distance) unless a manual
 // override gives its range and bearing for that frame.
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,12 +39,12 @@ std::map<int, ManualDetection> ReadManualDetections(const std::filesystem::path&
 // at the frame's timestamp).
 class SimDataset : public CalibSequence {
  public:
+  // Reads the frame times and each frame's nearest ping once (images are read on demand).
   // Throws IoError when the layout is incomplete, FormatError on malformed CSV.
   explicit SimDataset(const std::filesystem::path& dir);
   const std::filesystem::path& dir() const { return dir_; }
   int num_frames() const override { return static_cast<int>(frames_.size()); }
   int64_t frame_time(int i) const { return frames_.at(static_cast<size_t>(i)).t; }
-  std::filesystem::path left_image(int i) const;
   std::vector<int> PairedFrames() const override;
   void ForEachPairedFrame(const std::function<void(int frame, const cv::Mat& grey)>& fn) const override;
   cv::Mat LeftImage(int frame) const override;
@@ -54,16 +55,11 @@ class SimDataset : public CalibSequence {
 
  private:
   struct Frame {
-    int64_t t;
-    std::string file;
-  };
-  struct PingIndex {
-    int64_t t;
-    uint64_t offset, size;
+    int64_t t = 0;
+    std::shared_ptr<const std::vector<uint8_t>> ping;  // the nearest ping's bytes
   };
   std::filesystem::path dir_;
-  std::vector<Frame> frames_;
-  std::vector<PingIndex> pings_;
+  std::vector<Frame> frames_;  // by frame number (cam0/data.csv row)
 };
 
 struct DatasetObservationOptions {

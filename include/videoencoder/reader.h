@@ -100,22 +100,4 @@ class MovReader {
   std::unique_ptr<Impl> impl_;
 };
 
-// Pairs left/right frames by pts: a pair is emitted when the two heads are within
-// `max_dt_ns`; the older unmatched frame is dropped and counted.
-struct StereoPair {
-  VideoSample left, right;
-};
-class StereoPairer {
- public:
-  explicit StereoPairer(int64_t max_dt_ns = 5'000'000) : max_dt_ns_(max_dt_ns) {}
-  // track 0 = left, 1 = right; other tracks are ignored.
-  std::optional<StereoPair> Push(VideoSample sample);
-  int64_t unmatched() const { return unmatched_; }
-
- private:
-  int64_t max_dt_ns_;
-  std::optional<VideoSample> pending_[2];
-  int64_t unmatched_ = 0;
-};
-
 }  // namespace serdp::videoencoder

@@ -15,6 +15,7 @@
 #include "blackmagic/decklink.h"
 #include "blackmagic/sim_source.h"
 #include "core/error.h"
+#include "core/euroc.h"
 
 namespace serdp::blackmagic {
 
@@ -181,35 +182,6 @@ std::vector<std::string> SplitComma(const std::string& s) {
   std::string item;
   while (std::getline(ss, item, ',')) out.push_back(item);
   return out;
-}
-
-// Reads camK/data.csv: rows "timestamp_ns,filename" after a '#' header.
-std::vector<std::pair<int64_t, std::string>> ReadEurocCsv(const fs::path& csv) {
-  std::ifstream in(csv);
-  SERDP_CHECK_THROW(in.good(), IoError, "EuRoC: cannot open ", csv.string());
-  std::vector<std::pair<int64_t, std::string>> rows;
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    const auto comma = line.find(',');
-    SERDP_CHECK_THROW(comma != std::string::npos, FormatError, csv.string(), ":", line_no,
-                      ": expected 'timestamp_ns,filename', got '", line, "'");
-    int64_t ts = 0;
-    try {
-      size_t used = 0;
-      ts = std::stoll(line.substr(0, comma), &used);
-      SERDP_CHECK_THROW(used == comma, FormatError, csv.string(), ":", line_no, ": bad timestamp");
-    } catch (const std::logic_error&) {
-      throw FormatError(detail::Concat(csv.string(), ":", line_no, ": bad timestamp '", line.substr(0, comma), "'"));
-    }
-    std::string name = line.substr(comma + 1);
-    while (!name.empty() && name.front() == ' ') name.erase(name.begin());
-    rows.emplace_back(ts, name);
-  }
-  return rows;
 }
 
 // --- video files ---------------------------------------------------------------------
@@ -465,7 +437,7 @@ std::unique_ptr<CaptureSource> OpenImageFolder(const fs::path& dir, const Source
 
 std::unique_ptr<CaptureSource> OpenEuroc(const fs::path& dir, const SourceOptions& options) {
   options.Validate();
-  fs::path mav = fs::is_directory(dir / "mav0") ? dir / "mav0" : dir;
+  const fs::path mav = euroc::Mav0Folder(dir);
   SERDP_CHECK_THROW(fs::exists(mav / "cam0" / "data.csv"), IoError, "euroc: '", dir.string(),
                     "' has no mav0/cam0/data.csv");
   const int cameras = options.stereo ? 2 : 1;
@@ -473,7 +445,7 @@ std::unique_ptr<CaptureSource> OpenEuroc(const fs::path& dir, const SourceOption
   SourceStats stats;
   for (int c = 0; c < cameras; ++c) {
     const fs::path cam = mav / ("cam" + std::to_string(c));
-    for (const auto& [ts, name] : ReadEurocCsv(cam / "data.csv")) {
+    for (const auto& [ts, name] : euroc::ReadImageCsv(cam / "data.csv")) {
       fs::path file = cam / "data" / name;
       if (!fs::exists(file)) {
         ++stats.drops["missing_file"];

@@ -1,6 +1,5 @@
 #include "calib/mov_sequence.h"
 
-#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include <cstdlib>
@@ -8,18 +7,28 @@
 
 #include "calib/sim_dataset.h"
 #include "core/error.h"
-#include "videoencoder/reader.h"
+#include "input/input.h"
 
 namespace serdp::calib {
+namespace {
+input::InputOptions LeftImages(input::ImageMode mode) {
+  input::InputOptions o;
+  o.stereo = false;
+  o.pings = false;
+  o.image = mode;
+  return o;
+}
+}  // namespace
 
 MovSequence::MovSequence(const std::filesystem::path& path, const SequenceOptions& options)
     : path_(path), options_(options) {
   options_.Validate();
-  videoencoder::ReaderOptions ro;
-  ro.decode_video = false;
-  videoencoder::MovReader reader(path, ro);
-  if (reader.video_tracks().empty()) throw FormatError(path.string() + ": no video track");
-  if (reader.sonar_track() < 0) throw FormatError(path.string() + ": no sonar track");
+  input::InputOptions io;
+  io.stereo = false;  // the left camera
+  io.decode = false;
+  auto reader = input::Open(path, io);
+  if (reader->cameras() == 0) throw FormatError(path.string() + ": no video track");
+  if (!reader->has_pings()) throw FormatError(path.string() + ": no sonar track");
   // Samples arrive in time order: a ping lies between the last left frame seen and the next
   // one, so it is decided when the next left frame (or the end) arrives.
   struct Pending {
@@ -59,13 +68,12 @@ MovSequence::MovSequence(const std::filesystem::path& path, const SequenceOption
     }
     pending.clear();
   };
-  while (auto s = reader.Next()) {
-    if (auto* v = std::get_if<videoencoder::VideoSample>(&*s)) {
-      if (v->track != 0) continue;
-      left_pts_.push_back(v->pts.ns);
+  while (auto s = reader->Next()) {
+    if (auto* v = std::get_if<input::Frame>(&*s)) {
+      left_pts_.push_back(v->t.ns);
       settle(true);
     } else {
-      const auto& p = std::get<videoencoder::SonarSample>(*s);
+      const auto& p = std::get<input::Ping>(*s);
       ++report_.pings;
       std::string err;
       if (!p.View(&err)) {
@@ -73,7 +81,7 @@ MovSequence::MovSequence(const std::filesystem::path& path, const SequenceOption
         spdlog::debug("{}: sonar sample {} is not a ping ({})", path_.string(), p.index, err);
         continue;
       }
-      pending.push_back({p.pts.ns, p.bytes});
+      pending.push_back({p.t.ns, p.bytes});
     }
   }
   settle(false);
@@ -106,33 +114,25 @@ std::vector<int> MovSequence::PairedFrames() const {
 
 void MovSequence::ForEachPairedFrame(const std::function<void(int, const cv::Mat&)>& fn) const {
   if (pairs_.empty()) return;
-  videoencoder::ReaderOptions ro;
-  ro.sonar = false;
-  videoencoder::MovReader reader(path_, ro);
+  auto reader = input::Open(path_, LeftImages(input::ImageMode::kGrey));
   const int last = pairs_.rbegin()->first;
-  cv::Mat grey;
-  while (auto s = reader.Next()) {
-    const auto* v = std::get_if<videoencoder::VideoSample>(&*s);
-    if (!v || v->track != 0) continue;
+  while (auto s = reader->Next()) {
+    const auto* v = std::get_if<input::Frame>(&*s);
+    if (!v) continue;
     const int frame = static_cast<int>(v->index);
-    if (pairs_.count(frame)) {
-      cv::cvtColor(v->image, grey, cv::COLOR_BGR2GRAY);
-      fn(frame, grey);
-    }
+    if (pairs_.count(frame)) fn(frame, v->left);
     if (frame >= last) break;
   }
 }
 
 cv::Mat MovSequence::LeftImage(int frame) const {
   const int64_t t = frame_time(frame);
-  videoencoder::ReaderOptions ro;
-  ro.sonar = false;
-  videoencoder::MovReader reader(path_, ro);
-  reader.Seek(Timestamp(t));
-  while (auto s = reader.Next()) {
-    const auto* v = std::get_if<videoencoder::VideoSample>(&*s);
-    if (!v || v->track != 0) continue;
-    if (v->index == frame) return v->image.clone();
+  auto reader = input::Open(path_, LeftImages(input::ImageMode::kBgr));
+  reader->Seek(Timestamp(t));
+  while (auto s = reader->Next()) {
+    const auto* v = std::get_if<input::Frame>(&*s);
+    if (!v) continue;
+    if (v->index == frame) return v->left.clone();
     if (v->index > frame) break;
   }
   throw FormatError(detail::Concat(path_.string(), ": cannot decode left frame ", frame));

@@ -9,9 +9,10 @@
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <variant>
 
-#include "calib/mov_sequence.h"
 #include "core/error.h"
+#include "input/input.h"
 #include "oculus/ping.h"
 
 namespace serdp::calib {
@@ -82,51 +83,53 @@ std::map<int, ManualDetection> ReadManualDetections(const std::filesystem::path&
 }
 
 namespace {
-std::vector<std::vector<std::string>> ReadCsv(const std::filesystem::path& path, size_t min_cols) {
-  std::ifstream in(path);
-  if (!in) throw IoError("cannot open " + path.string());
-  std::vector<std::vector<std::string>> rows;
-  std::string line;
-  int lineno = 0;
-  while (std::getline(in, line)) {
-    ++lineno;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    if (line.empty() || line[0] == '#') continue;
-    std::vector<std::string> cols;
-    std::stringstream ss(line);
-    std::string c;
-    while (std::getline(ss, c, ',')) cols.push_back(c);
-    if (cols.size() < min_cols)
-      throw FormatError(path.string() + ":" + std::to_string(lineno) + ": expected " + std::to_string(min_cols) +
-                        " columns");
-    rows.push_back(cols);
-  }
-  return rows;
+// First pass: timestamps only, left camera, with the pings.
+input::InputOptions ScanOptions() {
+  input::InputOptions o;
+  o.stereo = false;
+  o.decode = false;
+  return o;
 }
-int64_t ToInt(const std::string& s, const std::filesystem::path& p) {
-  try {
-    return std::stoll(s);
-  } catch (const std::exception&) {
-    throw FormatError(p.string() + ": not an integer: '" + s + "'");
-  }
+input::InputOptions LeftImages(input::ImageMode mode) {
+  input::InputOptions o;
+  o.stereo = false;
+  o.pings = false;
+  o.image = mode;
+  return o;
 }
 }  // namespace
 
 SimDataset::SimDataset(const std::filesystem::path& dir) : dir_(dir) {
-  const auto cams = dir / "mav0" / "cam0" / "data.csv";
-  const auto pings = dir / "sonar" / "pings.csv";
-  for (const auto& p : {cams, pings, dir / "sonar" / "pings.raw"})
-    if (!std::filesystem::exists(p)) throw IoError("not a serdp_sim data set: missing " + p.string());
-  for (const auto& r : ReadCsv(cams, 2)) {
-    std::string f = r[1];
-    f.erase(0, f.find_first_not_of(' '));
-    frames_.push_back({ToInt(r[0], cams), f});
+  auto in = input::Open(dir, ScanOptions());
+  if (in->kind() != "sim")
+    throw IoError("not a serdp_sim data set: missing " + (in->files().root / "sonar" / "pings.csv").string());
+  // Each frame takes the ping nearest in time (the later one on a tie). Frames come before
+  // pings of the same time, so a frame's candidates are the last ping seen and the next one.
+  std::shared_ptr<const oculus::Bytes> prev;
+  int64_t prev_t = 0;
+  std::vector<size_t> waiting;  // frames (slots) whose next ping has not come yet
+  size_t pings = 0;
+  while (auto s = in->Next()) {
+    if (const auto* f = std::get_if<input::Frame>(&*s)) {
+      const auto i = static_cast<size_t>(f->index);
+      if (frames_.size() <= i) frames_.resize(i + 1);
+      frames_[i].t = f->t.ns;
+      waiting.push_back(i);
+      continue;
+    }
+    const auto& p = std::get<input::Ping>(*s);
+    ++pings;
+    for (const size_t i : waiting) {
+      const int64_t t = frames_[i].t;
+      const bool take_prev = prev && std::llabs(prev_t - t) < std::llabs(p.t.ns - t);
+      frames_[i].ping = take_prev ? prev : p.bytes;
+    }
+    waiting.clear();
+    prev = p.bytes;
+    prev_t = p.t.ns;
   }
-  for (const auto& r : ReadCsv(pings, 4))
-    pings_.push_back(
-        {ToInt(r[1], pings), static_cast<uint64_t>(ToInt(r[2], pings)), static_cast<uint64_t>(ToInt(r[3], pings))});
-  if (frames_.empty() || pings_.empty()) throw FormatError("data set " + dir.string() + " has no frames or no pings");
-  std::sort(pings_.begin(), pings_.end(), [](const PingIndex& a, const PingIndex& b) { return a.t < b.t; });
+  for (const size_t i : waiting) frames_[i].ping = prev;
+  if (frames_.empty() || pings == 0) throw FormatError("data set " + dir.string() + " has no frames or no pings");
 }
 
 bool SimDataset::has_target() const { return std::filesystem::exists(dir_ / "target.yaml"); }
@@ -143,40 +146,29 @@ std::vector<int> SimDataset::PairedFrames() const {
 }
 
 void SimDataset::ForEachPairedFrame(const std::function<void(int, const cv::Mat&)>& fn) const {
-  for (int i = 0; i < num_frames(); ++i) {
-    const cv::Mat img = cv::imread(left_image(i).string(), cv::IMREAD_GRAYSCALE);
-    if (img.empty()) throw IoError("cannot read image " + left_image(i).string());
-    fn(i, img);
-  }
+  auto in = input::Open(dir_, LeftImages(input::ImageMode::kGrey));
+  while (auto s = in->Next())
+    if (const auto* f = std::get_if<input::Frame>(&*s)) fn(static_cast<int>(f->index), f->left);
 }
 
 cv::Mat SimDataset::LeftImage(int frame) const {
   SERDP_CHECK_ARG(frame >= 0 && frame < num_frames(), "frame ", frame, " out of range (data set ", dir_.string(),
                   " has ", num_frames(), " frames)");
-  cv::Mat img = cv::imread(left_image(frame).string(), cv::IMREAD_COLOR);
-  if (img.empty()) throw IoError("cannot read image " + left_image(frame).string());
-  return img;
-}
-
-std::filesystem::path SimDataset::left_image(int i) const {
-  return dir_ / "mav0" / "cam0" / "data" / frames_.at(static_cast<size_t>(i)).file;
+  auto in = input::Open(dir_, LeftImages(input::ImageMode::kBgr));
+  in->Seek(Timestamp(frame_time(frame)));
+  while (auto s = in->Next()) {
+    const auto* f = std::get_if<input::Frame>(&*s);
+    if (!f) continue;
+    if (f->index == frame) return f->left;
+    if (f->t.ns > frame_time(frame)) break;
+  }
+  throw FormatError(detail::Concat(dir_.string(), ": cannot read left frame ", frame));
 }
 
 SonarImage SimDataset::PingForFrame(int i) const {
   SERDP_CHECK_ARG(i >= 0 && i < num_frames(), "frame ", i, " out of range (data set ", dir_.string(), " has ",
                   num_frames(), " frames)");
-  const int64_t t = frame_time(i);
-  auto it = std::lower_bound(pings_.begin(), pings_.end(), t, [](const PingIndex& p, int64_t v) { return p.t < v; });
-  if (it == pings_.end() || (it != pings_.begin() && std::llabs(std::prev(it)->t - t) < std::llabs(it->t - t))) --it;
-  std::ifstream in(dir_ / "sonar" / "pings.raw", std::ios::binary);
-  if (!in) throw IoError("cannot open " + (dir_ / "sonar" / "pings.raw").string());
-  oculus::Bytes b(it->size);
-  in.seekg(static_cast<std::streamoff>(it->offset));
-  in.read(reinterpret_cast<char*>(b.data()), static_cast<std::streamsize>(b.size()));
-  if (!in)
-    throw FormatError("pings.raw: cannot read " + std::to_string(it->size) + " bytes at offset " +
-                      std::to_string(it->offset));
-  return SonarImageFromPing(oculus::PingView(oculus::MakeShared(std::move(b))));
+  return SonarImageFromPing(oculus::PingView(frames_[static_cast<size_t>(i)].ping));
 }
 
 void DatasetObservationOptions::Validate() const {
@@ -267,21 +259,6 @@ std::vector<TargetObservation> ObservationsFromDataset(const CalibSequence& data
     out.push_back(o);
   });
   return out;
-}
-
-std::unique_ptr<CalibSequence> OpenCalibSequence(const std::filesystem::path& input, const SequenceOptions& options) {
-  options.Validate();
-  if (!std::filesystem::exists(input)) throw IoError("input not found: " + input.string());
-  if (std::filesystem::is_directory(input)) return std::make_unique<SimDataset>(input);
-  std::string ext = input.extension().string();
-  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
-  if (std::filesystem::is_regular_file(input) && (ext == ".mov" || ext == ".mp4"))
-    return std::make_unique<MovSequence>(input, options);
-  throw InvalidArgument("input must be a serdp_sim data set directory or a .mov recording: " + input.string());
-}
-
-void SequenceOptions::Validate() const {
-  SERDP_CHECK_ARG(max_pair_dt_ns > 0, "max_pair_dt_ns must be positive, got ", max_pair_dt_ns);
 }
 
 }  // namespace serdp::calib

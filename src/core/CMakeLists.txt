@@ -1,5 +1,5 @@
 serdp_add_library(NAME core
-  SRCS time.cpp logging.cpp json.cpp camera.cpp sonar_geometry.cpp trajectory.cpp progress.cpp
+  SRCS time.cpp logging.cpp json.cpp camera.cpp calibration_io.cpp euroc.cpp sonar_geometry.cpp trajectory.cpp progress.cpp
   PUBLIC_LIBS Eigen3::Eigen
   PRIVATE_LIBS spdlog::spdlog opencv_core
   PACKAGES Eigen3 spdlog OpenCV)

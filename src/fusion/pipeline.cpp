@@ -9,18 +9,19 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <variant>
 
 #include "core/camera.h"
 #include "core/error.h"
 #include "core/sonar_geometry.h"
 #include "fusion/oculus_adapter.h"
+#include "input/input.h"
+#include "input/stereo_source.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"
-#include "lsdslam/stereo/sources.h"
 #include "lsdslam/stereo/stereo_slam.h"
 #include "oculus/ping.h"
-#include "videoencoder/reader.h"
 
 namespace serdp::fusion {
 
@@ -108,28 +109,25 @@ struct Inputs {
   fs::path extrinsic, calibration, groundtruth, scene_ply;
 };
 
-fs::path Beside(const fs::path& mov, const std::string& suffix) {
-  return mov.parent_path() / (mov.stem().string() + suffix);
+input::InputOptions PingsOnly() {
+  input::InputOptions o;
+  o.frames = false;
+  return o;
 }
 
-Inputs Resolve(const fs::path& input, const PipelineOptions& o) {
+Inputs Resolve(const fs::path& path, const PipelineOptions& o) {
   Inputs in;
-  in.path = input;
-  if (fs::is_directory(input)) {
-    if (!fs::exists(input / "sonar" / "pings.csv"))
-      throw IoError("not a serdp_sim data set (no sonar/pings.csv): " + input.string());
-    in.kind = "sim";
-    in.extrinsic = input / "sonar_extrinsic.yaml";
-    in.calibration = input / "calibration.yaml";
-    in.groundtruth = input / "groundtruth.tum";
-    in.scene_ply = input / "scene.ply";
-  } else if (fs::is_regular_file(input)) {
-    in.kind = "mov";
-    in.extrinsic = Beside(input, ".sonar_extrinsic.yaml");
-    in.calibration = Beside(input, ".calibration.yaml");
-    in.groundtruth = Beside(input, ".groundtruth.tum");
-  } else {
-    throw IoError("input not found: " + input.string());
+  in.path = path;
+  {
+    // The input layer knows the layouts and where their side files live.
+    const auto probe = input::Open(path, PingsOnly());
+    in.kind = probe->kind();
+    if (in.kind != "sim" && in.kind != "mov")
+      throw IoError("not a serdp_sim data set (no sonar/pings.csv): " + path.string());
+    in.extrinsic = probe->files().extrinsic;
+    in.calibration = probe->files().calibration;
+    in.groundtruth = probe->files().groundtruth;
+    if (in.kind == "sim") in.scene_ply = probe->files().root / "scene.ply";
   }
   if (o.extrinsic) in.extrinsic = *o.extrinsic;
   if (o.calibration) in.calibration = *o.calibration;
@@ -143,12 +141,9 @@ Inputs Resolve(const fs::path& input, const PipelineOptions& o) {
   return in;
 }
 
-std::unique_ptr<lsdslam::stereo::StereoSource> OpenStereo(const Inputs& in) {
-  return in.kind == "sim" ? lsdslam::stereo::OpenEurocSource(in.path / "mav0")
-                          : lsdslam::stereo::OpenMovSource(in.path);
-}
+std::unique_ptr<input::StereoSource> OpenStereo(const Inputs& in) { return input::OpenStereoSource(in.path); }
 
-StereoCalibration Calibration(const Inputs& in, const lsdslam::stereo::StereoSource& src) {
+StereoCalibration Calibration(const Inputs& in, const input::StereoSource& src) {
   if (fs::exists(in.calibration)) return ReadStereoCalibration(in.calibration);
   if (auto c = src.Calibration()) return *c;
   throw IoError("no stereo calibration: " + in.calibration.string() + " missing and the input carries none");
@@ -157,53 +152,21 @@ StereoCalibration Calibration(const Inputs& in, const lsdslam::stereo::StereoSou
 // Calls fn(t_seconds, ping) for every ping of the input, in time order.
 void ForEachPing(const Inputs& in, PipelineStats* stats,
                  const std::function<void(double, const oculus::PingView&)>& fn) {
-  if (in.kind == "sim") {
-    const fs::path csv = in.path / "sonar" / "pings.csv", raw = in.path / "sonar" / "pings.raw";
-    std::ifstream index(csv), data(raw, std::ios::binary);
-    if (!index) throw IoError("cannot open " + csv.string());
-    if (!data) throw IoError("cannot open " + raw.string());
-    std::string line;
-    int line_no = 0;
-    while (std::getline(index, line)) {
-      ++line_no;
-      if (line.empty() || line[0] == '#') continue;
-      long long id = 0, t = 0, offset = 0, size = 0;
-      if (std::sscanf(line.c_str(), "%lld,%lld,%lld,%lld", &id, &t, &offset, &size) != 4 || size <= 0)
-        throw FormatError(csv.string() + ":" + std::to_string(line_no) + ": expected ping_id,t_ns,offset,size");
-      oculus::Bytes b(static_cast<size_t>(size));
-      data.seekg(offset);
-      if (!data.read(reinterpret_cast<char*>(b.data()), size))
-        throw FormatError(raw.string() + ": cannot read " + std::to_string(size) + " bytes at offset " +
-                          std::to_string(offset));
-      std::string err;
-      const auto view = oculus::PingView::TryParse(oculus::MakeShared(std::move(b)), &err);
-      ++stats->pings;
-      if (!view) {
-        ++stats->pings_unparsable;
-        spdlog::warn("{}: ping {} not parsable: {}", raw.string(), id, err);
-        continue;
-      }
-      fn(static_cast<double>(t) * 1e-9, *view);
-    }
-    return;
-  }
-  videoencoder::ReaderOptions ro;
-  ro.video = false;
-  ro.decode_video = false;
-  videoencoder::MovReader reader(in.path, ro);
-  while (auto s = reader.Next()) {
-    const auto* sonar = std::get_if<videoencoder::SonarSample>(&*s);
-    if (!sonar) continue;
+  const auto pings = input::Open(in.path, PingsOnly());
+  while (auto s = pings->Next()) {
+    const auto* p = std::get_if<input::Ping>(&*s);
+    if (!p) continue;
     ++stats->pings;
     std::string err;
-    const auto view = sonar->View(&err);
+    const auto view = p->View(&err);
     if (!view) {
       ++stats->pings_unparsable;
+      spdlog::warn("{}: ping {} not parsable: {}", in.path.string(), p->index, err);
       continue;
     }
-    fn(static_cast<double>(sonar->pts.ns) * 1e-9, *view);
+    fn(static_cast<double>(p->t.ns) * 1e-9, *view);
   }
-  stats->pings_unparsable += reader.corrupt_samples();
+  stats->pings_unparsable += pings->corrupt_pings();
 }
 
 Eigen::Isometry3d LeftFromSonar(const SonarExtrinsic& e) {
@@ -249,7 +212,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   std::vector<double> depth_times;  // frames whose stereo depth enters the visual update
   std::vector<lsdslam::stereo::StereoSlam::KeyframeDepth> keyframe_maps;
   const bool need_stereo = !options.poses || options.vision;
-  std::unique_ptr<lsdslam::stereo::StereoSource> src;
+  std::unique_ptr<input::StereoSource> src;
   std::optional<StereoCalibration> calib;
   if (need_stereo) {
     src = OpenStereo(in);

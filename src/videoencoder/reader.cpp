@@ -362,24 +362,4 @@ std::optional<Sample> MovReader::Next() { return impl_->Next(); }
 void MovReader::Seek(Timestamp t) { impl_->Seek(t); }
 int64_t MovReader::corrupt_samples() const { return impl_->corrupt; }
 
-std::optional<StereoPair> StereoPairer::Push(VideoSample s) {
-  if (s.track != 0 && s.track != 1) return std::nullopt;
-  const int me = s.track, other = 1 - s.track;
-  if (pending_[me]) ++unmatched_;  // a newer frame replaces one that never found a partner
-  pending_[me] = std::move(s);
-  while (pending_[0] && pending_[1]) {
-    const int64_t dt = pending_[0]->pts - pending_[1]->pts;
-    if (std::llabs(dt) <= max_dt_ns_) {
-      StereoPair p{std::move(*pending_[0]), std::move(*pending_[1])};
-      pending_[0].reset();
-      pending_[1].reset();
-      return p;
-    }
-    pending_[dt < 0 ? 0 : 1].reset();  // the older one cannot match anything later
-    ++unmatched_;
-  }
-  (void)other;
-  return std::nullopt;
-}
-
 }  // namespace serdp::videoencoder

@@ -3,7 +3,7 @@
 
 #include <opencv2/features2d.hpp>
 
-#include "lsdslam/stereo/calibration_io.h"
+#include "core/calibration_io.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"

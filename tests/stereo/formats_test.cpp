@@ -5,8 +5,8 @@
 #include <fstream>
 #include <limits>
 
+#include "core/calibration_io.h"
 #include "core/error.h"
-#include "lsdslam/stereo/calibration_io.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/pfm.h"
 #include "lsdslam/stereo/rectifier.h"

@@ -12,12 +12,16 @@
 #include "core/error.h"
 #include "eval/metrics.h"
 #include "eval/pose_track.h"
-#include "lsdslam/stereo/sources.h"
+#include "input/stereo_source.h"
 #include "lsdslam/stereo/stereo_slam.h"
 #include "stereo_test_util.h"
 #include "test_util.h"
 
 namespace serdp::lsdslam::stereo::testing {
+
+// The stereo SLAM reads its pairs through the input layer.
+using input::OpenEurocSource;
+using input::StereoSource;
 
 namespace fs = std::filesystem;
 

@@ -196,15 +196,14 @@ TEST(RoundTrip, GreyInputAndOtherProfiles) {
   }
 }
 
-TEST(RoundTrip, SeekAndStereoPairing) {
+// Stereo pairing after a seek is the input layer's (tests/input/mov_test.cpp).
+TEST(RoundTrip, Seek) {
   const auto path = test::TempDir() / "seek.mov";
   const Written w = WriteRecording(path, Stereo(), 60);
   MovReader r(path);
   const Timestamp target = Timestamp::FromSeconds(1.0);
   r.Seek(target);
   std::map<int, int64_t> first_index;
-  StereoPairer pairer(2'000'000);
-  int pairs = 0;
   while (auto s = r.Next()) {
     if (auto* v = std::get_if<VideoSample>(&*s)) {
       EXPECT_GE(v->pts, target);
@@ -216,17 +215,11 @@ TEST(RoundTrip, SeekAndStereoPairing) {
         EXPECT_EQ(v->index, static_cast<int64_t>(expect));
         EXPECT_GE(Psnr(v->image, w.frames[static_cast<size_t>(v->track)][expect]), 40.0);
       }
-      if (auto p = pairer.Push(*v)) {
-        EXPECT_EQ(p->left.index, p->right.index);
-        EXPECT_NEAR(static_cast<double>(p->right.pts - p->left.pts), 300'000.0, 20'000.0);
-        ++pairs;
-      }
     } else {
       EXPECT_GE(std::get<SonarSample>(*s).pts, target);
     }
   }
-  EXPECT_EQ(pairs, 60 - first_index[0]);
-  EXPECT_EQ(pairer.unmatched(), 0);
+  EXPECT_EQ(first_index.size(), 2u);
 }
 
 TEST(Writer, DropsAreCountedWithReasons) {

@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 
+#include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -19,10 +20,9 @@
 #include "core/trajectory.h"
 #include "eval/metrics.h"
 #include "eval/pose_track.h"
+#include "input/stereo_source.h"
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
-#include "lsdslam/stereo/calibration_io.h"
-#include "lsdslam/stereo/sources.h"
 #include "lsdslam/stereo/stereo_slam.h"
 
 namespace {
@@ -156,9 +156,9 @@ int Run(int argc, char** argv) {
   }
 
   // --- input and calibration
-  std::unique_ptr<StereoSource> source;
+  std::unique_ptr<input::StereoSource> source;
   try {
-    source = folders ? OpenFolderPairSource(a.left, a.right, a.fps) : OpenStereoSource(a.input);
+    source = folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input);
   } catch (const IoError& e) {
     throw serdp::NoInputError(e.what());
   }

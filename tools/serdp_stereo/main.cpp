@@ -9,10 +9,10 @@
 #include <optional>
 #include <string>
 
+#include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
-#include "lsdslam/stereo/calibration_io.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/pfm.h"
 #include "lsdslam/stereo/rectifier.h"

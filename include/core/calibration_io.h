@@ -7,7 +7,7 @@
 
 #include "core/camera.h"
 
-namespace serdp::lsdslam::stereo {
+namespace serdp {
 
 // EuRoC: two sensor.yaml files (intrinsics [fu fv cu cv], radial-tangential distortion,
 // resolution, T_BS). The extrinsic is T_cam1_cam0 = inv(T_B_cam1) * T_B_cam0.
@@ -25,4 +25,7 @@ StereoCalibration ReadRosStereoPair(const std::filesystem::path& left_yaml, cons
 // Throws IoError (missing) or FormatError (unparseable) naming the file.
 StereoCalibration LoadStereoCalibration(const std::string& spec);
 
-}  // namespace serdp::lsdslam::stereo
+// OpenCV stereo YAML given as text (the .mov `serdp_calibration` tag); `what` names it in errors.
+StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what);
+
+}  // namespace serdp

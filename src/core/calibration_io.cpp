@@ -1,13 +1,15 @@
-#include "lsdslam/stereo/calibration_io.h"
+#include "core/calibration_io.h"
 
 #include <opencv2/core.hpp>
+#include <unistd.h>
 
+#include <atomic>
 #include <fstream>
 #include <sstream>
 
 #include "core/error.h"
 
-namespace serdp::lsdslam::stereo {
+namespace serdp {
 namespace {
 
 std::vector<double> ReadSeq(const cv::FileNode& n, const std::filesystem::path& path, const char* key) {
@@ -137,4 +139,29 @@ StereoCalibration LoadStereoCalibration(const std::string& spec) {
   return ReadStereoCalibration(p);
 }
 
-}  // namespace serdp::lsdslam::stereo
+StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what) {
+  // The YAML reader works on files: go through a temporary one.
+  static std::atomic<int> counter{0};
+  const std::filesystem::path tmp =
+      std::filesystem::temp_directory_path() /
+      ("serdp_calib_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".yaml");
+  {
+    std::ofstream f(tmp);
+    f << yaml_text;
+    if (!f) throw IoError("cannot write a temporary file for the calibration of " + what);
+  }
+  struct Remove {
+    std::filesystem::path p;
+    ~Remove() {
+      std::error_code ec;
+      std::filesystem::remove(p, ec);
+    }
+  } remove{tmp};
+  try {
+    return ReadStereoCalibration(tmp);
+  } catch (const FormatError& e) {
+    throw FormatError(what + ": " + e.what());
+  }
+}
+
+}  // namespace serdp

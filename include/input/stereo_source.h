@@ -1,0 +1,59 @@
+#pragma once
+// Stereo pairs for the stereo SLAM (lsd_slam_cli, fusion): any Input (input.h) read as a
+// stream of left/right pairs in time order, with the calibration the input carries
+// (docs/stereo.md). Pings are not read.
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <optional>
+#include <string>
+
+#include "core/camera.h"
+#include "input/input.h"
+
+namespace serdp::input {
+
+struct StereoInputFrame {
+  double timestamp = 0;  // seconds
+  cv::Mat left, right;   // 8-bit grey or BGR, as recorded (distorted)
+};
+
+class StereoSource {
+ public:
+  // `input` must have been opened with frames and stereo on (pings are skipped).
+  explicit StereoSource(std::unique_ptr<Input> input);
+  std::optional<StereoInputFrame> Next();
+  int64_t size() const { return input_->frame_count(); }   // pairs, -1 = unknown
+  int64_t unpaired() const { return input_->unpaired(); }  // frames without a partner (skipped, counted)
+  // Calibration found with the input (calibration.yaml / EuRoC sensor.yaml, .mov metadata).
+  std::optional<StereoCalibration> Calibration() const { return input_->Calibration(); }
+  std::string Describe() const { return input_->Describe(); }
+  const Input& input() const { return *input_; }
+
+ private:
+  std::unique_ptr<Input> input_;
+};
+
+// What StereoSource reads: frames as stereo pairs, as recorded, no pings.
+InputOptions StereoOptions();
+
+// mav0 folder (or its parent). Pairs = cam0/data.csv entries whose image exists in both
+// cam0/data and cam1/data. Calibration: calibration.yaml beside mav0 (simulator data sets)
+// when present, else the two sensor.yaml files. Throws IoError when the folder is not EuRoC.
+std::unique_ptr<StereoSource> OpenEurocSource(const std::filesystem::path& dir);
+
+// Two folders of images paired by file name (sorted); see OpenFolderPair.
+std::unique_ptr<StereoSource> OpenFolderPairSource(const std::filesystem::path& left_dir,
+                                                   const std::filesystem::path& right_dir, double fps = 30.0);
+
+// QuickTime recording: video tracks 0 and 1 = left and right, paired by the pairing rule
+// (input.h). Calibration: X.calibration.yaml beside the file, else the `serdp_calibration`
+// metadata tag (OpenCV stereo YAML text).
+std::unique_ptr<StereoSource> OpenMovSource(const std::filesystem::path& path);
+
+// Any input Open() knows (a .mov/.mp4 file, an EuRoC / sim folder).
+std::unique_ptr<StereoSource> OpenStereoSource(const std::filesystem::path& input);
+
+}  // namespace serdp::input

@@ -1,0 +1,209 @@
+// The input layer on folders: an EuRoC / serdp_sim data set (frames and pings merged in time
+// order, side files, mono and scan modes, seeking), two image folders, and the opener.
+#include <gtest/gtest.h>
+
+#include <opencv2/imgcodecs.hpp>
+
+#include <fstream>
+
+#include "core/calibration_io.h"
+#include "core/error.h"
+#include "input/input.h"
+#include "input/stereo_source.h"
+#include "test_util.h"
+
+namespace serdp::input {
+namespace {
+namespace fs = std::filesystem;
+
+cv::Mat Img(int v) { return cv::Mat(6, 8, CV_8UC1, cv::Scalar(v)); }
+
+// A data set in the simulator's layout by hand: frames at 100, 200, 300 ns (frame 2 has no
+// right image), pings at 50, 200 (same time as frame 1), 250 ns.
+fs::path WriteDataSet(const std::string& name, bool with_sonar = true) {
+  const fs::path root = test::TempDir(name);
+  fs::remove_all(root);
+  for (const char* cam : {"cam0", "cam1"}) fs::create_directories(root / "mav0" / cam / "data");
+  std::ofstream csv(root / "mav0" / "cam0" / "data.csv");
+  csv << "#timestamp [ns],filename\n";
+  for (int i = 0; i < 3; ++i) {
+    const std::string n = std::to_string((i + 1) * 100) + ".png";
+    csv << (i + 1) * 100 << "," << n << "\r\n";
+    cv::imwrite((root / "mav0" / "cam0" / "data" / n).string(), Img(10 + i));
+    if (i != 2) cv::imwrite((root / "mav0" / "cam1" / "data" / n).string(), Img(20 + i));
+  }
+  if (with_sonar) {
+    fs::create_directories(root / "sonar");
+    std::ofstream idx(root / "sonar" / "pings.csv"), raw(root / "sonar" / "pings.raw", std::ios::binary);
+    idx << "#ping_id,timestamp [ns],offset [bytes],size [bytes]\n";
+    const int64_t ts[3] = {50, 200, 250};
+    for (int k = 0; k < 3; ++k) {
+      idx << k << "," << ts[k] << "," << k * 4 << ",4\n";
+      const char b[4] = {static_cast<char>(k), 1, 2, 3};
+      raw.write(b, 4);
+    }
+  }
+  return root;
+}
+
+StereoCalibration Rig() {
+  StereoCalibration c;
+  c.left.width = c.right.width = 8;
+  c.left.height = c.right.height = 6;
+  c.left.fx = c.left.fy = c.right.fx = c.right.fy = 10;
+  c.left.cx = c.right.cx = 4;
+  c.left.cy = c.right.cy = 3;
+  c.T = Eigen::Vector3d(-0.1, 0, 0);
+  return c;
+}
+
+std::string Order(Input& in) {
+  std::string s;
+  while (auto x = in.Next()) {
+    if (const auto* f = std::get_if<Frame>(&*x))
+      s += "F" + std::to_string(f->index) + "@" + std::to_string(f->t.ns) + " ";
+    else
+      s += "P" + std::to_string(std::get<Ping>(*x).index) + "@" + std::to_string(std::get<Ping>(*x).t.ns) + " ";
+  }
+  return s;
+}
+
+TEST(Folders, SimDataSetIsOneTimeOrderedStream) {
+  const fs::path root = WriteDataSet("sim_stream");
+  auto in = Open(root);
+  EXPECT_EQ(in->kind(), "sim");
+  EXPECT_EQ(in->cameras(), 2);
+  EXPECT_TRUE(in->has_pings());
+  EXPECT_EQ(in->frame_count(), 2);  // frame 2 has no partner
+  EXPECT_EQ(in->unpaired(), 1);
+  // Ties: the frame before the ping.
+  EXPECT_EQ(Order(*in), "P0@50 F0@100 F1@200 P1@200 P2@250 ");
+  in->Seek(Timestamp(150));
+  EXPECT_EQ(Order(*in), "F1@200 P1@200 P2@250 ");
+  // Stereo frames carry both images, pings their bytes.
+  in->Seek(Timestamp(0));
+  std::vector<Sample> all;
+  while (auto x = in->Next()) all.push_back(std::move(*x));
+  ASSERT_EQ(all.size(), 5u);
+  const auto& f0 = std::get<Frame>(all[1]);
+  EXPECT_TRUE(f0.stereo);
+  EXPECT_EQ(f0.right_index, 0);
+  EXPECT_EQ(f0.t_right, f0.t);
+  EXPECT_EQ(f0.left.at<uint8_t>(0, 0), 10);
+  EXPECT_EQ(f0.right.at<uint8_t>(0, 0), 20);
+  const auto& p2 = std::get<Ping>(all[4]);
+  ASSERT_EQ(p2.bytes->size(), 4u);
+  EXPECT_EQ((*p2.bytes)[0], 2);
+  std::string err;
+  EXPECT_FALSE(p2.View(&err));  // not an Oculus message: the reader says so
+  EXPECT_FALSE(err.empty());
+}
+
+TEST(Folders, MonoScanAndImageModes) {
+  const fs::path root = WriteDataSet("sim_mono");
+  InputOptions o;
+  o.stereo = false;
+  o.decode = false;
+  o.pings = false;
+  auto in = Open(root / "mav0", o);                // mav0 itself works too
+  EXPECT_EQ(Order(*in), "F0@100 F1@200 F2@300 ");  // mono: frame 2 needs no partner
+  in->Seek(Timestamp(0));
+  EXPECT_TRUE(std::get<Frame>(*in->Next()).left.empty());
+  o.decode = true;
+  o.image = ImageMode::kBgr;
+  auto bgr = Open(root, o);
+  const Frame f = std::get<Frame>(*bgr->Next());
+  EXPECT_EQ(f.left.type(), CV_8UC3);
+  EXPECT_FALSE(f.stereo);
+  EXPECT_TRUE(f.right.empty());
+  // Pings only: no camera folder is read.
+  InputOptions p;
+  p.frames = false;
+  EXPECT_EQ(Order(*Open(root, p)), "P0@50 P1@200 P2@250 ");
+}
+
+TEST(Folders, SideFilesOfTheDataSet) {
+  const fs::path root = WriteDataSet("sim_side");
+  auto in = Open(root);
+  EXPECT_EQ(in->files().root, root);
+  EXPECT_FALSE(in->Calibration());
+  EXPECT_FALSE(in->Extrinsic());
+  EXPECT_FALSE(in->GroundTruth());
+  WriteStereoCalibration(root / "calibration.yaml", Rig());
+  SonarExtrinsic e;
+  e.t = Eigen::Vector3d(0.1, 0.2, 0.3);
+  WriteSonarExtrinsic(root / "sonar_extrinsic.yaml", e);
+  WriteTumTrajectory(root / "groundtruth.tum", {StampedPose::From(1e-7, Eigen::Isometry3d::Identity())});
+  ASSERT_TRUE(in->Calibration());
+  EXPECT_NEAR(in->Calibration()->Baseline(), 0.1, 1e-12);
+  ASSERT_TRUE(in->Extrinsic());
+  EXPECT_NEAR(in->Extrinsic()->t.z(), 0.3, 1e-12);
+  ASSERT_TRUE(in->GroundTruth());
+  EXPECT_EQ(in->GroundTruth()->size(), 1u);
+  // The stereo source sees the same calibration, pairs in seconds.
+  auto src = OpenStereoSource(root);
+  ASSERT_TRUE(src->Calibration());
+  EXPECT_EQ(src->size(), 2);
+  EXPECT_DOUBLE_EQ(src->Next()->timestamp, 100e-9);
+  EXPECT_DOUBLE_EQ(src->Next()->timestamp, 200e-9);
+  EXPECT_FALSE(src->Next());
+  EXPECT_EQ(src->unpaired(), 1);
+}
+
+TEST(Folders, EurocWithoutSonarAndErrors) {
+  const fs::path root = WriteDataSet("euroc_plain", false);
+  EXPECT_EQ(Open(root)->kind(), "euroc");
+  EXPECT_FALSE(Open(root)->has_pings());
+  EXPECT_THROW(Open(root / "nothing"), IoError);
+  EXPECT_THROW(Open(root / "mav0" / "cam0" / "data.csv"), InvalidArgument);  // a file of no known kind
+  const fs::path empty = test::TempDir("euroc_empty");
+  fs::create_directories(empty);
+  EXPECT_THROW(Open(empty), IoError);
+  EXPECT_THROW(OpenEurocSource(empty), IoError);
+  std::ofstream(root / "mav0" / "cam0" / "data.csv", std::ios::app) << "12x,100.png\n";
+  EXPECT_THROW(Open(root), FormatError);
+  InputOptions none;
+  none.frames = none.pings = false;
+  EXPECT_THROW(Open(root, none), InvalidArgument);
+}
+
+TEST(Folders, RealEurocClip) {
+  SERDP_REQUIRE_SHARED("euroc-v101-micro/mav0/cam1/sensor.yaml");
+  auto in = Open(test::SharedDataDir() / "euroc-v101-micro");
+  EXPECT_EQ(in->kind(), "euroc");
+  ASSERT_TRUE(in->Calibration());  // from the two sensor.yaml
+  EXPECT_NEAR(in->Calibration()->left.fx, 458.654, 1e-9);
+  EXPECT_GT(in->frame_count(), 0);
+  int64_t n = 0, last = -1;
+  while (auto x = in->Next()) {
+    const auto& f = std::get<Frame>(*x);
+    EXPECT_GT(f.t.ns, last);
+    last = f.t.ns;
+    EXPECT_FALSE(f.left.empty());
+    EXPECT_FALSE(f.right.empty());
+    ++n;
+  }
+  EXPECT_EQ(n, in->frame_count());
+}
+
+TEST(Folders, TwoFoldersPairByName) {
+  const fs::path d = test::TempDir("pair_folders");
+  fs::remove_all(d);
+  fs::create_directories(d / "l");
+  fs::create_directories(d / "r");
+  for (const char* n : {"a.png", "b.png", "c.png"}) cv::imwrite((d / "l" / n).string(), Img(1));
+  for (const char* n : {"a.png", "c.png", "d.png"}) cv::imwrite((d / "r" / n).string(), Img(2));
+  auto in = OpenFolderPair(d / "l", d / "r", 10.0);
+  EXPECT_EQ(in->kind(), "folders");
+  EXPECT_EQ(in->frame_count(), 2);
+  EXPECT_EQ(in->unpaired(), 2);  // b (left), d (right)
+  EXPECT_EQ(Order(*in), "F0@0 F1@100000000 ");
+  auto src = OpenFolderPairSource(d / "l", d / "r", 10.0);
+  EXPECT_DOUBLE_EQ(src->Next()->timestamp, 0.0);
+  EXPECT_NEAR(src->Next()->timestamp, 0.1, 1e-12);
+  EXPECT_THROW(OpenFolderPair(d / "l", d / "missing"), IoError);
+  EXPECT_THROW(OpenFolderPair(d / "l", d / "r", 0), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace serdp::input
