@@ -111,7 +111,9 @@ TEST(Mov, OnePairingRuleAndPingsInTimeOrder) {
       EXPECT_EQ(f->index, f->right_index);
       ++pairs;
     } else {
-      EXPECT_EQ(std::get<Ping>(*s).t.ns, w.sonar_t[pings] - kStart);
+      ASSERT_LT(pings, w.sonar_t.size());
+      // pts in the track's time base (µs scale)
+      EXPECT_NEAR(static_cast<double>(std::get<Ping>(*s).t.ns), static_cast<double>(w.sonar_t[pings] - kStart), 1e4);
       ++pings;
     }
   }
