@@ -27,6 +27,7 @@ namespace serdp::calib {
 // Polar image of an Oculus ping (rows = range bins, cols = beams, CV_32F samples).
 SonarImage SonarImageFromPing(const oculus::PingView& ping);
 
+// target.yaml (core::ReadTargetDescription) as a validated board + reflector.
 TargetSpec ReadTargetYaml(const std::filesystem::path& path);
 
 // Manual reflector positions: CSV lines "frame,range_m,bearing_deg" ('#' comments).

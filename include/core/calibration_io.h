@@ -25,6 +25,17 @@ StereoCalibration ReadRosStereoPair(const std::filesystem::path& left_yaml, cons
 // Throws IoError (missing) or FormatError (unparseable) naming the file.
 StereoCalibration LoadStereoCalibration(const std::string& spec);
 
+// target.yaml, the calibration target of a recorded sequence (serdp_sim writes it beside a
+// calibration-target data set): chessboard inner_corners_cols, inner_corners_rows,
+// square_size (m), and reflector_board [x y z] (m, board frame; optional, default 0).
+struct TargetDescription {
+  int cols = 0, rows = 0;
+  double square = 0;
+  Eigen::Vector3d reflector = Eigen::Vector3d::Zero();
+};
+// Throws IoError (missing) or FormatError (unparseable, keys missing) naming the file.
+TargetDescription ReadTargetDescription(const std::filesystem::path& path);
+
 // OpenCV stereo YAML given as text (the .mov `serdp_calibration` tag); `what` names it in errors.
 StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what);
 

@@ -11,6 +11,7 @@
 #include <sstream>
 #include <variant>
 
+#include "core/calibration_io.h"
 #include "core/error.h"
 #include "input/input.h"
 #include "oculus/ping.h"
@@ -33,26 +34,12 @@ SonarImage SonarImageFromPing(const oculus::PingView& ping) {
 }
 
 TargetSpec ReadTargetYaml(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
-  cv::FileStorage fs;
-  try {
-    fs.open(path.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
-    throw FormatError("cannot parse " + path.string() + ": " + e.what());
-  }
+  const TargetDescription d = ReadTargetDescription(path);  // the file format lives in core
   TargetSpec t;
-  if (fs["inner_corners_cols"].empty() || fs["inner_corners_rows"].empty() || fs["square_size"].empty())
-    throw FormatError(path.string() + ": expected inner_corners_cols, inner_corners_rows, square_size");
-  t.board.cols = static_cast<int>(fs["inner_corners_cols"]);
-  t.board.rows = static_cast<int>(fs["inner_corners_rows"]);
-  t.board.square = static_cast<double>(fs["square_size"]);
-  const cv::FileNode r = fs["reflector_board"];
-  if (!r.empty()) {
-    std::vector<double> v;
-    r >> v;
-    if (v.size() != 3) throw FormatError(path.string() + ": reflector_board must have 3 numbers");
-    t.reflector_in_target = {v[0], v[1], v[2]};
-  }
+  t.board.cols = d.cols;
+  t.board.rows = d.rows;
+  t.board.square = d.square;
+  t.reflector_in_target = d.reflector;
   try {
     t.board.Validate();
   } catch (const InvalidArgument& e) {

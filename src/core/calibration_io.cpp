@@ -139,6 +139,30 @@ StereoCalibration LoadStereoCalibration(const std::string& spec) {
   return ReadStereoCalibration(p);
 }
 
+TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
+  cv::FileStorage fs;
+  try {
+    fs.open(path.string(), cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw FormatError("cannot parse " + path.string() + ": " + e.what());
+  }
+  TargetDescription t;
+  if (fs["inner_corners_cols"].empty() || fs["inner_corners_rows"].empty() || fs["square_size"].empty())
+    throw FormatError(path.string() + ": expected inner_corners_cols, inner_corners_rows, square_size");
+  t.cols = static_cast<int>(fs["inner_corners_cols"]);
+  t.rows = static_cast<int>(fs["inner_corners_rows"]);
+  t.square = static_cast<double>(fs["square_size"]);
+  const cv::FileNode r = fs["reflector_board"];
+  if (!r.empty()) {
+    std::vector<double> v;
+    r >> v;
+    if (v.size() != 3) throw FormatError(path.string() + ": reflector_board must have 3 numbers");
+    t.reflector = {v[0], v[1], v[2]};
+  }
+  return t;
+}
+
 StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what) {
   // The YAML reader works on files: go through a temporary one.
   static std::atomic<int> counter{0};
@@ -161,6 +185,8 @@ StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std
     return ReadStereoCalibration(tmp);
   } catch (const FormatError& e) {
     throw FormatError(what + ": " + e.what());
+  } catch (const cv::Exception& e) {
+    throw FormatError(what + ": not an OpenCV stereo calibration YAML (" + e.msg + ")");
   }
 }
 

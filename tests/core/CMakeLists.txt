@@ -2,3 +2,4 @@ serdp_add_test(NAME core/bounded_queue SRCS bounded_queue_test.cpp LIBS serdp::c
 serdp_add_test(NAME core/camera SRCS camera_test.cpp LIBS serdp::core)
 serdp_add_test(NAME core/formats SRCS formats_test.cpp LIBS serdp::core)
 serdp_add_test(NAME core/euroc SRCS euroc_test.cpp LIBS serdp::core)
+serdp_add_test(NAME core/calibration_io SRCS calibration_io_test.cpp LIBS serdp::core)
