@@ -35,9 +35,10 @@ class FileInput : public Input {
     std::filesystem::path raw;
     std::vector<euroc::PingRow> rows;  // sorted by time (stable)
   };
-  // `euroc_mav0`: the mav0 folder whose cam0/cam1 sensor.yaml are the calibration when
-  // files.calibration does not exist (empty: none). `frames` sorted by time by the constructor (stable). Stereo options
-  // need frames with a right file: frames without one are counted unpaired.
+  // `frames` are sorted by time here (stable); with stereo options each must have a right
+  // file (the caller leaves out, and counts in `unpaired`, those without). `euroc_mav0`: the
+  // mav0 folder whose cam0/cam1 sensor.yaml are the calibration when files.calibration does
+  // not exist (empty: none).
   FileInput(std::string kind, std::string what, std::vector<FileFrame> frames, int cameras, int64_t unpaired,
             std::optional<Pings> pings, InputFiles files, std::filesystem::path euroc_mav0,
             const InputOptions& options);
