@@ -1,0 +1,132 @@
+// SlamSystem mapping stage: depth-map updates, keyframe finalisation and keyframe switches.
+#include "slam_system_impl.h"
+
+namespace serdp::lsdslam {
+
+void SlamSystem::Impl::PublishCurrent(const KeyframePtr& kf, bool reset_count) {
+  auto ref = MakeTrackingReference(*kf->frame, *kf->frame->depth());
+  std::lock_guard lock(current_mutex);
+  kf->ref = ref;
+  kf->depth = kf->frame->depth();
+  current = kf;
+  current_ref = ref;
+  current_mapped = reset_count ? 0 : current_mapped + 1;
+}
+
+void SlamSystem::Impl::FinalizeCurrent() {
+  const auto t0 = Clock::now();
+  depth_map->Finalize();
+  KeyframePtr kf = GetKf(map_kf);
+  auto depth = kf->frame->depth();
+  auto ref = MakeTrackingReference(*kf->frame, *depth);
+  {
+    std::lock_guard lock(current_mutex);
+    kf->saved = depth_map->hypotheses();
+    kf->depth = depth;
+    kf->ref = ref;
+    kf->finalized = true;
+  }
+  AddTiming(&t_finalize, MsSince(t0), [](TimingStats&) {});
+  NotifyKeyframe(KeyframeEvent::Kind::kFinalized, kf);
+  if (options.do_slam) {
+    if (options.threaded) {
+      constraint_queue.Push(kf->id);
+    } else {
+      FindConstraints(kf->id);
+      RunOptimization(options.opt_iterations_per_run, 3);
+    }
+  }
+}
+
+void SlamSystem::Impl::ProcessMappingJob(const MappingJob& job) {
+  if (job.reactivate_kf >= 0) {
+    if (job.reactivate_kf != map_kf) {
+      FinalizeCurrent();
+      Reactivate(job.reactivate_kf);
+    }
+    return;
+  }
+  if (job.kf_id != map_kf) {
+    // Tracked against a keyframe that has been left meanwhile: its depth can no longer be fused.
+    std::lock_guard lock(timing_mutex);
+    ++counts.frames_not_mapped;
+    return;
+  }
+  if (job.make_keyframe) {
+    SwitchKeyframe(job);
+    return;
+  }
+  const auto t0 = Clock::now();
+  const double c0 = ThreadCpuMs();
+  depth_map->Update({job.mf});
+  for (auto* e : extensions) e->OnFrameMapped(*depth_map, job.mf);
+  if (!extensions.empty()) depth_map->WriteToKeyframe();
+  KeyframePtr kf = GetKf(map_kf);
+  PublishCurrent(kf, false);
+  AddTiming(&t_map, MsSince(t0), [](TimingStats& c) { ++c.mapping_updates; });
+  AddTiming(&c_map, ThreadCpuMs() - c0, [](TimingStats&) {});
+  NotifyKeyframe(KeyframeEvent::Kind::kUpdated, kf);
+}
+
+void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
+  FinalizeCurrent();
+  const auto t0 = Clock::now();
+  if (options.do_kf_reactivation) {
+    Sim3 wf;
+    TrackingResult rr;
+    const int r = FindReactivation(job, &wf, &rr);
+    if (r >= 0) {
+      AddReactivationEdge(map_kf, r, job.mf, rr);
+      Reactivate(r);
+      return;
+    }
+  }
+  const int parent = map_kf;
+  auto new_map = std::make_unique<DepthMap>(camera, options);
+  const float factor = new_map->PropagateFrom(*depth_map, job.mf.frame, job.mf.frame_from_kf, job.mf.bad_level1);
+  if (job.mf.frame->measurements) {
+    new_map->FuseMeasurementImage(*job.mf.frame->measurements, camera, SE3());
+    new_map->Regularize(false);
+  }
+  for (auto* e : extensions) e->OnNewKeyframe(*new_map, *job.mf.frame);
+  new_map->WriteToKeyframe();
+  depth_map = std::move(new_map);
+  auto kf = std::make_shared<Keyframe>();
+  kf->frame = job.mf.frame;
+  kf->parent = parent;
+  {
+    std::lock_guard lock(graph_mutex);
+    kf->id = static_cast<int>(keyframes.size());
+    // world_from_new = world_from_parent * parent_from_new * scale(factor).
+    const Sim3 pose = KfPose(parent) * Sim3(job.mf.frame_from_kf.Inverse()) *
+                      Sim3(Eigen::Quaterniond::Identity(), Eigen::Vector3d::Zero(), factor);
+    keyframes.push_back(kf);
+    graph.AddVertex(kf->id, pose, false);
+    // Provisional odometry edge; the constraint search adds the Sim(3)-tracked one.
+    PoseGraphEdge e;
+    e.from = parent;
+    e.to = kf->id;
+    e.from_from_to = KfPose(parent).Inverse() * pose;
+    e.information = EdgeInformation(job.mf.tracking_hessian, Sim3(job.mf.frame_from_kf.Inverse()), 1e6);
+    e.odometry = true;
+    graph.AddEdge(e);
+  }
+  map_kf = kf->id;
+  PublishCurrent(kf, true);
+  AddTiming(&t_create, MsSince(t0), [](TimingStats& c) { ++c.keyframes_created; });
+  NotifyKeyframe(KeyframeEvent::Kind::kCreated, kf);
+}
+
+// Information of Z = A * X for a left-perturbed X with Hessian H: Ad_A^-T H Ad_A^-1, plus
+// `scale_info` on log-scale (an SE(3) tracking does not measure scale).
+Matrix7d SlamSystem::Impl::EdgeInformation(const Matrix7d& H, const Sim3& A, double scale_info) {
+  Matrix7d h = H;
+  h.row(6).setZero();
+  h.col(6).setZero();
+  const Matrix7d ad_inv = A.Inverse().Adjoint();
+  Matrix7d info = ad_inv.transpose() * h * ad_inv;
+  info(6, 6) += scale_info;
+  return 0.5 * (info + info.transpose());
+}
+
+}  // namespace serdp::lsdslam

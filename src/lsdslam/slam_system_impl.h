@@ -1,0 +1,231 @@
+#pragma once
+// SlamSystem internals shared by its translation units (not a public header): the state
+// of the tracking, mapping, constraint-search and optimisation stages (slam_system.h).
+#include <spdlog/spdlog.h>
+#include <time.h>
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/bounded_queue.h"
+#include "core/error.h"
+#include "lsdslam/slam_system.h"
+#include "lsdslam/tracker.h"
+
+namespace serdp::lsdslam {
+
+namespace detail {
+
+using Clock = std::chrono::steady_clock;
+inline double MsSince(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+inline double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return static_cast<double>(ts.tv_sec) * 1e3 + static_cast<double>(ts.tv_nsec) * 1e-6;
+}
+
+struct Keyframe {
+  int id = -1;
+  FramePtr frame;
+  int parent = -1;
+  std::shared_ptr<const TrackingReference> ref;  // of the final depth (or latest while active)
+  std::shared_ptr<const DepthLevels> depth;
+  std::vector<DepthHypothesis> saved;  // for re-activation
+  std::atomic<bool> finalized{false};
+};
+using KeyframePtr = std::shared_ptr<Keyframe>;
+
+struct FrameRecord {
+  int frame_id;
+  double t;
+  int kf;
+  SE3 kf_from_frame;
+  bool lost;
+};
+
+struct MappingJob {
+  MappingFrame mf;
+  int kf_id = -1;              // keyframe the frame was tracked against
+  bool make_keyframe = false;  // switch keyframe at this frame
+  int reactivate_kf = -1;      // relocalisation: switch to this keyframe
+};
+
+struct Acc {
+  double sum = 0;
+  int n = 0;
+  void Add(double ms) {
+    sum += ms;
+    ++n;
+  }
+  double Mean() const { return n ? sum / n : 0; }
+};
+
+}  // namespace detail
+
+using detail::Acc;
+using detail::Clock;
+using detail::FrameRecord;
+using detail::Keyframe;
+using detail::KeyframePtr;
+using detail::MappingJob;
+using detail::MsSince;
+using detail::ThreadCpuMs;
+
+struct SlamSystem::Impl {
+  Impl(const PinholeCamera& cam, const Options& opt, Observer* obs)
+      : camera(cam),
+        options(opt),
+        observer(obs),
+        mapping_queue(static_cast<size_t>(opt.mapping_queue_capacity)),
+        constraint_queue(1000),
+        optimization_queue(1) {
+    options.Validate();
+    camera.Validate(kPyramidLevels);
+  }
+
+  // ---- configuration
+  PinholeCamera camera;
+  Options options;
+  Observer* observer;
+  std::vector<MappingExtension*> extensions;
+
+  // ---- tracking state (caller thread only)
+  int next_frame_id = 0;
+  bool initialized = false;
+  bool lost = false;
+  int last_kf = -1;
+  SE3 last_kf_from_frame;
+  SE3 last_motion;            // frame_from_previous, for the optional motion model
+  bool kf_requested = false;  // waiting for the mapping to switch
+  int requested_at_kf = -1;
+  std::atomic<bool> lost_flag{false};
+
+  // ---- shared: current keyframe (written by mapping, read by tracking)
+  mutable std::mutex current_mutex;
+  KeyframePtr current;
+  std::shared_ptr<const TrackingReference> current_ref;
+  int current_mapped = 0;
+
+  // ---- shared: keyframes + graph
+  mutable std::mutex graph_mutex;
+  std::vector<KeyframePtr> keyframes;
+  PoseGraph graph;
+
+  // ---- shared: trajectory
+  mutable std::mutex traj_mutex;
+  std::vector<FrameRecord> records;
+
+  // ---- mapping thread only
+  std::unique_ptr<DepthMap> depth_map;
+  int map_kf = -1;
+
+  // ---- timing
+  mutable std::mutex timing_mutex;
+  Acc t_track, t_map, t_create, t_finalize, t_constraint, t_opt, t_frame, c_track, c_map;
+  TimingStats counts;
+
+  // ---- threads
+  BoundedQueue<MappingJob> mapping_queue;
+  BoundedQueue<int> constraint_queue;    // finalised keyframe ids
+  BoundedQueue<int> optimization_queue;  // "graph changed" tokens (coalesced)
+  std::thread mapping_thread, constraint_thread, optimization_thread;
+  std::mutex mapped_mutex;
+  std::condition_variable mapped_cv;
+  int jobs_pushed = 0, jobs_done = 0;
+  bool finished = false;
+  std::mutex error_mutex;
+  std::exception_ptr thread_error;
+
+  void StartThreads();
+
+  template <typename F>
+  void Guard(F&& f) {
+    try {
+      f();
+    } catch (...) {
+      spdlog::error("lsdslam: worker thread failed");
+      std::lock_guard lock(error_mutex);
+      if (!thread_error) thread_error = std::current_exception();
+      mapping_queue.Stop();
+      constraint_queue.Stop();
+      optimization_queue.Stop();
+    }
+  }
+  void RethrowWorkerError() {
+    std::lock_guard lock(error_mutex);
+    if (thread_error) std::rethrow_exception(thread_error);
+  }
+
+  Sim3 KfPose(int id) const {  // graph_mutex held by caller
+    return graph.Pose(id);
+  }
+  Sim3 KfPoseLocked(int id) const {
+    std::lock_guard lock(graph_mutex);
+    return graph.Pose(id);
+  }
+
+  // ------------------------------------------------------------------ tracking
+  void Track(const FrameInput& in);
+  void Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res);
+  void TryRelocalize(const FramePtr& frame, Clock::time_point t0);
+
+  template <typename F>
+  void AddTiming(Acc* acc, double ms, F&& count) {
+    std::lock_guard lock(timing_mutex);
+    acc->Add(ms);
+    count(counts);
+  }
+
+  void Submit(MappingJob job);
+  void WaitMapped();
+  void Initialize(const FramePtr& frame);
+  void NotifyKeyframe(KeyframeEvent::Kind kind, const KeyframePtr& kf);
+
+  // ------------------------------------------------------------------ mapping
+  void MappingLoop();
+  void PublishCurrent(const KeyframePtr& kf, bool reset_count);
+
+  KeyframePtr GetKf(int id) const {
+    std::lock_guard lock(graph_mutex);
+    return keyframes.at(static_cast<size_t>(id));
+  }
+
+  void FinalizeCurrent();
+  void ProcessMappingJob(const MappingJob& job);
+
+  // Keyframe re-activation: an existing keyframe close to the frame that tracks well.
+  int FindReactivation(const MappingJob& job, Sim3* world_from_frame_out, TrackingResult* best_res);
+  void Reactivate(int id);
+  void SwitchKeyframe(const MappingJob& job);
+
+  // Information of Z = A * X for a left-perturbed X with Hessian H: Ad_A^-T H Ad_A^-1, plus
+  // `scale_info` on log-scale (an SE(3) tracking does not measure scale).
+  static Matrix7d EdgeInformation(const Matrix7d& H, const Sim3& A, double scale_info);
+
+  // Loop edge from a re-activation: the frame was tracked on both the current keyframe y and
+  // the re-activated keyframe x. The scale ratio is taken from the graph (weakly weighted).
+  void AddReactivationEdge(int y, int x, const MappingFrame& mf, const TrackingResult& on_x);
+
+  // ------------------------------------------------------------------ constraints
+  void ConstraintLoop();
+
+  // Reciprocal Sim(3) test between keyframes a (new) and b. Adds an edge b -> a on success.
+  bool TestConstraint(const KeyframePtr& a, const KeyframePtr& b, bool parent_edge);
+  void FindConstraints(int id);
+
+  // ------------------------------------------------------------------ optimisation
+  void OptimizationLoop();
+  void RunOptimization(int iterations, int max_chunks);
+  void Finish();
+};
+
+}  // namespace serdp::lsdslam

@@ -1,0 +1,135 @@
+// SlamSystem tracking stage (caller thread): SE(3) alignment on the current keyframe,
+// keyframe selection and hand-over to the mapping stage.
+#include "slam_system_impl.h"
+
+namespace serdp::lsdslam {
+
+void SlamSystem::Impl::Track(const FrameInput& in) {
+  const auto tf = Clock::now();
+  auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image);
+  {
+    const double ms = MsSince(tf);
+    std::lock_guard lock(timing_mutex);
+    t_frame.Add(ms);
+  }
+  frame->right_image = in.right;
+  frame->measurements = in.measurements;
+  if (!initialized) {
+    Initialize(frame);
+    return;
+  }
+  const auto t0 = Clock::now();
+  const double c0 = ThreadCpuMs();
+  KeyframePtr kf;
+  std::shared_ptr<const TrackingReference> ref;
+  int mapped;
+  {
+    std::lock_guard lock(current_mutex);
+    kf = current;
+    ref = current_ref;
+    mapped = current_mapped;
+  }
+  if (kf->id != requested_at_kf) kf_requested = false;
+
+  if (lost) {
+    TryRelocalize(frame, t0);
+    return;
+  }
+  // Initial guess: last frame's pose expressed relative to the current keyframe.
+  SE3 kf_from_frame_guess = last_kf_from_frame;
+  if (last_kf != kf->id) {
+    std::lock_guard lock(graph_mutex);
+    const Sim3 k = KfPose(kf->id).Inverse() * KfPose(last_kf) * Sim3(last_kf_from_frame);
+    kf_from_frame_guess = k.Rigid();
+  }
+  if (options.use_motion_model) kf_from_frame_guess = kf_from_frame_guess * last_motion.Inverse();
+  const TrackingResult res = TrackSE3(*ref, *frame, kf_from_frame_guess.Inverse(), options,
+                                      AlignmentLevels{options.tracking_coarsest_level, options.tracking_finest_level});
+  const SE3 frame_from_kf = res.target_from_ref.Rigid();
+  int nkf;
+  {
+    std::lock_guard lock(graph_mutex);
+    nkf = static_cast<int>(keyframes.size());
+  }
+  const bool now_lost = res.diverged || (!res.good && nkf > options.initialization_phase_count);
+  if (now_lost) {
+    spdlog::warn("lsdslam: tracking lost at frame {} (good {:.2f}, good/all {:.3f}{})", frame->id(),
+                 res.good_per_good_bad, res.good_per_all, res.diverged ? ", diverged" : "");
+    lost = true;
+    lost_flag = true;
+    Record(frame, kf->id, kf_from_frame_guess, true, res);
+    AddTiming(&t_track, MsSince(t0), [](TimingStats& c) { ++c.frames_lost; });
+    return;
+  }
+  const SE3 kf_from_frame = frame_from_kf.Inverse();
+  last_motion = (kf_from_frame_guess.Inverse() * kf_from_frame);
+  last_kf = kf->id;
+  last_kf_from_frame = kf_from_frame;
+  Record(frame, kf->id, kf_from_frame, false, res);
+
+  // Keyframe selection (scale-free: translation relative to the mean scene depth).
+  bool make_kf = false;
+  if (!kf_requested && mapped >= options.min_num_mapped) {
+    const double dist = (kf_from_frame.translation() * ref->mean_idepth).norm();
+    const double score =
+        dist * dist * options.kf_dist_weight * options.kf_dist_weight +
+        (1.0 - res.point_usage) * (1.0 - res.point_usage) * options.kf_usage_weight * options.kf_usage_weight;
+    double min_val = std::min(0.2 + 0.8 * nkf / 5.0, 1.0);
+    if (nkf < 5) min_val *= 0.7;
+    if (score > min_val) {
+      make_kf = true;
+      kf_requested = true;
+      requested_at_kf = kf->id;
+    }
+  }
+  AddTiming(&t_track, MsSince(t0), [](TimingStats& c) { ++c.tracked_frames; });
+  AddTiming(&c_track, ThreadCpuMs() - c0, [](TimingStats&) {});
+  MappingJob job;
+  job.mf = MappingFrame{frame, frame_from_kf, res.bad_level1, res.mean_residual, res.hessian};
+  job.kf_id = kf->id;
+  job.make_keyframe = make_kf;
+  Submit(std::move(job));
+}
+
+void SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,
+                              const TrackingResult& res) {
+  {
+    std::lock_guard lock(traj_mutex);
+    records.push_back({f->id(), f->timestamp(), kf_id, kf_from_frame, is_lost});
+  }
+  if (observer) {
+    TrackedFrameEvent ev;
+    ev.frame_id = f->id();
+    ev.timestamp = f->timestamp();
+    ev.keyframe_id = kf_id;
+    ev.world_from_frame = (KfPoseLocked(kf_id) * Sim3(kf_from_frame)).Rigid();
+    ev.good = res.good;
+    ev.lost = is_lost;
+    ev.good_per_good_bad = res.good_per_good_bad;
+    ev.point_usage = res.point_usage;
+    observer->OnTrackedFrame(ev);
+  }
+}
+
+void SlamSystem::Impl::Submit(MappingJob job) {
+  if (!options.threaded) {
+    ProcessMappingJob(job);
+    return;
+  }
+  {
+    std::lock_guard lock(mapped_mutex);
+    ++jobs_pushed;
+  }
+  if (!mapping_queue.Push(std::move(job))) {
+    RethrowWorkerError();
+    throw Error("lsdslam: mapping queue stopped");
+  }
+  if (options.block_until_mapped) WaitMapped();
+}
+
+void SlamSystem::Impl::WaitMapped() {
+  std::unique_lock lock(mapped_mutex);
+  mapped_cv.wait(lock, [&] { return jobs_done >= jobs_pushed || mapping_queue.stopped(); });
+}
+
+}  // namespace serdp::lsdslam
