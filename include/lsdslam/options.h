@@ -71,12 +71,31 @@ struct Options {
   bool threaded = true;             // false: deterministic sequential mode in the caller
   bool parallel_loops = true;       // TBB row-parallel depth-map loops (deterministic)
   int mapping_queue_capacity = 50;  // tracked frames waiting for the mapping thread
-  bool block_until_mapped = false;  // threaded mode: TrackFrame waits for the mapping
+  // Threaded mode contract (docs/lsdslam.md). true (offline, the default): every frame is
+  // tracked only after the mapping has integrated every earlier frame, and the constraint
+  // search and optimisation of a finalised keyframe run before the next keyframe is made, on
+  // the mapping thread: the result equals the sequential mode's; threads only overlap the
+  // caller's work (frame build, image reading, stereo) with the mapping. false (real time): a
+  // frame that arrives while the mapping is still busy is dropped before tracking (counted in
+  // frames_dropped); constraint search and optimisation run on their own threads.
+  bool block_until_mapped = true;
+  // Test hook (a starved mapper): extra sleep per mapping job of a frame stamped in [from, to] s.
+  int test_mapping_delay_ms = 0;
+  double test_mapping_delay_from_s = 0, test_mapping_delay_to_s = 1e30;
   int relocalization_candidates_per_frame = 8;
   float cloud_scaled_depth_var_th = -3.f, cloud_abs_depth_var_th = -1.f;  // log10 thresholds
   int cloud_min_near_support = 7;
   int cloud_cut_first_n_kf = 0;     // upstream viewer skips 5
   float cloud_voxel_size = 0.005f;  // world units (m for stereo)
+
+  // --- Tracking health (lsdslam/health.h): a frame is "degraded" when its inlier share (good /
+  // (good + bad) residuals) or the keyframe's depth coverage falls below these, its mean
+  // normalised residual exceeds health_max_residual, or its keyframe's depth check (propagated
+  // vs measured inverse depth, stereo) is off by more than health_max_depth_ratio_error.
+  float health_min_inlier_share = 0.75f, health_min_depth_coverage = 0.01f, health_max_residual = 3.f;
+  float health_max_depth_ratio_error = 0.05f;
+  int health_min_segment_frames = 3;  // shorter degraded runs are counted, not flagged
+  int health_max_frame_gap = 2;       // real time: more frames dropped just before = degraded
 
   // Throws serdp::InvalidArgument naming the first offending field.
   void Validate() const;

@@ -1,8 +1,11 @@
 #pragma once
 // The LSD-SLAM system: tracking (caller thread), mapping, constraint search and
-// optimisation. Threaded mode: one thread per stage joined by bounded queues
-// (core/bounded_queue.h); sequential mode (options.threaded = false) runs every stage inside
-// TrackFrame() in a fixed order, so the same input gives the same output.
+// optimisation. Sequential mode (options.threaded = false) runs every stage inside
+// TrackFrame() in a fixed order, so the same input gives the same output. Threaded mode runs
+// the mapping on its own thread behind a bounded queue (core/bounded_queue.h); offline
+// (options.block_until_mapped, the default) it gives the sequential result whatever the machine
+// load, real time (block_until_mapped = false) drops frames before tracking instead of mapping
+// them late. What waits for what: docs/lsdslam.md, "Threading contract".
 //
 // Ownership: the caller owns tracking state; the mapping thread alone owns the DepthMap;
 // keyframes, the pose graph and the trajectory are shared under mutexes (see docs/lsdslam.md).
@@ -16,6 +19,7 @@
 #include "lsdslam/camera.h"
 #include "lsdslam/depth_map.h"
 #include "lsdslam/frame.h"
+#include "lsdslam/health.h"
 #include "lsdslam/lie.h"
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
@@ -90,6 +94,10 @@ struct TimingStats {
   int tracked_frames = 0, mapping_updates = 0, keyframes_created = 0, keyframes_reactivated = 0,
       constraint_searches = 0, optimizations = 0, constraints_added = 0, frames_lost = 0, relocalizations = 0,
       frames_not_mapped = 0;  // tracked against a keyframe that was already left (counted, not fused)
+  int frames_dropped = 0;     // real time: arrived while the mapping was busy, dropped before tracking
+  // Totals (ms): the caller waiting for the mapping before tracking a frame (offline), and the
+  // mapping thread waiting for a tracked frame.
+  double tracking_wait_ms = 0, mapping_wait_ms = 0;
   std::string Summary() const;
 };
 
@@ -101,8 +109,13 @@ class SlamSystem {
   SlamSystem& operator=(const SlamSystem&) = delete;
 
   void AddMappingExtension(MappingExtension* extension);  // before the first frame
-  // Tracks one frame (and in sequential mode maps it). Timestamps must increase.
+  // Tracks one frame (and in sequential mode maps it). Timestamps must increase. Real-time
+  // mode: a frame that arrives while the mapping is busy is dropped here (counted).
   void TrackFrame(const FrameInput& input);
+  // Real-time mode: false while the mapping is still busy with the previous frame; the next
+  // frame would be dropped, so it is counted as dropped now and the caller may skip its
+  // preparation (e.g. stereo matching) and must not pass it to TrackFrame. Otherwise true.
+  bool AcceptsFrame();
   // Drains the queues, finalises the current keyframe, runs the final optimisation and
   // joins the threads. Idempotent; TrackFrame may not be called afterwards.
   void Finish();
@@ -116,6 +129,10 @@ class SlamSystem {
   // Keyframe clouds merged in the world frame, variance-filtered and voxel-downsampled.
   PointCloud GetPointCloud() const;
   TimingStats timing() const;
+  // Tracking health of every frame so far (lost ones included) and its summary.
+  std::vector<FrameHealth> GetFrameHealth() const;
+  std::vector<KeyframeHealth> GetKeyframeHealth() const;
+  HealthReport GetHealth() const;
   const Options& options() const;
   bool tracking_lost() const;
   int num_keyframes() const;

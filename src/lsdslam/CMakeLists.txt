@@ -1,6 +1,6 @@
 serdp_add_library(NAME lsdslam
   SRCS frame.cpp tracker.cpp se3_tracker.cpp depth_map.cpp pose_graph.cpp point_cloud.cpp options.cpp slam_system.cpp slam_tracking.cpp
-       slam_mapping.cpp slam_reactivation.cpp slam_relocalization.cpp slam_constraints.cpp slam_threads.cpp
+       slam_mapping.cpp slam_reactivation.cpp slam_relocalization.cpp slam_constraints.cpp slam_threads.cpp health.cpp
   PUBLIC_LIBS serdp::core Eigen3::Eigen opencv_core
   PRIVATE_LIBS TBB::tbb Ceres::ceres spdlog::spdlog
   PACKAGES Eigen3 OpenCV TBB Ceres spdlog)

@@ -29,7 +29,7 @@ void SlamSystem::Impl::FinalizeCurrent() {
   AddTiming(&t_finalize, MsSince(t0), [](TimingStats&) {});
   NotifyKeyframe(KeyframeEvent::Kind::kFinalized, kf);
   if (options.do_slam) {
-    if (options.threaded) {
+    if (realtime()) {
       constraint_queue.Push(kf->id);
     } else {
       FindConstraints(kf->id);
@@ -39,6 +39,10 @@ void SlamSystem::Impl::FinalizeCurrent() {
 }
 
 void SlamSystem::Impl::ProcessMappingJob(const MappingJob& job) {
+  const double tj = job.mf.frame ? job.mf.frame->timestamp() : -1;
+  if (options.test_mapping_delay_ms > 0 && tj >= options.test_mapping_delay_from_s &&
+      tj <= options.test_mapping_delay_to_s)
+    std::this_thread::sleep_for(std::chrono::milliseconds(options.test_mapping_delay_ms));
   if (job.reactivate_kf >= 0) {
     if (job.reactivate_kf != map_kf) {
       FinalizeCurrent();
@@ -84,6 +88,26 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
   const int parent = map_kf;
   auto new_map = std::make_unique<DepthMap>(camera, options);
   const float factor = new_map->PropagateFrom(*depth_map, job.mf.frame, job.mf.frame_from_kf, job.mf.bad_level1);
+  // Health: does the depth carried over by the tracked motion agree with the fresh measurement?
+  float depth_ratio = NAN;
+  int depth_ratio_points = 0;
+  if (job.mf.frame->measurements) {
+    const DepthMeasurementImage& m = *job.mf.frame->measurements;
+    const auto& hyp = new_map->hypotheses();
+    std::vector<float> r;
+    if (hyp.size() == static_cast<size_t>(m.idepth.width) * static_cast<size_t>(m.idepth.height))
+      for (int y = 0; y < m.idepth.height; ++y)
+        for (int x = 0; x < m.idepth.width; ++x) {
+          const DepthHypothesis& h = hyp[static_cast<size_t>(y) * static_cast<size_t>(m.idepth.width) + x];
+          const float rho = m.idepth(x, y);
+          if (h.valid && h.idepth > 0 && rho > 0 && m.var(x, y) > 0 && std::isfinite(rho)) r.push_back(h.idepth / rho);
+        }
+    if (r.size() >= 50) {
+      std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
+      depth_ratio = r[r.size() / 2];
+      depth_ratio_points = static_cast<int>(r.size());
+    }
+  }
   if (job.mf.frame->measurements) {
     new_map->FuseMeasurementImage(*job.mf.frame->measurements, camera, SE3());
     new_map->Regularize(false);
@@ -94,6 +118,8 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
   auto kf = std::make_shared<Keyframe>();
   kf->frame = job.mf.frame;
   kf->parent = parent;
+  kf->depth_ratio = depth_ratio;
+  kf->depth_ratio_points = depth_ratio_points;
   {
     std::lock_guard lock(graph_mutex);
     kf->id = static_cast<int>(keyframes.size());

@@ -34,7 +34,7 @@ void SlamSystem::Impl::TryRelocalize(const FramePtr& frame, Clock::time_point t0
     const SE3 kf_from_frame = res.target_from_ref.Rigid().Inverse();
     last_kf = c->id;
     last_kf_from_frame = kf_from_frame;
-    Record(frame, c->id, kf_from_frame, false, res);
+    Record(frame, c->id, kf_from_frame, false, res, ref.get());
     AddTiming(&t_track, MsSince(t0), [](TimingStats& s) {
       ++s.tracked_frames;
       ++s.relocalizations;

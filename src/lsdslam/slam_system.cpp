@@ -17,7 +17,8 @@ std::string TimingStats::Summary() const {
      << ", reactivated " << keyframes_reactivated << "), finalize " << keyframe_finalize_ms << " ms, constraint search "
      << constraint_search_ms << " ms (" << constraint_searches << ", edges " << constraints_added << "), optimization "
      << optimization_ms << " ms (" << optimizations << "), lost " << frames_lost << ", relocalized " << relocalizations
-     << ", not mapped " << frames_not_mapped;
+     << ", not mapped " << frames_not_mapped << ", dropped " << frames_dropped << "; waited: tracking "
+     << tracking_wait_ms << " ms, mapping " << mapping_wait_ms << " ms";
   return os.str();
 }
 
@@ -169,7 +170,31 @@ TimingStats SlamSystem::timing() const {
   t.frame_build_ms = impl_->t_frame.Mean();
   t.tracking_cpu_ms = impl_->c_track.Mean();
   t.mapping_cpu_ms = impl_->c_map.Mean();
+  t.tracking_wait_ms = impl_->wait_tracking_ms;
+  t.mapping_wait_ms = impl_->wait_mapping_ms;
   return t;
+}
+
+bool SlamSystem::AcceptsFrame() { return impl_->AcceptsFrame(); }
+
+std::vector<FrameHealth> SlamSystem::GetFrameHealth() const {
+  std::lock_guard lock(impl_->traj_mutex);
+  std::vector<FrameHealth> out;
+  out.reserve(impl_->records.size());
+  for (const auto& r : impl_->records) out.push_back(r.health);
+  return out;
+}
+
+std::vector<KeyframeHealth> SlamSystem::GetKeyframeHealth() const {
+  std::lock_guard lock(impl_->graph_mutex);
+  std::vector<KeyframeHealth> out;
+  for (const auto& k : impl_->keyframes)
+    out.push_back(KeyframeHealth{k->id, k->frame->id(), k->frame->timestamp(), k->depth_ratio, k->depth_ratio_points});
+  return out;
+}
+
+HealthReport SlamSystem::GetHealth() const {
+  return AssessHealth(GetFrameHealth(), GetKeyframeHealth(), impl_->options);
 }
 
 const Options& SlamSystem::options() const { return impl_->options; }

@@ -40,6 +40,8 @@ struct Keyframe {
   std::shared_ptr<const TrackingReference> ref;  // of the final depth (or latest while active)
   std::shared_ptr<const DepthLevels> depth;
   std::vector<DepthHypothesis> saved;  // for re-activation
+  float depth_ratio = NAN;             // health: propagated / measured inverse depth (median)
+  int depth_ratio_points = 0;
   std::atomic<bool> finalized{false};
 };
 using KeyframePtr = std::shared_ptr<Keyframe>;
@@ -50,6 +52,7 @@ struct FrameRecord {
   int kf;
   SE3 kf_from_frame;
   bool lost;
+  FrameHealth health;
 };
 
 struct MappingJob {
@@ -108,6 +111,7 @@ struct SlamSystem::Impl {
   bool kf_requested = false;  // waiting for the mapping to switch
   int requested_at_kf = -1;
   std::atomic<bool> lost_flag{false};
+  int dropped_since_tracked = 0;  // real time: frames dropped since the last recorded one
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;
@@ -131,6 +135,7 @@ struct SlamSystem::Impl {
   // ---- timing
   mutable std::mutex timing_mutex;
   Acc t_track, t_map, t_create, t_finalize, t_constraint, t_opt, t_frame, c_track, c_map;
+  double wait_tracking_ms = 0, wait_mapping_ms = 0;
   TimingStats counts;
 
   // ---- threads
@@ -142,6 +147,13 @@ struct SlamSystem::Impl {
   std::condition_variable mapped_cv;
   int jobs_pushed = 0, jobs_done = 0;
   bool finished = false;
+  // Offline: the caller has waited for the mapping, nothing else touches the map or graph.
+  bool offline() const { return options.threaded && options.block_until_mapped; }
+  bool realtime() const { return options.threaded && !options.block_until_mapped; }
+  bool MappingBusy() {
+    std::lock_guard lock(mapped_mutex);
+    return jobs_done < jobs_pushed;
+  }
   std::mutex error_mutex;
   std::exception_ptr thread_error;
 
@@ -175,7 +187,8 @@ struct SlamSystem::Impl {
 
   // ------------------------------------------------------------------ tracking
   void Track(const FrameInput& in);
-  void Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res);
+  void Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res,
+              const TrackingReference* ref = nullptr);
   void TryRelocalize(const FramePtr& frame, Clock::time_point t0);
 
   template <typename F>
@@ -186,6 +199,7 @@ struct SlamSystem::Impl {
   }
 
   void Submit(MappingJob job);
+  bool AcceptsFrame();
   void WaitMapped();
   void Initialize(const FramePtr& frame);
   void NotifyKeyframe(KeyframeEvent::Kind kind, const KeyframePtr& kf);

@@ -6,14 +6,23 @@ namespace serdp::lsdslam {
 void SlamSystem::Impl::StartThreads() {
   if (!options.threaded) return;
   mapping_thread = std::thread([this] { Guard([this] { MappingLoop(); }); });
-  if (options.do_slam) {
+  // Offline, the mapping thread runs the constraint search itself (before the next keyframe).
+  if (options.do_slam && realtime()) {
     constraint_thread = std::thread([this] { Guard([this] { ConstraintLoop(); }); });
     optimization_thread = std::thread([this] { Guard([this] { OptimizationLoop(); }); });
   }
 }
 
 void SlamSystem::Impl::MappingLoop() {
-  while (auto job = mapping_queue.Pop()) {
+  for (;;) {
+    const auto tw = Clock::now();
+    auto job = mapping_queue.Pop();
+    const double ms = MsSince(tw);
+    {
+      std::lock_guard lock(timing_mutex);
+      wait_mapping_ms += ms;
+    }
+    if (!job) break;
     ProcessMappingJob(*job);
     {
       std::lock_guard lock(mapped_mutex);

@@ -5,6 +5,9 @@
 namespace serdp::lsdslam {
 
 void SlamSystem::Impl::Track(const FrameInput& in) {
+  // Real time: a frame tracked now would see a map that lacks the previous frame, and mapping
+  // it later against a keyframe left meanwhile would be impossible: drop it before tracking.
+  if (realtime() && initialized && !AcceptsFrame()) return;
   const auto tf = Clock::now();
   auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image);
   {
@@ -17,6 +20,17 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   if (!initialized) {
     Initialize(frame);
     return;
+  }
+  if (offline()) {
+    // Offline: track against the map that integrated every earlier frame (back-pressure).
+    const auto tw = Clock::now();
+    WaitMapped();
+    const double ms = MsSince(tw);
+    {
+      std::lock_guard lock(timing_mutex);
+      wait_tracking_ms += ms;
+    }
+    RethrowWorkerError();
   }
   const auto t0 = Clock::now();
   const double c0 = ThreadCpuMs();
@@ -57,7 +71,7 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
                  res.good_per_good_bad, res.good_per_all, res.diverged ? ", diverged" : "");
     lost = true;
     lost_flag = true;
-    Record(frame, kf->id, kf_from_frame_guess, true, res);
+    Record(frame, kf->id, kf_from_frame_guess, true, res, ref.get());
     AddTiming(&t_track, MsSince(t0), [](TimingStats& c) { ++c.frames_lost; });
     return;
   }
@@ -65,7 +79,7 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   last_motion = (kf_from_frame_guess.Inverse() * kf_from_frame);
   last_kf = kf->id;
   last_kf_from_frame = kf_from_frame;
-  Record(frame, kf->id, kf_from_frame, false, res);
+  Record(frame, kf->id, kf_from_frame, false, res, ref.get());
 
   // Keyframe selection (scale-free: translation relative to the mean scene depth).
   bool make_kf = false;
@@ -91,11 +105,35 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   Submit(std::move(job));
 }
 
+bool SlamSystem::Impl::AcceptsFrame() {
+  if (!realtime() || !initialized || !MappingBusy()) return true;
+  ++dropped_since_tracked;
+  std::lock_guard lock(timing_mutex);
+  ++counts.frames_dropped;
+  return false;
+}
+
 void SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,
-                              const TrackingResult& res) {
+                              const TrackingResult& res, const TrackingReference* ref) {
+  FrameHealth h;
+  h.frame_id = f->id();
+  h.keyframe_id = kf_id;
+  h.timestamp = f->timestamp();
+  h.lost = is_lost;
+  h.dropped_before = dropped_since_tracked;
+  dropped_since_tracked = 0;
+  if (ref) {  // no tracking result for the first frame and failed relocalisations
+    const int lvl = options.tracking_finest_level;
+    const PinholeCamera& c = f->camera(lvl);
+    h.residual = res.mean_residual;
+    h.inlier_share = res.good_per_good_bad;
+    h.point_usage = res.point_usage;
+    h.depth_coverage = static_cast<float>(ref->points[static_cast<size_t>(lvl)].size()) /
+                       static_cast<float>(std::max(1, c.width * c.height));
+  }
   {
     std::lock_guard lock(traj_mutex);
-    records.push_back({f->id(), f->timestamp(), kf_id, kf_from_frame, is_lost});
+    records.push_back({f->id(), f->timestamp(), kf_id, kf_from_frame, is_lost, h});
   }
   if (observer) {
     TrackedFrameEvent ev;
@@ -124,7 +162,6 @@ void SlamSystem::Impl::Submit(MappingJob job) {
     RethrowWorkerError();
     throw Error("lsdslam: mapping queue stopped");
   }
-  if (options.block_until_mapped) WaitMapped();
 }
 
 void SlamSystem::Impl::WaitMapped() {

@@ -190,6 +190,13 @@ TEST(System, ThreadedMatchesSequential) {
     max_diff = std::max(max_diff, (s.gt_from_est * s.traj[i].p - t.gt_from_est * t.traj[i].p).norm());
   std::printf("max sequential-threaded difference: %.4f m\n", max_diff);
   EXPECT_LT(max_diff, 0.02);
+  // Offline threading contract (issue 22): the same keyframes and the same poses, whatever the
+  // load (stated tolerance 1 um; the stages run in the sequential order).
+  EXPECT_EQ(t.keyframes, s.keyframes);
+  double raw = 0;
+  for (size_t i = 0; i < s.traj.size(); ++i) raw = std::max(raw, (s.traj[i].p - t.traj[i].p).norm());
+  EXPECT_LT(raw, 1e-6);
+  EXPECT_EQ(t.timing.frames_not_mapped, 0);
 }
 
 // Out and back along a 45 deg arc: with re-activation off, the keyframes created on the way

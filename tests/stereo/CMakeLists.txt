@@ -11,3 +11,12 @@ if(TARGET lsd_slam_cli)
 endif()
 # The real-time case drops frames when other tests load the machine.
 set_tests_properties(stereo/slam_orbit PROPERTIES RUN_SERIAL TRUE)
+# Issue 22: offline threaded == sequential under two busy loops; real time with a starved mapper.
+serdp_add_test(NAME stereo/slam_load SRCS slam_load_test.cpp LIBS serdp::lsdslam_stereo serdp::eval TIMEOUT 900)
+foreach(tool serdp_sim_tool lsd_slam_cli)
+  if(TARGET ${tool})
+    add_dependencies(test_stereo_slam_load ${tool})
+  endif()
+endforeach()
+# It starts its own CPU load and a real-time run: alone on the machine's two cores.
+set_tests_properties(stereo/slam_load PROPERTIES RUN_SERIAL TRUE)

@@ -27,6 +27,16 @@ TEST(StereoSlam, EurocStationaryMetricAndStill) {
   spdlog::info("euroc: cloud {} points, median depth {:.3f} m", r.cloud.size(), zmed);
   EXPECT_GT(zmed, 1.0);
   EXPECT_LT(zmed, 6.0);
+  // Offline threaded (issue 22): the sequential keyframes and trajectory (tolerance 1 um).
+  StereoSlamOptions th;
+  th.slam.threaded = true;
+  auto src2 = OpenEurocSource(EurocMav0());
+  const RunResult t = RunSlam(*src2, th);
+  const double diff = MaxPositionDifference(r.traj, t.traj);
+  spdlog::info("euroc threaded: {} keyframes (sequential {}), max difference {:.2e} m", t.keyframes.size(),
+               r.keyframes.size(), diff);
+  EXPECT_EQ(t.keyframes.size(), r.keyframes.size());
+  EXPECT_LT(diff, 1e-6);
 }
 
 }  // namespace

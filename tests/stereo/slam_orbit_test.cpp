@@ -1,5 +1,5 @@
-// Metric stereo SLAM on the simulated 0.75 m gantry orbit: sequential, and through
-// lsd_slam_cli in threaded real-time mode; CLI error codes.
+// Metric stereo SLAM on the simulated 0.75 m gantry orbit: sequential, offline threaded (the
+// same result), and through lsd_slam_cli in threaded real-time mode; CLI error codes.
 #include "sim/dataset.h"
 #include "slam_test_util.h"
 
@@ -72,6 +72,20 @@ TEST(StereoSlam, SimulatedOrbitMetricScaleSequential) {
   EXPECT_LT(s.scale, kMaxScale);
   EXPECT_LT(s.ate_se3, kMaxAte);
   for (double k : r.scales) EXPECT_DOUBLE_EQ(k, 1.0);
+  EXPECT_EQ(r.health.verdict, HealthVerdict::kOk) << r.health.Warning();
+  // Offline threaded (issue 22): the sequential keyframes and trajectory (tolerance 1 um).
+  StereoSlamOptions th;
+  th.slam.threaded = true;
+  auto src2 = OpenEurocSource(OrbitDataset() / "mav0");
+  const RunResult t = RunSlam(*src2, th);
+  const double diff = MaxPositionDifference(r.traj, t.traj);
+  spdlog::info(
+      "orbit threaded: {} keyframes (sequential {}), max difference {:.2e} m; waited: tracking {:.0f} ms, "
+      "mapping {:.0f} ms",
+      t.keyframes.size(), r.keyframes.size(), diff, t.timing.slam.tracking_wait_ms, t.timing.slam.mapping_wait_ms);
+  EXPECT_EQ(t.keyframes.size(), r.keyframes.size());
+  EXPECT_LT(diff, 1e-6);
+  EXPECT_EQ(t.timing.slam.frames_not_mapped, 0);
 }
 
 TEST(StereoSlam, SimulatedOrbitRealtimeCli) {

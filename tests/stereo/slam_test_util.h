@@ -4,6 +4,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <regex>
 #include <sstream>
@@ -28,17 +30,37 @@ struct RunResult {
   std::vector<double> scales;
   PointCloud cloud;
   StereoTiming timing;
+  HealthReport health;
+  std::vector<FrameHealth> frame_health;
 };
 
-inline RunResult RunSequential(StereoSource& src, StereoSlamOptions o) {
-  o.slam.threaded = false;
+// As fast as the SLAM takes frames, in the mode `o` says (threaded offline by default).
+inline RunResult RunSlam(StereoSource& src, const StereoSlamOptions& o) {
   const auto calib = src.Calibration();
   if (!calib) throw Error(src.Describe() + ": no calibration");
   StereoSlam slam(*calib, o);
   while (auto f = src.Next()) slam.ProcessFrame(f->timestamp, f->left, f->right);
   slam.Finish();
-  return {slam.GetTrajectory(), slam.GetKeyframeTrajectory(), slam.GetKeyframeScales(), slam.GetPointCloud(),
-          slam.timing()};
+  return {
+      slam.GetTrajectory(), slam.GetKeyframeTrajectory(), slam.GetKeyframeScales(), slam.GetPointCloud(), slam.timing(),
+      slam.GetHealth(),     slam.GetFrameHealth()};
+}
+
+inline RunResult RunSequential(StereoSource& src, StereoSlamOptions o) {
+  o.slam.threaded = false;
+  return RunSlam(src, o);
+}
+
+// Largest position difference between two trajectories with the same timestamps (m); infinity
+// when they differ in length or timestamps.
+inline double MaxPositionDifference(const Trajectory& a, const Trajectory& b) {
+  if (a.size() != b.size()) return INFINITY;
+  double m = 0;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].t != b[i].t) return INFINITY;
+    m = std::max(m, (a[i].p - b[i].p).norm());
+  }
+  return m;
 }
 
 inline double JsonNumber(const std::string& json, const std::string& key) {

@@ -188,6 +188,7 @@ int Run(int argc, char** argv) {
   so.matcher.max_disparity = a.max_disp;
   if (a.sequential) so.slam.threaded = false;
   if (a.realtime) so.slam.threaded = true;
+  if (a.realtime) so.slam.block_until_mapped = false;  // drop frames before tracking, never map late
 
   std::error_code ec;
   fs::create_directories(a.out, ec);
@@ -244,6 +245,9 @@ int Run(int argc, char** argv) {
     throw serdp::CantCreateError(e.what());
   }
   const StereoTiming t = slam.timing();
+  dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
+  const lsdslam::HealthReport health = slam.GetHealth();
+  if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
   const auto scales = slam.GetKeyframeScales();
   double smin = 1, smax = 1;
   if (!scales.empty()) {
@@ -263,10 +267,13 @@ int Run(int argc, char** argv) {
      << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()
      << ",\n  \"keyframe_scale_min\": " << Num(smin) << ",\n  \"keyframe_scale_max\": " << Num(smax)
      << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
-     << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped << ",\n  \"stereo_frames\": " << t.stereo_frames
-     << ",\n  \"timing_ms\": {\"rectify\": " << Num(t.rectify_ms) << ", \"stereo\": " << Num(t.stereo_ms)
-     << ", \"tracking\": " << Num(t.slam.tracking_ms) << ", \"mapping\": " << Num(t.slam.mapping_ms)
-     << ", \"keyframe_create\": " << Num(t.slam.keyframe_create_ms)
+     << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped
+     << ",\n  \"frames_dropped_mapping_busy\": " << t.slam.frames_dropped
+     << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << Num(t.slam.tracking_wait_ms)
+     << ", \"mapping_for_tracking\": " << Num(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
+     << ",\n  \"stereo_frames\": " << t.stereo_frames << ",\n  \"timing_ms\": {\"rectify\": " << Num(t.rectify_ms)
+     << ", \"stereo\": " << Num(t.stereo_ms) << ", \"tracking\": " << Num(t.slam.tracking_ms)
+     << ", \"mapping\": " << Num(t.slam.mapping_ms) << ", \"keyframe_create\": " << Num(t.slam.keyframe_create_ms)
      << ", \"keyframe_finalize\": " << Num(t.slam.keyframe_finalize_ms)
      << ", \"constraint_search\": " << Num(t.slam.constraint_search_ms)
      << ", \"optimization\": " << Num(t.slam.optimization_ms) << "},\n  \"wall_s\": " << Num(wall_s)

@@ -69,7 +69,9 @@ class StereoSlam {
   StereoSlam& operator=(const StereoSlam&) = delete;
 
   // Raw (distorted) pair as recorded, 8-bit grey or BGR of the calibration size; `right` may
-  // be empty in mono mode. Timestamps (seconds) must increase.
+  // be empty in mono mode. Timestamps (seconds) must increase. Real-time mode
+  // (slam.block_until_mapped off): a frame that arrives while the mapping is busy is dropped
+  // before rectification (counted in timing().slam.frames_dropped).
   void ProcessFrame(double timestamp, const cv::Mat& left, const cv::Mat& right);
   void Finish();
 
@@ -89,6 +91,9 @@ class StereoSlam {
   };
   std::vector<KeyframeDepth> GetKeyframeDepthMaps() const;
   StereoTiming timing() const;
+  // Tracking health (lsdslam/health.h): per frame, and the summary with its verdict.
+  std::vector<FrameHealth> GetFrameHealth() const;
+  HealthReport GetHealth() const;
   const RectifiedGeometry& geometry() const;
   const StereoSlamOptions& options() const;
   // The inverse-depth measurement of a rectified pair (what ProcessFrame feeds the core).

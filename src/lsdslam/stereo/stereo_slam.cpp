@@ -169,6 +169,7 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   Impl& s = *impl_;
   SERDP_CHECK_ARG(!left.empty(), "StereoSlam::ProcessFrame: empty left image");
   SERDP_CHECK_ARG(s.opt.mono || !right.empty(), "StereoSlam::ProcessFrame: empty right image in stereo mode");
+  if (!s.system->AcceptsFrame()) return;  // real time, mapping busy: dropped (counted) before any work
   const auto t0 = Clock::now();
   cv::Mat lr, rr;
   const cv::Mat lg = Grey(left);
@@ -258,6 +259,9 @@ StereoTiming StereoSlam::timing() const {
   t.slam = impl_->system->timing();
   return t;
 }
+
+std::vector<FrameHealth> StereoSlam::GetFrameHealth() const { return impl_->system->GetFrameHealth(); }
+HealthReport StereoSlam::GetHealth() const { return impl_->system->GetHealth(); }
 
 const RectifiedGeometry& StereoSlam::geometry() const { return impl_->rectifier.Geometry(); }
 const StereoSlamOptions& StereoSlam::options() const { return impl_->opt; }

@@ -1,0 +1,63 @@
+#pragma once
+// Tracking health: per-frame tracking quality and a per-keyframe depth (scale) check,
+// summarised into ok / degraded / lost segments with a verdict. A wrong trajectory must not be
+// reported as fine: the signals are those that move when the map is starved or the scale
+// drifts (docs/lsdslam.md, "Tracking health").
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include "lsdslam/options.h"
+
+namespace serdp::lsdslam {
+
+struct FrameHealth {
+  int frame_id = -1, keyframe_id = -1;
+  double timestamp = 0;
+  bool lost = false;
+  float residual = NAN;        // mean normalised |r| at the finest tracked level
+  float inlier_share = NAN;    // good / (good + bad) residuals at the finest level
+  float point_usage = NAN;     // visible fraction of the keyframe's points
+  float depth_coverage = NAN;  // keyframe pixels with depth at the finest tracked level / all
+  int dropped_before = 0;      // real time: frames dropped (mapping busy) just before this one
+};
+
+// At a new keyframe with a depth measurement (stereo): the inverse depth propagated from the
+// previous keyframe by the tracked motion, divided by the fresh measurement, median over the
+// pixels that have both. 1 when tracked motion and stereo agree on the scale; a run whose
+// motion is 35 % too short shows up here long before any ground truth is at hand.
+struct KeyframeHealth {
+  int keyframe_id = -1, frame_id = -1;
+  double timestamp = 0;
+  float depth_ratio = NAN;  // NaN: no measurement (mono, or stereo on keyframes only)
+  int depth_ratio_points = 0;
+};
+
+enum class HealthVerdict { kOk, kDegraded, kLost };
+const char* ToString(HealthVerdict v);
+
+struct HealthSegment {
+  HealthVerdict verdict = HealthVerdict::kDegraded;
+  int first_frame = -1, last_frame = -1;  // frame ids, inclusive
+  double t0 = 0, t1 = 0;
+  std::string reason;  // the criterion that failed on most of its frames
+};
+
+struct HealthReport {
+  HealthVerdict verdict = HealthVerdict::kOk;
+  int frames = 0, frames_ok = 0, frames_degraded = 0, frames_lost = 0;
+  std::vector<HealthSegment> segments;  // degraded runs >= health_min_segment_frames, every lost run
+  // Keyframe depth check (NaN when no keyframe had one).
+  int depth_checked_keyframes = 0, depth_bad_keyframes = 0;
+  double depth_ratio_median = NAN, depth_ratio_min = NAN, depth_ratio_max = NAN;
+  // Means over tracked frames.
+  double mean_residual = NAN, mean_inlier_share = NAN, mean_depth_coverage = NAN;
+
+  std::string Json() const;     // one JSON object (stats.json "health")
+  std::string Warning() const;  // one line for stderr; empty when the verdict is ok
+};
+
+HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vector<KeyframeHealth>& keyframes,
+                          const Options& options);
+
+}  // namespace serdp::lsdslam

@@ -1,0 +1,183 @@
+// Issue 22: the offline threaded SLAM gives the sequential result whatever the machine load,
+// and the real-time mode degrades honestly (frames dropped before tracking, flagged by the
+// tracking-health verdict, no confident pose far off).
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <set>
+#include <thread>
+
+#include "slam_test_util.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using namespace testing;
+namespace fs = std::filesystem;
+
+// The issue's data set: serdp_sim --scene tank --trajectory orbit --orbit-deg 360 --frames 192
+// --fps 8 --size 320x240 --seed 21 (no sonar, depth or PLY files: the images are the same).
+const fs::path& LoadOrbit() {
+  static const fs::path dir = [] {
+    const fs::path d = serdp::test::TempDir("slam_load_orbit");
+    const std::string cmd = (serdp::test::ToolDir() / "serdp_sim").string() +
+                            " --scene tank --trajectory orbit --orbit-deg 360 --frames 192 --fps 8 --size 320x240"
+                            " --seed 21 --sonar-rate 0 --no-depth --no-ply -q -o " +
+                            d.string();
+    std::string out;
+    if (serdp::test::RunCommand(cmd, &out) != 0) throw Error("serdp_sim failed: " + cmd + "\n" + out);
+    return d;
+  }();
+  return dir;
+}
+
+// Busy-loop child processes for the lifetime of the object (the load of the issue's table).
+class CpuHogs {
+ public:
+  explicit CpuHogs(int n) {
+    for (int i = 0; i < n; ++i) {
+      const pid_t p = fork();
+      if (p == 0) {
+        alarm(900);  // never outlive a crashed test
+        volatile unsigned long x = 0;
+        for (;;) x = x + 1;
+      }
+      if (p > 0) pids_.push_back(p);
+    }
+  }
+  ~CpuHogs() {
+    for (pid_t p : pids_) kill(p, SIGKILL);
+    for (pid_t p : pids_) waitpid(p, nullptr, 0);
+  }
+  size_t size() const { return pids_.size(); }
+  CpuHogs(const CpuHogs&) = delete;
+  CpuHogs& operator=(const CpuHogs&) = delete;
+
+ private:
+  std::vector<pid_t> pids_;
+};
+
+struct Score {
+  double ate = NAN, scale = NAN;
+  size_t pairs = 0;
+};
+
+Score ScoreOf(const Trajectory& traj) {
+  const eval::PoseTrack gt = eval::ReadPoseTrack(LoadOrbit() / "groundtruth.tum");
+  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
+  eval::ApeOptions o;
+  o.align = eval::AlignMode::kSe3;
+  const auto a = eval::ComputeApe(gt, est, o);
+  o.align = eval::AlignMode::kSim3;
+  const auto b = eval::ComputeApe(gt, est, o);
+  return {a.stats.rmse, b.alignment.s, a.stats.count};
+}
+
+const RunResult& SequentialRun() {
+  static const RunResult r = [] {
+    auto src = OpenEurocSource(LoadOrbit() / "mav0");
+    return RunSequential(*src, StereoSlamOptions{});
+  }();
+  return r;
+}
+
+// Five offline threaded runs beside two busy loops: each within 1.5x of the sequential ATE,
+// scale within 0.5 %, the same keyframes; by the threading contract the trajectory is the
+// sequential one (stated tolerance 1 um, measured 0).
+TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
+  const RunResult& seq = SequentialRun();
+  const Score s = ScoreOf(seq.traj);
+  spdlog::info("load orbit sequential: {} poses, {} keyframes, ATE {:.5f} m, scale {:.5f}, health {}", s.pairs,
+               seq.keyframes.size(), s.ate, s.scale, ToString(seq.health.verdict));
+  ASSERT_GE(s.pairs, 180u);
+  CpuHogs hogs(2);
+  ASSERT_EQ(hogs.size(), 2u);
+  for (int run = 0; run < 5; ++run) {
+    StereoSlamOptions o;
+    o.slam.threaded = true;  // offline: block_until_mapped is the default
+    auto src = OpenEurocSource(LoadOrbit() / "mav0");
+    const auto t0 = std::chrono::steady_clock::now();
+    const RunResult th = RunSlam(*src, o);
+    const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const Score t = ScoreOf(th.traj);
+    const double diff = MaxPositionDifference(seq.traj, th.traj);
+    spdlog::info(
+        "load orbit threaded run {}: {:.1f} s, ATE {:.5f} m, scale {:.5f}, {} keyframes, max difference to "
+        "sequential {:.2e} m, waited: tracking {:.0f} ms, mapping {:.0f} ms",
+        run, wall, t.ate, t.scale, th.keyframes.size(), diff, th.timing.slam.tracking_wait_ms,
+        th.timing.slam.mapping_wait_ms);
+    EXPECT_LE(t.ate, 1.5 * s.ate) << run;
+    EXPECT_NEAR(t.scale, s.scale, 0.005 * s.scale) << run;
+    EXPECT_EQ(th.keyframes.size(), seq.keyframes.size()) << run;
+    EXPECT_LT(diff, 1e-6) << run;
+    EXPECT_EQ(th.timing.slam.frames_not_mapped, 0) << run;
+    EXPECT_EQ(th.timing.slam.frames_dropped, 0) << run;
+    EXPECT_EQ(th.health.verdict, seq.health.verdict) << run;
+  }
+}
+
+// Real time with a starved mapper (each mapping job of t in [6, 12] s sleeps 600 ms) while
+// frames arrive at their 8 fps timestamps: the frames that come while the mapping is busy are
+// dropped before tracking, the health verdict flags the starved stretch, and no frame reported
+// as ok (neither degraded nor lost) is more than 5 cm off.
+TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) {
+  constexpr double kFrom = 6.0, kTo = 12.0;
+  StereoSlamOptions o;
+  o.slam.threaded = true;
+  o.slam.block_until_mapped = false;
+  o.slam.test_mapping_delay_ms = 600;
+  o.slam.test_mapping_delay_from_s = kFrom;
+  o.slam.test_mapping_delay_to_s = kTo;
+  auto src = OpenEurocSource(LoadOrbit() / "mav0");
+  const auto calib = src->Calibration();
+  ASSERT_TRUE(calib);
+  StereoSlam slam(*calib, o);
+  const auto wall0 = std::chrono::steady_clock::now();
+  double t_first = NAN;
+  int frames = 0;
+  while (auto f = src->Next()) {
+    if (std::isnan(t_first)) t_first = f->timestamp;
+    std::this_thread::sleep_until(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                              std::chrono::duration<double>(f->timestamp - t_first)));
+    slam.ProcessFrame(f->timestamp, f->left, f->right);
+    ++frames;
+  }
+  slam.Finish();
+  const StereoTiming tm = slam.timing();
+  const HealthReport h = slam.GetHealth();
+  spdlog::info("starved mapper: {} frames, {} dropped, {} tracked, {} lost; health {}: {}", frames,
+               tm.slam.frames_dropped, tm.slam.tracked_frames, tm.slam.frames_lost, h.Json(), h.Warning());
+  EXPECT_EQ(tm.slam.frames_not_mapped, 0);
+  EXPECT_GT(tm.slam.frames_dropped, 10);  // the starved stretch drops frames
+  EXPECT_NE(h.verdict, HealthVerdict::kOk);
+  bool flagged = false;
+  for (const auto& s : h.segments) flagged |= s.t1 >= t_first + kFrom && s.t0 <= t_first + kTo + 1.0;
+  EXPECT_TRUE(flagged) << "no degraded/lost segment over the starved stretch";
+  EXPECT_FALSE(h.Warning().empty());
+
+  // Confident frames: ok by the health classification. Their best rigid alignment to the ground
+  // truth leaves none more than 5 cm off.
+  const auto fh = slam.GetFrameHealth();
+  const auto kh = std::vector<KeyframeHealth>{};
+  std::set<double> confident_t;
+  for (const auto& f : fh)
+    if (AssessHealth({f}, kh, slam.options().slam).frames_ok == 1) confident_t.insert(f.timestamp);
+  Trajectory confident;
+  for (const auto& p : slam.GetTrajectory())
+    if (confident_t.count(p.t)) confident.push_back(p);
+  ASSERT_GT(confident.size(), 20u);
+  eval::ApeOptions ao;
+  ao.align = eval::AlignMode::kSe3;
+  const auto ape = eval::ComputeApe(eval::ReadPoseTrack(LoadOrbit() / "groundtruth.tum"),
+                                    eval::PoseTrack::FromTrajectory(confident), ao);
+  const double worst = *std::max_element(ape.errors.begin(), ape.errors.end());
+  const size_t n_confident = confident.size();
+  spdlog::info("starved mapper: {} confident poses, worst error {:.4f} m (ATE {:.4f} m)", n_confident, worst,
+               ape.stats.rmse);
+  EXPECT_LT(worst, 0.05);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo
