@@ -76,8 +76,9 @@ struct Options {
   // search and optimisation of a finalised keyframe run before the next keyframe is made, on
   // the mapping thread: the result equals the sequential mode's; threads only overlap the
   // caller's work (frame build, image reading, stereo) with the mapping. false (real time): a
-  // frame that arrives while the mapping is still busy is dropped before tracking (counted in
-  // frames_dropped); constraint search and optimisation run on their own threads.
+  // frame that arrives while the mapping lags two tracked frames behind is dropped before
+  // tracking (counted in frames_dropped), every tracked frame is mapped; constraint search and
+  // optimisation run on their own threads.
   bool block_until_mapped = true;
   // Test hook (a starved mapper): extra sleep per mapping job of a frame stamped in [from, to] s.
   int test_mapping_delay_ms = 0;

@@ -4,8 +4,8 @@
 // TrackFrame() in a fixed order, so the same input gives the same output. Threaded mode runs
 // the mapping on its own thread behind a bounded queue (core/bounded_queue.h); offline
 // (options.block_until_mapped, the default) it gives the sequential result whatever the machine
-// load, real time (block_until_mapped = false) drops frames before tracking instead of mapping
-// them late. What waits for what: docs/lsdslam.md, "Threading contract".
+// load, real time (block_until_mapped = false) drops frames before tracking when the mapping
+// lags, and maps every frame it tracked. What waits for what: docs/lsdslam.md, "Threading contract".
 //
 // Ownership: the caller owns tracking state; the mapping thread alone owns the DepthMap;
 // keyframes, the pose graph and the trajectory are shared under mutexes (see docs/lsdslam.md).
@@ -93,8 +93,9 @@ struct TimingStats {
   double tracking_cpu_ms = 0, mapping_cpu_ms = 0;
   int tracked_frames = 0, mapping_updates = 0, keyframes_created = 0, keyframes_reactivated = 0,
       constraint_searches = 0, optimizations = 0, constraints_added = 0, frames_lost = 0, relocalizations = 0,
-      frames_not_mapped = 0;  // tracked against a keyframe that was already left (counted, not fused)
-  int frames_dropped = 0;     // real time: arrived while the mapping was busy, dropped before tracking
+      frames_not_mapped = 0;  // tracked but never mapped: 0 by the threading contract (kept as a check)
+  int frames_dropped = 0;     // real time: arrived while the mapping lagged, dropped before tracking
+  int frames_remapped = 0;    // real time: tracked on a keyframe left meanwhile, mapped re-expressed
   // Totals (ms): the caller waiting for the mapping before tracking a frame (offline), and the
   // mapping thread waiting for a tracked frame.
   double tracking_wait_ms = 0, mapping_wait_ms = 0;
@@ -112,9 +113,9 @@ class SlamSystem {
   // Tracks one frame (and in sequential mode maps it). Timestamps must increase. Real-time
   // mode: a frame that arrives while the mapping is busy is dropped here (counted).
   void TrackFrame(const FrameInput& input);
-  // Real-time mode: false while the mapping is still busy with the previous frame; the next
-  // frame would be dropped, so it is counted as dropped now and the caller may skip its
-  // preparation (e.g. stereo matching) and must not pass it to TrackFrame. Otherwise true.
+  // Real-time mode: false while the mapping lags two tracked frames behind; the next frame
+  // would be dropped, so it is counted as dropped now and the caller may skip its preparation
+  // (e.g. stereo matching) and must not pass it to TrackFrame. Otherwise true.
   bool AcceptsFrame();
   // Drains the queues, finalises the current keyframe, runs the final optimisation and
   // joins the threads. Idempotent; TrackFrame may not be called afterwards.

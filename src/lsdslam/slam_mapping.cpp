@@ -39,10 +39,6 @@ void SlamSystem::Impl::FinalizeCurrent() {
 }
 
 void SlamSystem::Impl::ProcessMappingJob(const MappingJob& job) {
-  const double tj = job.mf.frame ? job.mf.frame->timestamp() : -1;
-  if (options.test_mapping_delay_ms > 0 && tj >= options.test_mapping_delay_from_s &&
-      tj <= options.test_mapping_delay_to_s)
-    std::this_thread::sleep_for(std::chrono::milliseconds(options.test_mapping_delay_ms));
   if (job.reactivate_kf >= 0) {
     if (job.reactivate_kf != map_kf) {
       FinalizeCurrent();
@@ -51,11 +47,30 @@ void SlamSystem::Impl::ProcessMappingJob(const MappingJob& job) {
     return;
   }
   if (job.kf_id != map_kf) {
-    // Tracked against a keyframe that has been left meanwhile: its depth can no longer be fused.
-    std::lock_guard lock(timing_mutex);
-    ++counts.frames_not_mapped;
+    // Real time: tracked on a keyframe the mapping has left while the frame waited in the queue.
+    // Mapped all the same (never skipped): its pose re-expressed relative to the current keyframe
+    // through the graph (frame units = the old keyframe's; divide by the scale for the new one).
+    Sim3 old_from_cur;
+    {
+      std::lock_guard lock(graph_mutex);
+      old_from_cur = KfPose(job.kf_id).Inverse() * KfPose(map_kf);
+    }
+    const Sim3 f = Sim3(job.mf.frame_from_kf) * old_from_cur;
+    MappingJob moved = job;
+    moved.mf.frame_from_kf = SE3(f.quaternion(), f.translation() / f.scale());
+    moved.mf.bad_level1.clear();  // flags of the old keyframe's pixels
+    moved.kf_id = map_kf;
+    {
+      std::lock_guard lock(timing_mutex);
+      ++counts.frames_remapped;
+    }
+    ProcessMappingJob(moved);
     return;
   }
+  const double tj = job.mf.frame ? job.mf.frame->timestamp() : -1;
+  if (options.test_mapping_delay_ms > 0 && tj >= options.test_mapping_delay_from_s &&
+      tj <= options.test_mapping_delay_to_s)
+    std::this_thread::sleep_for(std::chrono::milliseconds(options.test_mapping_delay_ms));
   if (job.make_keyframe) {
     SwitchKeyframe(job);
     return;

@@ -17,8 +17,8 @@ std::string TimingStats::Summary() const {
      << ", reactivated " << keyframes_reactivated << "), finalize " << keyframe_finalize_ms << " ms, constraint search "
      << constraint_search_ms << " ms (" << constraint_searches << ", edges " << constraints_added << "), optimization "
      << optimization_ms << " ms (" << optimizations << "), lost " << frames_lost << ", relocalized " << relocalizations
-     << ", not mapped " << frames_not_mapped << ", dropped " << frames_dropped << "; waited: tracking "
-     << tracking_wait_ms << " ms, mapping " << mapping_wait_ms << " ms";
+     << ", not mapped " << frames_not_mapped << ", dropped " << frames_dropped << ", remapped " << frames_remapped
+     << "; waited: tracking " << tracking_wait_ms << " ms, mapping " << mapping_wait_ms << " ms";
   return os.str();
 }
 

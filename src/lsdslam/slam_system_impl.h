@@ -150,9 +150,12 @@ struct SlamSystem::Impl {
   // Offline: the caller has waited for the mapping, nothing else touches the map or graph.
   bool offline() const { return options.threaded && options.block_until_mapped; }
   bool realtime() const { return options.threaded && !options.block_until_mapped; }
+  // Real time: tracked frames the mapping may lag behind; one more and the next frame is
+  // dropped before tracking. Small, so tracking's map is at most this many frames stale.
+  static constexpr int kRealtimeMaxLag = 2;
   bool MappingBusy() {
     std::lock_guard lock(mapped_mutex);
-    return jobs_done < jobs_pushed;
+    return jobs_pushed - jobs_done >= kRealtimeMaxLag;
   }
   std::mutex error_mutex;
   std::exception_ptr thread_error;

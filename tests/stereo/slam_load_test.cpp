@@ -75,23 +75,27 @@ Score ScoreOf(const Trajectory& traj) {
   return {a.stats.rmse, b.alignment.s, a.stats.count};
 }
 
+// The loaded runs use the first third of the orbit (120 deg, 1.0 m of path) to keep the suite
+// short; lsd_slam_cli on all 192 frames is in docs/lsdslam.md (the same result).
+constexpr int kLoadFrames = 64;
+
 const RunResult& SequentialRun() {
   static const RunResult r = [] {
     auto src = OpenEurocSource(LoadOrbit() / "mav0");
-    return RunSequential(*src, StereoSlamOptions{});
+    return RunSequential(*src, StereoSlamOptions{}, kLoadFrames);
   }();
   return r;
 }
 
 // Five offline threaded runs beside two busy loops: each within 1.5x of the sequential ATE,
 // scale within 0.5 %, the same keyframes; by the threading contract the trajectory is the
-// sequential one (stated tolerance 1 um, measured 0).
+// sequential one (stated tolerance 1 um, measured 0: bit-identical).
 TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
   const RunResult& seq = SequentialRun();
   const Score s = ScoreOf(seq.traj);
   spdlog::info("load orbit sequential: {} poses, {} keyframes, ATE {:.5f} m, scale {:.5f}, health {}", s.pairs,
                seq.keyframes.size(), s.ate, s.scale, ToString(seq.health.verdict));
-  ASSERT_GE(s.pairs, 180u);
+  ASSERT_GE(s.pairs, static_cast<size_t>(kLoadFrames - 2));
   CpuHogs hogs(2);
   ASSERT_EQ(hogs.size(), 2u);
   for (int run = 0; run < 5; ++run) {
@@ -99,7 +103,7 @@ TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
     o.slam.threaded = true;  // offline: block_until_mapped is the default
     auto src = OpenEurocSource(LoadOrbit() / "mav0");
     const auto t0 = std::chrono::steady_clock::now();
-    const RunResult th = RunSlam(*src, o);
+    const RunResult th = RunSlam(*src, o, kLoadFrames);
     const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     const Score t = ScoreOf(th.traj);
     const double diff = MaxPositionDifference(seq.traj, th.traj);

@@ -34,21 +34,27 @@ struct RunResult {
   std::vector<FrameHealth> frame_health;
 };
 
-// As fast as the SLAM takes frames, in the mode `o` says (threaded offline by default).
-inline RunResult RunSlam(StereoSource& src, const StereoSlamOptions& o) {
+// As fast as the SLAM takes frames, in the mode `o` says (threaded offline by default); the
+// first `max_frames` pairs (0 = all).
+inline RunResult RunSlam(StereoSource& src, const StereoSlamOptions& o, int max_frames = 0) {
   const auto calib = src.Calibration();
   if (!calib) throw Error(src.Describe() + ": no calibration");
   StereoSlam slam(*calib, o);
-  while (auto f = src.Next()) slam.ProcessFrame(f->timestamp, f->left, f->right);
+  int n = 0;
+  while (max_frames == 0 || n++ < max_frames) {
+    auto f = src.Next();
+    if (!f) break;
+    slam.ProcessFrame(f->timestamp, f->left, f->right);
+  }
   slam.Finish();
   return {
       slam.GetTrajectory(), slam.GetKeyframeTrajectory(), slam.GetKeyframeScales(), slam.GetPointCloud(), slam.timing(),
       slam.GetHealth(),     slam.GetFrameHealth()};
 }
 
-inline RunResult RunSequential(StereoSource& src, StereoSlamOptions o) {
+inline RunResult RunSequential(StereoSource& src, StereoSlamOptions o, int max_frames = 0) {
   o.slam.threaded = false;
-  return RunSlam(src, o);
+  return RunSlam(src, o, max_frames);
 }
 
 // Largest position difference between two trajectories with the same timestamps (m); infinity

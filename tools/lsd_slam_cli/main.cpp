@@ -269,6 +269,7 @@ int Run(int argc, char** argv) {
      << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
      << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped
      << ",\n  \"frames_dropped_mapping_busy\": " << t.slam.frames_dropped
+     << ",\n  \"frames_remapped\": " << t.slam.frames_remapped
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << Num(t.slam.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << Num(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
      << ",\n  \"stereo_frames\": " << t.stereo_frames << ",\n  \"timing_ms\": {\"rectify\": " << Num(t.rectify_ms)
