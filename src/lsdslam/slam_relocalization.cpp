@@ -28,6 +28,10 @@ void SlamSystem::Impl::TryRelocalize(const FramePtr& frame, Clock::time_point t0
     const TrackingResult res = TrackSE3(
         *ref, *frame, SE3(), options, AlignmentLevels{options.tracking_coarsest_level, options.tracking_finest_level});
     if (res.diverged || !res.good || res.good_per_good_bad < options.relocalization_th) continue;
+    if (realtime() &&
+        (res.mean_residual > options.health_max_residual || res.good_per_good_bad < options.health_min_inlier_share))
+      continue;        // the same quality bar as tracking in real time
+    last_step_dt = 0;  // no velocity across a loss
     spdlog::info("lsdslam: relocalized frame {} on keyframe {}", frame->id(), c->id);
     lost = false;
     lost_flag = false;

@@ -112,6 +112,8 @@ struct SlamSystem::Impl {
   int requested_at_kf = -1;
   std::atomic<bool> lost_flag{false};
   int dropped_since_tracked = 0;  // real time: frames dropped since the last recorded one
+  SE3 last_step;                  // prev_from_frame of the last tracked frame (real-time gaps)
+  double last_track_t = 0, last_step_dt = 0;
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;

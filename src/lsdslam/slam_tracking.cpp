@@ -56,7 +56,15 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
     const Sim3 k = KfPose(kf->id).Inverse() * KfPose(last_kf) * Sim3(last_kf_from_frame);
     kf_from_frame_guess = k.Rigid();
   }
-  if (options.use_motion_model) kf_from_frame_guess = kf_from_frame_guess * last_motion.Inverse();
+  const SE3 kf_from_prev = kf_from_frame_guess;
+  if (options.use_motion_model) {
+    kf_from_frame_guess = kf_from_frame_guess * last_motion.Inverse();
+  } else if (realtime() && dropped_since_tracked > 0 && last_step_dt > 0) {
+    // Real time after dropped frames: the motion over the gap is several frames' worth; start
+    // from the last step extrapolated at constant velocity instead of the last pose.
+    const double ratio = (frame->timestamp() - last_track_t) / last_step_dt;
+    kf_from_frame_guess = kf_from_prev * SE3::Exp(ratio * last_step.Log());
+  }
   const TrackingResult res = TrackSE3(*ref, *frame, kf_from_frame_guess.Inverse(), options,
                                       AlignmentLevels{options.tracking_coarsest_level, options.tracking_finest_level});
   const SE3 frame_from_kf = res.target_from_ref.Rigid();
@@ -65,7 +73,11 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
     std::lock_guard lock(graph_mutex);
     nkf = static_cast<int>(keyframes.size());
   }
-  const bool now_lost = res.diverged || (!res.good && nkf > options.initialization_phase_count);
+  // Real time: a frame below the health thresholds (typically after a gap) is lost and starts
+  // relocalisation rather than becoming a pose, and keyframe, reported as fine.
+  const bool poor = realtime() && (res.mean_residual > options.health_max_residual ||
+                                   res.good_per_good_bad < options.health_min_inlier_share);
+  const bool now_lost = res.diverged || ((!res.good || poor) && nkf > options.initialization_phase_count);
   if (now_lost) {
     spdlog::warn("lsdslam: tracking lost at frame {} (good {:.2f}, good/all {:.3f}{})", frame->id(),
                  res.good_per_good_bad, res.good_per_all, res.diverged ? ", diverged" : "");
@@ -77,6 +89,9 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   }
   const SE3 kf_from_frame = frame_from_kf.Inverse();
   last_motion = (kf_from_frame_guess.Inverse() * kf_from_frame);
+  last_step = kf_from_prev.Inverse() * kf_from_frame;  // prev_from_frame
+  last_step_dt = frame->timestamp() - last_track_t;
+  last_track_t = frame->timestamp();
   last_kf = kf->id;
   last_kf_from_frame = kf_from_frame;
   Record(frame, kf->id, kf_from_frame, false, res, ref.get());
