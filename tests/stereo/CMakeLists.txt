@@ -12,7 +12,7 @@ endif()
 # The real-time case drops frames when other tests load the machine.
 set_tests_properties(stereo/slam_orbit PROPERTIES RUN_SERIAL TRUE)
 # Issue 22: offline threaded == sequential under two busy loops; real time with a starved mapper.
-serdp_add_test(NAME stereo/slam_load SRCS slam_load_test.cpp LIBS serdp::lsdslam_stereo serdp::eval TIMEOUT 900)
+serdp_add_test(NAME stereo/slam_load SRCS slam_load_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval TIMEOUT 900)
 foreach(tool serdp_sim_tool lsd_slam_cli)
   if(TARGET ${tool})
     add_dependencies(test_stereo_slam_load ${tool})
