@@ -17,10 +17,11 @@
 namespace serdp::bmsdi {
 
 // A command-line word that cannot be understood (unknown parameter, bad syntax, not a number).
-// Distinct from InvalidArgument (understood but out of range) so tools can map it to a usage error.
-class SyntaxError : public InvalidArgument {
+// Distinct from InvalidArgument (understood but out of range): a serdp::InvalidArgument, so
+// tools map it to a usage error (exit 2).
+class SyntaxError : public detail::ErrorOf<serdp::InvalidArgument> {
  public:
-  using InvalidArgument::InvalidArgument;
+  using ErrorOf::ErrorOf;
 };
 
 // "all" or 255 -> kBroadcast, else 0..254. Throws SyntaxError.

@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::calib {
 
@@ -121,9 +122,10 @@ double TransferError(const TargetObservation& o, const SonarExtrinsic& e, double
 void CheckObservability(const std::vector<TargetObservation>& obs, const CameraSonarOptions& options) {
   options.Validate();
   const int n = static_cast<int>(obs.size());
-  SERDP_CHECK_ARG(n >= options.min_observations, "camera-sonar calibration needs at least ", options.min_observations,
-                  " independent target observations (board pose in the camera + reflector in the sonar); got ", n,
-                  ": move the target through more distinct poses");
+  SERDP_CHECK_THROW(n >= options.min_observations, InvalidData, "camera-sonar calibration needs at least ",
+                    options.min_observations,
+                    " independent target observations (board pose in the camera + reflector in the sonar); got ", n,
+                    ": move the target through more distinct poses");
   Eigen::Matrix3d s = Eigen::Matrix3d::Zero();
   for (const auto& o : obs) {
     const Eigen::Vector3d nrm = o.PlaneNormalInCamera().normalized();
@@ -133,21 +135,23 @@ void CheckObservability(const std::vector<TargetObservation>& obs, const CameraS
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(s);  // ascending eigenvalues
   const double spread2 = std::asin(std::sqrt(std::max(0.0, es.eigenvalues()[1]))) / kDeg;
   const double spread3 = std::asin(std::sqrt(std::max(0.0, es.eigenvalues()[0]))) / kDeg;
-  SERDP_CHECK_ARG(spread2 >= options.min_normal_spread_deg, "target planes are nearly parallel (normals spread ",
-                  spread2, " deg, need >= ", options.min_normal_spread_deg,
-                  " deg): tilt the board about both its horizontal and vertical axes between poses");
-  SERDP_CHECK_ARG(spread3 >= options.min_normal_spread_deg, "target normals do not span 3-D (out-of-plane spread ",
-                  spread3, " deg, need >= ", options.min_normal_spread_deg,
-                  " deg): the board was tilted about one axis only; tilt it about the other axis too");
+  SERDP_CHECK_THROW(spread2 >= options.min_normal_spread_deg, InvalidData,
+                    "target planes are nearly parallel (normals spread ", spread2,
+                    " deg, need >= ", options.min_normal_spread_deg,
+                    " deg): tilt the board about both its horizontal and vertical axes between poses");
+  SERDP_CHECK_THROW(spread3 >= options.min_normal_spread_deg, InvalidData,
+                    "target normals do not span 3-D (out-of-plane spread ", spread3,
+                    " deg, need >= ", options.min_normal_spread_deg,
+                    " deg): the board was tilted about one axis only; tilt it about the other axis too");
   Eigen::MatrixXd a;
   Eigen::VectorXd b;
   BuildSystem(obs, false, &a, &b);
   Eigen::JacobiSVD<Eigen::MatrixXd> svd(a);
   const auto& sv = svd.singularValues();
   const double rcond = sv[0] > 0 ? sv[8] / sv[0] : 0;
-  SERDP_CHECK_ARG(rcond >= options.min_rcond, "the ", n,
-                  " observations are not 9 linearly independent constraints (A has reciprocal condition ", rcond, " < ",
-                  options.min_rcond, "): spread the reflector over range and bearing and vary the board tilt");
+  SERDP_CHECK_THROW(rcond >= options.min_rcond, InvalidData, "the ", n,
+                    " observations are not 9 linearly independent constraints (A has reciprocal condition ", rcond,
+                    " < ", options.min_rcond, "): spread the reflector over range and bearing and vary the board tilt");
 }
 
 SonarExtrinsic SolveLinear(const std::vector<TargetObservation>& obs, const CameraSonarOptions& options) {
@@ -285,7 +289,7 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
       start = RelinearizeElevations(acc, res.linear, options);
     }
   } catch (const InvalidArgument& e) {
-    throw InvalidArgument(
+    throw InvalidData(
         detail::Concat(e.what(), " [", acc.size(), " of ", obs.size(), " observations passed the gates]"));
   }
   for (size_t i : idx) res.observations[i].accepted = true;
@@ -376,7 +380,7 @@ CameraSonarResult CalibrateCameraSonar(const std::vector<TargetObservation>& obs
       res.linear = SolveLinear(acc, options);
       start = RelinearizeElevations(acc, res.linear, options);
     } catch (const InvalidArgument& e) {
-      throw InvalidArgument(
+      throw InvalidData(
           detail::Concat(e.what(), " [", acc.size(), " of ", obs.size(), " observations passed the gates]"));
     }
     res.refined = start;

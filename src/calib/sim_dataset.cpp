@@ -277,7 +277,7 @@ std::unique_ptr<CalibSequence> OpenCalibSequence(const std::filesystem::path& in
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   if (std::filesystem::is_regular_file(input) && (ext == ".mov" || ext == ".mp4"))
     return std::make_unique<MovSequence>(input, options);
-  throw InvalidArgument("input must be a serdp_sim data set directory or a .mov recording: " + input.string());
+  throw FormatError("input must be a serdp_sim data set directory or a .mov recording: " + input.string());
 }
 
 void SequenceOptions::Validate() const {

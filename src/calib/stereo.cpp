@@ -9,6 +9,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::calib {
 
@@ -163,7 +164,7 @@ StereoCalibResult CalibrateStereo(const std::vector<std::filesystem::path>& left
 void WriteRosStereoCameraInfo(const std::filesystem::path& dir, const StereoCalibration& c) {
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw IoError("cannot create directory " + dir.string() + ": " + ec.message());
+  if (ec) throw CantCreateError("cannot create directory " + dir.string() + ": " + ec.message());
   cv::Mat k1, k2, d1(1, 5, CV_64F), d2(1, 5, CV_64F), r, t;
   cv::eigen2cv(c.left.K(), k1);
   cv::eigen2cv(c.right.K(), k2);

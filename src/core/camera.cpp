@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp {
 
@@ -173,7 +174,7 @@ StereoCalibration ReadStereoCalibration(const std::filesystem::path& path) {
 
 void WriteStereoCalibration(const std::filesystem::path& path, const StereoCalibration& c) {
   cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw IoError("cannot write " + path.string());
+  if (!fs.isOpened()) throw CantCreateError("cannot write " + path.string());
   fs << "image_width" << c.left.width << "image_height" << c.left.height;
   fs << "K1" << ToCv(c.left.K());
   fs << "D1" << ToCv(Eigen::Map<const Eigen::Matrix<double, 1, 5>>(c.left.dist.data()));
@@ -240,7 +241,7 @@ CameraIntrinsics ReadRosCameraInfo(const std::filesystem::path& path) {
 void WriteRosCameraInfo(const std::filesystem::path& path, const CameraIntrinsics& cam, const std::string& name,
                         const Eigen::Matrix3d& rect, const Eigen::Matrix<double, 3, 4>* projection) {
   std::ofstream os(path);
-  if (!os) throw IoError("cannot write " + path.string());
+  if (!os) throw CantCreateError("cannot write " + path.string());
   os << std::setprecision(12);
   os << "image_width: " << cam.width << "\nimage_height: " << cam.height << "\ncamera_name: " << name << "\n";
   const Eigen::Matrix<double, 3, 3, Eigen::RowMajor> k = cam.K();
@@ -256,7 +257,7 @@ void WriteRosCameraInfo(const std::filesystem::path& path, const CameraIntrinsic
     p.leftCols<3>() = cam.K();
   }
   WriteMatrix(os, "projection_matrix", 3, 4, p.data());
-  if (!os) throw IoError("write failed: " + path.string());
+  if (!os) throw WriteError("write failed: " + path.string());
 }
 
 }  // namespace serdp

@@ -7,6 +7,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp {
 
@@ -47,7 +48,7 @@ SonarExtrinsic ReadSonarExtrinsic(const std::filesystem::path& path) {
 
 void WriteSonarExtrinsic(const std::filesystem::path& path, const SonarExtrinsic& e) {
   cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw IoError("cannot write " + path.string());
+  if (!fs.isOpened()) throw CantCreateError("cannot write " + path.string());
   cv::Mat r, t;
   cv::eigen2cv(e.R, r);
   cv::eigen2cv(e.t, t);

@@ -6,6 +6,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp {
 
@@ -72,13 +73,13 @@ Trajectory ReadTumTrajectory(const std::filesystem::path& path) {
 
 void WriteTumTrajectory(const std::filesystem::path& path, const Trajectory& traj) {
   FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw IoError("cannot write trajectory " + path.string());
+  if (!f) throw CantCreateError("cannot write trajectory " + path.string());
   std::fprintf(f, "# timestamp tx ty tz qx qy qz qw\n");
   for (const auto& s : traj) {
     std::fprintf(f, "%.9f %.9g %.9g %.9g %.9g %.9g %.9g %.9g\n", s.t, s.p.x(), s.p.y(), s.p.z(), s.q.x(), s.q.y(),
                  s.q.z(), s.q.w());
   }
-  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
+  if (std::fclose(f) != 0) throw WriteError("write failed: " + path.string());
 }
 
 }  // namespace serdp

@@ -3,6 +3,7 @@
 #include <Eigen/SVD>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::eval {
 
@@ -35,18 +36,18 @@ Eigen::Isometry3d Sim3::Apply(const Eigen::Isometry3d& pose) const {
 
 Sim3 Umeyama(const Eigen::Matrix3Xd& src, const Eigen::Matrix3Xd& dst, bool with_scale) {
   SERDP_CHECK_ARG(src.cols() == dst.cols(), "Umeyama: ", src.cols(), " source vs ", dst.cols(), " target points");
-  SERDP_CHECK_ARG(src.cols() >= 2, "Umeyama: need at least 2 point pairs, got ", src.cols());
+  SERDP_CHECK_THROW(src.cols() >= 2, InvalidData, "Umeyama: need at least 2 point pairs, got ", src.cols());
   const double n = static_cast<double>(src.cols());
   const Eigen::Vector3d mean_src = src.rowwise().mean();
   const Eigen::Vector3d mean_dst = dst.rowwise().mean();
   const Eigen::Matrix3Xd sc = src.colwise() - mean_src;
   const Eigen::Matrix3Xd dc = dst.colwise() - mean_dst;
   const double var_src = sc.squaredNorm() / n;
-  SERDP_CHECK_ARG(var_src > 0, "Umeyama: all source points coincide");
+  SERDP_CHECK_THROW(var_src > 0, InvalidData, "Umeyama: all source points coincide");
   const Eigen::Matrix3d cov = dc * sc.transpose() / n;
   Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
   const Eigen::Vector3d d = svd.singularValues();
-  SERDP_CHECK_ARG(d(1) > 1e-12 * std::max(1.0, d(0)), "Umeyama: degenerate (collinear) point set");
+  SERDP_CHECK_THROW(d(1) > 1e-12 * std::max(1.0, d(0)), InvalidData, "Umeyama: degenerate (collinear) point set");
   Eigen::Matrix3d S = Eigen::Matrix3d::Identity();
   if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0) S(2, 2) = -1;
   Sim3 out;

@@ -7,11 +7,12 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::eval {
 
 ErrorStatistics ErrorStatistics::From(const std::vector<double>& e) {
-  SERDP_CHECK_ARG(!e.empty(), "error statistics of an empty set");
+  SERDP_CHECK_THROW(!e.empty(), InvalidData, "error statistics of an empty set");
   ErrorStatistics s;
   s.count = e.size();
   const double n = static_cast<double>(e.size());
@@ -54,22 +55,25 @@ std::string ToString(DeltaUnit unit) { return unit == DeltaUnit::kFrames ? "fram
 void AssociateTracks(const PoseTrack& reference, const PoseTrack& estimate, const AssociationOptions& options,
                      PoseTrack* ref_out, PoseTrack* est_out) {
   options.Validate();
-  SERDP_CHECK_ARG(!reference.empty() && !estimate.empty(), "empty trajectory (reference ", reference.size(),
-                  " poses, estimate ", estimate.size(), ")");
+  SERDP_CHECK_THROW(!reference.empty() && !estimate.empty(), InvalidData, "empty trajectory (reference ",
+                    reference.size(), " poses, estimate ", estimate.size(), ")");
   if (!reference.has_stamps || !estimate.has_stamps) {
-    SERDP_CHECK_ARG(reference.size() == estimate.size(), "a trajectory has no timestamps, so poses are matched by ",
-                    "index, but the sizes differ: ", reference.size(), " vs ", estimate.size());
+    SERDP_CHECK_THROW(reference.size() == estimate.size(), InvalidData,
+                      "a trajectory has no timestamps, so poses are matched by ",
+                      "index, but the sizes differ: ", reference.size(), " vs ", estimate.size());
     *ref_out = reference;
     *est_out = estimate;
     return;
   }
   const auto pairs = AssociateStamps(reference.stamps, estimate.stamps, options);
-  SERDP_CHECK_ARG(!pairs.empty(), "no matching timestamps between reference and estimate with max. diff ",
-                  options.max_diff, " s and offset ", options.offset, " s");
+  SERDP_CHECK_THROW(!pairs.empty(), InvalidData,
+                    "no matching timestamps between reference and estimate with max. diff ", options.max_diff,
+                    " s and offset ", options.offset, " s");
   std::vector<size_t> ri, ei;
   for (auto [r, e] : pairs) ri.push_back(r), ei.push_back(e);
   *ref_out = reference.Subset(ri);
   *est_out = estimate.Subset(ei);
+  SERDP_DCHECK(ref_out->size() == est_out->size(), "association gave ", ref_out->size(), " vs ", est_out->size());
   spdlog::debug("associated {} of max. {} poses", pairs.size(), std::min(reference.size(), estimate.size()));
 }
 
@@ -98,10 +102,11 @@ ApeResult ComputeApe(const PoseTrack& reference, const PoseTrack& estimate, cons
   ApeResult r;
   PoseTrack est;
   AssociateTracks(reference, estimate, options.association, &r.reference, &est);
-  SERDP_CHECK_ARG(options.align == AlignMode::kNone || est.size() >= 3, "alignment needs >= 3 associated poses, got ",
-                  est.size());
+  SERDP_CHECK_THROW(options.align == AlignMode::kNone || est.size() >= 3, InvalidData,
+                    "alignment needs >= 3 associated poses, got ", est.size());
   r.alignment = AlignTracks(r.reference, est, options.align);
   r.estimate = Transformed(est, r.alignment);
+  SERDP_DCHECK(r.estimate.size() == r.reference.size());
   r.errors.resize(est.size());
   for (size_t i = 0; i < est.size(); ++i) r.errors[i] = (r.estimate.Position(i) - r.reference.Position(i)).norm();
   r.stats = ErrorStatistics::From(r.errors);
@@ -160,7 +165,7 @@ RpeResult ComputeRpe(const PoseTrack& reference, const PoseTrack& estimate, cons
   AssociateTracks(reference, estimate, options.association, &ref, &est);
   RpeResult r;
   if (options.align != AlignMode::kNone) {
-    SERDP_CHECK_ARG(est.size() >= 3, "alignment needs >= 3 associated poses, got ", est.size());
+    SERDP_CHECK_THROW(est.size() >= 3, InvalidData, "alignment needs >= 3 associated poses, got ", est.size());
     const Sim3 s = AlignTracks(ref, est, options.align);
     est = Transformed(est, s);
     r.scale = s.s;
@@ -169,10 +174,11 @@ RpeResult ComputeRpe(const PoseTrack& reference, const PoseTrack& estimate, cons
     r.pairs = PairsByIndex(est.size(), static_cast<size_t>(options.delta), options.all_pairs);
   else
     r.pairs = PairsByPath(est, options.delta, options.delta * options.rel_tol, options.all_pairs);
-  SERDP_CHECK_ARG(!r.pairs.empty(), "RPE delta ", options.delta, " ", ToString(options.unit),
-                  " gives no pose pairs among ", est.size(), " poses; try a smaller delta");
+  SERDP_CHECK_THROW(!r.pairs.empty(), InvalidData, "RPE delta ", options.delta, " ", ToString(options.unit),
+                    " gives no pose pairs among ", est.size(), " poses; try a smaller delta");
   r.errors.reserve(r.pairs.size());
   for (auto [i, j] : r.pairs) {
+    SERDP_DCHECK(i < j && j < est.size() && j < ref.size(), "RPE pair (", i, ", ", j, ") of ", est.size());
     const Eigen::Isometry3d q_rel = ref.poses[i].inverse() * ref.poses[j];
     const Eigen::Isometry3d p_rel = est.poses[i].inverse() * est.poses[j];
     const Eigen::Isometry3d e = q_rel.inverse() * p_rel;

@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::eval {
 namespace {
@@ -149,9 +150,9 @@ void Save(const std::filesystem::path& path, const cv::Mat& img, std::vector<std
   try {
     ok = cv::imwrite(path.string(), img);
   } catch (const cv::Exception& e) {
-    throw IoError("cannot write plot " + path.string() + ": " + e.what());
+    throw CantCreateError("cannot write plot " + path.string() + ": " + e.what());
   }
-  if (!ok) throw IoError("cannot write plot " + path.string());
+  if (!ok) throw CantCreateError("cannot write plot " + path.string());
   out->push_back(path);
 }
 
@@ -191,7 +192,7 @@ std::vector<std::filesystem::path> WriteApePlots(const std::filesystem::path& di
   options.Validate();
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
-  if (ec) throw IoError("cannot create plot folder " + dir.string() + ": " + ec.message());
+  if (ec) throw CantCreateError("cannot create plot folder " + dir.string() + ": " + ec.message());
   const PoseTrack& ref = result.reference;
   const PoseTrack& est = result.estimate;
   const size_t n = ref.size();

@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::eval {
 namespace {
@@ -164,7 +165,7 @@ PoseTrack ReadEurocTrajectory(const std::filesystem::path& path) {
 
 void WriteEurocTrajectory(const std::filesystem::path& path, const PoseTrack& track) {
   FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw IoError("cannot write trajectory " + path.string());
+  if (!f) throw CantCreateError("cannot write trajectory " + path.string());
   std::fprintf(f, "#timestamp [ns],p_RS_R_x [m],p_RS_R_y [m],p_RS_R_z [m],q_RS_w [],q_RS_x [],q_RS_y [],q_RS_z []\n");
   for (size_t i = 0; i < track.size(); ++i) {
     const Eigen::Quaterniond q(track.poses[i].linear());
@@ -172,7 +173,7 @@ void WriteEurocTrajectory(const std::filesystem::path& path, const PoseTrack& tr
     std::fprintf(f, "%lld,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g,%.9g\n", std::llround(track.stamps[i] * 1e9), p.x(), p.y(),
                  p.z(), q.w(), q.x(), q.y(), q.z());
   }
-  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
+  if (std::fclose(f) != 0) throw WriteError("write failed: " + path.string());
 }
 
 PoseTrack ReadKittiTrajectory(const std::filesystem::path& path, const std::optional<std::filesystem::path>& times) {
@@ -224,18 +225,18 @@ PoseTrack ReadKittiTrajectory(const std::filesystem::path& path, const std::opti
 void WriteKittiTrajectory(const std::filesystem::path& path, const PoseTrack& track,
                           const std::optional<std::filesystem::path>& times) {
   FILE* f = std::fopen(path.c_str(), "w");
-  if (!f) throw IoError("cannot write trajectory " + path.string());
+  if (!f) throw CantCreateError("cannot write trajectory " + path.string());
   for (const auto& T : track.poses) {
     const Eigen::Matrix4d& M = T.matrix();
     for (int k = 0; k < 12; ++k) std::fprintf(f, k ? " %.9e" : "%.9e", M(k / 4, k % 4));
     std::fprintf(f, "\n");
   }
-  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
+  if (std::fclose(f) != 0) throw WriteError("write failed: " + path.string());
   if (!times) return;
   FILE* t = std::fopen(times->c_str(), "w");
-  if (!t) throw IoError("cannot write KITTI times " + times->string());
+  if (!t) throw CantCreateError("cannot write KITTI times " + times->string());
   for (double s : track.stamps) std::fprintf(t, "%.9f\n", s);
-  if (std::fclose(t) != 0) throw IoError("write failed: " + times->string());
+  if (std::fclose(t) != 0) throw WriteError("write failed: " + times->string());
 }
 
 std::optional<std::filesystem::path> FindKittiTimes(const std::filesystem::path& poses_path) {

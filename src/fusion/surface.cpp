@@ -8,6 +8,7 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::fusion {
 
@@ -95,12 +96,12 @@ class SurfaceBuilder {
 
 FILE* OpenForWrite(const std::filesystem::path& path) {
   FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw IoError("cannot write " + path.string());
+  if (!f) throw CantCreateError("cannot write " + path.string());
   return f;
 }
 
 void Close(FILE* f, const std::filesystem::path& path) {
-  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
+  if (std::fclose(f) != 0) throw WriteError("write failed: " + path.string());
 }
 
 }  // namespace

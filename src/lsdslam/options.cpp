@@ -5,6 +5,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::lsdslam {
 
@@ -148,7 +149,7 @@ Options LoadOptions(const std::filesystem::path& path) {
 
 void SaveOptions(const std::filesystem::path& path, const Options& o) {
   cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw IoError(serdp::detail::Concat("cannot write lsdslam options file ", path.string()));
+  if (!fs.isOpened()) throw CantCreateError(serdp::detail::Concat("cannot write lsdslam options file ", path.string()));
 #define LSDSLAM_WRITE(name) WriteField(fs, #name, o.name);
   LSDSLAM_OPTION_FIELDS(LSDSLAM_WRITE)
 #undef LSDSLAM_WRITE

@@ -9,6 +9,7 @@
 #include <tuple>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::lsdslam {
 
@@ -68,11 +69,11 @@ PointCloud FuseKeyframeClouds(const std::vector<KeyframeCloudInput>& kfs, const 
 
 void WritePly(const std::filesystem::path& path, const PointCloud& cloud) {
   std::ofstream f(path, std::ios::binary);
-  if (!f) throw IoError(serdp::detail::Concat("cannot create PLY file ", path.string()));
+  if (!f) throw CantCreateError(serdp::detail::Concat("cannot create PLY file ", path.string()));
   f << "ply\nformat binary_little_endian 1.0\ncomment serdp lsdslam fused cloud\nelement vertex " << cloud.size()
     << "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\nend_header\n";
   f.write(reinterpret_cast<const char*>(cloud.data()), static_cast<std::streamsize>(cloud.size() * sizeof(PointXYZI)));
-  if (!f) throw IoError(serdp::detail::Concat("write failed: ", path.string()));
+  if (!f) throw WriteError(serdp::detail::Concat("write failed: ", path.string()));
 }
 
 PointCloud ReadPly(const std::filesystem::path& path) {

@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::oculus {
 
@@ -169,9 +170,9 @@ void FanImageRenderer::WritePng(const PingView& ping, const std::filesystem::pat
   try {
     ok = cv::imwrite(path.string(), img);
   } catch (const cv::Exception& e) {
-    throw IoError(path.string() + ": cannot write PNG: " + e.what());
+    throw CantCreateError(path.string() + ": cannot write PNG: " + e.what());
   }
-  SERDP_CHECK_THROW(ok, IoError, path.string(), ": cannot write PNG");
+  SERDP_CHECK_THROW(ok, CantCreateError, path.string(), ": cannot write PNG");
 }
 
 int FanImageRenderer::map_builds() const { return impl_->builds; }

@@ -7,6 +7,7 @@
 #include <cstring>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "oculus/byte_io.h"
 
 namespace serdp::oculus {
@@ -20,13 +21,13 @@ std::ifstream OpenIn(const std::filesystem::path& path) {
   std::error_code ec;
   SERDP_CHECK_THROW(!std::filesystem::is_directory(path, ec), IoError, path.string(), ": is a directory");
   std::ifstream in(path, std::ios::binary);
-  SERDP_CHECK_THROW(in.is_open(), IoError, path.string(), ": cannot open for reading");
+  SERDP_CHECK_THROW(in.is_open(), IoError, "cannot read ", path.string(), ": cannot open for reading");
   return in;
 }
 
 std::ofstream OpenOut(const std::filesystem::path& path) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  SERDP_CHECK_THROW(out.is_open(), IoError, path.string(), ": cannot create");
+  SERDP_CHECK_THROW(out.is_open(), CantCreateError, path.string(), ": cannot create");
   return out;
 }
 
@@ -72,6 +73,7 @@ std::optional<SonarRecord> RawStreamReader::Next() {
     if (auto msg = framer_.Pop()) {
       ++stats_.messages;
       // Offset of this message: everything consumed minus what is still pending, minus it.
+      SERDP_DCHECK(consumed_ >= framer_.pending() + (*msg)->size(), "framer holds more than was read");
       const uint64_t off = consumed_ - framer_.pending() - (*msg)->size();
       (void)before;
       return SonarRecord{std::move(*msg), std::nullopt, off};
@@ -103,14 +105,14 @@ RawStreamWriter::RawStreamWriter(const std::filesystem::path& path) : path_(path
 
 void RawStreamWriter::Write(std::span<const uint8_t> message) {
   out_.write(reinterpret_cast<const char*>(message.data()), static_cast<std::streamsize>(message.size()));
-  SERDP_CHECK_THROW(out_.good(), IoError, path_.string(), ": write failed at offset ", bytes_);
+  SERDP_CHECK_THROW(out_.good(), WriteError, path_.string(), ": write failed at offset ", bytes_);
   bytes_ += message.size();
 }
 
 void RawStreamWriter::Close() {
   if (!out_.is_open()) return;
   out_.close();
-  SERDP_CHECK_THROW(!out_.fail(), IoError, path_.string(), ": close failed");
+  SERDP_CHECK_THROW(!out_.fail(), WriteError, path_.string(), ": close failed");
 }
 
 // ---- zlib --------------------------------------------------------------------------------
@@ -287,7 +289,7 @@ OculusLogWriter::OculusLogWriter(const std::filesystem::path& path, double creat
   PutLe<int64_t>(h.data() + 32, 0);
   PutLe(h.data() + 40, creation_unix_time);
   out_.write(reinterpret_cast<const char*>(h.data()), h.size());
-  SERDP_CHECK_THROW(out_.good(), IoError, path.string(), ": write failed");
+  SERDP_CHECK_THROW(out_.good(), WriteError, path.string(), ": write failed");
 }
 
 void OculusLogWriter::WriteItem(uint16_t type, uint16_t version, double unix_time, std::span<const uint8_t> payload) {
@@ -302,7 +304,7 @@ void OculusLogWriter::WriteItem(uint16_t type, uint16_t version, double unix_tim
   PutLe(h.data() + 32, static_cast<uint32_t>(payload.size()));
   out_.write(reinterpret_cast<const char*>(h.data()), h.size());
   out_.write(reinterpret_cast<const char*>(payload.data()), static_cast<std::streamsize>(payload.size()));
-  SERDP_CHECK_THROW(out_.good(), IoError, path_.string(), ": write failed");
+  SERDP_CHECK_THROW(out_.good(), WriteError, path_.string(), ": write failed");
 }
 
 void OculusLogWriter::Write(std::span<const uint8_t> message, double unix_time) {
@@ -322,13 +324,13 @@ void OculusLogWriter::Write(std::span<const uint8_t> message, double unix_time) 
   PutLe(h.data() + 32, static_cast<uint32_t>(z.size()));
   out_.write(reinterpret_cast<const char*>(h.data()), h.size());
   out_.write(reinterpret_cast<const char*>(z.data()), static_cast<std::streamsize>(z.size()));
-  SERDP_CHECK_THROW(out_.good(), IoError, path_.string(), ": write failed");
+  SERDP_CHECK_THROW(out_.good(), WriteError, path_.string(), ": write failed");
 }
 
 void OculusLogWriter::Close() {
   if (!out_.is_open()) return;
   out_.close();
-  SERDP_CHECK_THROW(!out_.fail(), IoError, path_.string(), ": close failed");
+  SERDP_CHECK_THROW(!out_.fail(), WriteError, path_.string(), ": close failed");
 }
 
 // ---- auto-detecting reader ---------------------------------------------------------------

@@ -121,12 +121,12 @@ struct SimulatorServer::Impl {
     if (!ec) acceptor->set_option(asio::socket_base::reuse_address(true), ec);
     if (!ec) acceptor->bind(ep, ec);
     if (!ec) acceptor->listen(asio::socket_base::max_listen_connections, ec);
-    SERDP_CHECK_THROW(!ec, IoError, "oculus simulator: cannot listen on ", opt.bind_address, ":", opt.data_port, ": ",
+    SERDP_CHECK_THROW(!ec, Error, "oculus simulator: cannot listen on ", opt.bind_address, ":", opt.data_port, ": ",
                       ec.message());
     bound_port = acceptor->local_endpoint().port();
     status_socket = std::make_unique<udp::socket>(*io);
     status_socket->open(udp::v4(), ec);
-    SERDP_CHECK_THROW(!ec, IoError, "oculus simulator: cannot open UDP socket: ", ec.message());
+    SERDP_CHECK_THROW(!ec, Error, "oculus simulator: cannot open UDP socket: ", ec.message());
     if (opt.broadcast) status_socket->set_option(asio::socket_base::broadcast(true), ec);
     status_dest = udp::endpoint(asio::ip::make_address_v4(opt.status_address), opt.status_port);
     status_timer = std::make_unique<asio::steady_timer>(*io);

@@ -18,6 +18,7 @@
 #include "core/bounded_queue.h"
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "core/progress.h"
 #include "core/sonar_geometry.h"
 #include "core/trajectory.h"
@@ -38,12 +39,12 @@ double VanDerCorput(int k, int base) {
 void MakeDirs(const fs::path& p) {
   std::error_code ec;
   fs::create_directories(p, ec);
-  if (ec) throw IoError("cannot create directory " + p.string() + ": " + ec.message());
+  if (ec) throw CantCreateError("cannot create directory " + p.string() + ": " + ec.message());
 }
 
 std::ofstream OpenOut(const fs::path& p) {
   std::ofstream f(p, std::ios::binary);
-  if (!f) throw IoError("cannot create " + p.string());
+  if (!f) throw CantCreateError("cannot create " + p.string());
   f << std::setprecision(17);
   return f;
 }
@@ -86,7 +87,7 @@ class PngWriter {
   }
   void Check() {
     std::lock_guard lock(mutex_);
-    if (!error_.empty()) throw IoError(error_);
+    if (!error_.empty()) throw WriteError(error_);
   }
   std::vector<int> params_;
   BoundedQueue<Job> queue_;
@@ -109,7 +110,7 @@ void WriteSensorYaml(const fs::path& p, const CameraIntrinsics& k, const Eigen::
   f << "camera_model: pinhole\nintrinsics: [" << k.fx << ", " << k.fy << ", " << k.cx << ", " << k.cy << "]\n";
   f << "distortion_model: radial-tangential\ndistortion_coefficients: [" << k.dist[0] << ", " << k.dist[1] << ", "
     << k.dist[2] << ", " << k.dist[3] << "]\n";
-  if (!f) throw IoError("write failed: " + p.string());
+  if (!f) throw WriteError("write failed: " + p.string());
 }
 
 cv::Mat DepthTo16(const cv::Mat& depth) {
@@ -211,7 +212,7 @@ void WritePing(const SonarFrame& s, const oculus::FireConfig& cfg, Layout& l, ui
 
 void CheckStreams(const Layout& l, const fs::path& dir) {
   for (const std::ofstream* s : {&l.cam0_csv, &l.cam1_csv, &l.gt_csv, &l.ping_csv, &l.raw})
-    if (!*s) throw IoError("write failed in " + dir.string() + " (disk full?)");
+    if (!*s) throw WriteError("write failed in " + dir.string() + " (disk full?)");
 }
 
 }  // namespace
@@ -407,7 +408,7 @@ DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const 
   WriteTumTrajectory(dir / "sonar" / "poses.tum", sonar_poses);
   {
     cv::FileStorage t((dir / "target.yaml").string(), cv::FileStorage::WRITE);
-    if (!t.isOpened()) throw IoError("cannot create " + (dir / "target.yaml").string());
+    if (!t.isOpened()) throw CantCreateError("cannot create " + (dir / "target.yaml").string());
     t << "type"
       << "chessboard";
     t << "inner_corners_cols" << b.cols << "inner_corners_rows" << b.rows << "square_size" << b.square;

@@ -9,6 +9,7 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "parallel.h"
 #include "sim/texture.h"
 
@@ -923,7 +924,7 @@ void Scene::WritePly(const std::filesystem::path& path, double spacing) const {
     }
   }
   std::ofstream f(path, std::ios::binary);
-  SERDP_CHECK_THROW(f.good(), IoError, "cannot create ", path.string());
+  SERDP_CHECK_THROW(f.good(), CantCreateError, "cannot create ", path.string());
   f << "ply\nformat binary_little_endian 1.0\ncomment serdp sim scene '" << im.spec.name << "'\nelement vertex "
     << pts.size()
     << "\nproperty float x\nproperty float y\nproperty float z\nproperty float nx\nproperty float ny\nproperty float "
@@ -936,7 +937,7 @@ void Scene::WritePly(const std::filesystem::path& path, double spacing) const {
     buf[26] = static_cast<char>(p.b);
     f.write(buf, 27);
   }
-  SERDP_CHECK_THROW(f.good(), IoError, "write failed: ", path.string());
+  SERDP_CHECK_THROW(f.good(), WriteError, "write failed: ", path.string());
 }
 
 }  // namespace serdp::sim

@@ -5,6 +5,7 @@
 #include <map>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "sim/scene.h"
 
 namespace serdp::sim {
@@ -127,7 +128,7 @@ SceneSpec ReadSceneSpec(const std::filesystem::path& path) {
 
 void WriteSceneSpec(const std::filesystem::path& path, const SceneSpec& s) {
   cv::FileStorage fs(path.string(), cv::FileStorage::WRITE);
-  if (!fs.isOpened()) throw IoError("cannot create " + path.string());
+  if (!fs.isOpened()) throw CantCreateError("cannot create " + path.string());
   fs << "name" << s.name;
   fs << "texture_seed" << static_cast<int>(s.texture_seed);
   fs << "with_tank" << (s.with_tank ? 1 : 0);

@@ -14,6 +14,7 @@
 
 #include "core/bounded_queue.h"
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "core/json.h"
 
 namespace serdp::videoencoder {
@@ -37,7 +38,8 @@ std::string Index6(int64_t i) {
 void MakeDir(const fs::path& d) {
   std::error_code ec;
   fs::create_directories(d, ec);
-  SERDP_CHECK_THROW(!ec && fs::is_directory(d), IoError, "cannot create directory ", d.string(), ": ", ec.message());
+  SERDP_CHECK_THROW(!ec && fs::is_directory(d), CantCreateError, "cannot create directory ", d.string(), ": ",
+                    ec.message());
 }
 
 // Writes images on a few threads; the decoder keeps going meanwhile.
@@ -57,7 +59,7 @@ class ImageWriterPool {
   }
   void RethrowIfFailed() {
     std::lock_guard l(mutex_);
-    if (!error_.empty()) throw IoError(error_);
+    if (!error_.empty()) throw WriteError(error_);
   }
 
  private:
@@ -203,10 +205,11 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
     if (reader.sonar_track() >= 0) {
       MakeDir(opt.out_dir / "sonar");
       pings.open(opt.out_dir / "sonar" / "pings.raw", std::ios::binary | std::ios::trunc);
-      SERDP_CHECK_THROW(pings.good(), IoError, "cannot create ", (opt.out_dir / "sonar" / "pings.raw").string());
+      SERDP_CHECK_THROW(pings.good(), CantCreateError, "cannot create ",
+                        (opt.out_dir / "sonar" / "pings.raw").string());
     }
     index.open(opt.out_dir / "index.csv", std::ios::trunc);
-    SERDP_CHECK_THROW(index.good(), IoError, "cannot create ", (opt.out_dir / "index.csv").string());
+    SERDP_CHECK_THROW(index.good(), CantCreateError, "cannot create ", (opt.out_dir / "index.csv").string());
     index << "stream,kind,index,pts_s,file\n";
   }
   // EuRoC: left/cam0 -> mav0/cam0, right/cam1 -> mav0/cam1 (grey PNG, data.csv in ns).
@@ -218,7 +221,7 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
       const fs::path cam = opt.euroc_dir / "mav0" / euroc_cam[i];
       MakeDir(cam / "data");
       euroc_csv[i] = std::make_unique<std::ofstream>(cam / "data.csv", std::ios::trunc);
-      SERDP_CHECK_THROW(euroc_csv[i]->good(), IoError, "cannot create ", (cam / "data.csv").string());
+      SERDP_CHECK_THROW(euroc_csv[i]->good(), CantCreateError, "cannot create ", (cam / "data.csv").string());
       *euroc_csv[i] << "#timestamp [ns],filename\n";
     }
   }
@@ -299,8 +302,8 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
   if (frames) {
     index.flush();
     pings.flush();
-    SERDP_CHECK_THROW(index.good() && (!pings.is_open() || pings.good()), IoError, "writing to ", opt.out_dir.string(),
-                      " failed");
+    SERDP_CHECK_THROW(index.good() && (!pings.is_open() || pings.good()), WriteError, "writing to ",
+                      opt.out_dir.string(), " failed");
   }
   for (auto& c : euroc_csv)
     if (c) c->flush();

@@ -8,6 +8,8 @@
 #include <mutex>
 #include <vector>
 
+#include "core/error_kinds.h"
+
 namespace serdp::videoencoder::detail {
 namespace {
 
@@ -43,7 +45,7 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
 
   AVFormatContext* out = nullptr;
   ret = avformat_alloc_output_context2(&out, nullptr, "mov", dst.c_str());
-  SERDP_CHECK_THROW(ret >= 0, IoError, "cannot create ", dst, ": ", AvErr(ret));
+  SERDP_CHECK_THROW(ret >= 0, CantCreateError, "cannot create ", dst, ": ", AvErr(ret));
   std::unique_ptr<AVFormatContext, void (*)(AVFormatContext*)> out_guard(out, [](AVFormatContext* c) {
     if (c->pb) avio_closep(&c->pb);
     avformat_free_context(c);
@@ -65,7 +67,7 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
     map[i] = os->index;
   }
   ret = avio_open(&out->pb, dst.c_str(), AVIO_FLAG_WRITE);
-  SERDP_CHECK_THROW(ret >= 0, IoError, "cannot create ", dst, ": ", AvErr(ret));
+  SERDP_CHECK_THROW(ret >= 0, CantCreateError, "cannot create ", dst, ": ", AvErr(ret));
   AVDictionary* mo = nullptr;
   av_dict_set(&mo, "movflags", "use_metadata_tags+write_colr", 0);
   av_dict_set_int(&mo, "movie_timescale", 90000, 0);
@@ -73,7 +75,7 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
   out->avoid_negative_ts = AVFMT_AVOID_NEG_TS_MAKE_NON_NEGATIVE;
   ret = avformat_write_header(out, &mo);
   av_dict_free(&mo);
-  SERDP_CHECK_THROW(ret >= 0, IoError, "cannot write header of ", dst, ": ", AvErr(ret));
+  SERDP_CHECK_THROW(ret >= 0, WriteError, "cannot write header of ", dst, ": ", AvErr(ret));
   // Each stream's newest packet waits for the next one so its duration is exact: the demuxer
   // gives fragment samples no duration, and a zero last duration makes the edit list cut it.
   std::vector<AVPacket*> held(out->nb_streams, nullptr);
@@ -81,7 +83,7 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
   auto release = [&](AVPacket* p) {
     const int r = av_interleaved_write_frame(out, p);
     av_packet_free(&p);
-    SERDP_CHECK_THROW(r >= 0, IoError, "writing ", dst, " failed: ", AvErr(r));
+    SERDP_CHECK_THROW(r >= 0, WriteError, "writing ", dst, " failed: ", AvErr(r));
   };
   AVPacket* pkt = av_packet_alloc();
   std::unique_ptr<AVPacket, void (*)(AVPacket*)> pkt_guard(pkt, [](AVPacket* p) { av_packet_free(&p); });
@@ -121,9 +123,9 @@ void RemuxToIndexed(const std::string& src, const std::string& dst, const std::v
     throw;
   }
   ret = av_write_trailer(out);
-  SERDP_CHECK_THROW(ret >= 0, IoError, "cannot finish ", dst, ": ", AvErr(ret));
+  SERDP_CHECK_THROW(ret >= 0, WriteError, "cannot finish ", dst, ": ", AvErr(ret));
   ret = avio_closep(&out->pb);
-  SERDP_CHECK_THROW(ret >= 0, IoError, "cannot close ", dst, ": ", AvErr(ret));
+  SERDP_CHECK_THROW(ret >= 0, WriteError, "cannot close ", dst, ": ", AvErr(ret));
 }
 
 }  // namespace serdp::videoencoder::detail

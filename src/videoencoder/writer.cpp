@@ -21,6 +21,7 @@
 
 #include "core/bounded_queue.h"
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "ffmpeg_util.h"
 #include "videoencoder/gpmf.h"
 
@@ -264,7 +265,7 @@ struct MovWriter::Impl {
   void Open() {
     detail::InstallFfmpegLogBridge();
     int ret = avformat_alloc_output_context2(&fmt, nullptr, "mov", path.c_str());
-    SERDP_CHECK_THROW(ret >= 0 && fmt, IoError, "cannot create MOV muxer for ", path, ": ", AvErr(ret));
+    SERDP_CHECK_THROW(ret >= 0 && fmt, CantCreateError, "cannot create MOV muxer for ", path, ": ", AvErr(ret));
     for (size_t i = 0; i < opt.video.size(); ++i) AddVideoStream(opt.video[i]);
     if (opt.sonar) {
       sonar_st = avformat_new_stream(fmt, nullptr);
@@ -276,7 +277,7 @@ struct MovWriter::Impl {
       av_dict_set(&sonar_st->metadata, "handler_name", "GoPro MET", 0);
     }
     ret = avio_open(&fmt->pb, path.c_str(), AVIO_FLAG_WRITE);
-    SERDP_CHECK_THROW(ret >= 0, IoError, "cannot create ", path, ": ", AvErr(ret));
+    SERDP_CHECK_THROW(ret >= 0, CantCreateError, "cannot create ", path, ": ", AvErr(ret));
     stats.video.resize(tracks.size());
     for (size_t i = 0; i < tracks.size(); ++i) stats.video[i].title = tracks[i]->opt.title;
     stats.sonar.title = "sonar";
@@ -346,7 +347,7 @@ struct MovWriter::Impl {
     fmt->avoid_negative_ts = AVFMT_AVOID_NEG_TS_MAKE_NON_NEGATIVE;  // never shift our clock
     int ret = avformat_write_header(fmt, &mo);
     av_dict_free(&mo);
-    SERDP_CHECK_THROW(ret >= 0, IoError, "cannot write MOV header to ", path, ": ", AvErr(ret));
+    SERDP_CHECK_THROW(ret >= 0, WriteError, "cannot write MOV header to ", path, ": ", AvErr(ret));
     header_written = true;
     ready.resize(fmt->nb_streams);
   }
@@ -452,7 +453,7 @@ struct MovWriter::Impl {
         spdlog::error("{}: no frame on the first video track; the fragmented file's sonar samples may be unreadable",
                       path.string());
       const int ret = av_write_trailer(fmt);  // writes the last fragment
-      SERDP_CHECK_THROW(ret >= 0, IoError, "cannot finish ", path, ": ", AvErr(ret));
+      SERDP_CHECK_THROW(ret >= 0, WriteError, "cannot finish ", path, ": ", AvErr(ret));
     } catch (...) {
       SetError(std::current_exception());
       mux_queue->Stop();
@@ -545,7 +546,7 @@ struct MovWriter::Impl {
     const auto max_us = static_cast<int64_t>(opt.fragment_duration_s * 1e6);
     if (first_stream_seen && dts_us - fragment_start_us >= max_us) {
       const int ret = av_write_frame(fmt, nullptr);  // frag_custom: flush the fragment now
-      SERDP_CHECK_THROW(ret >= 0, IoError, "writing a fragment of ", path, " failed: ", AvErr(ret));
+      SERDP_CHECK_THROW(ret >= 0, WriteError, "writing a fragment of ", path, " failed: ", AvErr(ret));
       avio_flush(fmt->pb);
       std::lock_guard l(stats_mutex);
       ++stats.fragments;
@@ -561,7 +562,7 @@ struct MovWriter::Impl {
     int ret = av_write_frame(fmt, p);
     if (ret < 0) {
       CountDrop(ts, DropReason::kEncodeError);
-      throw IoError(::serdp::detail::Concat("writing ", path, " failed: ", AvErr(ret)));
+      throw WriteError(::serdp::detail::Concat("writing ", path, " failed: ", AvErr(ret)));
     }
     avio_flush(fmt->pb);  // a finished fragment reaches the OS now, not at the next 32 KiB
     std::lock_guard l(stats_mutex);

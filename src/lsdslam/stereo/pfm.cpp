@@ -10,6 +10,7 @@
 #include <string>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -23,7 +24,7 @@ std::uint32_t ByteSwap(std::uint32_t v) {
 void WritePfm(const std::filesystem::path& path, const cv::Mat& img) {
   SERDP_CHECK_ARG(img.type() == CV_32FC1, "PFM writer needs a CV_32FC1 image, got type ", img.type());
   std::ofstream os(path, std::ios::binary);
-  if (!os) throw IoError("cannot create " + path.string());
+  if (!os) throw CantCreateError("cannot create " + path.string());
   const bool little = std::endian::native == std::endian::little;
   os << "Pf\n" << img.cols << " " << img.rows << "\n" << (little ? "-1.0" : "1.0") << "\n";
   std::vector<float> row(static_cast<size_t>(img.cols));
@@ -32,7 +33,7 @@ void WritePfm(const std::filesystem::path& path, const cv::Mat& img) {
     for (int x = 0; x < img.cols; ++x) row[static_cast<size_t>(x)] = std::isnan(p[x]) ? INFINITY : p[x];
     os.write(reinterpret_cast<const char*>(row.data()), static_cast<std::streamsize>(row.size() * sizeof(float)));
   }
-  if (!os) throw IoError("write failed: " + path.string());
+  if (!os) throw WriteError("write failed: " + path.string());
 }
 
 cv::Mat ReadPfm(const std::filesystem::path& path) {
