@@ -4,6 +4,7 @@
 #   installed config must look up again for this component.
 # serdp_add_test(NAME <lib>/<test> SRCS ... LIBS ...)  -> one gtest executable, CTest name <lib>/<test>
 # serdp_add_tool(NAME <tool> SRCS ... LIBS ...)        -> one installed executable
+# serdp_add_bench(NAME <name> SRCS ... LIBS ...)       -> serdp_bench_<name> (bench/<name>/)
 
 set_property(GLOBAL PROPERTY SERDP_COMPONENTS "")
 
@@ -86,7 +87,8 @@ function(serdp_add_test)
 endfunction()
 
 # The executable file is always <tool>; the target is <tool>, or <tool>_tool when a library
-# target of that name exists (serdp_sim the tool vs serdp_sim the library).
+# target of that name exists (serdp_sim the tool vs serdp_sim the library). Every tool links
+# serdp_tool_common (tools/common: RunTool, Parse, ExecSibling).
 function(serdp_add_tool)
   cmake_parse_arguments(A "" "NAME" "SRCS;LIBS" ${ARGN})
   set(target ${A_NAME})
@@ -94,10 +96,29 @@ function(serdp_add_tool)
     set(target ${A_NAME}_tool)
   endif()
   add_executable(${target} ${A_SRCS})
-  target_link_libraries(${target} PRIVATE ${A_LIBS} CLI11::CLI11)
+  target_link_libraries(${target} PRIVATE ${A_LIBS} serdp_tool_common CLI11::CLI11)
   target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tools)
   serdp_warnings(${target})
   serdp_sanitize(${target})
   set_target_properties(${target} PROPERTIES OUTPUT_NAME ${A_NAME} RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
   install(TARGETS ${target} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+endfunction()
+
+# serdp_add_bench(NAME <name> SRCS ... LIBS ... [TOOL <tool target>])
+#   -> executable serdp_bench_<name> in bin/ beside the tools (installed with them), built from
+#   bench/<name>/. TOOL: a tool whose --bench runs this benchmark (tools::ExecSibling); building
+#   the tool builds the benchmark.
+function(serdp_add_bench)
+  cmake_parse_arguments(A "" "NAME;TOOL" "SRCS;LIBS" ${ARGN})
+  set(target serdp_bench_${A_NAME})
+  add_executable(${target} ${A_SRCS})
+  target_link_libraries(${target} PRIVATE ${A_LIBS} serdp_tool_common CLI11::CLI11)
+  target_include_directories(${target} PRIVATE ${PROJECT_SOURCE_DIR}/tools ${PROJECT_SOURCE_DIR}/bench)
+  serdp_warnings(${target})
+  serdp_sanitize(${target})
+  set_target_properties(${target} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+  install(TARGETS ${target} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+  if(A_TOOL AND TARGET ${A_TOOL})
+    add_dependencies(${A_TOOL} ${target})
+  endif()
 endfunction()

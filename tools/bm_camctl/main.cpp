@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "bmsdi/bmsdi.h"
+#include "common/run_tool.h"
 #include "core/exit_codes.h"
 
 namespace {
@@ -70,75 +71,48 @@ int Run(int argc, char** argv) {
   app.add_flag("--list", list, "print every known parameter");
   app.add_flag("--clamp", clamp, "clamp out-of-range assignments like the camera does (default: reject, exit 65)");
   app.add_option("commands", commands, "name | name=v[,v..] | name+=d[,d..] | name-=d[,d..]");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    if (e.get_exit_code() == 0) return app.exit(e);
-    std::fprintf(stderr, "bm_camctl: %s\n", e.what());
-    return exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
 
   const int modes =
       (list ? 1 : 0) + (!decode.empty() ? 1 : 0) + (!decode_vanc.empty() ? 1 : 0) + (!commands.empty() ? 1 : 0);
-  if (modes != 1) {
-    std::fprintf(stderr, "bm_camctl: give exactly one of: commands, --decode, --decode-vanc, --list (see --help)\n");
-    return exit_code::kUsage;
-  }
-  if (hex && vanc) {
-    std::fprintf(stderr, "bm_camctl: --hex and --vanc are exclusive\n");
-    return exit_code::kUsage;
-  }
+  if (modes != 1) throw InvalidArgument("give exactly one of: commands, --decode, --decode-vanc, --list (see --help)");
+  if (hex && vanc) throw InvalidArgument("--hex and --vanc are exclusive");
   bmsdi::VancOptions vanc_options;
   vanc_options.line_width = width;
 
-  try {
-    vanc_options.Validate();
-    if (list) {
-      for (const auto& p : bmsdi::AllParameters()) std::printf("%s\n", bmsdi::FormatParameter(p).c_str());
-      return exit_code::kOk;
-    }
-    if (!decode.empty()) {
-      PrintDecoded(bmsdi::ParseHex(ReadAll(decode)));
-      return exit_code::kOk;
-    }
-    if (!decode_vanc.empty()) {
-      PrintDecoded(bmsdi::DecodeVancLine(ParseWords(ReadAll(decode_vanc)), vanc_options));
-      return exit_code::kOk;
-    }
-    const std::uint8_t dest = bmsdi::ParseCamera(camera);
-    bmsdi::EncodeOptions options;
-    options.range_policy = clamp ? bmsdi::RangePolicy::kClamp : bmsdi::RangePolicy::kReject;
-    bmsdi::PacketGroup group;
-    for (const auto& c : commands) group.Add(bmsdi::ParseCommand(c, dest, options));
-    if (vanc) {
-      const auto words = bmsdi::EncodeVancLine(group.bytes(), vanc_options);
-      std::string line;
-      char buf[16];
-      for (std::size_t i = 0; i < words.size(); ++i) {
-        std::snprintf(buf, sizeof buf, i ? " %08X" : "%08X", words[i]);
-        line += buf;
-      }
-      std::printf("%s\n", line.c_str());
-    } else {
-      std::printf("%s\n", bmsdi::ToHex(group.bytes()).c_str());
-    }
+  vanc_options.Validate();
+  if (list) {
+    for (const auto& p : bmsdi::AllParameters()) std::printf("%s\n", bmsdi::FormatParameter(p).c_str());
     return exit_code::kOk;
-  } catch (const bmsdi::SyntaxError& e) {
-    std::fprintf(stderr, "bm_camctl: %s\n", e.what());
-    return exit_code::kUsage;
-  } catch (const bmsdi::Error& e) {
-    std::fprintf(stderr, "bm_camctl: %s\n", e.what());
-    return exit_code::kDataError;
   }
+  if (!decode.empty()) {
+    PrintDecoded(bmsdi::ParseHex(ReadAll(decode)));
+    return exit_code::kOk;
+  }
+  if (!decode_vanc.empty()) {
+    PrintDecoded(bmsdi::DecodeVancLine(ParseWords(ReadAll(decode_vanc)), vanc_options));
+    return exit_code::kOk;
+  }
+  const std::uint8_t dest = bmsdi::ParseCamera(camera);
+  bmsdi::EncodeOptions options;
+  options.range_policy = clamp ? bmsdi::RangePolicy::kClamp : bmsdi::RangePolicy::kReject;
+  bmsdi::PacketGroup group;
+  for (const auto& c : commands) group.Add(bmsdi::ParseCommand(c, dest, options));
+  if (vanc) {
+    const auto words = bmsdi::EncodeVancLine(group.bytes(), vanc_options);
+    std::string line;
+    char buf[16];
+    for (std::size_t i = 0; i < words.size(); ++i) {
+      std::snprintf(buf, sizeof buf, i ? " %08X" : "%08X", words[i]);
+      line += buf;
+    }
+    std::printf("%s\n", line.c_str());
+  } else {
+    std::printf("%s\n", bmsdi::ToHex(group.bytes()).c_str());
+  }
+  return exit_code::kOk;
 }
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "bm_camctl: internal error: %s\n", e.what());
-    return serdp::exit_code::kSoftware;
-  }
-}
+int main(int argc, char** argv) { return serdp::tools::RunTool("bm_camctl", argc, argv, Run); }

@@ -12,6 +12,7 @@
 #include <string>
 #include <thread>
 
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -134,46 +135,23 @@ int Run(int argc, char** argv) {
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging(LogOptions{a.quiet ? -1 : a.verbosity});
   const bool folders = !a.left.empty() || !a.right.empty();
-  if (folders && (a.left.empty() || a.right.empty())) {
-    std::fprintf(stderr, "lsd_slam_cli: --left and --right go together\n");
-    return exit_code::kUsage;
-  }
-  if (folders == !a.input.empty()) {
-    std::fprintf(stderr, "lsd_slam_cli: give INPUT or --left DIR --right DIR (one of them)\n");
-    return exit_code::kUsage;
-  }
-  if (a.realtime && a.sequential) {
-    std::fprintf(stderr, "lsd_slam_cli: --realtime needs the threaded mode (drop --sequential)\n");
-    return exit_code::kUsage;
-  }
+  if (folders && (a.left.empty() || a.right.empty())) throw InvalidArgument("--left and --right go together");
+  if (folders == !a.input.empty()) throw InvalidArgument("give INPUT or --left DIR --right DIR (one of them)");
+  if (a.realtime && a.sequential) throw InvalidArgument("--realtime needs the threaded mode (drop --sequential)");
 
   // --- input and calibration
-  std::unique_ptr<StereoSource> source;
-  try {
-    source = folders ? OpenFolderPairSource(a.left, a.right, a.fps) : OpenStereoSource(a.input);
-  } catch (const IoError& e) {
-    throw serdp::NoInputError(e.what());
-  }
+  std::unique_ptr<StereoSource> source =
+      folders ? OpenFolderPairSource(a.left, a.right, a.fps) : OpenStereoSource(a.input);
   StereoCalibration calib;
   if (!a.calib.empty()) {
-    try {
-      calib = LoadStereoCalibration(a.calib);
-    } catch (const IoError& e) {
-      throw serdp::NoInputError(e.what());
-    }
+    calib = LoadStereoCalibration(a.calib);
   } else if (auto c = source->Calibration()) {
     calib = *c;
   } else {
-    std::fprintf(stderr, "lsd_slam_cli: %s carries no calibration: give --calib FILE\n", source->Describe().c_str());
-    return exit_code::kUsage;
+    throw InvalidArgument(source->Describe() + " carries no calibration: give --calib FILE");
   }
 
   StereoSlamOptions so;
@@ -236,13 +214,9 @@ int Run(int argc, char** argv) {
   // --- outputs
   const Trajectory traj = slam.GetTrajectory();
   const Trajectory kfs = slam.GetKeyframeTrajectory();
-  try {
-    WriteTumTrajectory(out / "trajectory.tum", traj);
-    WriteTumTrajectory(out / "keyframes.tum", kfs);
-    lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
-  } catch (const IoError& e) {
-    throw serdp::CantCreateError(e.what());
-  }
+  WriteTumTrajectory(out / "trajectory.tum", traj);
+  WriteTumTrajectory(out / "keyframes.tum", kfs);
+  lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
   const StereoTiming t = slam.timing();
   const auto scales = slam.GetKeyframeScales();
   double smin = 1, smax = 1;
@@ -293,26 +267,4 @@ int Run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const serdp::NoInputError& e) {
-    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
-    return serdp::exit_code::kNoInput;
-  } catch (const serdp::CantCreateError& e) {
-    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
-    return serdp::exit_code::kCantCreate;
-  } catch (const serdp::InvalidArgument& e) {
-    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
-    return serdp::exit_code::kUsage;
-  } catch (const serdp::FormatError& e) {
-    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
-    return serdp::exit_code::kDataError;
-  } catch (const serdp::IoError& e) {
-    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
-    return serdp::exit_code::kNoInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "lsd_slam_cli: %s\n", e.what());
-    return serdp::exit_code::kFailure;
-  }
-}
+int main(int argc, char** argv) { return serdp::tools::RunTool("lsd_slam_cli", argc, argv, Run); }

@@ -9,7 +9,8 @@
 #include <optional>
 #include <string>
 
-#include "bench.h"
+#include "common/run_tool.h"
+#include "common/sibling.h"
 #include "core/bounded_queue.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
@@ -66,7 +67,8 @@ class Sink {
     if (!a.fan_dir.empty()) {
       std::error_code ec;
       std::filesystem::create_directories(a.fan_dir, ec);
-      SERDP_CHECK_THROW(std::filesystem::is_directory(a.fan_dir), IoError, a.fan_dir, ": cannot create directory");
+      SERDP_CHECK_THROW(std::filesystem::is_directory(a.fan_dir), CantCreateError, a.fan_dir,
+                        ": cannot create directory");
       FanImageOptions fo;
       fo.width = a.fan_width;
       fo.height = a.fan_height;
@@ -140,30 +142,9 @@ class Sink {
   int64_t count_ = 0, invalid_ = 0, other_ = 0;
 };
 
-// Output files/directories that cannot be created -> kCantCreate.
-std::unique_ptr<Sink> MakeSink(const Args& a) {
-  try {
-    return std::make_unique<Sink>(a);
-  } catch (const IoError& e) {
-    std::fprintf(stderr, "oc_client: %s\n", e.what());
-    return nullptr;
-  }
-}
-
 int RunFile(const Args& a) {
-  std::unique_ptr<SonarFileReader> reader;
-  try {
-    reader = std::make_unique<SonarFileReader>(a.input);
-  } catch (const IoError& e) {
-    std::fprintf(stderr, "oc_client: cannot read %s: %s\n", a.input.c_str(), e.what());
-    return exit_code::kNoInput;
-  } catch (const FormatError& e) {
-    std::fprintf(stderr, "oc_client: %s\n", e.what());
-    return exit_code::kDataError;
-  }
-  auto sink_ptr = MakeSink(a);
-  if (!sink_ptr) return exit_code::kCantCreate;
-  Sink& sink = *sink_ptr;
+  auto reader = std::make_unique<SonarFileReader>(a.input);
+  Sink sink(a);
   while (!g_stop && (a.n == 0 || sink.count() < a.n)) {
     auto rec = reader->Next();
     if (!rec) break;
@@ -173,11 +154,8 @@ int RunFile(const Args& a) {
   const SonarReaderStats s = reader->stats();
   spdlog::info("oc_client: {} pings, {} invalid, {} other messages, {} resyncs ({} bytes skipped){}", sink.count(),
                sink.invalid(), sink.other(), s.resyncs, s.skipped_bytes, s.truncated ? ", file truncated" : "");
-  if (sink.count() == 0) {
-    std::fprintf(stderr, "oc_client: %s: no valid ping found (%s file)\n", a.input.c_str(),
-                 SonarFileTypeName(reader->type()));
-    return exit_code::kDataError;
-  }
+  if (sink.count() == 0)
+    throw FormatError(a.input + ": no valid ping found (" + SonarFileTypeName(reader->type()) + " file)");
   return g_stop ? exit_code::kInterrupted : exit_code::kOk;
 }
 
@@ -199,9 +177,7 @@ int RunLive(const Args& a) {
   c.gain_per_row = a.gain_per_row;
   o.Validate();
 
-  auto sink_ptr = MakeSink(a);
-  if (!sink_ptr) return exit_code::kCantCreate;
-  Sink& sink = *sink_ptr;
+  Sink sink(a);
   BoundedQueue<Ping> queue(64);
   ClientCallbacks cb;
   // Blocking push: a slow disk back-pressures the socket instead of dropping pings.
@@ -265,36 +241,15 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--bench", a.bench, "run the parse-throughput and loopback-latency benchmark");
   app.add_flag("-v,--verbose", a.verbosity, "more log output on stderr (-vv for trace)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
+  if (a.bench) tools::ExecSibling("serdp_bench_oculus", {});
   InitLogging(LogOptions{a.verbosity});
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGHUP, OnSignal);
-  if (a.bench) return oc_client::RunBench();
   return a.input.empty() ? RunLive(a) : RunFile(a);
 }
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const serdp::InvalidArgument& e) {
-    std::fprintf(stderr, "oc_client: %s\n", e.what());
-    return serdp::exit_code::kUsage;
-  } catch (const serdp::IoError& e) {
-    std::fprintf(stderr, "oc_client: %s\n", e.what());
-    return serdp::exit_code::kIoError;
-  } catch (const serdp::FormatError& e) {
-    std::fprintf(stderr, "oc_client: %s\n", e.what());
-    return serdp::exit_code::kDataError;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "oc_client: internal error: %s\n", e.what());
-    return serdp::exit_code::kSoftware;
-  }
-}
+int main(int argc, char** argv) { return serdp::tools::RunTool("oc_client", argc, argv, Run); }

@@ -3,9 +3,9 @@
 #include <CLI/CLI.hpp>
 
 #include <csignal>
-#include <cstdio>
 #include <string>
 
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -29,12 +29,7 @@ int Run(int argc, char** argv) {
   app.add_option("--source", source, "'synthetic' scene, or a raw / .oculus file to replay")->capture_default_str();
   app.add_option("--bind", o.bind_address, "address the TCP port listens on")->capture_default_str();
   app.add_flag("-v,--verbose", verbosity, "more log output on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging(LogOptions{verbosity});
 
   // Block the signals before any thread starts, then wait for them here.
@@ -45,30 +40,12 @@ int Run(int argc, char** argv) {
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
 
   if (source != "synthetic") {
-    try {
-      o.source = MakeReplaySource(source);
-    } catch (const IoError& e) {
-      std::fprintf(stderr, "oculus_sim: cannot read %s: %s\n", source.c_str(), e.what());
-      return exit_code::kNoInput;
-    } catch (const FormatError& e) {
-      std::fprintf(stderr, "oculus_sim: %s\n", e.what());
-      return exit_code::kDataError;
-    }
+    o.source = MakeReplaySource(source);
     spdlog::info("oculus_sim: replaying {}", source);
   }
-  try {
-    o.Validate();
-  } catch (const InvalidArgument& e) {
-    std::fprintf(stderr, "oculus_sim: %s\n", e.what());
-    return exit_code::kUsage;
-  }
+  o.Validate();
   SimulatorServer sim(o);
-  try {
-    sim.Start();
-  } catch (const IoError& e) {
-    std::fprintf(stderr, "oculus_sim: %s\n", e.what());
-    return exit_code::kFailure;
-  }
+  sim.Start();
   int sig = 0;
   sigwait(&set, &sig);
   spdlog::info("oculus_sim: signal {}, stopping", sig);
@@ -81,11 +58,4 @@ int Run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) {
-  try {
-    return Run(argc, argv);
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "oculus_sim: internal error: %s\n", e.what());
-    return serdp::exit_code::kSoftware;
-  }
-}
+int main(int argc, char** argv) { return serdp::tools::RunTool("oculus_sim", argc, argv, Run); }

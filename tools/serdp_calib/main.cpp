@@ -15,6 +15,7 @@
 #include "calib/projection.h"
 #include "calib/sim_dataset.h"
 #include "calib/stereo.h"
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -56,7 +57,7 @@ calib::TargetSpec TargetFor(const Args& a, const calib::CalibSequence& data) {
     return t;
   }
   if (stored) return *stored;
-  throw InvalidArgument("no target: give --board and --square (a .mov carries no target.yaml)");
+  throw FormatError("no target: give --board and --square (a .mov carries no target.yaml)");
 }
 
 std::unique_ptr<calib::CalibSequence> Open(const Args& a) {
@@ -179,7 +180,7 @@ int RunProject(const Args& a) {
     }
   }
   calib::DrawProjection(&img, returns);
-  if (!cv::imwrite(a.out, img)) throw IoError("cannot write " + a.out);
+  if (!cv::imwrite(a.out, img)) throw CantCreateError("cannot write " + a.out);
   std::printf("projected %zu sonar cells of frame %d into %s\n", returns.size(), a.frame, a.out.c_str());
   if (const auto det = calib::FindReflector(ping, ro)) {
     if (const auto px = calib::ProjectSonarPoint({det->range, det->bearing, 0.0}, stereo.left, e))
@@ -189,9 +190,7 @@ int RunProject(const Args& a) {
   return exit_code::kOk;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   CLI::App app{"serdp_calib: stereo calibration, camera-to-sonar extrinsic and sonar projection"};
   app.require_subcommand(1);
   app.footer(
@@ -250,32 +249,13 @@ int main(int argc, char** argv) {
       ->capture_default_str();
 
   for (auto* sub : {st, so, pr}) sub->fallthrough();
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging({a.quiet ? -1 : a.verbosity});
-  try {
-    if (*st) return RunStereo(a);
-    if (*so) return RunSonar(a);
-    if (*pr) return RunProject(a);
-  } catch (const InvalidArgument& e) {
-    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
-    return (*st || *pr) ? exit_code::kUsage : exit_code::kDataError;
-  } catch (const IoError& e) {
-    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
-    const std::string m = e.what();
-    return (m.find("cannot write") != std::string::npos || m.find("cannot create") != std::string::npos)
-               ? exit_code::kCantCreate
-               : exit_code::kNoInput;
-  } catch (const FormatError& e) {
-    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
-    return exit_code::kDataError;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "serdp_calib: %s\n", e.what());
-    return exit_code::kFailure;
-  }
-  return exit_code::kFailure;
+  if (*st) return RunStereo(a);
+  if (*so) return RunSonar(a);
+  return RunProject(a);  // require_subcommand(1): one of the three was parsed
 }
+
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_calib", argc, argv, Run); }

@@ -7,6 +7,7 @@
 #include <optional>
 #include <string>
 
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -110,69 +111,47 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   rpe->add_flag("--all-pairs", ro.all_pairs, "a pair from every pose instead of consecutive pairs");
 
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   const Common& o = ate->parsed() ? ate_o : rpe_o;
   InitLogging({o.verbosity});
-  try {
-    const auto gt = Load(o.gt, o.format, o.gt_times);
-    const auto est = Load(o.est, o.format, o.est_times);
-    eval::AssociationOptions assoc;
-    assoc.max_diff = o.max_dt;
-    assoc.offset = o.t_offset;
-    if (ate->parsed()) {
-      eval::ApeOptions ao;
-      ao.align = eval::ParseAlignMode(o.align);
-      ao.association = assoc;
-      const auto r = eval::ComputeApe(gt, est, ao);
-      std::string extra_json, extra_text;
-      if (!plot_dir.empty()) {
-        if (center.size() == 2) plot.circle_center_given = true, plot.circle_cx = center[0], plot.circle_cy = center[1];
-        plot.reference_name = "GT";
-        plot.estimate_name = "estimate";
-        const auto files = eval::WriteApePlots(plot_dir, r, plot);
-        extra_json = ", \"plots\": [";
-        for (size_t i = 0; i < files.size(); ++i) extra_json += (i ? ", " : "") + JsonString(files[i].string());
-        extra_json += "]";
-        for (const auto& f : files) extra_text += "plot    " + f.string() + "\n";
-      }
-      PrintStats("APE", o, r.errors.size(), r.stats, ao.align == eval::AlignMode::kNone ? nullptr : &r.alignment,
-                 extra_json, extra_text);
-    } else {
-      ro.unit = eval::ParseDeltaUnit(unit);
-      ro.align = eval::ParseAlignMode(o.align);
-      ro.association = assoc;
-      const auto r = eval::ComputeRpe(gt, est, ro);
-      char buf[128];
-      std::snprintf(buf, sizeof(buf), ", \"delta\": %.9g, \"unit\": \"%s\"", ro.delta, unit.c_str());
-      std::string extra_text = "delta   " + std::to_string(ro.delta) + " " + unit + "\n";
-      eval::Sim3 s;
-      s.s = r.scale;
-      PrintStats("RPE", o, r.errors.size(), r.stats, ro.align == eval::AlignMode::kSim3 ? &s : nullptr, buf,
-                 extra_text);
+  const auto gt = Load(o.gt, o.format, o.gt_times);
+  const auto est = Load(o.est, o.format, o.est_times);
+  eval::AssociationOptions assoc;
+  assoc.max_diff = o.max_dt;
+  assoc.offset = o.t_offset;
+  if (ate->parsed()) {
+    eval::ApeOptions ao;
+    ao.align = eval::ParseAlignMode(o.align);
+    ao.association = assoc;
+    const auto r = eval::ComputeApe(gt, est, ao);
+    std::string extra_json, extra_text;
+    if (!plot_dir.empty()) {
+      if (center.size() == 2) plot.circle_center_given = true, plot.circle_cx = center[0], plot.circle_cy = center[1];
+      plot.reference_name = "GT";
+      plot.estimate_name = "estimate";
+      const auto files = eval::WriteApePlots(plot_dir, r, plot);
+      extra_json = ", \"plots\": [";
+      for (size_t i = 0; i < files.size(); ++i) extra_json += (i ? ", " : "") + JsonString(files[i].string());
+      extra_json += "]";
+      for (const auto& f : files) extra_text += "plot    " + f.string() + "\n";
     }
-  } catch (const serdp::InvalidArgument& e) {
-    std::fprintf(stderr, "serdp_eval: %s\n", e.what());
-    return exit_code::kDataError;
-  } catch (const serdp::FormatError& e) {
-    std::fprintf(stderr, "serdp_eval: %s\n", e.what());
-    return exit_code::kDataError;
-  } catch (const serdp::IoError& e) {
-    std::fprintf(stderr, "serdp_eval: %s\n", e.what());
-    const std::string what = e.what();
-    if (what.find("plot") != std::string::npos) return exit_code::kCantCreate;
-    return exit_code::kNoInput;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "serdp_eval: %s\n", e.what());
-    return exit_code::kFailure;
+    PrintStats("APE", o, r.errors.size(), r.stats, ao.align == eval::AlignMode::kNone ? nullptr : &r.alignment,
+               extra_json, extra_text);
+  } else {
+    ro.unit = eval::ParseDeltaUnit(unit);
+    ro.align = eval::ParseAlignMode(o.align);
+    ro.association = assoc;
+    const auto r = eval::ComputeRpe(gt, est, ro);
+    char buf[128];
+    std::snprintf(buf, sizeof(buf), ", \"delta\": %.9g, \"unit\": \"%s\"", ro.delta, unit.c_str());
+    std::string extra_text = "delta   " + std::to_string(ro.delta) + " " + unit + "\n";
+    eval::Sim3 s;
+    s.s = r.scale;
+    PrintStats("RPE", o, r.errors.size(), r.stats, ro.align == eval::AlignMode::kSim3 ? &s : nullptr, buf, extra_text);
   }
   return exit_code::kOk;
 }
 
 }  // namespace
 
-int main(int argc, char** argv) { return Run(argc, argv); }
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_eval", argc, argv, Run); }

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -23,14 +24,7 @@ constexpr const char* kExitCodes =
     "Exit codes: 0 ok, 2 usage, 65 not a QuickTime file / corrupt, 66 input missing or unreadable,\n"
     "73 output cannot be created, 74 I/O error while writing, 70 internal error, 1 other.";
 
-int Fail(const std::string& msg, int code) {
-  std::cerr << "serdp_player: " << msg << "\n";
-  return code;
-}
-
-}  // namespace
-
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   using namespace serdp;
   namespace ve = serdp::videoencoder;
   CLI::App app{"Inspect, extract and play serdp recordings (ProRes video + gpmd sonar QuickTime files)"};
@@ -59,36 +53,20 @@ int main(int argc, char** argv) {
   app.add_option("--png-level", png_level, "PNG zlib level 0-9")->check(CLI::Range(0, 9))->capture_default_str();
   app.add_flag("-q,--quiet", quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", verbosity, "more logging (-vv: trace)");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    app.exit(e);
-    return exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging({quiet ? -1 : verbosity});
   if (!info && extract_dir.empty() && euroc_dir.empty() && !play)
-    return Fail("nothing to do: give --info, --extract DIR, --euroc DIR or --play", exit_code::kUsage);
-  if (sonar_png && extract_dir.empty()) return Fail("--sonar-png needs --extract DIR", exit_code::kUsage);
-  if (to >= 0 && to < from) return Fail("--to must not be before --from", exit_code::kUsage);
-  if (!std::filesystem::is_regular_file(file)) return Fail(file + ": no such file", exit_code::kNoInput);
-  if (access(file.c_str(), R_OK) != 0) return Fail(file + ": not readable", exit_code::kNoInput);
+    throw InvalidArgument("nothing to do: give --info, --extract DIR, --euroc DIR or --play");
+  if (sonar_png && extract_dir.empty()) throw InvalidArgument("--sonar-png needs --extract DIR");
+  if (to >= 0 && to < from) throw InvalidArgument("--to must not be before --from");
+  if (!std::filesystem::is_regular_file(file)) throw NoInputError(file + ": no such file");
+  if (access(file.c_str(), R_OK) != 0) throw NoInputError(file + ": not readable");
 
-  std::unique_ptr<ve::MovReader> reader;
-  try {
-    if (info) std::cout << ve::InfoJson(file) << std::flush;
-    if (extract_dir.empty() && euroc_dir.empty() && !play) return exit_code::kOk;
-    ve::ReaderOptions ro;
-    ro.depth = format == "tiff16" ? 16 : 8;
-    reader = std::make_unique<ve::MovReader>(file, ro);
-  } catch (const FormatError& e) {
-    return Fail(e.what(), exit_code::kDataError);
-  } catch (const IoError& e) {
-    return Fail(e.what(), exit_code::kNoInput);
-  } catch (const std::exception& e) {
-    return Fail(std::string("internal error: ") + e.what(), exit_code::kSoftware);
-  }
+  if (info) std::cout << ve::InfoJson(file) << std::flush;
+  if (extract_dir.empty() && euroc_dir.empty() && !play) return exit_code::kOk;
+  ve::ReaderOptions ro;
+  ro.depth = format == "tiff16" ? 16 : 8;
+  auto reader = std::make_unique<ve::MovReader>(file, ro);
   if (reader->recovery().truncated) spdlog::warn("{}: {}", file, reader->recovery().ToString());
 
   ve::ExtractOptions eo;
@@ -125,25 +103,16 @@ int main(int argc, char** argv) {
   } else if (play) {
     spdlog::info("no display: playing without windows");
   }
-  try {
-    int64_t total = 0;
-    for (const auto& t : reader->tracks())
-      if (t.kind == ve::TrackKind::kVideo || t.kind == ve::TrackKind::kSonar) total += t.sample_count;
-    ProgressBar bar(total, "extract", quiet || play);
-    auto res = ve::Extract(*reader, eo, show, [&](int64_t done, int64_t) { bar.Update(done); });
-    bar.Finish();
-    spdlog::info("{}: {}", file, res.ToString());
-    return exit_code::kOk;
-  } catch (const InvalidArgument& e) {
-    return Fail(e.what(), exit_code::kUsage);
-  } catch (const FormatError& e) {
-    return Fail(e.what(), exit_code::kDataError);
-  } catch (const IoError& e) {
-    const std::string msg = e.what();
-    return Fail(msg, msg.find("cannot create") != std::string::npos ? exit_code::kCantCreate : exit_code::kIoError);
-  } catch (const Error& e) {
-    return Fail(e.what(), exit_code::kFailure);
-  } catch (const std::exception& e) {
-    return Fail(std::string("internal error: ") + e.what(), exit_code::kSoftware);
-  }
+  int64_t total = 0;
+  for (const auto& t : reader->tracks())
+    if (t.kind == ve::TrackKind::kVideo || t.kind == ve::TrackKind::kSonar) total += t.sample_count;
+  ProgressBar bar(total, "extract", quiet || play);
+  auto res = ve::Extract(*reader, eo, show, [&](int64_t done, int64_t) { bar.Update(done); });
+  bar.Finish();
+  spdlog::info("{}: {}", file, res.ToString());
+  return exit_code::kOk;
 }
+
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_player", argc, argv, Run); }

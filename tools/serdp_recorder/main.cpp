@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "bench.h"
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -31,9 +32,7 @@ bool ParseOutage(const std::string& s, double* at, double* dur) {
   return std::sscanf(s.c_str(), "%lf:%lf%c", at, dur, &extra) == 2 && *at >= 0 && *dur >= 0;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   using namespace serdp;
   // Signals go to one watcher thread (sigwait), never to a worker: block them before any
   // thread starts. A file-size limit must become an EFBIG write error, not a kill.
@@ -111,12 +110,7 @@ int main(int argc, char** argv) {
       "Exit codes: 0 done, 2 bad command line, 66 camera/sonar input cannot be opened, 73 output cannot be "
       "created, 74 write error or disk nearly full (file kept readable/finalized up to there), 130 stopped by "
       "SIGINT/SIGTERM (file finalized), 1 other errors.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? 0 : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging(LogOptions{quiet ? -1 : verbosity});
   o.status_line = !quiet;
   o.realtime = !fast;
@@ -124,72 +118,56 @@ int main(int argc, char** argv) {
   o.output = output;
   o.output_dir = output_dir;
   if (o.sim && sonar_opt->count() == 0) o.sonar = "auto";
-  if (!size_str.empty() && !ParseSize(size_str, &o.size)) {
-    std::cerr << "serdp_recorder: --size must be WxH (e.g. 1920x1080), got '" << size_str << "'\n";
-    return exit_code::kUsage;
-  }
-  if (!outage_str.empty() && !ParseOutage(outage_str, &o.sim_sonar_outage_at_s, &o.sim_sonar_outage_s)) {
-    std::cerr << "serdp_recorder: --sim-sonar-outage must be AT:SECONDS\n";
-    return exit_code::kUsage;
-  }
+  if (!size_str.empty() && !ParseSize(size_str, &o.size))
+    throw InvalidArgument("--size must be WxH (e.g. 1920x1080), got '" + size_str + "'");
+  if (!outage_str.empty() && !ParseOutage(outage_str, &o.sim_sonar_outage_at_s, &o.sim_sonar_outage_s))
+    throw InvalidArgument("--sim-sonar-outage must be AT:SECONDS");
 
   if (bench) {
-    try {
-      bo.codec = o.codec;
-      bo.profile = o.profile;
-      if (o.size.width > 0) bo.sizes = {o.size};
-      if (o.fps > 0) bo.fps = o.fps;
-      if (o.duration_s > 0) bo.seconds = o.duration_s;
-      std::cout << recorder::RunBenchmark(bo) << std::flush;
-      return exit_code::kOk;
-    } catch (const std::exception& e) {
-      std::cerr << "serdp_recorder: benchmark: " << e.what() << "\n";
-      return exit_code::kFailure;
-    }
+    bo.codec = o.codec;
+    bo.profile = o.profile;
+    if (o.size.width > 0) bo.sizes = {o.size};
+    if (o.fps > 0) bo.fps = o.fps;
+    if (o.duration_s > 0) bo.seconds = o.duration_s;
+    std::cout << recorder::RunBenchmark(bo) << std::flush;
+    return exit_code::kOk;
   }
 
-  try {
-    recorder::Recorder rec(o);
-    // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
-    std::thread watcher([&rec, sigs] {
-      while (true) {
-        int sig = 0;
-        if (sigwait(&sigs, &sig) != 0) continue;
-        if (sig == SIGUSR2) return;
-        if (sig == SIGUSR1) {
-          rec.ToggleRecording();
-        } else {
-          spdlog::warn("{} received: stopping and finalizing", sig == SIGINT ? "SIGINT" : "SIGTERM");
-          rec.RequestStop("signal");
-        }
+  recorder::Recorder rec(o);
+  // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
+  std::thread watcher([&rec, sigs] {
+    while (true) {
+      int sig = 0;
+      if (sigwait(&sigs, &sig) != 0) continue;
+      if (sig == SIGUSR2) return;
+      if (sig == SIGUSR1) {
+        rec.ToggleRecording();
+      } else {
+        spdlog::warn("{} received: stopping and finalizing", sig == SIGINT ? "SIGINT" : "SIGTERM");
+        rec.RequestStop("signal");
       }
-    });
-    auto stop_watcher = [&watcher] {
-      pthread_kill(watcher.native_handle(), SIGUSR2);
-      watcher.join();
-    };
-    recorder::RecorderSummary summary;
-    try {
-      summary = rec.Run();
-    } catch (...) {
-      stop_watcher();
-      throw;
     }
-    stop_watcher();
-    std::cout << summary.ToJson() << std::flush;
-    if (!summary.error.empty()) std::cerr << "serdp_recorder: " << summary.error << "\n";
-    return summary.exit_code;
-  } catch (const InvalidArgument& e) {
-    std::cerr << "serdp_recorder: " << e.what() << "\n";
-    return exit_code::kUsage;
-  } catch (const recorder::OutputError& e) {
-    std::cerr << "serdp_recorder: cannot create output: " << e.what() << "\n";
-    return exit_code::kCantCreate;
-  } catch (const IoError& e) {
-    std::cerr << "serdp_recorder: " << e.what() << "\n";
-    return exit_code::kNoInput;
-  } catch (const std::exception& e) {
-    std::cerr << "serdp_recorder: " << e.what() << "\n";
-    return exit_code::kFailure;
+  });
+  // Ends the watcher on every way out of Run (a set-up error is thrown through).
+  struct StopWatcher {
+    std::thread& t;
+    ~StopWatcher() {
+      pthread_kill(t.native_handle(), SIGUSR2);
+      t.join();
+    }
+  };
+  recorder::RecorderSummary summary;
+  {
+    StopWatcher stop{watcher};
+    summary = rec.Run();
   }
+  std::cout << summary.ToJson() << std::flush;
+  // The recording stopped by itself (signal, write error, ...): its own exit code, and the
+  // error line the way RunTool prints one.
+  if (!summary.error.empty()) std::cerr << tools::ErrorLine("serdp_recorder", summary.error) << "\n";
+  return summary.exit_code;
 }
+
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_recorder", argc, argv, Run); }

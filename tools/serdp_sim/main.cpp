@@ -6,10 +6,10 @@
 #include <algorithm>
 #include <cstdio>
 #include <filesystem>
-#include <iostream>
 #include <regex>
 #include <thread>
 
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -27,9 +27,7 @@ bool ParseSize(const std::string& s, int* w, int* h) {
   return true;
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
+int Run(int argc, char** argv) {
   using namespace serdp;
   CLI::App app{"Synthetic test tank: stereo cameras + Oculus M1200d sonar with exact ground truth"};
   std::string scene = "tank", trajectory = "orbit", size = "640x480", out_dir, sonar_mode = "hf";
@@ -71,98 +69,72 @@ int main(int argc, char** argv) {
   app.footer(
       "Exit codes: 0 ok, 2 usage, 65 bad scene/trajectory file, 66 input missing, 73 cannot create output, "
       "74 I/O error, 1 other.");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging({quiet ? -1 : verbosity});
 
-  try {
-    sim::SensorHeadOptions head;
-    if (!ParseSize(size, &head.cameras.width, &head.cameras.height)) {
-      std::cerr << "serdp_sim: --size must be WxH, e.g. 640x480 (got '" << size << "')\n";
-      return exit_code::kUsage;
-    }
-    head.cameras.fps = fps;
-    head.cameras.turbidity = turbidity;
-    head.cameras.exposure_time = exposure_time;
-    head.sonar_rate = sonar_rate;
-    head.seed = seed;
-    head.sonar.mode = sonar_mode == "lf" ? sim::SonarMode::kLowFrequency : sim::SonarMode::kHighFrequency;
-    head.sonar.beams = beams;
-    head.sonar.max_range = sonar_range;
-    head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
-    // The arm sweeps at most 120 deg, at up to 15 deg/s (a hand-driven gantry, ~6 mm/frame at 30 fps).
-    head.gantry.duration = frames / fps;
-    head.gantry.arm_yaw_end_deg =
-        head.gantry.arm_yaw_start_deg + (orbit_deg > 0 ? orbit_deg : std::min(120.0, 15.0 * head.gantry.duration));
-    head.gantry.head_yaw_sweep_deg *= std::min(1.0, head.gantry.duration / 10.0);  // same rate limit for the head
-    head.gantry.wobble_deg = wobble;
-    head.gantry.wobble_m = wobble * 0.001;
+  sim::SensorHeadOptions head;
+  if (!ParseSize(size, &head.cameras.width, &head.cameras.height))
+    throw InvalidArgument("--size must be WxH, e.g. 640x480 (got '" + size + "')");
+  head.cameras.fps = fps;
+  head.cameras.turbidity = turbidity;
+  head.cameras.exposure_time = exposure_time;
+  head.sonar_rate = sonar_rate;
+  head.seed = seed;
+  head.sonar.mode = sonar_mode == "lf" ? sim::SonarMode::kLowFrequency : sim::SonarMode::kHighFrequency;
+  head.sonar.beams = beams;
+  head.sonar.max_range = sonar_range;
+  head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
+  // The arm sweeps at most 120 deg, at up to 15 deg/s (a hand-driven gantry, ~6 mm/frame at 30 fps).
+  head.gantry.duration = frames / fps;
+  head.gantry.arm_yaw_end_deg =
+      head.gantry.arm_yaw_start_deg + (orbit_deg > 0 ? orbit_deg : std::min(120.0, 15.0 * head.gantry.duration));
+  head.gantry.head_yaw_sweep_deg *= std::min(1.0, head.gantry.duration / 10.0);  // same rate limit for the head
+  head.gantry.wobble_deg = wobble;
+  head.gantry.wobble_m = wobble * 0.001;
 
-    if (bench) {
-      const auto results = sim::RunBenchmark(head);
-      const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
-      std::printf("%-30s %10s %11s %11s %7s %9s %11s\n", "case", "size", "parallel/s", "1-thread/s", "ratio", "cpu-ms",
-                  "idle-est/s");
-      for (const auto& r : results) {
-        std::printf("%-30s %5dx%-5d %11.2f %11.2f %7.2f %9.1f %11.1f\n", r.what.c_str(), r.width, r.height,
-                    r.rate_parallel, r.rate_sequential, r.rate_parallel / r.rate_sequential, 1e3 * r.cpu_per_item,
-                    cores / r.cpu_per_item);
-      }
-      std::printf("(idle-est = %u cores / cpu time per item: the rate on an otherwise idle machine)\n", cores);
-      return exit_code::kOk;
+  if (bench) {
+    const auto results = sim::RunBenchmark(head);
+    const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+    std::printf("%-30s %10s %11s %11s %7s %9s %11s\n", "case", "size", "parallel/s", "1-thread/s", "ratio", "cpu-ms",
+                "idle-est/s");
+    for (const auto& r : results) {
+      std::printf("%-30s %5dx%-5d %11.2f %11.2f %7.2f %9.1f %11.1f\n", r.what.c_str(), r.width, r.height,
+                  r.rate_parallel, r.rate_sequential, r.rate_parallel / r.rate_sequential, 1e3 * r.cpu_per_item,
+                  cores / r.cpu_per_item);
     }
-    if (out_dir.empty()) {
-      std::cerr << "serdp_sim: -o DIR is required (or --bench)\n";
-      return exit_code::kUsage;
-    }
-    if (scene == "calib-target") {
-      sim::CalibTargetOptions co;
-      co.head = head;
-      co.frames = frames;
-      co.quiet = quiet;
-      const auto sum = sim::WriteCalibTargetDataset(co, out_dir);
-      std::printf("%s: %lld calibration-target frames, %lld pings\n", out_dir.c_str(),
-                  static_cast<long long>(sum.frames), static_cast<long long>(sum.pings));
-      return exit_code::kOk;
-    }
-    if (scene != "tank" && scene != "gravel" && !std::filesystem::exists(scene)) {
-      std::cerr << "serdp_sim: scene file not found: " << scene << "\n";
-      return exit_code::kNoInput;
-    }
-    head.scene = sim::LoadSceneSpec(scene);
-    if (trajectory != "orbit") {
-      if (!std::filesystem::exists(trajectory)) {
-        std::cerr << "serdp_sim: trajectory file not found: " << trajectory << "\n";
-        return exit_code::kNoInput;
-      }
-      head.trajectory = ReadTumTrajectory(trajectory);
-    }
-    sim::DatasetOptions dopt;
-    dopt.head = head;
-    dopt.frames = frames;
-    dopt.write_depth = !no_depth;
-    dopt.write_ply = !no_ply;
-    dopt.quiet = quiet;
-    const auto sum = sim::WriteDataset(dopt, out_dir);
-    std::printf("%s: %lld frames, %lld pings (%.1f MB sonar), %.2f s\n", out_dir.c_str(),
-                static_cast<long long>(sum.frames), static_cast<long long>(sum.pings), sum.ping_bytes / 1e6,
-                sum.seconds);
+    std::printf("(idle-est = %u cores / cpu time per item: the rate on an otherwise idle machine)\n", cores);
     return exit_code::kOk;
-  } catch (const InvalidArgument& e) {
-    std::cerr << "serdp_sim: " << e.what() << "\n";
-    return exit_code::kUsage;
-  } catch (const FormatError& e) {
-    std::cerr << "serdp_sim: " << e.what() << "\n";
-    return exit_code::kDataError;
-  } catch (const IoError& e) {
-    std::cerr << "serdp_sim: " << e.what() << "\n";
-    return exit_code::kCantCreate;
-  } catch (const std::exception& e) {
-    std::cerr << "serdp_sim: " << e.what() << "\n";
-    return exit_code::kFailure;
   }
+  if (out_dir.empty()) throw InvalidArgument("-o DIR is required (or --bench)");
+  if (scene == "calib-target") {
+    sim::CalibTargetOptions co;
+    co.head = head;
+    co.frames = frames;
+    co.quiet = quiet;
+    const auto sum = sim::WriteCalibTargetDataset(co, out_dir);
+    std::printf("%s: %lld calibration-target frames, %lld pings\n", out_dir.c_str(), static_cast<long long>(sum.frames),
+                static_cast<long long>(sum.pings));
+    return exit_code::kOk;
+  }
+  if (scene != "tank" && scene != "gravel" && !std::filesystem::exists(scene))
+    throw NoInputError("scene file not found: " + scene);
+  head.scene = sim::LoadSceneSpec(scene);
+  if (trajectory != "orbit") {
+    if (!std::filesystem::exists(trajectory)) throw NoInputError("trajectory file not found: " + trajectory);
+    head.trajectory = ReadTumTrajectory(trajectory);
+  }
+  sim::DatasetOptions dopt;
+  dopt.head = head;
+  dopt.frames = frames;
+  dopt.write_depth = !no_depth;
+  dopt.write_ply = !no_ply;
+  dopt.quiet = quiet;
+  const auto sum = sim::WriteDataset(dopt, out_dir);
+  std::printf("%s: %lld frames, %lld pings (%.1f MB sonar), %.2f s\n", out_dir.c_str(),
+              static_cast<long long>(sum.frames), static_cast<long long>(sum.pings), sum.ping_bytes / 1e6, sum.seconds);
+  return exit_code::kOk;
 }
+
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_sim", argc, argv, Run); }

@@ -9,6 +9,7 @@
 #include <optional>
 #include <string>
 
+#include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -32,14 +33,9 @@ struct Args {
   int verbosity = 0;
 };
 
-class InputError : public serdp::Error {
- public:
-  using Error::Error;
-};
-
 cv::Mat LoadImage(const std::string& path) {
   cv::Mat img = cv::imread(path, cv::IMREAD_GRAYSCALE);
-  if (img.empty()) throw InputError("cannot read image " + path);
+  if (img.empty()) throw NoInputError("cannot read image " + path);
   return img;
 }
 
@@ -49,7 +45,8 @@ cv::Mat LoadGroundTruth(const std::string& path, double scale) {
     gt = ReadPfm(path);
   } else {
     cv::Mat raw = cv::imread(path, cv::IMREAD_UNCHANGED);
-    if (raw.empty() || raw.channels() != 1) throw InputError("cannot read ground truth " + path + " (grey PNG or PFM)");
+    if (raw.empty() || raw.channels() != 1)
+      throw NoInputError("cannot read ground truth " + path + " (grey PNG or PFM)");
     raw.convertTo(gt, CV_32F);
   }
   return gt / scale;
@@ -89,67 +86,45 @@ int Run(int argc, char** argv) {
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   app.add_flag("-v", a.verbosity, "more log output on stderr");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::ParseError& e) {
-    const int rc = app.exit(e);
-    return rc == 0 ? exit_code::kOk : exit_code::kUsage;
-  }
+  tools::Parse(app, argc, argv);
   InitLogging({a.verbosity});
-  try {
-    cv::Mat left = LoadImage(a.left), right = LoadImage(a.right);
-    if (!a.calib.empty()) {
-      const StereoRectifier rect(LoadStereoCalibration(a.calib));
-      cv::Mat l, r;
-      rect.Rectify(left, right, &l, &r);
-      left = l, right = r;
-      std::printf("rectified f %.3f px, baseline %.6f m\n", rect.Geometry().f, rect.Geometry().baseline);
-    }
-    if (left.size() != right.size()) throw InputError("left and right sizes differ");
-    MatcherOptions mo;
-    mo.max_disparity = a.max_disp;
-    SgbmOptions so;
-    so.max_disparity = a.max_disp;
-    DisparityMap result;
-    auto run = [&] {
-      result = a.method == "serdp" ? ComputeSerdpDisparity(left, right, mo) : ComputeSgbmDisparity(left, right, so);
-    };
-    const auto t0 = Clock::now();
-    run();
-    const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-    WritePfm(a.out, result.disparity);
-    std::printf("method %s\nsize %dx%d\ndensity %.4f\ntime_ms %.2f\n", a.method.c_str(), left.cols, left.rows,
-                result.Density(), ms);
-    if (!a.gt.empty()) {
-      const auto s = ScoreDisparity(result.disparity, LoadGroundTruth(a.gt, a.gt_scale));
-      std::printf("bad1 %.4f\nbad2 %.4f\nmae %.4f\ngt_coverage %.4f\n", s.bad1, s.bad2, s.mean_abs_error,
-                  s.gt_coverage);
-    }
-    if (a.bench) {
-      DisparityMap tmp;
-      const double ms_serdp = TimeMs([&] { tmp = ComputeSerdpDisparity(left, right, mo); }, a.repeat);
-      const double ms_sgbm = TimeMs([&] { tmp = ComputeSgbmDisparity(left, right, so); }, a.repeat);
-      std::printf("bench_serdp_ms %.3f\nbench_sgbm3way_ms %.3f\nbench_ratio_serdp_over_sgbm %.3f\n", ms_serdp, ms_sgbm,
-                  ms_serdp / ms_sgbm);
-    }
-  } catch (const InputError& e) {
-    std::fprintf(stderr, "serdp_stereo: %s\n", e.what());
-    return exit_code::kNoInput;
-  } catch (const serdp::IoError& e) {
-    std::fprintf(stderr, "serdp_stereo: %s\n", e.what());
-    const std::string w = e.what();
-    return w.find("create") != std::string::npos || w.find("write") != std::string::npos ? exit_code::kCantCreate
-                                                                                         : exit_code::kNoInput;
-  } catch (const serdp::Error& e) {
-    std::fprintf(stderr, "serdp_stereo: %s\n", e.what());
-    return exit_code::kDataError;
-  } catch (const std::exception& e) {
-    std::fprintf(stderr, "serdp_stereo: %s\n", e.what());
-    return exit_code::kFailure;
+  cv::Mat left = LoadImage(a.left), right = LoadImage(a.right);
+  if (!a.calib.empty()) {
+    const StereoRectifier rect(LoadStereoCalibration(a.calib));
+    cv::Mat l, r;
+    rect.Rectify(left, right, &l, &r);
+    left = l, right = r;
+    std::printf("rectified f %.3f px, baseline %.6f m\n", rect.Geometry().f, rect.Geometry().baseline);
+  }
+  if (left.size() != right.size()) throw FormatError("left and right sizes differ");
+  MatcherOptions mo;
+  mo.max_disparity = a.max_disp;
+  SgbmOptions so;
+  so.max_disparity = a.max_disp;
+  DisparityMap result;
+  auto run = [&] {
+    result = a.method == "serdp" ? ComputeSerdpDisparity(left, right, mo) : ComputeSgbmDisparity(left, right, so);
+  };
+  const auto t0 = Clock::now();
+  run();
+  const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+  WritePfm(a.out, result.disparity);
+  std::printf("method %s\nsize %dx%d\ndensity %.4f\ntime_ms %.2f\n", a.method.c_str(), left.cols, left.rows,
+              result.Density(), ms);
+  if (!a.gt.empty()) {
+    const auto s = ScoreDisparity(result.disparity, LoadGroundTruth(a.gt, a.gt_scale));
+    std::printf("bad1 %.4f\nbad2 %.4f\nmae %.4f\ngt_coverage %.4f\n", s.bad1, s.bad2, s.mean_abs_error, s.gt_coverage);
+  }
+  if (a.bench) {
+    DisparityMap tmp;
+    const double ms_serdp = TimeMs([&] { tmp = ComputeSerdpDisparity(left, right, mo); }, a.repeat);
+    const double ms_sgbm = TimeMs([&] { tmp = ComputeSgbmDisparity(left, right, so); }, a.repeat);
+    std::printf("bench_serdp_ms %.3f\nbench_sgbm3way_ms %.3f\nbench_ratio_serdp_over_sgbm %.3f\n", ms_serdp, ms_sgbm,
+                ms_serdp / ms_sgbm);
   }
   return exit_code::kOk;
 }
 
 }  // namespace
 
-int main(int argc, char** argv) { return Run(argc, argv); }
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_stereo", argc, argv, Run); }
