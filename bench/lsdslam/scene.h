@@ -1,8 +1,9 @@
 #pragma once
-// Test-only renderer: a textured room (walls 1.5 m from the centre) with a textured box in
-// the middle, ray-cast analytically with 2x2 supersampling. Gives images, ground-truth inverse
-// depth and poses. The tests use the sim library (sim_sequence.h); this renderer is kept only for
-// tools/lsdslam_bench (no sim dependency, speed-independent of the sim's renderer).
+// serdp_bench_lsdslam's renderer: a textured room (walls 1.5 m from the centre) with a textured
+// box in the middle, ray-cast analytically with 2x2 supersampling. Gives images, ground-truth
+// inverse depth and poses. The tests use the sim library (tests/lsdslam/sim_sequence.h); this
+// renderer stays for the benchmark (no sim dependency, speed-independent of the sim's renderer,
+// and the scene docs/lsdslam.md's numbers were measured on).
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
 
@@ -14,7 +15,7 @@
 #include "lsdslam/frame.h"
 #include "lsdslam/lie.h"
 
-namespace serdp::lsdslam::test {
+namespace serdp::lsdslam::bench {
 
 inline float Hash(int64_t x, int64_t y, uint32_t seed) {
   uint64_t h = static_cast<uint64_t>(x) * 0x9E3779B97F4A7C15ull ^
@@ -146,4 +147,4 @@ inline PinholeCamera TestCamera(int w = 320, int h = 240) {
   return PinholeCamera{w, h, 0.8 * w, 0.8 * w, 0.5 * w - 0.5, 0.5 * h - 0.5};
 }
 
-}  // namespace serdp::lsdslam::test
+}  // namespace serdp::lsdslam::bench
