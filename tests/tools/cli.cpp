@@ -64,7 +64,8 @@ fs::path Unwritable(const fs::path& dir, const std::string& leaf) {
 
 const fs::path& TinySimDataset() {
   static const fs::path dir = [] {
-    const fs::path d = TempDir("tools_tiny_sim_dataset");
+    // One per test executable (they run in parallel): named after it.
+    const fs::path d = TempDir(fs::read_symlink("/proc/self/exe").filename().string() + "_tiny_sim_dataset");
     const int rc =
         RunCommand((ToolDir() / "serdp_sim").string() +
                    " --frames 3 --fps 10 --size 64x48 --sonar-rate 10 --beams 256 --no-ply -q -o " + d.string());

@@ -30,7 +30,7 @@ std::filesystem::path RandomFile(const std::filesystem::path& path, size_t bytes
 std::filesystem::path Unwritable(const std::filesystem::path& dir, const std::string& leaf);
 
 // A tiny serdp_sim data set (64x48 stereo, 3 frames, pings, calibration.yaml,
-// sonar_extrinsic.yaml), made once per test executable and only read afterwards.
+// sonar_extrinsic.yaml), made once per test executable (its own folder) and only read afterwards.
 const std::filesystem::path& TinySimDataset();
 
 }  // namespace serdp::test::cli
