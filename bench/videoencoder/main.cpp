@@ -49,7 +49,7 @@ std::vector<cv::Mat> MakeFrames(int w, int h, int n) {
   return out;
 }
 
-int Run(int argc, char** argv) {
+int BenchMain(int argc, char** argv) {
   CLI::App app{"videoencoder benchmark: MovWriter and serdp_player extraction vs the ffmpeg CLI"};
   std::string dir = "/tmp/serdp_ve_bench", encoder = "prores_aw";
   int width = 1920, height = 1080, frames = 60;
@@ -121,4 +121,4 @@ int Run(int argc, char** argv) {
 
 }  // namespace
 
-int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_bench_videoencoder", argc, argv, Run); }
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_bench_videoencoder", argc, argv, BenchMain); }

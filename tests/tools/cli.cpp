@@ -20,11 +20,12 @@ std::string Slurp(const fs::path& p) {
 }
 }  // namespace
 
-Result Run(const fs::path& scratch, const std::string& tool, const std::string& args) {
+Result Exec(const fs::path& scratch, const std::string& tool, const std::string& args) {
   const fs::path out = scratch / (tool + ".stdout"), err = scratch / (tool + ".stderr");
   Result r;
   // The subshell keeps the two streams apart (RunCommand folds the subshell's own stderr).
-  r.code = RunCommand("( " + (ToolDir() / tool).string() + " " + args + " </dev/null >" + out.string() + " 2>" +
+  // stdin from /dev/null unless args redirect it (the later redirection wins).
+  r.code = RunCommand("( " + (ToolDir() / tool).string() + " </dev/null " + args + " >" + out.string() + " 2>" +
                       err.string() + " )");
   r.out = Slurp(out);
   r.err = Slurp(err);

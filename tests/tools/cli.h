@@ -15,7 +15,7 @@ struct Result {
 
 // `tool args` with stdin from /dev/null; stdout and stderr kept apart (in scratch, which must
 // be the calling test's own folder).
-Result Run(const std::filesystem::path& scratch, const std::string& tool, const std::string& args);
+Result Exec(const std::filesystem::path& scratch, const std::string& tool, const std::string& args);
 
 // `code` and one stderr line starting with "<tool>: error: ".
 ::testing::AssertionResult IsError(const Result& r, const std::string& tool, int code);

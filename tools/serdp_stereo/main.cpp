@@ -1,6 +1,7 @@
 // serdp_stereo: disparity of a stereo pair as PFM (docs/stereo.md).
 #include <CLI/CLI.hpp>
 #include <opencv2/core.hpp>
+#include <opencv2/core/utils/logger.hpp>
 #include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
@@ -88,6 +89,8 @@ int Run(int argc, char** argv) {
   app.add_flag("-v", a.verbosity, "more log output on stderr");
   tools::Parse(app, argc, argv);
   InitLogging({a.verbosity});
+  // An unreadable image is reported once, by LoadImage, not also by OpenCV's own warning.
+  cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   cv::Mat left = LoadImage(a.left), right = LoadImage(a.right);
   if (!a.calib.empty()) {
     const StereoRectifier rect(LoadStereoCalibration(a.calib));
