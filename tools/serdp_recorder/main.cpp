@@ -159,7 +159,14 @@ int Run(int argc, char** argv) {
   recorder::RecorderSummary summary;
   {
     StopWatcher stop{watcher};
-    summary = rec.Run();
+    try {
+      summary = rec.Run();
+    } catch (const recorder::OutputError& e) {
+      // The one translation left in a tool, by type: recorder::OutputError (recorder.h) means
+      // "the output cannot be created" but is an IoError of the default (read) kind. Remove
+      // this once it derives from CantCreateError.
+      throw CantCreateError(e.what());
+    }
   }
   std::cout << summary.ToJson() << std::flush;
   // The recording stopped by itself (signal, write error, ...): its own exit code, and the
