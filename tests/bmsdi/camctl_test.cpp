@@ -68,7 +68,7 @@ TEST(BmCamctl, ListsEveryParameter) {
 TEST(BmCamctl, BadInputExitCodes) {
   std::string out;
   EXPECT_EQ(Camctl("--camera 4 nope=1", &out), 2);
-  EXPECT_EQ(out.rfind("bm_camctl: unknown parameter 'nope'", 0), 0u) << out;
+  EXPECT_EQ(out.rfind("bm_camctl: error: unknown parameter 'nope'", 0), 0u) << out;
   EXPECT_EQ(Camctl("--camera 4 focus=abc", &out), 2);
   EXPECT_EQ(Camctl("--camera 300 autofocus", &out), 2);
   EXPECT_EQ(Camctl("--no-such-option", &out), 2);
