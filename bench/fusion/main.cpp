@@ -13,6 +13,7 @@
 
 #include "common/run_tool.h"
 #include "core/exit_codes.h"
+#include "core/logging.h"
 #include "fusion/oculus_adapter.h"
 #include "fusion/sonar_fusion.h"
 #include "fusion/voxel_grid.h"
@@ -99,6 +100,7 @@ int Run(int argc, char** argv) {
   app.add_option("--beams", beams, "beams per ping")->check(CLI::IsMember({256, 512}))->capture_default_str();
   app.add_option("--voxel", voxel, "voxel size <m>")->check(CLI::Range(0.001, 0.5))->capture_default_str();
   tools::Parse(app, argc, argv);
+  InitLogging(LogOptions{});  // logs on stderr, as in serdp_fuse; stdout is the JSON
   return Bench(pings, beams, voxel);
 }
 

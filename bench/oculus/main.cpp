@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "common/run_tool.h"
+#include "core/logging.h"
 #include "oculus/client.h"
 #include "oculus/simulator.h"
 
@@ -122,6 +123,7 @@ void LatencyBench() {
 int Run(int argc, char** argv) {
   CLI::App app{"serdp_bench_oculus: ping parse throughput vs memcpy, loopback latency (docs/oculus.md)"};
   tools::Parse(app, argc, argv);
+  InitLogging(LogOptions{});  // logs on stderr, as in oc_client; stdout is the table
   ParseBench("256x703 8-bit (v2)", 256, 703, 8);
   ParseBench("512x1000 16-bit (v2)", 512, 1000, 16);
   LatencyBench();
