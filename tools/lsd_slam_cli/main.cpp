@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "common/run_tool.h"
+#include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -20,10 +21,9 @@
 #include "core/trajectory.h"
 #include "eval/metrics.h"
 #include "eval/pose_track.h"
+#include "input/stereo_source.h"
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
-#include "lsdslam/stereo/calibration_io.h"
-#include "lsdslam/stereo/sources.h"
 #include "lsdslam/stereo/stereo_slam.h"
 
 namespace {
@@ -143,8 +143,8 @@ int Run(int argc, char** argv) {
   if (a.realtime && a.sequential) throw InvalidArgument("--realtime needs the threaded mode (drop --sequential)");
 
   // --- input and calibration
-  std::unique_ptr<StereoSource> source =
-      folders ? OpenFolderPairSource(a.left, a.right, a.fps) : OpenStereoSource(a.input);
+  std::unique_ptr<input::StereoSource> source =
+      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input);
   StereoCalibration calib;
   if (!a.calib.empty()) {
     calib = LoadStereoCalibration(a.calib);

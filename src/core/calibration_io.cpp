@@ -1,13 +1,16 @@
-#include "lsdslam/stereo/calibration_io.h"
+#include "core/calibration_io.h"
 
 #include <opencv2/core.hpp>
+#include <unistd.h>
 
+#include <atomic>
 #include <fstream>
 #include <sstream>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
-namespace serdp::lsdslam::stereo {
+namespace serdp {
 namespace {
 
 std::vector<double> ReadSeq(const cv::FileNode& n, const std::filesystem::path& path, const char* key) {
@@ -137,4 +140,55 @@ StereoCalibration LoadStereoCalibration(const std::string& spec) {
   return ReadStereoCalibration(p);
 }
 
-}  // namespace serdp::lsdslam::stereo
+TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
+  cv::FileStorage fs;
+  try {
+    fs.open(path.string(), cv::FileStorage::READ);
+  } catch (const cv::Exception& e) {
+    throw FormatError("cannot parse " + path.string() + ": " + e.what());
+  }
+  TargetDescription t;
+  if (fs["inner_corners_cols"].empty() || fs["inner_corners_rows"].empty() || fs["square_size"].empty())
+    throw FormatError(path.string() + ": expected inner_corners_cols, inner_corners_rows, square_size");
+  t.cols = static_cast<int>(fs["inner_corners_cols"]);
+  t.rows = static_cast<int>(fs["inner_corners_rows"]);
+  t.square = static_cast<double>(fs["square_size"]);
+  const cv::FileNode r = fs["reflector_board"];
+  if (!r.empty()) {
+    std::vector<double> v;
+    r >> v;
+    if (v.size() != 3) throw FormatError(path.string() + ": reflector_board must have 3 numbers");
+    t.reflector = {v[0], v[1], v[2]};
+  }
+  return t;
+}
+
+StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what) {
+  // The YAML reader works on files: go through a temporary one.
+  static std::atomic<int> counter{0};
+  const std::filesystem::path tmp =
+      std::filesystem::temp_directory_path() /
+      ("serdp_calib_" + std::to_string(::getpid()) + "_" + std::to_string(counter++) + ".yaml");
+  {
+    std::ofstream f(tmp);
+    f << yaml_text;
+    if (!f) throw CantCreateError("cannot write a temporary file for the calibration of " + what);
+  }
+  struct Remove {
+    std::filesystem::path p;
+    ~Remove() {
+      std::error_code ec;
+      std::filesystem::remove(p, ec);
+    }
+  } remove{tmp};
+  try {
+    return ReadStereoCalibration(tmp);
+  } catch (const FormatError& e) {
+    throw FormatError(what + ": " + e.what());
+  } catch (const cv::Exception& e) {
+    throw FormatError(what + ": not an OpenCV stereo calibration YAML (" + e.msg + ")");
+  }
+}
+
+}  // namespace serdp
