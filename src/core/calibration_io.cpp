@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 
 namespace serdp {
 namespace {
@@ -172,7 +173,7 @@ StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std
   {
     std::ofstream f(tmp);
     f << yaml_text;
-    if (!f) throw IoError("cannot write a temporary file for the calibration of " + what);
+    if (!f) throw CantCreateError("cannot write a temporary file for the calibration of " + what);
   }
   struct Remove {
     std::filesystem::path p;

@@ -3,6 +3,7 @@
 #include <set>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
 #include "input/file_input.h"
 #include "input/kinds.h"
 
@@ -35,7 +36,7 @@ std::unique_ptr<Input> Open(const fs::path& input, const InputOptions& options) 
   if (kinds::Accepts##Name(input)) return kinds::Open##Name(input, options);
   SERDP_INPUT_KINDS(SERDP_INPUT_TRY_KIND)
 #undef SERDP_INPUT_TRY_KIND
-  throw InvalidArgument(input.string() +
+  throw InvalidData(input.string() +
                         ": not an input serdp reads (a .mov/.mp4 recording or an EuRoC / serdp_sim "
                         "data set folder)");
 }

@@ -1,4 +1,7 @@
-#include "bench.h"
+// serdp_bench_oculus (oc_client --bench runs it): parse throughput (256x703 8-bit, 512x1000
+// 16-bit) against a memcpy peer, and loopback latency simulator send -> client callback.
+// Prints a table on stdout. Contract: docs/oculus.md.
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -9,16 +12,16 @@
 #include <thread>
 #include <vector>
 
+#include "common/run_tool.h"
+#include "core/logging.h"
 #include "oculus/client.h"
 #include "oculus/simulator.h"
 
-namespace oc_client {
+namespace {
 
 using namespace serdp;
 using namespace serdp::oculus;
 using Clock = std::chrono::steady_clock;
-
-namespace {
 
 Bytes MakePing(int beams, int ranges, int bits) {
   FireConfig cfg;
@@ -117,13 +120,16 @@ void LatencyBench() {
       lat.size(), lat[lat.size() / 2], lat[lat.size() * 95 / 100], lat.back());
 }
 
-}  // namespace
-
-int RunBench() {
+int Run(int argc, char** argv) {
+  CLI::App app{"serdp_bench_oculus: ping parse throughput vs memcpy, loopback latency (docs/oculus.md)"};
+  tools::Parse(app, argc, argv);
+  InitLogging(LogOptions{});  // logs on stderr, as in oc_client; stdout is the table
   ParseBench("256x703 8-bit (v2)", 256, 703, 8);
   ParseBench("512x1000 16-bit (v2)", 512, 1000, 16);
   LatencyBench();
   return 0;
 }
 
-}  // namespace oc_client
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_bench_oculus", argc, argv, Run); }
