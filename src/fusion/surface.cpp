@@ -8,6 +8,7 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "core/ply.h"
 
 namespace serdp::fusion {
 
@@ -93,16 +94,6 @@ class SurfaceBuilder {
   std::unordered_map<EdgeKey, int, EdgeKeyHash> index_;
 };
 
-FILE* OpenForWrite(const std::filesystem::path& path) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw IoError("cannot write " + path.string());
-  return f;
-}
-
-void Close(FILE* f, const std::filesystem::path& path) {
-  if (std::fclose(f) != 0) throw IoError("write failed: " + path.string());
-}
-
 }  // namespace
 
 Mesh ExtractSurface(const VoxelGrid& grid) {
@@ -134,34 +125,38 @@ void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid) 
     recs.push_back({static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()), red, green, 0,
                     static_cast<uint8_t>(s), grid.LogOdds(k, v)});
   });
-  FILE* f = OpenForWrite(path);
-  std::fprintf(f,
-               "ply\nformat binary_little_endian 1.0\ncomment serdp occupancy: source 1 sonar, 2 vision, 3 both\n"
-               "element vertex %zu\nproperty float x\nproperty float y\nproperty float z\n"
-               "property uchar red\nproperty uchar green\nproperty uchar blue\nproperty uchar source\n"
-               "property float log_odds\nend_header\n",
-               recs.size());
+  PlyHeader h;
+  h.comments = {"serdp occupancy: source 1 sonar, 2 vision, 3 both"};
+  h.elements = {{"vertex",
+                 recs.size(),
+                 {{"x", "float", ""},
+                  {"y", "float", ""},
+                  {"z", "float", ""},
+                  {"red", "uchar", ""},
+                  {"green", "uchar", ""},
+                  {"blue", "uchar", ""},
+                  {"source", "uchar", ""},
+                  {"log_odds", "float", ""}}}};
+  PlyWriter w(path, h);
   for (const Rec& r : recs) {
-    std::fwrite(&r.x, 4, 3, f);
-    std::fwrite(&r.r, 1, 4, f);
-    std::fwrite(&r.log_odds, 4, 1, f);
+    w.Write(&r.x, 12);
+    w.Write(&r.r, 4);
+    w.Put(r.log_odds);
   }
-  Close(f, path);
+  w.Close();
 }
 
 void WriteMeshPly(const std::filesystem::path& path, const Mesh& mesh) {
-  FILE* f = OpenForWrite(path);
-  std::fprintf(f,
-               "ply\nformat binary_little_endian 1.0\nelement vertex %zu\nproperty float x\nproperty float y\n"
-               "property float z\nelement face %zu\nproperty list uchar int vertex_indices\nend_header\n",
-               mesh.vertices.size(), mesh.triangles.size());
-  for (const auto& v : mesh.vertices) std::fwrite(v.data(), 4, 3, f);
+  PlyHeader h;
+  h.elements = {{"vertex", mesh.vertices.size(), {{"x", "float", ""}, {"y", "float", ""}, {"z", "float", ""}}},
+                {"face", mesh.triangles.size(), {{"vertex_indices", "int", "uchar"}}}};
+  PlyWriter w(path, h);
+  for (const auto& v : mesh.vertices) w.Write(v.data(), 12);
   for (const auto& t : mesh.triangles) {
-    const uint8_t n = 3;
-    std::fwrite(&n, 1, 1, f);
-    std::fwrite(t.data(), 4, 3, f);
+    w.Put(uint8_t{3});
+    w.Write(t.data(), 12);
   }
-  Close(f, path);
+  w.Close();
 }
 
 bool WithinOneVoxel(const VoxelSet& set, const VoxelKey& k) {

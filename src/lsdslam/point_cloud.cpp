@@ -1,18 +1,15 @@
 #include "lsdslam/point_cloud.h"
 
-#include <bit>
 #include <cmath>
 #include <cstring>
-#include <fstream>
 #include <map>
 #include <sstream>
 #include <tuple>
 
 #include "core/error.h"
+#include "core/ply.h"
 
 namespace serdp::lsdslam {
-
-static_assert(std::endian::native == std::endian::little, "PLY writer assumes a little-endian host");
 
 PointCloud FuseKeyframeClouds(const std::vector<KeyframeCloudInput>& kfs, const CloudOptions& opt) {
   struct Acc {
@@ -66,34 +63,32 @@ PointCloud FuseKeyframeClouds(const std::vector<KeyframeCloudInput>& kfs, const 
   return out;
 }
 
+namespace {
+PlyHeader CloudHeader(size_t n) {
+  PlyHeader h;
+  h.comments = {"serdp lsdslam fused cloud"};
+  h.elements = {
+      {"vertex", n, {{"x", "float", ""}, {"y", "float", ""}, {"z", "float", ""}, {"intensity", "float", ""}}}};
+  return h;
+}
+}  // namespace
+
 void WritePly(const std::filesystem::path& path, const PointCloud& cloud) {
-  std::ofstream f(path, std::ios::binary);
-  if (!f) throw IoError(serdp::detail::Concat("cannot create PLY file ", path.string()));
-  f << "ply\nformat binary_little_endian 1.0\ncomment serdp lsdslam fused cloud\nelement vertex " << cloud.size()
-    << "\nproperty float x\nproperty float y\nproperty float z\nproperty float intensity\nend_header\n";
-  f.write(reinterpret_cast<const char*>(cloud.data()), static_cast<std::streamsize>(cloud.size() * sizeof(PointXYZI)));
-  if (!f) throw IoError(serdp::detail::Concat("write failed: ", path.string()));
+  static_assert(sizeof(PointXYZI) == 16, "PointXYZI is written as four packed floats");
+  PlyWriter w(path, CloudHeader(cloud.size()));
+  w.Write(cloud.data(), cloud.size() * sizeof(PointXYZI));
+  w.Close();
 }
 
 PointCloud ReadPly(const std::filesystem::path& path) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) throw IoError(serdp::detail::Concat("cannot open PLY file ", path.string()));
-  std::string line;
-  size_t n = 0;
-  bool binary = false;
-  std::vector<std::string> props;
-  while (std::getline(f, line)) {
-    if (line.rfind("format binary_little_endian", 0) == 0) binary = true;
-    if (line.rfind("element vertex ", 0) == 0) n = std::stoul(line.substr(15));
-    if (line.rfind("property ", 0) == 0) props.push_back(line);
-    if (line == "end_header") break;
-  }
-  if (!binary || props.size() != 4)
-    throw FormatError(
-        serdp::detail::Concat(path.string(), ": expected binary_little_endian PLY with x y z intensity floats"));
-  PointCloud cloud(n);
-  f.read(reinterpret_cast<char*>(cloud.data()), static_cast<std::streamsize>(n * sizeof(PointXYZI)));
-  if (!f) throw FormatError(serdp::detail::Concat(path.string(), ": truncated, expected ", n, " vertices"));
+  const PlyVertices v = ReadPlyVertexTable(path);
+  const int cx = v.Column("x"), cy = v.Column("y"), cz = v.Column("z"), ci = v.Column("intensity");
+  if (cx < 0 || cy < 0 || cz < 0 || ci < 0)
+    throw FormatError(serdp::detail::Concat(path.string(), ": expected a PLY with x y z intensity vertices"));
+  PointCloud cloud(v.size());
+  for (size_t i = 0; i < cloud.size(); ++i)
+    cloud[i] = {static_cast<float>(v.At(i, cx)), static_cast<float>(v.At(i, cy)), static_cast<float>(v.At(i, cz)),
+                static_cast<float>(v.At(i, ci))};
   return cloud;
 }
 

@@ -8,25 +8,18 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
-#include <mutex>
 #include <sstream>
 #include <thread>
 
-#include "core/bounded_queue.h"
 #include "core/error.h"
+#include "core/image_writer.h"
 #include "core/json.h"
+#include "core/yaml.h"
 
 namespace serdp::videoencoder {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::string Num(double v) {
-  if (!std::isfinite(v)) return "null";
-  std::ostringstream os;
-  os << std::setprecision(9) << v;
-  return os.str();
-}
 
 std::string Index6(int64_t i) {
   char b[32];
@@ -39,52 +32,6 @@ void MakeDir(const fs::path& d) {
   fs::create_directories(d, ec);
   SERDP_CHECK_THROW(!ec && fs::is_directory(d), IoError, "cannot create directory ", d.string(), ": ", ec.message());
 }
-
-// Writes images on a few threads; the decoder keeps going meanwhile.
-class ImageWriterPool {
- public:
-  ImageWriterPool(int threads, std::vector<int> params) : queue_(16), params_(std::move(params)) {
-    if (threads <= 0) threads = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-    for (int i = 0; i < threads; ++i) threads_.emplace_back([this] { Run(); });
-  }
-  ~ImageWriterPool() { Finish(); }
-  void Write(fs::path path, cv::Mat image) { queue_.Push({std::move(path), std::move(image)}); }
-  void Finish() {
-    queue_.Stop();
-    for (auto& t : threads_)
-      if (t.joinable()) t.join();
-    threads_.clear();
-  }
-  void RethrowIfFailed() {
-    std::lock_guard l(mutex_);
-    if (!error_.empty()) throw IoError(error_);
-  }
-
- private:
-  struct Job {
-    fs::path path;
-    cv::Mat image;
-  };
-  void Run() {
-    while (auto job = queue_.Pop()) {
-      bool ok = false;
-      try {
-        ok = cv::imwrite(job->path.string(), job->image, params_);
-      } catch (const cv::Exception& e) {
-        spdlog::error("writing {}: {}", job->path.string(), e.what());
-      }
-      if (!ok) {
-        std::lock_guard l(mutex_);
-        if (error_.empty()) error_ = "cannot write " + job->path.string();
-      }
-    }
-  }
-  BoundedQueue<Job> queue_;
-  std::vector<int> params_;
-  std::vector<std::thread> threads_;
-  std::mutex mutex_;
-  std::string error_;
-};
 
 }  // namespace
 
@@ -115,8 +62,8 @@ std::string InfoJson(const fs::path& file) {
     o << "    {\"stream\": " << t.stream_index << ", \"kind\": \"" << ToString(t.kind) << "\", \"role\": \""
       << JsonEscape(t.role) << "\", \"codec\": \"" << JsonEscape(t.codec) << "\", \"codec_tag\": \""
       << JsonEscape(t.codec_tag) << "\", \"width\": " << t.width << ", \"height\": " << t.height
-      << ", \"frame_rate\": " << Num(t.frame_rate) << ", \"sample_count\": " << t.sample_count
-      << ", \"first_pts_s\": " << Num(t.first_pts_s) << ", \"last_pts_s\": " << Num(t.last_pts_s) << "}"
+      << ", \"frame_rate\": " << JsonNumber(t.frame_rate) << ", \"sample_count\": " << t.sample_count
+      << ", \"first_pts_s\": " << JsonNumber(t.first_pts_s) << ", \"last_pts_s\": " << JsonNumber(t.last_pts_s) << "}"
       << (i + 1 < tracks.size() ? "," : "") << "\n";
   }
   o << "  ],\n";
@@ -139,6 +86,19 @@ void ExtractOptions::Validate() const {
   SERDP_CHECK_ARG(every >= 1, "--every ", every, " must be >= 1");
   SERDP_CHECK_ARG(png_compression >= 0 && png_compression <= 9, "PNG compression ", png_compression, " not in [0, 9]");
   SERDP_CHECK_ARG(writer_threads >= 0 && writer_threads <= 64, "writer_threads not in [0, 64]");
+}
+
+void ExtractOptions::Describe(YamlWriter& y) const {
+  y.Field("out_dir", out_dir);
+  y.Field("euroc_dir", euroc_dir);
+  y.Field("from_s", from_s);
+  y.Field("to_s", to_s);
+  y.Field("every", every);
+  y.Field("format", format == ImageFormat::kPng ? "png" : "tiff16");
+  y.Field("sonar_png", sonar_png);
+  y.Field("png_compression", png_compression);
+  y.Field("writer_threads", writer_threads);
+  y.Field("play", play);
 }
 
 std::string ExtractResult::ToString() const {
@@ -290,12 +250,10 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
       }
       ++res.pings;
     }
-    pool.RethrowIfFailed();
+    pool.Check();
   }
   pool.Finish();
   fan_pool.Finish();
-  pool.RethrowIfFailed();
-  fan_pool.RethrowIfFailed();
   if (frames) {
     index.flush();
     pings.flush();
