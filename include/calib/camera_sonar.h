@@ -22,6 +22,11 @@
 #include <vector>
 
 #include "core/sonar_geometry.h"
+#include "oculus/sonar_image.h"
+
+namespace serdp {
+class YamlWriter;
+}
 
 namespace serdp::calib {
 
@@ -51,7 +56,7 @@ struct CameraSonarOptions {
   LinearModel linear_model = LinearModel::kReflectorPoint;
   // Full vertical (elevation) aperture of the sonar; 12 deg for the M1200d at 2.1 MHz,
   // 20 deg at 1.2 MHz. The reflector must lie within +-aperture/2.
-  double elevation_aperture_rad = 12.0 * 3.14159265358979323846 / 180.0;
+  double elevation_aperture_rad = oculus::kHighFrequencyAperture.ElevationRad();
   // Measurement noise used to weight the refinement (1 sigma).
   double sigma_range_m = 0.005;
   double sigma_bearing_rad = 0.2 * 3.14159265358979323846 / 180.0;
@@ -83,6 +88,7 @@ struct CameraSonarOptions {
   // Scale the covariance by the a-posteriori variance factor (chi2 / dof).
   bool scale_covariance = true;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ObservationReport {

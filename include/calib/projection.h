@@ -12,30 +12,25 @@
 
 #include "core/camera.h"
 #include "core/sonar_geometry.h"
+#include "oculus/sonar_image.h"
+
+namespace serdp {
+class YamlWriter;
+}
 
 namespace serdp::calib {
 
-// A polar sonar image independent of the wire format: rows = range bins, cols = beams
-// (the Oculus / sonar_image_proc layout). Row i is at range range_start + i * range_resolution.
-struct SonarImage {
-  cv::Mat intensity;             // CV_8U, CV_16U or CV_32F, one channel
-  std::vector<double> bearings;  // radians per beam (cols entries), + to starboard
-  double range_resolution = 0;   // metres per row
-  double range_start = 0;        // metres at row 0
-
-  double RangeOfRow(double row) const { return range_start + row * range_resolution; }
-  // Bearing at a fractional column, linear between beams.
-  double BearingOfCol(double col) const;
-  void Validate() const;
-};
+// The polar sonar image of oculus/sonar_image.h (rows = range bins, cols = beams).
+using SonarImage = oculus::SonarImage;
 
 struct ProjectionOptions {
   double min_range_m = 0;                                        // cells nearer are skipped
   double max_range_m = std::numeric_limits<double>::infinity();  // e.g. 0.9 m in Fig. 4.3
   double threshold = 128;                                        // intensity (image units), cells >= it are drawn
-  double elevation_aperture_rad = 12.0 * 3.14159265358979323846 / 180.0;  // full vertical aperture
+  double elevation_aperture_rad = oculus::kHighFrequencyAperture.ElevationRad();  // full vertical aperture
   bool keep_outside_image = false;  // keep points whose centre falls outside the image
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ProjectedReturn {
@@ -82,6 +77,7 @@ struct ReflectorSearchOptions {
   int smooth_rows = 3;
   int smooth_cols = 5;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ReflectorDetection {

@@ -9,23 +9,13 @@
 #include <vector>
 
 #include "fusion/voxel_grid.h"
+#include "oculus/sonar_image.h"
+
+namespace serdp {
+class YamlWriter;
+}
 
 namespace serdp::fusion {
-
-// A polar sonar image: rows = range bins, cols = beams (the Oculus layout); bin i lies at
-// range i * range_resolution.
-struct PolarSonarImage {
-  int n_ranges = 0;
-  int n_beams = 0;
-  std::vector<double> bearings;   // radians, ascending, + to starboard, one per beam
-  double range_resolution = 0;    // metres per bin
-  double elevation_aperture = 0;  // radians, full angle (about 12 deg at 2.1 MHz on the M1200d)
-  std::vector<float> intensity;   // n_ranges * n_beams, any linear scale
-
-  float At(int range_bin, int beam) const { return intensity[static_cast<size_t>(range_bin) * n_beams + beam]; }
-  double MaxRange() const { return range_resolution * (n_ranges - 1); }
-  void Validate() const;
-};
 
 struct AcousticOptions {
   double min_range = 0.15;          // m; near-field ringing is ignored
@@ -64,6 +54,7 @@ struct AcousticOptions {
   double shadow_margin_voxels = 4.0;
   bool parallel = true;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct BeamDetections {
@@ -84,13 +75,15 @@ struct PingUpdateStats {
   float threshold = 0;
 };
 
-BeamDetections DetectReturns(const PolarSonarImage& image, const AcousticOptions& options);
+// Pings must have at least 2 ranges and 2 beams and an elevation aperture in (0, 180) deg (the
+// ping's own, oculus::SonarImageFromPing sets it); InvalidArgument otherwise.
+BeamDetections DetectReturns(const oculus::SonarImage& image, const AcousticOptions& options);
 
 class AcousticIntegrator {
  public:
   // bounds: the working volume in the world frame; nothing outside it is touched.
   AcousticIntegrator(VoxelGrid& grid, const AcousticOptions& options, const Eigen::AlignedBox3d& bounds);
-  PingUpdateStats Integrate(const PolarSonarImage& image, const Eigen::Isometry3d& world_from_sonar);
+  PingUpdateStats Integrate(const oculus::SonarImage& image, const Eigen::Isometry3d& world_from_sonar);
 
  private:
   VoxelGrid& grid_;

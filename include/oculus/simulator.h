@@ -17,6 +17,7 @@
 #include "core/time.h"
 #include "oculus/messages.h"
 #include "oculus/ping.h"
+#include "oculus/sonar_image.h"
 
 namespace serdp {
 class Clock;
@@ -24,32 +25,13 @@ class Clock;
 
 namespace serdp::oculus {
 
-// A rendered sonar image in physical terms; the server quantizes it for the wire.
-struct SonarImage {
-  int n_ranges = 0;               // rows
-  int n_beams = 0;                // columns
-  std::vector<int16_t> bearings;  // n_beams, 0.01 degree units, ascending (beam 0 = port)
-  double range_resolution = 0;    // metres per row; row i starts at i * range_resolution
-  double speed_of_sound = 1500;   // m/s used for the ranges
-  double frequency = 2.1e6;       // Hz
-  std::vector<float> intensity;   // n_ranges * n_beams, row-major (rows = ranges), 0..1
-  // Optional per-row gain written when the client asked for gains (else all 1).
-  std::vector<uint32_t> gains;
-
-  // InvalidArgument if sizes disagree, bearings not ascending, resolution <= 0.
-  void Validate() const;
-  float& at(int r, int b) { return intensity[static_cast<size_t>(r) * n_beams + b]; }
-  float at(int r, int b) const { return intensity[static_cast<size_t>(r) * n_beams + b]; }
-};
-
 // Source of ping content for the simulator.
 class PingSource {
  public:
   virtual ~PingSource() = default;
-  // Renders one ping for `cfg` (range, frequency, gain, gamma...) with n_beams beams
-  // (256 or 512, = cfg.n_beams) at time t (the simulator clock). The result's n_beams
-  // must equal n_beams; n_ranges and range_resolution are the source's choice (see
-  // DefaultRangeGeometry for the sonar-like choice).
+  // Renders one ping for `cfg` (intensities 0..1, quantized by the server) (range, frequency, gain, gamma...) with
+  // n_beams beams (256 or 512, = cfg.n_beams) at time t (the simulator clock). The result's n_beams must equal n_beams;
+  // n_ranges and range_resolution are the source's choice (see DefaultRangeGeometry for the sonar-like choice).
   virtual SonarImage Render(const FireConfig& cfg, int n_beams, Timestamp t) = 0;
   // Replay sources return a complete recorded message to send verbatim instead of
   // rendering (nullptr = call Render). Default: nullptr.
@@ -67,8 +49,6 @@ void DefaultRangeGeometry(const FireConfig& cfg, int* n_ranges, double* range_re
 // Speed of sound the simulated sonar reports: cfg.speed_of_sound, or Medwin's formula at
 // 20 deg C for cfg.salinity when 0.
 double SimulatedSpeedOfSound(const FireConfig& cfg);
-// Elevation (vertical) aperture in radians: 20 deg at 1.2 MHz, 12 deg at 2.1 MHz.
-double ElevationAperture(FreqMode freq);
 
 // Quantizes a SonarImage for cfg.data_bits (v * max_value, clamped) into PingContent.
 PingContent ToPingContent(const SonarImage& image, const FireConfig& cfg);

@@ -13,7 +13,12 @@
 #include <vector>
 
 #include "core/time.h"
+#include "oculus/sonar_image.h"
 #include "sim/scene.h"
+
+namespace serdp {
+class YamlWriter;
+}
 
 namespace serdp::sim {
 
@@ -38,12 +43,18 @@ struct SonarOptions {
   int elevation_samples = 48;        // rays across the elevation aperture
   double azimuth_step_deg = 0;       // ray spacing in azimuth; 0 = min(beam width / 4, beam spacing)
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 
-  double ApertureDeg() const { return mode == SonarMode::kHighFrequency ? 60.0 : 130.0; }
-  double ElevationApertureDeg() const { return mode == SonarMode::kHighFrequency ? 12.0 : 20.0; }
-  double BeamWidthDeg() const { return mode == SonarMode::kHighFrequency ? 0.4 : 0.6; }
-  double FrequencyHz() const { return mode == SonarMode::kHighFrequency ? 2.1e6 : 1.2e6; }
-  int MasterMode() const { return mode == SonarMode::kHighFrequency ? 2 : 1; }
+  oculus::FreqMode FrequencyMode() const {
+    return mode == SonarMode::kHighFrequency ? oculus::FreqMode::kHighFrequency : oculus::FreqMode::kLowFrequency;
+  }
+  // The M1200d table of oculus/sonar_image.h.
+  const oculus::ApertureTable& Aperture() const { return oculus::Aperture(FrequencyMode()); }
+  double ApertureDeg() const { return Aperture().horizontal_deg; }
+  double ElevationApertureDeg() const { return Aperture().elevation_deg; }
+  double BeamWidthDeg() const { return Aperture().beam_width_deg; }
+  double FrequencyHz() const { return Aperture().frequency_hz; }
+  int MasterMode() const { return static_cast<int>(FrequencyMode()); }
   double RangeResolution() const;
   int NumRanges() const;
   // Bearing table in hundredths of a degree, beam 0 most negative: uniform in sin(bearing), as

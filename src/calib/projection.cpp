@@ -7,31 +7,22 @@
 #include <queue>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::calib {
-
-double SonarImage::BearingOfCol(double col) const {
-  const int n = static_cast<int>(bearings.size());
-  const double c = std::clamp(col, 0.0, static_cast<double>(n - 1));
-  const int i0 = std::min(static_cast<int>(c), n - 2 < 0 ? 0 : n - 2);
-  if (n == 1) return bearings[0];
-  const double f = c - i0;
-  return bearings[static_cast<size_t>(i0)] * (1 - f) + bearings[static_cast<size_t>(i0 + 1)] * f;
-}
-
-void SonarImage::Validate() const {
-  SERDP_CHECK_ARG(!intensity.empty() && intensity.channels() == 1, "sonar image must be a non-empty 1-channel image");
-  SERDP_CHECK_ARG(intensity.depth() == CV_8U || intensity.depth() == CV_16U || intensity.depth() == CV_32F,
-                  "sonar image must be 8-bit, 16-bit or float");
-  SERDP_CHECK_ARG(static_cast<int>(bearings.size()) == intensity.cols, "sonar image has ", intensity.cols,
-                  " beams but ", bearings.size(), " bearings");
-  SERDP_CHECK_ARG(range_resolution > 0, "sonar range resolution must be positive, got ", range_resolution);
-}
 
 void ProjectionOptions::Validate() const {
   SERDP_CHECK_ARG(min_range_m >= 0 && max_range_m > min_range_m, "projection range limits must satisfy 0 <= min < max");
   SERDP_CHECK_ARG(elevation_aperture_rad > 0 && elevation_aperture_rad < M_PI,
                   "elevation aperture must be in (0, 180) deg");
+}
+
+void ProjectionOptions::Describe(YamlWriter& y) const {
+  y.Field("min_range_m", min_range_m);
+  y.Field("max_range_m", max_range_m);
+  y.Field("threshold", threshold);
+  y.Field("elevation_aperture_rad", elevation_aperture_rad);
+  y.Field("keep_outside_image", keep_outside_image);
 }
 
 void ReflectorSearchOptions::Validate() const {
@@ -43,6 +34,19 @@ void ReflectorSearchOptions::Validate() const {
   SERDP_CHECK_ARG(min_range_m >= 0, "min_range_m must be >= 0");
 }
 
+void ReflectorSearchOptions::Describe(YamlWriter& y) const {
+  y.Field("expected_range_m", expected_range_m);
+  y.Field("range_window_m", range_window_m);
+  y.Field("min_range_m", min_range_m);
+  y.Field("expected_bearing_rad", expected_bearing_rad);
+  y.Field("bearing_window_rad", bearing_window_rad);
+  y.Field("peak_fraction", peak_fraction);
+  y.Field("min_contrast", min_contrast);
+  y.Field("subcell", subcell == SubCellMethod::kCentroid ? "centroid" : "gaussian_peak");
+  y.Field("smooth_rows", smooth_rows);
+  y.Field("smooth_cols", smooth_cols);
+}
+
 std::optional<Eigen::Vector2d> ProjectSonarPoint(const SonarPolar& p, const CameraIntrinsics& cam,
                                                  const SonarExtrinsic& extrinsic) {
   const Eigen::Vector3d xc = extrinsic.ToCamera(SonarPolarToCartesian(p));
@@ -51,11 +55,6 @@ std::optional<Eigen::Vector2d> ProjectSonarPoint(const SonarPolar& p, const Came
 }
 
 namespace {
-cv::Mat AsFloat(const cv::Mat& m) {
-  cv::Mat f;
-  m.convertTo(f, CV_32F);
-  return f;
-}
 bool Inside(const Eigen::Vector2d& px, const CameraIntrinsics& cam) {
   return px.x() >= 0 && px.y() >= 0 && px.x() < cam.width && px.y() < cam.height;
 }
@@ -66,7 +65,7 @@ std::vector<ProjectedReturn> ProjectSonarReturns(const SonarImage& sonar, const 
   sonar.Validate();
   options.Validate();
   cam.Validate();
-  const cv::Mat f = AsFloat(sonar.intensity);
+  const cv::Mat f = sonar.Mat();
   const double half = options.elevation_aperture_rad / 2;
   std::vector<ProjectedReturn> out;
   for (int row = 0; row < f.rows; ++row) {
@@ -109,7 +108,7 @@ void DrawProjection(cv::Mat* bgr, const std::vector<ProjectedReturn>& returns, i
 std::optional<ReflectorDetection> FindReflector(const SonarImage& sonar, const ReflectorSearchOptions& options) {
   sonar.Validate();
   options.Validate();
-  cv::Mat f = AsFloat(sonar.intensity);
+  cv::Mat f = sonar.Mat().clone();
   // Speckle is independent per cell, the reflector spans a few rows and beams: average first.
   if (options.smooth_rows > 1 || options.smooth_cols > 1) {
     cv::Mat sm;

@@ -17,15 +17,7 @@
 namespace serdp::calib {
 
 SonarImage SonarImageFromPing(const oculus::PingView& ping) {
-  SonarImage s;
-  s.intensity.create(ping.n_ranges(), ping.n_beams(), CV_32F);
-  for (int r = 0; r < ping.n_ranges(); ++r) {
-    float* row = s.intensity.ptr<float>(r);
-    for (int b = 0; b < ping.n_beams(); ++b) row[b] = static_cast<float>(ping.sample(r, b));
-  }
-  s.bearings.resize(static_cast<size_t>(ping.n_beams()));
-  for (int b = 0; b < ping.n_beams(); ++b) s.bearings[static_cast<size_t>(b)] = ping.bearing_rad(b);
-  s.range_resolution = ping.range_resolution();
+  SonarImage s = oculus::SonarImageFromPing(ping);
   // Row i is the bin [i, i+1) * resolution; its centre (APL's oculus_sonar_driver convention).
   s.range_start = 0.5 * ping.range_resolution();
   return s;

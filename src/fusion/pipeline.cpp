@@ -12,7 +12,9 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/ply.h"
 #include "core/sonar_geometry.h"
+#include "core/yaml.h"
 #include "fusion/oculus_adapter.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
@@ -37,62 +39,37 @@ void PipelineOptions::Validate() const {
   SERDP_CHECK_ARG(!bounds || !bounds->isEmpty(), "bounds are empty");
 }
 
+void PipelineOptions::Describe(YamlWriter& y) const {
+  y.Field("poses", poses);
+  y.Field("extrinsic", extrinsic);
+  y.Field("calibration", calibration);
+  y.Field("scene", scene);
+  y.Section("grid", grid);
+  y.Section("acoustic", acoustic);
+  y.Section("visual", visual);
+  y.Field("vision", vision);
+  y.Field("sonar", sonar);
+  y.Field("max_frames", max_frames);
+  y.Field("depth_every", depth_every);
+  y.Field("slam_keyframe_depth", slam_keyframe_depth);
+  y.Field("depth_times", depth_times);
+  y.Field("clear_density", clear_density);
+  if (bounds)
+    y.Field("bounds", std::vector<double>{bounds->min().x(), bounds->min().y(), bounds->min().z(), bounds->max().x(),
+                                          bounds->max().y(), bounds->max().z()});
+  else
+    y.Null("bounds");
+  y.Field("bounds_margin", bounds_margin);
+  y.Field("max_volume_m3", max_volume_m3);
+  y.Field("max_pose_gap", max_pose_gap);
+}
+
 std::vector<Eigen::Vector3d> ReadPlyVertices(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError("cannot open " + path.string());
-  std::string line;
-  size_t n = 0, record = 0;
-  bool in_vertex = false, binary = true;
-  int xyz_offset[3] = {-1, -1, -1};
-  int prop = 0;
-  if (!std::getline(in, line) || line.rfind("ply", 0) != 0) throw FormatError(path.string() + ": not a PLY file");
-  while (std::getline(in, line) && line != "end_header") {
-    std::istringstream is(line);
-    std::string a, b, c;
-    is >> a >> b >> c;
-    if (a == "format") binary = b == "binary_little_endian";
-    if (a == "element") {
-      in_vertex = b == "vertex";
-      if (in_vertex) n = std::stoul(c);
-    }
-    if (a == "property" && in_vertex) {
-      if (b == "list") throw FormatError(path.string() + ": list property in the vertex element");
-      const size_t size = (b == "float" || b == "int" || b == "uint" || b == "float32")  ? 4
-                          : (b == "double" || b == "float64")                            ? 8
-                          : (b == "uchar" || b == "char" || b == "uint8" || b == "int8") ? 1
-                          : (b == "short" || b == "ushort")                              ? 2
-                                                                                         : 0;
-      if (size == 0) throw FormatError(path.string() + ": unknown property type " + b);
-      for (int k = 0; k < 3; ++k)
-        if (c == std::string(1, static_cast<char>('x' + k))) {
-          if (size != 4) throw FormatError(path.string() + ": vertex " + c + " must be float");
-          xyz_offset[k] = binary ? static_cast<int>(record) : prop;
-        }
-      record += size;
-      ++prop;
-    }
-  }
-  if (xyz_offset[0] < 0 || xyz_offset[1] < 0 || xyz_offset[2] < 0)
-    throw FormatError(path.string() + ": vertices have no x y z");
-  std::vector<Eigen::Vector3d> pts;
-  pts.reserve(n);
-  if (binary) {
-    std::vector<char> buf(record);
-    for (size_t i = 0; i < n; ++i) {
-      if (!in.read(buf.data(), static_cast<std::streamsize>(record)))
-        throw FormatError(path.string() + ": truncated at vertex " + std::to_string(i));
-      float v[3];
-      for (int k = 0; k < 3; ++k) std::memcpy(&v[k], buf.data() + xyz_offset[k], 4);
-      pts.emplace_back(v[0], v[1], v[2]);
-    }
-  } else {
-    for (size_t i = 0; i < n && std::getline(in, line); ++i) {
-      std::istringstream is(line);
-      std::vector<double> vals(static_cast<size_t>(prop));
-      for (auto& v : vals) is >> v;
-      pts.emplace_back(vals[xyz_offset[0]], vals[xyz_offset[1]], vals[xyz_offset[2]]);
-    }
-  }
+  const PlyVertices v = ReadPlyVertexTable(path);
+  const int cx = v.Column("x"), cy = v.Column("y"), cz = v.Column("z");
+  if (cx < 0 || cy < 0 || cz < 0) throw FormatError(path.string() + ": vertices have no x y z");
+  std::vector<Eigen::Vector3d> pts(v.size());
+  for (size_t i = 0; i < pts.size(); ++i) pts[i] = {v.At(i, cx), v.At(i, cy), v.At(i, cz)};
   return pts;
 }
 
@@ -292,7 +269,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
       const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
       if (!pose) return;
-      const PolarSonarImage img = ToPolarImage(ping);
+      const oculus::SonarImage img = ToPolarImage(ping);
       const BeamDetections det = DetectReturns(img, options.acoustic);
       const Eigen::Isometry3d ws = *pose * left_from_sonar;
       // The strongest return of each beam (the scene, not near-field clutter), at elevation 0.
@@ -301,7 +278,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
         int best = -1;
         float best_v = det.threshold;
         for (int r = r0; r < img.n_ranges; ++r)
-          if (img.At(r, b) > best_v) best_v = img.At(best = r, b);
+          if (img.at(r, b) > best_v) best_v = img.at(best = r, b);
         if (best < 0) continue;
         const Eigen::Vector3d p = ws * SonarPolarToCartesian({best * img.range_resolution, img.bearings[b], 0});
         for (int k = 0; k < 3; ++k) xs[k].push_back(p[k]);

@@ -12,20 +12,18 @@
 
 #include "core/error.h"
 #include "core/sonar_geometry.h"
+#include "core/yaml.h"
 
 namespace serdp::fusion {
 
-void PolarSonarImage::Validate() const {
-  SERDP_CHECK_ARG(n_ranges > 1 && n_beams > 1, "sonar image needs at least 2 ranges and 2 beams");
-  SERDP_CHECK_ARG(bearings.size() == static_cast<size_t>(n_beams), "sonar image has ", bearings.size(),
-                  " bearings for ", n_beams, " beams");
-  SERDP_CHECK_ARG(intensity.size() == static_cast<size_t>(n_ranges) * n_beams, "sonar image has ", intensity.size(),
-                  " samples, expected ", n_ranges * n_beams);
-  SERDP_CHECK_ARG(range_resolution > 0, "sonar range resolution must be positive");
-  SERDP_CHECK_ARG(elevation_aperture > 0 && elevation_aperture < M_PI, "sonar elevation aperture out of range");
-  for (int b = 1; b < n_beams; ++b)
-    SERDP_CHECK_ARG(bearings[b] > bearings[b - 1], "sonar bearings must be strictly ascending (beam ", b, ")");
+namespace {
+// The image's own checks and what the occupancy update needs beyond them.
+void CheckPing(const oculus::SonarImage& img) {
+  img.Validate();
+  SERDP_CHECK_ARG(img.n_ranges > 1 && img.n_beams > 1, "sonar image needs at least 2 ranges and 2 beams");
+  SERDP_CHECK_ARG(img.elevation_aperture > 0 && img.elevation_aperture < M_PI, "sonar elevation aperture out of range");
 }
+}  // namespace
 
 void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(min_range >= 0, "min_range must be >= 0");
@@ -40,8 +38,28 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(shadow_margin_voxels >= 0, "shadow_margin_voxels must be >= 0");
 }
 
-BeamDetections DetectReturns(const PolarSonarImage& img, const AcousticOptions& opt) {
-  img.Validate();
+void AcousticOptions::Describe(YamlWriter& y) const {
+  y.Field("min_range", min_range);
+  y.Field("log_odds_free", log_odds_free);
+  y.Field("log_odds_occupied", log_odds_occupied);
+  y.Field("floor_sigma", floor_sigma);
+  y.Field("cfar_train", cfar_train);
+  y.Field("cfar_guard", cfar_guard);
+  y.Field("cfar_scale", cfar_scale);
+  y.Field("carve_aperture_fraction", carve_aperture_fraction);
+  y.Field("free_margin_voxels", free_margin_voxels);
+  y.Field("known_free_pings", known_free_pings);
+  y.Field("known_free_log_odds", known_free_log_odds);
+  y.Field("max_arc_boost", max_arc_boost);
+  y.Field("arc_beam_window", arc_beam_window);
+  y.Field("shadow_from_vision", shadow_from_vision);
+  y.Field("shadow_elevation_bins", shadow_elevation_bins);
+  y.Field("shadow_margin_voxels", shadow_margin_voxels);
+  y.Field("parallel", parallel);
+}
+
+BeamDetections DetectReturns(const oculus::SonarImage& img, const AcousticOptions& opt) {
+  CheckPing(img);
   BeamDetections det;
   const size_t n = img.intensity.size();
   // Robust noise floor from a strided subsample. Returns can fill a large part of a tank
@@ -67,14 +85,14 @@ BeamDetections DetectReturns(const PolarSonarImage& img, const AcousticOptions& 
   auto beam_task = [&](int b) {
     // Running sum for the leading CFAR window.
     for (int r = std::max(min_bin, 0); r < img.n_ranges; ++r) {
-      const float v = img.At(r, b);
+      const float v = img.at(r, b);
       bool strong = v > det.threshold;
       if (!strong) {
         const int hi = r - opt.cfar_guard - 1;
         const int lo = hi - opt.cfar_train + 1;
         if (lo >= 0 && v > floor) {
           double sum = 0;
-          for (int k = lo; k <= hi; ++k) sum += img.At(k, b);
+          for (int k = lo; k <= hi; ++k) sum += img.at(k, b);
           const double mean = sum / opt.cfar_train;
           strong = v > opt.cfar_scale * std::max(mean, static_cast<double>(mad));
         }
@@ -136,7 +154,8 @@ class BeamLookup {
 
 }  // namespace
 
-PingUpdateStats AcousticIntegrator::Integrate(const PolarSonarImage& img, const Eigen::Isometry3d& world_from_sonar) {
+PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
+                                              const Eigen::Isometry3d& world_from_sonar) {
   const BeamDetections det = DetectReturns(img, options_);
   PingUpdateStats stats;
   stats.noise_floor = det.noise_floor;

@@ -1,5 +1,5 @@
 serdp_add_library(NAME oculus
-  SRCS messages.cpp ping.cpp framer.cpp files.cpp sim_source.cpp simulator.cpp client.cpp fan_image.cpp
+  SRCS messages.cpp ping.cpp sonar_image.cpp framer.cpp files.cpp sim_source.cpp simulator.cpp client.cpp fan_image.cpp
        fuzz_entry.cpp
   PUBLIC_LIBS serdp::core opencv_core
   PRIVATE_LIBS spdlog::spdlog ZLIB::ZLIB Boost::headers Threads::Threads opencv_imgproc opencv_imgcodecs

@@ -15,24 +15,9 @@ constexpr double kMinResHf = 0.0028421889710794315;  // real M1200d at 2.1 MHz
 constexpr double kMinResLf = 0.0049;
 }  // namespace
 
-void SonarImage::Validate() const {
-  SERDP_CHECK_ARG(n_ranges > 0 && n_beams > 0, "SonarImage: n_ranges ", n_ranges, ", n_beams ", n_beams,
-                  " must be > 0");
-  SERDP_CHECK_ARG(bearings.size() == static_cast<size_t>(n_beams), "SonarImage: ", bearings.size(), " bearings for ",
-                  n_beams, " beams");
-  SERDP_CHECK_ARG(intensity.size() == static_cast<size_t>(n_ranges) * static_cast<size_t>(n_beams),
-                  "SonarImage: ", intensity.size(), " intensities for ", n_ranges, "x", n_beams);
-  SERDP_CHECK_ARG(gains.empty() || gains.size() == static_cast<size_t>(n_ranges), "SonarImage: ", gains.size(),
-                  " gains for ", n_ranges, " rows");
-  SERDP_CHECK_ARG(range_resolution > 0 && std::isfinite(range_resolution), "SonarImage: range_resolution ",
-                  range_resolution, " must be > 0");
-  for (size_t i = 1; i < bearings.size(); ++i)
-    SERDP_CHECK_ARG(bearings[i] > bearings[i - 1], "SonarImage: bearings not ascending at beam ", i);
-}
-
 std::vector<int16_t> DefaultBearings(FreqMode freq, int n_beams) {
   SERDP_CHECK_ARG(n_beams >= 2, "DefaultBearings: n_beams must be >= 2, got ", n_beams);
-  const double half = (freq == FreqMode::kLowFrequency ? 65.0 : 30.0) * kDeg;
+  const double half = Aperture(freq).horizontal_deg / 2 * kDeg;
   const double s = std::sin(half);
   std::vector<int16_t> out(static_cast<size_t>(n_beams));
   for (int b = 0; b < n_beams; ++b) {
@@ -55,14 +40,12 @@ double SimulatedSpeedOfSound(const FireConfig& cfg) {
   return 1449.2 + 4.6 * t - 0.055 * t * t + 0.00029 * t * t * t + (1.34 - 0.010 * t) * (s - 35.0);
 }
 
-double ElevationAperture(FreqMode freq) { return (freq == FreqMode::kLowFrequency ? 20.0 : 12.0) * kDeg; }
-
 PingContent ToPingContent(const SonarImage& image, const FireConfig& cfg) {
   image.Validate();
   PingContent c;
   c.n_ranges = image.n_ranges;
   c.n_beams = image.n_beams;
-  c.bearings = image.bearings;
+  c.bearings = image.BearingsCentiDeg();
   c.range_resolution = image.range_resolution;
   c.frequency = image.frequency;
   c.speed_of_sound_used = image.speed_of_sound;
@@ -114,9 +97,10 @@ class SyntheticSource final : public PingSource {
     SonarImage img;
     DefaultRangeGeometry(cfg, &img.n_ranges, &img.range_resolution);
     img.n_beams = n_beams;
-    img.bearings = DefaultBearings(cfg.freq, n_beams);
+    const std::vector<int16_t> centideg = DefaultBearings(cfg.freq, n_beams);
+    img.bearings = BearingsFromCentiDeg(centideg);
     img.speed_of_sound = SimulatedSpeedOfSound(cfg);
-    img.frequency = cfg.freq == FreqMode::kLowFrequency ? 1.2e6 : 2.1e6;
+    img.frequency = Aperture(cfg.freq).frequency_hz;
     const int nr = img.n_ranges;
     const double res = img.range_resolution;
     img.intensity.assign(static_cast<size_t>(nr) * n_beams, 0.0f);
@@ -136,7 +120,7 @@ class SyntheticSource final : public PingSource {
     std::vector<double> energy(static_cast<size_t>(nr));
     std::vector<Hit> hits(static_cast<size_t>(K));
     for (int b = 0; b < n_beams; ++b) {
-      const double th = img.bearings[static_cast<size_t>(b)] * 0.01 * kDeg;
+      const double th = centideg[static_cast<size_t>(b)] * 0.01 * kDeg;
       std::fill(energy.begin(), energy.end(), 0.0);
       for (int k = 0; k < K; ++k) {
         const double phi = -aperture / 2 + k * dphi;
@@ -255,7 +239,8 @@ class ReplaySource final : public PingSource {
     SonarImage img;
     DefaultRangeGeometry(cfg, &img.n_ranges, &img.range_resolution);
     img.n_beams = n_beams;
-    img.bearings = DefaultBearings(cfg.freq, n_beams);
+    const std::vector<int16_t> centideg = DefaultBearings(cfg.freq, n_beams);
+    img.bearings = BearingsFromCentiDeg(centideg);
     img.intensity.assign(static_cast<size_t>(img.n_ranges) * n_beams, 0.0f);
     return img;
   }

@@ -211,7 +211,7 @@ oculus::SonarImage HeadPingSource::Render(const oculus::FireConfig& cfg, int n_b
   oculus::SonarImage img;
   img.n_ranges = f.level.rows;
   img.n_beams = f.level.cols;
-  img.bearings = f.bearings_centideg;
+  img.bearings = f.bearings;
   img.range_resolution = f.range_resolution;
   img.speed_of_sound = f.speed_of_sound;
   img.frequency = f.frequency;

@@ -21,7 +21,9 @@ SonarImage RenderReflector(double range, double bearing, unsigned seed) {
   const int beams = 256, rows = 800;
   s.range_resolution = 0.0025;
   for (int b = 0; b < beams; ++b) s.bearings.push_back((-30.0 + 60.0 * b / (beams - 1)) * kDeg);
-  s.intensity = cv::Mat(rows, beams, CV_8U);
+  s.n_ranges = rows;
+  s.n_beams = beams;
+  s.intensity.resize(static_cast<size_t>(rows) * beams);
   std::mt19937 rng(seed);
   std::uniform_int_distribution<int> speckle(0, 25);
   const double beam_step = 60.0 / (beams - 1) * kDeg;
@@ -30,7 +32,7 @@ SonarImage RenderReflector(double range, double bearing, unsigned seed) {
       const double dr = (s.RangeOfRow(r) - range) / (1.5 * s.range_resolution);
       const double db = (s.bearings[static_cast<size_t>(b)] - bearing) / beam_step;
       const double v = speckle(rng) + 220.0 * std::exp(-0.5 * (dr * dr + db * db));
-      s.intensity.at<uchar>(r, b) = static_cast<uchar>(std::min(255.0, v));
+      s.at(r, b) = static_cast<uchar>(std::min(255.0, v));  // 8-bit values
     }
   return s;
 }
@@ -45,7 +47,10 @@ TEST(Projection, FindsReflectorInSonarImage) {
   EXPECT_NEAR(d->bearing, 7.3 * kDeg, 0.1 * kDeg);
   // Nothing stands out in pure speckle.
   SonarImage empty = s;
-  cv::randu(empty.intensity, 0, 25);
+  cv::Mat noise(empty.n_ranges, empty.n_beams, CV_8U);
+  cv::randu(noise, 0, 25);
+  cv::Mat view = empty.Mat();  // same size and type: convertTo writes into the image
+  noise.convertTo(view, CV_32F);
   EXPECT_FALSE(FindReflector(empty, o).has_value());
 }
 
@@ -126,7 +131,7 @@ TEST(Projection, RangeLimitsAndThresholdSelectCells) {
   po.threshold = 0;
   po.keep_outside_image = true;
   EXPECT_EQ(ProjectSonarReturns(img, scene.cam, scene.truth, po).size(),
-            static_cast<size_t>(img.intensity.total()) - 1 * static_cast<size_t>(img.intensity.cols));  // row 0: r=0
+            img.intensity.size() - 1 * static_cast<size_t>(img.n_beams));  // row 0: r=0
   cv::Mat canvas(scene.cam.height, scene.cam.width, CV_8UC3, cv::Scalar::all(0));
   po.threshold = 200;
   po.keep_outside_image = false;

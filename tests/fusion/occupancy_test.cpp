@@ -72,8 +72,8 @@ Eigen::Isometry3d LookAt(const Eigen::Vector3d& position, const Eigen::Vector3d&
   return T;
 }
 
-PolarSonarImage RenderPing(const Eigen::Isometry3d& world_from_sonar, std::mt19937& rng) {
-  PolarSonarImage img;
+oculus::SonarImage RenderPing(const Eigen::Isometry3d& world_from_sonar, std::mt19937& rng) {
+  oculus::SonarImage img;
   img.n_beams = 128;
   img.n_ranges = 400;
   img.range_resolution = 0.005;
@@ -139,7 +139,7 @@ const Eigen::AlignedBox3d kObjectRegion(kCentre - Eigen::Vector3d::Constant(kRad
 
 TEST(Detection, FindsFirstReturnAboveNoiseFloor) {
   std::mt19937 rng(1);
-  PolarSonarImage img = RenderPing(LookAt(kCentre + Eigen::Vector3d(0, -0.2, -0.6), kCentre), rng);
+  oculus::SonarImage img = RenderPing(LookAt(kCentre + Eigen::Vector3d(0, -0.2, -0.6), kCentre), rng);
   const BeamDetections det = DetectReturns(img, AcousticOptions{});
   // The centre beam hits the sphere at 0.6 m - radius along the line of sight, within a bin or two.
   const int centre = img.n_beams / 2;
@@ -248,7 +248,7 @@ TEST(Occupancy, LowQualityObservationIsSkipped) {
 }
 
 TEST(Occupancy, InvalidInputsThrow) {
-  PolarSonarImage img;
+  oculus::SonarImage img;
   EXPECT_THROW(img.Validate(), InvalidArgument);
   EXPECT_THROW(VoxelGrid(VoxelGridOptions{.voxel_size = 0}), InvalidArgument);
 }

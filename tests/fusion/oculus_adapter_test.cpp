@@ -15,7 +15,7 @@ TEST(OculusAdapter, RealPingBecomesAPolarImage) {
   auto bytes =
       std::make_shared<std::vector<uint8_t>>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
   oculus::PingView ping(bytes);
-  const PolarSonarImage img = ToPolarImage(ping);
+  const oculus::SonarImage img = ToPolarImage(ping);
   EXPECT_NO_THROW(img.Validate());
   EXPECT_EQ(img.n_ranges, 703);
   EXPECT_EQ(img.n_beams, 256);
@@ -23,9 +23,9 @@ TEST(OculusAdapter, RealPingBecomesAPolarImage) {
   EXPECT_NEAR(img.bearings.front(), -30.0 * M_PI / 180.0, 1e-9);
   EXPECT_NEAR(img.bearings.back(), 30.0 * M_PI / 180.0, 1e-9);
   // Values from the data README: row 0 beams 0..7 and (beam 128, range 350).
-  EXPECT_EQ(img.At(0, 0), 42.f);
-  EXPECT_EQ(img.At(0, 7), 46.f);
-  EXPECT_EQ(img.At(350, 128), 237.f);
+  EXPECT_EQ(img.at(0, 0), 42.f);
+  EXPECT_EQ(img.at(0, 7), 46.f);
+  EXPECT_EQ(img.at(350, 128), 237.f);
   double sum = 0;
   for (float v : img.intensity) sum += v;
   EXPECT_EQ(sum, 10052524.0);

@@ -33,27 +33,6 @@ namespace {
 constexpr int kCinderblock = 1, kUxo = 2;  // indices in DefaultTankScene()
 constexpr double kVoxel = 0.01;
 
-std::vector<Eigen::Vector3d> ReadPlyPoints(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  std::string line;
-  size_t n = 0, record = 0;
-  while (std::getline(in, line) && line != "end_header") {
-    std::istringstream is(line);
-    std::string a, b, c;
-    is >> a >> b >> c;
-    if (a == "element" && b == "vertex") n = std::stoul(c);
-    if (a == "property") record += (b == "float" ? 4 : b == "uchar" ? 1 : b == "double" ? 8 : 0);
-  }
-  std::vector<Eigen::Vector3d> pts(n);
-  std::vector<char> buf(record);
-  for (size_t i = 0; i < n && in.read(buf.data(), static_cast<std::streamsize>(record)); ++i) {
-    float xyz[3];
-    std::memcpy(xyz, buf.data(), sizeof(xyz));
-    pts[i] = Eigen::Vector3d(xyz[0], xyz[1], xyz[2]);
-  }
-  return pts;
-}
-
 struct Tank {
   sim::SceneSpec spec = sim::DefaultTankScene();
   sim::Scene scene{spec};
@@ -65,7 +44,7 @@ struct Tank {
   Tank() {
     const auto dir = test::TempDir("fusion_sim_tank");
     scene.WritePly(dir / "scene.ply", 0.004);
-    all_surface = ReadPlyPoints(dir / "scene.ply");
+    all_surface = ReadPlyVertices(dir / "scene.ply");
     const double floor = spec.tank.floor_z;
     for (int obj : {kCinderblock, kUxo}) {
       sim::SceneSpec one = spec;
@@ -75,7 +54,7 @@ struct Tank {
       const auto path = dir / ("object" + std::to_string(obj) + ".ply");
       alone.WritePly(path, 0.004);
       // The face resting on the floor is invisible to both sensors and merges with the floor.
-      for (const auto& p : ReadPlyPoints(path))
+      for (const auto& p : ReadPlyVertices(path))
         if (p.z() > floor + 0.015) {
           object_surface[obj].push_back(p);
           object_region[obj].extend(p);
@@ -126,9 +105,9 @@ Eigen::Isometry3d LeftFromSonar(const SonarExtrinsic& e) {
 }
 
 // Sonar pings along both orbits (rendered once, shared by the tests).
-const std::vector<std::pair<PolarSonarImage, Eigen::Isometry3d>>& Pings() {
+const std::vector<std::pair<oculus::SonarImage, Eigen::Isometry3d>>& Pings() {
   static const auto pings = [] {
-    std::vector<std::pair<PolarSonarImage, Eigen::Isometry3d>> out;
+    std::vector<std::pair<oculus::SonarImage, Eigen::Isometry3d>> out;
     sim::SonarOptions so;
     so.beams = 256;
     so.max_range = 2.0;
@@ -140,7 +119,7 @@ const std::vector<std::pair<PolarSonarImage, Eigen::Isometry3d>>& Pings() {
       for (int i = 0; i < 48; ++i, ++id) {
         const Eigen::Isometry3d pose = motion.WorldFromHead(36.0 * i / 48) * left_from_sonar;
         const sim::SonarFrame f = renderer.Render(pose, 5, id);
-        PolarSonarImage img;
+        oculus::SonarImage img;
         img.n_ranges = f.intensity.rows;
         img.n_beams = f.intensity.cols;
         img.bearings = f.bearings;
@@ -356,24 +335,12 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
 // 40 deg; 320x240 stereo at 8 fps, 256-beam pings at 8 Hz), written once per process. Both
 // sensors see the objects from every side, as in a survey around a target.
 const std::filesystem::path& OrbitDataset() {
-  static const std::filesystem::path dir = [] {
-    const auto d = test::TempDir("fusion_slam_orbit_data");
-    sim::DatasetOptions o;
-    o.head.cameras.width = 320;
-    o.head.cameras.height = 240;
-    o.head.cameras.fps = 8;
-    o.head.sonar.beams = 256;
-    o.head.sonar_rate = 8;
+  return test::SimDataset("fusion_slam_orbit_data", [](sim::DatasetOptions& o) {
+    o.head.cameras.fps = o.head.sonar_rate = 8;
     o.head.gantry = Orbit(40);
     o.head.gantry.duration = 24;
     o.frames = 192;
-    o.write_depth = false;
-    o.write_ply = false;
-    o.quiet = true;
-    sim::WriteDataset(o, d);
-    return d;
-  }();
-  return dir;
+  });
 }
 
 double MeanIou(const VoxelGrid& grid) {

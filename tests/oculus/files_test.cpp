@@ -231,8 +231,8 @@ TEST(SyntheticScene, SeabedAndTargetAppearWhereGeometrySaysAndGainOrders) {
   ASSERT_EQ(img.n_beams, 256);
   EXPECT_EQ(img.n_ranges, 1000);  // resolution max(2.842 mm, 4 m / 1000)
   EXPECT_DOUBLE_EQ(img.range_resolution, 0.004);
-  EXPECT_EQ(img.bearings.front(), -3000);
-  EXPECT_EQ(img.bearings.back(), 3000);
+  EXPECT_EQ(img.BearingsCentiDeg().front(), -3000);
+  EXPECT_EQ(img.BearingsCentiDeg().back(), 3000);
   // Seabed: the lowest ray (tilt 15 + 6 deg) meets it at h / sin(21 deg); nothing earlier
   // at the edge beams (the sphere is in the middle).
   const double first = o.sonar_height_m / std::sin((o.tilt_down_deg + 6.0) * M_PI / 180.0);
@@ -245,7 +245,7 @@ TEST(SyntheticScene, SeabedAndTargetAppearWhereGeometrySaysAndGainOrders) {
     }
   ASSERT_GE(first_bin, 0);
   // The beam is off-axis (bearing ~ -28 deg), which lengthens the slant range a little.
-  const double th = img.bearings[b] * 0.01 * M_PI / 180.0;
+  const double th = img.bearings[b];
   const double phi = (o.tilt_down_deg + 6.0) * M_PI / 180.0;
   // Down component of the ray direction in the level frame for the lowest elevation.
   const double ey = std::sin(6.0 * M_PI / 180.0) * std::cos(o.tilt_down_deg * M_PI / 180.0) +

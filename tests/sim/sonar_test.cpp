@@ -219,8 +219,8 @@ TEST(SimSonar, PingSourceFollowsTheFiredConfiguration) {
   const oculus::SonarImage img = source->Render(cfg, 256, Timestamp(500'000'000));
   EXPECT_EQ(img.n_beams, 256);
   EXPECT_EQ(static_cast<int>(img.bearings.size()), 256);
-  EXPECT_EQ(img.bearings.front(), -6500);
-  EXPECT_EQ(img.bearings.back(), 6500);
+  EXPECT_EQ(img.BearingsCentiDeg().front(), -6500);
+  EXPECT_EQ(img.BearingsCentiDeg().back(), 6500);
   EXPECT_NEAR(img.n_ranges * img.range_resolution, 3.0, 0.01);
   EXPECT_DOUBLE_EQ(img.speed_of_sound, 1480);
   EXPECT_NEAR(img.frequency, 1.2e6, 1);

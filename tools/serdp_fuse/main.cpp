@@ -19,6 +19,7 @@
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "fusion/oculus_adapter.h"
 #include "fusion/pipeline.h"
 #include "fusion/sonar_fusion.h"
@@ -38,7 +39,7 @@ struct BenchResult {
 
 // camera_surface: a wall of confident camera hits 1.6 m ahead (2 m x 1.5 m, ~30 000 voxels at
 // 10 mm), so each ping also builds its acoustic shadow map.
-BenchResult RunBench(const std::vector<fusion::PolarSonarImage>& pings, double voxel, bool parallel,
+BenchResult RunBench(const std::vector<oculus::SonarImage>& pings, double voxel, bool parallel,
                      bool camera_surface = false) {
   fusion::VoxelGrid grid(fusion::VoxelGridOptions{.voxel_size = voxel});
   fusion::AcousticOptions opt;
@@ -73,16 +74,10 @@ int Bench(int n_pings, int beams, double voxel) {
   cfg.n_beams = beams;
   cfg.data_bits = 8;
   auto source = oculus::MakeSyntheticSource();
-  std::vector<fusion::PolarSonarImage> pings;
+  std::vector<oculus::SonarImage> pings;
   for (int i = 0; i < n_pings; ++i) {
-    const oculus::SonarImage s = source->Render(cfg, beams, Timestamp(static_cast<int64_t>(i) * 25000000));
-    fusion::PolarSonarImage p;
-    p.n_ranges = s.n_ranges;
-    p.n_beams = s.n_beams;
-    p.range_resolution = s.range_resolution;
+    oculus::SonarImage p = source->Render(cfg, beams, Timestamp(static_cast<int64_t>(i) * 25000000));
     p.elevation_aperture = oculus::ElevationAperture(cfg.freq);
-    for (int16_t b : s.bearings) p.bearings.push_back(b * 0.01 * M_PI / 180.0);
-    p.intensity = s.intensity;
     pings.push_back(std::move(p));
   }
   const BenchResult seq = RunBench(pings, voxel, false);
@@ -99,11 +94,8 @@ int Bench(int n_pings, int beams, double voxel) {
   return exit_code::kOk;
 }
 
-std::string Num(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.6g", std::isfinite(v) ? v : -1.0);
-  return b;
-}
+// Six significant digits, as the summary always had; a non-finite value is null.
+std::string Num(double v) { return JsonNumber(v, 6); }
 
 std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
   if (s.empty()) return std::nullopt;
@@ -143,6 +135,9 @@ int Fuse(const FuseArgs& a) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec || !fs::is_directory(out)) throw serdp::CantCreateError("cannot create output directory " + out.string());
+  YamlWriter opts;  // the options it ran with
+  o.Describe(opts.Field("input", a.input));
+  opts.Save(out / "options.yaml");
 
   const auto t0 = std::chrono::steady_clock::now();
   fusion::PipelineResult r = fusion::RunPipeline(a.input, o);
