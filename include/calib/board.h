@@ -5,6 +5,10 @@
 #include <string>
 #include <vector>
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::calib {
 
 // A chessboard counted by its inner corners (OpenCV's pattern size), square side in metres.
@@ -29,6 +33,7 @@ struct DetectOptions {
   int subpix_window = 11;   // half size of the cornerSubPix window is window/2 (px)
   bool fast_check = false;  // CALIB_CB_FAST_CHECK: quicker rejection of boardless images
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 // Finds the inner corners in an 8-bit grey or BGR image. Returns false when the full

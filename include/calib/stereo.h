@@ -9,6 +9,10 @@
 #include "calib/board.h"
 #include "core/camera.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::calib {
 
 struct StereoCalibOptions {
@@ -25,6 +29,7 @@ struct StereoCalibOptions {
   // Minimum number of pairs in which both boards are found.
   int min_views = 3;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ViewReport {

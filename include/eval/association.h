@@ -7,12 +7,17 @@
 #include <utility>
 #include <vector>
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::eval {
 
 struct AssociationOptions {
   double max_diff = 0.01;  // seconds; evo's --t_max_diff default
   double offset = 0.0;     // seconds added to the second track's stamps (evo --t_offset)
-  void Validate() const;   // max_diff >= 0 and finite offset
+  void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml   // max_diff >= 0 and finite offset
 };
 
 // Index pairs (index into stamps_1, index into stamps_2), in evo's output order.

@@ -8,6 +8,10 @@
 #include "eval/association.h"
 #include "eval/pose_track.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::eval {
 
 struct ErrorStatistics {
@@ -22,6 +26,7 @@ struct ApeOptions {
   AlignMode align = AlignMode::kSe3;  // stereo is metric: SE(3) is the headline number
   AssociationOptions association;     // used when both tracks carry stamps
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ApeResult {
@@ -50,6 +55,7 @@ struct RpeOptions {
   AlignMode align = AlignMode::kNone;  // only a sim3 scale changes RPE
   AssociationOptions association;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct RpeResult {

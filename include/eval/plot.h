@@ -8,6 +8,10 @@
 
 #include "eval/metrics.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::eval {
 
 struct PlotOptions {
@@ -19,6 +23,7 @@ struct PlotOptions {
   std::string reference_name = "reference";
   std::string estimate_name = "estimate";
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 // Writes xy.png, xyz.png, xyz_error.png, rpy.png into dir (created if missing) and returns

@@ -17,6 +17,10 @@
 #include "fusion/visual_fusion.h"
 #include "fusion/voxel_grid.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::fusion {
 
 struct PipelineOptions {
@@ -55,6 +59,7 @@ struct PipelineOptions {
   double max_volume_m3 = 12.0;  // guard against a runaway automatic box
   double max_pose_gap = 0.2;    // s; pings farther than this outside the trajectory are skipped (counted)
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct PipelineStats {

@@ -9,6 +9,10 @@
 
 #include "fusion/voxel_grid.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::fusion {
 
 struct DepthObservation {
@@ -39,6 +43,7 @@ struct VisualOptions {
   float min_quality_confident = 0.7f;  // ... and count their hits in Voxel::vision_confident
   float min_quality = 0.05f;           // below this the observation is skipped
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct VisualUpdateStats {

@@ -11,6 +11,10 @@
 #include <unordered_map>
 #include <vector>
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::fusion {
 
 struct VoxelKey {
@@ -76,6 +80,7 @@ struct VoxelGridOptions {
   // alone. 0 = off.
   int sonar_isolation_radius = 4;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 class VoxelGrid {

@@ -22,6 +22,10 @@
 #include "oculus/messages.h"
 #include "oculus/ping.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::oculus {
 
 struct ClientOptions {
@@ -37,6 +41,7 @@ struct ClientOptions {
   std::chrono::milliseconds keepalive_interval{1000};  // rate limit of keep-alive re-fires
   Clock* clock = nullptr;                              // nullptr = SteadyClock::Instance()
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ClientCounters {

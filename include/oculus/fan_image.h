@@ -11,6 +11,10 @@
 
 #include "oculus/ping.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::oculus {
 
 struct FanImageOptions {
@@ -20,7 +24,8 @@ struct FanImageOptions {
   bool labels = true;   // range labels next to the rings
   // Sample scaling: false = 0..max value of the data size; true = 0..max of this ping.
   bool auto_contrast = false;
-  void Validate() const;  // InvalidArgument
+  void Validate() const;               // InvalidArgument
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 class FanImageRenderer {

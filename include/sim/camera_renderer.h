@@ -15,6 +15,10 @@
 #include "sim/motion.h"
 #include "sim/scene.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::sim {
 
 struct StereoRigOptions {
@@ -37,6 +41,7 @@ struct StereoRigOptions {
   double backscatter = 0.35;   // veiling-light level reached at infinite distance (fraction of white)
   double max_distance = 20;    // rays longer than this hit nothing (open-water scenes)
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 
   // Intrinsics of each camera and the rig (R = I, T = (-baseline, 0, 0)).
   CameraIntrinsics Intrinsics() const;

@@ -9,6 +9,10 @@
 #include "core/time.h"
 #include "sim/sensor_head.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::sim {
 
 struct DatasetOptions {
@@ -21,6 +25,7 @@ struct DatasetOptions {
   Timestamp start{1'000'000'000};  // timestamp of frame 0 [ns]
   bool quiet = false;              // no progress bar
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct DatasetSummary {
@@ -49,6 +54,7 @@ struct CalibTargetOptions {
   Timestamp start{1'000'000'000};
   bool quiet = false;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const std::filesystem::path& dir);
 

@@ -12,6 +12,10 @@
 #include "oculus/ping.h"
 #include "videoencoder/reader.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::videoencoder {
 
 // JSON description of the file: tracks (kind, codec, codec tag, size, measured frame rate,
@@ -33,6 +37,7 @@ struct ExtractOptions {
   int writer_threads = 0;   // image-writing threads; 0 = hardware concurrency
   bool play = false;        // pace samples in real time (pts) while extracting/showing
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ExtractResult {

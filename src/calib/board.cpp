@@ -6,6 +6,7 @@
 #include <regex>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::calib {
 
@@ -37,6 +38,11 @@ std::vector<cv::Point3f> BoardObjectPoints(const ChessboardSpec& board) {
 
 void DetectOptions::Validate() const {
   SERDP_CHECK_ARG(subpix_window >= 3, "subpix_window must be >= 3 px, got ", subpix_window);
+}
+
+void DetectOptions::Describe(YamlWriter& y) const {
+  y.Field("subpix_window", subpix_window);
+  y.Field("fast_check", fast_check);
 }
 
 bool DetectChessboard(const cv::Mat& image, const ChessboardSpec& board, std::vector<cv::Point2f>* corners,

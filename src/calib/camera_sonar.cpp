@@ -10,6 +10,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::calib {
 
@@ -104,6 +105,24 @@ void CameraSonarOptions::Validate() const {
   SERDP_CHECK_ARG(min_normal_spread_deg >= 0, "min_normal_spread_deg must be >= 0");
   SERDP_CHECK_ARG(min_rcond > 0 && min_rcond < 1, "min_rcond must be in (0, 1)");
   SERDP_CHECK_ARG(max_iterations > 0, "max_iterations must be positive");
+}
+
+void CameraSonarOptions::Describe(YamlWriter& y) const {
+  y.Field("linear_model", linear_model == LinearModel::kPlane ? "plane" : "reflector_point");
+  y.Field("elevation_aperture_rad", elevation_aperture_rad);
+  y.Field("sigma_range_m", sigma_range_m);
+  y.Field("sigma_bearing_rad", sigma_bearing_rad);
+  y.Field("max_pnp_rms_px", max_pnp_rms_px);
+  y.Field("max_transfer_error_m", max_transfer_error_m);
+  y.Field("elevation_sigma_rad", elevation_sigma_rad);
+  y.Field("linear_refit_translation", linear_refit_translation);
+  y.Field("min_observations", min_observations);
+  y.Field("min_normal_spread_deg", min_normal_spread_deg);
+  y.Field("min_rcond", min_rcond);
+  y.Field("max_residual_sigmas", max_residual_sigmas);
+  y.Field("refine", refine);
+  y.Field("max_iterations", max_iterations);
+  y.Field("scale_covariance", scale_covariance);
 }
 
 double RotationAngle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {

@@ -9,6 +9,7 @@
 #include <algorithm>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::calib {
 
@@ -18,6 +19,16 @@ void StereoCalibOptions::Validate() const {
   SERDP_CHECK_ARG(outlier_factor > 1, "outlier_factor must be > 1, got ", outlier_factor);
   SERDP_CHECK_ARG(outlier_min_px >= 0, "outlier_min_px must be >= 0, got ", outlier_min_px);
   SERDP_CHECK_ARG(min_views >= 3, "min_views must be >= 3, got ", min_views);
+}
+
+void StereoCalibOptions::Describe(YamlWriter& y) const {
+  y.Begin("board").Field("cols", board.cols).Field("rows", board.rows).Field("square", board.square).End();
+  y.Section("detect", detect);
+  y.Field("outlier_factor", outlier_factor);
+  y.Field("outlier_min_px", outlier_min_px);
+  y.Field("drop_outliers", drop_outliers);
+  y.Field("refine_intrinsics_in_stereo", refine_intrinsics_in_stereo);
+  y.Field("min_views", min_views);
 }
 
 std::vector<std::filesystem::path> ExpandGlob(const std::string& pattern) {

@@ -1,5 +1,5 @@
 serdp_add_library(NAME core
-  SRCS time.cpp logging.cpp json.cpp camera.cpp sonar_geometry.cpp trajectory.cpp progress.cpp
+  SRCS time.cpp logging.cpp json.cpp yaml.cpp ply.cpp image_writer.cpp camera.cpp sonar_geometry.cpp trajectory.cpp progress.cpp
   PUBLIC_LIBS Eigen3::Eigen
-  PRIVATE_LIBS spdlog::spdlog opencv_core
-  PACKAGES Eigen3 spdlog OpenCV)
+  PRIVATE_LIBS spdlog::spdlog opencv_core opencv_imgcodecs Threads::Threads
+  PACKAGES Eigen3 spdlog OpenCV Threads)

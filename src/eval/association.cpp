@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::eval {
 namespace {
@@ -66,6 +67,11 @@ std::vector<std::pair<size_t, size_t>> MatchOneWay(const std::vector<double>& a,
 void AssociationOptions::Validate() const {
   SERDP_CHECK_ARG(max_diff >= 0 && std::isfinite(max_diff), "association max_diff must be >= 0 s, got ", max_diff);
   SERDP_CHECK_ARG(std::isfinite(offset), "association offset must be finite");
+}
+
+void AssociationOptions::Describe(YamlWriter& y) const {
+  y.Field("max_diff", max_diff);
+  y.Field("offset", offset);
 }
 
 std::vector<std::pair<size_t, size_t>> AssociateStamps(const std::vector<double>& stamps_1,

@@ -7,6 +7,7 @@
 #include <numeric>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::eval {
 
@@ -41,6 +42,20 @@ void RpeOptions::Validate() const {
   if (unit == DeltaUnit::kFrames)
     SERDP_CHECK_ARG(delta == std::floor(delta), "RPE delta in frames must be an integer, got ", delta);
   SERDP_CHECK_ARG(rel_tol >= 0, "RPE rel_tol must be >= 0");
+}
+
+void RpeOptions::Describe(YamlWriter& y) const {
+  y.Field("delta", delta);
+  y.Field("unit", ToString(unit));
+  y.Field("all_pairs", all_pairs);
+  y.Field("rel_tol", rel_tol);
+  y.Field("align", ToString(align));
+  y.Section("association", association);
+}
+
+void ApeOptions::Describe(YamlWriter& y) const {
+  y.Field("align", ToString(align));
+  y.Section("association", association);
 }
 
 DeltaUnit ParseDeltaUnit(const std::string& name) {

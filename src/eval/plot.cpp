@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::eval {
 namespace {
@@ -177,6 +178,16 @@ bool FitCircleCenter(const PoseTrack& t, double* cx, double* cy) {
 void PlotOptions::Validate() const {
   SERDP_CHECK_ARG(width >= 300 && height >= 300, "plot size must be >= 300x300, got ", width, "x", height);
   SERDP_CHECK_ARG(circle_radius >= 0 && std::isfinite(circle_radius), "circle radius must be >= 0");
+}
+
+void PlotOptions::Describe(YamlWriter& y) const {
+  y.Field("width", width);
+  y.Field("height", height);
+  y.Field("circle_radius", circle_radius);
+  y.Field("circle_center_given", circle_center_given);
+  y.Field("circle_cx", circle_cx);
+  y.Field("reference_name", reference_name);
+  y.Field("estimate_name", estimate_name);
 }
 
 Eigen::Vector3d RollPitchYaw(const Eigen::Matrix3d& R) {

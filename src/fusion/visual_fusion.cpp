@@ -6,6 +6,7 @@
 #include <unordered_set>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::fusion {
 
@@ -23,6 +24,21 @@ void VisualOptions::Validate() const {
   SERDP_CHECK_ARG(pixel_stride >= 1, "pixel_stride >= 1");
   SERDP_CHECK_ARG(occlusion_depth >= 0, "occlusion_depth must be >= 0, got ", occlusion_depth);
   SERDP_CHECK_ARG(max_depth > 0 && max_sigma_voxels > 0 && default_variance > 0, "visual limits must be positive");
+}
+
+void VisualOptions::Describe(YamlWriter& y) const {
+  y.Field("log_odds_occupied", log_odds_occupied);
+  y.Field("log_odds_free", log_odds_free);
+  y.Field("pixel_stride", pixel_stride);
+  y.Field("max_depth", max_depth);
+  y.Field("max_sigma_voxels", max_sigma_voxels);
+  y.Field("default_variance", default_variance);
+  y.Field("carve_free", carve_free);
+  y.Field("occlusion_depth", occlusion_depth);
+  y.Field("occlusion_start_voxels", occlusion_start_voxels);
+  y.Field("min_quality_occlusion", min_quality_occlusion);
+  y.Field("min_quality_confident", min_quality_confident);
+  y.Field("min_quality", min_quality);
 }
 
 VisualIntegrator::VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds)

@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::fusion {
 
@@ -19,6 +20,18 @@ void VoxelGridOptions::Validate() const {
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
+}
+
+void VoxelGridOptions::Describe(YamlWriter& y) const {
+  y.Field("voxel_size", voxel_size);
+  y.Field("clamp_min", clamp_min);
+  y.Field("clamp_max", clamp_max);
+  y.Field("occupied_threshold", occupied_threshold);
+  y.Field("sonar_weight_where_seen", sonar_weight_where_seen);
+  y.Field("sonar_carved_pings", sonar_carved_pings);
+  y.Field("sonar_margin_where_occluded", sonar_margin_where_occluded);
+  y.Field("min_occluding_depth_maps", min_occluding_depth_maps);
+  y.Field("sonar_isolation_radius", sonar_isolation_radius);
 }
 
 VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }

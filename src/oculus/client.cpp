@@ -11,6 +11,7 @@
 #include <utility>
 
 #include "core/error.h"
+#include "core/yaml.h"
 #include "oculus/asio.h"
 #include "oculus/framer.h"
 
@@ -38,6 +39,34 @@ void ClientOptions::Validate() const {
                   "ClientOptions: need 0 < reconnect_backoff_min <= reconnect_backoff_max");
   SERDP_CHECK_ARG(keepalive_interval.count() >= 0, "ClientOptions.keepalive_interval must be >= 0");
   config.Validate();
+}
+
+void ClientOptions::Describe(YamlWriter& y) const {
+  y.Field("address", address);
+  y.Field("data_port", static_cast<int>(data_port));
+  y.Field("status_port", static_cast<int>(status_port));
+  y.Field("status_bind_address", status_bind_address);
+  y.Begin("config");  // FireConfig
+  y.Field("range_m", config.range_m);
+  y.Field("gain_percent", config.gain_percent);
+  y.Field("gamma", static_cast<int>(config.gamma));
+  y.Field("ping_rate", PingRateName(config.ping_rate));
+  y.Field("master_mode", static_cast<int>(config.freq));  // 1 = 1.2 MHz, 2 = 2.1 MHz
+  y.Field("data_bits", config.data_bits);
+  y.Field("n_beams", config.n_beams);
+  y.Field("gain_per_row", config.gain_per_row);
+  y.Field("gain_assist", config.gain_assist);
+  y.Field("version", config.version);
+  y.Field("speed_of_sound", config.speed_of_sound);
+  y.Field("salinity", config.salinity);
+  y.Field("network_speed", static_cast<int>(config.network_speed));
+  y.End();
+  y.Field("data_timeout_ms", static_cast<int64_t>(data_timeout.count()));
+  y.Field("connect_timeout_ms", static_cast<int64_t>(connect_timeout.count()));
+  y.Field("reconnect_backoff_min_ms", static_cast<int64_t>(reconnect_backoff_min.count()));
+  y.Field("reconnect_backoff_max_ms", static_cast<int64_t>(reconnect_backoff_max.count()));
+  y.Field("keepalive_interval_ms", static_cast<int64_t>(keepalive_interval.count()));
+  // clock: not an option of the run
 }
 
 struct Client::Impl : std::enable_shared_from_this<Impl> {

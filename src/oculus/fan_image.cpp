@@ -8,6 +8,7 @@
 #include <cstdio>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::oculus {
 
@@ -16,6 +17,14 @@ void FanImageOptions::Validate() const {
   SERDP_CHECK_ARG(height == 0 || (height >= 64 && height <= 16384),
                   "FanImageOptions.height must be 0 or in [64, 16384], got ", height);
   SERDP_CHECK_ARG(range_rings >= 0 && range_rings <= 50, "FanImageOptions.range_rings must be in [0, 50]");
+}
+
+void FanImageOptions::Describe(YamlWriter& y) const {
+  y.Field("width", width);
+  y.Field("height", height);
+  y.Field("range_rings", range_rings);
+  y.Field("labels", labels);
+  y.Field("auto_contrast", auto_contrast);
 }
 
 struct FanImageRenderer::Impl {

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/yaml.h"
 #include "parallel.h"
 #include "sim/texture.h"
 
@@ -40,6 +41,27 @@ void StereoRigOptions::Validate() const {
   SERDP_CHECK_ARG(exposure_time >= 0 && exposure_time < 1, "exposure_time must be in [0, 1) s, got ", exposure_time);
   SERDP_CHECK_ARG(blur_samples >= 1 && blur_samples <= 64, "blur_samples must be in [1, 64], got ", blur_samples);
   SERDP_CHECK_ARG(exposure > 0 && light_power >= 0, "exposure must be > 0 and light_power >= 0");
+}
+
+void StereoRigOptions::Describe(YamlWriter& y) const {
+  y.Field("width", width);
+  y.Field("height", height);
+  y.Field("focal_px", focal_px);
+  y.Field("baseline", baseline);
+  y.Field("dist", std::vector<double>(dist.begin(), dist.end()));
+  y.Field("fps", fps);
+  y.Field("light_power", light_power);
+  y.Field("light_spread", light_spread);
+  y.Field("ambient", ambient);
+  y.Field("exposure", exposure);
+  y.Field("gain_jitter", gain_jitter);
+  y.Field("read_noise", read_noise);
+  y.Field("shot_noise", shot_noise);
+  y.Field("exposure_time", exposure_time);
+  y.Field("blur_samples", blur_samples);
+  y.Field("turbidity", turbidity);
+  y.Field("backscatter", backscatter);
+  y.Field("max_distance", max_distance);
 }
 
 CameraIntrinsics StereoRigOptions::Intrinsics() const {

@@ -10,17 +10,16 @@
 #include <fstream>
 #include <functional>
 #include <iomanip>
-#include <mutex>
 #include <random>
 #include <sstream>
-#include <thread>
 
-#include "core/bounded_queue.h"
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/image_writer.h"
 #include "core/progress.h"
 #include "core/sonar_geometry.h"
 #include "core/trajectory.h"
+#include "core/yaml.h"
 
 namespace serdp::sim {
 namespace fs = std::filesystem;
@@ -47,53 +46,6 @@ std::ofstream OpenOut(const fs::path& p) {
   f << std::setprecision(17);
   return f;
 }
-
-// Encodes PNGs on one background thread so rendering and compression overlap.
-class PngWriter {
- public:
-  explicit PngWriter(int compression) : params_{cv::IMWRITE_PNG_COMPRESSION, compression}, queue_(8) {
-    thread_ = std::thread([this] { Run(); });
-  }
-  ~PngWriter() { Finish(); }
-  void Write(fs::path path, cv::Mat image) {
-    if (!queue_.Push({std::move(path), std::move(image)})) Check();
-  }
-  void Finish() {
-    queue_.Stop();
-    if (thread_.joinable()) thread_.join();
-    Check();
-  }
-
- private:
-  struct Job {
-    fs::path path;
-    cv::Mat image;
-  };
-  void Run() {
-    while (auto job = queue_.Pop()) {
-      bool ok = false;
-      try {
-        ok = cv::imwrite(job->path.string(), job->image, params_);
-      } catch (const cv::Exception& e) {
-        ok = false;
-      }
-      if (!ok) {
-        std::lock_guard lock(mutex_);
-        if (error_.empty()) error_ = "cannot write " + job->path.string();
-        queue_.Stop();
-      }
-    }
-  }
-  void Check() {
-    std::lock_guard lock(mutex_);
-    if (!error_.empty()) throw IoError(error_);
-  }
-  std::vector<int> params_;
-  BoundedQueue<Job> queue_;
-  std::thread thread_;
-  std::mutex mutex_;
-  std::string error_;
-};
 
 void WriteSensorYaml(const fs::path& p, const CameraIntrinsics& k, const Eigen::Isometry3d& body_from_sensor,
                      double fps, const std::string& comment) {
@@ -182,7 +134,7 @@ void WriteCommon(const SensorHead& head, const fs::path& dir, const Layout& l) {
   WriteSensorYaml(l.cam1 / "sensor.yaml", calib.right, right_from_left.inverse(), fps, "simulated right camera");
 }
 
-void WriteFrame(const StereoFrame& f, Layout& l, PngWriter& png, bool depth) {
+void WriteFrame(const StereoFrame& f, Layout& l, ImageWriterPool& png, bool depth) {
   const std::string name = std::to_string(f.t.ns) + ".png";
   png.Write(l.cam0 / "data" / name, f.left);
   png.Write(l.cam1 / "data" / name, f.right);
@@ -200,7 +152,7 @@ void WriteFrame(const StereoFrame& f, Layout& l, PngWriter& png, bool depth) {
            << "," << q.z() << "\n";
 }
 
-void WritePing(const SonarFrame& s, const oculus::FireConfig& cfg, Layout& l, uint64_t* offset, PngWriter* png) {
+void WritePing(const SonarFrame& s, const oculus::FireConfig& cfg, Layout& l, uint64_t* offset, ImageWriterPool* png) {
   const oculus::Bytes msg = ToOculusMessage(s, cfg);
   // Preview: the polar image as stored (rows = range bins, cols = beams).
   if (png) png->Write(l.sonar / "images" / (std::to_string(s.t.ns) + ".png"), s.intensity);
@@ -223,6 +175,56 @@ void DatasetOptions::Validate() const {
   SERDP_CHECK_ARG(ply_spacing >= 0.001, "ply_spacing must be >= 1 mm");
 }
 
+namespace {
+// The head and gantry options live in sensor_head.h / motion.h; described here for the data set.
+void DescribeGantry(YamlWriter& y, const GantryOptions& g) {
+  y.Field("pivot", std::vector<double>{g.pivot.x(), g.pivot.y()});
+  y.Field("head_height", g.head_height);
+  y.Field("arm_radius", g.arm_radius);
+  y.Field("arm_yaw_start_deg", g.arm_yaw_start_deg);
+  y.Field("arm_yaw_end_deg", g.arm_yaw_end_deg);
+  y.Field("head_yaw_deg", g.head_yaw_deg);
+  y.Field("head_yaw_sweep_deg", g.head_yaw_sweep_deg);
+  y.Field("head_pitch_deg", g.head_pitch_deg);
+  y.Field("slide_start", g.slide_start);
+  y.Field("slide_end", g.slide_end);
+  y.Field("slide_direction", std::vector<double>{g.slide_direction.x(), g.slide_direction.y()});
+  y.Field("duration", g.duration);
+  y.Field("wobble_deg", g.wobble_deg);
+  y.Field("wobble_m", g.wobble_m);
+  y.Field("wobble_hz", g.wobble_hz);
+}
+
+void DescribeHead(YamlWriter& y, const SensorHeadOptions& h) {
+  y.Field("scene", h.scene.name);
+  y.Begin("gantry");
+  DescribeGantry(y, h.gantry);
+  y.End();
+  y.Field("trajectory_poses", static_cast<int64_t>(h.trajectory.size()));
+  y.Section("cameras", h.cameras);
+  y.Section("sonar", h.sonar);
+  y.Field("extrinsic_R", std::vector<double>(h.extrinsic.R.data(), h.extrinsic.R.data() + 9));  // column-major
+  y.Field("extrinsic_t", std::vector<double>{h.extrinsic.t.x(), h.extrinsic.t.y(), h.extrinsic.t.z()});
+  y.Field("sonar_rate", h.sonar_rate);
+  y.Field("seed", h.seed);
+  y.Field("parallel", h.parallel);
+  y.Field("realtime", h.realtime);
+}
+}  // namespace
+
+void DatasetOptions::Describe(YamlWriter& y) const {
+  y.Begin("head");
+  DescribeHead(y, head);
+  y.End();
+  y.Field("frames", frames);
+  y.Field("write_depth", write_depth);
+  y.Field("write_ply", write_ply);
+  y.Field("ply_spacing", ply_spacing);
+  y.Field("png_compression", png_compression);
+  y.Field("start_ns", static_cast<int64_t>(start.ns));
+  y.Field("quiet", quiet);
+}
+
 DatasetSummary WriteDataset(const DatasetOptions& options, const fs::path& dir) {
   options.Validate();
   const auto t0 = std::chrono::steady_clock::now();
@@ -234,7 +236,8 @@ DatasetSummary WriteDataset(const DatasetOptions& options, const fs::path& dir) 
   WriteCommon(head, dir, l);
   if (options.write_ply) head.scene().WritePly(dir / "scene.ply", options.ply_spacing);
   const oculus::FireConfig cfg = FireConfigFor(ho.sonar);
-  PngWriter png(options.png_compression);
+  // PNGs are encoded on one background thread so rendering and compression overlap.
+  ImageWriterPool png(1, {cv::IMWRITE_PNG_COMPRESSION, options.png_compression}, 8);
   Trajectory gt, sonar_poses;
   DatasetSummary sum;
   const Timestamp end = head.FrameTime(options.frames);
@@ -279,6 +282,19 @@ void CalibTargetOptions::Validate() const {
   SERDP_CHECK_ARG(board.cols >= 3 && board.rows >= 3 && board.square > 0.005, "board must have >= 3x3 inner corners");
   SERDP_CHECK_ARG(min_distance > 0.2 && max_distance > min_distance, "need 0.2 < min_distance < max_distance");
   SERDP_CHECK_ARG(sonar_gain_percent > 0 && sonar_gain_percent <= 100, "sonar_gain_percent must be in (0, 100]");
+}
+
+void CalibTargetOptions::Describe(YamlWriter& y) const {
+  y.Begin("head");
+  DescribeHead(y, head);
+  y.End();
+  y.Field("frames", frames);
+  y.Begin("board").Field("cols", board.cols).Field("rows", board.rows).Field("square", board.square).End();
+  y.Field("min_distance", min_distance);
+  y.Field("sonar_gain_percent", sonar_gain_percent);
+  y.Field("board_acoustic", board_acoustic);
+  y.Field("start_ns", static_cast<int64_t>(start.ns));
+  y.Field("quiet", quiet);
 }
 
 DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const fs::path& dir) {
@@ -340,7 +356,7 @@ DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const 
     return true;
   };
   Trajectory gt, board_world, board_left, sonar_poses;
-  PngWriter png(1);
+  ImageWriterPool png(1, {cv::IMWRITE_PNG_COMPRESSION, 1}, 8);
   DatasetSummary sum;
   uint64_t offset = 0;
   std::ofstream reflector_csv = OpenOut(dir / "sonar" / "reflector.csv");

@@ -6,6 +6,7 @@
 
 #include "core/error.h"
 #include "core/sonar_geometry.h"
+#include "core/yaml.h"
 #include "parallel.h"
 
 namespace serdp::sim {
@@ -61,6 +62,22 @@ void SonarOptions::Validate() const {
   SERDP_CHECK_ARG(speckle_looks >= 0 && noise_floor >= 0, "speckle_looks and noise_floor must be >= 0");
   SERDP_CHECK_ARG(elevation_samples >= 4 && elevation_samples <= 1024, "elevation_samples must be in [4, 1024]");
   SERDP_CHECK_ARG(azimuth_step_deg >= 0 && azimuth_step_deg < 2, "azimuth_step_deg must be in [0, 2)");
+}
+
+void SonarOptions::Describe(YamlWriter& y) const {
+  y.Field("mode", mode == SonarMode::kHighFrequency ? "high_frequency" : "low_frequency");
+  y.Field("beams", beams);
+  y.Field("max_range", max_range);
+  y.Field("range_resolution", range_resolution);
+  y.Field("speed_of_sound", speed_of_sound);
+  y.Field("gain_percent", gain_percent);
+  y.Field("tvg_exponent", tvg_exponent);
+  y.Field("absorption_db_per_m", absorption_db_per_m);
+  y.Field("gamma", gamma);
+  y.Field("speckle_looks", speckle_looks);
+  y.Field("noise_floor", noise_floor);
+  y.Field("elevation_samples", elevation_samples);
+  y.Field("azimuth_step_deg", azimuth_step_deg);
 }
 
 std::vector<int16_t> SonarOptions::BearingsCentiDeg() const {

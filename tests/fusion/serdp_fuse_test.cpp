@@ -15,22 +15,10 @@ namespace {
 namespace fs = std::filesystem;
 
 const fs::path& TinyDataset() {
-  static const fs::path dir = [] {
-    const fs::path d = test::TempDir("serdp_fuse_tiny_data");
-    sim::DatasetOptions o;
-    o.head.cameras.width = 320;
-    o.head.cameras.height = 240;
-    o.head.cameras.fps = 20;
-    o.head.sonar.beams = 256;
-    o.head.sonar_rate = 20;
-    o.frames = 60;
-    o.write_depth = false;
+  return test::SimDataset("serdp_fuse_tiny_data", [](sim::DatasetOptions& o) {
+    o.write_ply = true;
     o.ply_spacing = 0.004;
-    o.quiet = true;
-    sim::WriteDataset(o, d);
-    return d;
-  }();
-  return dir;
+  });
 }
 
 std::string ReadAll(const fs::path& p) {
@@ -61,7 +49,12 @@ TEST(SerdpFuse, GroundTruthPosesSonarOnly) {
                           (TinyDataset() / "groundtruth.tum").string() + " --no-vision";
   std::string so;
   ASSERT_EQ(test::RunCommand(cmd, &so), 0) << cmd << "\n" << so;
-  for (const char* f : {"occupied.ply", "mesh.ply", "stats.json"}) ASSERT_TRUE(fs::exists(out / f)) << f;
+  for (const char* f : {"occupied.ply", "mesh.ply", "stats.json", "options.yaml"})
+    ASSERT_TRUE(fs::exists(out / f)) << f;
+  const std::string yaml = ReadAll(out / "options.yaml");  // the options it ran with
+  EXPECT_NE(yaml.find("\nvision: false\nsonar: true\n"), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("\ngrid:\n  voxel_size: "), std::string::npos) << yaml;
+  EXPECT_NE(yaml.find("\nacoustic:\n  min_range: 0.15\n"), std::string::npos) << yaml;
   const std::string js = ReadAll(out / "stats.json");
   const double pings = JsonNumber(js, "pings");
   EXPECT_GE(pings, 55);  // 20 Hz over the 3 s of frames

@@ -12,21 +12,10 @@ namespace fs = std::filesystem;
 // Writes the orbit data set once per process (320x240, 20 fps, 150 frames = 7.5 s of the
 // gantry's 10 s minimum-jerk sweep: about 107 deg of the 0.75 m circle, 1.4 m of path).
 const fs::path& OrbitDataset() {
-  static const fs::path dir = [] {
-    const fs::path d = serdp::test::TempDir("stereo_slam_orbit_data");
-    sim::DatasetOptions o;
-    o.head.cameras.width = 320;
-    o.head.cameras.height = 240;
-    o.head.cameras.fps = 20;
+  return serdp::test::SimDataset("stereo_slam_orbit_data", [](sim::DatasetOptions& o) {
     o.head.sonar_rate = 0;
     o.frames = 150;
-    o.write_depth = false;
-    o.write_ply = false;
-    o.quiet = true;
-    sim::WriteDataset(o, d);
-    return d;
-  }();
-  return dir;
+  });
 }
 
 // Issue 8's bounds: Sim(3) scale in 0.99..1.01 with no scale correction and SE(3) ATE < 1 % of
@@ -81,7 +70,8 @@ TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
                           (OrbitDataset() / "groundtruth.tum").string();
   std::string stdout_text;
   ASSERT_EQ(serdp::test::RunCommand(cmd, &stdout_text), 0) << cmd << "\n" << stdout_text;
-  for (const char* f : {"trajectory.tum", "keyframes.tum", "cloud.ply", "stats.json", "options.yaml"})
+  for (const char* f :
+       {"trajectory.tum", "keyframes.tum", "cloud.ply", "stats.json", "options.yaml", "stereo_options.yaml"})
     EXPECT_TRUE(fs::exists(out / f)) << f;
   const std::string js = ReadAll(out / "stats.json");
   const double scale = JsonNumber(js, "sim3_scale");

@@ -14,9 +14,11 @@
 
 #include "core/error.h"
 #include "core/exit_codes.h"
+#include "core/json.h"
 #include "core/logging.h"
 #include "core/progress.h"
 #include "core/trajectory.h"
+#include "core/yaml.h"
 #include "eval/metrics.h"
 #include "eval/pose_track.h"
 #include "lsdslam/options.h"
@@ -39,32 +41,11 @@ struct Args {
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0;
 };
 
-std::string Num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char b[64];
-  std::snprintf(b, sizeof b, "%.9g", v);
-  return b;
-}
-std::string Str(const std::string& s) {
-  std::string o = "\"";
-  for (char c : s) {
-    if (c == '"' || c == '\\') o += '\\';
-    if (static_cast<unsigned char>(c) < 0x20) {
-      char b[8];
-      std::snprintf(b, sizeof b, "\\u%04x", c);
-      o += b;
-      continue;
-    }
-    o += c;
-  }
-  return o + "\"";
-}
-
 std::string StatsJson(const eval::ErrorStatistics& s) {
   std::ostringstream o;
-  o << "{\"count\": " << s.count << ", \"rmse\": " << Num(s.rmse) << ", \"mean\": " << Num(s.mean)
-    << ", \"median\": " << Num(s.median) << ", \"std\": " << Num(s.std) << ", \"min\": " << Num(s.min)
-    << ", \"max\": " << Num(s.max) << "}";
+  o << "{\"count\": " << s.count << ", \"rmse\": " << JsonNumber(s.rmse) << ", \"mean\": " << JsonNumber(s.mean)
+    << ", \"median\": " << JsonNumber(s.median) << ", \"std\": " << JsonNumber(s.std)
+    << ", \"min\": " << JsonNumber(s.min) << ", \"max\": " << JsonNumber(s.max) << "}";
   return o.str();
 }
 
@@ -90,11 +71,11 @@ std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::strin
   const eval::RpeResult r = eval::ComputeRpe(gt, est, ro);
   const double gt_len = PathLength(a.reference), est_len = PathLength(a.estimate);
   std::ostringstream o;
-  o << "{\"gt\": " << Str(gt_path.string()) << ", \"pairs\": " << a.stats.count
+  o << "{\"gt\": " << JsonString(gt_path.string()) << ", \"pairs\": " << a.stats.count
     << ", \"ate_se3\": " << StatsJson(a.stats) << ", \"ate_sim3\": " << StatsJson(b.stats)
-    << ", \"sim3_scale\": " << Num(b.alignment.s) << ", \"rpe_1frame\": " << StatsJson(r.stats)
-    << ", \"gt_path_length_m\": " << Num(gt_len) << ", \"est_path_length_m\": " << Num(est_len)
-    << ", \"path_length_ratio\": " << Num(gt_len > 0 ? est_len / gt_len : NAN) << "}";
+    << ", \"sim3_scale\": " << JsonNumber(b.alignment.s) << ", \"rpe_1frame\": " << StatsJson(r.stats)
+    << ", \"gt_path_length_m\": " << JsonNumber(gt_len) << ", \"est_path_length_m\": " << JsonNumber(est_len)
+    << ", \"path_length_ratio\": " << JsonNumber(gt_len > 0 ? est_len / gt_len : NAN) << "}";
   char line[256];
   std::snprintf(line, sizeof line, "ate_se3_rmse %.6f m, sim3_scale %.6f, rpe_rmse %.6f m, path_ratio %.6f",
                 a.stats.rmse, b.alignment.s, r.stats.rmse, gt_len > 0 ? est_len / gt_len : NAN);
@@ -105,7 +86,7 @@ std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::strin
 int Run(int argc, char** argv) {
   CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an EuRoC mav0 folder or two image folders"};
   app.footer(
-      "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml.\n"
+      "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable, 1 other.");
   Args a;
   app.add_option("INPUT", a.input, ".mov recording or EuRoC mav0 folder (or use --left/--right)");
@@ -196,6 +177,10 @@ int Run(int argc, char** argv) {
 
   StereoSlam slam(calib, so);
   lsdslam::SaveOptions(out / "options.yaml", slam.options().slam);
+  YamlWriter stereo_yaml;  // rectifier, matcher and the stereo depth options
+  stereo_yaml.Field("input", source->Describe()).Field("calib", a.calib).Field("realtime", a.realtime);
+  slam.options().Describe(stereo_yaml);
+  stereo_yaml.Save(out / "stereo_options.yaml");
 
   // --- run
   const int64_t total = a.max_frames > 0 && source->size() > 0 ? std::min<int64_t>(a.max_frames, source->size())
@@ -253,25 +238,28 @@ int Run(int argc, char** argv) {
   const double duration = std::isnan(first_t) ? 0 : last_t - first_t + (period > 0 ? period : 0);
   const auto& g = slam.geometry();
   std::ostringstream js;
-  js << "{\n  \"input\": " << Str(source->Describe()) << ",\n  \"mode\": " << Str(a.mono ? "mono" : "stereo")
+  js << "{\n  \"input\": " << JsonString(source->Describe())
+     << ",\n  \"mode\": " << JsonString(a.mono ? "mono" : "stereo")
      << ",\n  \"realtime\": " << (a.realtime ? "true" : "false")
      << ",\n  \"threaded\": " << (slam.options().slam.threaded ? "true" : "false")
-     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height << ", \"f_px\": " << Num(g.f)
-     << ", \"baseline_m\": " << Num(g.baseline) << "},\n  \"frames\": " << read
-     << ",\n  \"frames_processed\": " << processed << ",\n  \"frames_dropped\": " << dropped
-     << ",\n  \"frames_unpaired\": " << source->unpaired() << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
-     << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()
-     << ",\n  \"keyframe_scale_min\": " << Num(smin) << ",\n  \"keyframe_scale_max\": " << Num(smax)
-     << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
+     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height
+     << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
+     << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
+     << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
+     << ",\n  \"frames_tracked\": " << t.slam.tracked_frames << ",\n  \"trajectory_poses\": " << traj.size()
+     << ",\n  \"keyframes\": " << kfs.size() << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin)
+     << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax) << ",\n  \"tracking_losses\": " << t.slam.frames_lost
+     << ",\n  \"relocalizations\": " << t.slam.relocalizations
      << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped << ",\n  \"stereo_frames\": " << t.stereo_frames
-     << ",\n  \"timing_ms\": {\"rectify\": " << Num(t.rectify_ms) << ", \"stereo\": " << Num(t.stereo_ms)
-     << ", \"tracking\": " << Num(t.slam.tracking_ms) << ", \"mapping\": " << Num(t.slam.mapping_ms)
-     << ", \"keyframe_create\": " << Num(t.slam.keyframe_create_ms)
-     << ", \"keyframe_finalize\": " << Num(t.slam.keyframe_finalize_ms)
-     << ", \"constraint_search\": " << Num(t.slam.constraint_search_ms)
-     << ", \"optimization\": " << Num(t.slam.optimization_ms) << "},\n  \"wall_s\": " << Num(wall_s)
-     << ",\n  \"sequence_s\": " << Num(duration) << ",\n  \"fps\": " << Num(processed / std::max(wall_s, 1e-9))
-     << ",\n  \"realtime_factor\": " << Num(duration / std::max(wall_s, 1e-9));
+     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
+     << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms) << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms)
+     << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
+     << ", \"keyframe_finalize\": " << JsonNumber(t.slam.keyframe_finalize_ms)
+     << ", \"constraint_search\": " << JsonNumber(t.slam.constraint_search_ms)
+     << ", \"optimization\": " << JsonNumber(t.slam.optimization_ms) << "},\n  \"wall_s\": " << JsonNumber(wall_s)
+     << ",\n  \"sequence_s\": " << JsonNumber(duration)
+     << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
+     << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
   if (!a.gt.empty()) {
     if (!fs::exists(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);

@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "oculus/client.h"
 #include "oculus/fan_image.h"
 #include "oculus/files.h"
@@ -71,6 +72,7 @@ class Sink {
       fo.width = a.fan_width;
       fo.height = a.fan_height;
       fan_ = std::make_unique<FanImageRenderer>(fo);
+      YamlWriter().Section("fan", fo).Save(std::filesystem::path(a.fan_dir) / "options.yaml");
     }
   }
 
@@ -198,7 +200,7 @@ int RunLive(const Args& a) {
   c.version = a.bits == 32 ? 2 : a.version;
   c.gain_per_row = a.gain_per_row;
   o.Validate();
-
+  if (!a.output.empty()) YamlWriter().Section("client", o).Save(OptionsPathBeside(a.output));  // beside the pings
   auto sink_ptr = MakeSink(a);
   if (!sink_ptr) return exit_code::kCantCreate;
   Sink& sink = *sink_ptr;

@@ -18,6 +18,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 
 namespace fs = std::filesystem;
 using namespace serdp;
@@ -83,6 +84,7 @@ int RunStereo(const Args& a) {
   o.drop_outliers = a.drop_outliers;
   const auto res = calib::CalibrateStereo(calib::ExpandGlob(a.left), calib::ExpandGlob(a.right), o);
   WriteStereoCalibration(a.out, res.calib);
+  YamlWriter().Field("left", a.left).Field("right", a.right).Section("stereo", o).Save(OptionsPathBeside(a.out));
   if (!a.ros_dir.empty()) calib::WriteRosStereoCameraInfo(a.ros_dir, res.calib);
   std::printf("RMS reprojection error: left %.4f px, right %.4f px, stereo %.4f px (%d views)\n", res.left_rms_px,
               res.right_rms_px, res.stereo_rms_px, res.used_views);
@@ -130,6 +132,9 @@ int RunSonar(const Args& a) {
   }
   const SonarExtrinsic& e = res.refined;
   WriteSonarExtrinsic(a.out, e);
+  YamlWriter y;  // the options it ran with, beside the output
+  y.Field("input", a.input).Field("calib", a.calib).Field("manual", a.manual).Field("redetect", a.redetect);
+  y.Section("reflector", dopt.reflector).Section("camera_sonar", o).Save(OptionsPathBeside(a.out));
   std::printf("extrinsic (%s): X_sonar = R X_leftcam + t\n", a.linear_only ? "linear" : "refined");
   for (int r = 0; r < 3; ++r) std::printf("R [% .6f % .6f % .6f]\n", e.R(r, 0), e.R(r, 1), e.R(r, 2));
   std::printf("t [% .5f % .5f % .5f] m\n", e.t.x(), e.t.y(), e.t.z());
@@ -180,6 +185,12 @@ int RunProject(const Args& a) {
   }
   calib::DrawProjection(&img, returns);
   if (!cv::imwrite(a.out, img)) throw IoError("cannot write " + a.out);
+  YamlWriter()
+      .Field("input", a.input)
+      .Field("frame", a.frame)
+      .Section("projection", po)
+      .Section("reflector", ro)
+      .Save(OptionsPathBeside(a.out));
   std::printf("projected %zu sonar cells of frame %d into %s\n", returns.size(), a.frame, a.out.c_str());
   if (const auto det = calib::FindReflector(ping, ro)) {
     if (const auto px = calib::ProjectSonarPoint({det->range, det->bearing, 0.0}, stereo.left, e))

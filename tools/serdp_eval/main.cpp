@@ -9,7 +9,9 @@
 
 #include "core/error.h"
 #include "core/exit_codes.h"
+#include "core/json.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "eval/metrics.h"
 #include "eval/plot.h"
 #include "eval/pose_track.h"
@@ -43,15 +45,6 @@ void AddCommon(CLI::App* c, Common* o, const std::string& default_align) {
   c->add_option("--t-offset", o->t_offset, "offset added to EST timestamps [s]")->capture_default_str();
   c->add_flag("--json", o->json, "print one JSON object instead of text");
   c->add_flag("-v", o->verbosity, "more log output on stderr");
-}
-
-std::string JsonString(const std::string& v) {
-  std::string out = "\"";
-  for (char c : v) {
-    if (c == '"' || c == '\\') out += '\\';
-    out += c;
-  }
-  return out + "\"";
 }
 
 eval::PoseTrack Load(const std::string& path, const std::string& format, const std::string& times) {
@@ -135,6 +128,12 @@ int Run(int argc, char** argv) {
         plot.reference_name = "GT";
         plot.estimate_name = "estimate";
         const auto files = eval::WriteApePlots(plot_dir, r, plot);
+        YamlWriter()
+            .Field("gt", o.gt)
+            .Field("est", o.est)
+            .Section("ape", ao)
+            .Section("plot", plot)
+            .Save(std::filesystem::path(plot_dir) / "options.yaml");  // the options it ran with, beside the plots
         extra_json = ", \"plots\": [";
         for (size_t i = 0; i < files.size(); ++i) extra_json += (i ? ", " : "") + JsonString(files[i].string());
         extra_json += "]";

@@ -14,6 +14,7 @@
 #include "core/exit_codes.h"
 #include "core/logging.h"
 #include "core/progress.h"
+#include "core/yaml.h"
 #include "videoencoder/extract.h"
 #include "videoencoder/reader.h"
 
@@ -132,6 +133,10 @@ int main(int argc, char** argv) {
     ProgressBar bar(total, "extract", quiet || play);
     auto res = ve::Extract(*reader, eo, show, [&](int64_t done, int64_t) { bar.Update(done); });
     bar.Finish();
+    YamlWriter opts;  // the options it ran with, in each output folder
+    eo.Describe(opts.Field("input", file));
+    for (const auto& dir : {eo.out_dir, eo.euroc_dir})
+      if (!dir.empty()) opts.Save(dir / "options.yaml");
     spdlog::info("{}: {}", file, res.ToString());
     return exit_code::kOk;
   } catch (const InvalidArgument& e) {

@@ -14,6 +14,7 @@
 #include "core/exit_codes.h"
 #include "core/logging.h"
 #include "core/trajectory.h"
+#include "core/yaml.h"
 #include "sim/dataset.h"
 
 namespace {
@@ -28,6 +29,14 @@ bool ParseSize(const std::string& s, int* w, int* h) {
 }
 
 }  // namespace
+
+// The options the data set was written with, in its folder.
+template <class T>
+void SaveOptions(const T& options, const std::filesystem::path& dir) {
+  serdp::YamlWriter y;
+  options.Describe(y);
+  y.Save(dir / "options.yaml");
+}
 
 int main(int argc, char** argv) {
   using namespace serdp;
@@ -125,6 +134,7 @@ int main(int argc, char** argv) {
       co.frames = frames;
       co.quiet = quiet;
       const auto sum = sim::WriteCalibTargetDataset(co, out_dir);
+      SaveOptions(co, out_dir);
       std::printf("%s: %lld calibration-target frames, %lld pings\n", out_dir.c_str(),
                   static_cast<long long>(sum.frames), static_cast<long long>(sum.pings));
       return exit_code::kOk;
@@ -148,6 +158,7 @@ int main(int argc, char** argv) {
     dopt.write_ply = !no_ply;
     dopt.quiet = quiet;
     const auto sum = sim::WriteDataset(dopt, out_dir);
+    SaveOptions(dopt, out_dir);
     std::printf("%s: %lld frames, %lld pings (%.1f MB sonar), %.2f s\n", out_dir.c_str(),
                 static_cast<long long>(sum.frames), static_cast<long long>(sum.pings), sum.ping_bytes / 1e6,
                 sum.seconds);

@@ -12,6 +12,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "lsdslam/stereo/calibration_io.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/pfm.h"
@@ -118,6 +119,10 @@ int Run(int argc, char** argv) {
     run();
     const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
     WritePfm(a.out, result.disparity);
+    YamlWriter opts;  // the options it ran with, beside the output
+    opts.Field("left", a.left).Field("right", a.right).Field("calib", a.calib).Field("method", a.method);
+    a.method == "serdp" ? opts.Section("matcher", mo) : opts.Section("sgbm", so);
+    opts.Save(OptionsPathBeside(a.out));
     std::printf("method %s\nsize %dx%d\ndensity %.4f\ntime_ms %.2f\n", a.method.c_str(), left.cols, left.rows,
                 result.Density(), ms);
     if (!a.gt.empty()) {

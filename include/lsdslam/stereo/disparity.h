@@ -7,6 +7,10 @@
 // match hold NaN.
 #include <opencv2/core.hpp>
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::lsdslam::stereo {
 
 struct DisparityMap {
@@ -24,6 +28,7 @@ struct SgbmOptions {
   int disp12_max_diff = 1;
   bool three_way = true;  // MODE_SGBM_3WAY (fast) instead of MODE_SGBM
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 // Grey or BGR 8-bit input; confidence is 1 wherever SGBM returned a disparity.
@@ -43,6 +48,7 @@ struct MatcherOptions {
   // Uniqueness at which the confidence saturates at 1.
   float full_confidence_uniqueness = 0.4f;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 // Grey or BGR 8-bit input of equal size. Runs rows in parallel (TBB).

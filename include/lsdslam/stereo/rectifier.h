@@ -4,6 +4,10 @@
 
 #include "core/camera.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::lsdslam::stereo {
 
 struct RectifierOptions {
@@ -12,6 +16,7 @@ struct RectifierOptions {
   // Output size; 0 = the calibration's image size.
   int width = 0, height = 0;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 // The rectified pinhole pair: both cameras share K = [f 0 cx; 0 f cy], the right one sits at

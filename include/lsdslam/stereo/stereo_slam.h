@@ -23,6 +23,10 @@
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::lsdslam::stereo {
 
 struct StereoSlamOptions {
@@ -50,6 +54,7 @@ struct StereoSlamOptions {
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
   void Validate() const;
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 
   static Options DefaultStereoSlamOptions();
 };

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -88,6 +89,16 @@ void SgbmOptions::Validate() const {
   SERDP_CHECK_ARG(speckle_window >= 0 && speckle_range >= 0, "SGBM speckle settings must be >= 0");
 }
 
+void SgbmOptions::Describe(YamlWriter& y) const {
+  y.Field("max_disparity", max_disparity);
+  y.Field("block_size", block_size);
+  y.Field("uniqueness", uniqueness);
+  y.Field("speckle_window", speckle_window);
+  y.Field("speckle_range", speckle_range);
+  y.Field("disp12_max_diff", disp12_max_diff);
+  y.Field("three_way", three_way);
+}
+
 DisparityMap ComputeSgbmDisparity(const cv::Mat& left_in, const cv::Mat& right_in, const SgbmOptions& o) {
   o.Validate();
   const cv::Mat left = ToGrey(left_in, "left"), right = ToGrey(right_in, "right");
@@ -125,6 +136,15 @@ void MatcherOptions::Validate() const {
   SERDP_CHECK_ARG(max_lr_diff >= 0, "matcher max_lr_diff must be >= 0");
   SERDP_CHECK_ARG(full_confidence_uniqueness > 0 && full_confidence_uniqueness <= 1,
                   "matcher full_confidence_uniqueness must be in (0, 1]");
+}
+
+void MatcherOptions::Describe(YamlWriter& y) const {
+  y.Field("max_disparity", max_disparity);
+  y.Field("min_disparity", min_disparity);
+  y.Field("min_gradient", min_gradient);
+  y.Field("min_uniqueness", min_uniqueness);
+  y.Field("max_lr_diff", max_lr_diff);
+  y.Field("full_confidence_uniqueness", full_confidence_uniqueness);
 }
 
 DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_in, const MatcherOptions& o) {

@@ -5,6 +5,7 @@
 #include <spdlog/spdlog.h>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -31,6 +32,11 @@ void RectifierOptions::Validate() const {
   SERDP_CHECK_ARG(alpha == -1 || (alpha >= 0 && alpha <= 1), "rectifier alpha must be -1 or in [0, 1], got ", alpha);
   SERDP_CHECK_ARG(width >= 0 && height >= 0 && (width == 0) == (height == 0),
                   "rectifier output size must be both 0 or both positive, got ", width, "x", height);
+}
+
+void RectifierOptions::Describe(YamlWriter& y) const {
+  y.Field("alpha", alpha);
+  y.Field("width", width);
 }
 
 StereoRectifier::StereoRectifier(const StereoCalibration& calib, const RectifierOptions& options) : calib_(calib) {

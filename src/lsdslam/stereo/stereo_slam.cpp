@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include "core/error.h"
+#include "core/yaml.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -54,6 +55,17 @@ void StereoSlamOptions::Validate() const {
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
   SERDP_CHECK_ARG(illumination_sigma_px >= 0 && std::isfinite(illumination_sigma_px),
                   "StereoSlamOptions.illumination_sigma_px must be >= 0");
+}
+
+void StereoSlamOptions::Describe(YamlWriter& y) const {
+  y.Comment("slam: the lsdslam options, in options.yaml (lsdslam::SaveOptions)");
+  y.Section("rectifier", rectifier);
+  y.Section("matcher", matcher);
+  y.Field("sigma_d_px", sigma_d_px);
+  y.Field("min_confidence", min_confidence);
+  y.Field("stereo_every_n_frames", stereo_every_n_frames);
+  y.Field("illumination_sigma_px", illumination_sigma_px);
+  y.Field("mono", mono);
 }
 
 // Adds the static-stereo measurement to keyframes whose frame did not carry one (mode
