@@ -77,6 +77,11 @@ struct SonarFrame {
   double gain_percent = 50;
   double max_range = 0;  // requested range
   Eigen::Isometry3d world_from_sonar = Eigen::Isometry3d::Identity();
+
+  // As the project's polar image (oculus/sonar_image.h): the linear level in [0, 1] (what a
+  // simulator PingSource returns), or with eight_bit the 8-bit grey levels 0..255; the elevation
+  // aperture of the frame's mode.
+  oculus::SonarImage ToSonarImage(bool eight_bit = false) const;
 };
 
 class SonarRenderer {

@@ -207,16 +207,7 @@ oculus::Bytes SensorHead::RenderPingMessage(Timestamp t, const oculus::FireConfi
 oculus::SonarImage HeadPingSource::Render(const oculus::FireConfig& cfg, int n_beams, Timestamp t) {
   oculus::FireConfig c = cfg;
   c.n_beams = n_beams;
-  const SonarFrame f = state_->PingFor(c, t);
-  oculus::SonarImage img;
-  img.n_ranges = f.level.rows;
-  img.n_beams = f.level.cols;
-  img.bearings = f.bearings;
-  img.range_resolution = f.range_resolution;
-  img.speed_of_sound = f.speed_of_sound;
-  img.frequency = f.frequency;
-  img.intensity.assign(f.level.begin<float>(), f.level.end<float>());
-  return img;
+  return state_->PingFor(c, t).ToSonarImage();
 }
 
 std::shared_ptr<oculus::PingSource> SensorHead::MakePingSource() { return std::make_shared<HeadPingSource>(state_); }

@@ -258,6 +258,25 @@ struct SonarRenderer::Impl {
   }
 };
 
+oculus::SonarImage SonarFrame::ToSonarImage(bool eight_bit) const {
+  oculus::SonarImage img;
+  img.n_ranges = level.rows;
+  img.n_beams = level.cols;
+  img.bearings = bearings;
+  img.range_resolution = range_resolution;
+  img.speed_of_sound = speed_of_sound;
+  img.frequency = frequency;
+  img.elevation_aperture = oculus::ApertureOfFrequency(frequency).ElevationRad();
+  if (eight_bit) {
+    cv::Mat f;
+    intensity.convertTo(f, CV_32F);
+    img.intensity.assign(f.begin<float>(), f.end<float>());
+  } else {
+    img.intensity.assign(level.begin<float>(), level.end<float>());
+  }
+  return img;
+}
+
 SonarRenderer::SonarRenderer(const Scene& scene, const SonarOptions& options)
     : impl_(std::make_unique<Impl>(scene, options)) {}
 SonarRenderer::~SonarRenderer() = default;

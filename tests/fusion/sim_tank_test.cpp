@@ -119,16 +119,8 @@ const std::vector<std::pair<oculus::SonarImage, Eigen::Isometry3d>>& Pings() {
       for (int i = 0; i < 48; ++i, ++id) {
         const Eigen::Isometry3d pose = motion.WorldFromHead(36.0 * i / 48) * left_from_sonar;
         const sim::SonarFrame f = renderer.Render(pose, 5, id);
-        oculus::SonarImage img;
-        img.n_ranges = f.intensity.rows;
-        img.n_beams = f.intensity.cols;
-        img.bearings = f.bearings;
-        img.range_resolution = f.range_resolution;
+        oculus::SonarImage img = f.ToSonarImage(/*eight_bit=*/true);
         img.elevation_aperture = so.ElevationApertureDeg() * M_PI / 180;
-        img.intensity.resize(f.intensity.total());
-        for (int r = 0; r < img.n_ranges; ++r)
-          for (int b = 0; b < img.n_beams; ++b)
-            img.intensity[static_cast<size_t>(r) * img.n_beams + b] = f.intensity.at<uint8_t>(r, b);
         out.emplace_back(std::move(img), pose);
       }
     }
