@@ -121,7 +121,10 @@ int Run(int argc, char** argv) {
     WritePfm(a.out, result.disparity);
     YamlWriter opts;  // the options it ran with, beside the output
     opts.Field("left", a.left).Field("right", a.right).Field("calib", a.calib).Field("method", a.method);
-    a.method == "serdp" ? opts.Section("matcher", mo) : opts.Section("sgbm", so);
+    if (a.method == "serdp")
+      opts.Section("matcher", mo);
+    else
+      opts.Section("sgbm", so);
     opts.Save(OptionsPathBeside(a.out));
     std::printf("method %s\nsize %dx%d\ndensity %.4f\ntime_ms %.2f\n", a.method.c_str(), left.cols, left.rows,
                 result.Density(), ms);
