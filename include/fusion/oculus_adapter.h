@@ -5,7 +5,7 @@
 
 namespace serdp::fusion {
 
-// oculus::SonarImageFromPing (samples as stored, bearings in radians, the elevation aperture of
+// oculus::ToSonarImage (samples as stored, bearings in radians, the elevation aperture of
 // the ping's mode), with elevation_aperture > 0 overriding the aperture.
 oculus::SonarImage ToPolarImage(const oculus::PingView& ping, double elevation_aperture = 0);
 

@@ -76,7 +76,7 @@ struct PingUpdateStats {
 };
 
 // Pings must have at least 2 ranges and 2 beams and an elevation aperture in (0, 180) deg (the
-// ping's own, oculus::SonarImageFromPing sets it); InvalidArgument otherwise.
+// ping's own, oculus::ToSonarImage sets it); InvalidArgument otherwise.
 BeamDetections DetectReturns(const oculus::SonarImage& image, const AcousticOptions& options);
 
 class AcousticIntegrator {

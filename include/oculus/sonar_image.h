@@ -1,7 +1,7 @@
 #pragma once
 // The one polar sonar image of the project and the Oculus M1200d aperture table. Ping sources
 // (simulator, sim tank) render it, calibration and fusion read it; the wire format is oculus/ping.h
-// (SonarImageFromPing converts).
+// (ToSonarImage converts).
 //
 // Layout (the Oculus / sonar_image_proc one): rows = range bins, nearest first; columns = beams,
 // beam 0 = most negative (port) bearing. Row i lies at range_start + i * range_resolution.
@@ -75,6 +75,6 @@ std::vector<double> BearingsFromCentiDeg(const std::vector<int16_t>& centideg);
 // prefix is kept in `gains`, not applied), bearings in radians, range_start 0 (bin starts), the
 // ping's speed of sound and frequency, the elevation aperture of the ping's mode (by its
 // frequency, else its masterMode).
-SonarImage SonarImageFromPing(const PingView& ping);
+SonarImage ToSonarImage(const PingView& ping);
 
 }  // namespace serdp::oculus

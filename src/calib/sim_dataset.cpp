@@ -17,7 +17,7 @@
 namespace serdp::calib {
 
 SonarImage SonarImageFromPing(const oculus::PingView& ping) {
-  SonarImage s = oculus::SonarImageFromPing(ping);
+  SonarImage s = oculus::ToSonarImage(ping);
   // Row i is the bin [i, i+1) * resolution; its centre (APL's oculus_sonar_driver convention).
   s.range_start = 0.5 * ping.range_resolution();
   return s;

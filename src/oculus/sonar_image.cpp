@@ -56,7 +56,7 @@ std::vector<double> BearingsFromCentiDeg(const std::vector<int16_t>& centideg) {
   return out;
 }
 
-SonarImage SonarImageFromPing(const PingView& ping) {
+SonarImage ToSonarImage(const PingView& ping) {
   SonarImage img;
   img.n_ranges = ping.n_ranges();
   img.n_beams = ping.n_beams();
