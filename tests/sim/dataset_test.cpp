@@ -9,6 +9,7 @@
 #include <sstream>
 
 #include "core/camera.h"
+#include "core/error.h"
 #include "core/sonar_geometry.h"
 #include "core/trajectory.h"
 #include "oculus/ping.h"
@@ -63,6 +64,20 @@ TEST(SimDataset, SameSeedSameBytesDifferentSeedDifferentBytes) {
   SensorHead p(Small(), clock, Timestamp(0));
   (void)p;
   EXPECT_EQ(cv::norm(s.RenderStereo(2).left, a.RenderStereo(2).left, cv::NORM_INF), 0);
+}
+
+// The PNG writer pool reports a failed write (it used to swallow cv::Exception): a folder sits
+// where the first left image goes.
+TEST(SimDataset, AFailedImageWriteIsAnIoError) {
+  const fs::path dir = test::TempDir();
+  DatasetOptions o;
+  o.head = Small();
+  o.frames = 3;
+  o.write_depth = false;
+  o.write_ply = false;
+  o.quiet = true;
+  fs::create_directories(dir / "mav0" / "cam0" / "data" / (std::to_string(o.start.ns) + ".png"));
+  EXPECT_THROW(WriteDataset(o, dir), IoError);
 }
 
 TEST(SimDataset, NextDeliversFramesAndPingsInTimeOrder) {
