@@ -1,13 +1,8 @@
 #pragma once
 // Helpers shared by all test executables.
 #include <filesystem>
-#include <functional>
 #include <string>
 #include <vector>
-
-namespace serdp::sim {
-struct DatasetOptions;
-}
 
 namespace serdp::test {
 
@@ -33,11 +28,5 @@ int RunCommand(const std::string& cmd, std::string* output = nullptr);
 
 // Rows of a comma-separated file as strings; blank lines and '#' comment lines skipped.
 std::vector<std::vector<std::string>> ReadCsv(const std::filesystem::path& path);
-
-// A tiny serdp_sim data set, written once per process into TempDir(name): 320x240 cameras at
-// 20 fps, 256 sonar beams at 20 Hz, 60 frames, no depth maps, no scene.ply, quiet; `configure`
-// changes what the test needs. Defined in test_util_sim.cpp: link serdp_test_sim.
-const std::filesystem::path& SimDataset(const std::string& name,
-                                        const std::function<void(sim::DatasetOptions&)>& configure = {});
 
 }  // namespace serdp::test

@@ -1,9 +1,9 @@
-// The tiny sim data-set fixture of test_util.h (a library of its own: it needs serdp::sim).
+// The tiny sim data-set fixture of test_util_sim.h (a library of its own: it needs serdp::sim).
 #include <map>
 #include <mutex>
 
 #include "sim/dataset.h"
-#include "test_util.h"
+#include "test_util_sim.h"
 
 namespace serdp::test {
 

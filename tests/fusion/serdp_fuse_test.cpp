@@ -7,7 +7,7 @@
 #include <sstream>
 
 #include "sim/dataset.h"
-#include "test_util.h"
+#include "test_util_sim.h"
 
 namespace serdp::fusion {
 namespace {

@@ -25,7 +25,7 @@
 #include "sim/scene.h"
 #include "sim/sensor_head.h"
 #include "sim/sonar_renderer.h"
-#include "test_util.h"
+#include "test_util_sim.h"
 
 namespace serdp::fusion {
 namespace {

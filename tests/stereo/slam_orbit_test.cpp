@@ -2,6 +2,7 @@
 // lsd_slam_cli in threaded real-time mode; CLI error codes.
 #include "sim/dataset.h"
 #include "slam_test_util.h"
+#include "test_util_sim.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
