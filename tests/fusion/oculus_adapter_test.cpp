@@ -5,6 +5,7 @@
 #include <fstream>
 #include <iterator>
 
+#include "fusion/sonar_fusion.h"
 #include "test_util.h"
 
 namespace serdp::fusion {
