@@ -15,7 +15,7 @@ namespace serdp {
 class YamlWriter {
  public:
   YamlWriter& Field(std::string_view key, double v);  // %.9g; non-finite as .nan / .inf / -.inf
-  YamlWriter& Field(std::string_view key, float v) { return Field(key, static_cast<double>(v)); }
+  YamlWriter& Field(std::string_view key, float v);   // the shortest text that reads back as v
   YamlWriter& Field(std::string_view key, int64_t v);
   YamlWriter& Field(std::string_view key, int v) { return Field(key, static_cast<int64_t>(v)); }
   YamlWriter& Field(std::string_view key, unsigned v) { return Field(key, static_cast<int64_t>(v)); }

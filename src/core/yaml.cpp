@@ -3,6 +3,7 @@
 #include <cassert>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 
 #include "core/error.h"
@@ -28,6 +29,16 @@ YamlWriter& YamlWriter::Line(std::string_view key, const std::string& value) {
 }
 
 YamlWriter& YamlWriter::Field(std::string_view key, double v) { return Line(key, Number(v)); }
+YamlWriter& YamlWriter::Field(std::string_view key, float v) {
+  if (!std::isfinite(v)) return Field(key, static_cast<double>(v));
+  char b[32];
+  for (int p = 6; p <= 9; ++p) {  // 0.4f as 0.4, not 0.400000006
+    std::snprintf(b, sizeof b, "%.*g", p, static_cast<double>(v));
+    if (std::strtof(b, nullptr) == v) break;
+  }
+  return Line(key, b);
+}
+
 YamlWriter& YamlWriter::Field(std::string_view key, int64_t v) { return Line(key, std::to_string(v)); }
 YamlWriter& YamlWriter::Field(std::string_view key, uint64_t v) { return Line(key, std::to_string(v)); }
 YamlWriter& YamlWriter::Field(std::string_view key, bool v) { return Line(key, v ? "true" : "false"); }

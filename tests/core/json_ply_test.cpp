@@ -12,6 +12,7 @@
 #include "core/image_writer.h"
 #include "core/json.h"
 #include "core/ply.h"
+#include "core/yaml.h"
 #include "test_util.h"
 
 namespace serdp {
@@ -50,6 +51,17 @@ TEST(Json, WriterBuildsNestedDocuments) {
   JsonWriter lines;
   lines.BeginObject().Nl().Member("a", 1).Nl().Member("b", 2).Nl().EndObject();
   EXPECT_EQ(lines.str(), "{\n  \"a\": 1,\n  \"b\": 2\n}");
+}
+
+TEST(Yaml, OptionsDocument) {
+  YamlWriter y;
+  y.Field("a", 1).Field("f", 0.4f).Field("d", 1.0 / 3).Field("s", "x\"y").Field("b", false);
+  y.Begin("nested").Field("v", std::vector<double>{1.5, NAN}).Field("o", std::optional<double>{}).End();
+  y.Field("inf", -INFINITY);
+  EXPECT_EQ(
+      y.str(),
+      "a: 1\nf: 0.4\nd: 0.333333333\ns: \"x\\\"y\"\nb: false\nnested:\n  v: [1.5, .nan]\n  o: null\ninf: -.inf\n");
+  EXPECT_EQ(OptionsPathBeside("out/disp.pfm"), std::filesystem::path("out/disp.options.yaml"));
 }
 
 TEST(Ply, BinaryRoundTripWithSkippedElementsAndExactHeader) {
