@@ -31,7 +31,7 @@ struct BenchResult {
 
 // camera_surface: a wall of confident camera hits 1.6 m ahead (2 m x 1.5 m, ~30 000 voxels at
 // 10 mm), so each ping also builds its acoustic shadow map.
-BenchResult RunBench(const std::vector<fusion::PolarSonarImage>& pings, double voxel, bool parallel,
+BenchResult RunBench(const std::vector<oculus::SonarImage>& pings, double voxel, bool parallel,
                      bool camera_surface = false) {
   fusion::VoxelGrid grid(fusion::VoxelGridOptions{.voxel_size = voxel});
   fusion::AcousticOptions opt;
@@ -66,16 +66,10 @@ int Bench(int n_pings, int beams, double voxel) {
   cfg.n_beams = beams;
   cfg.data_bits = 8;
   auto source = oculus::MakeSyntheticSource();
-  std::vector<fusion::PolarSonarImage> pings;
+  std::vector<oculus::SonarImage> pings;
   for (int i = 0; i < n_pings; ++i) {
-    const oculus::SonarImage s = source->Render(cfg, beams, Timestamp(static_cast<int64_t>(i) * 25000000));
-    fusion::PolarSonarImage p;
-    p.n_ranges = s.n_ranges;
-    p.n_beams = s.n_beams;
-    p.range_resolution = s.range_resolution;
+    oculus::SonarImage p = source->Render(cfg, beams, Timestamp(static_cast<int64_t>(i) * 25000000));
     p.elevation_aperture = oculus::ElevationAperture(cfg.freq);
-    for (int16_t b : s.bearings) p.bearings.push_back(b * 0.01 * M_PI / 180.0);
-    p.intensity = s.intensity;
     pings.push_back(std::move(p));
   }
   const BenchResult seq = RunBench(pings, voxel, false);

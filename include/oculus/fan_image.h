@@ -11,6 +11,10 @@
 
 #include "oculus/ping.h"
 
+namespace serdp {
+class YamlWriter;
+}
+
 namespace serdp::oculus {
 
 struct FanImageOptions {
@@ -21,7 +25,8 @@ struct FanImageOptions {
   bool bearings = true;  // bearing lines at "nice" angles and the fan's edges
   // Sample scaling: false = 0..max value of the data size; true = 0..max of this ping.
   bool auto_contrast = false;
-  void Validate() const;  // InvalidArgument
+  void Validate() const;               // InvalidArgument
+  void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 // Draws the overlay of `options` (range rings with metre labels, bearing lines with degree

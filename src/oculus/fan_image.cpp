@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "core/yaml.h"
 
 namespace serdp::oculus {
 
@@ -17,6 +18,15 @@ void FanImageOptions::Validate() const {
   SERDP_CHECK_ARG(height == 0 || (height >= 64 && height <= 16384),
                   "FanImageOptions.height must be 0 or in [64, 16384], got ", height);
   SERDP_CHECK_ARG(range_rings >= 0 && range_rings <= 50, "FanImageOptions.range_rings must be in [0, 50]");
+}
+
+void FanImageOptions::Describe(YamlWriter& y) const {
+  y.Field("width", width);
+  y.Field("height", height);
+  y.Field("range_rings", range_rings);
+  y.Field("labels", labels);
+  y.Field("bearings", bearings);
+  y.Field("auto_contrast", auto_contrast);
 }
 
 namespace {

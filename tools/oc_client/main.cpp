@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "oculus/client.h"
 #include "oculus/fan_image.h"
 #include "oculus/files.h"
@@ -72,6 +73,7 @@ class Sink {
       fo.height = a.fan_height;
       if (a.no_overlay) fo.range_rings = 0, fo.bearings = false;
       fan_ = std::make_unique<FanImageRenderer>(fo);
+      YamlWriter().Section("fan", fo).Save(std::filesystem::path(a.fan_dir) / "options.yaml");
     }
   }
 
@@ -175,7 +177,7 @@ int RunLive(const Args& a) {
   c.version = a.bits == 32 ? 2 : a.version;
   c.gain_per_row = a.gain_per_row;
   o.Validate();
-
+  if (!a.output.empty()) YamlWriter().Section("client", o).Save(OptionsPathBeside(a.output));  // beside the pings
   Sink sink(a);
   BoundedQueue<Ping> queue(64);
   ClientCallbacks cb;

@@ -21,6 +21,7 @@
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "fusion/pipeline.h"
 #include "fusion/surface.h"
 #include "fusion/voxel_grid.h"
@@ -29,11 +30,8 @@ namespace {
 
 using namespace serdp;
 
-std::string Num(double v) {
-  char b[64];
-  std::snprintf(b, sizeof b, "%.6g", std::isfinite(v) ? v : -1.0);
-  return b;
-}
+// Six significant digits, as the summary always had; a non-finite value is null.
+std::string Num(double v) { return JsonNumber(v, 6); }
 
 std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
   if (s.empty()) return std::nullopt;
@@ -73,6 +71,9 @@ int Fuse(const FuseArgs& a) {
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec || !fs::is_directory(out)) throw serdp::CantCreateError("cannot create output directory " + out.string());
+  YamlWriter opts;  // the options it ran with
+  o.Describe(opts.Field("input", a.input));
+  opts.Save(out / "options.yaml");
 
   const auto t0 = std::chrono::steady_clock::now();
   fusion::PipelineResult r = fusion::RunPipeline(a.input, o);

@@ -15,6 +15,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/yaml.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/pfm.h"
 #include "lsdslam/stereo/rectifier.h"
@@ -112,6 +113,13 @@ int Run(int argc, char** argv) {
   run();
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
   WritePfm(a.out, result.disparity);
+  YamlWriter opts;  // the options it ran with, beside the output
+  opts.Field("left", a.left).Field("right", a.right).Field("calib", a.calib).Field("method", a.method);
+  if (a.method == "serdp")
+    opts.Section("matcher", mo);
+  else
+    opts.Section("sgbm", so);
+  opts.Save(OptionsPathBeside(a.out));
   std::printf("method %s\nsize %dx%d\ndensity %.4f\ntime_ms %.2f\n", a.method.c_str(), left.cols, left.rows,
               result.Density(), ms);
   if (!a.gt.empty()) {
