@@ -31,6 +31,20 @@ struct GantryOptions {
   void Validate() const;
 };
 
+// The tank gantry's limits (a hand-driven gantry, ~6 mm/frame at 30 fps): the arm sweeps at most
+// kMaxArmSweepDeg, at up to kMaxArmRateDegPerS; the head-yaw sweep is slowed the same way below
+// a kHeadSweepReferenceS run. serdp_sim's orbit and the recorder's simulated head both use them.
+inline constexpr double kMaxArmSweepDeg = 120;
+inline constexpr double kMaxArmRateDegPerS = 15;
+inline constexpr double kHeadSweepReferenceS = 10;
+
+// The gantry orbit of a run lasting duration_s (> 0) seconds, from `base`'s start pose: the arm
+// sweeps sweep_deg when > 0 (e.g. 360 for a survey), otherwise the most the limits allow,
+// min(kMaxArmSweepDeg, kMaxArmRateDegPerS * duration_s).
+GantryOptions OrbitGantry(double duration_s, double sweep_deg = 0, GantryOptions base = {});
+// The orbit's start pose held for duration_s seconds (no arm or head sweep).
+GantryOptions StaticGantry(double duration_s, GantryOptions base = {});
+
 class Motion {
  public:
   virtual ~Motion() = default;

@@ -26,6 +26,23 @@ void GantryOptions::Validate() const {
                   "gantry wobble must be small (deg < 10, m < 0.1)");
 }
 
+GantryOptions OrbitGantry(double duration_s, double sweep_deg, GantryOptions base) {
+  SERDP_CHECK_ARG(duration_s > 0, "gantry orbit duration must be > 0 s, got ", duration_s);
+  base.duration = duration_s;
+  const double sweep = sweep_deg > 0 ? sweep_deg : std::min(kMaxArmSweepDeg, kMaxArmRateDegPerS * duration_s);
+  base.arm_yaw_end_deg = base.arm_yaw_start_deg + sweep;
+  base.head_yaw_sweep_deg *= std::min(1.0, duration_s / kHeadSweepReferenceS);
+  return base;
+}
+
+GantryOptions StaticGantry(double duration_s, GantryOptions base) {
+  SERDP_CHECK_ARG(duration_s > 0, "gantry duration must be > 0 s, got ", duration_s);
+  base.duration = duration_s;
+  base.arm_yaw_end_deg = base.arm_yaw_start_deg;
+  base.head_yaw_sweep_deg = 0;
+  return base;
+}
+
 Eigen::Matrix3d LookRotation(const Eigen::Vector3d& forward) {
   const Eigen::Vector3d z = forward.normalized();
   Eigen::Vector3d x = z.cross(Eigen::Vector3d::UnitZ());

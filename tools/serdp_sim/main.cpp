@@ -15,6 +15,7 @@
 #include "core/logging.h"
 #include "core/trajectory.h"
 #include "sim/dataset.h"
+#include "sim/motion.h"
 
 namespace {
 
@@ -94,11 +95,8 @@ int main(int argc, char** argv) {
     head.sonar.beams = beams;
     head.sonar.max_range = sonar_range;
     head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
-    // The arm sweeps at most 120 deg, at up to 15 deg/s (a hand-driven gantry, ~6 mm/frame at 30 fps).
-    head.gantry.duration = frames / fps;
-    head.gantry.arm_yaw_end_deg =
-        head.gantry.arm_yaw_start_deg + (orbit_deg > 0 ? orbit_deg : std::min(120.0, 15.0 * head.gantry.duration));
-    head.gantry.head_yaw_sweep_deg *= std::min(1.0, head.gantry.duration / 10.0);  // same rate limit for the head
+    // Within the gantry's limits (sim/motion.h): at most 120 deg, at up to 15 deg/s.
+    head.gantry = sim::OrbitGantry(frames / fps, orbit_deg);
     head.gantry.wobble_deg = wobble;
     head.gantry.wobble_m = wobble * 0.001;
 
