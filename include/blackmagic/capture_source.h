@@ -84,9 +84,11 @@ struct SourceOptions {
   Clock& GetClock() const;
 };
 
-// Builds a source from a spec: sim | folder:DIR | euroc:DIR | video:FILE[,FILE2] |
+// Builds a source from a spec: folder:DIR | euroc:DIR | video:FILE[,FILE2] |
 // v4l2:DEV[,DEV2] | decklink[:N]. Throws InvalidArgument for an unknown kind, IoError when
-// the input cannot be opened, Error when the backend is not compiled in (sim, decklink).
+// the input cannot be opened, Error when the backend is not compiled in (decklink).
+// The simulated head ("sim") is a source of the sim library, above this one:
+// recorder::OpenCameraSource resolves it and forwards every other spec here.
 std::unique_ptr<CaptureSource> OpenSource(const std::string& spec, const SourceOptions& options);
 
 // Image folder: all *.png/*.jpg/*.jpeg/*.tif/*.tiff/*.bmp/*.pgm/*.ppm files sorted by name,

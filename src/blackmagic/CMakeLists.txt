@@ -3,8 +3,7 @@
 set(SERDP_DECKLINK_SDK_DIR "${PROJECT_SOURCE_DIR}/third_party/decklink/include"
     CACHE PATH "Folder holding DeckLinkAPI.h (Blackmagic Desktop Video SDK, Linux/include)")
 
-set(_bm_srcs stereo_pairer.cpp file_sources.cpp camera_control.cpp camera_keys.cpp v210.cpp decklink_common.cpp
-             sim_source.cpp)
+set(_bm_srcs stereo_pairer.cpp file_sources.cpp camera_control.cpp camera_keys.cpp v210.cpp decklink_common.cpp)
 set(_bm_have_decklink OFF)
 if(EXISTS "${SERDP_DECKLINK_SDK_DIR}/DeckLinkAPI.h")
   set(_bm_have_decklink ON)
@@ -16,24 +15,13 @@ if(EXISTS "${SERDP_DECKLINK_SDK_DIR}/DeckLinkAPI.h")
 endif()
 message(STATUS "blackmagic: DeckLink backend ${_bm_have_decklink} (SDK dir: ${SERDP_DECKLINK_SDK_DIR})")
 
-# The simulated sensor head is an optional source (sim is configured after this folder, so
-# test for its sources; the target name resolves at generate time).
-set(_bm_private serdp::bmsdi)
-set(_bm_have_sim OFF)
-if(EXISTS "${PROJECT_SOURCE_DIR}/src/sim/CMakeLists.txt")
-  set(_bm_have_sim ON)
-  list(APPEND _bm_private serdp::sim)
-endif()
-
+# The simulated sensor head's capture source lives in sim (above this library).
 serdp_add_library(NAME blackmagic
   SRCS ${_bm_srcs}
   PUBLIC_LIBS serdp::core opencv_core
-  PRIVATE_LIBS ${_bm_private} spdlog::spdlog opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads
+  PRIVATE_LIBS serdp::bmsdi spdlog::spdlog opencv_imgproc opencv_imgcodecs opencv_videoio Threads::Threads
   PACKAGES OpenCV spdlog Threads)
 
-if(_bm_have_sim)
-  target_compile_definitions(serdp_blackmagic PRIVATE BLACKMAGIC_HAVE_SIM=1)
-endif()
 if(_bm_have_decklink)
   target_compile_definitions(serdp_blackmagic PRIVATE SERDP_HAVE_DECKLINK=1)
   # SDK headers are not warning-clean; keep them out of -Werror.

@@ -13,7 +13,6 @@
 
 #include "blackmagic/capture_source.h"
 #include "blackmagic/decklink.h"
-#include "blackmagic/sim_source.h"
 #include "core/error.h"
 
 namespace serdp::blackmagic {
@@ -522,10 +521,6 @@ std::unique_ptr<CaptureSource> OpenSource(const std::string& spec, const SourceO
   const auto colon = spec.find(':');
   const std::string kind = spec.substr(0, colon);
   const std::string arg = colon == std::string::npos ? "" : spec.substr(colon + 1);
-  if (kind == "sim") {
-    SERDP_CHECK_ARG(arg.empty(), "camera spec 'sim' takes no argument, got '", spec, "'");
-    return OpenDefaultSimCamera(options);
-  }
   if (kind == "folder") {
     SERDP_CHECK_ARG(!arg.empty(), "camera spec 'folder:DIR' needs a directory");
     return OpenImageFolder(arg, options);
@@ -555,7 +550,7 @@ std::unique_ptr<CaptureSource> OpenSource(const std::string& spec, const SourceO
     return OpenDeckLink(dl);
   }
   throw InvalidArgument("unknown camera spec '" + spec +
-                        "' (expected sim, folder:DIR, euroc:DIR, video:FILE, v4l2:DEV or decklink[:N])");
+                        "' (expected folder:DIR, euroc:DIR, video:FILE, v4l2:DEV or decklink[:N])");
 }
 
 // --- SynchronizedCapture --------------------------------------------------------------

@@ -1,5 +1,7 @@
+# sim sits above blackmagic: the simulated head is also a blackmagic::CaptureSource (capture_source.cpp).
 serdp_add_library(NAME sim
   SRCS scene.cpp scene_io.cpp motion.cpp camera_renderer.cpp sonar_renderer.cpp sensor_head.cpp dataset.cpp
-  PUBLIC_LIBS serdp::core serdp::oculus opencv_core
+       capture_source.cpp
+  PUBLIC_LIBS serdp::core serdp::oculus serdp::blackmagic opencv_core
   PRIVATE_LIBS spdlog::spdlog TBB::tbb opencv_imgproc opencv_imgcodecs Threads::Threads
   PACKAGES OpenCV TBB spdlog Threads)

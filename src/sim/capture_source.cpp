@@ -1,34 +1,26 @@
-#include "blackmagic/sim_source.h"
+#include "sim/capture_source.h"
+
+#include <condition_variable>
+#include <deque>
+#include <mutex>
 
 #include "core/error.h"
 
-#ifdef BLACKMAGIC_HAVE_SIM
-#include <spdlog/spdlog.h>
+namespace serdp::sim {
 
-#include <condition_variable>
-#include <mutex>
-
-#include "sim/sensor_head.h"
-#endif
-
-namespace serdp::blackmagic {
-
-#ifndef BLACKMAGIC_HAVE_SIM
-bool SimCompiled() { return false; }
-std::unique_ptr<CaptureSource> OpenSimCamera(std::shared_ptr<sim::SensorHead>, const SourceOptions&) {
-  throw Error("sim: this build of libblackmagic has no simulator");
-}
-std::unique_ptr<CaptureSource> OpenDefaultSimCamera(const SourceOptions&) {
-  throw Error("sim: this build of libblackmagic has no simulator");
-}
-#else
-bool SimCompiled() { return true; }
+using blackmagic::CameraControlOutput;
+using blackmagic::CaptureSource;
+using blackmagic::CollectingCameraControl;
+using blackmagic::SourceInfo;
+using blackmagic::SourceOptions;
+using blackmagic::SourceStats;
+using blackmagic::VideoFrame;
 
 namespace {
 
 class SimSource final : public CaptureSource {
  public:
-  SimSource(std::shared_ptr<sim::SensorHead> head, const SourceOptions& options)
+  SimSource(std::shared_ptr<SensorHead> head, const SourceOptions& options)
       : head_(std::move(head)), options_(options), clock_(options.GetClock()) {
     SERDP_CHECK_ARG(head_ != nullptr, "sim: null sensor head");
     const auto& cams = head_->options().cameras;
@@ -75,7 +67,7 @@ class SimSource final : public CaptureSource {
       std::lock_guard lock(mutex_);
       if (stopped_) return std::nullopt;
     }
-    sim::StereoFrame f = head_->RenderStereo(index_);
+    StereoFrame f = head_->RenderStereo(index_);
     VideoFrame l, r;
     l.t = r.t = f.t;
     l.camera = 0;
@@ -111,7 +103,7 @@ class SimSource final : public CaptureSource {
     return f;
   }
 
-  std::shared_ptr<sim::SensorHead> head_;
+  std::shared_ptr<SensorHead> head_;
   SourceOptions options_;
   Clock& clock_;
   SourceInfo info_;
@@ -127,24 +119,28 @@ class SimSource final : public CaptureSource {
 
 }  // namespace
 
-std::unique_ptr<CaptureSource> OpenSimCamera(std::shared_ptr<sim::SensorHead> head, const SourceOptions& options) {
+SensorHeadOptions CaptureHeadOptions(cv::Size size, double fps) {
+  SensorHeadOptions ho;
+  if (size.width > 0 && size.height > 0) {
+    ho.cameras.width = size.width;
+    ho.cameras.height = size.height;
+  }
+  if (fps > 0) ho.cameras.fps = fps;
+  ho.realtime = false;                       // the capture source paces itself (interruptibly)
+  ho.scene.tank.texture_resolution = 0.004;  // 4 mm texels: builds in a fraction of the time
+  ho.sonar.elevation_samples = 16;
+  return ho;
+}
+
+std::unique_ptr<CaptureSource> OpenSimCamera(std::shared_ptr<SensorHead> head, const SourceOptions& options) {
   options.Validate();
   return std::make_unique<SimSource>(std::move(head), options);
 }
 
 std::unique_ptr<CaptureSource> OpenDefaultSimCamera(const SourceOptions& options) {
   options.Validate();
-  sim::SensorHeadOptions ho;
-  if (options.size.width > 0) {
-    ho.cameras.width = options.size.width;
-    ho.cameras.height = options.size.height;
-  }
-  if (options.fps > 0) ho.cameras.fps = options.fps;
-  ho.realtime = false;                       // this source paces itself (interruptibly)
-  ho.scene.tank.texture_resolution = 0.004;  // 4 mm texels: builds in a fraction of the time
-  auto head = std::make_shared<sim::SensorHead>(ho, options.GetClock());
+  auto head = std::make_shared<SensorHead>(CaptureHeadOptions(options.size, options.fps), options.GetClock());
   return OpenSimCamera(std::move(head), options);
 }
-#endif
 
-}  // namespace serdp::blackmagic
+}  // namespace serdp::sim

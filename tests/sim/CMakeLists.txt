@@ -3,3 +3,5 @@ serdp_add_test(NAME sim/sonar SRCS sonar_test.cpp LIBS serdp::sim Threads::Threa
 serdp_add_test(NAME sim/dataset SRCS dataset_test.cpp LIBS serdp::sim opencv_imgcodecs TIMEOUT 180)
 serdp_add_test(NAME sim/scene SRCS scene_test.cpp LIBS serdp::sim TIMEOUT 120)
 serdp_add_test(NAME sim/calib_target SRCS calib_target_test.cpp LIBS serdp::sim opencv_calib3d opencv_imgproc opencv_imgcodecs TIMEOUT 180)
+serdp_add_test(NAME sim/capture_source SRCS capture_source_test.cpp LIBS serdp::sim Threads::Threads TIMEOUT 120)
+serdp_add_test(NAME sim/gantry SRCS gantry_test.cpp LIBS serdp::sim TIMEOUT 60)

@@ -1,23 +1,25 @@
-#include "blackmagic/sim_source.h"
+#include "sim/capture_source.h"
 
 #include <gtest/gtest.h>
 
 #include <thread>
 
 #include "blackmagic/capture_source.h"
-#include "sim/sensor_head.h"
 
-namespace serdp::blackmagic {
+namespace serdp::sim {
+using blackmagic::SourceOptions;
+using blackmagic::SynchronizedCapture;
+using blackmagic::VideoFrame;
 namespace {
 
-TEST(SimSource, StereoPairsCarryTheHeadsFrameTimes) {
+TEST(SimCaptureSource, StereoPairsCarryTheHeadsFrameTimes) {
   ManualClock clock(Timestamp(1'000'000'000));
-  sim::SensorHeadOptions ho;
+  SensorHeadOptions ho;
   ho.scene.tank.texture_resolution = 0.004;  // fast scene build
   ho.cameras.width = 160;
   ho.cameras.height = 120;
   ho.cameras.fps = 20;
-  auto head = std::make_shared<sim::SensorHead>(ho, clock);
+  auto head = std::make_shared<SensorHead>(ho, clock);
   SourceOptions o;
   o.clock = &clock;
   o.stereo = true;
@@ -39,13 +41,13 @@ TEST(SimSource, StereoPairsCarryTheHeadsFrameTimes) {
   ASSERT_NE(cap.source().camera_control(), nullptr);
 }
 
-TEST(SimSource, RealtimeReadIsInterruptedByStop) {
+TEST(SimCaptureSource, RealtimeReadIsInterruptedByStop) {
   ManualClock clock(Timestamp(0));
-  sim::SensorHeadOptions ho;
+  SensorHeadOptions ho;
   ho.scene.tank.texture_resolution = 0.004;  // fast scene build
   ho.cameras.width = 64;
   ho.cameras.height = 48;
-  auto head = std::make_shared<sim::SensorHead>(ho, clock);
+  auto head = std::make_shared<SensorHead>(ho, clock);
   SourceOptions o;
   o.clock = &clock;
   auto src = OpenSimCamera(head, o);
@@ -57,5 +59,26 @@ TEST(SimSource, RealtimeReadIsInterruptedByStop) {
   EXPECT_FALSE(f.has_value());
 }
 
+TEST(SimCaptureSource, DefaultHeadTakesTheRequestedSizeAndRate) {
+  ManualClock clock(Timestamp(0));
+  SourceOptions o;
+  o.clock = &clock;
+  o.size = cv::Size(96, 64);
+  o.fps = 12;
+  o.realtime = false;
+  auto src = OpenDefaultSimCamera(o);
+  EXPECT_EQ(src->info().size, cv::Size(96, 64));
+  EXPECT_EQ(src->info().fps, 12);
+  EXPECT_EQ(src->info().cameras, 1);
+  const auto a = src->Read(), b = src->Read();
+  ASSERT_TRUE(a && b);
+  EXPECT_EQ(a->image.size(), cv::Size(96, 64));
+  EXPECT_EQ(b->t - a->t, 1'000'000'000 / 12);
+  const SensorHeadOptions ho = CaptureHeadOptions(cv::Size(96, 64), 12);
+  EXPECT_FALSE(ho.realtime) << "the capture source paces itself";
+  EXPECT_EQ(ho.cameras.width, 96);
+  EXPECT_EQ(ho.cameras.fps, 12);
+}
+
 }  // namespace
-}  // namespace serdp::blackmagic
+}  // namespace serdp::sim
