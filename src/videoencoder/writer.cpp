@@ -724,8 +724,15 @@ WriterStats MovWriter::Close() {
     const std::string tmp = impl_->path.string() + ".indexing";
     std::vector<AVRational> rates;
     for (const auto& tr : impl_->tracks) rates.push_back(av_d2q(tr->opt.nominal_fps, 1000000));
-    detail::RemuxToIndexed(impl_->path.string(), tmp, rates);
-    std::filesystem::rename(tmp, impl_->path);
+    try {
+      detail::RemuxToIndexed(impl_->path.string(), tmp, rates);
+      std::filesystem::rename(tmp, impl_->path);
+    } catch (...) {
+      // The fragmented original stays as it is (readable); a partial copy is not left behind.
+      std::error_code ec;
+      std::filesystem::remove(tmp, ec);
+      throw;
+    }
     impl_->stats.finalize_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   }
   WriterStats s = Stats();
