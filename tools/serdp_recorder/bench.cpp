@@ -20,7 +20,7 @@
 
 #include "blackmagic/capture_source.h"
 #include "core/error.h"
-#include "recorder.h"
+#include "recorder/recorder.h"
 #include "sim/sensor_head.h"
 
 namespace serdp::recorder {

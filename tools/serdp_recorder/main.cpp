@@ -13,7 +13,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
-#include "recorder.h"
+#include "recorder/recorder.h"
 
 namespace {
 
@@ -160,7 +160,7 @@ int main(int argc, char** argv) {
           rec.ToggleRecording();
         } else {
           spdlog::warn("{} received: stopping and finalizing", sig == SIGINT ? "SIGINT" : "SIGTERM");
-          rec.RequestStop("signal");
+          rec.RequestStop(recorder::StopReason::kSignal);
         }
       }
     });
