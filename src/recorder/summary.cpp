@@ -6,6 +6,7 @@
 
 #include "core/exit_codes.h"
 #include "core/json.h"
+#include "num.h"
 
 namespace serdp::recorder {
 
@@ -54,13 +55,7 @@ int64_t RecorderSummary::sonar_drops() const {
   return n;
 }
 
-namespace {
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", std::isfinite(v) ? v : 0.0);
-  return buf;
-}
-}  // namespace
+using detail::Num;
 
 std::string RecorderSummary::ToJson() const {
   std::ostringstream o;

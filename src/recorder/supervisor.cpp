@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "core/error.h"
+#include "num.h"
 #include "pipeline.h"
 
 namespace serdp::recorder {
@@ -21,11 +22,7 @@ namespace bm = serdp::blackmagic;
 namespace ve = serdp::videoencoder;
 
 namespace {
-std::string Num(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.6g", std::isfinite(v) ? v : 0.0);
-  return buf;
-}
+using detail::Num;
 
 int64_t FreeBytes(const fs::path& dir) {
   struct statvfs st {};
