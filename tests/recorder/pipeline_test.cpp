@@ -9,13 +9,14 @@
 #include <sys/resource.h>
 
 #include <atomic>
-#include <csignal>
 #include <chrono>
+#include <csignal>
 #include <thread>
 
 #include "core/exit_codes.h"
 #include "core/time.h"
 #include "core/trajectory.h"
+#include "recorder/read_back.h"
 #include "recorder/recorder.h"
 #include "test_util.h"
 #include "videoencoder/reader.h"
@@ -26,25 +27,8 @@ namespace {
 namespace fs = std::filesystem;
 namespace ve = serdp::videoencoder;
 
-struct FileContents {
-  std::vector<std::vector<Timestamp>> video;  // per video track
-  int64_t pings = 0;
-  bool fragmented = false;
-};
-
-FileContents ReadBack(const fs::path& file) {
-  ve::ReaderOptions ro;
-  ro.decode_video = false;
-  ve::MovReader r(file, ro);
-  FileContents fc;
-  fc.video.resize(r.video_tracks().size());
-  fc.fragmented = r.recovery().fragmented;
-  while (auto s = r.Next()) {
-    if (auto* v = std::get_if<ve::VideoSample>(&*s)) fc.video.at(static_cast<size_t>(v->track)).push_back(v->pts);
-    if (std::get_if<ve::SonarSample>(&*s)) ++fc.pings;
-  }
-  return fc;
-}
+using test::FileContents;
+using test::ReadBack;
 
 // The simulated head at a small size, quiet, writing to dir/name.
 RecorderOptions SimOptions(const fs::path& dir, const std::string& name) {
@@ -241,6 +225,7 @@ TEST(RecorderPipeline, EveryReceivedPingIsAccountedFor) {
   EXPECT_EQ(s.pings_received, s.pings_written + s.pings_not_recording + s.sonar_drops()) << s.ToJson();
   const FileContents fc = ReadBack(o.output);
   EXPECT_EQ(fc.pings, s.pings_written);
+  EXPECT_EQ(fc.valid_pings, s.pings_written) << "every sample is a whole Oculus message";
   EXPECT_EQ(static_cast<int64_t>(fc.video.at(0).size()), s.frames_written.at(0));
 }
 

@@ -18,6 +18,7 @@
 #include "core/camera.h"
 #include "core/sonar_geometry.h"
 #include "core/trajectory.h"
+#include "recorder/read_back.h"
 #include "test_util.h"
 #include "videoencoder/reader.h"
 
@@ -26,6 +27,8 @@ namespace {
 
 namespace fs = std::filesystem;
 namespace ve = serdp::videoencoder;
+using test::FileContents;
+using test::ReadBack;
 
 constexpr int64_t kPairTolNs = 1'000'000'000LL / 120;
 // Under TSan the simulator renders 10-20x slower (often ~1 frame/s on a loaded 2-core box):
@@ -127,42 +130,6 @@ int RunRecorder(const std::vector<std::string>& args, const fs::path& dir, std::
   *json = Slurp(c.out);
   if (rc != 0) std::cerr << "recorder exit " << rc << ", stderr:\n" << Slurp(c.err) << "\n";
   return rc;
-}
-
-struct FileContents {
-  std::vector<std::vector<Timestamp>> video;  // per video track
-  std::vector<std::string> roles;
-  std::vector<std::string> codecs;
-  int64_t pings = 0;
-  int64_t valid_pings = 0;
-  bool fragmented = false;
-  bool truncated = false;
-  std::vector<Timestamp> ping_times;
-};
-
-FileContents ReadBack(const fs::path& file) {
-  ve::ReaderOptions ro;
-  ro.decode_video = false;
-  ve::MovReader r(file, ro);
-  FileContents fc;
-  fc.video.resize(r.video_tracks().size());
-  for (int idx : r.video_tracks()) {
-    fc.roles.push_back(r.tracks()[static_cast<size_t>(idx)].role);
-    fc.codecs.push_back(r.tracks()[static_cast<size_t>(idx)].codec_tag);
-  }
-  fc.fragmented = r.recovery().fragmented;
-  fc.truncated = r.recovery().truncated;
-  while (auto s = r.Next()) {
-    if (auto* v = std::get_if<ve::VideoSample>(&*s)) {
-      fc.video.at(static_cast<size_t>(v->track)).push_back(v->pts);
-    } else if (auto* p = std::get_if<ve::SonarSample>(&*s)) {
-      ++fc.pings;
-      fc.ping_times.push_back(p->pts);
-      // The raw Oculus message: starts with the "SO" magic (0x4F53 little-endian).
-      if (p->bytes && p->bytes->size() > 16 && (*p->bytes)[0] == 0x53 && (*p->bytes)[1] == 0x4F) ++fc.valid_pings;
-    }
-  }
-  return fc;
 }
 
 class RecorderTest : public ::testing::Test {
