@@ -16,6 +16,7 @@
 #include "core/exit_codes.h"
 #include "core/time.h"
 #include "core/trajectory.h"
+#include "recorder/camera_source.h"
 #include "recorder/read_back.h"
 #include "recorder/recorder.h"
 #include "test_util.h"
@@ -61,6 +62,25 @@ TEST(StopReason, NamesAndExitCodesAreTheSummaryContract) {
   EXPECT_EQ(StopExitCode(StopReason::kError), exit_code::kFailure);
   for (StopReason r : {StopReason::kDuration, StopReason::kFrames, StopReason::kEndOfInput, StopReason::kKey})
     EXPECT_EQ(StopExitCode(r), exit_code::kOk);
+}
+
+TEST(CameraSource, SimIsResolvedHereAndEverythingElseByBlackmagic) {
+  ManualClock clock(Timestamp(0));
+  blackmagic::SourceOptions so;
+  so.clock = &clock;
+  so.size = cv::Size(64, 48);
+  so.stereo = true;
+  so.realtime = false;
+  auto sim = OpenCameraSource("sim", so);
+  EXPECT_EQ(sim->info().name, "sim (stereo)");
+  EXPECT_EQ(sim->info().size, cv::Size(64, 48));
+  EXPECT_TRUE(sim->info().live);
+  const auto f = sim->Read();
+  ASSERT_TRUE(f.has_value());
+  EXPECT_EQ(f->image.size(), cv::Size(64, 48));
+  EXPECT_THROW(OpenCameraSource("sim:1", so), InvalidArgument);
+  EXPECT_THROW(OpenCameraSource("folder:/nonexistent/serdp", so), IoError);  // blackmagic's
+  EXPECT_THROW(OpenCameraSource("nonsense:x", so), InvalidArgument);
 }
 
 // 1 s at the head's 30 fps on a clock that never moves: frames 0..29 are inside the window,
