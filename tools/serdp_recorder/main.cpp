@@ -14,7 +14,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
-#include "recorder.h"
+#include "recorder/recorder.h"
 
 namespace {
 
@@ -144,7 +144,7 @@ int Run(int argc, char** argv) {
         rec.ToggleRecording();
       } else {
         spdlog::warn("{} received: stopping and finalizing", sig == SIGINT ? "SIGINT" : "SIGTERM");
-        rec.RequestStop("signal");
+        rec.RequestStop(recorder::StopReason::kSignal);
       }
     }
   });
@@ -159,14 +159,7 @@ int Run(int argc, char** argv) {
   recorder::RecorderSummary summary;
   {
     StopWatcher stop{watcher};
-    try {
-      summary = rec.Run();
-    } catch (const recorder::OutputError& e) {
-      // The one translation left in a tool, by type: recorder::OutputError (recorder.h) means
-      // "the output cannot be created" but is an IoError of the default (read) kind. Remove
-      // this once it derives from CantCreateError.
-      throw CantCreateError(e.what());
-    }
+    summary = rec.Run();
   }
   std::cout << summary.ToJson() << std::flush;
   // The recording stopped by itself (signal, write error, ...): its own exit code, and the
