@@ -7,10 +7,12 @@
 #include <csignal>
 #include <cstdio>
 #include <iostream>
+#include <string>
 #include <thread>
+#include <vector>
 
-#include "bench.h"
 #include "common/run_tool.h"
+#include "common/sibling.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -52,7 +54,6 @@ int Run(int argc, char** argv) {
   int verbosity = 0;
   bool quiet = false, fast = false, bench = false;
   int camera_address = 255;
-  recorder::BenchOptions bo;
   app.add_option("--camera", o.camera,
                  "sim | folder:DIR | euroc:DIR | video:FILE[,FILE2] | v4l2:DEV[,DEV2] | decklink[:N]")
       ->capture_default_str();
@@ -123,14 +124,12 @@ int Run(int argc, char** argv) {
   if (!outage_str.empty() && !ParseOutage(outage_str, &o.sim_sonar_outage_at_s, &o.sim_sonar_outage_s))
     throw InvalidArgument("--sim-sonar-outage must be AT:SECONDS");
 
-  if (bench) {
-    bo.codec = o.codec;
-    bo.profile = o.profile;
-    if (o.size.width > 0) bo.sizes = {o.size};
-    if (o.fps > 0) bo.fps = o.fps;
-    if (o.duration_s > 0) bo.seconds = o.duration_s;
-    std::cout << recorder::RunBenchmark(bo) << std::flush;
-    return exit_code::kOk;
+  if (bench) {  // bench/recorder, with the flags it shares with a recording
+    std::vector<std::string> args{"--codec", o.codec, "--profile", o.profile};
+    if (!size_str.empty()) args.insert(args.end(), {"--size", size_str});
+    if (o.fps > 0) args.insert(args.end(), {"--fps", std::to_string(o.fps)});
+    if (o.duration_s > 0) args.insert(args.end(), {"--duration", std::to_string(o.duration_s)});
+    tools::ExecSibling("serdp_bench_recorder", args);
   }
 
   recorder::Recorder rec(o);

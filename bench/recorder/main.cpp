@@ -1,0 +1,50 @@
+// serdp_bench_recorder (serdp_recorder --bench runs it): the sustained stereo rates of the
+// recording pipeline and the encode throughput against the ffmpeg CLI on the same frames.
+// JSON on stdout. Contract: docs/recorder.md.
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <iostream>
+#include <string>
+
+#include "bench.h"
+#include "common/run_tool.h"
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "core/logging.h"
+
+namespace {
+
+using namespace serdp;
+
+int Run(int argc, char** argv) {
+  CLI::App app{"serdp_recorder benchmark: sustained stereo rates and encode throughput vs the ffmpeg CLI"};
+  recorder::BenchOptions bo;
+  std::string size_str;
+  double fps = 0, duration = 0;
+  int verbosity = 0;
+  app.add_option("--size", size_str, "one stereo size WxH (default: 640x480, 1280x720, 1920x1080)");
+  app.add_option("--fps", fps, "frame rate (default 30)")->check(CLI::NonNegativeNumber);
+  app.add_option("--duration", duration, "seconds per size (default 60)")->check(CLI::NonNegativeNumber);
+  app.add_option("--codec", bo.codec, "ProRes encoder")->capture_default_str();
+  app.add_option("--profile", bo.profile, "ProRes profile")->capture_default_str();
+  app.add_flag("-v", verbosity, "more logging (-vv trace)");
+  tools::Parse(app, argc, argv);
+  InitLogging(LogOptions{verbosity});
+  if (!size_str.empty()) {
+    int w = 0, h = 0;
+    char x = 0, extra = 0;
+    if (std::sscanf(size_str.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w <= 0 ||
+        h <= 0)
+      throw InvalidArgument("--size must be WxH (e.g. 1920x1080), got '" + size_str + "'");
+    bo.sizes = {cv::Size(w, h)};
+  }
+  if (fps > 0) bo.fps = fps;
+  if (duration > 0) bo.seconds = duration;
+  std::cout << recorder::RunBenchmark(bo) << std::flush;
+  return exit_code::kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_bench_recorder", argc, argv, Run); }
