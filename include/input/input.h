@@ -69,6 +69,14 @@ struct InputOptions {
   bool pings = true;   // yield sonar pings
   ImageMode image = ImageMode::kAsRecorded;
   void Validate() const;
+  // The decoded left camera only, no pings (what calibration reads frame by frame).
+  static InputOptions LeftImages(ImageMode mode) {
+    InputOptions o;
+    o.stereo = false;
+    o.pings = false;
+    o.image = mode;
+    return o;
+  }
 };
 
 // Where the side data of an input lives (the files may not exist). A folder data set:

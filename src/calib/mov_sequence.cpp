@@ -10,15 +10,6 @@
 #include "input/input.h"
 
 namespace serdp::calib {
-namespace {
-input::InputOptions LeftImages(input::ImageMode mode) {
-  input::InputOptions o;
-  o.stereo = false;
-  o.pings = false;
-  o.image = mode;
-  return o;
-}
-}  // namespace
 
 MovSequence::MovSequence(const std::filesystem::path& path, const SequenceOptions& options)
     : path_(path), options_(options) {
@@ -114,7 +105,7 @@ std::vector<int> MovSequence::PairedFrames() const {
 
 void MovSequence::ForEachPairedFrame(const std::function<void(int, const cv::Mat&)>& fn) const {
   if (pairs_.empty()) return;
-  auto reader = input::Open(path_, LeftImages(input::ImageMode::kGrey));
+  auto reader = input::Open(path_, input::InputOptions::LeftImages(input::ImageMode::kGrey));
   const int last = pairs_.rbegin()->first;
   while (auto s = reader->Next()) {
     const auto* v = std::get_if<input::Frame>(&*s);
@@ -127,7 +118,7 @@ void MovSequence::ForEachPairedFrame(const std::function<void(int, const cv::Mat
 
 cv::Mat MovSequence::LeftImage(int frame) const {
   const int64_t t = frame_time(frame);
-  auto reader = input::Open(path_, LeftImages(input::ImageMode::kBgr));
+  auto reader = input::Open(path_, input::InputOptions::LeftImages(input::ImageMode::kBgr));
   reader->Seek(Timestamp(t));
   while (auto s = reader->Next()) {
     const auto* v = std::get_if<input::Frame>(&*s);

@@ -69,13 +69,6 @@ input::InputOptions ScanOptions() {
   o.decode = false;
   return o;
 }
-input::InputOptions LeftImages(input::ImageMode mode) {
-  input::InputOptions o;
-  o.stereo = false;
-  o.pings = false;
-  o.image = mode;
-  return o;
-}
 }  // namespace
 
 SimDataset::SimDataset(const std::filesystem::path& dir) : dir_(dir) {
@@ -125,7 +118,7 @@ std::vector<int> SimDataset::PairedFrames() const {
 }
 
 void SimDataset::ForEachPairedFrame(const std::function<void(int, const cv::Mat&)>& fn) const {
-  auto in = input::Open(dir_, LeftImages(input::ImageMode::kGrey));
+  auto in = input::Open(dir_, input::InputOptions::LeftImages(input::ImageMode::kGrey));
   while (auto s = in->Next())
     if (const auto* f = std::get_if<input::Frame>(&*s)) fn(static_cast<int>(f->index), f->left);
 }
@@ -133,7 +126,7 @@ void SimDataset::ForEachPairedFrame(const std::function<void(int, const cv::Mat&
 cv::Mat SimDataset::LeftImage(int frame) const {
   SERDP_CHECK_ARG(frame >= 0 && frame < num_frames(), "frame ", frame, " out of range (data set ", dir_.string(),
                   " has ", num_frames(), " frames)");
-  auto in = input::Open(dir_, LeftImages(input::ImageMode::kBgr));
+  auto in = input::Open(dir_, input::InputOptions::LeftImages(input::ImageMode::kBgr));
   in->Seek(Timestamp(frame_time(frame)));
   while (auto s = in->Next()) {
     const auto* f = std::get_if<input::Frame>(&*s);
