@@ -6,7 +6,9 @@
 // camera-to-sonar extrinsic. See docs/fusion.md.
 #include <Eigen/Geometry>
 
+#include <cstdint>
 #include <filesystem>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -58,6 +60,9 @@ struct PipelineOptions {
   double bounds_margin = 0.15;  // m
   double max_volume_m3 = 12.0;  // guard against a runaway automatic box
   double max_pose_gap = 0.2;    // s; pings farther than this outside the trajectory are skipped (counted)
+  // Called as the work advances: stage "slam" / "vision" (stereo frames) or "sonar" (pings),
+  // items done, items in the stage (-1 = unknown). For a progress bar; never required.
+  std::function<void(const char* stage, int64_t done, int64_t total)> progress;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };

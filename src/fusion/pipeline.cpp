@@ -127,6 +127,10 @@ StereoCalibration Calibration(const Inputs& in, const input::StereoSource& src) 
 }
 
 // Calls fn(t_seconds, ping) for every ping of the input, in time order.
+void Progress(const PipelineOptions& o, const char* stage, int64_t done, int64_t total) {
+  if (o.progress) o.progress(stage, done, total);
+}
+
 void ForEachPing(const Inputs& in, PipelineStats* stats,
                  const std::function<void(double, const oculus::PingView&)>& fn) {
   const auto pings = input::Open(in.path, PingsOnly());
@@ -207,6 +211,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       if (options.max_frames > 0 && st.frames >= options.max_frames) break;
       slam.ProcessFrame(f->timestamp, f->left, f->right);
       ++st.frames;
+      Progress(options, "slam", st.frames, src->size());
     }
     slam.Finish();
     res.trajectory = slam.GetTrajectory();
@@ -289,6 +294,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
         use = next_kf < depth_times.size() && std::abs(depth_times[next_kf] - f->timestamp) < 1e-6;
       }
       ++index;
+      Progress(options, "vision", index, src->size());
       if (!use) continue;
       const auto pose = InterpolatePose(res.trajectory, f->timestamp, 0.0);
       if (!pose) {
@@ -357,6 +363,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       }
       acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
       ++st.pings_fused;
+      Progress(options, "sonar", st.pings, -1);
     });
   st.seconds_sonar = Seconds(t0);
   spdlog::info("sonar: {} of {} pings fused ({} without a pose, {} unparsable) in {:.1f} s", st.pings_fused, st.pings,

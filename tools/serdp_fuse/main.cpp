@@ -21,6 +21,7 @@
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
+#include "core/progress.h"
 #include "core/yaml.h"
 #include "fusion/pipeline.h"
 #include "fusion/surface.h"
@@ -44,6 +45,7 @@ std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
 }
 
 struct FuseArgs {
+  bool quiet = false;
   std::string input, out, poses, extrinsic, calib, scene, bounds;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
@@ -75,8 +77,16 @@ int Fuse(const FuseArgs& a) {
   o.Describe(opts.Field("input", a.input));
   opts.Save(out / "options.yaml");
 
+  // One bar per stage, on a terminal only (core/progress.h).
+  std::unique_ptr<ProgressBar> bar;
+  std::string stage;
+  o.progress = [&](const char* s, int64_t done, int64_t total) {
+    if (stage != s) bar = std::make_unique<ProgressBar>(total, stage = s, a.quiet);
+    bar->Update(done);
+  };
   const auto t0 = std::chrono::steady_clock::now();
   fusion::PipelineResult r = fusion::RunPipeline(a.input, o);
+  bar.reset();
   const auto t1 = std::chrono::steady_clock::now();
   fusion::WriteOccupiedPly(out / "occupied.ply", r.grid);
   const fusion::Mesh mesh = fusion::ExtractSurface(r.grid);
@@ -158,8 +168,9 @@ int Run(int argc, char** argv) {
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));
   app.add_option("--voxel", voxel, "voxel size <m>")->check(CLI::Range(0.001, 0.5));
   app.add_flag("-v", verbosity, "more logging");
+  app.add_flag("-q,--quiet", fa.quiet, "warnings and errors only, no progress bar");
   tools::Parse(app, argc, argv);
-  InitLogging({verbosity});
+  InitLogging({fa.quiet ? -1 : verbosity});
   if (bench) {
     char v[32];
     std::snprintf(v, sizeof v, "%.17g", voxel);
