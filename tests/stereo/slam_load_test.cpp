@@ -59,21 +59,8 @@ class CpuHogs {
   std::vector<pid_t> pids_;
 };
 
-struct Score {
-  double ate = NAN, scale = NAN;
-  size_t pairs = 0;
-};
-
-Score ScoreOf(const Trajectory& traj) {
-  const eval::PoseTrack gt = eval::ReadPoseTrack(LoadOrbit() / "groundtruth.tum");
-  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
-  eval::ApeOptions o;
-  o.align = eval::AlignMode::kSe3;
-  const auto a = eval::ComputeApe(gt, est, o);
-  o.align = eval::AlignMode::kSim3;
-  const auto b = eval::ComputeApe(gt, est, o);
-  return {a.stats.rmse, b.alignment.s, a.stats.count};
-}
+using Score = GtScore;
+Score ScoreOf(const Trajectory& traj) { return ScoreAgainst(LoadOrbit() / "groundtruth.tum", traj); }
 
 // The loaded runs use the first third of the orbit (120 deg, 1.0 m of path) to keep the suite
 // short; lsd_slam_cli on all 192 frames is in docs/lsdslam.md (the same result).
@@ -94,7 +81,7 @@ TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
   const RunResult& seq = SequentialRun();
   const Score s = ScoreOf(seq.traj);
   spdlog::info("load orbit sequential: {} poses, {} keyframes, ATE {:.5f} m, scale {:.5f}, health {}", s.pairs,
-               seq.keyframes.size(), s.ate, s.scale, ToString(seq.health.verdict));
+               seq.keyframes.size(), s.ate_se3, s.scale, ToString(seq.health.verdict));
   ASSERT_GE(s.pairs, static_cast<size_t>(kLoadFrames - 2));
   CpuHogs hogs(2);
   ASSERT_EQ(hogs.size(), 2u);
@@ -110,9 +97,9 @@ TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
     spdlog::info(
         "load orbit threaded run {}: {:.1f} s, ATE {:.5f} m, scale {:.5f}, {} keyframes, max difference to "
         "sequential {:.2e} m, waited: tracking {:.0f} ms, mapping {:.0f} ms",
-        run, wall, t.ate, t.scale, th.keyframes.size(), diff, th.timing.slam.tracking_wait_ms,
+        run, wall, t.ate_se3, t.scale, th.keyframes.size(), diff, th.timing.slam.tracking_wait_ms,
         th.timing.slam.mapping_wait_ms);
-    EXPECT_LE(t.ate, 1.5 * s.ate) << run;
+    EXPECT_LE(t.ate_se3, 1.5 * s.ate_se3) << run;
     EXPECT_NEAR(t.scale, s.scale, 0.005 * s.scale) << run;
     EXPECT_EQ(th.keyframes.size(), seq.keyframes.size()) << run;
     EXPECT_LT(diff, 1e-6) << run;

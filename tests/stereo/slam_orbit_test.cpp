@@ -30,26 +30,8 @@ constexpr double kMaxAte = 0.0075;  // m
 // 0.998, ATE 1.2 mm; at load 14: 115 dropped, 0.9993, 0.8 mm); below that the run is reported.
 constexpr size_t kMinRtPoses = 30;
 
-struct OrbitScore {
-  double ate_se3 = NAN, scale = NAN, path_ratio = NAN;
-  size_t pairs = 0;
-};
-
-OrbitScore Score(const Trajectory& traj) {
-  const eval::PoseTrack gt = eval::ReadPoseTrack(OrbitDataset() / "groundtruth.tum");
-  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
-  eval::ApeOptions o;
-  o.align = eval::AlignMode::kSe3;
-  const auto a = eval::ComputeApe(gt, est, o);
-  o.align = eval::AlignMode::kSim3;
-  const auto b = eval::ComputeApe(gt, est, o);
-  double lg = 0, le = 0;
-  for (size_t i = 1; i < a.reference.size(); ++i) {
-    lg += (a.reference.Position(i) - a.reference.Position(i - 1)).norm();
-    le += (a.estimate.Position(i) - a.estimate.Position(i - 1)).norm();
-  }
-  return {a.stats.rmse, b.alignment.s, le / lg, a.stats.count};
-}
+using OrbitScore = GtScore;
+OrbitScore Score(const Trajectory& traj) { return ScoreAgainst(OrbitDataset() / "groundtruth.tum", traj); }
 
 TEST(StereoSlam, SimulatedOrbitMetricScaleSequential) {
   auto src = OpenEurocSource(OrbitDataset() / "mav0");

@@ -63,6 +63,28 @@ inline RunResult RunSequential(StereoSource& src, StereoSlamOptions o, int max_f
 
 // Largest position difference between two trajectories with the same timestamps (m); infinity
 // when they differ in length or timestamps.
+// A trajectory scored against a ground-truth TUM file: SE(3) ATE, Sim(3) scale, estimated /
+// true path length, associated poses.
+struct GtScore {
+  double ate_se3 = NAN, scale = NAN, path_ratio = NAN;
+  size_t pairs = 0;
+};
+inline GtScore ScoreAgainst(const fs::path& groundtruth_tum, const Trajectory& traj) {
+  const eval::PoseTrack gt = eval::ReadPoseTrack(groundtruth_tum);
+  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
+  eval::ApeOptions o;
+  o.align = eval::AlignMode::kSe3;
+  const auto a = eval::ComputeApe(gt, est, o);
+  o.align = eval::AlignMode::kSim3;
+  const auto b = eval::ComputeApe(gt, est, o);
+  double lg = 0, le = 0;
+  for (size_t i = 1; i < a.reference.size(); ++i) {
+    lg += (a.reference.Position(i) - a.reference.Position(i - 1)).norm();
+    le += (a.estimate.Position(i) - a.estimate.Position(i - 1)).norm();
+  }
+  return {a.stats.rmse, b.alignment.s, le / lg, a.stats.count};
+}
+
 inline double MaxPositionDifference(const Trajectory& a, const Trajectory& b) {
   if (a.size() != b.size()) return INFINITY;
   double m = 0;
