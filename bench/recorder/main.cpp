@@ -9,6 +9,7 @@
 
 #include "bench.h"
 #include "common/run_tool.h"
+#include "common/size_arg.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -33,9 +34,7 @@ int Run(int argc, char** argv) {
   InitLogging(LogOptions{verbosity});
   if (!size_str.empty()) {
     int w = 0, h = 0;
-    char x = 0, extra = 0;
-    if (std::sscanf(size_str.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w <= 0 ||
-        h <= 0)
+    if (!tools::ParseFrameSize(size_str, &w, &h))
       throw InvalidArgument("--size must be WxH (e.g. 1920x1080), got '" + size_str + "'");
     bo.sizes = {cv::Size(w, h)};
   }

@@ -13,21 +13,13 @@
 
 #include "common/run_tool.h"
 #include "common/sibling.h"
+#include "common/size_arg.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
 #include "recorder/recorder.h"
 
 namespace {
-
-bool ParseSize(const std::string& s, cv::Size* out) {
-  int w = 0, h = 0;
-  char x = 0, extra = 0;
-  if (std::sscanf(s.c_str(), "%d%c%d%c", &w, &x, &h, &extra) != 3 || (x != 'x' && x != 'X') || w <= 0 || h <= 0)
-    return false;
-  *out = cv::Size(w, h);
-  return true;
-}
 
 bool ParseOutage(const std::string& s, double* at, double* dur) {
   char extra = 0;
@@ -119,7 +111,7 @@ int Run(int argc, char** argv) {
   o.output = output;
   o.output_dir = output_dir;
   if (o.sim && sonar_opt->count() == 0) o.sonar = "auto";
-  if (!size_str.empty() && !ParseSize(size_str, &o.size))
+  if (!size_str.empty() && !tools::ParseFrameSize(size_str, &o.size.width, &o.size.height))
     throw InvalidArgument("--size must be WxH (e.g. 1920x1080), got '" + size_str + "'");
   if (!outage_str.empty() && !ParseOutage(outage_str, &o.sim_sonar_outage_at_s, &o.sim_sonar_outage_s))
     throw InvalidArgument("--sim-sonar-outage must be AT:SECONDS");
