@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <stop_token>
 #include <string>
 #include <vector>
 
@@ -60,9 +61,16 @@ struct PipelineOptions {
   double bounds_margin = 0.15;  // m
   double max_volume_m3 = 12.0;  // guard against a runaway automatic box
   double max_pose_gap = 0.2;    // s; pings farther than this outside the trajectory are skipped (counted)
+  // The grid may grow to every block of the working volume: refused before fusing when that
+  // could exceed this (serdp_fuse --max-memory-mb), e.g. a 1 mm voxel over a few m^3.
+  double max_memory_mb = 4096;
   // Called as the work advances: stage "slam" / "vision" (stereo frames) or "sonar" (pings),
   // items done, items in the stage (-1 = unknown). For a progress bar; never required.
   std::function<void(const char* stage, int64_t done, int64_t total)> progress;
+  // Stop requested (serdp_fuse on SIGINT/SIGTERM): the current stage ends at the next frame or
+  // ping, later stages are skipped, and RunPipeline returns what was fused so far with
+  // stats.interrupted set.
+  std::stop_token stop;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -75,8 +83,10 @@ struct PipelineStats {
   int64_t depth_maps_from_slam = 0;  // of depth_maps_fused: SLAM keyframe maps (the rest: stereo measurements)
   int64_t pings = 0, pings_fused = 0, pings_without_pose = 0, pings_unparsable = 0;
   double seconds_slam = 0, seconds_sonar = 0, seconds_vision = 0;
-  double slam_ate_m = -1;  // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown
-  Eigen::AlignedBox3d bounds;
+  double slam_ate_m = -1;      // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown
+  Eigen::AlignedBox3d bounds;  // empty when stopped before it was known
+  bool interrupted = false;    // options.stop ended the run early
+  std::string interrupted_in;  // the stage it ended in: "slam", "bounds", "vision", "sonar"
 };
 
 struct PipelineResult {

@@ -127,6 +127,7 @@ class VoxelGrid {
 
   size_t num_blocks() const { return blocks_.size(); }
   size_t MemoryBytes() const;
+  static size_t BytesPerBlock();  // what MemoryBytes counts for one allocated block
 
   // Calls f(key, voxel) for every confident camera surface voxel (Voxel::kConfidentHit, vision
   // log-odds above the threshold), visiting only the blocks that hold one and that

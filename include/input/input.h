@@ -107,6 +107,9 @@ class Input {
   // Sonar payloads the container could not deliver (skipped); parse failures of delivered
   // pings are the reader's to count (Ping::View).
   virtual int64_t corrupt_pings() const { return 0; }
+  // Frames (images) that could not be read or decoded so far: skipped with a warning and
+  // counted, never the end of the stream (a job decides how many it can lose).
+  virtual int64_t bad_frames() const { return 0; }
   // The stereo calibration the input carries: its calibration file when present, else what
   // is embedded (EuRoC sensor.yaml pair, the .mov's serdp_calibration tag).
   virtual std::optional<StereoCalibration> Calibration() const;

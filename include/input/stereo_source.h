@@ -25,8 +25,9 @@ class StereoSource {
   // `input` must have been opened with frames and stereo on (pings are skipped).
   explicit StereoSource(std::unique_ptr<Input> input);
   std::optional<StereoInputFrame> Next();
-  int64_t size() const { return input_->frame_count(); }   // pairs, -1 = unknown
-  int64_t unpaired() const { return input_->unpaired(); }  // frames without a partner (skipped, counted)
+  int64_t size() const { return input_->frame_count(); }       // pairs, -1 = unknown
+  int64_t unpaired() const { return input_->unpaired(); }      // frames without a partner (skipped, counted)
+  int64_t bad_frames() const { return input_->bad_frames(); }  // unreadable frames (skipped, counted)
   // Calibration found with the input (calibration.yaml / EuRoC sensor.yaml, .mov metadata).
   std::optional<StereoCalibration> Calibration() const { return input_->Calibration(); }
   std::string Describe() const { return input_->Describe(); }

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <functional>
 #include <optional>
+#include <stop_token>
 #include <string>
 
 #include "oculus/ping.h"
@@ -37,14 +38,19 @@ struct ExtractOptions {
   int png_compression = 1;    // zlib level for PNGs (OpenCV); 1 = fast
   int writer_threads = 0;     // image-writing threads; 0 = hardware concurrency
   bool play = false;          // pace samples in real time (pts) while extracting/showing
+  // Stop requested (serdp_player on SIGINT/SIGTERM): the loop ends at the next sample and every
+  // output (images queued, index.csv, pings.raw, data.csv) is finished up to there.
+  std::stop_token stop;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
 struct ExtractResult {
-  int64_t frames = 0;   // video frames written (all tracks)
-  int64_t pings = 0;    // pings written to pings.raw
-  int64_t samples = 0;  // samples visited in range
+  int64_t frames = 0;             // video frames written (all tracks)
+  int64_t pings = 0;              // pings written to pings.raw
+  int64_t samples = 0;            // samples visited in range
+  int64_t frames_unreadable = 0;  // video frames that did not decode: skipped, not in index.csv
+  bool interrupted = false;       // options.stop ended it early
   std::string ToString() const;
 };
 

@@ -94,6 +94,9 @@ class MovReader {
   void Seek(Timestamp t);
   // Sonar payloads that could not be parsed (skipped with a warning).
   int64_t corrupt_samples() const;
+  // Video samples that did not decode (so far): returned with an empty image, counted, warned
+  // about; one bad frame never ends the stream.
+  int64_t corrupt_frames() const;
 
  private:
   struct Impl;

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <sstream>
@@ -38,6 +39,9 @@ void PipelineOptions::Validate() const {
   SERDP_CHECK_ARG(clear_density > 0 && clear_density <= 1, "clear_density must be in (0, 1]");
   SERDP_CHECK_ARG(bounds_margin >= 0 && max_volume_m3 > 0 && max_pose_gap >= 0, "bounds/pose limits must be >= 0");
   SERDP_CHECK_ARG(!bounds || !bounds->isEmpty(), "bounds are empty");
+  SERDP_CHECK_ARG(!bounds || (bounds->min().allFinite() && bounds->max().allFinite()), "bounds must be finite numbers");
+  SERDP_CHECK_ARG(std::isfinite(grid.voxel_size) && grid.voxel_size > 0, "voxel size must be a positive number");
+  SERDP_CHECK_ARG(std::isfinite(max_memory_mb) && max_memory_mb > 0, "max_memory_mb must be a positive number");
 }
 
 void PipelineOptions::Describe(YamlWriter& y) const {
@@ -63,6 +67,7 @@ void PipelineOptions::Describe(YamlWriter& y) const {
   y.Field("bounds_margin", bounds_margin);
   y.Field("max_volume_m3", max_volume_m3);
   y.Field("max_pose_gap", max_pose_gap);
+  y.Field("max_memory_mb", max_memory_mb);
 }
 
 std::vector<Eigen::Vector3d> ReadPlyVertices(const fs::path& path) {
@@ -131,10 +136,20 @@ void Progress(const PipelineOptions& o, const char* stage, int64_t done, int64_t
   if (o.progress) o.progress(stage, done, total);
 }
 
-void ForEachPing(const Inputs& in, PipelineStats* stats,
+// True (and the stage recorded) once a stop was requested.
+bool Stopped(const PipelineOptions& o, PipelineStats* stats, const char* stage) {
+  if (!o.stop.stop_requested()) return false;
+  if (!stats->interrupted) spdlog::warn("stopped during the {} stage: keeping what was fused so far", stage);
+  stats->interrupted = true;
+  stats->interrupted_in = stage;
+  return true;
+}
+
+void ForEachPing(const Inputs& in, const PipelineOptions& o, const char* stage, PipelineStats* stats,
                  const std::function<void(double, const oculus::PingView&)>& fn) {
   const auto pings = input::Open(in.path, PingsOnly());
   while (auto s = pings->Next()) {
+    if (Stopped(o, stats, stage)) break;
     const auto* p = std::get_if<input::Ping>(&*s);
     if (!p) continue;
     ++stats->pings;
@@ -209,6 +224,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     lsdslam::stereo::StereoSlam slam(*calib, so);
     while (auto f = src->Next()) {
       if (options.max_frames > 0 && st.frames >= options.max_frames) break;
+      if (Stopped(options, &st, "slam")) break;
       slam.ProcessFrame(f->timestamp, f->left, f->right);
       ++st.frames;
       Progress(options, "slam", st.frames, src->size());
@@ -225,6 +241,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
                  st.keyframes, st.seconds_slam);
     if (res.groundtruth) AnchorToGroundTruth(*res.groundtruth, &res.trajectory, &st);
   }
+  if (st.interrupted) return res;
   if (res.trajectory.size() < 2) throw FormatError("fewer than 2 camera poses: nothing to fuse");
   std::sort(res.trajectory.begin(), res.trajectory.end(),
             [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
@@ -234,7 +251,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     st.bounds = *options.bounds;
   } else {
     std::vector<double> xs[3];
-    ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
+    ForEachPing(in, options, "bounds", &st, [&](double t, const oculus::PingView& ping) {
       const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
       if (!pose) return;
       const oculus::SonarImage img = ToPolarImage(ping);
@@ -253,6 +270,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       }
     });
     st.pings = st.pings_unparsable = 0;
+    if (st.interrupted) return res;
     if (xs[0].size() < 10) throw FormatError("the pings show (almost) no returns: cannot bound the working volume");
     for (int k = 0; k < 3; ++k) {
       auto& v = xs[k];
@@ -263,6 +281,20 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     if (st.bounds.volume() > options.max_volume_m3)
       throw InvalidArgument("automatic working volume of " + std::to_string(st.bounds.volume()) +
                             " m^3 exceeds max_volume_m3 (give the bounds)");
+  }
+  {
+    // Every block of the working volume may be allocated: refuse before fusing, not at 6.8 GB.
+    const Eigen::Vector3d blocks =
+        (st.bounds.sizes() / (VoxelGrid::kBlockSide * options.grid.voxel_size)).array().ceil() + 1;
+    const double need = blocks.prod() * static_cast<double>(VoxelGrid::BytesPerBlock());
+    if (need > options.max_memory_mb * 1e6) {
+      char msg[320];
+      std::snprintf(msg, sizeof msg,
+                    "a %.3g m^3 working volume at %.3g m voxels may need %.1f GB, above the memory limit of %.0f MB "
+                    "(serdp_fuse --max-memory-mb): use a coarser --voxel or smaller --bounds",
+                    st.bounds.volume(), options.grid.voxel_size, need / 1e9, options.max_memory_mb);
+      throw InvalidArgument(msg);
+    }
   }
   spdlog::info("working volume [{:.2f} {:.2f} {:.2f}] .. [{:.2f} {:.2f} {:.2f}] m", st.bounds.min().x(),
                st.bounds.min().y(), st.bounds.min().z(), st.bounds.max().x(), st.bounds.max().y(), st.bounds.max().z());
@@ -286,6 +318,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     std::sort(depth_times.begin(), depth_times.end());
     while (auto f = src->Next()) {
       if (options.max_frames > 0 && index >= options.max_frames) break;
+      if (Stopped(options, &st, "vision")) break;
       bool use = false;
       if (!explicit_times) {
         use = index % options.depth_every == 0;
@@ -354,8 +387,8 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   // shadows (AcousticOptions::shadow_from_vision).
   t0 = std::chrono::steady_clock::now();
   AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
-  if (options.sonar)
-    ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
+  if (options.sonar && !st.interrupted)
+    ForEachPing(in, options, "sonar", &st, [&](double t, const oculus::PingView& ping) {
       const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
       if (!pose) {
         ++st.pings_without_pose;

@@ -144,10 +144,12 @@ Source VoxelGrid::SourceOf(const Voxel& v) {
   return Source::kNone;
 }
 
-size_t VoxelGrid::MemoryBytes() const {
+size_t VoxelGrid::BytesPerBlock() {
   // Block storage plus the hash node (key, pointer, bucket overhead).
-  return blocks_.size() * (sizeof(BlockData) + sizeof(VoxelKey) + 4 * sizeof(void*));
+  return sizeof(BlockData) + sizeof(VoxelKey) + 4 * sizeof(void*);
 }
+
+size_t VoxelGrid::MemoryBytes() const { return blocks_.size() * BytesPerBlock(); }
 
 void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const {
   for (const auto& [bk, block] : blocks_) {

@@ -1,6 +1,7 @@
 #include "input/file_input.h"
 
 #include <opencv2/imgcodecs.hpp>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cctype>
@@ -101,16 +102,22 @@ std::optional<Sample> FileInput::Next() {
   if (have_frame && (!have_ping || frames_[next_frame_].t_ns <= pings_->rows[next_ping_].t_ns)) {
     const FileFrame& f = frames_[next_frame_++];
     Frame out;
+    if (options_.decode) {
+      try {
+        out.left = ReadImage(f.left, options_.image);
+        if (options_.stereo) out.right = ReadImage(f.right, options_.image);
+      } catch (const IoError& e) {
+        ++bad_frames_;  // one unreadable image costs its frame, not the job
+        spdlog::warn("{}: frame {} skipped: {}", what_, f.index, e.what());
+        return Next();
+      }
+    }
     out.index = f.index;
     out.t = Timestamp(f.t_ns);
     out.stereo = options_.stereo;
     if (options_.stereo) {
       out.right_index = f.index;
       out.t_right = out.t;
-    }
-    if (options_.decode) {
-      out.left = ReadImage(f.left, options_.image);
-      if (options_.stereo) out.right = ReadImage(f.right, options_.image);
     }
     return out;
   }

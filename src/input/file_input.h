@@ -51,6 +51,7 @@ class FileInput : public Input {
   int cameras() const override { return cameras_; }
   bool has_pings() const override { return pings_.has_value(); }
   int64_t unpaired() const override { return unpaired_; }
+  int64_t bad_frames() const override { return bad_frames_; }
   std::optional<StereoCalibration> Calibration() const override;
 
  private:
@@ -60,6 +61,7 @@ class FileInput : public Input {
   std::vector<FileFrame> frames_;
   int cameras_;
   int64_t unpaired_;
+  int64_t bad_frames_ = 0;
   std::optional<Pings> pings_;
   std::filesystem::path mav0_;
   InputOptions options_;

@@ -26,7 +26,7 @@ class MovInput : public Input {
   MovInput(const fs::path& path, const InputOptions& options) : path_(path), options_(options) {
     videoencoder::ReaderOptions ro;
     ro.video = options.frames;
-    ro.decode_video = options.frames && options.decode;
+    ro.decode_video = ro_decode_ = options.frames && options.decode;
     ro.sonar = options.pings;
     reader_ = std::make_unique<videoencoder::MovReader>(path, ro);
     const size_t videos = reader_->video_tracks().size();
@@ -55,6 +55,7 @@ class MovInput : public Input {
   bool has_pings() const override { return reader_->sonar_track() >= 0; }
   int64_t unpaired() const override { return pairer_.stats().dropped(); }
   int64_t corrupt_pings() const override { return reader_->corrupt_samples(); }
+  int64_t bad_frames() const override { return bad_frames_; }
   std::optional<StereoCalibration> Calibration() const override {
     if (fs::exists(files_.calibration)) return ReadStereoCalibration(files_.calibration);
     return embedded_;
@@ -72,6 +73,10 @@ class MovInput : public Input {
       }
       if (auto* v = std::get_if<videoencoder::VideoSample>(&*s)) {
         if (v->track > 1 || (!options_.stereo && v->track != 0)) continue;
+        if (ro_decode_ && v->image.empty()) {  // did not decode: skipped (the reader warned), counted
+          ++bad_frames_;
+          continue;
+        }
         if (!options_.stereo) {
           out_.push_back(MonoFrame(std::move(*v)));
           continue;
@@ -146,6 +151,8 @@ class MovInput : public Input {
   fs::path path_;
   InputOptions options_;
   std::unique_ptr<videoencoder::MovReader> reader_;
+  bool ro_decode_ = false;
+  int64_t bad_frames_ = 0;
   int cameras_ = 0;
   int64_t frame_count_ = -1;
   std::optional<StereoCalibration> embedded_;

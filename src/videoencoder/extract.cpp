@@ -15,6 +15,7 @@
 #include "core/error_kinds.h"
 #include "core/image_writer.h"
 #include "core/json.h"
+#include "core/output.h"
 #include "core/yaml.h"
 #include "oculus/fan_image.h"
 
@@ -108,6 +109,8 @@ void ExtractOptions::Describe(YamlWriter& y) const {
 std::string ExtractResult::ToString() const {
   std::ostringstream os;
   os << frames << " frames, " << pings << " pings (" << samples << " samples in range)";
+  if (frames_unreadable) os << ", " << frames_unreadable << " unreadable frames skipped";
+  if (interrupted) os << ", interrupted";
   return os.str();
 }
 
@@ -210,15 +213,17 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
   std::optional<int64_t> first_pts;
   int64_t done = 0;
   char pts_buf[64];
-  while (auto s = reader.Next()) {
+  while (!(res.interrupted = opt.stop.stop_requested())) {
+    auto s = reader.Next();
+    if (!s) break;
     const Timestamp pts = std::visit([](const auto& x) { return x.pts; }, *s);
     if (opt.to_s && pts.seconds() > *opt.to_s + 1e-9) break;
-    ++res.samples;
-    if (progress) progress(++done, total);
     if (opt.play) {
       if (!first_pts) first_pts = pts.ns;
-      std::this_thread::sleep_until(wall_start + std::chrono::nanoseconds(pts.ns - *first_pts));
+      if (!SleepUntil(wall_start + std::chrono::nanoseconds(pts.ns - *first_pts), opt.stop)) continue;
     }
+    ++res.samples;
+    if (progress) progress(++done, total);
     if (on_sample) on_sample(*s, reader);
     std::snprintf(pts_buf, sizeof(pts_buf), "%.9f", pts.seconds());
     if (auto* v = std::get_if<VideoSample>(&*s)) {
@@ -267,8 +272,14 @@ ExtractResult Extract(MovReader& reader, const ExtractOptions& opt, const Sample
     SERDP_CHECK_THROW(index.good() && (!pings.is_open() || pings.good()), WriteError, "writing to ",
                       opt.out_dir.string(), " failed");
   }
-  for (auto& c : euroc_csv)
-    if (c) c->flush();
+  for (size_t i = 0; i < euroc_csv.size(); ++i)
+    if (euroc_csv[i]) {
+      euroc_csv[i]->close();
+      SERDP_CHECK_THROW(!euroc_csv[i]->fail(), WriteError, "writing ",
+                        (opt.euroc_dir / "mav0" / euroc_cam[i] / "data.csv").string(), " failed");
+    }
+  res.frames_unreadable = reader.corrupt_frames();
+  if (res.interrupted) spdlog::warn("stopped: {} samples extracted, outputs finalized up to there", res.samples);
   return res;
 }
 

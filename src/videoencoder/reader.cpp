@@ -93,6 +93,7 @@ struct MovReader::Impl {
   std::map<std::string, std::string> metadata;
   std::vector<std::unique_ptr<Lane>> lanes;  // video lanes first (in order), then sonar
   int64_t corrupt = 0;
+  int64_t corrupt_frames = 0;
 
   ~Impl() {
     for (auto& l : lanes) Close(l->fmt, l->io);
@@ -300,7 +301,15 @@ struct MovReader::Impl {
         v.track = best->video;
         v.index = index;
         v.pts = pts;
-        if (best->dec) v.image = Decode(*best, pkt.get());
+        if (best->dec) {
+          try {
+            v.image = Decode(*best, pkt.get());
+          } catch (const FormatError& e) {
+            ++corrupt_frames;
+            spdlog::warn("{}: video frame skipped: {}", path, e.what());
+            avcodec_flush_buffers(best->dec.get());
+          }
+        }
         return v;
       }
       try {
@@ -361,5 +370,6 @@ const std::map<std::string, std::string>& MovReader::metadata() const { return i
 std::optional<Sample> MovReader::Next() { return impl_->Next(); }
 void MovReader::Seek(Timestamp t) { impl_->Seek(t); }
 int64_t MovReader::corrupt_samples() const { return impl_->corrupt; }
+int64_t MovReader::corrupt_frames() const { return impl_->corrupt_frames; }
 
 }  // namespace serdp::videoencoder
