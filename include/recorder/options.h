@@ -24,6 +24,8 @@ struct RecorderOptions {
   int64_t max_frames = 0;            // capture instants to record; 0 = unlimited
   std::filesystem::path output;      // -o FILE.mov
   std::filesystem::path output_dir;  // or DIR/vid_YYYYMMDD_HHMMSS.mov
+  // Replace an existing FILE.mov and its side files (--force); never a camera's input file.
+  bool overwrite = false;
   cv::Size size;                     // requested/forced frame size (0 = native)
   double fps = 0;                    // requested rate (0 = source default)
   std::string codec = "prores_aw";   // prores_aw | prores_ks

@@ -58,6 +58,12 @@ struct CalibTargetOptions {
 };
 DatasetSummary WriteCalibTargetDataset(const CalibTargetOptions& options, const std::filesystem::path& dir);
 
+// Removes from `dir` what an earlier WriteDataset / WriteCalibTargetDataset wrote there (the
+// mav0 and sonar folders, the calibration, scene, ground-truth and options files), nothing else:
+// writing over an earlier data set (serdp_sim --force) then leaves none of its frames mixed in.
+// Throws CantCreateError when something cannot be removed.
+void RemoveDataset(const std::filesystem::path& dir);
+
 struct BenchResult {
   std::string what;
   int width = 0, height = 0;

@@ -31,7 +31,7 @@ EurocCamera ReadEurocSensor(const std::filesystem::path& path) {
   try {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
-    throw FormatError(path.string() + ": not a readable YAML file: " + e.what());
+    throw FormatError(path.string() + ": not a readable YAML file: " + e.err);
   }
   if (!fs.isOpened()) throw FormatError(path.string() + ": not a readable YAML file");
   EurocCamera c;
@@ -146,7 +146,7 @@ TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
   try {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
-    throw FormatError("cannot parse " + path.string() + ": " + e.what());
+    throw FormatError("cannot parse " + path.string() + ": " + e.err);
   }
   TargetDescription t;
   if (fs["inner_corners_cols"].empty() || fs["inner_corners_rows"].empty() || fs["square_size"].empty())
@@ -187,7 +187,7 @@ StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std
   } catch (const FormatError& e) {
     throw FormatError(what + ": " + e.what());
   } catch (const cv::Exception& e) {
-    throw FormatError(what + ": not an OpenCV stereo calibration YAML (" + e.msg + ")");
+    throw FormatError(what + ": not an OpenCV stereo calibration YAML (" + e.err + ")");
   }
 }
 

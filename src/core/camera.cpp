@@ -1,9 +1,10 @@
 #include "core/camera.h"
 
 #include <Eigen/Dense>
-
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+
+#include <cmath>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -30,8 +31,7 @@ Eigen::Vector2d CameraIntrinsics::Distort(const Eigen::Vector2d& xn) const {
   const double r2 = x * x + y * y;
   const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
   const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
-          y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
+  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
 }
 
 Eigen::Vector2d CameraIntrinsics::Undistort(const Eigen::Vector2d& xd) const {
@@ -58,6 +58,9 @@ Eigen::Vector3d CameraIntrinsics::Unproject(const Eigen::Vector2d& px) const {
 void CameraIntrinsics::Validate() const {
   SERDP_CHECK_ARG(width > 0 && height > 0, "camera image size must be positive, got ", width, "x", height);
   SERDP_CHECK_ARG(fx > 0 && fy > 0, "camera focal lengths must be positive, got fx=", fx, " fy=", fy);
+  bool finite = std::isfinite(fx) && std::isfinite(fy) && std::isfinite(cx) && std::isfinite(cy);
+  for (double d : dist) finite = finite && std::isfinite(d);
+  SERDP_CHECK_ARG(finite, "camera intrinsics and distortion must be finite numbers");
 }
 
 static Eigen::Matrix3d Skew(const Eigen::Vector3d& v) {
@@ -75,6 +78,7 @@ Eigen::Matrix3d StereoCalibration::Fundamental() const {
 void StereoCalibration::Validate() const {
   left.Validate();
   right.Validate();
+  SERDP_CHECK_ARG(R.allFinite() && T.allFinite(), "stereo R and T must be finite numbers");
   SERDP_CHECK_ARG(std::abs(R.determinant() - 1.0) < 1e-3, "stereo R is not a rotation (det ", R.determinant(), ")");
   SERDP_CHECK_ARG(Baseline() > 0, "stereo baseline is zero");
 }
@@ -87,7 +91,7 @@ cv::FileStorage OpenRead(const std::filesystem::path& path) {
   try {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
-    throw FormatError("cannot parse " + path.string() + ": " + e.what());
+    throw FormatError("cannot parse " + path.string() + ": " + e.err);
   }
   if (!fs.isOpened()) throw FormatError("cannot parse " + path.string() + " as OpenCV YAML/XML");
   return fs;
@@ -104,8 +108,8 @@ Eigen::Matrix<double, R, C> ReadMat(const cv::FileStorage& fs, const std::filesy
     if (m.empty()) continue;
     m.convertTo(m, CV_64F);
     if (m.total() != static_cast<size_t>(R * C))
-      throw FormatError(path.string() + ": '" + name + "' has " + std::to_string(m.total()) +
-                        " elements, expected " + std::to_string(R * C));
+      throw FormatError(path.string() + ": '" + name + "' has " + std::to_string(m.total()) + " elements, expected " +
+                        std::to_string(R * C));
     m = m.reshape(1, R);
     Eigen::Matrix<double, R, C> out;
     cv::cv2eigen(m, out);

@@ -1,9 +1,9 @@
 #include "core/sonar_geometry.h"
 
 #include <Eigen/Dense>
-
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+
 #include <cmath>
 
 #include "core/error.h"
@@ -30,7 +30,7 @@ SonarExtrinsic ReadSonarExtrinsic(const std::filesystem::path& path) {
   try {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
-    throw FormatError("cannot parse " + path.string() + ": " + e.what());
+    throw FormatError("cannot parse " + path.string() + ": " + e.err);  // OpenCV's text without its source location
   }
   if (!fs.isOpened()) throw FormatError("cannot parse " + path.string());
   cv::Mat r, t;
@@ -42,7 +42,10 @@ SonarExtrinsic ReadSonarExtrinsic(const std::filesystem::path& path) {
   SonarExtrinsic e;
   cv::cv2eigen(r.reshape(1, 3), e.R);
   cv::cv2eigen(t.reshape(1, 3), e.t);
-  if (std::abs(e.R.determinant() - 1.0) > 1e-3) throw FormatError(path.string() + ": R is not a rotation");
+  // NaN compares false everywhere: without this a NaN extrinsic passed and fused nothing.
+  if (!e.R.allFinite() || !e.t.allFinite()) throw FormatError(path.string() + ": R and t must be finite numbers");
+  if (std::abs(e.R.determinant() - 1.0) > 1e-3 || !(e.R.transpose() * e.R).isIdentity(1e-3))
+    throw FormatError(path.string() + ": R is not a rotation");
   return e;
 }
 

@@ -16,11 +16,12 @@ namespace serdp::lsdslam {
   X(tracking_coarsest_level)                                                                                           \
   X(tracking_finest_level)                                                                                             \
   X(convergence_eps)                                                                                                   \
-  X(step_size_min) X(lambda_initial) X(lambda_success_fac) X(lambda_fail_fac) X(huber_d) X(max_diff_constant) X(       \
-      max_diff_grad_mult) X(min_good_per_all) X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting)  \
-      X(use_motion_model) X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) X(      \
-          do_kf_reactivation) X(relocalization_th) X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var)     \
-          X(var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac) X(fail_var_inc_fac)                    \
+  X(step_size_min)                                                                                                     \
+  X(lambda_initial) X(lambda_success_fac) X(lambda_fail_fac) X(huber_d) X(max_diff_constant) X(max_diff_grad_mult) X(  \
+      min_good_per_all) X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model)    \
+      X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) X(do_kf_reactivation)       \
+          X(relocalization_th) X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var) X(                      \
+              var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac) X(fail_var_inc_fac)                  \
               X(validity_counter_max) X(validity_counter_max_variable) X(validity_counter_inc) X(validity_counter_dec) \
                   X(validity_counter_initial_observe) X(val_sum_min_for_create) X(val_sum_min_for_keep) X(             \
                       val_sum_min_for_unblacklist) X(min_blacklist) X(min_depth) X(max_epl_length_crop)                \
@@ -130,7 +131,7 @@ Options LoadOptions(const std::filesystem::path& path) {
   try {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
-    throw FormatError(serdp::detail::Concat("cannot parse lsdslam options ", path.string(), ": ", e.what()));
+    throw FormatError(serdp::detail::Concat("cannot parse lsdslam options ", path.string(), ": ", e.err));
   }
   if (!fs.isOpened()) throw IoError(serdp::detail::Concat("cannot open lsdslam options file ", path.string()));
   Options o;

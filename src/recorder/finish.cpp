@@ -58,7 +58,9 @@ RecorderSummary Recorder::Impl::Finish() {
     s.file_bytes = static_cast<int64_t>(fs::file_size(path, ec));
     if (head) {
       try {
-        s.ground_truth_poses = WriteGroundTruth();
+        const bool short_file =
+            !s.finalized || s.stop_reason == StopReason::kWriteError || s.stop_reason == StopReason::kDiskLow;
+        s.ground_truth_poses = WriteGroundTruth(short_file);
         s.ground_truth = GroundTruthPath(path).string();
       } catch (const std::exception& e) {
         spdlog::error("cannot write the ground truth: {}", e.what());

@@ -109,7 +109,8 @@ struct Recorder::Impl {
   // The head's calibration and sonar extrinsic beside the file and (calibration) into it.
   void WriteSimCalibration(videoencoder::WriterOptions* wo);
   // X.groundtruth.tum: one left-camera pose per recorded left frame; returns the pose count.
-  int64_t WriteGroundTruth();
+  // from_file: only the frames the file holds (read back from it), after a write error.
+  int64_t WriteGroundTruth(bool from_file);
 
   // supervisor.cpp
   void Supervise(const std::filesystem::path& out_dir);  // until a stop condition

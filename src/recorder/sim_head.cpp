@@ -8,6 +8,7 @@
 
 #include <cmath>
 #include <fstream>
+#include <set>
 #include <sstream>
 
 #include "core/camera.h"
@@ -17,6 +18,7 @@
 #include "pipeline.h"
 #include "sim/capture_source.h"
 #include "sim/motion.h"
+#include "videoencoder/reader.h"
 
 namespace serdp::recorder {
 
@@ -92,12 +94,34 @@ void Recorder::Impl::WriteSimCalibration(ve::WriterOptions* wo) {
 
 // Per recorded left frame: its file pts (90 kHz ticks from the recording start, exactly what
 // MovReader and lsd_slam_cli report) and the left camera's world pose.
-int64_t Recorder::Impl::WriteGroundTruth() {
+int64_t Recorder::Impl::WriteGroundTruth(bool from_file) {
+  // One pose per left frame, at its file time in the video time base (1/90000 s).
+  const int64_t start = record_start_ns.load();
+  auto ticks_of = [](int64_t ns) {
+    return static_cast<int64_t>(std::llround(static_cast<double>(ns) * 90000.0 / 1e9));
+  };
+  std::set<int64_t> in_file;
+  if (from_file) {
+    // After a write error the file holds fewer frames than the writer took: list those it holds
+    // (the contract is one pose per frame in the file). A file nothing can be read from has none.
+    try {
+      ve::ReaderOptions ro;
+      ro.decode_video = false;
+      ro.sonar = false;
+      ve::MovReader reader(path, ro);
+      while (auto sample = reader.Next())
+        if (const auto* v = std::get_if<ve::VideoSample>(&*sample); v && v->track == 0)
+          in_file.insert(ticks_of(v->pts.ns));
+    } catch (const std::exception& e) {
+      spdlog::warn("{}: unreadable after the write error ({}): the ground truth lists no pose", path.string(),
+                   e.what());
+    }
+  }
   Trajectory traj;
   traj.reserve(gt_frame_times.size());
-  const int64_t start = record_start_ns.load();
   for (const Timestamp t : gt_frame_times) {
-    const int64_t ticks = static_cast<int64_t>(std::llround(static_cast<double>(t.ns - start) * 90000.0 / 1e9));
+    const int64_t ticks = ticks_of(t.ns - start);
+    if (from_file && !in_file.count(ticks) && !in_file.count(ticks - 1) && !in_file.count(ticks + 1)) continue;
     traj.push_back(StampedPose::From(static_cast<double>(ticks) / 90000.0, head->WorldFromLeft(t)));
   }
   WriteTumTrajectory(GroundTruthPath(path), traj);

@@ -9,9 +9,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <sstream>
+#include <string>
 #include <thread>
+#include <vector>
 
 #include "core/error.h"
+#include "core/output.h"
 #include "num.h"
 #include "pipeline.h"
 
@@ -66,6 +69,17 @@ RecorderSummary Recorder::Run() {
     fs::create_directories(dir, ec);
     SERDP_CHECK_THROW(fs::is_directory(dir), OutputError, "cannot create output directory ", dir.string());
     m.path = TimestampedOutput(dir);
+  }
+  {
+    // An earlier recording and its side files are never replaced silently, nor an input file.
+    std::vector<fs::path> inputs;
+    if (const auto colon = opt.camera.find(':'); colon != std::string::npos) {
+      std::stringstream list(opt.camera.substr(colon + 1));
+      for (std::string item; std::getline(list, item, ',');) inputs.emplace_back(item);
+    }
+    if (opt.sim_trajectory != "orbit" && opt.sim_trajectory != "static") inputs.emplace_back(opt.sim_trajectory);
+    for (const fs::path& p : {m.path, GroundTruthPath(m.path), CalibrationPath(m.path), SonarExtrinsicPath(m.path)})
+      CheckOutput(p, OutputKind::kFile, opt.overwrite, inputs, "-o");
   }
   const fs::path out_dir = m.path.has_parent_path() ? m.path.parent_path() : fs::current_path();
   SERDP_CHECK_THROW(fs::is_directory(out_dir), OutputError, "output directory ", out_dir.string(), " does not exist");

@@ -499,4 +499,17 @@ std::vector<BenchResult> RunBenchmark(const SensorHeadOptions& base, double seco
   return out;
 }
 
+void RemoveDataset(const fs::path& dir) {
+  static const char* const kEntries[] = {
+      "mav0",        "sonar",           "calibration.yaml",       "sonar_extrinsic.yaml",  "scene.yaml",
+      "scene.ply",   "groundtruth.tum", "target_poses_world.tum", "target_poses_left.tum", "target.yaml",
+      "options.yaml"};
+  for (const char* name : kEntries) {
+    std::error_code ec;
+    fs::remove_all(dir / name, ec);
+    if (ec)
+      throw CantCreateError("cannot remove " + (dir / name).string() + " of an earlier data set: " + ec.message());
+  }
+}
+
 }  // namespace serdp::sim

@@ -279,6 +279,10 @@ TEST(RecorderPipeline, WriteErrorStopsCleanlyWithAReadableFile) {
   const FileContents fc = ReadBack(o.output);
   ASSERT_EQ(fc.video.size(), 2u);
   EXPECT_GT(fc.video[0].size(), 5u);
+  // One ground-truth pose per left frame the file holds, not per frame the writer took.
+  const Trajectory gt = ReadTumTrajectory(GroundTruthPath(o.output));
+  EXPECT_EQ(gt.size(), fc.video[0].size());
+  EXPECT_EQ(s.ground_truth_poses, static_cast<int64_t>(fc.video[0].size()));
 }
 
 }  // namespace

@@ -31,7 +31,8 @@ struct SgbmOptions {
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
 
-// Grey or BGR 8-bit input; confidence is 1 wherever SGBM returned a disparity.
+// Grey or BGR 8-bit input; confidence is 1 wherever SGBM returned a disparity. Throws
+// InvalidArgument when the pair is not wider than max_disparity + block_size (OpenCV's limit).
 DisparityMap ComputeSgbmDisparity(const cv::Mat& left, const cv::Mat& right, const SgbmOptions& options = {});
 
 struct MatcherOptions {
@@ -64,5 +65,11 @@ struct DisparityScore {
   size_t evaluated = 0;
 };
 DisparityScore ScoreDisparity(const cv::Mat& disparity, const cv::Mat& gt);
+
+// Peak bytes one ComputeSerdpDisparity / ComputeSgbmDisparity of a pair of `size` allocates
+// (grey copies, census, cost buffers, results; not the caller's inputs): an estimate to refuse
+// an input against a memory limit before allocating.
+double SerdpDisparityBytes(cv::Size size, const MatcherOptions& options);
+double SgbmDisparityBytes(cv::Size size, const SgbmOptions& options);
 
 }  // namespace serdp::lsdslam::stereo

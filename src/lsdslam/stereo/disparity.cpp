@@ -9,6 +9,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "core/error.h"
@@ -104,12 +105,25 @@ DisparityMap ComputeSgbmDisparity(const cv::Mat& left_in, const cv::Mat& right_i
   const cv::Mat left = ToGrey(left_in, "left"), right = ToGrey(right_in, "right");
   SERDP_CHECK_ARG(left.size() == right.size(), "left and right sizes differ");
   const int nd = (o.max_disparity + 15) / 16 * 16;
+  // OpenCV asserts (or, in its worker threads, aborts) when the search range does not fit the
+  // image: say so in our words, with the largest range that fits.
+  if (left.cols <= nd + o.block_size) {
+    const int fit = (left.cols - o.block_size - 1) / 16 * 16;
+    throw InvalidArgument("the pair is " + std::to_string(left.cols) + " px wide: SGBM needs more than max_disparity " +
+                          std::to_string(nd) + " (rounded up to 16) + block_size " + std::to_string(o.block_size) +
+                          (fit >= 16 ? "; use a max_disparity <= " + std::to_string(fit) : "; the pair is too narrow"));
+  }
   const int bs2 = o.block_size * o.block_size;
   auto sgbm = cv::StereoSGBM::create(0, nd, o.block_size, 8 * bs2, 32 * bs2, o.disp12_max_diff, 63, o.uniqueness,
                                      o.speckle_window, o.speckle_range,
                                      o.three_way ? cv::StereoSGBM::MODE_SGBM_3WAY : cv::StereoSGBM::MODE_SGBM);
   cv::Mat raw;
-  sgbm->compute(left, right, raw);
+  try {
+    sgbm->compute(left, right, raw);
+  } catch (const cv::Exception& e) {
+    throw Error("OpenCV SGBM failed on the " + std::to_string(left.cols) + "x" + std::to_string(left.rows) +
+                " pair: " + e.err);
+  }
   DisparityMap out;
   out.disparity.create(left.size(), CV_32F);
   out.confidence.create(left.size(), CV_32F);
@@ -272,6 +286,21 @@ DisparityScore ScoreDisparity(const cv::Mat& disparity, const cv::Mat& gt) {
     s.mean_abs_error = abs_sum / n;
   }
   return s;
+}
+
+double SerdpDisparityBytes(cv::Size size, const MatcherOptions& o) {
+  const double px = static_cast<double>(size.width) * size.height;
+  // 2 grey copies, 2 census images (8 B), disparity + confidence (4 B each); per-row cost
+  // buffers of each worker thread are small.
+  return px * (2 + 2 * 8 + 2 * 4) + 64.0 * size.width * (o.max_disparity + 8);
+}
+
+double SgbmDisparityBytes(cv::Size size, const SgbmOptions& o) {
+  const double px = static_cast<double>(size.width) * size.height;
+  const int nd = (o.max_disparity + 15) / 16 * 16;
+  // 2 grey copies, OpenCV's 16-bit result and its internal disparity maps (~8 B), our float
+  // disparity + confidence; the cost and aggregation buffers are per row (x threads, x 3 ways).
+  return px * (2 + 2 + 8 + 8) + 3.0 * 16 * size.width * nd * 2 * 4;
 }
 
 }  // namespace serdp::lsdslam::stereo
