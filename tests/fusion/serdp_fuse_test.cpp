@@ -81,8 +81,9 @@ TEST(SerdpFuse, LastGoodPoseKeepsTheSonarMapping) {
   half.close();
   auto run = [&](const std::string& extra) {
     const fs::path out = dir / "out";
-    const std::string cmd = Tool() + " " + TinyDataset().string() + " -o " + out.string() + " --no-vision --poses " +
-                            (dir / "half.tum").string() + extra;
+    // Both runs write into the same folder: --force (the second would be refused otherwise).
+    const std::string cmd = Tool() + " " + TinyDataset().string() + " -o " + out.string() +
+                            " --force --no-vision --poses " + (dir / "half.tum").string() + extra;
     std::string o;
     EXPECT_EQ(test::RunCommand(cmd, &o), 0) << cmd << "\n" << o;
     return ReadAll(out / "stats.json");

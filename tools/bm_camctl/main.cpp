@@ -57,7 +57,7 @@ int Run(int argc, char** argv) {
   std::string camera = "all";
   std::vector<std::string> commands;
   std::string decode, decode_vanc;
-  bool hex = false, vanc = false, list = false, clamp = false;
+  bool hex = false, vanc = false, list = false, clamp = false, quiet = false;
   int width = 1920;
   app.add_option("--camera,-c", camera, "destination camera 0..254, or 'all' / 255 (broadcast)")->capture_default_str();
   app.add_flag("--hex", hex, "print the packet group as hex bytes on one line (default)");
@@ -70,6 +70,7 @@ int Run(int argc, char** argv) {
                  "extract, verify and decode a v210 line given as hex words ('-' = stdin)");
   app.add_flag("--list", list, "print every known parameter");
   app.add_flag("--clamp", clamp, "clamp out-of-range assignments like the camera does (default: reject, exit 65)");
+  app.add_flag("-q,--quiet", quiet, "accepted like every tool's -q: bm_camctl logs nothing, results stay on stdout");
   app.add_option("commands", commands, "name | name=v[,v..] | name+=d[,d..] | name-=d[,d..]");
   tools::Parse(app, argc, argv);
 

@@ -13,11 +13,13 @@
 #include <thread>
 
 #include "common/run_tool.h"
+#include "common/signals.h"
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
+#include "core/output.h"
 #include "core/progress.h"
 #include "core/trajectory.h"
 #include "core/yaml.h"
@@ -37,7 +39,7 @@ using Clock = std::chrono::steady_clock;
 
 struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
-  bool mono = false, realtime = false, quiet = false, sequential = false;
+  bool mono = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 128;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0;
 };
@@ -88,7 +90,8 @@ int Run(int argc, char** argv) {
   CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an EuRoC mav0 folder or two image folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
-      "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable, 1 other.");
+      "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable or not\n"
+      "empty (without --force), 74 write error, 130 stopped by SIGINT/SIGTERM (outputs written up to there), 1 other.");
   Args a;
   app.add_option("INPUT", a.input, ".mov recording or EuRoC mav0 folder (or use --left/--right)");
   app.add_option("--left", a.left, "folder of left images (with --right)");
@@ -98,6 +101,7 @@ int Run(int argc, char** argv) {
                  "default: the one embedded in / beside the input");
   app.add_flag("--mono", a.mono, "monocular LSD-SLAM on the left camera (scale arbitrary)");
   app.add_option("-o,--output", a.out, "output folder")->capture_default_str();
+  app.add_flag("--force", a.force, "write into a non-empty output folder (replacing its files)");
   app.add_flag("--realtime", a.realtime, "pace input at its timestamps, drop frames when behind (counted)");
   app.add_option("--gt", a.gt, "ground-truth trajectory (TUM, EuRoC CSV, KITTI) to evaluate against");
   app.add_option("--config", a.config, "lsdslam options YAML (keys of options.yaml; missing keys = defaults)");
@@ -118,10 +122,19 @@ int Run(int argc, char** argv) {
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
   InitLogging(LogOptions{a.quiet ? -1 : a.verbosity});
+  const tools::SignalStop signals;  // before any thread starts
+  const std::stop_token stop = signals.token();
   const bool folders = !a.left.empty() || !a.right.empty();
   if (folders && (a.left.empty() || a.right.empty())) throw InvalidArgument("--left and --right go together");
   if (folders == !a.input.empty()) throw InvalidArgument("give INPUT or --left DIR --right DIR (one of them)");
   if (a.realtime && a.sequential) throw InvalidArgument("--realtime needs the threaded mode (drop --sequential)");
+  if (!(std::isfinite(a.fps) && a.fps > 0)) throw InvalidArgument("--fps must be a positive number");
+  if (!(std::isfinite(a.sigma_d) && a.sigma_d > 0)) throw InvalidArgument("--sigma-d must be a positive number");
+  if (!(std::isfinite(a.illumination_sigma) && a.illumination_sigma >= 0))
+    throw InvalidArgument("--illumination-sigma must be a number >= 0");
+  // Checked before the run, not after it.
+  if (!a.gt.empty() && !fs::is_regular_file(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);
+  CheckOutput(a.out, OutputKind::kFolder, a.force, {a.input, a.left, a.right, a.calib, a.gt, a.config});
 
   // --- input and calibration
   std::unique_ptr<input::StereoSource> source =
@@ -168,7 +181,9 @@ int Run(int argc, char** argv) {
   int64_t read = 0, processed = 0, dropped = 0;
   double first_t = NAN, last_t = NAN, prev_t = NAN, period = 0;
   const auto wall0 = Clock::now();
+  bool interrupted = false;
   while (a.max_frames == 0 || read < a.max_frames) {
+    if ((interrupted = stop.stop_requested())) break;
     auto f = source->Next();
     if (!f) break;
     ++read;
@@ -186,7 +201,7 @@ int Run(int argc, char** argv) {
         bar.Update(read);
         continue;
       }
-      if (now < due) std::this_thread::sleep_until(due);
+      if (now < due && !SleepUntil(due, stop)) continue;  // stopped while waiting: the loop ends
     }
     slam.ProcessFrame(f->timestamp, f->left, f->right);
     ++processed;
@@ -195,7 +210,13 @@ int Run(int argc, char** argv) {
   slam.Finish();
   bar.Finish();
   const double wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
-  if (processed == 0) throw FormatError(source->Describe() + ": no frames");
+  // Unreadable frames were skipped (counted); the run fails only when they are the majority.
+  const int64_t bad = source->bad_frames();
+  if (bad > processed && !interrupted)
+    throw InvalidData(source->Describe() + ": " + std::to_string(bad) + " of " + std::to_string(bad + read) +
+                      " frames could not be read (only " + std::to_string(processed) +
+                      " left to track; at least half must be readable)");
+  if (processed == 0 && !interrupted) throw FormatError(source->Describe() + ": no frames");
 
   // --- outputs
   const Trajectory traj = slam.GetTrajectory();
@@ -219,11 +240,13 @@ int Run(int argc, char** argv) {
   js << "{\n  \"input\": " << JsonString(source->Describe())
      << ",\n  \"mode\": " << JsonString(a.mono ? "mono" : "stereo")
      << ",\n  \"realtime\": " << (a.realtime ? "true" : "false")
+     << ",\n  \"interrupted\": " << (interrupted ? "true" : "false")
      << ",\n  \"threaded\": " << (slam.options().slam.threaded ? "true" : "false")
-     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height << ", \"f_px\": " << JsonNumber(g.f)
-     << ", \"baseline_m\": " << JsonNumber(g.baseline) << "},\n  \"frames\": " << read
-     << ",\n  \"frames_processed\": " << processed << ",\n  \"frames_dropped\": " << dropped
-     << ",\n  \"frames_unpaired\": " << source->unpaired() << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
+     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height
+     << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
+     << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
+     << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
+     << ",\n  \"frames_unreadable\": " << bad << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
      << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()
      << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin) << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax)
      << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
@@ -232,31 +255,31 @@ int Run(int argc, char** argv) {
      << ",\n  \"frames_remapped\": " << t.slam.frames_remapped
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(t.slam.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << JsonNumber(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
-     << ",\n  \"stereo_frames\": " << t.stereo_frames << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms)
-     << ", \"stereo\": " << JsonNumber(t.stereo_ms) << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms)
-     << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms) << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
+     << ",\n  \"stereo_frames\": " << t.stereo_frames
+     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
+     << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms) << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms)
+     << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
      << ", \"keyframe_finalize\": " << JsonNumber(t.slam.keyframe_finalize_ms)
      << ", \"constraint_search\": " << JsonNumber(t.slam.constraint_search_ms)
      << ", \"optimization\": " << JsonNumber(t.slam.optimization_ms) << "},\n  \"wall_s\": " << JsonNumber(wall_s)
-     << ",\n  \"sequence_s\": " << JsonNumber(duration) << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
+     << ",\n  \"sequence_s\": " << JsonNumber(duration)
+     << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
-  if (!a.gt.empty()) {
-    if (!fs::exists(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);
-    js << ",\n  \"eval\": " << Evaluate(a.gt, traj, &summary);
-  }
+  if (!a.gt.empty() && traj.size() >= 2) js << ",\n  \"eval\": " << Evaluate(a.gt, traj, &summary);
   js << "\n}\n";
-  {
-    std::ofstream f(out / "stats.json");
-    f << js.str();
-    if (!f) throw serdp::CantCreateError("cannot write " + (out / "stats.json").string());
-  }
-  std::printf("frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
-              static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
-              kfs.size(), t.slam.frames_lost, processed / std::max(wall_s, 1e-9), duration / std::max(wall_s, 1e-9));
-  if (!summary.empty()) std::printf("%s\n", summary.c_str());
-  std::printf("output %s\n", out.string().c_str());
-  return exit_code::kOk;
+  WriteTextFile(out / "stats.json", js.str());
+  char line[256];
+  std::snprintf(line, sizeof line,
+                "frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
+                static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
+                kfs.size(), t.slam.frames_lost, processed / std::max(wall_s, 1e-9), duration / std::max(wall_s, 1e-9));
+  std::string text = line;
+  if (!summary.empty()) text += summary + "\n";
+  if (interrupted) text += "interrupted after " + std::to_string(read) + " frames\n";
+  text += "output " + out.string() + "\n";
+  WriteStdout(text);
+  return interrupted ? exit_code::kInterrupted : exit_code::kOk;
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <memory>
 #include <optional>
+#include <vector>
 
 #include "calib/camera_sonar.h"
 #include "calib/mov_sequence.h"
@@ -19,6 +20,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/output.h"
 #include "core/yaml.h"
 
 namespace fs = std::filesystem;
@@ -30,7 +32,7 @@ constexpr double kDeg = M_PI / 180.0;
 
 struct Args {
   int verbosity = 0;
-  bool quiet = false;
+  bool quiet = false, force = false;
   // stereo
   std::string left, right, board = "", out;
   double square = 0;
@@ -206,10 +208,11 @@ int Run(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "Exit codes: 0 ok, 2 usage/invalid options, 65 malformed input or degenerate data, 66 missing input, "
-      "73 cannot write output, 1 other.");
+      "73 cannot write output (or it exists, without --force), 74 write error, 1 other.");
   Args a;
   app.add_flag("-v,--verbose", a.verbosity, "more logging (stderr)");
   app.add_flag("-q,--quiet", a.quiet, "warnings only");
+  app.add_flag("--force", a.force, "replace an existing -o file (never an input)");
 
   auto* st = app.add_subcommand("stereo", "stereo calibration from chessboard image pairs");
   st->add_option("--left", a.left, "glob of left images, e.g. 'DIR/left*.jpg' (quote it)")->required();
@@ -235,6 +238,7 @@ int Run(int argc, char** argv) {
                  "poses taken at the beam-pattern peak: elevation spread <deg> (0 = free within aperture)")
       ->capture_default_str();
   so->add_option("--redetect", a.redetect, "passes re-detecting the reflector where the estimate predicts it")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   so->add_option("--max-pnp-rms", a.max_pnp, "camera gate: board reprojection RMS <px>")->capture_default_str();
   so->add_option("--max-transfer", a.max_transfer, "report's gate: transfer error <m>")->capture_default_str();
@@ -262,6 +266,13 @@ int Run(int argc, char** argv) {
   for (auto* sub : {st, so, pr}) sub->fallthrough();
   tools::Parse(app, argc, argv);
   InitLogging({a.quiet ? -1 : a.verbosity});
+  // Checked before the work: an existing output (or one of the inputs) is never replaced silently.
+  const std::vector<fs::path> inputs{a.input, a.calib, a.extrinsic, a.manual};
+  CheckOutput(a.out, OutputKind::kFile, a.force, inputs, "-o");
+  CheckOutput(OptionsPathBeside(a.out), OutputKind::kFile, a.force, inputs, "the options file of -o");
+  if (*st && !a.ros_dir.empty())
+    for (const char* f : {"left.yaml", "right.yaml"})
+      CheckOutput(fs::path(a.ros_dir) / f, OutputKind::kFile, a.force, inputs, "--ros-dir");
   if (*st) return RunStereo(a);
   if (*so) return RunSonar(a);
   return RunProject(a);  // require_subcommand(1): one of the three was parsed

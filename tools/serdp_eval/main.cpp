@@ -12,7 +12,7 @@
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
-#include "core/yaml.h"
+#include "core/output.h"
 #include "core/yaml.h"
 #include "eval/metrics.h"
 #include "eval/plot.h"
@@ -25,7 +25,7 @@ using namespace serdp;
 struct Common {
   std::string gt, est, format = "auto", gt_times, est_times, align;
   double max_dt = 0.01, t_offset = 0;
-  bool json = false;
+  bool json = false, quiet = false, force = false;
   int verbosity = 0;
 };
 
@@ -47,6 +47,8 @@ void AddCommon(CLI::App* c, Common* o, const std::string& default_align) {
   c->add_option("--t-offset", o->t_offset, "offset added to EST timestamps [s]")->capture_default_str();
   c->add_flag("--json", o->json, "print one JSON object instead of text");
   c->add_flag("-v", o->verbosity, "more log output on stderr");
+  c->add_flag("-q,--quiet", o->quiet, "warnings and errors only");
+  c->add_flag("--force", o->force, "write plots into a non-empty --plot folder");
 }
 
 eval::PoseTrack Load(const std::string& path, const std::string& format, const std::string& times) {
@@ -84,7 +86,7 @@ int Run(int argc, char** argv) {
   app.require_subcommand(1);
   app.footer(
       "Exit codes: 0 ok, 2 usage, 65 malformed input / nothing associated, 66 missing input, "
-      "73 plot folder not creatable, 74 write error, 1 other.");
+      "73 plot folder not creatable (or not empty, without --force), 74 write error, 1 other.");
   Common ate_o, rpe_o;
   auto* ate = app.add_subcommand("ate", "absolute trajectory (pose) error after alignment");
   AddCommon(ate, &ate_o, "se3");
@@ -107,7 +109,8 @@ int Run(int argc, char** argv) {
 
   tools::Parse(app, argc, argv);
   const Common& o = ate->parsed() ? ate_o : rpe_o;
-  InitLogging({o.verbosity});
+  InitLogging({o.quiet ? -1 : o.verbosity});
+  if (!plot_dir.empty()) CheckOutput(plot_dir, OutputKind::kFolder, o.force, {o.gt, o.est}, "--plot");
   const auto gt = Load(o.gt, o.format, o.gt_times);
   const auto est = Load(o.est, o.format, o.est_times);
   eval::AssociationOptions assoc;

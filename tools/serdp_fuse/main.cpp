@@ -17,10 +17,12 @@
 
 #include "common/run_tool.h"
 #include "common/sibling.h"
+#include "common/signals.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
+#include "core/output.h"
 #include "core/progress.h"
 #include "core/yaml.h"
 #include "fusion/pipeline.h"
@@ -39,18 +41,22 @@ std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
   double v[6];
   if (std::sscanf(s.c_str(), "%lf,%lf,%lf,%lf,%lf,%lf", &v[0], &v[1], &v[2], &v[3], &v[4], &v[5]) != 6)
     throw InvalidArgument("--bounds expects xmin,ymin,zmin,xmax,ymax,zmax, got '" + s + "'");
+  for (double x : v)
+    if (!std::isfinite(x)) throw InvalidArgument("--bounds must be finite numbers, got '" + s + "'");
   Eigen::AlignedBox3d b(Eigen::Vector3d(v[0], v[1], v[2]), Eigen::Vector3d(v[3], v[4], v[5]));
   if (b.isEmpty() || (b.max() - b.min()).minCoeff() <= 0) throw InvalidArgument("--bounds box is empty: " + s);
   return b;
 }
 
 struct FuseArgs {
-  bool quiet = false;
+  bool quiet = false, force = false;
+  double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
   double max_pose_gap = 0.2;
+  std::stop_token stop;
 };
 
 int Fuse(const FuseArgs& a) {
@@ -69,7 +75,10 @@ int Fuse(const FuseArgs& a) {
   if (!a.calib.empty()) o.calibration = a.calib;
   if (!a.scene.empty()) o.scene = a.scene;
   o.bounds = ParseBounds(a.bounds);
+  o.stop = a.stop;
+  o.max_memory_mb = a.max_memory_mb;
   const fs::path out(a.out);
+  CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec || !fs::is_directory(out)) throw serdp::CantCreateError("cannot create output directory " + out.string());
@@ -99,6 +108,10 @@ int Fuse(const FuseArgs& a) {
     if (r.grid.IsOccupied(k, v)) ++occ[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
   });
   const double block_m3 = std::pow(fusion::VoxelGrid::kBlockSide * a.voxel, 3);
+  std::string bounds = "null";  // unknown when stopped before the working volume was set
+  if (!s.bounds.isEmpty())
+    bounds = "[" + Num(s.bounds.min().x()) + ", " + Num(s.bounds.min().y()) + ", " + Num(s.bounds.min().z()) + ", " +
+             Num(s.bounds.max().x()) + ", " + Num(s.bounds.max().y()) + ", " + Num(s.bounds.max().z()) + "]";
   std::ostringstream js;
   js << "{\n  \"input\": \"" << JsonEscape(a.input) << "\",\n  \"input_kind\": \"" << s.input_kind
      << "\",\n  \"pose_source\": \"" << s.pose_source
@@ -108,9 +121,9 @@ int Fuse(const FuseArgs& a) {
      << ",\n  \"depth_maps_from_slam\": " << s.depth_maps_from_slam << ",\n  \"pings\": " << s.pings
      << ",\n  \"pings_fused\": " << s.pings_fused << ",\n  \"pings_without_pose\": " << s.pings_without_pose
      << ",\n  \"pings_unparsable\": " << s.pings_unparsable << ",\n  \"voxel_m\": " << Num(a.voxel)
-     << ",\n  \"bounds\": [" << Num(s.bounds.min().x()) << ", " << Num(s.bounds.min().y()) << ", "
-     << Num(s.bounds.min().z()) << ", " << Num(s.bounds.max().x()) << ", " << Num(s.bounds.max().y()) << ", "
-     << Num(s.bounds.max().z()) << "],\n  \"blocks\": " << r.grid.num_blocks()
+     << ",\n  \"interrupted\": " << (s.interrupted ? "true" : "false");
+  if (s.interrupted) js << ",\n  \"interrupted_in\": \"" << s.interrupted_in << "\"";
+  js << ",\n  \"bounds\": " << bounds << ",\n  \"blocks\": " << r.grid.num_blocks()
      << ",\n  \"voxels_allocated\": " << r.grid.num_blocks() * fusion::VoxelGrid::kBlockVoxels
      << ",\n  \"voxels_occupied\": {\"sonar\": " << occ[1] << ", \"vision\": " << occ[2] << ", \"both\": " << occ[3]
      << "},\n  \"mesh_vertices\": " << mesh.vertices.size() << ", \"mesh_triangles\": " << mesh.triangles.size()
@@ -122,24 +135,27 @@ int Fuse(const FuseArgs& a) {
      << "},\n  \"sonar_pings_per_s\": " << Num(s.pings_fused / std::max(s.seconds_sonar, 1e-9));
   if (s.slam_ate_m >= 0) js << ",\n  \"slam_ate_m\": " << Num(s.slam_ate_m);
   double iou = -1;
-  if (!r.true_surface.empty()) {
+  if (!r.true_surface.empty() && !s.bounds.isEmpty()) {
     const fusion::SurfaceMetrics m = fusion::EvaluateSurface(r.grid, r.true_surface, s.bounds);
     iou = m.iou;
     js << ",\n  \"iou\": " << Num(m.iou) << ",\n  \"precision\": " << Num(m.precision)
        << ",\n  \"recall\": " << Num(m.recall);
   }
   js << "\n}\n";
-  {
-    std::ofstream f(out / "stats.json");
-    f << js.str();
-    if (!f) throw serdp::CantCreateError("cannot write " + (out / "stats.json").string());
+  WriteTextFile(out / "stats.json", js.str());
+  char line[256];
+  std::snprintf(line, sizeof line, "pings %lld fused %lld depth_maps %lld occupied %zu poses %s",
+                static_cast<long long>(s.pings), static_cast<long long>(s.pings_fused),
+                static_cast<long long>(s.depth_maps_fused), occ[1] + occ[2] + occ[3], s.pose_source.c_str());
+  std::string text = line;
+  if (iou >= 0) {
+    std::snprintf(line, sizeof line, " iou %.4f", iou);
+    text += line;
   }
-  std::printf("pings %lld fused %lld depth_maps %lld occupied %zu poses %s", static_cast<long long>(s.pings),
-              static_cast<long long>(s.pings_fused), static_cast<long long>(s.depth_maps_fused),
-              occ[1] + occ[2] + occ[3], s.pose_source.c_str());
-  if (iou >= 0) std::printf(" iou %.4f", iou);
-  std::printf("\noutput %s\n", out.string().c_str());
-  return exit_code::kOk;
+  if (s.interrupted) text += "\ninterrupted in the " + s.interrupted_in + " stage";
+  text += "\noutput " + out.string() + "\n";
+  WriteStdout(text);
+  return s.interrupted ? exit_code::kInterrupted : exit_code::kOk;
 }
 
 int Run(int argc, char** argv) {
@@ -168,6 +184,11 @@ int Run(int argc, char** argv) {
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));
   app.add_option("--voxel", voxel, "voxel size <m>")->check(CLI::Range(0.001, 0.5));
   app.add_flag("-v", verbosity, "more logging");
+  app.add_option("--max-memory-mb", fa.max_memory_mb,
+                 "refuse a working volume whose grid could need more memory than this (MB)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_flag("--force", fa.force, "write into a non-empty output directory (replacing its files)");
   app.add_flag("-q,--quiet", fa.quiet, "warnings and errors only, no progress bar");
   tools::Parse(app, argc, argv);
   InitLogging({fa.quiet ? -1 : verbosity});
@@ -179,6 +200,8 @@ int Run(int argc, char** argv) {
   }
   if (fa.input.empty() || fa.out.empty()) throw InvalidArgument("need INPUT and -o DIR (or --bench)");
   fa.voxel = voxel;
+  const tools::SignalStop signals;  // after --bench's exec (which would inherit the blocked mask), before any thread
+  fa.stop = signals.token();
   return Fuse(fa);
 }
 

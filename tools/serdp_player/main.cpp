@@ -11,9 +11,11 @@
 #include <iostream>
 
 #include "common/run_tool.h"
+#include "common/signals.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/output.h"
 #include "core/progress.h"
 #include "core/yaml.h"
 #include "videoencoder/extract.h"
@@ -23,7 +25,8 @@ namespace {
 
 constexpr const char* kExitCodes =
     "Exit codes: 0 ok, 2 usage, 65 not a QuickTime file / corrupt, 66 input missing or unreadable,\n"
-    "73 output cannot be created, 74 I/O error while writing, 70 internal error, 1 other.";
+    "73 output cannot be created or exists (without --force), 74 I/O error while writing, 70 internal error,\n"
+    "130 stopped by SIGINT/SIGTERM (outputs finalized up to there), 1 other.";
 
 int Run(int argc, char** argv) {
   using namespace serdp;
@@ -34,7 +37,7 @@ int Run(int argc, char** argv) {
   double from = 0;
   double to = -1;
   int every = 1, verbosity = 0, threads = 0, png_level = 1;
-  bool info = false, sonar_png = false, no_overlay = false, play = false, quiet = false;
+  bool info = false, sonar_png = false, no_overlay = false, play = false, quiet = false, force = false;
   app.add_option("FILE", file, "recording (.mov)")->required();
   app.add_flag("--info", info, "print tracks, counts and times as JSON on stdout");
   app.add_option("--extract", extract_dir,
@@ -54,16 +57,20 @@ int Run(int argc, char** argv) {
   app.add_flag("--play", play, "pace samples in real time; show windows when a display exists");
   app.add_option("--threads", threads, "image-writing threads (0 = all cores)")->capture_default_str();
   app.add_option("--png-level", png_level, "PNG zlib level 0-9")->check(CLI::Range(0, 9))->capture_default_str();
+  app.add_flag("--force", force, "write into a non-empty --extract / --euroc folder (never over FILE)");
   app.add_flag("-q,--quiet", quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", verbosity, "more logging (-vv: trace)");
   tools::Parse(app, argc, argv);
   InitLogging({quiet ? -1 : verbosity});
+  const tools::SignalStop signals;  // before the reader's threads start
   if (!info && extract_dir.empty() && euroc_dir.empty() && !play)
     throw InvalidArgument("nothing to do: give --info, --extract DIR, --euroc DIR or --play");
   if (sonar_png && extract_dir.empty()) throw InvalidArgument("--sonar-png needs --extract DIR");
   if (to >= 0 && to < from) throw InvalidArgument("--to must not be before --from");
   if (!std::filesystem::is_regular_file(file)) throw NoInputError(file + ": no such file");
   if (access(file.c_str(), R_OK) != 0) throw NoInputError(file + ": not readable");
+  if (!extract_dir.empty()) CheckOutput(extract_dir, OutputKind::kFolder, force, {file}, "--extract");
+  if (!euroc_dir.empty()) CheckOutput(euroc_dir, OutputKind::kFolder, force, {file}, "--euroc");
 
   if (info) std::cout << ve::InfoJson(file) << std::flush;
   if (extract_dir.empty() && euroc_dir.empty() && !play) return exit_code::kOk;
@@ -84,6 +91,7 @@ int Run(int argc, char** argv) {
   eo.png_compression = png_level;
   eo.writer_threads = threads;
   eo.play = play;
+  eo.stop = signals.token();
 
   const char* display = std::getenv("DISPLAY");
   bool windows = play && display && *display;
@@ -117,8 +125,10 @@ int Run(int argc, char** argv) {
   eo.Describe(opts.Field("input", file));
   for (const auto& dir : {eo.out_dir, eo.euroc_dir})
     if (!dir.empty()) opts.Save(dir / "options.yaml");
+  if (res.frames_unreadable > 0)
+    spdlog::warn("{}: {} video frames did not decode and were skipped (not in index.csv)", file, res.frames_unreadable);
   spdlog::info("{}: {}", file, res.ToString());
-  return exit_code::kOk;
+  return res.interrupted ? exit_code::kInterrupted : exit_code::kOk;
 }
 
 }  // namespace

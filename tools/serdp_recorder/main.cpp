@@ -53,8 +53,8 @@ int Run(int argc, char** argv) {
   auto* sonar_opt =
       app.add_option("--sonar", o.sonar, "none | auto | IP[:PORT] (Oculus sonar; default none, auto with --sim)");
   app.add_flag("--sim", o.sim, "embedded sensor head: simulated cameras + an Oculus simulator on loopback");
-  auto* dur =
-      app.add_option("--duration", o.duration_s, "stop after S seconds of recording")->check(CLI::NonNegativeNumber);
+  auto* dur = app.add_option("--duration", o.duration_s, "stop after S seconds of recording (0 = until SIGINT/SIGTERM)")
+                  ->check(CLI::NonNegativeNumber);
   auto* frames = app.add_option("--frames", o.max_frames, "stop after N capture instants (pairs when stereo)")
                      ->check(CLI::NonNegativeNumber);
   dur->excludes(frames);
@@ -62,8 +62,10 @@ int Run(int argc, char** argv) {
   auto* dir_opt =
       app.add_option("--output-dir", output_dir, "output directory; file vid_YYYYMMDD_HHMMSS.mov (local time)");
   out_opt->excludes(dir_opt);
+  app.add_flag("--force", o.overwrite, "replace an existing -o FILE.mov and its side files (never an input)");
   app.add_option("--size", size_str, "frame size WxH (sim/V4L2: requested; files: resized)");
-  app.add_option("--fps", o.fps, "frame rate (sim/V4L2/image folders)")->check(CLI::NonNegativeNumber);
+  app.add_option("--fps", o.fps, "frame rate (sim/V4L2/image folders; 0 = the source's own)")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--codec", o.codec, "ProRes encoder")
       ->check(CLI::IsMember({"prores_aw", "prores_ks"}))
       ->capture_default_str();
@@ -101,7 +103,8 @@ int Run(int argc, char** argv) {
   app.add_flag("-q,--quiet", quiet, "warnings and errors only");
   app.footer(
       "Exit codes: 0 done, 2 bad command line, 66 camera/sonar input cannot be opened, 73 output cannot be "
-      "created, 74 write error or disk nearly full (file kept readable/finalized up to there), 130 stopped by "
+      "created or exists (without --force), 74 write error or disk nearly full (file kept readable/finalized up to "
+      "there), 130 stopped by "
       "SIGINT/SIGTERM (file finalized), 1 other errors.");
   tools::Parse(app, argc, argv);
   InitLogging(LogOptions{quiet ? -1 : verbosity});

@@ -13,6 +13,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/output.h"
 #include "core/trajectory.h"
 #include "core/yaml.h"
 #include "sim/dataset.h"
@@ -44,7 +45,7 @@ int Run(int argc, char** argv) {
   int frames = 100, beams = 512, verbosity = 0;
   double fps = 30, sonar_rate = 10, turbidity = 0, sonar_range = 2.0, exposure_time = 0, wobble = 0, orbit_deg = 0;
   uint64_t seed = 1;
-  bool bench = false, no_depth = false, no_ply = false, quiet = false;
+  bool bench = false, no_depth = false, no_ply = false, quiet = false, force = false;
   app.add_option("--scene", scene, "tank | gravel | calib-target | scene YAML file")->capture_default_str();
   app.add_option("--trajectory", trajectory, "orbit (gantry) | TUM file (left camera, world frame)")
       ->capture_default_str();
@@ -76,8 +77,10 @@ int Run(int argc, char** argv) {
   app.add_flag("--bench", bench, "measure stereo fps (640x480, 1280x720) and pings/s; writes nothing");
   app.add_flag("-v,--verbose", verbosity, "more logging (-vv for trace)");
   app.add_flag("-q,--quiet", quiet, "warnings only, no progress bar");
+  app.add_flag("--force", force, "write into a non-empty -o folder, removing the earlier data set there first");
   app.footer(
-      "Exit codes: 0 ok, 2 usage, 65 bad scene/trajectory file, 66 input missing, 73 cannot create output, "
+      "Exit codes: 0 ok, 2 usage, 65 bad scene/trajectory file, 66 input missing, 73 cannot create output (or it "
+      "is not empty, without --force), "
       "74 I/O error, 1 other.");
   tools::Parse(app, argc, argv);
   InitLogging({quiet ? -1 : verbosity});
@@ -113,6 +116,8 @@ int Run(int argc, char** argv) {
     return exit_code::kOk;
   }
   if (out_dir.empty()) throw InvalidArgument("-o DIR is required (or --bench)");
+  CheckOutput(out_dir, OutputKind::kFolder, force, {scene, trajectory}, "-o");
+  if (force) sim::RemoveDataset(out_dir);  // no stale frames of an earlier run mixed in
   if (scene == "calib-target") {
     sim::CalibTargetOptions co;
     co.head = head;

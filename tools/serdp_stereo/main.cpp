@@ -5,16 +5,20 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <chrono>
+#include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <functional>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "common/run_tool.h"
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
+#include "core/output.h"
 #include "core/yaml.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/pfm.h"
@@ -30,9 +34,10 @@ struct Args {
   std::string left, right, out, method = "serdp", calib, gt;
   int max_disp = 128;
   double gt_scale = 1.0;
-  bool bench = false;
+  bool bench = false, quiet = false, force = false;
   int repeat = 10;
   int verbosity = 0;
+  double max_memory_mb = 4096;
 };
 
 cv::Mat LoadImage(const std::string& path) {
@@ -64,8 +69,9 @@ double TimeMs(const std::function<void()>& f, int repeat) {
 int Run(int argc, char** argv) {
   CLI::App app{"serdp_stereo: left-view disparity of a rectified stereo pair, written as PFM"};
   app.footer(
-      "Exit codes: 0 ok, 2 usage, 65 bad calibration/ground truth, 66 unreadable input, 73 cannot write output, 1 "
-      "other.");
+      "Exit codes: 0 ok, 2 usage (also: a pair too narrow for --max-disp, or above --max-memory-mb), 65 bad "
+      "calibration/ground truth, 66 unreadable input, 73 cannot create output or it exists (without --force), 74 "
+      "write error, 1 other.");
   Args a;
   app.add_option("LEFT", a.left, "left image")->required();
   app.add_option("RIGHT", a.right, "right image")->required();
@@ -87,11 +93,25 @@ int Run(int argc, char** argv) {
   app.add_option("--repeat", a.repeat, "runs per method for --bench")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
+  app.add_option("--max-memory-mb", a.max_memory_mb, "refuse a pair whose matching would need more memory (MB)")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_flag("--force", a.force, "replace an existing output (never one of the inputs)");
   app.add_flag("-v", a.verbosity, "more log output on stderr");
+  app.add_flag("-q,--quiet", a.quiet, "warnings and errors only");
   tools::Parse(app, argc, argv);
-  InitLogging({a.verbosity});
+  InitLogging({a.quiet ? -1 : a.verbosity});
+  if (!std::isfinite(a.gt_scale)) throw InvalidArgument("--gt-scale must be a finite number");
+  if (!std::isfinite(a.max_memory_mb)) throw InvalidArgument("--max-memory-mb must be a finite number");
+  const std::vector<std::filesystem::path> inputs{a.left, a.right, a.calib, a.gt};
+  CheckOutput(a.out, OutputKind::kFile, a.force, inputs, "-o");
+  CheckOutput(OptionsPathBeside(a.out), OutputKind::kFile, a.force, inputs, "the options file of -o");
   // An unreadable image is reported once, by LoadImage, not also by OpenCV's own warning.
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
+  MatcherOptions mo;
+  mo.max_disparity = a.max_disp;
+  SgbmOptions so;
+  so.max_disparity = a.max_disp;
   cv::Mat left = LoadImage(a.left), right = LoadImage(a.right);
   if (!a.calib.empty()) {
     const StereoRectifier rect(LoadStereoCalibration(a.calib));
@@ -101,10 +121,14 @@ int Run(int argc, char** argv) {
     std::printf("rectified f %.3f px, baseline %.6f m\n", rect.Geometry().f, rect.Geometry().baseline);
   }
   if (left.size() != right.size()) throw FormatError("left and right sizes differ");
-  MatcherOptions mo;
-  mo.max_disparity = a.max_disp;
-  SgbmOptions so;
-  so.max_disparity = a.max_disp;
+  const double need = a.method == "serdp" ? SerdpDisparityBytes(left.size(), mo) : SgbmDisparityBytes(left.size(), so);
+  if (need > a.max_memory_mb * 1e6) {
+    char msg[256];
+    std::snprintf(msg, sizeof msg,
+                  "a %dx%d pair needs about %.1f GB to match (%s), above the limit --max-memory-mb %.0f", left.cols,
+                  left.rows, need / 1e9, a.method.c_str(), a.max_memory_mb);
+    throw InvalidArgument(msg);
+  }
   DisparityMap result;
   auto run = [&] {
     result = a.method == "serdp" ? ComputeSerdpDisparity(left, right, mo) : ComputeSgbmDisparity(left, right, so);
