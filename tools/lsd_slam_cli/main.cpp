@@ -134,7 +134,6 @@ int Run(int argc, char** argv) {
     throw InvalidArgument("--illumination-sigma must be a number >= 0");
   // Checked before the run, not after it.
   if (!a.gt.empty() && !fs::is_regular_file(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);
-  CheckOutput(a.out, OutputKind::kFolder, a.force, {a.input, a.left, a.right, a.calib, a.gt, a.config});
 
   // --- input and calibration
   std::unique_ptr<input::StereoSource> source =
@@ -147,6 +146,9 @@ int Run(int argc, char** argv) {
   } else {
     throw InvalidArgument(source->Describe() + " carries no calibration: give --calib FILE");
   }
+
+  // After the inputs opened (a missing one is reported as such), before any work.
+  CheckOutput(a.out, OutputKind::kFolder, a.force, {a.input, a.left, a.right, a.calib, a.gt, a.config});
 
   StereoSlamOptions so;
   if (!a.config.empty()) {

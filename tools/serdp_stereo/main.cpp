@@ -103,9 +103,6 @@ int Run(int argc, char** argv) {
   InitLogging({a.quiet ? -1 : a.verbosity});
   if (!std::isfinite(a.gt_scale)) throw InvalidArgument("--gt-scale must be a finite number");
   if (!std::isfinite(a.max_memory_mb)) throw InvalidArgument("--max-memory-mb must be a finite number");
-  const std::vector<std::filesystem::path> inputs{a.left, a.right, a.calib, a.gt};
-  CheckOutput(a.out, OutputKind::kFile, a.force, inputs, "-o");
-  CheckOutput(OptionsPathBeside(a.out), OutputKind::kFile, a.force, inputs, "the options file of -o");
   // An unreadable image is reported once, by LoadImage, not also by OpenCV's own warning.
   cv::utils::logging::setLogLevel(cv::utils::logging::LOG_LEVEL_ERROR);
   MatcherOptions mo;
@@ -113,6 +110,10 @@ int Run(int argc, char** argv) {
   SgbmOptions so;
   so.max_disparity = a.max_disp;
   cv::Mat left = LoadImage(a.left), right = LoadImage(a.right);
+  // After the inputs (a missing one is reported as such), before any work.
+  const std::vector<std::filesystem::path> inputs{a.left, a.right, a.calib, a.gt};
+  CheckOutput(a.out, OutputKind::kFile, a.force, inputs, "-o");
+  CheckOutput(OptionsPathBeside(a.out), OutputKind::kFile, a.force, inputs, "the options file of -o");
   if (!a.calib.empty()) {
     const StereoRectifier rect(LoadStereoCalibration(a.calib));
     cv::Mat l, r;
