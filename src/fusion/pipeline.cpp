@@ -277,7 +277,10 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     model.focal_px = g.f;
     model.baseline_m = g.baseline;
     lsdslam::stereo::MatcherOptions mo;
-    mo.max_disparity = 96;
+    // Every depth from the SLAM's default closest depth on: a fixed pixel range cuts close
+    // objects off at high resolution or wide baselines.
+    mo.max_disparity = lsdslam::stereo::MaxDisparityForDepth(g.f, g.baseline,
+                                                             lsdslam::stereo::StereoSlamOptions{}.min_depth_m, g.width);
     VisualIntegrator visual(res.grid, options.visual, st.bounds);
     int64_t index = 0;
     size_t next_kf = 0;

@@ -390,6 +390,9 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
     std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
                 iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
   std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
+  // Measured (issue 16, disparity range from the closest depth): SLAM keyframe maps: vision
+  // 0.929 (0.910 0.948), fused 0.926; stereo at keyframes: vision 0.910 (0.862 0.958), fused
+  // 0.932 (0.904 0.961); ground-truth poses 0.921. Before:
   // Measured: ATE 4.9 mm, 25 keyframes, sonar 0.418 (0.463 0.372).
   // SLAM keyframe maps: vision 0.924 (0.901 0.947), fused 0.921 (0.902 0.940): the semi-dense
   //   maps see these objects almost whole from the orbit; the sonar adds nothing (its support
@@ -400,7 +403,10 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   const double f = MeanIou(fused.grid), v = MeanIou(vision.grid), fst = MeanIou(fused_st.grid),
                vst = MeanIou(vision_st.grid);
   EXPECT_LT(fused.stats.slam_ate_m, 0.02);
-  EXPECT_GT(v, vst + 0.02);  // the keyframe maps are the better visual input
+  // The keyframe maps are at least as good a visual input as the stereo at the keyframes. Up
+  // to issue 16 they were clearly better (0.924 vs 0.887), partly because this pipeline's own
+  // matcher searched a fixed 96 px; with the range from the closest depth: 0.929 vs 0.910.
+  EXPECT_GT(v, vst - 0.01);
   EXPECT_GT(f, v - 0.01);    // NOT better than vision alone here (see above)
   EXPECT_GT(f, s + 0.4);
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);

@@ -20,3 +20,8 @@ foreach(tool serdp_sim_tool lsd_slam_cli)
 endforeach()
 # It starts its own CPU load and a real-time run: alone on the machine's two cores.
 set_tests_properties(stereo/slam_load PROPERTIES RUN_SERIAL TRUE)
+# Issue 16: the disparity range from --min-depth, and the warning when a range cuts the scene.
+serdp_add_test(NAME stereo/disparity_range SRCS disparity_range_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 240)
+if(TARGET lsd_slam_cli)
+  add_dependencies(test_stereo_disparity_range lsd_slam_cli)
+endif()

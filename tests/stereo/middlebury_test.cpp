@@ -82,6 +82,31 @@ TEST(Middlebury, Cloth3Sgbm) {
   EXPECT_GT(s.density, 0.75);
 }
 
+// Wide ranges are searched coarse-to-fine (MatcherOptions::coarse_to_fine_above). Forced on
+// for the given pairs it must stay about as accurate and dense as the full search.
+TEST(Middlebury, CoarseToFineKeepsAccuracy) {
+  for (const Case& c : {kCone, kCloth}) {
+    SERDP_REQUIRE_SHARED(c.gt);
+    const auto d = Load(c);
+    MatcherOptions full;
+    full.max_disparity = c.max_disp;
+    full.coarse_to_fine_above = 0;
+    MatcherOptions ctf = full;
+    ctf.coarse_to_fine_above = 8;
+    const auto a = ScoreDisparity(ComputeSerdpDisparity(d.left, d.right, full).disparity, d.gt);
+    const auto b = ScoreDisparity(ComputeSerdpDisparity(d.left, d.right, ctf).disparity, d.gt);
+    SCOPED_TRACE(c.left);
+    ASSERT_GT(a.evaluated, 10000u);
+    ASSERT_GT(b.evaluated, 10000u);
+    std::printf("%s: full bad2 %.4f density %.3f | coarse-to-fine bad2 %.4f density %.3f\n", c.left, a.bad2,
+                a.density, b.bad2, b.density);
+    // Measured: cone 0.0484 / 0.391 full, 0.0458 / 0.393 coarse-to-fine; Cloth3 0.0124 / 0.456,
+    // 0.0140 / 0.463.
+    EXPECT_LT(b.bad2, a.bad2 + 0.003);
+    EXPECT_GT(b.density, 0.97 * a.density);
+  }
+}
+
 // The confidence must mean something: confident matches are more often right, and only
 // pixels with enough gradient are matched.
 TEST(Middlebury, ConfidenceRanksErrors) {

@@ -38,8 +38,8 @@ using Clock = std::chrono::steady_clock;
 struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
   bool mono = false, realtime = false, quiet = false, sequential = false;
-  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 128;
-  double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0;
+  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
+  double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
 
 std::string StatsJson(const eval::ErrorStatistics& s) {
@@ -106,8 +106,11 @@ int Run(int argc, char** argv) {
   app.add_option("--stereo-every", a.stereo_every, "static stereo on every N-th tracked frame (0 = keyframes only)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
-  app.add_option("--max-disp", a.max_disp, "disparity search range [px]")
-      ->check(CLI::Range(8, 1024))
+  app.add_option("--min-depth", a.min_depth, "closest scene depth [m]: sets the disparity search range")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--max-disp", a.max_disp, "disparity search range [px] (0 = from --min-depth)")
+      ->check(CLI::Range(0, 0) | CLI::Range(8, 1024))
       ->capture_default_str();
   app.add_option("--sigma-d", a.sigma_d, "disparity noise of a confident match [px]")->capture_default_str();
   app.add_option("--illumination-sigma", a.illumination_sigma,
@@ -145,6 +148,7 @@ int Run(int argc, char** argv) {
   so.sigma_d_px = a.sigma_d;
   so.illumination_sigma_px = a.illumination_sigma;
   so.matcher.max_disparity = a.max_disp;
+  so.min_depth_m = a.min_depth;
   if (a.sequential) so.slam.threaded = false;
   if (a.realtime) so.slam.threaded = true;
   if (a.realtime) so.slam.block_until_mapped = false;  // drop frames before tracking, never map late
@@ -207,6 +211,8 @@ int Run(int argc, char** argv) {
   dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
   const lsdslam::HealthReport health = slam.GetHealth();
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
+  const lsdslam::stereo::DisparityStats disp = slam.disparity_stats();
+  if (!a.mono && !disp.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", disp.Warning().c_str());
   const auto scales = slam.GetKeyframeScales();
   double smin = 1, smax = 1;
   if (!scales.empty()) {
@@ -232,7 +238,7 @@ int Run(int argc, char** argv) {
      << ",\n  \"frames_remapped\": " << t.slam.frames_remapped
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(t.slam.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << JsonNumber(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
-     << ",\n  \"stereo_frames\": " << t.stereo_frames << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms)
+     << ",\n  \"disparity\": " << disp.Json() << ",\n  \"stereo_frames\": " << t.stereo_frames << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms)
      << ", \"stereo\": " << JsonNumber(t.stereo_ms) << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms)
      << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms) << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
      << ", \"keyframe_finalize\": " << JsonNumber(t.slam.keyframe_finalize_ms)

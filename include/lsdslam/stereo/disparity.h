@@ -17,6 +17,10 @@ struct DisparityMap {
   cv::Mat disparity;       // CV_32F, pixels, NaN = no match
   cv::Mat confidence;      // CV_32F in [0, 1], 0 where no match
   double Density() const;  // fraction of pixels with a disparity
+  // serdp matcher only: pixels whose search ran to max_disparity (not cut short by the image
+  // border), and how many of them had their best cost on the last two disparities searched --
+  // a sign that the true disparity lies beyond the range (objects closer than it allows).
+  size_t limit_searched = 0, limit_hits = 0;
 };
 
 struct SgbmOptions {
@@ -47,9 +51,19 @@ struct MatcherOptions {
   int max_lr_diff = 1;
   // Uniqueness at which the confidence saturates at 1.
   float full_confidence_uniqueness = 0.4f;
+  // Ranges wider than this many disparities are searched coarse-to-fine: the whole range at
+  // half resolution, then at full resolution only around what the 3x3 coarse neighbourhood
+  // found (+-2 px); pixels without a coarse neighbour search the whole range. 0 = never.
+  int coarse_to_fine_above = 128;
+  int coarse_to_fine_check_px = 16;  // uniqueness and left-right check reach this far past the window
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
+
+// The search range that finds every depth from min_depth_m to infinity on a rectified pair
+// of focal f_px and baseline_m: ceil(f B / min_depth) + 2 (sub-pixel margin), capped at what an
+// image width-px wide can match (*clamped set when capped).
+int MaxDisparityForDepth(double f_px, double baseline_m, double min_depth_m, int width, bool* clamped = nullptr);
 
 // Grey or BGR 8-bit input of equal size. Runs rows in parallel (TBB).
 DisparityMap ComputeSerdpDisparity(const cv::Mat& left, const cv::Mat& right, const MatcherOptions& options = {});

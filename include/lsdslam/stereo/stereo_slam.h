@@ -12,6 +12,7 @@
 #include <opencv2/core.hpp>
 
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "core/camera.h"
@@ -36,7 +37,12 @@ struct StereoSlamOptions {
   // Rectified output size; 0 = the calibration size rounded down to a multiple of 16 (the
   // pyramid needs 5 exact halvings).
   RectifierOptions rectifier;
-  MatcherOptions matcher;
+  // matcher.max_disparity 0 (the default here) = from min_depth_m: the search covers every
+  // depth from min_depth_m to infinity, ceil(f B / min_depth_m) px on the rectified pair, at
+  // any resolution and baseline. A value > 0 is used as given (and may cut close objects off:
+  // DisparityStats tells).
+  MatcherOptions matcher = AutoRangeMatcher();
+  double min_depth_m = 0.25;
   double sigma_d_px = 0.5;       // disparity noise of a fully confident match
   double min_confidence = 0.05;  // floor of the confidence used to inflate the variance
   // Static stereo on tracked frames: every N-th frame carries the measurement (fused into the
@@ -57,6 +63,22 @@ struct StereoSlamOptions {
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 
   static Options DefaultStereoSlamOptions();
+  static MatcherOptions AutoRangeMatcher();
+};
+
+// The disparity search over the run: the range used, and how often the best match sat on its
+// last two disparities (the true one probably beyond: objects closer than min_depth_m).
+struct DisparityStats {
+  int max_disparity = 0;    // search d in [0, max_disparity)
+  double min_depth_m = 0;   // the depth that max_disparity reaches (f B / max_disparity)
+  bool clamped = false;     // the image is too narrow for the min_depth_m asked for
+  size_t searched = 0, at_limit = 0;
+  double AtLimitShare() const { return searched ? static_cast<double>(at_limit) / static_cast<double>(searched) : 0; }
+  static constexpr double kWarnShare = 0.01;
+  // {"max_px", "min_depth_m", "clamped", "searched", "at_limit", "at_limit_share"}
+  std::string Json() const;
+  // Empty when the share at the limit is <= kWarnShare; else one line saying what to do.
+  std::string Warning() const;
 };
 
 struct StereoTiming {
@@ -96,6 +118,7 @@ class StereoSlam {
   };
   std::vector<KeyframeDepth> GetKeyframeDepthMaps() const;
   StereoTiming timing() const;
+  DisparityStats disparity_stats() const;
   // Tracking health (lsdslam/health.h): per frame, and the summary with its verdict.
   std::vector<FrameHealth> GetFrameHealth() const;
   HealthReport GetHealth() const;

@@ -6,6 +6,7 @@
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -134,6 +135,8 @@ void MatcherOptions::Validate() const {
   SERDP_CHECK_ARG(min_gradient >= 0, "matcher min_gradient must be >= 0");
   SERDP_CHECK_ARG(min_uniqueness >= 0 && min_uniqueness < 1, "matcher min_uniqueness must be in [0, 1)");
   SERDP_CHECK_ARG(max_lr_diff >= 0, "matcher max_lr_diff must be >= 0");
+  SERDP_CHECK_ARG(coarse_to_fine_above >= 0, "matcher coarse_to_fine_above must be >= 0 (0 = never)");
+  SERDP_CHECK_ARG(coarse_to_fine_check_px >= 0, "matcher coarse_to_fine_check_px must be >= 0");
   SERDP_CHECK_ARG(full_confidence_uniqueness > 0 && full_confidence_uniqueness <= 1,
                   "matcher full_confidence_uniqueness must be in (0, 1]");
 }
@@ -145,27 +148,69 @@ void MatcherOptions::Describe(YamlWriter& y) const {
   y.Field("min_uniqueness", min_uniqueness);
   y.Field("max_lr_diff", max_lr_diff);
   y.Field("full_confidence_uniqueness", full_confidence_uniqueness);
+  y.Field("coarse_to_fine_above", coarse_to_fine_above);
+  y.Field("coarse_to_fine_check_px", coarse_to_fine_check_px);
 }
 
-DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_in, const MatcherOptions& o) {
-  o.Validate();
-  const cv::Mat left = ToGrey(left_in, "left"), right = ToGrey(right_in, "right");
-  SERDP_CHECK_ARG(left.size() == right.size(), "left and right sizes differ: ", left.cols, "x", left.rows, " vs ",
-                  right.cols, "x", right.rows);
+int MaxDisparityForDepth(double f_px, double baseline_m, double min_depth_m, int width, bool* clamped) {
+  SERDP_CHECK_ARG(std::isfinite(f_px) && f_px > 0 && std::isfinite(baseline_m) && baseline_m > 0,
+                  "disparity range needs f > 0 and baseline > 0");
+  SERDP_CHECK_ARG(std::isfinite(min_depth_m) && min_depth_m > 0, "min_depth must be > 0, got ", min_depth_m);
+  // Census margins each side plus 3 disparities: beyond width - 12 nothing is left to match.
+  const int widest = std::clamp(width - 2 * kCensusRx - 4, 3, 1024);
+  const double want = std::ceil(f_px * baseline_m / min_depth_m) + 2;
+  if (clamped) *clamped = want > widest;
+  return want > widest ? widest : std::max(3, static_cast<int>(want));
+}
+
+namespace {
+
+// Per-pixel search window [lo, hi] (CV_16SC2) from a half-resolution disparity map: the
+// coarse matches in the 3x3 coarse neighbourhood, doubled, +-2 px; (-1, -1) where no coarse
+// neighbour matched (that pixel searches the whole range).
+cv::Mat WindowsFromCoarse(const cv::Mat& coarse, cv::Size full, int d_lo, int d_hi) {
+  cv::Mat win(full, CV_16SC2, cv::Scalar(-1, -1));
+  tbb::parallel_for(tbb::blocked_range<int>(0, full.height), [&](const auto& range) {
+    for (int y = range.begin(); y != range.end(); ++y) {
+      auto* out = win.ptr<cv::Vec2s>(y);
+      const int cy = y / 2;
+      for (int x = 0; x < full.width; ++x) {
+        const int cx = x / 2;
+        float mn = 1e9f, mx = -1e9f;
+        for (int yy = std::max(0, cy - 1); yy <= std::min(coarse.rows - 1, cy + 1); ++yy) {
+          const float* c = coarse.ptr<float>(yy);
+          for (int xx = std::max(0, cx - 1); xx <= std::min(coarse.cols - 1, cx + 1); ++xx)
+            if (std::isfinite(c[xx])) mn = std::min(mn, c[xx]), mx = std::max(mx, c[xx]);
+        }
+        if (mx < mn) continue;
+        const int lo = std::max(d_lo, static_cast<int>(std::floor(2 * mn)) - 2);
+        const int hi = std::min(d_hi, static_cast<int>(std::ceil(2 * mx)) + 2);
+        if (hi - lo >= 2) out[x] = cv::Vec2s(static_cast<short>(lo), static_cast<short>(hi));
+      }
+    }
+  });
+  return win;
+}
+
+// The census matcher on one level. windows: empty = every pixel searches
+// [min_disparity, max_disparity); else per pixel as WindowsFromCoarse.
+DisparityMap MatchLevel(const cv::Mat& left, const cv::Mat& right, const MatcherOptions& o, const cv::Mat& windows) {
   const int w = left.cols, h = left.rows;
   DisparityMap out;
   out.disparity.create(left.size(), CV_32F);
   out.disparity.setTo(kNaN);
   out.confidence = cv::Mat::zeros(left.size(), CV_32F);
-  if (w < 2 * kCensusRx + 3 || h < 2 * kCensusRy + 1) return out;
+  if (w < 2 * kCensusRx + 3 || h < 2 * kCensusRy + 2 * kRowStep + 1) return out;
   const cv::Mat cl = Census(left), cr = Census(right);
   const float min_grad2 = 4.0f * o.min_gradient * o.min_gradient;  // compare (2 g)^2, central differences
 
   const int y_begin = kCensusRy + kRowStep, y_end = h - kCensusRy - kRowStep;
   if (y_end <= y_begin) return out;
+  std::atomic<size_t> limit_searched{0}, limit_hits{0};
   tbb::parallel_for(tbb::blocked_range<int>(y_begin, y_end), [&](const auto& range) {
+    size_t searched = 0, hits = 0;
     std::vector<int> cost(static_cast<size_t>(o.max_disparity));
-    std::vector<int> right_best(static_cast<size_t>(w));  // per row: right pixel -> its best d
+    std::vector<int> right_best(static_cast<size_t>(w));  // per row: right pixel -> its best d (full search)
     for (int y = range.begin(); y != range.end(); ++y) {
       std::fill(right_best.begin(), right_best.end(), -1);
       const auto* L = cl.ptr<std::uint64_t>(y);
@@ -176,39 +221,73 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
       const auto* Ru = cr.ptr<std::uint64_t>(y - kRowStep);
       const auto* Ld = cl.ptr<std::uint64_t>(y + kRowStep);
       const auto* Rd = cr.ptr<std::uint64_t>(y + kRowStep);
+      auto cost_lr = [&](int x, int d) {
+        return 2 * Hamming(L[x], R[x - d]) + Hamming(Lu[x], Ru[x - d]) + Hamming(Ld[x], Rd[x - d]);
+      };
+      auto cost_rl = [&](int xr, int d) {
+        return 2 * Hamming(R[xr], L[xr + d]) + Hamming(Ru[xr], Lu[xr + d]) + Hamming(Rd[xr], Ld[xr + d]);
+      };
       const std::uint8_t* im = left.ptr<std::uint8_t>(y);
       const std::uint8_t* up = left.ptr<std::uint8_t>(y - 1);
       const std::uint8_t* dn = left.ptr<std::uint8_t>(y + 1);
+      const cv::Vec2s* wrow = windows.empty() ? nullptr : windows.ptr<cv::Vec2s>(y);
       float* dout = out.disparity.ptr<float>(y);
       float* cout = out.confidence.ptr<float>(y);
       for (int x = kCensusRx + o.min_disparity; x < w - kCensusRx; ++x) {
         const float gx = static_cast<float>(im[x + 1]) - static_cast<float>(im[x - 1]);
         const float gy = static_cast<float>(dn[x]) - static_cast<float>(up[x]);
         if (gx * gx + gy * gy < min_grad2) continue;
-        const int dmax = std::min(o.max_disparity - 1, x - kCensusRx);
-        if (dmax < o.min_disparity + 2) continue;
+        const bool windowed = wrow && wrow[x][0] >= 0;
+        const int lo = windowed ? wrow[x][0] : o.min_disparity;
+        const int dmax = std::min(windowed ? static_cast<int>(wrow[x][1]) : o.max_disparity - 1, x - kCensusRx);
+        if (dmax < lo + 2) continue;
         // Left -> right search along the scanline.
         int c1 = 1 << 30, d1 = -1;
-        for (int d = o.min_disparity; d <= dmax; ++d) {
-          const int c = 2 * Hamming(L[x], R[x - d]) + Hamming(Lu[x], Ru[x - d]) + Hamming(Ld[x], Rd[x - d]);
+        for (int d = lo; d <= dmax; ++d) {
+          const int c = cost_lr(x, d);
           cost[static_cast<size_t>(d)] = c;
           if (c < c1) c1 = c, d1 = d;
         }
+        // Windowed: uniqueness and the left-right check also look coarse_to_fine_check_px beyond
+        // the window, or a narrow window would accept what a full search rejects (measured on
+        // Middlebury cone: bad-2 0.072 without, 0.046 with 16 px, 0.048 for the full search).
+        int ulo = lo, uhi = dmax;
+        if (windowed) {
+          ulo = std::max(o.min_disparity, lo - o.coarse_to_fine_check_px);
+          uhi = std::min(std::min(o.max_disparity - 1, x - kCensusRx), dmax + o.coarse_to_fine_check_px);
+          for (int d = ulo; d < lo; ++d) cost[static_cast<size_t>(d)] = cost_lr(x, d);
+          for (int d = dmax + 1; d <= uhi; ++d) cost[static_cast<size_t>(d)] = cost_lr(x, d);
+        }
+        if (dmax == o.max_disparity - 1) {
+          ++searched;
+          hits += d1 >= dmax - 1 ? 1 : 0;
+        }
         int c2 = 1 << 30;
-        for (int d = o.min_disparity; d <= dmax; ++d)
+        for (int d = ulo; d <= uhi; ++d)
           if (std::abs(d - d1) > 1) c2 = std::min(c2, cost[static_cast<size_t>(d)]);
         if (c2 == (1 << 30)) continue;
         const float uniq = static_cast<float>(c2 - c1) / static_cast<float>(std::max(c2, 1));
         if (uniq < o.min_uniqueness) continue;
-        // Right -> left check from the matched right pixel (memoised: neighbouring left
-        // pixels often land on the same right pixel).
+        // Right -> left check from the matched right pixel, over the same window (memoised on
+        // full searches: neighbouring left pixels often land on the same right pixel).
         const int xr = x - d1;
-        int& dr = right_best[static_cast<size_t>(xr)];
-        if (dr < 0) {
-          const int dmax_r = std::min(o.max_disparity - 1, w - kCensusRx - 1 - xr);
+        int dr = -1;
+        if (!windowed) {
+          int& memo = right_best[static_cast<size_t>(xr)];
+          if (memo < 0) {
+            const int dmax_r = std::min(o.max_disparity - 1, w - kCensusRx - 1 - xr);
+            int cr1 = 1 << 30;
+            for (int d = o.min_disparity; d <= dmax_r; ++d) {
+              const int c = cost_rl(xr, d);
+              if (c < cr1) cr1 = c, memo = d;
+            }
+          }
+          dr = memo;
+        } else {
+          const int dmax_r = std::min(uhi, w - kCensusRx - 1 - xr);
           int cr1 = 1 << 30;
-          for (int d = o.min_disparity; d <= dmax_r; ++d) {
-            const int c = 2 * Hamming(R[xr], L[xr + d]) + Hamming(Ru[xr], Lu[xr + d]) + Hamming(Rd[xr], Ld[xr + d]);
+          for (int d = ulo; d <= dmax_r; ++d) {
+            const int c = cost_rl(xr, d);
             if (c < cr1) cr1 = c, dr = d;
           }
         }
@@ -217,7 +296,7 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
         // Sub-pixel: vertex of the SAD of a 7x3 intensity window at d-1, d, d+1; the
         // census cost is too coarse (integer, flat) for a good vertex.
         float sub = 0;
-        if (d1 > o.min_disparity && d1 < dmax) {
+        if (d1 > lo && d1 < dmax) {
           float sad[3] = {0, 0, 0};
           for (int dy = -1; dy <= 1; ++dy) {
             const std::uint8_t* lp = left.ptr<std::uint8_t>(y + dy);
@@ -236,8 +315,40 @@ DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_
         cout[x] = conf;
       }
     }
+    limit_searched += searched;
+    limit_hits += hits;
   });
+  out.limit_searched = limit_searched;
+  out.limit_hits = limit_hits;
   return out;
+}
+
+}  // namespace
+
+DisparityMap ComputeSerdpDisparity(const cv::Mat& left_in, const cv::Mat& right_in, const MatcherOptions& o) {
+  o.Validate();
+  const cv::Mat left = ToGrey(left_in, "left"), right = ToGrey(right_in, "right");
+  SERDP_CHECK_ARG(left.size() == right.size(), "left and right sizes differ: ", left.cols, "x", left.rows, " vs ",
+                  right.cols, "x", right.rows);
+  const int range = o.max_disparity - o.min_disparity;
+  if (o.coarse_to_fine_above <= 0 || range <= o.coarse_to_fine_above || left.cols < 64 || left.rows < 48)
+    return MatchLevel(left, right, o, cv::Mat());
+  // Wide range: a half-resolution pass over the whole range finds where to look, then full
+  // resolution searches only there (cost ~ 1/8 of the range at full resolution plus a few
+  // disparities per pixel). The search-limit counts come from the coarse pass.
+  cv::Mat lh, rh;
+  cv::resize(left, lh, cv::Size(left.cols / 2, left.rows / 2), 0, 0, cv::INTER_AREA);
+  cv::resize(right, rh, lh.size(), 0, 0, cv::INTER_AREA);
+  MatcherOptions oc = o;
+  oc.min_disparity = o.min_disparity / 2;
+  oc.max_disparity = std::max(oc.min_disparity + 3, (o.max_disparity + 1) / 2 + 1);
+  oc.coarse_to_fine_above = 0;
+  const DisparityMap coarse = MatchLevel(lh, rh, oc, cv::Mat());
+  const cv::Mat windows = WindowsFromCoarse(coarse.disparity, left.size(), o.min_disparity, o.max_disparity - 1);
+  DisparityMap fine = MatchLevel(left, right, o, windows);
+  fine.limit_searched += coarse.limit_searched;
+  fine.limit_hits += coarse.limit_hits;
+  return fine;
 }
 
 DisparityScore ScoreDisparity(const cv::Mat& disparity, const cv::Mat& gt) {

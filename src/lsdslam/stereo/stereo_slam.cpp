@@ -5,9 +5,12 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <mutex>
 
 #include "core/error.h"
+#include "core/json.h"
 #include "core/yaml.h"
 
 namespace serdp::lsdslam::stereo {
@@ -46,10 +49,20 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   return o;
 }
 
+MatcherOptions StereoSlamOptions::AutoRangeMatcher() {
+  MatcherOptions m;
+  m.max_disparity = 0;
+  return m;
+}
+
 void StereoSlamOptions::Validate() const {
   slam.Validate();
   rectifier.Validate();
-  matcher.Validate();
+  MatcherOptions m = matcher;
+  if (m.max_disparity == 0) m.max_disparity = m.min_disparity + 3;  // resolved from min_depth_m later
+  m.Validate();
+  SERDP_CHECK_ARG(std::isfinite(min_depth_m) && min_depth_m > 0, "StereoSlamOptions.min_depth_m must be > 0, got ",
+                  min_depth_m);
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "StereoSlamOptions.sigma_d_px must be > 0");
   SERDP_CHECK_ARG(min_confidence > 0 && min_confidence <= 1, "StereoSlamOptions.min_confidence must be in (0, 1]");
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
@@ -61,6 +74,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Comment("slam: the lsdslam options, in options.yaml (lsdslam::SaveOptions)");
   y.Section("rectifier", rectifier);
   y.Section("matcher", matcher);
+  y.Field("min_depth_m", min_depth_m);
   y.Field("sigma_d_px", sigma_d_px);
   y.Field("min_confidence", min_confidence);
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
@@ -101,6 +115,7 @@ struct StereoSlam::Impl {
   mutable std::mutex timing_mutex;
   double rectify_ms = 0, stereo_ms = 0;
   int stereo_frames = 0;
+  DisparityStats disparity;  // guarded by timing_mutex (Measure runs on both threads)
 
   static RectifierOptions RectOptions(const StereoCalibration& c, RectifierOptions r) {
     if (r.width == 0) r.width = c.left.width / 16 * 16;
@@ -119,6 +134,7 @@ struct StereoSlam::Impl {
     model.sigma_d_px = opt.sigma_d_px;
     model.min_confidence = opt.min_confidence;
     model.Validate();
+    ResolveDisparityRange(g);
     if (opt.mono) {
       opt.slam.rescale_mean_idepth = true;
       opt.slam.pose_graph_scale_fixed = false;
@@ -126,6 +142,17 @@ struct StereoSlam::Impl {
       opt.slam.rescale_mean_idepth = false;
       opt.slam.pose_graph_scale_fixed = true;
     }
+  }
+
+  void ResolveDisparityRange(const RectifiedGeometry& g) {
+    int d = opt.matcher.max_disparity;
+    if (d == 0) {
+      d = std::max(MaxDisparityForDepth(g.f, g.baseline, opt.min_depth_m, g.width, &disparity.clamped),
+                   opt.matcher.min_disparity + 3);
+      opt.matcher.max_disparity = d;
+    }
+    disparity.max_disparity = d;
+    disparity.min_depth_m = g.f * g.baseline / std::max(1, d - 2);
   }
 
   // rect world -> camera world (world = first original left camera).
@@ -149,6 +176,14 @@ StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOpt
   spdlog::info("stereo_slam: {} {}x{}, f {:.3f} px, baseline {:.6f} m, sigma_rho {:.5f} 1/m",
                options.mono ? "mono" : "stereo", g.width, g.height, g.f, g.baseline,
                impl_->model.SigmaInverseDepth(1.f));
+  const DisparityStats& d = impl_->disparity;
+  if (!options.mono) {
+    spdlog::info("stereo_slam: disparity search 0..{} px: depths from {:.3f} m", d.max_disparity, d.min_depth_m);
+    if (d.clamped)
+      spdlog::warn("stereo_slam: a {} px wide image cannot reach min_depth {:.3f} m (f B = {:.1f} px m); "
+                   "the search stops at {} px = {:.3f} m",
+                   g.width, options.min_depth_m, g.f * g.baseline, d.max_disparity, d.min_depth_m);
+  }
 }
 
 StereoSlam::~StereoSlam() {
@@ -161,6 +196,11 @@ StereoSlam::~StereoSlam() {
 
 DepthMeasurementImage StereoSlam::Measure(const cv::Mat& left_rect, const cv::Mat& right_rect) const {
   const DisparityMap d = ComputeSerdpDisparity(left_rect, right_rect, impl_->opt.matcher);
+  {
+    std::lock_guard lock(impl_->timing_mutex);
+    impl_->disparity.searched += d.limit_searched;
+    impl_->disparity.at_limit += d.limit_hits;
+  }
   const InverseDepthMap inv = DisparityToInverseDepth(d, impl_->model);
   DepthMeasurementImage m;
   m.idepth = ImageF(inv.idepth.cols, inv.idepth.rows, 0.f);
@@ -270,6 +310,29 @@ StereoTiming StereoSlam::timing() const {
   }
   t.slam = impl_->system->timing();
   return t;
+}
+
+std::string DisparityStats::Json() const {
+  std::ostringstream o;
+  o << "{\"max_px\": " << max_disparity << ", \"min_depth_m\": " << JsonNumber(min_depth_m)
+    << ", \"clamped\": " << (clamped ? "true" : "false") << ", \"searched\": " << searched
+    << ", \"at_limit\": " << at_limit << ", \"at_limit_share\": " << JsonNumber(AtLimitShare()) << "}";
+  return o.str();
+}
+
+std::string DisparityStats::Warning() const {
+  if (AtLimitShare() <= kWarnShare) return {};
+  char buf[256];
+  std::snprintf(buf, sizeof buf,
+                "%.1f %% of the stereo matches sit at the disparity search limit (%d px = %.3f m): parts of the "
+                "scene are closer; lower --min-depth (or raise --max-disp), or the scale will be wrong",
+                100.0 * AtLimitShare(), max_disparity, min_depth_m);
+  return buf;
+}
+
+DisparityStats StereoSlam::disparity_stats() const {
+  std::lock_guard lock(impl_->timing_mutex);
+  return impl_->disparity;
 }
 
 std::vector<FrameHealth> StereoSlam::GetFrameHealth() const { return impl_->system->GetFrameHealth(); }
