@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "core/trajectory.h"
+#include "fusion/scale_check.h"
 #include "fusion/sonar_fusion.h"
 #include "fusion/surface.h"
 #include "fusion/visual_fusion.h"
@@ -76,6 +77,8 @@ struct PipelineStats {
   int64_t pings = 0, pings_fused = 0, pings_without_pose = 0, pings_unparsable = 0;
   double seconds_slam = 0, seconds_sonar = 0, seconds_vision = 0;
   double slam_ate_m = -1;  // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown
+  // With the stereo SLAM's poses and the sonar: its map against the sonar's ranges (scale_check.h).
+  std::optional<ScaleCheck> scale_check;
   Eigen::AlignedBox3d bounds;
 };
 

@@ -192,6 +192,8 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   // Poses: a trajectory file, or the stereo SLAM on the input's frames.
   std::vector<double> depth_times;  // frames whose stereo depth enters the visual update
   std::vector<lsdslam::stereo::StereoSlam::KeyframeDepth> keyframe_maps;
+  std::vector<Eigen::Vector3f> slam_map;  // the SLAM's cloud in its own world, for the scale check
+  Trajectory slam_traj;                   // the SLAM's poses in that world (before any anchoring)
   const bool need_stereo = !options.poses || options.vision;
   std::unique_ptr<input::StereoSource> src;
   std::optional<StereoCalibration> calib;
@@ -215,6 +217,10 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     }
     slam.Finish();
     res.trajectory = slam.GetTrajectory();
+    if (options.sonar) {
+      slam_traj = res.trajectory;
+      for (const auto& p : slam.GetPointCloud()) slam_map.emplace_back(p.x, p.y, p.z);
+    }
     const Trajectory kfs = slam.GetKeyframeTrajectory();
     if (options.slam_keyframe_depth) keyframe_maps = slam.GetKeyframeDepthMaps();
     st.keyframes = static_cast<int64_t>(kfs.size());
@@ -357,6 +363,8 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   // shadows (AcousticOptions::shadow_from_vision).
   t0 = std::chrono::steady_clock::now();
   AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
+  std::optional<SonarScaleCheck> scale_check;
+  if (!slam_map.empty()) scale_check.emplace(slam_map);
   if (options.sonar)
     ForEachPing(in, &st, [&](double t, const oculus::PingView& ping) {
       const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
@@ -364,10 +372,22 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
         ++st.pings_without_pose;
         return;
       }
-      acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
+      const oculus::SonarImage img = ToPolarImage(ping);
+      acoustic.Integrate(img, *pose * left_from_sonar);
+      if (scale_check) {
+        if (const auto slam_pose = InterpolatePose(slam_traj, t, options.max_pose_gap))
+          scale_check->AddPing(*slam_pose * left_from_sonar, img, DetectReturns(img, options.acoustic));
+      }
       ++st.pings_fused;
       Progress(options, "sonar", st.pings, -1);
     });
+  if (scale_check) {
+    st.scale_check = scale_check->Result();
+    spdlog::info("scale check: sonar / map range {:.4f} (quartiles {:.4f} {:.4f}) over {} beam groups in {} pings",
+                 st.scale_check->ratio_median, st.scale_check->ratio_q25, st.scale_check->ratio_q75,
+                 st.scale_check->groups, st.scale_check->pings);
+    if (!st.scale_check->Warning().empty()) spdlog::warn("{}", st.scale_check->Warning());
+  }
   st.seconds_sonar = Seconds(t0);
   spdlog::info("sonar: {} of {} pings fused ({} without a pose, {} unparsable) in {:.1f} s", st.pings_fused, st.pings,
                st.pings_without_pose, st.pings_unparsable, st.seconds_sonar);

@@ -5,3 +5,7 @@ if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
   serdp_add_test(NAME fusion/serdp_fuse SRCS serdp_fuse_test.cpp LIBS serdp::sim serdp_test_sim TIMEOUT 300)
   add_dependencies(test_fusion_serdp_fuse serdp_fuse serdp_recorder)
 endif()
+if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
+  # Issue 16: the sonar-vs-map scale check (no ground truth) on a sim data set.
+  serdp_add_test(NAME fusion/scale_check SRCS scale_check_test.cpp LIBS serdp::fusion serdp::sim serdp_test_sim TIMEOUT 300)
+endif()

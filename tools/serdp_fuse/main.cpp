@@ -121,6 +121,7 @@ int Fuse(const FuseArgs& a) {
      << ", \"pipeline\": " << Num(std::chrono::duration<double>(t1 - t0).count()) << ", \"total\": " << Num(wall)
      << "},\n  \"sonar_pings_per_s\": " << Num(s.pings_fused / std::max(s.seconds_sonar, 1e-9));
   if (s.slam_ate_m >= 0) js << ",\n  \"slam_ate_m\": " << Num(s.slam_ate_m);
+  if (s.scale_check) js << ",\n  \"scale_check\": " << s.scale_check->Json();
   double iou = -1;
   if (!r.true_surface.empty()) {
     const fusion::SurfaceMetrics m = fusion::EvaluateSurface(r.grid, r.true_surface, s.bounds);
