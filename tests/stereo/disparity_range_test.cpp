@@ -85,6 +85,9 @@ TEST(DisparityRange, CappedRangeIsWarned) {
   EXPECT_EQ(JsonNumber(js2, "max_px"),
             MaxDisparityForDepth(JsonNumber(js2, "f_px"), JsonNumber(js2, "baseline_m"), 0.25, 320));
   EXPECT_LT(JsonNumber(js2, "at_limit_share"), DisparityStats::kWarnShare);
+  // Issue 16 item 7: per-frame latency percentiles are reported.
+  EXPECT_GT(JsonNumber(js2, "p50"), 0);
+  EXPECT_GE(JsonNumber(js2, "p99"), JsonNumber(js2, "p50"));
 }
 
 }  // namespace

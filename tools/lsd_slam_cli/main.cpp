@@ -243,7 +243,8 @@ int Run(int argc, char** argv) {
      << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms) << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
      << ", \"keyframe_finalize\": " << JsonNumber(t.slam.keyframe_finalize_ms)
      << ", \"constraint_search\": " << JsonNumber(t.slam.constraint_search_ms)
-     << ", \"optimization\": " << JsonNumber(t.slam.optimization_ms) << "},\n  \"wall_s\": " << JsonNumber(wall_s)
+     << ", \"optimization\": " << JsonNumber(t.slam.optimization_ms) << "},\n  \"latency_ms\": {\"p50\": "
+     << JsonNumber(t.latency_p50_ms) << ", \"p99\": " << JsonNumber(t.latency_p99_ms) << "},\n  \"wall_s\": " << JsonNumber(wall_s)
      << ",\n  \"sequence_s\": " << JsonNumber(duration) << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;

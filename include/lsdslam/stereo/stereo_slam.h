@@ -84,6 +84,9 @@ struct DisparityStats {
 struct StereoTiming {
   double rectify_ms = 0, stereo_ms = 0;  // means per frame (stereo: frames that ran the matcher)
   int frames = 0, stereo_frames = 0;
+  // Per processed frame, ProcessFrame's entry to its pose (rectify, match, track, and any wait
+  // for the mapping): median and 99th percentile.
+  double latency_p50_ms = 0, latency_p99_ms = 0;
   TimingStats slam;
 };
 

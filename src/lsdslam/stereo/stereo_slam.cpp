@@ -3,6 +3,7 @@
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -116,6 +117,7 @@ struct StereoSlam::Impl {
   double rectify_ms = 0, stereo_ms = 0;
   int stereo_frames = 0;
   DisparityStats disparity;  // guarded by timing_mutex (Measure runs on both threads)
+  std::vector<float> latency_ms;  // per processed frame, guarded by timing_mutex
 
   static RectifierOptions RectOptions(const StereoCalibration& c, RectifierOptions r) {
     if (r.width == 0) r.width = c.left.width / 16 * 16;
@@ -254,6 +256,9 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   }
   ++s.frames;
   s.system->TrackFrame(in);
+  const double latency = MsSince(t0);
+  std::lock_guard lock(s.timing_mutex);
+  s.latency_ms.push_back(static_cast<float>(latency));
 }
 
 void StereoSlam::Finish() { impl_->system->Finish(); }
@@ -307,6 +312,16 @@ StereoTiming StereoSlam::timing() const {
     t.stereo_frames = impl_->stereo_frames;
     t.rectify_ms = t.frames ? impl_->rectify_ms / t.frames : 0;
     t.stereo_ms = t.stereo_frames ? impl_->stereo_ms / t.stereo_frames : 0;
+    if (!impl_->latency_ms.empty()) {
+      std::vector<float> l = impl_->latency_ms;
+      auto q = [&](double f) {
+        const size_t k = std::min(l.size() - 1, static_cast<size_t>(f * static_cast<double>(l.size())));
+        std::nth_element(l.begin(), l.begin() + static_cast<std::ptrdiff_t>(k), l.end());
+        return static_cast<double>(l[k]);
+      };
+      t.latency_p50_ms = q(0.5);
+      t.latency_p99_ms = q(0.99);
+    }
   }
   t.slam = impl_->system->timing();
   return t;
