@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "core/trajectory.h"
+#include "fusion/scale_check.h"
 #include "fusion/sonar_fusion.h"
 #include "fusion/surface.h"
 #include "fusion/visual_fusion.h"
@@ -83,7 +84,9 @@ struct PipelineStats {
   int64_t depth_maps_from_slam = 0;  // of depth_maps_fused: SLAM keyframe maps (the rest: stereo measurements)
   int64_t pings = 0, pings_fused = 0, pings_without_pose = 0, pings_unparsable = 0;
   double seconds_slam = 0, seconds_sonar = 0, seconds_vision = 0;
-  double slam_ate_m = -1;      // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown
+  double slam_ate_m = -1;  // RMSE of SLAM positions vs ground truth (after anchoring), -1 = unknown
+  // With the stereo SLAM's poses and the sonar: its map against the sonar's ranges (scale_check.h).
+  std::optional<ScaleCheck> scale_check;
   Eigen::AlignedBox3d bounds;  // empty when stopped before it was known
   bool interrupted = false;    // options.stop ended the run early
   std::string interrupted_in;  // the stage it ended in: "slam", "bounds", "vision", "sonar"
