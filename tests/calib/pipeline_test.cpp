@@ -110,11 +110,12 @@ TEST_F(Pipeline, ProjectPutsTheReflectorOnItsTruePixel) {
     // (bound 3 px, the issue's); with the calibrated one it adds the calibration's vertical
     // error (measured 3.0-4.5 px: t_y and pitch are the weak axes; docs/calib.md).
     for (const auto& [yaml, bound] : {std::pair{Dir() / "sonar_extrinsic.yaml", 3.0}, std::pair{tmp / "e.yaml", 5.0}}) {
+      // Both extrinsics draw into the same overlay: --force (the second would be refused).
       const fs::path png = tmp / ("overlay" + std::to_string(frame) + ".png");
       const int rc =
           serdp::test::RunCommand(Tools() + "/serdp_calib project " + Dir().string() + " --calib " +
                                       (Dir() / "calibration.yaml").string() + " --extrinsic " + yaml.string() +
-                                      " --frame " + std::to_string(frame) + " -o " + png.string() + " 2>/dev/null",
+                                      " --frame " + std::to_string(frame) + " --force -o " + png.string() + " 2>/dev/null",
                                   &out);
       ASSERT_EQ(rc, 0) << out;
       ASSERT_TRUE(fs::exists(png));
