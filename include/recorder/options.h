@@ -28,10 +28,11 @@ struct RecorderOptions {
   double fps = 0;                    // requested rate (0 = source default)
   std::string codec = "prores_aw";   // prores_aw | prores_ks
   std::string profile = "standard";  // proxy | lt | standard | hq
-  bool start_paused = false;         // wait for SIGUSR1 (or the \ key) before recording
+  bool start_paused = false;         // wait for SIGUSR1 (the \ key, the station) before recording
   // Stop cleanly when free space would drop below this (plus room for finalizing).
   int64_t min_free_mb = 256;
   bool display = false;     // preview window (only when a display exists)
+  bool live_view = false;   // keep the latest frames and ping for Recorder::LatestFrames (--ui)
   size_t queue_depth = 16;  // capture samples buffered in front of the encoders
   double status_interval_s = 1.0;
   bool status_line = true;       // the once-per-interval status line on stderr (-q: off)

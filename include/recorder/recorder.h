@@ -12,10 +12,18 @@
 //   recorder::RecorderOptions o;  o.sim = true;  o.stereo = true;  o.duration_s = 4;  o.output = "rec.mov";
 //   recorder::Recorder rec(o);
 //   const recorder::RecorderSummary s = rec.Run();   // s.ToJson(), s.exit_code
+#include <opencv2/core.hpp>
+
+#include <cstdint>
+#include <map>
 #include <memory>
+#include <string>
+#include <vector>
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "oculus/messages.h"
+#include "oculus/ping.h"
 #include "recorder/options.h"
 #include "recorder/summary.h"
 
@@ -29,6 +37,33 @@ namespace serdp::recorder {
 class OutputError : public CantCreateError {
  public:
   using CantCreateError::CantCreateError;
+};
+
+// A snapshot of a running recording for a live view (the operator's station): what the status
+// line prints, and more. Counters are totals since the start of Run.
+struct LiveStatus {
+  bool running = false;    // Run has opened the sources and not yet finished
+  bool recording = false;  // writing now (false: waiting to start, paused or stopping)
+  bool stopping = false;
+  std::string file;  // "" until the recording starts
+  double duration_s = 0;
+  std::string camera;  // source name
+  int cameras = 0;
+  cv::Size size;
+  double fps = 0;
+  std::vector<std::string> track_names;
+  std::vector<int64_t> frames;  // per track, taken by the writer
+  int64_t samples_captured = 0;
+  std::map<std::string, int64_t> drops;  // reason -> count (only non-zero), the summary's names
+  int64_t file_bytes = 0;
+  int64_t disk_free_bytes = -1;  // of the output directory; -1 unknown
+  bool sonar = false;            // a sonar is configured
+  bool sonar_connected = false;
+  std::string sonar_address;
+  int64_t pings_received = 0;
+  int64_t pings_written = 0;
+  int64_t sonar_gaps = 0;
+  int64_t sonar_disconnects = 0;
 };
 
 class Recorder {
@@ -53,6 +88,24 @@ class Recorder {
   void ToggleRecording();
   // True from the start of recording until a stop (or pause); thread-safe.
   bool recording() const;
+  // Starts (or resumes) recording / pauses it; thread-safe, no-ops when already so.
+  void StartRecording();
+  void PauseRecording();
+
+  // Live view (RecorderOptions::live_view), thread-safe, while Run runs.
+  LiveStatus Status() const;
+  // The latest capture instant (one frame per camera, shared buffers: do not write into them)
+  // and the latest ping; empty / nullptr before the first.
+  std::vector<cv::Mat> LatestFrames() const;
+  oculus::SharedBytes LatestPing() const;
+  // One camera-control command group to the source's camera-control output (the SDI output of
+  // a DeckLink, else the log). InvalidArgument for a bad group; Error before Run opened the source.
+  void SendCameraControl(const std::vector<uint8_t>& command_group);
+  // The sonar's fire configuration; SetSonarConfig re-fires at once (InvalidArgument if invalid,
+  // Error when there is no sonar).
+  bool has_sonar() const;
+  oculus::FireConfig SonarConfig() const;
+  void SetSonarConfig(const oculus::FireConfig& config);
 
  private:
   struct Impl;

@@ -16,6 +16,7 @@ enum class StopReason {
   kEndOfInput,  // "end_of_input": the source ended (file sources)
   kSignal,      // "signal": SIGINT/SIGTERM (exit code 130)
   kKey,         // "key": q in the preview
+  kOperator,    // "operator": the station's stop button
   kDiskLow,     // "disk_low": free space would not leave room to finalize (exit code 74)
   kWriteError,  // "write_error": the writer could not write a sample or finalize (exit code 74)
   kError,       // "error": anything else after the start (exit code 1)

@@ -12,12 +12,28 @@ namespace fs = std::filesystem;
 namespace ve = serdp::videoencoder;
 
 namespace {
-void AddWriterDrops(const std::string& prefix, const ve::TrackStats& t, RecorderSummary* s) {
+void AddWriterDrops(const std::string& prefix, const ve::TrackStats& t, std::map<std::string, int64_t>* drops) {
   for (int r = 0; r < static_cast<int>(ve::DropReason::kCount); ++r)
     if (t.dropped[r])
-      s->drops[prefix + ve::ToString(static_cast<ve::DropReason>(r))] += static_cast<int64_t>(t.dropped[r]);
+      (*drops)[prefix + ve::ToString(static_cast<ve::DropReason>(r))] += static_cast<int64_t>(t.dropped[r]);
 }
 }  // namespace
+
+void Recorder::Impl::GatherDrops(const ve::WriterStats* st, std::map<std::string, int64_t>* drops) {
+  if (st) {
+    for (const auto& t : st->video) AddWriterDrops("writer_" + t.title + "_", t, drops);
+    AddWriterDrops("writer_sonar_", st->sonar, drops);
+  }
+  if (dropped_queue_full.load()) (*drops)["capture_queue_full"] = dropped_queue_full.load();
+  if (dropped_bad_frame.load()) (*drops)["bad_frame"] = dropped_bad_frame.load();
+  const auto ps = capture->pairing_stats();
+  if (ps.unpaired[0]) (*drops)["unpaired_left"] = ps.unpaired[0];
+  if (ps.unpaired[1]) (*drops)["unpaired_right"] = ps.unpaired[1];
+  if (ps.late[0]) (*drops)["late_left"] = ps.late[0];
+  if (ps.late[1]) (*drops)["late_right"] = ps.late[1];
+  for (const auto& [reason, n] : capture->source_stats().drops)
+    if (n) (*drops)["source_" + reason] = n;
+}
 
 RecorderSummary Recorder::Impl::Finish() {
   const Timestamp end = clock->Now();
@@ -48,12 +64,9 @@ RecorderSummary Recorder::Impl::Finish() {
       if (s.stop_reason != StopReason::kWriteError && s.stop_reason != StopReason::kDiskLow)
         s.stop_reason = StopReason::kWriteError;
     }
-    for (const auto& t : st.video) {
-      s.frames_written.push_back(static_cast<int64_t>(t.written));
-      AddWriterDrops("writer_" + t.title + "_", t, &s);
-    }
+    for (const auto& t : st.video) s.frames_written.push_back(static_cast<int64_t>(t.written));
     s.pings_written = static_cast<int64_t>(st.sonar.written);
-    AddWriterDrops("writer_sonar_", st.sonar, &s);
+    GatherDrops(&st, &s.drops);
     std::error_code ec;
     s.file_bytes = static_cast<int64_t>(fs::file_size(path, ec));
     if (head) {
@@ -69,15 +82,7 @@ RecorderSummary Recorder::Impl::Finish() {
     s.file.clear();
     s.track_names.clear();
   }
-  if (dropped_queue_full.load()) s.drops["capture_queue_full"] = dropped_queue_full.load();
-  if (dropped_bad_frame.load()) s.drops["bad_frame"] = dropped_bad_frame.load();
-  const auto ps = capture->pairing_stats();
-  if (ps.unpaired[0]) s.drops["unpaired_left"] = ps.unpaired[0];
-  if (ps.unpaired[1]) s.drops["unpaired_right"] = ps.unpaired[1];
-  if (ps.late[0]) s.drops["late_left"] = ps.late[0];
-  if (ps.late[1]) s.drops["late_right"] = ps.late[1];
-  for (const auto& [reason, n] : capture->source_stats().drops)
-    if (n) s.drops["source_" + reason] = n;
+  if (!w) GatherDrops(nullptr, &s.drops);
   {
     std::lock_guard l(sonar_mutex);
     s.pings_received = pings_received;

@@ -115,7 +115,7 @@ void Recorder::Impl::OpenSonar() {
 
 // io thread: straight to the writer's sonar path, stamped with the receive time.
 void Recorder::Impl::OnPing(const oculus::Ping& p) {
-  if (opt.display) {
+  if (opt.display || opt.live_view) {
     std::lock_guard l(preview_mutex);
     preview_ping = p.data;
   }
@@ -201,7 +201,7 @@ void Recorder::Impl::CaptureLoop() {
   const bool live = info.live || opt.force_live;
   const int64_t duration_ns = static_cast<int64_t>(opt.duration_s * 1e9);
   while (auto s = capture->Next()) {
-    if (opt.display) {
+    if (opt.display || opt.live_view) {
       std::lock_guard l(preview_mutex);
       preview_frames.clear();
       for (const auto& f : s->frames) preview_frames.push_back(f.image);

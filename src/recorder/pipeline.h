@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -31,7 +32,11 @@ struct Recorder::Impl {
   RecorderOptions opt;
   Clock* clock = &SteadyClock::Instance();
   std::filesystem::path path;
+  std::filesystem::path status_dir;  // the output directory (disk free)
   bool ran = false;
+  // Live view (live.cpp): true once Run opened the sources (capture, client, queue are set and
+  // stay until destruction), false again once Run is finishing.
+  std::atomic<bool> sources_open{false};
 
   // Embedded simulated head (sim_head.cpp).
   std::shared_ptr<sim::SensorHead> head;
@@ -110,6 +115,9 @@ struct Recorder::Impl {
   void WriteSimCalibration(videoencoder::WriterOptions* wo);
   // X.groundtruth.tum: one left-camera pose per recorded left frame; returns the pose count.
   int64_t WriteGroundTruth();
+
+  // finish.cpp: the drops by reason the summary and the live status report.
+  void GatherDrops(const videoencoder::WriterStats* st, std::map<std::string, int64_t>* drops);
 
   // supervisor.cpp
   void Supervise(const std::filesystem::path& out_dir);  // until a stop condition

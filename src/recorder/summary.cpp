@@ -24,6 +24,8 @@ std::string_view ToString(StopReason reason) {
       return "signal";
     case StopReason::kKey:
       return "key";
+    case StopReason::kOperator:
+      return "operator";
     case StopReason::kDiskLow:
       return "disk_low";
     case StopReason::kWriteError:

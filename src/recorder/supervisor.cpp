@@ -2,7 +2,6 @@
 // status line, disk watchdog, the sonar-outage test hook, preview), then the ordered shutdown
 // and the summary.
 #include <spdlog/spdlog.h>
-#include <sys/statvfs.h>
 
 #include <chrono>
 #include <cmath>
@@ -22,13 +21,9 @@ namespace bm = serdp::blackmagic;
 namespace ve = serdp::videoencoder;
 
 namespace {
+using detail::FreeBytes;
 using detail::Num;
 
-int64_t FreeBytes(const fs::path& dir) {
-  struct statvfs st {};
-  if (::statvfs(dir.c_str(), &st) != 0) return -1;
-  return static_cast<int64_t>(st.f_bavail) * static_cast<int64_t>(st.f_frsize);
-}
 
 std::chrono::nanoseconds Seconds(double s) {
   return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::duration<double>(s));
@@ -69,10 +64,12 @@ RecorderSummary Recorder::Run() {
   }
   const fs::path out_dir = m.path.has_parent_path() ? m.path.parent_path() : fs::current_path();
   SERDP_CHECK_THROW(fs::is_directory(out_dir), OutputError, "output directory ", out_dir.string(), " does not exist");
+  m.status_dir = out_dir;
 
   m.OpenCamera();
   m.queue = std::make_unique<BoundedQueue<bm::CaptureSample>>(opt.queue_depth);
   m.OpenSonar();
+  m.sources_open.store(true);
 
   if (opt.display) {
     const char* d = std::getenv("DISPLAY");
@@ -87,7 +84,7 @@ RecorderSummary Recorder::Run() {
   if (!opt.start_paused) {
     m.StartRecording();
   } else {
-    spdlog::info("waiting for SIGUSR1 (or \\ in the preview) to start recording");
+    spdlog::info("waiting for SIGUSR1 (or \\ in the preview, or the station's record button) to start recording");
   }
 
   std::thread capture_thread([&m] { m.CaptureLoop(); });
@@ -101,6 +98,7 @@ RecorderSummary Recorder::Run() {
   feed_thread.join();
   if (m.client) m.client->Stop();
   if (m.sim_server) m.sim_server->Stop();
+  m.sources_open.store(false);
   return m.Finish();
 }
 

@@ -47,6 +47,7 @@ TEST(StopReason, NamesAndExitCodesAreTheSummaryContract) {
                                                                  {StopReason::kEndOfInput, "end_of_input"},
                                                                  {StopReason::kSignal, "signal"},
                                                                  {StopReason::kKey, "key"},
+                                                                 {StopReason::kOperator, "operator"},
                                                                  {StopReason::kDiskLow, "disk_low"},
                                                                  {StopReason::kWriteError, "write_error"},
                                                                  {StopReason::kError, "error"}};
@@ -60,7 +61,8 @@ TEST(StopReason, NamesAndExitCodesAreTheSummaryContract) {
   EXPECT_EQ(StopExitCode(StopReason::kWriteError), exit_code::kIoError);
   EXPECT_EQ(StopExitCode(StopReason::kDiskLow), exit_code::kIoError);
   EXPECT_EQ(StopExitCode(StopReason::kError), exit_code::kFailure);
-  for (StopReason r : {StopReason::kDuration, StopReason::kFrames, StopReason::kEndOfInput, StopReason::kKey})
+  for (StopReason r :
+       {StopReason::kDuration, StopReason::kFrames, StopReason::kEndOfInput, StopReason::kKey, StopReason::kOperator})
     EXPECT_EQ(StopExitCode(r), exit_code::kOk);
 }
 
