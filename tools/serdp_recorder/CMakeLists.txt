@@ -6,4 +6,4 @@ if(NOT TARGET serdp::recorder)
   return()
 endif()
 serdp_add_tool(NAME serdp_recorder SRCS main.cpp
-  LIBS serdp::recorder serdp::sim serdp::blackmagic serdp::core spdlog::spdlog opencv_imgproc Threads::Threads)
+  LIBS serdp::recorder serdp::station serdp::sim serdp::blackmagic serdp::core spdlog::spdlog opencv_imgproc Threads::Threads)

@@ -18,6 +18,7 @@
 #include "core/exit_codes.h"
 #include "core/logging.h"
 #include "recorder/recorder.h"
+#include "station/station.h"
 
 namespace {
 
@@ -70,11 +71,17 @@ int Run(int argc, char** argv) {
   app.add_option("--profile", o.profile, "ProRes profile")
       ->check(CLI::IsMember({"proxy", "lt", "standard", "hq"}))
       ->capture_default_str();
-  app.add_flag("--start-paused", o.start_paused, "wait for SIGUSR1 (or \\ in the preview) before recording");
+  app.add_flag("--start-paused", o.start_paused,
+               "wait for SIGUSR1 (or \\ in the preview, or the station's record button) before recording");
   app.add_option("--min-free-mb", o.min_free_mb,
                  "stop cleanly when free disk space (beyond what finalizing needs) drops below this")
       ->capture_default_str();
   app.add_flag("--display", o.display, "preview window with camera-control keys (needs DISPLAY)");
+  std::string ui, ui_token;
+  auto* ui_opt = app.add_option("--ui", ui, "[ADDR:]PORT: serve the operator's page (docs/station.md), 127.0.0.1 "
+                                            "unless ADDR is given; prints the address to open");
+  app.add_option("--ui-token", ui_token, "token the page must present (default: random when ADDR is not loopback)")
+      ->needs(ui_opt);
   app.add_option("--queue", o.queue_depth, "capture samples buffered in front of the encoders")->capture_default_str();
   app.add_option("--camera-address", camera_address, "camera-control destination: 1, 2 or 255 (all)")
       ->check(CLI::IsMember({1, 2, 255}))
@@ -124,7 +131,10 @@ int Run(int argc, char** argv) {
     tools::ExecSibling("serdp_bench_recorder", args);
   }
 
+  o.live_view = !ui.empty();
   recorder::Recorder rec(o);
+  const auto ui_station = station::StartStation(rec, ui, ui_token);
+  if (ui_station) std::cerr << "serdp_recorder: station: open " << ui_station->url() << "\n" << std::flush;
   // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
   std::thread watcher([&rec, sigs] {
     while (true) {

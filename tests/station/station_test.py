@@ -1,0 +1,414 @@
+#!/usr/bin/env python3
+"""station/<test>: serdp_recorder --sim --ui run as a process, driven through its HTTP API and
+WebSocket (a minimal client below), and its page loaded in headless Chromium over the DevTools
+protocol.   station_test.py api|security|slow_client|browser BIN_DIR OUT_DIR"""
+import base64
+import json
+import os
+import re
+import shutil
+import socket
+import struct
+import subprocess
+import sys
+import tempfile
+import threading
+import time
+import urllib.error
+import urllib.request
+
+TEST, BIN, OUT = sys.argv[1], sys.argv[2], sys.argv[3]
+
+
+def fail(msg):
+    print(f"station/{TEST}: FAIL: {msg}", file=sys.stderr)
+    sys.exit(1)
+
+
+def check(cond, msg):
+    if not cond:
+        fail(msg)
+
+
+class Recorder:
+    """serdp_recorder with --ui; collects stderr, parses the station's address from it."""
+
+    def __init__(self, *args, ui="127.0.0.1:0"):
+        self.mov = os.path.join(OUT, "rec.mov")
+        cmd = [os.path.join(BIN, "serdp_recorder"), "--sim", "-o", self.mov, "--ui", ui, *args]
+        self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        self.err_lines = []
+        self.url = None
+        self.ready = threading.Event()
+        self.t = threading.Thread(target=self._read_err, daemon=True)
+        self.t.start()
+        if not self.ready.wait(30):
+            self.p.kill()
+            fail("no station address printed: " + "".join(self.err_lines[-20:]))
+        m = re.match(r"http://([^:/]+):(\d+)/(\?token=(\w+))?", self.url)
+        self.host, self.port, self.token = m.group(1), int(m.group(2)), m.group(4)
+
+    def _read_err(self):
+        for line in self.p.stderr:
+            self.err_lines.append(line)
+            m = re.search(r"station: open (\S+)", line)
+            if m:
+                self.url = m.group(1)
+                self.ready.set()
+
+    def stderr(self):
+        return "".join(self.err_lines)
+
+    def finish(self, timeout=30):
+        """Waits for the exit; returns (exit code, summary)."""
+        try:
+            out, _ = self.p.communicate(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            fail("the recorder did not exit")
+        self.t.join(5)
+        try:
+            return self.p.returncode, json.loads(out)
+        except ValueError:
+            fail(f"no JSON summary (exit {self.p.returncode}): {out!r}\n{self.stderr()[-2000:]}")
+
+    def request(self, method, path, token=None, headers=None):
+        """(status, body) of one HTTP request to the station."""
+        url = f"http://127.0.0.1:{self.port}{path}"
+        if token:
+            url += ("&" if "?" in url else "?") + "token=" + token
+        req = urllib.request.Request(url, method=method, data=b"" if method == "POST" else None)
+        for k, v in (headers or {}).items():
+            req.add_header(k, v)
+        try:
+            with urllib.request.urlopen(req, timeout=10) as r:
+                return r.status, r.read().decode()
+        except urllib.error.HTTPError as e:
+            return e.code, e.read().decode()
+
+    def api(self, method, path):
+        status, body = self.request(method, path, self.token)
+        try:
+            return status, json.loads(body)
+        except ValueError:
+            return status, {"raw": body}
+
+    def status(self):
+        s, b = self.api("GET", "/api/status")
+        check(s == 200, f"GET /api/status: {s} {b}")
+        return b
+
+    def wait(self, what, pred, timeout=15):
+        end = time.time() + timeout
+        while time.time() < end:
+            s = self.status()
+            if pred(s):
+                return s
+            time.sleep(0.2)
+        fail(f"timed out waiting for {what}; last status {json.dumps(s)}")
+
+
+class WebSocket:
+    """A client of RFC 6455 just big enough for these tests (masked frames out, any in)."""
+
+    def __init__(self, port, path, headers=None, rcvbuf=None):
+        self.s = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
+        if rcvbuf:
+            self.s.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, rcvbuf)
+        self.s.settimeout(30)
+        self.s.connect(("127.0.0.1", port))
+        key = base64.b64encode(os.urandom(16)).decode()
+        extra = "".join(f"{k}: {v}\r\n" for k, v in (headers or {}).items())
+        self.s.sendall((f"GET {path} HTTP/1.1\r\nHost: 127.0.0.1:{port}\r\nUpgrade: websocket\r\n"
+                        f"Connection: Upgrade\r\nSec-WebSocket-Key: {key}\r\nSec-WebSocket-Version: 13\r\n"
+                        f"{extra}\r\n").encode())
+        head = b""
+        while b"\r\n\r\n" not in head:
+            chunk = self.s.recv(1)
+            if not chunk:
+                break
+            head += chunk
+        self.status = int(head.split(b" ")[1]) if head.startswith(b"HTTP/1.1 ") else 0
+        self.buf = b""
+
+    def _read(self, n):
+        while len(self.buf) < n:
+            chunk = self.s.recv(1 << 20)
+            if not chunk:
+                raise EOFError("closed")
+            self.buf += chunk
+        out, self.buf = self.buf[:n], self.buf[n:]
+        return out
+
+    def send_text(self, text):
+        data = text.encode()
+        mask = os.urandom(4)
+        n = len(data)
+        head = bytes([0x81]) + (bytes([0x80 | n]) if n < 126 else
+                                bytes([0x80 | 126]) + struct.pack(">H", n) if n < 65536 else
+                                bytes([0x80 | 127]) + struct.pack(">Q", n))
+        self.s.sendall(head + mask + bytes(b ^ mask[i % 4] for i, b in enumerate(data)))
+
+    def recv(self):
+        """(opcode, payload) of the next whole message."""
+        payload, opcode = b"", None
+        while True:
+            b0, b1 = self._read(2)
+            n = b1 & 0x7F
+            if n == 126:
+                n = struct.unpack(">H", self._read(2))[0]
+            elif n == 127:
+                n = struct.unpack(">Q", self._read(8))[0]
+            mask = self._read(4) if b1 & 0x80 else None
+            data = self._read(n)
+            if mask:
+                data = bytes(b ^ mask[i % 4] for i, b in enumerate(data))
+            if opcode is None:
+                opcode = b0 & 0x0F
+            payload += data
+            if b0 & 0x80:
+                return opcode, payload
+
+
+def test_api():
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--start-paused", "--duration", "60")
+    s = rec.wait("the recorder to run", lambda s: s["running"])
+    check(not s["recording"] and s["file"] == "", f"--start-paused should wait: {s}")
+    check(s["sonar"]["enabled"], "the --sim sonar is not enabled")
+
+    # Camera control: the bytes the camera-control output gets (logged by the sim's output).
+    # Instantaneous autofocus is the manual's example (there to camera 4: 04 04 00 00 00 01 00 00).
+    st, b = rec.api("POST", "/api/camera?camera=1&control=autofocus")
+    check(st == 200 and b.get("sent") == "01 04 00 00 00 01 00 00", f"autofocus: {st} {b}")
+    # Focus 0.5 to all: group header FF 06 00 00, lens/focus/fixed16/assign 00 00 80 00,
+    # 0.5 * 2048 = 0x0400 little-endian, 2 bytes padding.
+    st, b = rec.api("POST", "/api/camera?camera=both&control=focus&value=0.5")
+    check(st == 200 and b.get("sent") == "ff 06 00 00 00 00 80 00 00 04 00 00", f"focus: {st} {b}")
+    time.sleep(0.3)
+    log = rec.stderr()
+    for line in ("camera control -> camera 1: 01 04 00 00 00 01 00 00",
+                 "camera control -> camera all: ff 06 00 00 00 00 80 00 00 04 00 00"):
+        check(line in log, f"the camera-control output never got '{line}'")
+    sent_before = log.count("camera control ->")
+    # Out of range / unknown: refused with a message, nothing sent.
+    for q, why in (("camera=1&control=focus&value=1.5", "focus"), ("camera=3&control=focus&value=0.5", "camera"),
+                   ("camera=2&control=white_balance&value=90000", "white-balance temperature"),
+                   ("camera=2&control=warp&value=1", "unknown"), ("camera=1&control=iris&value=x", "number")):
+        st, b = rec.api("POST", "/api/camera?" + q)
+        check(st == 400 and not b.get("ok") and why.lower() in b.get("error", "").lower(),
+              f"{q} should be refused naming '{why}': {st} {b}")
+    for q, why in (("range_m=50", "outside"), ("range_m=12&freq=high", "outside"), ("gain_percent=0", "gain"),
+                   ("ping_rate=warp", "ping rate"), ("data_bits=12", "data_bits"), ("freq=3", "freq")):
+        st, b = rec.api("POST", "/api/sonar?" + q)
+        check(st == 400 and why.lower() in b.get("error", "").lower(), f"sonar {q} should be refused: {st} {b}")
+    st, b = rec.api("GET", "/api/camera?camera=1&control=autofocus")
+    check(st == 405, f"GET on a control should be refused: {st}")
+    time.sleep(0.3)
+    check(rec.stderr().count("camera control ->") == sent_before, "a refused control reached the camera")
+
+    # Sonar range: the next pings cover the new range.
+    s = rec.wait("a ping", lambda s: "last_ping" in s["sonar"])
+    old = s["sonar"]["last_ping"]["range_m"]
+    new = 2.5 if abs(old - 2.5) > 0.5 else 6.0
+    st, b = rec.api("POST", f"/api/sonar?range_m={new}&gain_percent=30")
+    check(st == 200 and b.get("ok"), f"sonar range: {st} {b}")
+    s = rec.wait(f"pings at {new} m", lambda s: abs(s["sonar"]["last_ping"]["range_m"] - new) < 0.05 * new)
+    check(abs(s["sonar"]["last_ping"]["gain_percent"] - 30) < 1, f"gain not applied: {s['sonar']}")
+    print(f"station/api: sonar range {old:.2f} -> {s['sonar']['last_ping']['range_m']:.2f} m")
+
+    # Record, pause, record, stop: a finalized file with both tracks.
+    st, b = rec.api("POST", "/api/record?action=start")
+    check(st == 200, f"record: {st} {b}")
+    s = rec.wait("frames", lambda s: s["recording"] and min(s["frames"].values() or [0]) >= 15)
+    check(s["file"] == rec.mov, f"file {s['file']}")
+    st, b = rec.api("POST", "/api/record?action=bogus")
+    check(st == 400, f"bad action: {st}")
+    st, b = rec.api("POST", "/api/record?action=stop")
+    check(st == 200, f"stop: {st} {b}")
+    code, summary = rec.finish()
+    check(code == 0 and summary["stop_reason"] == "operator" and summary["finalized"],
+          f"stop should finalize and exit 0: {code} {summary}")
+    check(min(summary["frames"].values()) >= 15, f"frames {summary['frames']}")
+    if shutil.which("ffprobe"):
+        probe = subprocess.run(["ffprobe", "-v", "error", "-show_entries", "stream=codec_name", "-of", "csv=p=0",
+                                rec.mov], capture_output=True, text=True)
+        check(probe.returncode == 0 and probe.stdout.split().count("prores") == 2,
+              f"ffprobe: {probe.returncode} {probe.stdout} {probe.stderr}")
+    print(f"station/api: ok, {summary['frames']} frames, {summary['pings']} pings, stop_reason operator")
+
+
+def test_security():
+    rec = Recorder("--size", "160x120", "--fps", "10", "--duration", "60", ui="0.0.0.0:0")
+    check(rec.token and len(rec.token) >= 32, f"a non-loopback bind needs a printed token: {rec.url}")
+    for path in ("/", "/station.js", "/api/status", "/api/controls"):
+        st, _ = rec.request("GET", path)
+        check(st == 401, f"{path} without the token: {st}")
+        st, _ = rec.request("GET", path, "x" * len(rec.token))
+        check(st == 401, f"{path} with a wrong token: {st}")
+    st, _ = rec.request("POST", "/api/record?action=stop")
+    check(st == 401, f"stop without the token: {st}")
+    st, _ = rec.request("GET", "/api/status", headers={"Authorization": "Bearer " + rec.token})
+    check(st == 200, f"bearer token: {st}")
+    st, body = rec.request("GET", "/", rec.token)
+    check(st == 200 and "station.js" in body, f"page with the token: {st}")
+    st, _ = rec.request("GET", "/api/status", headers={"Cookie": "serdp_token=" + rec.token})
+    check(st == 200, f"cookie token: {st}")
+    # Another site's page in the operator's browser (cookie sent along) is refused by origin.
+    st, _ = rec.request("POST", "/api/record?action=stop", rec.token, headers={"Origin": "http://evil.example"})
+    check(st == 403, f"cross-origin POST: {st}")
+    ws = WebSocket(rec.port, "/ws")
+    check(ws.status == 401, f"WebSocket without the token: {ws.status}")
+    ws = WebSocket(rec.port, "/ws?token=" + rec.token)
+    check(ws.status == 101, f"WebSocket with the token: {ws.status}")
+    op, msg = ws.recv()
+    check(op == 1 and json.loads(msg)["type"] == "status", "first WebSocket message is not a status")
+    # No request names a file: paths outside the page's list are 404, whatever they spell.
+    for path in ("/../../etc/passwd", "/etc/passwd", "/%2e%2e/CMakeLists.txt", "/index.html/../station.js"):
+        st, _ = rec.request("GET", path, rec.token)
+        check(st == 404, f"{path}: {st}")
+    check(rec.status()["station"]["refused"] >= 11, "refusals not counted")
+    rec.p.terminate()
+    code, summary = rec.finish()
+    check(code == 130 and summary["finalized"], f"SIGTERM: {code} {summary}")
+
+    # Loopback without a token: only loopback Host names (a DNS-rebound page is refused).
+    rec = Recorder("--size", "160x120", "--fps", "10", "--duration", "60")
+    check(rec.token is None, f"no token expected on loopback: {rec.url}")
+    st, _ = rec.request("GET", "/api/status")
+    check(st == 200, f"loopback status: {st}")
+    st, _ = rec.request("GET", "/api/status", headers={"Host": f"evil.example:{rec.port}"})
+    check(st == 403, f"foreign Host on loopback: {st}")
+    rec.p.terminate()
+    rec.finish()
+    # A token given on loopback is required too; a bad --ui is a usage error.
+    p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--ui", "nohost:x", "-o",
+                        os.path.join(OUT, "x.mov")], capture_output=True, text=True, timeout=30)
+    check(p.returncode == 2 and "--ui" in p.stderr, f"bad --ui: {p.returncode} {p.stderr}")
+    print("station/security: ok")
+
+
+def test_slow_client():
+    # A client that completes the handshake and never reads: its queue fills and messages are
+    # dropped (counted) while the recording keeps every frame.
+    fps, duration = 15, 15
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", str(fps), "--duration", str(duration))
+    stalled = WebSocket(rec.port, "/ws", rcvbuf=4096)
+    check(stalled.status == 101, f"handshake {stalled.status}")
+    reader = WebSocket(rec.port, "/ws")  # a healthy page beside it keeps receiving
+    got = {"images": 0, "status": 0, "last": None}
+
+    def read():
+        try:
+            while True:
+                op, msg = reader.recv()
+                if op == 2:
+                    got["images"] += 1
+                else:
+                    got["status"] += 1
+                    got["last"] = json.loads(msg)
+        except (EOFError, OSError):
+            pass
+
+    threading.Thread(target=read, daemon=True).start()
+    code, summary = rec.finish(timeout=duration + 30)
+    check(code == 0 and summary["finalized"], f"recording: {code} {summary}")
+    # The sim renders late on a loaded machine (source_render_late, before capture); what the
+    # station could cause is the capture queue or the writer falling behind.
+    caused = {k: v for k, v in summary["drops"].items() if k == "capture_queue_full" or k.startswith("writer_")}
+    check(not caused, f"capture dropped samples with a stalled page: {summary['drops']}")
+    frames = min(summary["frames"].values())
+    check(frames == summary["samples_captured"], f"captured {summary['samples_captured']}, written {frames}")
+    check(frames > 0, "no frames")
+    check(got["images"] >= 10 and got["status"] >= 5, f"the healthy page starved: {got}")
+    station = got["last"]["station"]
+    check(station["ws_dropped"] > 0, f"the stalled client's messages were not dropped and counted: {station}")
+    print(f"station/slow_client: ok, {frames} frames, no capture drops, healthy page got {got['images']} images + "
+          f"{got['status']} status, stalled client: {station['ws_dropped']} messages dropped")
+
+
+def test_browser():
+    chrome = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+    check(os.access(chrome, os.X_OK), f"{chrome} not found (scripts/setup installs chromium)")
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "60")
+    profile = tempfile.mkdtemp()
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+             "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
+             "--window-size=1280,1100", "--remote-debugging-port=0", "about:blank"]
+    ch = subprocess.Popen([chrome, *flags], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        devtools = None
+        end = time.time() + 30
+        while time.time() < end and devtools is None:
+            line = ch.stderr.readline()
+            m = re.search(r"DevTools listening on ws://127.0.0.1:(\d+)(/\S+)", line)
+            if m:
+                devtools = int(m.group(1)), m.group(2)
+        check(devtools, "chromium did not start its DevTools endpoint")
+        # The page target (not the browser) evaluates scripts.
+        with urllib.request.urlopen(f"http://127.0.0.1:{devtools[0]}/json/list", timeout=10) as r:
+            page = next(t for t in json.load(r) if t["type"] == "page")
+        path = page["webSocketDebuggerUrl"].split(f":{devtools[0]}", 1)[1]
+        cdp = WebSocket(devtools[0], path)
+        check(cdp.status == 101, f"DevTools handshake {cdp.status}")
+        ids = iter(range(1, 1 << 30))
+
+        def call(method, **params):
+            i = next(ids)
+            cdp.send_text(json.dumps({"id": i, "method": method, "params": params}))
+            while True:
+                op, msg = cdp.recv()
+                m = json.loads(msg)
+                if m.get("id") == i:
+                    check("error" not in m, f"{method}: {m.get('error')}")
+                    return m["result"]
+
+        def probe():
+            r = call("Runtime.evaluate", returnByValue=True,
+                     expression="JSON.stringify({probe: Object.assign({}, document.getElementById('probe').dataset),"
+                                "rec: document.getElementById('rec').textContent,"
+                                "cam0: document.getElementById('cam0').naturalWidth,"
+                                "cam1: document.getElementById('cam1').naturalWidth,"
+                                "fan: document.getElementById('fan').naturalWidth,"
+                                "msg: document.getElementById('message').textContent,"
+                                "controls: document.querySelectorAll('#camera-rows button').length})")
+            return json.loads(r["result"]["value"])
+
+        call("Page.enable")
+        call("Page.navigate", url=rec.url)
+        time.sleep(6)
+        a = probe()
+        time.sleep(5)
+        b = probe()
+        shot = call("Page.captureScreenshot", format="png")
+        png = os.path.join(OUT, "station.png")
+        with open(png, "wb") as f:
+            f.write(base64.b64decode(shot["data"]))
+        print(f"station/browser: page state {json.dumps(b)}")
+        p, q = a["probe"], b["probe"]
+        for k in ("cam0", "cam1", "fan"):
+            check(int(q[k]) > int(p[k]) > 0, f"{k}: images did not keep coming ({p[k]} then {q[k]})")
+            check(int(q[k + "Distinct"]) >= 2, f"{k}: the images did not change ({q[k + 'Distinct']} distinct)")
+            check(b[k] > 0, f"{k}: the image did not decode (width {b[k]})")
+        check(int(q["lastFrames"]) > int(q["firstFrames"]) >= 0, f"frame counter did not rise: {q}")
+        check(int(q["lastPings"]) > int(q["firstPings"]) >= 0, f"ping counter did not rise: {q}")
+        check(b["rec"] == "REC", f"recording state shown as {b['rec']!r}")
+        check(b["controls"] >= 7, f"camera controls missing ({b['controls']})")
+        # A control from the page itself: its focus button, out of range, shows the refusal.
+        call("Runtime.evaluate", expression="document.getElementById('cam-focus-value').value = 2;"
+                                            "document.querySelector('#camera-rows button').click()")
+        time.sleep(1)
+        c = probe()
+        check("focus" in c["msg"].lower() and "outside" in c["msg"].lower(), f"refusal not shown: {c['msg']!r}")
+        print(f"station/browser: ok, screenshot {png}")
+    finally:
+        ch.kill()
+        ch.wait()
+        shutil.rmtree(profile, ignore_errors=True)
+        rec.p.terminate()
+        rec.finish()
+
+
+if __name__ == "__main__":
+    shutil.rmtree(OUT, ignore_errors=True)
+    os.makedirs(OUT)
+    {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser}[TEST]()
