@@ -5,11 +5,18 @@
 // profile, in the same run, and report the throughput ratio.
 #include "bench.h"
 
+// clang-format off
+#include <utility>
+#include <boost/asio.hpp>
+#include <boost/beast/core.hpp>
+#include <boost/beast/websocket.hpp>
+// clang-format on
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -17,11 +24,13 @@
 #include <fstream>
 #include <mutex>
 #include <sstream>
+#include <thread>
 
 #include "blackmagic/capture_source.h"
 #include "core/error.h"
 #include "recorder/recorder.h"
 #include "sim/sensor_head.h"
+#include "station/station.h"
 
 namespace serdp::recorder {
 
@@ -107,6 +116,37 @@ std::vector<std::array<cv::Mat, 2>> RenderFrames(cv::Size size, int n) {
   return out;
 }
 
+// One operator's page: a WebSocket client on its own thread reading every message until the
+// station closes the connection.
+class Page {
+ public:
+  explicit Page(uint16_t port)
+      : thread_([this, port] {
+          namespace beast = boost::beast;
+          boost::asio::io_context io;
+          beast::websocket::stream<boost::asio::ip::tcp::socket> ws(io);
+          try {
+            ws.next_layer().connect({boost::asio::ip::make_address("127.0.0.1"), port});
+            ws.handshake("127.0.0.1:" + std::to_string(port), "/ws");
+            beast::flat_buffer b;
+            while (true) {
+              ws.read(b);
+              messages_.fetch_add(1);
+              bytes_.fetch_add(static_cast<int64_t>(b.size()));
+              b.consume(b.size());
+            }
+          } catch (const std::exception&) {  // the station went away: done
+          }
+        }) {}
+  ~Page() { thread_.join(); }
+  int64_t messages() const { return messages_.load(); }
+  int64_t bytes() const { return bytes_.load(); }
+
+ private:
+  std::atomic<int64_t> messages_{0}, bytes_{0};
+  std::thread thread_;
+};
+
 int64_t TotalDrops(const RecorderSummary& s) {
   int64_t n = 0;
   for (const auto& [k, v] : s.drops) n += v;
@@ -131,34 +171,58 @@ std::string RunBenchmark(const BenchOptions& bo) {
   std::vector<std::array<cv::Mat, 2>> largest;
   for (const cv::Size& size : bo.sizes) {
     auto frames = RenderFrames(size, 8);
-    RecorderOptions o;
-    o.camera = "memory";
-    o.stereo = true;
-    o.sim_sonar = bo.sonar_hz > 0;
-    o.sonar = bo.sonar_hz > 0 ? "auto" : "none";
-    o.ping_rate = bo.sonar_hz > 15 ? "highest" : bo.sonar_hz > 10 ? "high" : "normal";
-    o.sim_ping_hz = bo.sonar_hz;
-    o.duration_s = bo.seconds;
-    o.codec = bo.codec;
-    o.profile = bo.profile;
-    o.output = dir / ("sustained_" + std::to_string(size.width) + ".mov");
-    o.min_free_mb = 0;
-    o.status_interval_s = 5;
-    Recorder rec(o);
-    rec.SetSource(std::make_unique<MemorySource>(frames, bo.fps, true, 0));
-    spdlog::info("bench: {}x{} stereo at {} fps for {} s", size.width, size.height, bo.fps, bo.seconds);
-    const RecorderSummary s = rec.Run();
-    const auto expected = static_cast<int64_t>(bo.seconds * bo.fps);
-    const int64_t written = s.frames_written.empty() ? 0 : s.frames_written[0];
-    const bool ok = TotalDrops(s) == 0 && written >= expected - 1 && s.exit_code == 0;
-    const double ping_hz = s.duration_s > 0 ? static_cast<double>(s.pings_written) / s.duration_s : 0;
-    js << (first ? "" : ",\n") << "    {\"size\": \"" << size.width << "x" << size.height
-       << "\", \"frames_per_track\": " << written << ", \"expected\": " << expected << ", \"drops\": " << TotalDrops(s)
-       << ", \"pings_per_s\": " << ping_hz << ", \"zero_drops\": " << (ok ? "true" : "false") << "}";
-    first = false;
-    if (ok) best = std::to_string(size.width) + "x" + std::to_string(size.height);
-    std::error_code ec;
-    fs::remove(o.output, ec);
+    bool size_ok = true;
+    for (int pages : bo.pages > 0 ? std::vector<int>{0, bo.pages} : std::vector<int>{-1}) {
+      RecorderOptions o;
+      o.camera = "memory";
+      o.stereo = true;
+      o.sim_sonar = bo.sonar_hz > 0;
+      o.sonar = bo.sonar_hz > 0 ? "auto" : "none";
+      o.ping_rate = bo.sonar_hz > 15 ? "highest" : bo.sonar_hz > 10 ? "high" : "normal";
+      o.sim_ping_hz = bo.sonar_hz;
+      o.duration_s = bo.seconds;
+      o.codec = bo.codec;
+      o.profile = bo.profile;
+      o.output = dir / ("sustained_" + std::to_string(size.width) + ".mov");
+      o.min_free_mb = 0;
+      o.status_interval_s = 5;
+      o.live_view = pages >= 0;
+      Recorder rec(o);
+      rec.SetSource(std::make_unique<MemorySource>(frames, bo.fps, true, 0));
+      // pages < 0: no station at all; 0: the station serves, nobody watches; > 0: pages watch.
+      auto st = pages >= 0 ? station::StartStation(rec, "127.0.0.1:0") : nullptr;
+      std::vector<std::unique_ptr<Page>> clients;
+      for (int i = 0; i < pages; ++i) clients.push_back(std::make_unique<Page>(st->port()));
+      spdlog::info("bench: {}x{} stereo at {} fps for {} s, {} page(s)", size.width, size.height, bo.fps, bo.seconds,
+                   std::max(pages, 0));
+      const RecorderSummary s = rec.Run();
+      const station::StationStats ss = st ? st->stats() : station::StationStats{};
+      if (st) st->Stop();  // closes the pages' connections
+      int64_t page_messages = 0, page_bytes = 0;
+      for (const auto& c : clients) {
+        page_messages += c->messages();
+        page_bytes += c->bytes();
+      }
+      clients.clear();
+      const auto expected = static_cast<int64_t>(bo.seconds * bo.fps);
+      const int64_t written = s.frames_written.empty() ? 0 : s.frames_written[0];
+      const bool ok = TotalDrops(s) == 0 && written >= expected - 1 && s.exit_code == 0;
+      const double ping_hz = s.duration_s > 0 ? static_cast<double>(s.pings_written) / s.duration_s : 0;
+      js << (first ? "" : ",\n") << "    {\"size\": \"" << size.width << "x" << size.height
+         << "\", \"frames_per_track\": " << written << ", \"expected\": " << expected
+         << ", \"drops\": " << TotalDrops(s) << ", \"pings_per_s\": " << ping_hz
+         << ", \"zero_drops\": " << (ok ? "true" : "false");
+      if (pages >= 0)
+        js << ", \"pages\": " << pages << ", \"page_messages\": " << page_messages
+           << ", \"page_mb\": " << static_cast<double>(page_bytes) / 1e6
+           << ", \"previews_encoded\": " << ss.previews_encoded << ", \"ws_dropped\": " << ss.ws_dropped;
+      js << "}";
+      first = false;
+      size_ok = size_ok && ok;
+      std::error_code ec;
+      fs::remove(o.output, ec);
+    }
+    if (size_ok) best = std::to_string(size.width) + "x" + std::to_string(size.height);
     largest = std::move(frames);
   }
   js << "\n  ],\n  \"largest_sustained\": \"" << best << "\",\n";

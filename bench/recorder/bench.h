@@ -16,6 +16,10 @@ struct BenchOptions {
   int throughput_frames = 60;  // stereo pairs for the as-fast-as-possible comparison with ffmpeg
   std::string codec = "prores_aw";
   std::string profile = "standard";
+  // > 0: each size is recorded twice in the same run, with the operator's station serving and
+  // no page, then with this many pages connected (reading every preview), to show what the
+  // pages cost the recording (docs/station.md).
+  int pages = 0;
 };
 
 // Runs the benchmark, returns a JSON report.

@@ -29,6 +29,9 @@ int Run(int argc, char** argv) {
   app.add_option("--duration", duration, "seconds per size (default 60)")->check(CLI::NonNegativeNumber);
   app.add_option("--codec", bo.codec, "ProRes encoder")->capture_default_str();
   app.add_option("--profile", bo.profile, "ProRes profile")->capture_default_str();
+  app.add_option("--pages", bo.pages,
+                 "record each size twice: station serving with no page, then with N pages connected")
+      ->check(CLI::Range(0, 8));
   app.add_flag("-v", verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
   InitLogging(LogOptions{verbosity});
