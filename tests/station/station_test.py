@@ -284,6 +284,16 @@ def test_security():
     p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--ui", "nohost:x", "-o",
                         os.path.join(OUT, "x.mov")], capture_output=True, text=True, timeout=30)
     check(p.returncode == 2 and "--ui" in p.stderr, f"bad --ui: {p.returncode} {p.stderr}")
+    # A port already taken: the documented "cannot create" code, before anything is recorded.
+    taken = socket.socket()
+    taken.bind(("127.0.0.1", 0))
+    taken.listen()
+    out = os.path.join(OUT, "taken.mov")
+    p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--duration", "2", "--ui",
+                        str(taken.getsockname()[1]), "-o", out], capture_output=True, text=True, timeout=60)
+    check(p.returncode == 73 and "cannot listen" in p.stderr and not os.path.exists(out),
+          f"port in use: {p.returncode} {p.stderr}")
+    taken.close()
     print("station/security: ok")
 
 
