@@ -5,6 +5,6 @@ find_package(Python3 COMPONENTS Interpreter REQUIRED)
 foreach(t api security slow_client browser)
   add_test(NAME station/${t} COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/station_test.py ${t}
            ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/${t})
-  set_tests_properties(station/${t} PROPERTIES TIMEOUT 120 PROCESSORS 2)
+  set_tests_properties(station/${t} PROPERTIES TIMEOUT 180 PROCESSORS 2)
 endforeach()
 serdp_add_test(NAME station/options SRCS options_test.cpp LIBS serdp::station serdp::core TIMEOUT 60)

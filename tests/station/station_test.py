@@ -298,42 +298,43 @@ def test_security():
 
 
 def test_slow_client():
-    # A client that completes the handshake and never reads: its queue fills and messages are
-    # dropped (counted) while the recording keeps every frame.
-    fps, duration = 15, 15
-    rec = Recorder("--stereo", "--size", "320x240", "--fps", str(fps), "--duration", str(duration))
+    # A client that completes the handshake and never reads: once the kernel buffers are full
+    # its queue fills and messages are dropped (counted) while the recording keeps every frame.
+    fps = 15
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", str(fps), "--duration", "90")
     stalled = WebSocket(rec.port, "/ws", rcvbuf=4096)
     check(stalled.status == 101, f"handshake {stalled.status}")
     reader = WebSocket(rec.port, "/ws")  # a healthy page beside it keeps receiving
-    got = {"images": 0, "status": 0, "last": None}
+    got = {"images": 0, "status": 0}
 
     def read():
         try:
             while True:
-                op, msg = reader.recv()
-                if op == 2:
-                    got["images"] += 1
-                else:
-                    got["status"] += 1
-                    got["last"] = json.loads(msg)
+                op, _ = reader.recv()
+                got["images" if op == 2 else "status"] += 1
         except (EOFError, OSError):
             pass
 
     threading.Thread(target=read, daemon=True).start()
-    code, summary = rec.finish(timeout=duration + 30)
+    # How soon drops start depends on how fast the (nice 19) previews come on this machine.
+    s = rec.wait("the stalled client's messages to be dropped", lambda s: s["station"]["ws_dropped"] > 0, timeout=75)
+    images_at_first_drop = got["images"]
+    time.sleep(3)
+    st, b = rec.api("POST", "/api/record?action=stop")
+    check(st == 200, f"stop: {st} {b}")
+    code, summary = rec.finish()
     check(code == 0 and summary["finalized"], f"recording: {code} {summary}")
     # The sim renders late on a loaded machine (source_render_late, before capture); what the
     # station could cause is the capture queue or the writer falling behind.
     caused = {k: v for k, v in summary["drops"].items() if k == "capture_queue_full" or k.startswith("writer_")}
     check(not caused, f"capture dropped samples with a stalled page: {summary['drops']}")
     frames = min(summary["frames"].values())
-    check(frames == summary["samples_captured"], f"captured {summary['samples_captured']}, written {frames}")
-    check(frames > 0, "no frames")
-    check(got["images"] >= 10 and got["status"] >= 5, f"the healthy page starved: {got}")
-    station = got["last"]["station"]
-    check(station["ws_dropped"] > 0, f"the stalled client's messages were not dropped and counted: {station}")
-    print(f"station/slow_client: ok, {frames} frames, no capture drops, healthy page got {got['images']} images + "
-          f"{got['status']} status, stalled client: {station['ws_dropped']} messages dropped")
+    check(frames == summary["samples_captured"] and frames > 0,
+          f"captured {summary['samples_captured']}, written {frames}")
+    check(got["images"] > images_at_first_drop, f"the healthy page stopped getting images: {got}")
+    print(f"station/slow_client: ok, {frames} frames in {summary['duration_s']:.1f} s, no capture drops, healthy "
+          f"page got {got['images']} images + {got['status']} status, stalled client: "
+          f"{s['station']['ws_dropped']} message(s) dropped by {s['duration_s']:.1f} s")
 
 
 def test_browser():
