@@ -47,7 +47,8 @@ struct LiveStatus {
   bool stopping = false;
   std::string file;  // "" until the recording starts
   double duration_s = 0;
-  std::string camera;  // source name
+  int64_t record_start_ns = 0;  // clock time of the file's time zero (0 until recording)
+  std::string camera;           // source name
   int cameras = 0;
   cv::Size size;
   double fps = 0;
@@ -96,7 +97,8 @@ class Recorder {
   LiveStatus Status() const;
   // The latest capture instant (one frame per camera, shared buffers: do not write into them)
   // and the latest ping; empty / nullptr before the first.
-  std::vector<cv::Mat> LatestFrames() const;
+  // `t` / `sequence` (optional) get its capture time and a count that grows with every instant.
+  std::vector<cv::Mat> LatestFrames(Timestamp* t = nullptr, int64_t* sequence = nullptr) const;
   oculus::SharedBytes LatestPing() const;
   // One camera-control command group to the source's camera-control output (the SDI output of
   // a DeckLink, else the log). InvalidArgument for a bad group; Error before Run opened the source.

@@ -32,12 +32,16 @@ struct StationOptions {
   // Required on every HTTP request and on the WebSocket when set. A non-loopback address
   // without one gets a random one at Start (printed with the URL).
   std::string token;
-  double preview_fps = 4;              // camera previews and fan per second (0.5..30)
-  int preview_width = 480;             // camera preview width in pixels (64..1920), height by aspect
-  int fan_width = 480;                 // sonar fan image width (64..1920)
-  int jpeg_quality = 75;               // 10..100
-  double status_hz = 2;                // status messages per second (0.2..20)
-  size_t client_queue = 8;             // messages waiting per WebSocket client before dropping (1..1024)
+  double preview_fps = 4;   // camera previews and fan per second (0.5..30)
+  int preview_width = 480;  // camera preview width in pixels (64..1920), height by aspect
+  int fan_width = 480;      // sonar fan image width (64..1920)
+  int jpeg_quality = 75;    // 10..100
+  double status_hz = 2;     // status messages per second (0.2..20)
+  size_t client_queue = 8;  // messages waiting per WebSocket client before dropping (1..1024)
+  // serdp_recorder --slam: the stereo SLAM on the live pairs (station/slam.cpp), its trajectory
+  // and cloud in the page's 3D view and, at the end, X.trajectory.tum / X.cloud.ply beside X.mov.
+  bool slam = false;
+  std::string slam_calib;              // stereo calibration; "" = the one the recording writes beside the file (sim)
   int send_buffer_bytes = 262144;      // kernel send buffer per client (bounds what a stalled one holds)
   void Validate() const;               // InvalidArgument naming the field
   void Describe(YamlWriter& y) const;  // every field but the token
@@ -87,6 +91,7 @@ class Station {
 // serdp_recorder --ui [ADDR:]PORT [--ui-token T]: a started station for `recorder`, nullptr
 // when `listen` is empty (InvalidArgument for a bad address, CantCreateError if unbindable).
 std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen,
-                                      const std::string& token = "");
+                                      const std::string& token = "", bool slam = false,
+                                      const std::string& slam_calib = "");
 
 }  // namespace serdp::station

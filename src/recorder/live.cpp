@@ -42,6 +42,7 @@ LiveStatus Recorder::Status() const {
   if (w) {
     st = w->Stats();
     s.file = m.path.string();
+    s.record_start_ns = m.record_start_ns.load();
     s.duration_s = m.RecSeconds(s.stopping ? Timestamp(stop_ns) : m.clock->Now());
     for (const auto& t : st.video) {
       s.track_names.push_back(t.title);
@@ -66,8 +67,10 @@ LiveStatus Recorder::Status() const {
   return s;
 }
 
-std::vector<cv::Mat> Recorder::LatestFrames() const {
+std::vector<cv::Mat> Recorder::LatestFrames(Timestamp* t, int64_t* sequence) const {
   std::lock_guard l(impl_->preview_mutex);
+  if (t) *t = impl_->preview_t;
+  if (sequence) *sequence = impl_->preview_sequence;
   return impl_->preview_frames;
 }
 

@@ -205,6 +205,8 @@ void Recorder::Impl::CaptureLoop() {
       std::lock_guard l(preview_mutex);
       preview_frames.clear();
       for (const auto& f : s->frames) preview_frames.push_back(f.image);
+      preview_t = s->t();
+      ++preview_sequence;
     }
     if (!recording.load()) continue;
     const Timestamp start(record_start_ns.load());

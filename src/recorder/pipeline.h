@@ -88,6 +88,8 @@ struct Recorder::Impl {
   // Preview.
   std::mutex preview_mutex;
   std::vector<cv::Mat> preview_frames;
+  Timestamp preview_t;
+  int64_t preview_sequence = 0;
   oculus::SharedBytes preview_ping;
   std::unique_ptr<oculus::FanImageRenderer> fan;
 

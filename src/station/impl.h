@@ -17,6 +17,22 @@
 namespace serdp::station {
 
 class WsSession;
+struct Outgoing;
+
+// The stereo SLAM on the live pairs (slam.cpp): its own thread takes the newest pair whenever it
+// is free (the pairs in between are skipped for SLAM, counted; the file has them all), pushes
+// the trajectory and cloud to the pages, and writes them beside the file at the end.
+class LiveSlam {
+ public:
+  explicit LiveSlam(Station::Impl& station);
+  ~LiveSlam();
+  // Stops the thread, finishes the map, writes X.trajectory.tum and X.cloud.ply. Idempotent.
+  void Finish();
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
 
 // One message to every client: text (status JSON) or binary (kind byte + JPEG).
 struct Outgoing {
@@ -36,6 +52,8 @@ struct Station::Impl {
   bool started = false, stopped = false;
 
   std::set<std::shared_ptr<WsSession>> sessions;  // io thread only
+  std::string three_js;                           // read once at Start
+  std::unique_ptr<LiveSlam> slam;
 
   std::mutex wake_mutex;
   std::condition_variable wake_cv;

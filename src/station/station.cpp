@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <deque>
+#include <fstream>
+#include <iterator>
 #include <random>
 
 #include "assets.h"
@@ -20,6 +22,8 @@ using tcp = asio::ip::tcp;
 using Request = http::request<http::string_body>;
 
 namespace {
+
+constexpr const char* kThreeJs = "/usr/share/javascript/three/three.min.js";
 
 std::string RandomToken() {
   std::random_device rd;
@@ -181,6 +185,10 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     const std::string_view method(req.method_string().data(), req.method_string().size());
     if (path.substr(0, 5) == "/api/") return Respond(req, st_.api.Handle(method, path, query, st_.Stats()));
     if (method != "GET" && method != "HEAD") return Respond(req, Reply{405, "text/plain", "use GET\n"});
+    if (path == "/three.min.js") {
+      if (st_.three_js.empty()) return Respond(req, Reply{404, "text/plain", "libjs-three is not installed\n"});
+      return Respond(req, Reply{200, "text/javascript; charset=utf-8", st_.three_js});
+    }
     const WebAsset* a = FindAsset(path);
     if (!a) return Respond(req, Reply{404, "text/plain", "not found\n"});
     Respond(req, Reply{200, std::string(a->content_type), std::string(a->data)}, path == "/" && !token.empty());
@@ -269,6 +277,12 @@ void Station::Start() {
     throw CantCreateError("station: cannot listen on " + m.opt.address + ":" + std::to_string(m.opt.port) + ": " +
                           e.code().message());
   }
+  {  // Debian's libjs-three, at its installed path (the only file read, never a requested one)
+    std::ifstream f(kThreeJs, std::ios::binary);
+    m.three_js.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    if (m.three_js.empty()) spdlog::warn("station: {} not found: no 3D view (apt-get install libjs-three)", kThreeJs);
+  }
+  if (m.opt.slam) m.slam = std::make_unique<LiveSlam>(m);
   m.started = true;
   m.Accept();
   m.io_thread = std::thread([&m] { m.io.run(); });
@@ -286,6 +300,7 @@ void Station::Stop() {
   }
   m.wake_cv.notify_all();
   m.preview_thread.join();
+  if (m.slam) m.slam->Finish();  // writes the trajectory and cloud beside the file
   asio::post(m.io, [&m] {
     boost::system::error_code ec;
     m.acceptor->close(ec);
@@ -317,12 +332,14 @@ std::string Station::url() const {
 
 StationStats Station::stats() const { return impl_->Stats(); }
 
-std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen,
-                                      const std::string& token) {
+std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen, const std::string& token,
+                                      bool slam, const std::string& slam_calib) {
   if (listen.empty()) return nullptr;
   StationOptions o;
   ParseListen(listen, &o);
   o.token = token;
+  o.slam = slam;
+  o.slam_calib = slam_calib;
   auto st = std::make_unique<Station>(o, recorder);
   st->Start();
   return st;

@@ -340,9 +340,9 @@ def test_slow_client():
 def test_browser():
     chrome = os.environ.get("CHROMIUM", "/usr/bin/chromium")
     check(os.access(chrome, os.X_OK), f"{chrome} not found (scripts/setup installs chromium)")
-    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "60")
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam")
     profile = tempfile.mkdtemp()
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
+    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
              "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
              "--window-size=1280,1100", "--remote-debugging-port=0", "about:blank"]
     ch = subprocess.Popen([chrome, *flags], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
@@ -381,6 +381,7 @@ def test_browser():
                                 "cam1: document.getElementById('cam1').naturalWidth,"
                                 "fan: document.getElementById('fan').naturalWidth,"
                                 "msg: document.getElementById('message').textContent,"
+                                "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1,"
                                 "controls: document.querySelectorAll('#camera-rows button').length})")
             return json.loads(r["result"]["value"])
 
@@ -389,6 +390,13 @@ def test_browser():
         time.sleep(6)
         a = probe()
         time.sleep(5)
+        b = probe()
+        # The live SLAM (nice 10, skipping pairs while busy) needs a few poses on this machine.
+        end = time.time() + 60
+        while time.time() < end and int(b["probe"]["slamPoses"]) < 4:
+            time.sleep(2)
+            b = probe()
+        time.sleep(1.5)  # the next push re-renders the view
         b = probe()
         shot = call("Page.captureScreenshot", format="png")
         png = os.path.join(OUT, "station.png")
@@ -404,6 +412,8 @@ def test_browser():
         check(int(q["lastPings"]) > int(q["firstPings"]) >= 0, f"ping counter did not rise: {q}")
         check(b["rec"] == "REC", f"recording state shown as {b['rec']!r}")
         check(b["controls"] >= 7, f"camera controls missing ({b['controls']})")
+        check(int(q["slamPoses"]) >= 4 and int(q["slamUpdates"]) >= 2, f"3D view: trajectory of {q['slamPoses']} poses")
+        check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels (WebGL via three.js)")
         # A control from the page itself: its focus button, out of range, shows the refusal.
         call("Runtime.evaluate", expression="document.getElementById('cam-focus-value').value = 2;"
                                             "document.querySelector('#camera-rows button').click()")
@@ -416,7 +426,19 @@ def test_browser():
         ch.wait()
         shutil.rmtree(profile, ignore_errors=True)
         rec.p.terminate()
-        rec.finish()
+        code, summary = rec.finish(timeout=60)
+    # The SLAM's outputs beside the file, the file itself lossless.
+    traj = rec.mov.replace(".mov", ".trajectory.tum")
+    poses = [l for l in open(traj) if l.strip() and not l.startswith("#")] if os.path.exists(traj) else []
+    check(len(poses) >= 4, f"{traj}: {len(poses)} poses")
+    check(os.path.getsize(rec.mov.replace(".mov", ".cloud.ply")) > 100, "no cloud.ply")
+    check(summary["finalized"] and min(summary["frames"].values()) == summary["samples_captured"],
+          f"the file lost frames while SLAM ran: {summary}")
+    log = rec.stderr()
+    m = re.search(r"SLAM took (\d+) pair\(s\), skipped (\d+)", log)
+    check(m, "the SLAM's counts are not logged")
+    print(f"station/browser: SLAM took {m.group(1)} pairs, skipped {m.group(2)}; file {summary['frames']}; "
+          f"{len(poses)} poses in {traj}")
 
 
 if __name__ == "__main__":

@@ -78,10 +78,18 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--display", o.display, "preview window with camera-control keys (needs DISPLAY)");
   std::string ui, ui_token;
-  auto* ui_opt = app.add_option("--ui", ui, "[ADDR:]PORT: serve the operator's page (docs/station.md), 127.0.0.1 "
-                                            "unless ADDR is given; prints the address to open");
+  auto* ui_opt = app.add_option("--ui", ui,
+                                "[ADDR:]PORT: serve the operator's page (docs/station.md), 127.0.0.1 "
+                                "unless ADDR is given; prints the address to open");
   app.add_option("--ui-token", ui_token, "token the page must present (default: random when ADDR is not loopback)")
       ->needs(ui_opt);
+  bool slam = false;
+  std::string slam_calib;
+  app.add_flag("--slam", slam,
+               "run the stereo SLAM on the live pairs: the page's 3D view, X.trajectory.tum + "
+               "X.cloud.ply beside X.mov (needs --ui)")
+      ->needs(ui_opt);
+  app.add_option("--calib", slam_calib, "stereo calibration for --slam (default: the one a --sim recording writes)");
   app.add_option("--queue", o.queue_depth, "capture samples buffered in front of the encoders")->capture_default_str();
   app.add_option("--camera-address", camera_address, "camera-control destination: 1, 2 or 255 (all)")
       ->check(CLI::IsMember({1, 2, 255}))
@@ -133,7 +141,7 @@ int Run(int argc, char** argv) {
 
   o.live_view = !ui.empty();
   recorder::Recorder rec(o);
-  const auto ui_station = station::StartStation(rec, ui, ui_token);
+  const auto ui_station = station::StartStation(rec, ui, ui_token, slam, slam_calib);
   if (ui_station) std::cerr << "serdp_recorder: station: open " << ui_station->url() << "\n" << std::flush;
   // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
   std::thread watcher([&rec, sigs] {

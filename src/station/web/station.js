@@ -61,6 +61,23 @@ function showStatus(s) {
   probe.dataset.status = Number(probe.dataset.status) + 1;
 }
 
+let view = null;
+function showSlam(m) {
+  $('slam').hidden = false;
+  if (!view && window.SerdpView && window.THREE) view = new SerdpView($('view3d'), { up: '-y' });
+  const first = !view || !view.layers.trajectory;
+  if (view) {
+    view.setLayer('trajectory', new Float32Array(m.trajectory), null, 'line');
+    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), null, 'points', 1);
+    if (first || m.cloud) view.fit();
+  }
+  $('slam-info').textContent = `${m.poses} poses, ${m.fed} pairs tracked, ${m.skipped} skipped for SLAM` +
+    (m.cloud_points !== undefined ? `, ${m.cloud_points} points` : '') + (view ? '' : ' (no three.js)');
+  probe.dataset.slamPoses = m.poses;
+  if (m.cloud_points !== undefined) probe.dataset.slamPoints = m.cloud_points;
+  probe.dataset.slamUpdates = Number(probe.dataset.slamUpdates) + 1;
+}
+
 function message(text, error) {
   $('message').textContent = text;
   $('message').className = error ? 'error' : '';
@@ -90,7 +107,10 @@ function connect() {
     setTimeout(connect, 1000);
   };
   ws.onmessage = (ev) => {
-    if (typeof ev.data === 'string') return showStatus(JSON.parse(ev.data));
+    if (typeof ev.data === 'string') {
+      const m = JSON.parse(ev.data);
+      return m.type === 'slam' ? showSlam(m) : showStatus(m);
+    }
     const bytes = new Uint8Array(ev.data);
     if (bytes.length > 1 && bytes[0] < kinds.length) showImage(kinds[bytes[0]], bytes.subarray(1));
   };
