@@ -8,6 +8,7 @@
 #include <condition_variable>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -31,7 +32,11 @@ struct Recorder::Impl {
   RecorderOptions opt;
   Clock* clock = &SteadyClock::Instance();
   std::filesystem::path path;
+  std::filesystem::path status_dir;  // the output directory (disk free)
   bool ran = false;
+  // Live view (live.cpp): true once Run opened the sources (capture, client, queue are set and
+  // stay until destruction), false again once Run is finishing.
+  std::atomic<bool> sources_open{false};
 
   // Embedded simulated head (sim_head.cpp).
   std::shared_ptr<sim::SensorHead> head;
@@ -83,6 +88,8 @@ struct Recorder::Impl {
   // Preview.
   std::mutex preview_mutex;
   std::vector<cv::Mat> preview_frames;
+  Timestamp preview_t;
+  int64_t preview_sequence = 0;
   oculus::SharedBytes preview_ping;
   std::unique_ptr<oculus::FanImageRenderer> fan;
 
@@ -111,6 +118,9 @@ struct Recorder::Impl {
   // X.groundtruth.tum: one left-camera pose per recorded left frame; returns the pose count.
   // from_file: only the frames the file holds (read back from it), after a write error.
   int64_t WriteGroundTruth(bool from_file);
+
+  // finish.cpp: the drops by reason the summary and the live status report.
+  void GatherDrops(const videoencoder::WriterStats* st, std::map<std::string, int64_t>* drops);
 
   // supervisor.cpp
   void Supervise(const std::filesystem::path& out_dir);  // until a stop condition
