@@ -35,7 +35,8 @@ class Recorder:
 
     def __init__(self, *args, ui="127.0.0.1:0"):
         self.mov = os.path.join(OUT, "rec.mov")
-        cmd = [os.path.join(BIN, "serdp_recorder"), "--sim", "-o", self.mov, "--ui", ui, *args]
+        # Every Recorder of a test writes OUT/rec.mov: --force replaces the previous one (docs/cli.md).
+        cmd = [os.path.join(BIN, "serdp_recorder"), "--sim", "--force", "-o", self.mov, "--ui", ui, *args]
         self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.err_lines = []
         self.url = None
