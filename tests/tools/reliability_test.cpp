@@ -11,10 +11,12 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "cli.h"
 #include "core/sonar_geometry.h"
@@ -369,6 +371,31 @@ TEST(Stdout, AFailedResultWriteIsNotSuccess) {
   EXPECT_NE(Slurp(d / "err").find("serdp_eval: error: writing the results to stdout failed"), std::string::npos)
       << Slurp(d / "err");
   EXPECT_EQ(RunCommand((ToolDir() / "bm_camctl").string() + " --list >/dev/full 2>/dev/null"), 74);
+}
+
+// --- bad frames ------------------------------------------------------------------------------
+
+TEST(BadFrames, OneUnreadableImageIsSkippedAndCounted) {
+  const fs::path d = TempDir(), l = d / "left", r = d / "right", out = d / "slam";
+  fs::copy(TinySimDataset() / "mav0" / "cam0" / "data", l);
+  fs::copy(TinySimDataset() / "mav0" / "cam1" / "data", r);
+  std::vector<fs::path> left;
+  for (const auto& e : fs::directory_iterator(l)) left.push_back(e.path());
+  std::sort(left.begin(), left.end());
+  ASSERT_EQ(left.size(), 3u);
+  RandomFile(left[1], 2000);  // one frame's left image: random bytes
+  const std::string args = "--left " + l.string() + " --right " + r.string() + " --calib " +
+                           (TinySimDataset() / "calibration.yaml").string() + " --fps 10 -q -o ";
+  const Result res = Exec(d, "lsd_slam_cli", args + out.string());
+  EXPECT_EQ(res.code, 0) << res.err;
+  const std::string stats = Slurp(out / "stats.json");
+  EXPECT_NE(stats.find("\"frames_unreadable\": 1"), std::string::npos) << stats;
+  EXPECT_NE(stats.find("\"frames_processed\": 2"), std::string::npos) << stats;
+  // Two of three unreadable: too little is left, and the error says how much.
+  RandomFile(left[2], 2000);
+  const Result most = Exec(d, "lsd_slam_cli", args + (d / "slam2").string());
+  EXPECT_EQ(most.code, 65) << most.err;  // after one warning per skipped frame
+  EXPECT_NE(most.err.find("2 of 3 frames could not be read"), std::string::npos) << most.err;
 }
 
 }  // namespace
