@@ -33,7 +33,7 @@ if(CCACHE_PROGRAM AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
 endif()
 
 # Libraries bottom to top; a folder is added once it exists.
-set(SERDP_LIBRARIES core eval bmsdi oculus videoencoder blackmagic sim input recorder calib lsdslam lsdslam/stereo fusion)
+set(SERDP_LIBRARIES core eval bmsdi oculus videoencoder blackmagic sim ros input ros/export recorder calib lsdslam lsdslam/stereo fusion)
 foreach(lib IN LISTS SERDP_LIBRARIES)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/src/${lib}/CMakeLists.txt)
     add_subdirectory(src/${lib})

@@ -1,0 +1,18 @@
+# ros/mcap: MCAP writer + reader, CDR, the messages. ros/export: a recording as MCAP checked
+# by the independent npm reader and read back through input; ros/roundtrip: lsd_slam_cli on
+# the .mov and on its MCAP.
+serdp_add_test(NAME ros/mcap SRCS mcap_test.cpp LIBS serdp::ros)
+if(TARGET serdp::sim AND TARGET serdp::ros_export)
+  add_library(serdp_test_ros STATIC ros_test_util.cpp)
+  target_link_libraries(serdp_test_ros PUBLIC serdp_test_sim serdp::input serdp::videoencoder GTest::gtest)
+  target_include_directories(serdp_test_ros PUBLIC ${PROJECT_SOURCE_DIR}/tests ${CMAKE_CURRENT_SOURCE_DIR})
+  serdp_warnings(serdp_test_ros)
+  serdp_add_test(NAME ros/export SRCS export_test.cpp LIBS serdp_test_ros serdp::ros_export serdp::ros opencv_core TIMEOUT 300)
+  if(TARGET serdp_player)
+    add_dependencies(test_ros_export serdp_player)
+  endif()
+endif()
+if(TARGET serdp_test_ros AND TARGET serdp_player AND TARGET lsd_slam_cli)
+  serdp_add_test(NAME ros/roundtrip SRCS roundtrip_test.cpp LIBS serdp_test_ros serdp::core TIMEOUT 300)
+  add_dependencies(test_ros_roundtrip serdp_player lsd_slam_cli)
+endif()
