@@ -62,7 +62,16 @@ enum class ImageMode {
   kBgr,         // 8-bit BGR
 };
 
+// Topics of a ROS recording (MCAP, ROS 1 bag); empty = the defaults (docs/ros.md): the
+// /stereo/{left,right}/image_raw names serdp writes, else a topic with "left" / "right" in
+// its name ending in image_raw, image_rect or compressed; sonar /sonar/raw, else /sonar/image,
+// else a topic of a sonar type; camera_info beside the image topic.
+struct RosTopics {
+  std::string left, right, sonar, camera_info;  // camera_info: the left one ("left" -> "right")
+};
+
 struct InputOptions {
+  RosTopics topics;
   bool frames = true;  // yield camera frames
   bool stereo = true;  // frames are left/right pairs; false: the left camera only (mono)
   bool decode = true;  // false: frames carry timestamps only (fast scans)
@@ -104,14 +113,22 @@ class Input {
   virtual bool has_pings() const = 0;
   // Frames left without a partner so far (stereo), skipped and counted.
   virtual int64_t unpaired() const { return 0; }
+  // Messages on topics the input does not read (ROS recordings: other topics, other
+  // types), skipped and counted; known once the stream ended.
+  virtual int64_t skipped() const { return 0; }
   // Sonar payloads the container could not deliver (skipped); parse failures of delivered
   // pings are the reader's to count (Ping::View).
   virtual int64_t corrupt_pings() const { return 0; }
   // The stereo calibration the input carries: its calibration file when present, else what
   // is embedded (EuRoC sensor.yaml pair, the .mov's serdp_calibration tag).
   virtual std::optional<StereoCalibration> Calibration() const;
-  std::optional<SonarExtrinsic> Extrinsic() const;  // files().extrinsic when it exists
-  std::optional<Trajectory> GroundTruth() const;    // files().groundtruth when it exists
+  // Wall-clock ns since the Unix epoch at t = 0 of the input's clock, when the input knows it
+  // (a serdp .mov's serdp_wall_epoch_ns tag, an MCAP written by serdp); stamps for ROS are
+  // t + this epoch.
+  virtual std::optional<int64_t> WallEpochNs() const { return std::nullopt; }
+  // Sonar-to-camera extrinsic: files().extrinsic when it exists, else what the input embeds.
+  virtual std::optional<SonarExtrinsic> Extrinsic() const;
+  std::optional<Trajectory> GroundTruth() const;  // files().groundtruth when it exists
   const InputFiles& files() const { return files_; }
 
  protected:

@@ -53,7 +53,8 @@ std::unique_ptr<StereoSource> OpenFolderPairSource(const std::filesystem::path& 
 // metadata tag (OpenCV stereo YAML text).
 std::unique_ptr<StereoSource> OpenMovSource(const std::filesystem::path& path);
 
-// Any input Open() knows (a .mov/.mp4 file, an EuRoC / sim folder).
-std::unique_ptr<StereoSource> OpenStereoSource(const std::filesystem::path& input);
+// Any input Open() knows (a .mov/.mp4 file, an .mcap, an EuRoC / sim folder); `topics`
+// choose the image topics of a ROS recording.
+std::unique_ptr<StereoSource> OpenStereoSource(const std::filesystem::path& input, const RosTopics& topics = {});
 
 }  // namespace serdp::input

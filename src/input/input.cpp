@@ -36,9 +36,10 @@ std::unique_ptr<Input> Open(const fs::path& input, const InputOptions& options) 
   if (kinds::Accepts##Name(input)) return kinds::Open##Name(input, options);
   SERDP_INPUT_KINDS(SERDP_INPUT_TRY_KIND)
 #undef SERDP_INPUT_TRY_KIND
-  throw InvalidData(input.string() +
-                        ": not an input serdp reads (a .mov/.mp4 recording or an EuRoC / serdp_sim "
-                        "data set folder)");
+  throw InvalidData(
+      input.string() +
+      ": not an input serdp reads (a .mov/.mp4 recording, an .mcap with ROS 2 messages or an EuRoC / serdp_sim "
+      "data set folder)");
 }
 
 std::unique_ptr<Input> OpenFolderPair(const fs::path& left_dir, const fs::path& right_dir, double fps,

@@ -11,6 +11,7 @@
 
 #define SERDP_INPUT_KINDS(X) \
   X(Mov)                     \
+  X(Mcap)                    \
   X(Euroc)
 
 namespace serdp::input::kinds {

@@ -4,13 +4,11 @@
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
-#include <deque>
-
-#include "blackmagic/stereo_pairer.h"
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "input/file_input.h"
 #include "input/kinds.h"
+#include "input/track_pairer.h"
 #include "videoencoder/reader.h"
 
 namespace serdp::input::kinds {
@@ -39,6 +37,13 @@ class MovInput : public Input {
     files_.extrinsic = Beside(path, ".sonar_extrinsic.yaml");
     files_.groundtruth = Beside(path, ".groundtruth.tum");
     const auto& md = reader_->metadata();
+    if (auto it = md.find("serdp_wall_epoch_ns"); it != md.end()) {
+      try {
+        wall_epoch_ns_ = std::stoll(it->second);
+      } catch (const std::exception&) {
+        spdlog::warn("{}: serdp_wall_epoch_ns tag '{}' is not a number", path.string(), it->second);
+      }
+    }
     if (auto it = md.find("serdp_calibration"); it != md.end() && !it->second.empty()) {
       try {
         embedded_ = ParseStereoCalibration(it->second, path.string() + " (serdp_calibration tag)");
@@ -53,94 +58,46 @@ class MovInput : public Input {
   int64_t frame_count() const override { return options_.frames ? frame_count_ : 0; }
   int cameras() const override { return cameras_; }
   bool has_pings() const override { return reader_->sonar_track() >= 0; }
-  int64_t unpaired() const override { return pairer_.stats().dropped(); }
+  int64_t unpaired() const override { return pairs_.unpaired(); }
   int64_t corrupt_pings() const override { return reader_->corrupt_samples(); }
+  std::optional<int64_t> WallEpochNs() const override { return wall_epoch_ns_; }
   std::optional<StereoCalibration> Calibration() const override {
     if (fs::exists(files_.calibration)) return ReadStereoCalibration(files_.calibration);
     return embedded_;
   }
 
   std::optional<Sample> Next() override {
-    while (out_.empty()) {
+    while (pairs_.empty()) {
       auto s = reader_->Next();
       if (!s) {
         if (ended_) return std::nullopt;
         ended_ = true;
-        pairer_.Flush();
-        ReleasePings(std::nullopt);
+        pairs_.Finish();
         continue;
       }
       if (auto* v = std::get_if<videoencoder::VideoSample>(&*s)) {
-        if (v->track > 1 || (!options_.stereo && v->track != 0)) continue;
-        if (!options_.stereo) {
-          out_.push_back(MonoFrame(std::move(*v)));
-          continue;
-        }
-        blackmagic::VideoFrame f;
-        f.t = v->pts;
-        f.camera = v->track;
-        f.sequence = v->index;
-        f.image = std::move(v->image);
-        for (auto& pair : pairer_.Add(std::move(f))) {
-          // Pings held while a frame waited for its partner come out in time order.
-          ReleasePings(pair.frames[0].t);
-          out_.push_back(StereoFrame(std::move(pair)));
-        }
-        if (pairer_.pending(0) == 0 && pairer_.pending(1) == 0) ReleasePings(std::nullopt);
+        pairs_.AddFrame(v->track, v->index, v->pts, Convert(std::move(v->image)));
       } else {
         auto& sonar = std::get<videoencoder::SonarSample>(*s);
-        Ping p{sonar.index, sonar.pts, std::move(sonar.bytes)};
-        if (options_.stereo && options_.frames && (pairer_.pending(0) > 0 || pairer_.pending(1) > 0))
-          held_.push_back(std::move(p));
-        else
-          out_.push_back(std::move(p));
+        pairs_.AddPing(Ping{sonar.index, sonar.pts, std::move(sonar.bytes)});
       }
     }
-    Sample s = std::move(out_.front());
-    out_.pop_front();
-    return s;
+    return pairs_.Pop();
   }
 
   void Seek(Timestamp t) override {
     reader_->Seek(t);
-    out_.clear();
-    held_.clear();
-    pairer_ = blackmagic::StereoPairer();
+    pairs_.Reset();
     ended_ = false;
   }
 
  private:
-  Sample MonoFrame(videoencoder::VideoSample v) {
-    Frame f;
-    f.index = v.index;
-    f.t = v.pts;
-    f.left = Convert(std::move(v.image));
-    return f;
-  }
-  Sample StereoFrame(blackmagic::CaptureSample pair) {
-    Frame f;
-    f.stereo = true;
-    f.index = pair.frames[0].sequence;
-    f.t = pair.frames[0].t;
-    f.right_index = pair.frames[1].sequence;
-    f.t_right = pair.frames[1].t;
-    f.left = Convert(std::move(pair.frames[0].image));
-    f.right = Convert(std::move(pair.frames[1].image));
-    return f;
-  }
   // The reader decodes to 8-bit BGR.
   cv::Mat Convert(cv::Mat bgr) const {
     if (bgr.empty() || options_.image != ImageMode::kGrey) return bgr;
     cv::Mat grey;
     cv::cvtColor(bgr, grey, cv::COLOR_BGR2GRAY);
     return grey;
-  }
-  // Moves held pings older than `before` (all when unset) to the output.
-  void ReleasePings(std::optional<Timestamp> before) {
-    while (!held_.empty() && (!before || held_.front().t < *before)) {
-      out_.push_back(std::move(held_.front()));
-      held_.pop_front();
-    }
   }
 
   fs::path path_;
@@ -149,9 +106,8 @@ class MovInput : public Input {
   int cameras_ = 0;
   int64_t frame_count_ = -1;
   std::optional<StereoCalibration> embedded_;
-  blackmagic::StereoPairer pairer_;
-  std::deque<Sample> out_;
-  std::deque<Ping> held_;
+  std::optional<int64_t> wall_epoch_ns_;
+  detail::TrackPairer pairs_{options_};
   bool ended_ = false;
 };
 

@@ -42,8 +42,10 @@ std::unique_ptr<StereoSource> OpenMovSource(const fs::path& path) {
   return std::make_unique<StereoSource>(kinds::OpenMov(path, StereoOptions()));
 }
 
-std::unique_ptr<StereoSource> OpenStereoSource(const fs::path& input) {
-  return std::make_unique<StereoSource>(Open(input, StereoOptions()));
+std::unique_ptr<StereoSource> OpenStereoSource(const fs::path& input, const RosTopics& topics) {
+  InputOptions o = StereoOptions();
+  o.topics = topics;
+  return std::make_unique<StereoSource>(Open(input, o));
 }
 
 }  // namespace serdp::input

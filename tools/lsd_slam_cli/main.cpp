@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "common/run_tool.h"
+#include "common/topic_flags.h"
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
@@ -37,6 +38,7 @@ using Clock = std::chrono::steady_clock;
 
 struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
+  input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 128;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0;
@@ -85,12 +87,12 @@ std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::strin
 }
 
 int Run(int argc, char** argv) {
-  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an EuRoC mav0 folder or two image folders"};
+  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, an EuRoC mav0 folder or two image folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable, 1 other.");
   Args a;
-  app.add_option("INPUT", a.input, ".mov recording or EuRoC mav0 folder (or use --left/--right)");
+  app.add_option("INPUT", a.input, ".mov / .mcap recording or EuRoC mav0 folder (or use --left/--right)");
   app.add_option("--left", a.left, "folder of left images (with --right)");
   app.add_option("--right", a.right, "folder of right images (with --left)");
   app.add_option("--calib", a.calib,
@@ -114,6 +116,7 @@ int Run(int argc, char** argv) {
                  "tracking image = image / blur(sigma px per 320 px width) against head-light shading; 0 = off")
       ->capture_default_str();
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
+  tools::AddTopicFlags(app, a.topics);
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
@@ -125,7 +128,7 @@ int Run(int argc, char** argv) {
 
   // --- input and calibration
   std::unique_ptr<input::StereoSource> source =
-      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input);
+      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input, a.topics);
   StereoCalibration calib;
   if (!a.calib.empty()) {
     calib = LoadStereoCalibration(a.calib);
@@ -220,25 +223,28 @@ int Run(int argc, char** argv) {
      << ",\n  \"mode\": " << JsonString(a.mono ? "mono" : "stereo")
      << ",\n  \"realtime\": " << (a.realtime ? "true" : "false")
      << ",\n  \"threaded\": " << (slam.options().slam.threaded ? "true" : "false")
-     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height << ", \"f_px\": " << JsonNumber(g.f)
-     << ", \"baseline_m\": " << JsonNumber(g.baseline) << "},\n  \"frames\": " << read
-     << ",\n  \"frames_processed\": " << processed << ",\n  \"frames_dropped\": " << dropped
-     << ",\n  \"frames_unpaired\": " << source->unpaired() << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
-     << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()
-     << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin) << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax)
-     << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
+     << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height
+     << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
+     << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
+     << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
+     << ",\n  \"frames_tracked\": " << t.slam.tracked_frames << ",\n  \"trajectory_poses\": " << traj.size()
+     << ",\n  \"keyframes\": " << kfs.size() << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin)
+     << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax) << ",\n  \"tracking_losses\": " << t.slam.frames_lost
+     << ",\n  \"relocalizations\": " << t.slam.relocalizations
      << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped
      << ",\n  \"frames_dropped_mapping_busy\": " << t.slam.frames_dropped
      << ",\n  \"frames_remapped\": " << t.slam.frames_remapped
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(t.slam.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << JsonNumber(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
-     << ",\n  \"stereo_frames\": " << t.stereo_frames << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms)
-     << ", \"stereo\": " << JsonNumber(t.stereo_ms) << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms)
-     << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms) << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
+     << ",\n  \"stereo_frames\": " << t.stereo_frames
+     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
+     << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms) << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms)
+     << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
      << ", \"keyframe_finalize\": " << JsonNumber(t.slam.keyframe_finalize_ms)
      << ", \"constraint_search\": " << JsonNumber(t.slam.constraint_search_ms)
      << ", \"optimization\": " << JsonNumber(t.slam.optimization_ms) << "},\n  \"wall_s\": " << JsonNumber(wall_s)
-     << ",\n  \"sequence_s\": " << JsonNumber(duration) << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
+     << ",\n  \"sequence_s\": " << JsonNumber(duration)
+     << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
   if (!a.gt.empty()) {

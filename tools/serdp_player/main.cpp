@@ -1,4 +1,5 @@
-// serdp_player: inspect and extract a serdp recording (.mov). See docs/container.md.
+// serdp_player: inspect and extract a serdp recording (.mov), export it as MCAP with ROS 2
+// messages. See docs/container.md, docs/ros.md.
 #include <CLI/CLI.hpp>
 #include <opencv2/core/utility.hpp>
 #include <opencv2/highgui.hpp>
@@ -11,11 +12,14 @@
 #include <iostream>
 
 #include "common/run_tool.h"
+#include "common/topic_flags.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
 #include "core/progress.h"
 #include "core/yaml.h"
+#include "input/input.h"
+#include "ros/export/export.h"
 #include "videoencoder/extract.h"
 #include "videoencoder/reader.h"
 
@@ -30,7 +34,8 @@ int Run(int argc, char** argv) {
   namespace ve = serdp::videoencoder;
   CLI::App app{"Inspect, extract and play serdp recordings (ProRes video + gpmd sonar QuickTime files)"};
   app.footer(kExitCodes);
-  std::string file, extract_dir, euroc_dir, format = "png";
+  std::string file, extract_dir, euroc_dir, format = "png", export_mcap, images = "raw", compression = "zstd";
+  input::RosTopics topics;
   double from = 0;
   double to = -1;
   int every = 1, verbosity = 0, threads = 0, png_level = 1;
@@ -54,17 +59,51 @@ int Run(int argc, char** argv) {
   app.add_flag("--play", play, "pace samples in real time; show windows when a display exists");
   app.add_option("--threads", threads, "image-writing threads (0 = all cores)")->capture_default_str();
   app.add_option("--png-level", png_level, "PNG zlib level 0-9")->check(CLI::Range(0, 9))->capture_default_str();
+  app.add_option("--export-mcap", export_mcap, "write OUT.mcap with ROS 2 messages (docs/ros.md)");
+  app.add_option("--images", images, "--export-mcap images: raw (sensor_msgs/Image) | png | jpeg (CompressedImage)")
+      ->check(CLI::IsMember({"raw", "png", "jpeg"}))
+      ->capture_default_str();
+  app.add_option("--mcap-compression", compression, "--export-mcap chunk compression: zstd | lz4 | none")
+      ->check(CLI::IsMember({"zstd", "lz4", "none"}))
+      ->capture_default_str();
+  tools::AddTopicFlags(app, topics);
   app.add_flag("-q,--quiet", quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", verbosity, "more logging (-vv: trace)");
   tools::Parse(app, argc, argv);
   InitLogging({quiet ? -1 : verbosity});
-  if (!info && extract_dir.empty() && euroc_dir.empty() && !play)
-    throw InvalidArgument("nothing to do: give --info, --extract DIR, --euroc DIR or --play");
+  if (!info && extract_dir.empty() && euroc_dir.empty() && !play && export_mcap.empty())
+    throw InvalidArgument("nothing to do: give --info, --extract DIR, --euroc DIR, --export-mcap OUT or --play");
   if (sonar_png && extract_dir.empty()) throw InvalidArgument("--sonar-png needs --extract DIR");
   if (to >= 0 && to < from) throw InvalidArgument("--to must not be before --from");
   if (!std::filesystem::is_regular_file(file)) throw NoInputError(file + ": no such file");
   if (access(file.c_str(), R_OK) != 0) throw NoInputError(file + ": not readable");
 
+  if (!export_mcap.empty()) {
+    if (info || !extract_dir.empty() || !euroc_dir.empty() || play)
+      throw InvalidArgument("--export-mcap goes alone (no --info, --extract, --euroc, --play)");
+    ros::ExportOptions xo;
+    xo.from_s = from;
+    if (to >= 0) xo.to_s = to;
+    xo.images = ros::ParseImageEncoding(images);
+    xo.png_level = png_level;
+    xo.mcap.compression = ros::ParseCompression(compression);
+    input::InputOptions io;
+    io.topics = topics;
+    io.stereo = input::Open(file,
+                            [&] {
+                              auto probe = io;
+                              probe.stereo = false;
+                              probe.decode = false;
+                              return probe;
+                            }())
+                    ->cameras() > 1;
+    auto in = input::Open(file, io);
+    ProgressBar bar(in->frame_count(), "export", quiet);
+    const auto res = ros::ExportMcap(*in, export_mcap, xo, [&](int64_t done) { bar.Update(done); });
+    bar.Finish();
+    spdlog::info("{} -> {}: {}", file, export_mcap, res.ToString());
+    return exit_code::kOk;
+  }
   if (info) std::cout << ve::InfoJson(file) << std::flush;
   if (extract_dir.empty() && euroc_dir.empty() && !play) return exit_code::kOk;
   ve::ReaderOptions ro;
