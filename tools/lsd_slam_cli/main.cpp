@@ -28,6 +28,7 @@
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
 #include "lsdslam/stereo/stereo_slam.h"
+#include "ros/export/results.h"
 
 namespace {
 
@@ -37,7 +38,7 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap;
   input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
@@ -120,6 +121,7 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
   tools::AddTopicFlags(app, a.topics);
+  app.add_option("--export-mcap", a.mcap, "also write /slam/pose, /slam/path, /slam/cloud as MCAP (docs/ros.md)");
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
@@ -209,7 +211,13 @@ int Run(int argc, char** argv) {
   const Trajectory kfs = slam.GetKeyframeTrajectory();
   WriteTumTrajectory(out / "trajectory.tum", traj);
   WriteTumTrajectory(out / "keyframes.tum", kfs);
-  lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
+  const lsdslam::PointCloud cloud = slam.GetPointCloud();
+  lsdslam::WritePly(out / "cloud.ply", cloud);
+  if (!a.mcap.empty()) {
+    ros::ResultsMcap r{traj, {}, "/slam/cloud", "intensity", "map", source->input().WallEpochNs().value_or(0)};
+    for (const auto& p : cloud) r.cloud.push_back({p.x, p.y, p.z, p.intensity});
+    ros::WriteResultsMcap(a.mcap, r);
+  }
   const StereoTiming t = slam.timing();
   dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
   const lsdslam::HealthReport health = slam.GetHealth();
