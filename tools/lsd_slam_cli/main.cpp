@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "common/run_tool.h"
+#include "common/topic_flags.h"
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
@@ -27,6 +28,7 @@
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
 #include "lsdslam/stereo/stereo_slam.h"
+#include "ros/export/results.h"
 
 namespace {
 
@@ -36,7 +38,8 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap;
+  input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
@@ -85,12 +88,12 @@ std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::strin
 }
 
 int Run(int argc, char** argv) {
-  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an EuRoC mav0 folder or two image folders"};
+  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, an EuRoC mav0 folder or two image folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable, 1 other.");
   Args a;
-  app.add_option("INPUT", a.input, ".mov recording or EuRoC mav0 folder (or use --left/--right)");
+  app.add_option("INPUT", a.input, ".mov / .mcap recording or EuRoC mav0 folder (or use --left/--right)");
   app.add_option("--left", a.left, "folder of left images (with --right)");
   app.add_option("--right", a.right, "folder of right images (with --left)");
   app.add_option("--calib", a.calib,
@@ -117,6 +120,8 @@ int Run(int argc, char** argv) {
                  "tracking image = image / blur(sigma px per 320 px width) against head-light shading; 0 = off")
       ->capture_default_str();
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
+  tools::AddTopicFlags(app, a.topics);
+  app.add_option("--export-mcap", a.mcap, "also write /slam/pose, /slam/path, /slam/cloud as MCAP (docs/ros.md)");
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
@@ -128,7 +133,7 @@ int Run(int argc, char** argv) {
 
   // --- input and calibration
   std::unique_ptr<input::StereoSource> source =
-      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input);
+      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input, a.topics);
   StereoCalibration calib;
   if (!a.calib.empty()) {
     calib = LoadStereoCalibration(a.calib);
@@ -206,7 +211,13 @@ int Run(int argc, char** argv) {
   const Trajectory kfs = slam.GetKeyframeTrajectory();
   WriteTumTrajectory(out / "trajectory.tum", traj);
   WriteTumTrajectory(out / "keyframes.tum", kfs);
-  lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
+  const lsdslam::PointCloud cloud = slam.GetPointCloud();
+  lsdslam::WritePly(out / "cloud.ply", cloud);
+  if (!a.mcap.empty()) {
+    ros::ResultsMcap r{traj, {}, "/slam/cloud", "intensity", "map", source->input().WallEpochNs().value_or(0)};
+    for (const auto& p : cloud) r.cloud.push_back({p.x, p.y, p.z, p.intensity});
+    ros::WriteResultsMcap(a.mcap, r);
+  }
   const StereoTiming t = slam.timing();
   dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
   const lsdslam::HealthReport health = slam.GetHealth();
