@@ -14,6 +14,7 @@
 
 #include "common/run_tool.h"
 #include "common/signals.h"
+#include "common/topic_flags.h"
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
@@ -29,6 +30,7 @@
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
 #include "lsdslam/stereo/stereo_slam.h"
+#include "ros/export/results.h"
 
 namespace {
 
@@ -38,7 +40,8 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right;
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap;
+  input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
@@ -87,13 +90,13 @@ std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::strin
 }
 
 int Run(int argc, char** argv) {
-  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an EuRoC mav0 folder or two image folders"};
+  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, an EuRoC mav0 folder or two image folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable or not\n"
       "empty (without --force), 74 write error, 130 stopped by SIGINT/SIGTERM (outputs written up to there), 1 other.");
   Args a;
-  app.add_option("INPUT", a.input, ".mov recording or EuRoC mav0 folder (or use --left/--right)");
+  app.add_option("INPUT", a.input, ".mov / .mcap recording or EuRoC mav0 folder (or use --left/--right)");
   app.add_option("--left", a.left, "folder of left images (with --right)");
   app.add_option("--right", a.right, "folder of right images (with --left)");
   app.add_option("--calib", a.calib,
@@ -121,26 +124,25 @@ int Run(int argc, char** argv) {
                  "tracking image = image / blur(sigma px per 320 px width) against head-light shading; 0 = off")
       ->capture_default_str();
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
+  tools::AddTopicFlags(app, a.topics);
+  app.add_option("--export-mcap", a.mcap, "also write /slam/pose, /slam/path, /slam/cloud as MCAP (docs/ros.md)");
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
   InitLogging(LogOptions{a.quiet ? -1 : a.verbosity});
   const tools::SignalStop signals;  // before any thread starts
-  const std::stop_token stop = signals.token();
   const bool folders = !a.left.empty() || !a.right.empty();
   if (folders && (a.left.empty() || a.right.empty())) throw InvalidArgument("--left and --right go together");
   if (folders == !a.input.empty()) throw InvalidArgument("give INPUT or --left DIR --right DIR (one of them)");
   if (a.realtime && a.sequential) throw InvalidArgument("--realtime needs the threaded mode (drop --sequential)");
-  if (!(std::isfinite(a.fps) && a.fps > 0)) throw InvalidArgument("--fps must be a positive number");
-  if (!(std::isfinite(a.sigma_d) && a.sigma_d > 0)) throw InvalidArgument("--sigma-d must be a positive number");
-  if (!(std::isfinite(a.illumination_sigma) && a.illumination_sigma >= 0))
-    throw InvalidArgument("--illumination-sigma must be a number >= 0");
-  // Checked before the run, not after it.
+  // NaN / inf are refused by tools::Parse; --gt is checked before the run, not after it.
+  if (a.fps <= 0 || a.sigma_d <= 0 || a.illumination_sigma < 0)
+    throw InvalidArgument("--fps and --sigma-d must be > 0, --illumination-sigma >= 0");
   if (!a.gt.empty() && !fs::is_regular_file(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);
 
   // --- input and calibration
   std::unique_ptr<input::StereoSource> source =
-      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input);
+      folders ? input::OpenFolderPairSource(a.left, a.right, a.fps) : input::OpenStereoSource(a.input, a.topics);
   StereoCalibration calib;
   if (!a.calib.empty()) {
     calib = LoadStereoCalibration(a.calib);
@@ -152,7 +154,6 @@ int Run(int argc, char** argv) {
 
   // After the inputs opened (a missing one is reported as such), before any work.
   CheckOutput(a.out, OutputKind::kFolder, a.force, {a.input, a.left, a.right, a.calib, a.gt, a.config});
-
   StereoSlamOptions so;
   if (!a.config.empty()) {
     if (!fs::exists(a.config)) throw serdp::NoInputError("config not found: " + a.config);
@@ -172,7 +173,6 @@ int Run(int argc, char** argv) {
   fs::create_directories(a.out, ec);
   if (ec || !fs::is_directory(a.out)) throw serdp::CantCreateError("cannot create output folder " + a.out);
   const fs::path out(a.out);
-
   StereoSlam slam(calib, so);
   lsdslam::SaveOptions(out / "options.yaml", slam.options().slam);
   YamlWriter stereo_yaml;  // rectifier, matcher and the stereo depth options
@@ -189,7 +189,7 @@ int Run(int argc, char** argv) {
   const auto wall0 = Clock::now();
   bool interrupted = false;
   while (a.max_frames == 0 || read < a.max_frames) {
-    if ((interrupted = stop.stop_requested())) break;
+    if ((interrupted = signals.interrupted())) break;
     auto f = source->Next();
     if (!f) break;
     ++read;
@@ -207,7 +207,7 @@ int Run(int argc, char** argv) {
         bar.Update(read);
         continue;
       }
-      if (now < due && !SleepUntil(due, stop)) continue;  // stopped while waiting: the loop ends
+      if (now < due && !SleepUntil(due, signals.token())) continue;  // stopped while waiting: the loop ends
     }
     slam.ProcessFrame(f->timestamp, f->left, f->right);
     ++processed;
@@ -216,12 +216,10 @@ int Run(int argc, char** argv) {
   slam.Finish();
   bar.Finish();
   const double wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
-  // Unreadable frames were skipped (counted); the run fails only when they are the majority.
-  const int64_t bad = source->bad_frames();
+  const int64_t bad = source->bad_frames();  // skipped, counted; the run fails when they are the majority
   if (bad > processed && !interrupted)
     throw InvalidData(source->Describe() + ": " + std::to_string(bad) + " of " + std::to_string(bad + read) +
-                      " frames could not be read (only " + std::to_string(processed) +
-                      " left to track; at least half must be readable)");
+                      " frames could not be read (only " + std::to_string(processed) + " left; half must be readable)");
   if (processed == 0 && !interrupted) throw FormatError(source->Describe() + ": no frames");
 
   // --- outputs
@@ -229,7 +227,13 @@ int Run(int argc, char** argv) {
   const Trajectory kfs = slam.GetKeyframeTrajectory();
   WriteTumTrajectory(out / "trajectory.tum", traj);
   WriteTumTrajectory(out / "keyframes.tum", kfs);
-  lsdslam::WritePly(out / "cloud.ply", slam.GetPointCloud());
+  const lsdslam::PointCloud cloud = slam.GetPointCloud();
+  lsdslam::WritePly(out / "cloud.ply", cloud);
+  if (!a.mcap.empty()) {
+    ros::ResultsMcap r{traj, {}, "/slam/cloud", "intensity", "map", source->input().WallEpochNs().value_or(0)};
+    for (const auto& p : cloud) r.cloud.push_back({p.x, p.y, p.z, p.intensity});
+    ros::WriteResultsMcap(a.mcap, r);
+  }
   const StereoTiming t = slam.timing();
   dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
   const lsdslam::HealthReport health = slam.GetHealth();
@@ -284,11 +288,9 @@ int Run(int argc, char** argv) {
                 "frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
                 static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
                 kfs.size(), t.slam.frames_lost, processed / std::max(wall_s, 1e-9), duration / std::max(wall_s, 1e-9));
-  std::string text = line;
-  if (!summary.empty()) text += summary + "\n";
-  if (interrupted) text += "interrupted after " + std::to_string(read) + " frames\n";
-  text += "output " + out.string() + "\n";
-  WriteStdout(text);
+  const std::string text = line + (summary.empty() ? "" : summary + "\n") +
+                           (interrupted ? "interrupted after " + std::to_string(read) + " frames\n" : "");
+  WriteStdout(text + "output " + out.string() + "\n");
   return interrupted ? exit_code::kInterrupted : exit_code::kOk;
 }
 
