@@ -22,6 +22,12 @@ function(serdp_sanitize target)
     target_compile_options(${target} PUBLIC -fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
     target_link_options(${target} PUBLIC -fsanitize=address,undefined)
   endif()
+  if(SERDP_FUZZ)
+    # Coverage for libFuzzer in every library (not only the entry point), ASan + UBSan aborting.
+    target_compile_options(${target} PUBLIC -fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                                            -fno-sanitize-recover=undefined)
+    target_link_options(${target} PUBLIC -fsanitize=address,undefined)
+  endif()
   if(SERDP_TSAN)
     target_compile_options(${target} PUBLIC -fsanitize=thread -fno-omit-frame-pointer)
     target_link_options(${target} PUBLIC -fsanitize=thread)
@@ -74,7 +80,10 @@ function(serdp_add_test)
   if(NOT A_TIMEOUT)
     set(A_TIMEOUT 300)
   endif()
+  # tests/test_main.cpp prints the marker only when tests were skipped and none failed, so a
+  # skip is reported as skipped (never as passed) and a failure still as failed.
   set_tests_properties(${A_NAME} PROPERTIES TIMEOUT ${A_TIMEOUT}
+    SKIP_REGULAR_EXPRESSION "serdp-test: SKIPPED"
     ENVIRONMENT "SERDP_SHARED_DIR=${SERDP_SHARED_DIR};SERDP_BINARY_DIR=${PROJECT_BINARY_DIR};SERDP_SOURCE_DIR=${PROJECT_SOURCE_DIR}")
   if(A_LABELS)
     set_tests_properties(${A_NAME} PROPERTIES LABELS "${A_LABELS}")

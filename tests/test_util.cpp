@@ -2,13 +2,17 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/syscall.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <array>
+#include <cerrno>  // program_invocation_short_name
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 namespace serdp::test {
 
@@ -19,14 +23,30 @@ std::filesystem::path SharedDataDir() {
   return {};
 }
 
+bool SharedRequired() {
+  const char* req = std::getenv("SERDP_REQUIRE_SHARED");
+  const char* ci = std::getenv("CI");
+  return (req && std::string(req) == "1") || (ci && std::string(ci) == "true");
+}
+
+std::filesystem::path OptionalSharedFile(const std::string& relpath) {
+  const auto dir = SharedDataDir();
+  if (!dir.empty() && std::filesystem::exists(dir / relpath)) return dir / relpath;
+  if (SharedRequired())
+    ADD_FAILURE() << "shared data not found: " << relpath
+                  << " (required: SERDP_REQUIRE_SHARED=1 or CI=true; expected in ../shared/data)";
+  return {};
+}
+
 std::filesystem::path TempDir(const std::string& name) {
   const char* bin = std::getenv("SERDP_BINARY_DIR");
   std::filesystem::path base =
       bin ? std::filesystem::path(bin) / "Testing" / "tmp" : std::filesystem::temp_directory_path() / "serdp_tests";
+  // One folder per executable, one per test in it: test names repeat across executables.
+  base /= program_invocation_short_name;
   const auto* info = testing::UnitTest::GetInstance()->current_test_info();
-  std::string leaf = name;
-  if (leaf.empty() && info) leaf = std::string(info->test_suite_name()) + "." + info->name();
-  if (leaf.empty()) leaf = "tmp";
+  std::string leaf = info ? std::string(info->test_suite_name()) + "." + info->name() : std::string("tmp");
+  if (!name.empty()) leaf += "." + name;
   for (auto& c : leaf)
     if (c == '/') c = '_';
   auto dir = base / leaf;
@@ -67,6 +87,28 @@ std::vector<std::vector<std::string>> ReadCsv(const std::filesystem::path& path)
     rows.push_back(cells);
   }
   return rows;
+}
+
+pid_t ThreadId() { return static_cast<pid_t>(::syscall(SYS_gettid)); }
+
+bool WaitUntilBlocked(pid_t tid) {
+  // /proc/self/task/TID/syscall: the number of the system call the thread sleeps in, first.
+  const auto file = std::filesystem::path("/proc/self/task") / std::to_string(tid) / "syscall";
+  for (int i = 0; i < 30'000; ++i) {
+    std::ifstream f(file);
+    long nr = -1;
+    if (f >> nr && nr == SYS_futex) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return false;
+}
+
+bool CountingClock::WaitForPolls(int64_t n) const {
+  for (int i = 0; i < 30'000; ++i) {
+    if (polls() >= n) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  return false;
 }
 
 }  // namespace serdp::test

@@ -139,8 +139,8 @@ void WriteOriginalLayout(const std::string& path, const std::vector<std::shared_
 TEST(Foreign, OriginalLayoutSonarAtStreamZero) {
   const auto path = test::TempDir() / "original.mov";
   std::vector<std::shared_ptr<const std::vector<uint8_t>>> pings;
-  if (!test::SharedDataDir().empty() && std::filesystem::exists(test::SharedDataDir() / "oculus/one_ping_8bit.raw"))
-    pings.push_back(testing::ReadFileBytes(test::SharedDataDir() / "oculus/one_ping_8bit.raw"));
+  if (const auto f = test::OptionalSharedFile("oculus/one_ping_8bit.raw"); !f.empty())
+    pings.push_back(testing::ReadFileBytes(f));
   for (int i = 0; i < 6; ++i) pings.push_back(testing::Blob(400 + 4 * static_cast<size_t>(i), i));
   WriteOriginalLayout(path.string(), pings, 30);
   MovReader r(path);

@@ -33,8 +33,7 @@ Written WriteRecording(const std::filesystem::path& path, WriterOptions o, int n
   w.video_t.resize(o.video.size());
   w.frames.resize(o.video.size());
   std::shared_ptr<const std::vector<uint8_t>> real;
-  if (!test::SharedDataDir().empty() && std::filesystem::exists(test::SharedDataDir() / "oculus/one_ping_8bit.raw"))
-    real = testing::ReadFileBytes(test::SharedDataDir() / "oculus/one_ping_8bit.raw");
+  if (const auto f = test::OptionalSharedFile("oculus/one_ping_8bit.raw"); !f.empty()) real = testing::ReadFileBytes(f);
   MovWriter writer(path, o);
   for (int i = 0; i < n; ++i) {
     // Jittered capture times (not a frame counter): ~29.97 fps +- 2 ms, right 0.3 ms after left.
@@ -53,6 +52,7 @@ Written WriteRecording(const std::filesystem::path& path, WriterOptions o, int n
     }
   }
   const WriterStats s = writer.Close();
+  EXPECT_EQ(s.video.size(), o.video.size());
   for (const auto& v : s.video) EXPECT_EQ(v.total_dropped(), 0u);
   EXPECT_EQ(s.sonar.total_dropped(), 0u);
   return w;
