@@ -3,6 +3,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/videoio.hpp>
 
+#include <atomic>
 #include <fstream>
 #include <thread>
 
@@ -66,15 +67,24 @@ TEST(EurocSource, MonoReadsCam0Only) {
 
 TEST(EurocSource, RealtimeWaitsForTheClockAndStopUnblocks) {
   SERDP_REQUIRE_SHARED(kEuroc);
-  ManualClock clock(Timestamp(0));
+  test::CountingClock clock(Timestamp(0));
   SourceOptions o;
   o.clock = &clock;
   auto src = OpenEuroc(test::SharedDataDir() / "euroc-v101-micro", o);
   // The first frame is due at once; the second 50 ms later on a clock that does not move.
   ASSERT_TRUE(src->Read().has_value());
   std::optional<VideoFrame> second;
-  std::thread reader([&] { second = src->Read(); });
-  clock.Advance(10'000'000);  // still 40 ms early
+  std::atomic<bool> returned{false};
+  const int64_t polls = clock.polls();
+  std::thread reader([&] {
+    second = src->Read();
+    returned = true;
+  });
+  // The reader is provably waiting (it keeps polling the clock), and still after 10 ms of the 50.
+  ASSERT_TRUE(clock.WaitForPolls(polls + 5));
+  clock.Advance(10'000'000);
+  ASSERT_TRUE(clock.WaitForPolls(clock.polls() + 3));
+  EXPECT_FALSE(returned.load());
   src->Stop();
   reader.join();
   EXPECT_FALSE(second.has_value());

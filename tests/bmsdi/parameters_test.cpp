@@ -88,7 +88,8 @@ TEST(Parameters, TableUsesOfficialNumbering) {
 }
 
 TEST(Parameters, EveryParameterRoundTrips) {
-  int checked = 0;
+  // The official tables' 83 parameters (TableUsesOfficialNumbering: per category).
+  ASSERT_EQ(AllParameters().size(), 83u);
   for (const auto& p : AllParameters()) {
     for (int which = 0; which < 3; ++which) {
       const Message m = Build(p, which, static_cast<std::uint8_t>(1 + which));
@@ -113,7 +114,6 @@ TEST(Parameters, EveryParameterRoundTrips) {
         EXPECT_EQ(ParseCommand(word, back.destination, {RangePolicy::kReject}), m) << word;
       }
       EXPECT_NE(FormatMessage(back).find(p.name), std::string::npos);
-      ++checked;
     }
     // Offsets for every numeric parameter.
     if (p.kind != ValueKind::kVoid && p.kind != ValueKind::kString) {
@@ -124,7 +124,6 @@ TEST(Parameters, EveryParameterRoundTrips) {
       EXPECT_EQ(Decode(EncodeMessage(m)).messages.at(0).message, m) << p.name;
     }
   }
-  EXPECT_EQ(checked, 3 * static_cast<int>(AllParameters().size()));
 }
 
 TEST(Parameters, RangesAreClampedOrRejected) {
@@ -184,6 +183,7 @@ TEST(Parameters, VideoModeTable) {
   EXPECT_EQ(FindVideoMode("Hi59")->interlaced, 1);
   EXPECT_EQ(FindVideoMode("HD1080p31"), nullptr);
   EXPECT_THROW(VideoMode(1, "xxxx"), InvalidArgument);
+  ASSERT_EQ(AllVideoModes().size(), 25u);  // the original modes table
   for (const auto& mode : AllVideoModes()) {
     EXPECT_EQ(FindVideoMode(mode.frame_rate, mode.m_rate, mode.dimensions, mode.interlaced), &mode) << mode.fourcc;
     const Message m = VideoMode(kBroadcast, mode);

@@ -104,7 +104,6 @@ TEST_F(Pipeline, ProjectPutsTheReflectorOnItsTruePixel) {
   const SonarExtrinsic truth = ReadSonarExtrinsic(Dir() / "sonar_extrinsic.yaml");
   const auto refl = ReadCsv(Dir() / "sonar" / "reflector.csv");  // frame, t, range, bearing, elevation, ...
   ASSERT_EQ(refl.size(), static_cast<size_t>(kFrames));
-  int checked = 0;
   for (int frame : {1, kFrames / 2, kFrames - 2}) {
     // With the true extrinsic the error is the reflector detection and the projection alone
     // (bound 3 px, the issue's); with the calibrated one it adds the calibration's vertical
@@ -131,9 +130,7 @@ TEST_F(Pipeline, ProjectPutsTheReflectorOnItsTruePixel) {
                 << want.transpose() << " px, error " << (got - want).norm() << " px\n";
       EXPECT_LT((got - want).norm(), bound) << out;
     }
-    ++checked;
   }
-  EXPECT_EQ(checked, 3);
 }
 
 // Records the data set's frames and pings into a .mov the way serdp_recorder does (left and

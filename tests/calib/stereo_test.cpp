@@ -47,6 +47,7 @@ TEST(Stereo, CalibratesSharedPairsAndAgreesWithReference) {
   EXPECT_EQ(l.height, 480);
   // OpenCV's sample rig: cameras side by side along x.
   EXPECT_GT(std::abs(res.calib.T.x()), 0.9 * res.calib.Baseline());
+  ASSERT_EQ(res.views.size(), 13u);
   for (const auto& v : res.views) {
     std::printf("  %s: left %.3f right %.3f stereo %.3f px%s\n", v.left_path.c_str(), v.left_rms_px, v.right_rms_px,
                 v.stereo_rms_px, v.outlier ? " OUTLIER" : "");

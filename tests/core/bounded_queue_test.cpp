@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
+#include <optional>
 #include <thread>
 #include <vector>
+
+#include "test_util.h"
 
 namespace serdp {
 
@@ -46,10 +50,36 @@ TEST(BoundedQueue, ProducerConsumerKeepsOrderAndBlocks) {
 TEST(BoundedQueue, StopWakesBlockedProducer) {
   BoundedQueue<int> q(1);
   q.Push(0);
-  std::thread producer([&] { EXPECT_FALSE(q.Push(1)); });
-  std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  std::atomic<pid_t> tid{0};
+  std::atomic<bool> returned{false};
+  std::thread producer([&] {
+    tid = test::ThreadId();
+    EXPECT_FALSE(q.Push(1));
+    returned = true;
+  });
+  while (tid.load() == 0) std::this_thread::yield();
+  // Stop() only once the producer provably sleeps in Push (a full queue), not before it got there.
+  ASSERT_TRUE(test::WaitUntilBlocked(tid.load()));
+  EXPECT_FALSE(returned.load());
   q.Stop();
   producer.join();
+  EXPECT_TRUE(returned.load());
+  EXPECT_EQ(q.size(), 1u);  // the refused item was not queued
+}
+
+TEST(BoundedQueue, StopWakesBlockedConsumer) {
+  BoundedQueue<int> q(1);
+  std::atomic<pid_t> tid{0};
+  std::optional<int> got = 7;
+  std::thread consumer([&] {
+    tid = test::ThreadId();
+    got = q.Pop();
+  });
+  while (tid.load() == 0) std::this_thread::yield();
+  ASSERT_TRUE(test::WaitUntilBlocked(tid.load()));
+  q.Stop();
+  consumer.join();
+  EXPECT_FALSE(got.has_value());
 }
 
 }  // namespace serdp

@@ -2,9 +2,11 @@
 
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <thread>
 
 #include "blackmagic/capture_source.h"
+#include "test_util.h"
 
 namespace serdp::sim {
 using blackmagic::SourceOptions;
@@ -42,7 +44,7 @@ TEST(SimCaptureSource, StereoPairsCarryTheHeadsFrameTimes) {
 }
 
 TEST(SimCaptureSource, RealtimeReadIsInterruptedByStop) {
-  ManualClock clock(Timestamp(0));
+  test::CountingClock clock(Timestamp(0));
   SensorHeadOptions ho;
   ho.scene.tank.texture_resolution = 0.004;  // fast scene build
   ho.cameras.width = 64;
@@ -53,7 +55,15 @@ TEST(SimCaptureSource, RealtimeReadIsInterruptedByStop) {
   auto src = OpenSimCamera(head, o);
   ASSERT_TRUE(src->Read().has_value());  // frame 0 is due at start
   std::optional<VideoFrame> f;
-  std::thread t([&] { f = src->Read(); });  // frame 1 never becomes due
+  std::atomic<bool> returned{false};
+  const int64_t polls = clock.polls();
+  std::thread t([&] {
+    f = src->Read();  // frame 1 never becomes due
+    returned = true;
+  });
+  // Stop() only once the reader is provably waiting for frame 1: it keeps polling the clock.
+  ASSERT_TRUE(clock.WaitForPolls(polls + 5));
+  EXPECT_FALSE(returned.load());
   src->Stop();
   t.join();
   EXPECT_FALSE(f.has_value());

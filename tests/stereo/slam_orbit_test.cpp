@@ -25,9 +25,9 @@ const fs::path& OrbitDataset() {
 // ATE 12.0 mm; with it 0.997 / 1.8 mm (docs/stereo.md).
 constexpr double kMinScale = 0.99, kMaxScale = 1.01;
 constexpr double kMaxAte = 0.0075;  // m
-// Real time drops frames when the machine is busy (counted). The same bounds apply whenever at
-// least kMinRtPoses frames were tracked (measured at load average 8: 86 of 150 dropped, scale
-// 0.998, ATE 1.2 mm; at load 14: 115 dropped, 0.9993, 0.8 mm); below that the run is reported.
+// Real time drops frames when the machine is busy (counted), but must track at least
+// kMinRtPoses, and the same bounds apply (measured at load average 8: 86 of 150 dropped, scale
+// 0.998, ATE 1.2 mm; at load 14: 115 dropped, 0.9993, 0.8 mm).
 constexpr size_t kMinRtPoses = 30;
 
 using OrbitScore = GtScore;
@@ -82,14 +82,12 @@ TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
   spdlog::info("orbit realtime: {} poses ({} dropped), ATE(SE3) {:.5f} m, sim3 scale {:.5f} (stats.json {:.5f})",
                s.pairs, dropped, s.ate_se3, s.scale, scale);
   EXPECT_NEAR(scale, s.scale, 1e-6);
-  if (s.pairs >= kMinRtPoses) {
-    EXPECT_GT(s.scale, kMinScale);
-    EXPECT_LT(s.scale, kMaxScale);
-    EXPECT_LT(s.ate_se3, kMaxAte);
-  } else {
-    spdlog::warn("orbit realtime: {} of {} frames dropped (machine overloaded): accuracy not asserted", dropped,
-                 frames);
-  }
+  // A run that tracks (almost) nothing must fail, however loaded the machine: it runs alone
+  // (RUN_SERIAL), and even at load 14 it tracked 35 frames.
+  ASSERT_GE(s.pairs, kMinRtPoses) << dropped << " of " << frames << " frames dropped";
+  EXPECT_GT(s.scale, kMinScale);
+  EXPECT_LT(s.scale, kMaxScale);
+  EXPECT_LT(s.ate_se3, kMaxAte);
 }
 
 TEST(StereoSlam, CliErrors) {

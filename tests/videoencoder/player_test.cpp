@@ -36,8 +36,8 @@ class PlayerTest : public ::testing::Test {
     o.video = {{"left", 160, 120, 30, ""}, {"right", 160, 120, 30, ""}};
     o.start_time = Timestamp(0);
     std::shared_ptr<const std::vector<uint8_t>> real;
-    if (!test::SharedDataDir().empty() && fs::exists(test::SharedDataDir() / "oculus/one_ping_8bit.raw"))
-      real = testing::ReadFileBytes(test::SharedDataDir() / "oculus/one_ping_8bit.raw");
+    if (const auto f = test::OptionalSharedFile("oculus/one_ping_8bit.raw"); !f.empty())
+      real = testing::ReadFileBytes(f);
     MovWriter w(file_, o);
     for (int i = 0; i < 30; ++i) {
       const int64_t t = 10'000'000LL + i * 33'333'333LL;
@@ -45,6 +45,7 @@ class PlayerTest : public ::testing::Test {
       w.AddVideoFrame(1, Timestamp(t + 100'000), testing::MakeFrame(i, 160, 120, 8, 2));
       if (i % 3 == 0) {
         auto p = (real && i % 2 == 0) ? real : testing::Blob(777 + static_cast<size_t>(i), i);
+        if (p == real) ++n_real_;
         pings_ += std::string(p->begin(), p->end());
         ++n_pings_;
         w.AddSonar(Timestamp(t + 5'000'000), p);
@@ -54,6 +55,7 @@ class PlayerTest : public ::testing::Test {
   fs::path dir_, file_;
   std::string pings_;
   int n_pings_ = 0;
+  int n_real_ = 0;  // pings that are the real one (a fan image each); the rest are not pings
 };
 
 TEST_F(PlayerTest, InfoJson) {
@@ -98,9 +100,7 @@ TEST_F(PlayerTest, ExtractWritesFramesPingsAndIndex) {
       ++fans;
     }
   }
-  if (!test::SharedDataDir().empty()) {
-    EXPECT_GT(fans, 0);
-  }
+  EXPECT_EQ(fans, n_real_);  // every real ping drew a fan, the blobs none
   // Extracted frames are the recorded ones.
   const cv::Mat f0 = cv::imread((x / "left" / "000000.png").string());
   EXPECT_GE(testing::Psnr(f0, testing::MakeFrame(0, 160, 120)), 40.0);
