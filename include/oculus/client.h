@@ -10,6 +10,9 @@
 //    and after pings, at most once per keepalive_interval. SetConfig re-fires at once.
 //  * The TCP stream is split by StreamFramer (resync on the "SO" magic, counted).
 //  * No bytes for data_timeout -> disconnect, reconnect with exponential backoff.
+//  * An unreachable sonar is not silent: a warning each time the retry interval doubles
+//    (and each time the wait for a status broadcast doubles, with "auto"), and Stop() logs a
+//    summary warning when no ping came at all.
 //  * Every ping is stamped with the receive time from `clock` (shared with the recorder).
 // Callbacks run on the io thread: keep them short (copy/queue the Ping, it is cheap).
 #include <chrono>
@@ -55,7 +58,9 @@ struct ClientCounters {
   uint64_t connects = 0;        // successful TCP connections
   uint64_t reconnects = 0;      // successful connections after a loss (connects - 1)
   uint64_t disconnects = 0;
-  uint64_t timeouts = 0;  // data timeouts
+  uint64_t timeouts = 0;          // data timeouts
+  uint64_t connect_failures = 0;  // connection attempts that failed (refused, unreachable, timed out)
+  std::string last_error;         // why the last attempt or connection failed ("" if none did)
   uint64_t fires_sent = 0;
   uint64_t status_received = 0;  // valid status datagrams
   uint64_t status_invalid = 0;   // wrong size / magic

@@ -22,9 +22,15 @@ namespace serdp::oculus {
 
 enum class SonarFileType { kRaw, kOculusV1, kOculusV2Sqlite, kUnknown };
 // From the first bytes: 0x53 0x4f -> raw, 0x11223344 LE -> .oculus v1, "SQLite format 3"
-// -> .oculus v2 (not supported), otherwise unknown. IoError if the file cannot be read.
+// -> .oculus v2 (not supported); otherwise raw if FindFirstMessage finds a message further
+// on (a capture that starts mid-stream), else unknown. IoError if the file cannot be read.
 SonarFileType DetectSonarFileType(const std::filesystem::path& path);
 const char* SonarFileTypeName(SonarFileType t);
+
+// Offset of the first valid Oculus message anywhere in the file: the "SO" magic, a known
+// message id, a payload that ends inside the file and, for a simple ping result, a ping that
+// passes ValidatePing. nullopt when there is none. IoError if the file cannot be read.
+std::optional<uint64_t> FindFirstMessage(const std::filesystem::path& path);
 
 inline constexpr uint32_t kOculusLogMagic = 0x11223344;
 inline constexpr uint32_t kOculusItemMagic = 0xaabbccdd;
@@ -48,10 +54,11 @@ struct SonarReaderStats {
   bool truncated = false;      // file ended inside a message/item
 };
 
-// Raw stream reader (messages back to back). Reads in chunks; memory stays bounded.
+// Raw stream reader (messages back to back). Reads in chunks; memory stays bounded. Starts at
+// byte `start` (SonarFileReader: FindFirstMessage); the bytes before it count as one resync.
 class RawStreamReader {
  public:
-  explicit RawStreamReader(const std::filesystem::path& path);
+  explicit RawStreamReader(const std::filesystem::path& path, uint64_t start = 0);
   std::optional<SonarRecord> Next();
   SonarReaderStats stats() const;
 
@@ -59,7 +66,8 @@ class RawStreamReader {
   std::filesystem::path path_;
   std::ifstream in_;
   StreamFramer framer_;
-  uint64_t consumed_ = 0;  // bytes handed to the framer
+  uint64_t start_ = 0;     // garbage skipped before the first message
+  uint64_t consumed_ = 0;  // bytes handed to the framer, from the file's start
   bool eof_ = false;
   SonarReaderStats stats_;
 };

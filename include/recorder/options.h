@@ -45,6 +45,11 @@ struct RecorderOptions {
   // Sonar ping rate cap of the embedded simulator (Hz, 0 = protocol table).
   double sim_ping_hz = 0;
   double sonar_gap_s = 1.0;  // a silence longer than this is reported as a sonar gap
+  // A sonar (--sonar auto|IP, or the embedded simulator) must connect within this many seconds
+  // of the start, else Run throws NoInputError (exit 66) before any file is written; with
+  // sonar_optional it records video alone (loud warning, the gap counted, reconnect retried).
+  double sonar_connect_wait_s = 5.0;
+  bool sonar_optional = false;
   // Ping rate asked of the sonar: normal (10 Hz) | high (15) | highest (40) | low | lowest.
   std::string ping_rate = "normal";
   // Embedded Oculus simulator without the simulated cameras (benchmarks with other sources).

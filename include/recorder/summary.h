@@ -51,6 +51,7 @@ struct RecorderSummary {
   int64_t sonar_connects = 0;
   int64_t sonar_reconnects = 0;
   int64_t sonar_disconnects = 0;
+  int64_t sonar_connect_failures = 0;  // connection attempts that failed
   // Camera sim: X.groundtruth.tum, X.calibration.yaml, X.sonar_extrinsic.yaml beside X.mov.
   std::string ground_truth;
   int64_t ground_truth_poses = 0;

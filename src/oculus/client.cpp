@@ -104,6 +104,9 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
   State state = State::kIdle;
   SteadyTime last_rx{}, connect_started{}, last_fire{};
   std::chrono::milliseconds backoff{0};
+  std::chrono::milliseconds warned_wait{0};  // largest retry wait warned about since the last ping
+  SteadyTime started{};
+  std::chrono::milliseconds discovery_warn{1000};  // next "no status yet" warning, doubling
   bool writing = false, fire_pending = false;
   bool ever_connected = false;
 
@@ -137,6 +140,9 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
     watchdog = std::make_unique<asio::steady_timer>(*io);
     retry_timer = std::make_unique<asio::steady_timer>(*io);
     backoff = opt.reconnect_backoff_min;
+    warned_wait = std::chrono::milliseconds(0);
+    started = std::chrono::steady_clock::now();
+    discovery_warn = std::chrono::milliseconds(1000);
     state = State::kIdle;
     running = true;
     auto self = shared_from_this();
@@ -174,6 +180,7 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
     fut.wait_for(std::chrono::seconds(2));
     io->stop();
     if (thread.joinable()) thread.join();
+    Summarize();
     sock.reset();
     status_sock.reset();
     watchdog.reset();
@@ -181,6 +188,28 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
     io.reset();
     std::lock_guard lock(mu);
     is_connected = false;
+  }
+
+  // One line when the sonar never delivered: what was tried, for how long, and why it failed.
+  void Summarize() {
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    ClientCounters c;
+    std::string t;
+    {
+      std::lock_guard lock(mu);
+      c = counters;
+      t = target;
+    }
+    if (c.pings > 0) return;
+    if (t.empty()) {
+      spdlog::warn("oculus client: no sonar found: no status broadcast on UDP port {} in {:.1f} s", opt.status_port, s);
+    } else if (c.connects == 0) {
+      spdlog::warn("oculus client: sonar {}:{} unreachable: {} connection attempts failed in {:.1f} s (last: {})", t,
+                   opt.data_port, c.connect_failures, s, c.last_error.empty() ? "none finished" : c.last_error);
+    } else {
+      spdlog::warn("oculus client: no ping from {}:{} in {:.1f} s ({} connections, {} bytes{}{})", t, opt.data_port, s,
+                   c.connects, c.bytes, c.last_error.empty() ? "" : "; last error: ", c.last_error);
+    }
   }
 
   std::string CurrentTarget() {
@@ -310,6 +339,7 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
         Count([](ClientCounters& c) { ++c.pings; });
         got_ping = true;
         backoff = opt.reconnect_backoff_min;
+        warned_wait = std::chrono::milliseconds(0);
         if (cb.on_ping) cb.on_ping(p);
       } else if (h.msg_id == static_cast<uint16_t>(MessageId::kDummy)) {
         Count([](ClientCounters& c) { ++c.dummies; });
@@ -401,6 +431,18 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
     state = State::kWaiting;
     const auto wait = backoff;
     backoff = std::min(backoff * 2, opt.reconnect_backoff_max);
+    uint64_t failures = 0;
+    {
+      std::lock_guard lock(mu);
+      if (!was_up) failures = ++counters.connect_failures;
+      counters.last_error = why;
+    }
+    // Loud but bounded: one warning per doubling of the retry interval (reset by a ping).
+    if (!was_up && wait > warned_wait) {
+      warned_wait = wait;
+      spdlog::warn("oculus client: {} (attempt {}); retrying in {:.1f} s", why, failures,
+                   std::chrono::duration<double>(wait).count());
+    }
     retry_timer->expires_after(wait);
     auto self = shared_from_this();
     retry_timer->async_wait([self](const boost::system::error_code& ec) {
@@ -413,6 +455,11 @@ struct Client::Impl : std::enable_shared_from_this<Impl> {
 
   void Watchdog() {
     const auto now = std::chrono::steady_clock::now();
+    if (status_sock && !ever_connected && CurrentTarget().empty() && now - started >= discovery_warn) {
+      spdlog::warn("oculus client: no sonar status broadcast on UDP port {} for {:.0f} s; still listening",
+                   opt.status_port, std::chrono::duration<double>(discovery_warn).count());
+      discovery_warn *= 2;
+    }
     if (state == State::kConnected && now - last_rx > opt.data_timeout) {
       Count([](ClientCounters& c) { ++c.timeouts; });
       Lost("no data for " + std::to_string(opt.data_timeout.count()) + " ms", true);

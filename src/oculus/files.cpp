@@ -1,5 +1,6 @@
 #include "oculus/files.h"
 
+#include <spdlog/spdlog.h>
 #include <zlib.h>
 
 #include <algorithm>
@@ -47,7 +48,59 @@ SonarFileType DetectSonarFileType(const std::filesystem::path& path) {
   if (n >= 2 && b[0] == 0x53 && b[1] == 0x4f) return SonarFileType::kRaw;
   if (n >= 4 && GetLe<uint32_t>(b.data()) == kOculusLogMagic) return SonarFileType::kOculusV1;
   if (n >= 16 && std::memcmp(b.data(), "SQLite format 3\0", 16) == 0) return SonarFileType::kOculusV2Sqlite;
-  return SonarFileType::kUnknown;
+  return FindFirstMessage(path) ? SonarFileType::kRaw : SonarFileType::kUnknown;
+}
+
+namespace {
+
+bool KnownMessageId(uint16_t id) {
+  switch (static_cast<MessageId>(id)) {
+    case MessageId::kSimpleFire:
+    case MessageId::kPingResult:
+    case MessageId::kSimplePingResult:
+    case MessageId::kUserConfig:
+    case MessageId::kLogs:
+    case MessageId::kDummy:
+      return true;
+  }
+  return false;
+}
+
+}  // namespace
+
+std::optional<uint64_t> FindFirstMessage(const std::filesystem::path& path) {
+  std::ifstream in = OpenIn(path);
+  std::error_code ec;
+  const uint64_t file_size = std::filesystem::file_size(path, ec);
+  SERDP_CHECK_THROW(!ec, IoError, path.string(), ": ", ec.message());
+  // Scan in chunks; keep the last header's worth of bytes so a header across chunks is seen.
+  constexpr size_t kChunk = 1 << 20;
+  Bytes buf;
+  uint64_t base = 0;  // file offset of buf[0]
+  while (true) {
+    const size_t keep = std::min(buf.size(), kHeaderSize - 1);
+    base += buf.size() - keep;
+    buf.erase(buf.begin(), buf.end() - static_cast<std::ptrdiff_t>(keep));
+    buf.resize(keep + kChunk);
+    const size_t n = ReadSome(in, buf.data() + keep, kChunk);
+    SERDP_CHECK_THROW(!in.bad(), IoError, path.string(), ": read error");
+    buf.resize(keep + n);
+    if (n == 0) return std::nullopt;
+    for (size_t i = 0; i + kHeaderSize <= buf.size(); ++i) {
+      if (buf[i] != 0x53 || buf[i + 1] != 0x4f) continue;
+      const MessageHeader h = DecodeHeader(std::span<const uint8_t>(buf).subspan(i, kHeaderSize));
+      const uint64_t at = base + i;
+      if (!KnownMessageId(h.msg_id) || h.payload_size > kMaxMessageSize - kHeaderSize ||
+          at + kHeaderSize + h.payload_size > file_size)
+        continue;
+      if (h.msg_id != static_cast<uint16_t>(MessageId::kSimplePingResult)) return at;
+      // A ping must also parse: read it (it may run past this chunk).
+      std::ifstream msg_in = OpenIn(path);
+      msg_in.seekg(static_cast<std::streamoff>(at));
+      Bytes msg(kHeaderSize + h.payload_size);
+      if (ReadSome(msg_in, msg.data(), msg.size()) == msg.size() && ValidatePing(msg).empty()) return at;
+    }
+  }
 }
 
 const char* SonarFileTypeName(SonarFileType t) {
@@ -65,7 +118,13 @@ const char* SonarFileTypeName(SonarFileType t) {
 }
 
 // ---- raw ---------------------------------------------------------------------------------
-RawStreamReader::RawStreamReader(const std::filesystem::path& path) : path_(path), in_(OpenIn(path)) {}
+RawStreamReader::RawStreamReader(const std::filesystem::path& path, uint64_t start)
+    : path_(path), in_(OpenIn(path)), start_(start), consumed_(start) {
+  if (start > 0) {
+    in_.seekg(static_cast<std::streamoff>(start));
+    SERDP_CHECK_THROW(in_.good(), IoError, path.string(), ": cannot seek to offset ", start);
+  }
+}
 
 std::optional<SonarRecord> RawStreamReader::Next() {
   while (true) {
@@ -96,8 +155,8 @@ std::optional<SonarRecord> RawStreamReader::Next() {
 
 SonarReaderStats RawStreamReader::stats() const {
   SonarReaderStats s = stats_;
-  s.resyncs = framer_.stats().resyncs;
-  s.skipped_bytes = framer_.stats().skipped_bytes;
+  s.resyncs = framer_.stats().resyncs + (start_ > 0 ? 1 : 0);
+  s.skipped_bytes = framer_.stats().skipped_bytes + start_;
   return s;
 }
 
@@ -336,9 +395,17 @@ void OculusLogWriter::Close() {
 // ---- auto-detecting reader ---------------------------------------------------------------
 SonarFileReader::SonarFileReader(const std::filesystem::path& path) : type_(DetectSonarFileType(path)) {
   switch (type_) {
-    case SonarFileType::kRaw:
-      raw_ = std::make_unique<RawStreamReader>(path);
+    case SonarFileType::kRaw: {
+      // A capture may start mid-stream: begin at the first valid message, wherever it is. A
+      // file that starts with the magic is read from byte 0 (a damaged first ping is counted).
+      std::ifstream in = OpenIn(path);
+      std::array<uint8_t, 2> b{};
+      const bool magic = ReadSome(in, b.data(), 2) == 2 && b[0] == 0x53 && b[1] == 0x4f;
+      const uint64_t start = magic ? 0 : FindFirstMessage(path).value_or(0);
+      if (start > 0) spdlog::warn("{}: {} bytes before the first sonar message skipped", path.string(), start);
+      raw_ = std::make_unique<RawStreamReader>(path, start);
       break;
+    }
     case SonarFileType::kOculusV1:
       log_ = std::make_unique<OculusLogReader>(path);
       break;

@@ -96,19 +96,29 @@ RecorderSummary Recorder::Impl::Finish() {
       if (opt.duration_s > 0)
         window_end =
             Timestamp(std::min(window_end.ns, record_start_ns.load() + static_cast<int64_t>(opt.duration_s * 1e9)));
-      if (window_end - last > static_cast<int64_t>(opt.sonar_gap_s * 1e9))
-        s.sonar_gaps.push_back({RecSeconds(last), RecSeconds(window_end),
-                                pending_disconnect.empty() ? "no pings at end" : pending_disconnect});
+      std::string reason = pending_disconnect.empty() ? "no pings at end" : pending_disconnect;
+      // A sonar that never connected (--sonar-optional) is a gap however short the recording.
+      const bool never = !last_ping && client && client->counters().connects == 0;
+      if (never) {
+        const auto c = client->counters();
+        reason = "sonar never connected" + (c.last_error.empty() ? "" : ": " + c.last_error);
+      }
+      if (never || window_end - last > static_cast<int64_t>(opt.sonar_gap_s * 1e9))
+        s.sonar_gaps.push_back({RecSeconds(last), RecSeconds(window_end), reason});
     }
   }
   if (client) {
     const auto c = client->counters();
     s.sonar_connects = static_cast<int64_t>(c.connects);
     s.sonar_reconnects = static_cast<int64_t>(c.reconnects);
+    s.sonar_connect_failures = static_cast<int64_t>(c.connect_failures);
   }
   s.exit_code = StopExitCode(s.stop_reason);
   for (const auto& g : s.sonar_gaps)
     spdlog::warn("sonar gap {:.2f}-{:.2f} s ({:.2f} s): {}", g.start_s, g.end_s, g.end_s - g.start_s, g.reason);
+  if (client && s.pings_written == 0)
+    spdlog::warn("NO SONAR DATA: 0 pings recorded in {:.1f} s ({} connections, {} failed attempts)", s.duration_s,
+                 s.sonar_connects, s.sonar_connect_failures);
   return s;
 }
 

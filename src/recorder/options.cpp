@@ -1,5 +1,7 @@
 #include "recorder/options.h"
 
+#include <cmath>
+
 #include "core/error.h"
 #include "core/time.h"
 #include "oculus/client.h"
@@ -27,6 +29,8 @@ void RecorderOptions::Validate() const {
   SERDP_CHECK_ARG(camera_address == 1 || camera_address == 2 || camera_address == 255,
                   "--camera-address must be 1, 2 or 255 (all), got ", static_cast<int>(camera_address));
   SERDP_CHECK_ARG(sonar_gap_s > 0, "--sonar-gap must be > 0");
+  SERDP_CHECK_ARG(std::isfinite(sonar_connect_wait_s) && sonar_connect_wait_s > 0 && sonar_connect_wait_s <= 3600,
+                  "sonar connect wait must be in (0, 3600] s");
   oculus::ParsePingRate(ping_rate);  // throws InvalidArgument for an unknown name
   SERDP_CHECK_ARG(!sim || camera == "sim", "--sim uses the simulated cameras; --camera ", camera,
                   " cannot be combined with it");

@@ -8,8 +8,11 @@
 
 #include <algorithm>
 #include <cstdlib>
+#include <thread>
 
 #include "core/error.h"
+#include "core/error_kinds.h"
+#include "num.h"
 #include "recorder/camera_source.h"
 
 namespace serdp::recorder {
@@ -111,6 +114,23 @@ void Recorder::Impl::OpenSonar() {
   };
   client = std::make_unique<oculus::Client>(co, cb);
   client->Start();
+}
+
+void Recorder::Impl::WaitForSonar() {
+  if (!client) return;
+  const auto deadline = std::chrono::steady_clock::now() +
+                        std::chrono::milliseconds(static_cast<int64_t>(opt.sonar_connect_wait_s * 1000));
+  while (client->counters().connects == 0 && std::chrono::steady_clock::now() < deadline && !Stopping())
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  const oculus::ClientCounters c = client->counters();
+  if (c.connects > 0 || Stopping()) return;
+  const std::string what = "sonar " + (opt.sim ? std::string("(embedded simulator)") : opt.sonar) +
+                           ": not connected within " + detail::Num(opt.sonar_connect_wait_s) + " s (" +
+                           std::to_string(c.connect_failures) + " connection attempts failed" +
+                           (c.last_error.empty() ? "" : ", last: " + c.last_error) + ")";
+  if (!opt.sonar_optional) throw NoInputError(what + "; --sonar-optional records video without it");
+  spdlog::warn("{}; --sonar-optional: RECORDING VIDEO WITHOUT SONAR (the gap is counted, reconnecting meanwhile)",
+               what);
 }
 
 // io thread: straight to the writer's sonar path, stamped with the receive time.

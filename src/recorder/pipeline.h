@@ -93,6 +93,9 @@ struct Recorder::Impl {
   std::shared_ptr<videoencoder::MovWriter> Writer();
   void OpenCamera();
   void OpenSonar();
+  // Waits for the sonar's first connection (sonar_connect_wait_s): NoInputError if none, or a
+  // warning with sonar_optional.
+  void WaitForSonar();
   void OnPing(const oculus::Ping& p);  // io thread
   void StartRecording();
   void ToggleRecording();

@@ -89,7 +89,7 @@ std::string RecorderSummary::ToJson() const {
   }
   o << "},\n";
   o << "  \"sonar\": {\"connects\": " << sonar_connects << ", \"reconnects\": " << sonar_reconnects
-    << ", \"disconnects\": " << sonar_disconnects << "},\n";
+    << ", \"disconnects\": " << sonar_disconnects << ", \"connect_failures\": " << sonar_connect_failures << "},\n";
   o << "  \"sonar_gaps\": [";
   for (size_t i = 0; i < sonar_gaps.size(); ++i) {
     const auto& g = sonar_gaps[i];

@@ -73,6 +73,7 @@ RecorderSummary Recorder::Run() {
   m.OpenCamera();
   m.queue = std::make_unique<BoundedQueue<bm::CaptureSample>>(opt.queue_depth);
   m.OpenSonar();
+  m.WaitForSonar();
 
   if (opt.display) {
     const char* d = std::getenv("DISPLAY");

@@ -109,6 +109,37 @@ TEST(RawFile, WriteReadWithGarbageAndTruncation) {
   EXPECT_TRUE(r.stats().truncated);
 }
 
+// A capture that starts mid-stream: the tail of a ping (which itself holds an "SO" with a
+// plausible size), random bytes and a lone magic before the first whole message.
+TEST(RawFile, GarbageBeforeTheFirstMessageIsSkippedAndCounted) {
+  const auto dir = test::TempDir();
+  const auto pings = SomePings(3);
+  Bytes lead(pings[0].end() - 300, pings[0].end());
+  std::mt19937 rng(5);
+  for (int i = 0; i < 777; ++i) lead.push_back(static_cast<uint8_t>(rng() % 0x50));                // no 0x53: no magic
+  const Bytes fake_magic = {0x53, 0x4f, 0, 0, 0, 0, 0x23, 0, 2, 0, 0xff, 0xff, 0xff, 0x00, 0, 0};  // too long
+  lead.insert(lead.end(), fake_magic.begin(), fake_magic.end());
+  Bytes bytes = lead;
+  for (const Bytes& p : pings) bytes.insert(bytes.end(), p.begin(), p.end());
+  const auto path = dir / "midstream.raw";
+  WriteAll(path, bytes);
+  EXPECT_EQ(FindFirstMessage(path), std::optional<uint64_t>(lead.size()));
+  EXPECT_EQ(DetectSonarFileType(path), SonarFileType::kRaw);
+  SonarFileReader r(path);
+  std::vector<SonarRecord> recs;
+  while (auto rec = r.Next()) recs.push_back(*rec);
+  ASSERT_EQ(recs.size(), 3u);
+  for (size_t i = 0; i < 3; ++i) EXPECT_EQ(*recs[i].message, pings[i]) << i;
+  EXPECT_EQ(recs[0].file_offset, lead.size());
+  EXPECT_EQ(r.stats().resyncs, 1u);
+  EXPECT_EQ(r.stats().skipped_bytes, lead.size());
+  EXPECT_FALSE(r.stats().truncated);
+  // Garbage alone, or a message cut short, is still no sonar file.
+  WriteAll(dir / "cut.raw", Bytes(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(lead.size() + 100)));
+  EXPECT_FALSE(FindFirstMessage(dir / "cut.raw"));
+  EXPECT_THROW(SonarFileReader(dir / "cut.raw"), FormatError);
+}
+
 TEST(RawFile, RealPingReadsBack) {
   SERDP_REQUIRE_SHARED("oculus/one_ping_8bit.raw");
   SonarFileReader r(test::SharedDataDir() / "oculus/one_ping_8bit.raw");
@@ -379,7 +410,6 @@ TEST(Fuzz, EntryPointSurvivesRandomAndMutatedInputs) {
     w.Close();
     seeds.push_back(ReadAll(dir / "s.oculus"));
   }
-  int n = 0;
   for (int i = 0; i < 300; ++i) {
     Bytes in;
     if (i % 5 == 0) {
@@ -395,9 +425,7 @@ TEST(Fuzz, EntryPointSurvivesRandomAndMutatedInputs) {
       if (rng() % 3 == 0) in.resize(rng() % (in.size() + 1));
     }
     EXPECT_EQ(FuzzOneInput(in.data(), in.size()), 0);
-    ++n;
   }
-  EXPECT_EQ(n, 300);
 }
 
 }  // namespace

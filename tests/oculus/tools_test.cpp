@@ -2,11 +2,13 @@
 #include <gtest/gtest.h>
 
 #include <csignal>
+#include <fstream>
 #include <sstream>
 #include <thread>
 
 #include "oculus/asio.h"
 #include "oculus/files.h"
+#include "oculus/simulator.h"
 #include "test_util.h"
 
 namespace serdp::oculus {
@@ -76,14 +78,15 @@ TEST(OculusSim, ServesOcClientUntilSignalled) {
   const std::string log = (dir / "sim.log").string();
   const std::string pidfile = (dir / "sim.pid").string();
   ASSERT_EQ(test::RunCommand(Tool("oculus_sim") + " --port " + std::to_string(dport) + " --status-port " +
-                             std::to_string(sport) + " --status-address 127.0.0.1 --bind 127.0.0.1 > " + log +
+                             std::to_string(sport) + " --status-address 127.0.0.1 --bind 127.0.0.1 -v > " + log +
                              " 2>&1 & echo $! > " + pidfile),
             0);
   std::string out;
   // Auto-discovery through the simulator's status broadcast, 16-bit, 512 beams, 3 pings.
   const int rc = test::RunCommand(
       StdoutOnly("timeout 20 " + Tool("oc_client") + " auto --port " + std::to_string(dport) + " --status-port " +
-                 std::to_string(sport) + " -n 3 --json --bits 16 --beams 512 --range 1.5 --ping-rate highest -o " +
+                 std::to_string(sport) +
+                 " --timeout 10 -n 3 --json --bits 16 --beams 512 --range 1.5 --ping-rate highest -o " +
                  (dir / "rec.raw").string()),
       &out);
   std::string pid;
@@ -110,6 +113,57 @@ TEST(OculusSim, ServesOcClientUntilSignalled) {
   test::RunCommand("cat " + log, &simlog);
   EXPECT_NE(simlog.find("16-bit, 512 beams"), std::string::npos) << simlog;
   EXPECT_NE(simlog.find("connected"), std::string::npos);
+}
+
+// The command: nothing listens on 59999. Before: retried forever, silent without -v.
+TEST(OcClient, UnreachableSonarWarnsAndExits66) {
+  std::string out;
+  const int rc = test::RunCommand("timeout 30 " + Tool("oc_client") + " 127.0.0.1 --port 59999 -n 1 --timeout 1", &out);
+  EXPECT_EQ(rc, 66) << out;
+  // Each doubling of the retry interval is a warning (100, 200, 400 ms fit in 1 s), then one
+  // error line naming the address and why.
+  EXPECT_NE(out.find("retrying in 0.1 s"), std::string::npos) << out;
+  EXPECT_NE(out.find("retrying in 0.2 s"), std::string::npos) << out;
+  EXPECT_NE(out.find("127.0.0.1:59999: no ping within --timeout 1 s"), std::string::npos) << out;
+  EXPECT_NE(out.find("Connection refused"), std::string::npos) << out;
+  EXPECT_NE(out.find("unreachable"), std::string::npos) << out;  // the client's summary warning
+  // -q keeps the warnings and the error, drops the info lines.
+  std::string quiet;
+  EXPECT_EQ(test::RunCommand("timeout 30 " + Tool("oc_client") + " 127.0.0.1 --port 59999 -n 1 --timeout 1 -q", &quiet),
+            66);
+  EXPECT_EQ(quiet.find("[info]"), std::string::npos) << quiet;
+  EXPECT_NE(out.find("[info]"), std::string::npos) << out;
+  EXPECT_NE(quiet.find("no ping within"), std::string::npos) << quiet;
+}
+
+// Raw pings after garbage (a capture that began mid-stream) are read, the garbage counted.
+TEST(OcClient, RawFileWithLeadingGarbageIsRead) {
+  const auto dir = test::TempDir();
+  auto src = MakeSyntheticSource();
+  Bytes bytes(999, 0x11);
+  for (uint32_t i = 0; i < 3; ++i) {
+    const FireConfig cfg;
+    PingContent c = ToPingContent(src->Render(cfg, 256, Timestamp(0)), cfg);
+    c.ping_id = 7 + i;
+    const Bytes p = BuildPing(cfg, c);
+    bytes.insert(bytes.end(), p.begin(), p.end());
+  }
+  {
+    std::ofstream f(dir / "mid.raw", std::ios::binary);
+    f.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  }
+  std::string out;
+  ASSERT_EQ(test::RunCommand(Tool("oc_client") + " --input " + (dir / "mid.raw").string() + " --json", &out), 0) << out;
+  EXPECT_EQ(std::count(out.begin(), out.end(), '{'), 3) << out;
+  EXPECT_NE(out.find("999 bytes before the first sonar message skipped"), std::string::npos) << out;
+  EXPECT_NE(out.find("1 resyncs (999 bytes skipped)"), std::string::npos) << out;
+}
+
+TEST(OculusSim, QuietFlagIsAccepted) {
+  std::string out;
+  // -q parses (before: "The following argument was not expected: -q", exit 2); --help then exits 0.
+  EXPECT_EQ(test::RunCommand(Tool("oculus_sim") + " -q --help", &out), 0) << out;
+  EXPECT_EQ(test::RunCommand(Tool("oculus_sim") + " -q --port 0 --bogus", &out), 2) << out;
 }
 
 }  // namespace

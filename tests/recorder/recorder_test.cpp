@@ -135,7 +135,8 @@ int RunRecorder(const std::vector<std::string>& args, const fs::path& dir, std::
 class RecorderTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    if (!fs::exists(test::ToolDir() / "serdp_recorder")) GTEST_SKIP() << "serdp_recorder not built";
+    // The test target depends on the tool: a missing one is a broken build, not a skip.
+    ASSERT_TRUE(fs::exists(test::ToolDir() / "serdp_recorder")) << "serdp_recorder not built";
     dir_ = test::TempDir();
   }
   fs::path dir_;
@@ -395,6 +396,36 @@ TEST_F(RecorderTest, EurocFolderStereoRecordsEveryPair) {
   // File time keeps the dataset's 20 Hz spacing, whatever the read speed.
   EXPECT_NEAR(static_cast<double>(fc.video[0][94] - fc.video[0][0]), 1403715277962142976.0 - 1403715273262142976.0,
               1e6);
+}
+
+// The command: nothing listens on 59999. Before: exit 0 with 0 pings, silently.
+TEST_F(RecorderTest, UnreachableSonarExits66OrRecordsVideoWithSonarOptional) {
+  const fs::path file = dir_ / "nosonar.mov";
+  const std::vector<std::string> args = {"--camera", "sim",     "--sonar", "127.0.0.1:59999", "--duration", "1",
+                                         "--size",   "160x120", "-o",      file.string()};
+  const Child c = Spawn(args, dir_);
+  EXPECT_EQ(Wait(c), 66);
+  const std::string err = Slurp(c.err);
+  EXPECT_NE(err.find("sonar 127.0.0.1:59999: not connected within 5 s"), std::string::npos) << err;
+  EXPECT_NE(err.find("Connection refused"), std::string::npos) << err;
+  EXPECT_NE(err.find("retrying in"), std::string::npos) << err;  // the client's warnings
+  EXPECT_FALSE(fs::exists(file));                                // refused before any file was written
+
+  std::vector<std::string> optional = args;
+  optional.push_back("--sonar-optional");
+  const Child o = Spawn(optional, dir_);
+  ASSERT_EQ(Wait(o), 0) << Slurp(o.err);
+  const std::string json = Slurp(o.out), oerr = Slurp(o.err);
+  EXPECT_TRUE(fs::exists(file));
+  EXPECT_GE(JsonInt(json, "cam0", "frames"), 1) << json;  // video was recorded
+  EXPECT_EQ(JsonInt(json, "pings"), 0) << json;
+  EXPECT_EQ(JsonInt(json, "connects", "sonar"), 0) << json;
+  EXPECT_GT(JsonInt(json, "connect_failures", "sonar"), 0) << json;
+  // The gap covers the whole recording, with the reason.
+  EXPECT_NE(json.find("sonar never connected"), std::string::npos) << json;
+  EXPECT_NEAR(JsonNum(json, "duration_s"), 1.0, 0.5) << json;
+  EXPECT_NE(oerr.find("RECORDING VIDEO WITHOUT SONAR"), std::string::npos) << oerr;
+  EXPECT_NE(oerr.find("NO SONAR DATA"), std::string::npos) << oerr;
 }
 
 TEST_F(RecorderTest, BadCommandLinesGiveClearExitCodes) {

@@ -50,6 +50,7 @@ struct Args {
   bool no_overlay = false, bench = false;
   double timeout = 2.0;
   int verbosity = 0;
+  bool quiet = false;
 };
 
 // Writes each ping where asked and prints it.
@@ -187,9 +188,21 @@ int RunLive(const Args& a) {
   Client client(o, cb);
   spdlog::info("oc_client: {} on data port {}, status port {}: {}", a.address, a.port, a.status_port, ToString(c));
   client.Start();
+  // No sonar answering within --timeout of the start is an input that cannot be read (66);
+  // once pings came, a silence is retried (reconnect) until -n or a signal.
+  const auto start = std::chrono::steady_clock::now();
+  const auto first_ping_deadline = start + std::chrono::milliseconds(static_cast<int64_t>(a.timeout * 1000));
+  bool gave_up = false;
   while (!g_stop && (a.n == 0 || sink.count() < a.n)) {
     auto p = queue.PopFor(std::chrono::milliseconds(100));
-    if (!p) continue;
+    if (!p) {
+      if (sink.count() == 0 && client.counters().pings == 0 &&
+          std::chrono::steady_clock::now() >= first_ping_deadline) {
+        gave_up = true;
+        break;
+      }
+      continue;
+    }
     sink.Handle(p->data, p->t.seconds(), std::nullopt);
   }
   queue.Stop();
@@ -198,6 +211,14 @@ int RunLive(const Args& a) {
   const ClientCounters k = client.counters();
   spdlog::info("oc_client: {} pings, {} bytes, {} resyncs, {} invalid, {} reconnects, {} timeouts", k.pings, k.bytes,
                k.resyncs, k.invalid, k.reconnects, k.timeouts);
+  if (gave_up) {
+    const std::string where = client.sonar_address().empty() ? "no sonar found (no status broadcast on UDP port " +
+                                                                   std::to_string(a.status_port) + ")"
+                                                             : client.sonar_address() + ":" + std::to_string(a.port);
+    throw NoInputError(fmt::format("{}: no ping within --timeout {:g} s ({} connection attempts failed{}{})", where,
+                                   a.timeout, k.connect_failures,
+                                   k.last_error.empty() ? "" : ", last: ", k.last_error));
+  }
   return g_stop ? exit_code::kInterrupted : exit_code::kOk;
 }
 
@@ -230,7 +251,8 @@ int Run(int argc, char** argv) {
       ->check(CLI::IsMember({1, 2}))
       ->capture_default_str();
   app.add_flag("--gain-per-row", a.gain_per_row, "ask for a gain value per range row");
-  app.add_option("--timeout", a.timeout, "data timeout before reconnecting [s]")
+  app.add_option("--timeout", a.timeout,
+                 "data timeout before reconnecting [s]; no ping within it of the start: exit 66")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_flag("--json", a.json, "print one JSON object per ping");
@@ -243,9 +265,10 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_flag("--bench", a.bench, "run the parse-throughput and loopback-latency benchmark");
   app.add_flag("-v,--verbose", a.verbosity, "more log output on stderr (-vv for trace)");
+  app.add_flag("-q,--quiet", a.quiet, "warnings and errors only");
   tools::Parse(app, argc, argv);
   if (a.bench) tools::ExecSibling("serdp_bench_oculus", {});
-  InitLogging(LogOptions{a.verbosity});
+  InitLogging(LogOptions{a.quiet ? -1 : a.verbosity});
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   std::signal(SIGHUP, OnSignal);

@@ -21,6 +21,7 @@ int Run(int argc, char** argv) {
   SimulatorOptions o;
   std::string source = "synthetic";
   int verbosity = 0;
+  bool quiet = false;
   CLI::App app{"oculus_sim: Oculus M1200d protocol simulator (docs/oculus.md)"};
   app.add_option("--port", o.data_port, "TCP data port")->capture_default_str();
   app.add_option("--status-port", o.status_port, "UDP port the status datagrams are sent to")->capture_default_str();
@@ -29,8 +30,9 @@ int Run(int argc, char** argv) {
   app.add_option("--source", source, "'synthetic' scene, or a raw / .oculus file to replay")->capture_default_str();
   app.add_option("--bind", o.bind_address, "address the TCP port listens on")->capture_default_str();
   app.add_flag("-v,--verbose", verbosity, "more log output on stderr");
+  app.add_flag("-q,--quiet", quiet, "warnings and errors only");
   tools::Parse(app, argc, argv);
-  InitLogging(LogOptions{verbosity});
+  InitLogging(LogOptions{quiet ? -1 : verbosity});
 
   // Block the signals before any thread starts, then wait for them here.
   sigset_t set;

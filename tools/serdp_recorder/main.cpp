@@ -52,6 +52,8 @@ int Run(int argc, char** argv) {
   app.add_flag("--stereo", o.stereo, "record two cameras (left, right) paired by timestamp within 1/120 s");
   auto* sonar_opt =
       app.add_option("--sonar", o.sonar, "none | auto | IP[:PORT] (Oculus sonar; default none, auto with --sim)");
+  app.add_flag("--sonar-optional", o.sonar_optional,
+               "a sonar that does not connect within 5 s: record video alone (warned, gap counted) instead of exit 66");
   app.add_flag("--sim", o.sim, "embedded sensor head: simulated cameras + an Oculus simulator on loopback");
   auto* dur =
       app.add_option("--duration", o.duration_s, "stop after S seconds of recording")->check(CLI::NonNegativeNumber);
