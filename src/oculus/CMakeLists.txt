@@ -6,9 +6,4 @@ serdp_add_library(NAME oculus
   PACKAGES spdlog ZLIB Boost Threads OpenCV)
 # The sample loops (image sum, builder) need the vectorizer, which -O2 barely runs on GCC 12.
 set_source_files_properties(ping.cpp fan_image.cpp PROPERTIES COMPILE_OPTIONS "-O3")
-# Fuzz builds: coverage-instrument the parsers so libFuzzer sees inside them (the target
-# itself is tests/oculus/fuzz_main.cpp).
-if(SERDP_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  target_compile_options(serdp_oculus PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
-  target_link_options(serdp_oculus PUBLIC -fsanitize=fuzzer-no-link,address,undefined)
-endif()
+# Fuzz builds instrument every library (serdp_sanitize with SERDP_FUZZ; targets in tests/fuzz).

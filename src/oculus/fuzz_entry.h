@@ -1,6 +1,6 @@
 #pragma once
 // One entry point for fuzzing every parser in liboculus: the libFuzzer target
-// (tests/oculus/fuzz_main.cpp, SERDP_FUZZ=ON) and the in-suite gtest both call it.
+// (fuzz_oculus: tests/fuzz, SERDP_FUZZ=ON) and the in-suite gtest both call it.
 #include <cstddef>
 #include <cstdint>
 

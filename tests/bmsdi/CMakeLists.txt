@@ -7,10 +7,4 @@ if(TARGET bm_camctl)
   add_dependencies(test_bmsdi_camctl bm_camctl)
 endif()
 
-# libFuzzer target: cmake --preset fuzz && cmake --build build/fuzz --target fuzz_bmsdi_parsers
-if(SERDP_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  add_executable(fuzz_bmsdi_parsers fuzz_main.cpp)
-  target_link_libraries(fuzz_bmsdi_parsers PRIVATE serdp::bmsdi)
-  target_compile_options(fuzz_bmsdi_parsers PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(fuzz_bmsdi_parsers PRIVATE -fsanitize=fuzzer,address,undefined)
-endif()
+# Their libFuzzer targets (fuzz_bmsdi): tests/fuzz, scripts/fuzz.

@@ -6,11 +6,4 @@ if(SERDP_BUILD_TOOLS)
   add_dependencies(test_oculus_tools oc_client oculus_sim)
 endif()
 
-# libFuzzer target: cmake --preset fuzz && cmake --build build/fuzz --target fuzz_oculus_parsers
-if(SERDP_FUZZ AND CMAKE_CXX_COMPILER_ID MATCHES "Clang")
-  add_executable(fuzz_oculus_parsers fuzz_main.cpp)
-  target_link_libraries(fuzz_oculus_parsers PRIVATE serdp::oculus)
-  target_include_directories(fuzz_oculus_parsers PRIVATE ${PROJECT_SOURCE_DIR}/src)
-  target_compile_options(fuzz_oculus_parsers PRIVATE -fsanitize=fuzzer,address,undefined)
-  target_link_options(fuzz_oculus_parsers PRIVATE -fsanitize=fuzzer,address,undefined)
-endif()
+# Their libFuzzer targets (fuzz_oculus): tests/fuzz, scripts/fuzz.
