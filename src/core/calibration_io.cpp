@@ -9,6 +9,7 @@
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "cv_read.h"
 
 namespace serdp {
 namespace {
@@ -30,7 +31,7 @@ EurocCamera ReadEurocSensor(const std::filesystem::path& path) {
   cv::FileStorage fs;
   try {
     fs.open(path.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
+  } catch (const std::exception& e) {
     throw FormatError(path.string() + ": not a readable YAML file: " + e.what());
   }
   if (!fs.isOpened()) throw FormatError(path.string() + ": not a readable YAML file");
@@ -85,8 +86,8 @@ std::vector<double> RosData(const std::string& text, const std::string& key, con
 
 StereoCalibration ReadEurocStereoCalibration(const std::filesystem::path& cam0_yaml,
                                              const std::filesystem::path& cam1_yaml) {
-  const auto c0 = ReadEurocSensor(cam0_yaml);
-  const auto c1 = ReadEurocSensor(cam1_yaml);
+  const auto c0 = detail::CvRead(cam0_yaml, [&] { return ReadEurocSensor(cam0_yaml); });
+  const auto c1 = detail::CvRead(cam1_yaml, [&] { return ReadEurocSensor(cam1_yaml); });
   StereoCalibration s;
   s.left = c0.cam;
   s.right = c1.cam;
@@ -140,12 +141,12 @@ StereoCalibration LoadStereoCalibration(const std::string& spec) {
   return ReadStereoCalibration(p);
 }
 
-TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
+namespace {
+TargetDescription ReadTarget(const std::filesystem::path& path) {
   cv::FileStorage fs;
   try {
     fs.open(path.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
+  } catch (const std::exception& e) {
     throw FormatError("cannot parse " + path.string() + ": " + e.what());
   }
   TargetDescription t;
@@ -162,6 +163,12 @@ TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
     t.reflector = {v[0], v[1], v[2]};
   }
   return t;
+}
+}  // namespace
+
+TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
+  return detail::CvRead(path, [&] { return ReadTarget(path); });
 }
 
 StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what) {

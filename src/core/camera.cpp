@@ -1,15 +1,19 @@
 #include "core/camera.h"
 
 #include <Eigen/Dense>
-
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+
+#include <cerrno>
+#include <climits>
+#include <cstdlib>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "cv_read.h"
 
 namespace serdp {
 
@@ -30,8 +34,7 @@ Eigen::Vector2d CameraIntrinsics::Distort(const Eigen::Vector2d& xn) const {
   const double r2 = x * x + y * y;
   const double k1 = dist[0], k2 = dist[1], p1 = dist[2], p2 = dist[3], k3 = dist[4];
   const double radial = 1 + r2 * (k1 + r2 * (k2 + r2 * k3));
-  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x),
-          y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
+  return {x * radial + 2 * p1 * x * y + p2 * (r2 + 2 * x * x), y * radial + p1 * (r2 + 2 * y * y) + 2 * p2 * x * y};
 }
 
 Eigen::Vector2d CameraIntrinsics::Undistort(const Eigen::Vector2d& xd) const {
@@ -86,7 +89,7 @@ cv::FileStorage OpenRead(const std::filesystem::path& path) {
   cv::FileStorage fs;
   try {
     fs.open(path.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
+  } catch (const std::exception& e) {
     throw FormatError("cannot parse " + path.string() + ": " + e.what());
   }
   if (!fs.isOpened()) throw FormatError("cannot parse " + path.string() + " as OpenCV YAML/XML");
@@ -100,12 +103,12 @@ Eigen::Matrix<double, R, C> ReadMat(const cv::FileStorage& fs, const std::filesy
     cv::FileNode node = fs[name];
     if (node.empty()) continue;
     cv::Mat m;
-    node >> m;
+    detail::ReadSmallMat(node, m, 64, path, name);
     if (m.empty()) continue;
     m.convertTo(m, CV_64F);
     if (m.total() != static_cast<size_t>(R * C))
-      throw FormatError(path.string() + ": '" + name + "' has " + std::to_string(m.total()) +
-                        " elements, expected " + std::to_string(R * C));
+      throw FormatError(path.string() + ": '" + name + "' has " + std::to_string(m.total()) + " elements, expected " +
+                        std::to_string(R * C));
     m = m.reshape(1, R);
     Eigen::Matrix<double, R, C> out;
     cv::cv2eigen(m, out);
@@ -114,11 +117,12 @@ Eigen::Matrix<double, R, C> ReadMat(const cv::FileStorage& fs, const std::filesy
   throw FormatError(path.string() + ": missing '" + *names.begin() + "'");
 }
 
-void ReadDistortion(const cv::FileStorage& fs, const char* name, CameraIntrinsics& cam) {
+void ReadDistortion(const cv::FileStorage& fs, const char* name, CameraIntrinsics& cam,
+                    const std::filesystem::path& path) {
   cv::FileNode node = fs[name];
   if (node.empty()) return;
   cv::Mat d;
-  node >> d;
+  detail::ReadSmallMat(node, d, 64, path, name);
   d.convertTo(d, CV_64F);
   for (size_t i = 0; i < std::min<size_t>(5, d.total()); ++i) cam.dist[i] = d.at<double>(static_cast<int>(i));
 }
@@ -138,13 +142,14 @@ cv::Mat ToCv(const Eigen::MatrixXd& m) {
 
 }  // namespace
 
-StereoCalibration ReadStereoCalibration(const std::filesystem::path& path) {
+namespace {
+StereoCalibration ReadStereo(const std::filesystem::path& path) {
   cv::FileStorage fs = OpenRead(path);
   StereoCalibration c;
   SetK(c.left, ReadMat<3, 3>(fs, path, {"K1", "M1"}));
   SetK(c.right, ReadMat<3, 3>(fs, path, {"K2", "M2"}));
-  ReadDistortion(fs, "D1", c.left);
-  ReadDistortion(fs, "D2", c.right);
+  ReadDistortion(fs, "D1", c.left, path);
+  ReadDistortion(fs, "D2", c.right, path);
   c.R = ReadMat<3, 3>(fs, path, {"R"});
   c.T = ReadMat<3, 1>(fs, path, {"T"});
   int w = 0, h = 0;
@@ -170,6 +175,11 @@ StereoCalibration ReadStereoCalibration(const std::filesystem::path& path) {
     throw FormatError(path.string() + ": " + e.what());
   }
   return c;
+}
+}  // namespace
+
+StereoCalibration ReadStereoCalibration(const std::filesystem::path& path) {
+  return detail::CvRead(path, [&] { return ReadStereo(path); });
 }
 
 void WriteStereoCalibration(const std::filesystem::path& path, const StereoCalibration& c) {
@@ -207,7 +217,14 @@ std::vector<double> ParseDataList(const std::string& text, const std::string& ke
 int ParseInt(const std::string& text, const std::string& key, const std::filesystem::path& path) {
   auto pos = text.find(key + ":");
   if (pos == std::string::npos) throw FormatError(path.string() + ": missing '" + key + "'");
-  return std::stoi(text.substr(pos + key.size() + 1));
+  // std::stoi throws std::invalid_argument / out_of_range, which are not a file's error kind.
+  const std::string rest = text.substr(pos + key.size() + 1);
+  char* end = nullptr;
+  errno = 0;
+  const long v = std::strtol(rest.c_str(), &end, 10);
+  if (end == rest.c_str() || errno == ERANGE || v < INT_MIN || v > INT_MAX)
+    throw FormatError(path.string() + ": '" + key + "' is not an integer");
+  return static_cast<int>(v);
 }
 
 void WriteMatrix(std::ostream& os, const char* name, int rows, int cols, const double* data) {

@@ -1,13 +1,14 @@
 #include "core/sonar_geometry.h"
 
 #include <Eigen/Dense>
-
 #include <opencv2/core.hpp>
 #include <opencv2/core/eigen.hpp>
+
 #include <cmath>
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "cv_read.h"
 
 namespace serdp {
 
@@ -29,16 +30,18 @@ SonarExtrinsic ReadSonarExtrinsic(const std::filesystem::path& path) {
   cv::FileStorage fs;
   try {
     fs.open(path.string(), cv::FileStorage::READ);
-  } catch (const cv::Exception& e) {
+  } catch (const std::exception& e) {
     throw FormatError("cannot parse " + path.string() + ": " + e.what());
   }
   if (!fs.isOpened()) throw FormatError("cannot parse " + path.string());
   cv::Mat r, t;
-  fs["R"] >> r;
-  fs["t"] >> t;
+  detail::CvRead(path, [&] {
+    detail::ReadSmallMat(fs["R"], r, 64, path, "R");
+    detail::ReadSmallMat(fs["t"], t, 64, path, "t");
+    r.convertTo(r, CV_64F);
+    t.convertTo(t, CV_64F);
+  });
   if (r.total() != 9 || t.total() != 3) throw FormatError(path.string() + ": expected R (3x3) and t (3x1)");
-  r.convertTo(r, CV_64F);
-  t.convertTo(t, CV_64F);
   SonarExtrinsic e;
   cv::cv2eigen(r.reshape(1, 3), e.R);
   cv::cv2eigen(t.reshape(1, 3), e.t);
