@@ -82,6 +82,12 @@ struct MovReader::Impl {
     detail::SwsPtr sws;
     AVPixelFormat sws_fmt = AV_PIX_FMT_NONE;
     detail::FramePtr frame;
+    // A lane whose decoder fails to open is dropped before it joins `lanes`: it must close its
+    // demuxer itself (found by fuzz_mov: LeakSanitizer on a file with an unknown video codec).
+    Lane() = default;
+    Lane(const Lane&) = delete;
+    Lane& operator=(const Lane&) = delete;
+    ~Lane() { Close(fmt, io); }
   };
 
   std::string path;
@@ -93,10 +99,6 @@ struct MovReader::Impl {
   std::map<std::string, std::string> metadata;
   std::vector<std::unique_ptr<Lane>> lanes;  // video lanes first (in order), then sonar
   int64_t corrupt = 0;
-
-  ~Impl() {
-    for (auto& l : lanes) Close(l->fmt, l->io);
-  }
 
   AVFormatContext* OpenCtx(AVIOContext** io) {
     AVFormatContext* fmt = avformat_alloc_context();

@@ -6,7 +6,9 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/camera.h"
 #include "core/error.h"
+#include "core/sonar_geometry.h"
 #include "test_util.h"
 
 namespace serdp {
@@ -50,6 +52,39 @@ TEST(CalibrationIo, StereoCalibrationFromText) {
     FAIL() << "no error";
   } catch (const FormatError& e) {
     EXPECT_EQ(std::string(e.what()).rfind("the tag: ", 0), 0u) << e.what();
+  }
+}
+
+// Damaged files the fuzzer found (tests/fuzz/regressions/calibration): each reader answers
+// with one FormatError naming the file. Before: cv::Exception / std::invalid_argument escaped
+// (std::terminate in every tool), and a declared 16 GB matrix was allocated.
+TEST(CalibrationIo, DamagedYamlIsAFormatErrorNamingTheFile) {
+  const fs::path d = test::TempDir();
+  const auto write = [&](const char* name, const std::string& text) {
+    std::ofstream(d / name) << text;
+    return d / name;
+  };
+  const auto map_r = write("map_r.yaml", "%YAML:1.0\nR:\n  a: 1\nt: [0, 0, 0]\n");
+  const auto huge =
+      write("huge.yaml",
+            "%YAML:1.0\nR: !!opencv-matrix\n   rows: 3\n   cols: 3\n   dt: d\n   data: [1,0,0,0,1,0,0,0,1]\n"
+            "t: !!opencv-matrix\n   rows: 2000000000\n   cols: 8\n   dt: d\n   data: [0, 0, 0]\n");
+  const auto ros =
+      write("ros.yaml", "image_width: abc\nimage_height: 480\ncamera_matrix:\n  data: [1,0,0,0,1,0,0,0,1]\n");
+  for (const auto& p : {map_r, huge}) {
+    try {
+      (void)ReadSonarExtrinsic(p);
+      ADD_FAILURE() << p << " was read";
+    } catch (const FormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(p.string()), std::string::npos) << e.what();
+    }
+    EXPECT_THROW((void)ReadStereoCalibration(p), FormatError) << p;
+  }
+  try {
+    (void)ReadRosCameraInfo(ros);
+    ADD_FAILURE() << "read";
+  } catch (const FormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("'image_width' is not an integer"), std::string::npos) << e.what();
   }
 }
 
