@@ -4,6 +4,7 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
@@ -44,6 +45,10 @@ EurocCamera ReadEurocSensor(const std::filesystem::path& path) {
   const std::string model = static_cast<std::string>(fs["distortion_model"]);
   if (!model.empty() && model != "radial-tangential" && model != "radtan")
     throw FormatError(path.string() + ": distortion_model '" + model + "' is not supported (radial-tangential only)");
+  // Checked before the cast: a double outside int's range is undefined behaviour (fuzz_calibration).
+  for (double v : res)
+    if (!(v >= 1 && v <= 65535 && v == std::floor(v)))
+      throw FormatError(path.string() + ": resolution must be two integers in 1..65535");
   c.cam.width = static_cast<int>(res[0]);
   c.cam.height = static_cast<int>(res[1]);
   c.cam.fx = k[0], c.cam.fy = k[1], c.cam.cx = k[2], c.cam.cy = k[3];

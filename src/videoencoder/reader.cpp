@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <set>
 #include <sstream>
 
@@ -65,6 +66,15 @@ std::string Tag(AVDictionary* d, const char* key) {
 }
 
 }  // namespace
+
+// The bits of an enum field as int, without loading it as the enum type.
+template <typename E>
+int EnumValue(const E& e) {
+  static_assert(sizeof(E) == sizeof(int));
+  int v = 0;
+  std::memcpy(&v, &e, sizeof v);
+  return v;
+}
 
 struct MovReader::Impl {
   struct Lane {
@@ -270,11 +280,14 @@ struct MovReader::Impl {
           sws_getContext(f->width, f->height, src, f->width, f->height, dst, SWS_BICUBIC, nullptr, nullptr, nullptr));
       SERDP_CHECK_THROW(l.sws, Error, "cannot convert pixel format ", av_get_pix_fmt_name(src));
       // Tagged matrix (frame, then container); untagged: BT.709 for HD, BT.601 for SD, as FFmpeg.
-      AVColorSpace cs = f->colorspace != AVCOL_SPC_UNSPECIFIED ? f->colorspace : l.dec->colorspace;
-      if (cs == AVCOL_SPC_UNSPECIFIED || cs == AVCOL_SPC_RESERVED)
+      // Read as int: FFmpeg copies the file's tag unchecked, and loading a value outside the enum
+      // as the enum is undefined behaviour (fuzz_mov). Unknown values count as unspecified.
+      int cs =
+          EnumValue(f->colorspace) != AVCOL_SPC_UNSPECIFIED ? EnumValue(f->colorspace) : EnumValue(l.dec->colorspace);
+      if (cs < 0 || cs >= AVCOL_SPC_NB || cs == AVCOL_SPC_UNSPECIFIED || cs == AVCOL_SPC_RESERVED)
         cs = f->height >= 720 ? AVCOL_SPC_BT709 : AVCOL_SPC_BT470BG;
       const int* coef = sws_getCoefficients(cs == AVCOL_SPC_BT709 ? SWS_CS_ITU709 : SWS_CS_ITU601);
-      const int src_full = l.dec->color_range == AVCOL_RANGE_JPEG ? 1 : 0;
+      const int src_full = EnumValue(l.dec->color_range) == AVCOL_RANGE_JPEG ? 1 : 0;
       sws_setColorspaceDetails(l.sws.get(), coef, src_full, coef, 1, 0, 1 << 16, 1 << 16);
       l.sws_fmt = src;
     }
