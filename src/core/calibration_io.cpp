@@ -4,11 +4,13 @@
 #include <unistd.h>
 
 #include <atomic>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "cv_read.h"
 
 namespace serdp {
 namespace {
@@ -32,6 +34,8 @@ EurocCamera ReadEurocSensor(const std::filesystem::path& path) {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw FormatError(path.string() + ": not a readable YAML file: " + e.err);
+  } catch (const std::exception& e) {
+    throw FormatError(path.string() + ": not a readable YAML file: " + e.what());
   }
   if (!fs.isOpened()) throw FormatError(path.string() + ": not a readable YAML file");
   EurocCamera c;
@@ -43,6 +47,10 @@ EurocCamera ReadEurocSensor(const std::filesystem::path& path) {
   const std::string model = static_cast<std::string>(fs["distortion_model"]);
   if (!model.empty() && model != "radial-tangential" && model != "radtan")
     throw FormatError(path.string() + ": distortion_model '" + model + "' is not supported (radial-tangential only)");
+  // Checked before the cast: a double outside int's range is undefined behaviour (fuzz_calibration).
+  for (double v : res)
+    if (!(v >= 1 && v <= 65535 && v == std::floor(v)))
+      throw FormatError(path.string() + ": resolution must be two integers in 1..65535");
   c.cam.width = static_cast<int>(res[0]);
   c.cam.height = static_cast<int>(res[1]);
   c.cam.fx = k[0], c.cam.fy = k[1], c.cam.cx = k[2], c.cam.cy = k[3];
@@ -85,8 +93,8 @@ std::vector<double> RosData(const std::string& text, const std::string& key, con
 
 StereoCalibration ReadEurocStereoCalibration(const std::filesystem::path& cam0_yaml,
                                              const std::filesystem::path& cam1_yaml) {
-  const auto c0 = ReadEurocSensor(cam0_yaml);
-  const auto c1 = ReadEurocSensor(cam1_yaml);
+  const auto c0 = detail::CvRead(cam0_yaml, [&] { return ReadEurocSensor(cam0_yaml); });
+  const auto c1 = detail::CvRead(cam1_yaml, [&] { return ReadEurocSensor(cam1_yaml); });
   StereoCalibration s;
   s.left = c0.cam;
   s.right = c1.cam;
@@ -140,13 +148,15 @@ StereoCalibration LoadStereoCalibration(const std::string& spec) {
   return ReadStereoCalibration(p);
 }
 
-TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
-  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
+namespace {
+TargetDescription ReadTarget(const std::filesystem::path& path) {
   cv::FileStorage fs;
   try {
     fs.open(path.string(), cv::FileStorage::READ);
   } catch (const cv::Exception& e) {
     throw FormatError("cannot parse " + path.string() + ": " + e.err);
+  } catch (const std::exception& e) {
+    throw FormatError("cannot parse " + path.string() + ": " + e.what());
   }
   TargetDescription t;
   if (fs["inner_corners_cols"].empty() || fs["inner_corners_rows"].empty() || fs["square_size"].empty())
@@ -162,6 +172,12 @@ TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
     t.reflector = {v[0], v[1], v[2]};
   }
   return t;
+}
+}  // namespace
+
+TargetDescription ReadTargetDescription(const std::filesystem::path& path) {
+  if (!std::filesystem::exists(path)) throw IoError("target description not found: " + path.string());
+  return detail::CvRead(path, [&] { return ReadTarget(path); });
 }
 
 StereoCalibration ParseStereoCalibration(const std::string& yaml_text, const std::string& what) {

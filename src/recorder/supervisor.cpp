@@ -83,6 +83,7 @@ RecorderSummary Recorder::Run() {
   m.OpenCamera();
   m.queue = std::make_unique<BoundedQueue<bm::CaptureSample>>(opt.queue_depth);
   m.OpenSonar();
+  m.WaitForSonar();
   m.sources_open.store(true);
 
   if (opt.display) {

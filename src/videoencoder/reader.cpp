@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <set>
 #include <sstream>
 
@@ -66,6 +67,15 @@ std::string Tag(AVDictionary* d, const char* key) {
 
 }  // namespace
 
+// The bits of an enum field as int, without loading it as the enum type.
+template <typename E>
+int EnumValue(const E& e) {
+  static_assert(sizeof(E) == sizeof(int));
+  int v = 0;
+  std::memcpy(&v, &e, sizeof v);
+  return v;
+}
+
 struct MovReader::Impl {
   struct Lane {
     int track = -1;  // index into tracks
@@ -82,6 +92,12 @@ struct MovReader::Impl {
     detail::SwsPtr sws;
     AVPixelFormat sws_fmt = AV_PIX_FMT_NONE;
     detail::FramePtr frame;
+    // A lane whose decoder fails to open is dropped before it joins `lanes`: it must close its
+    // demuxer itself (found by fuzz_mov: LeakSanitizer on a file with an unknown video codec).
+    Lane() = default;
+    Lane(const Lane&) = delete;
+    Lane& operator=(const Lane&) = delete;
+    ~Lane() { Close(fmt, io); }
   };
 
   std::string path;
@@ -94,10 +110,6 @@ struct MovReader::Impl {
   std::vector<std::unique_ptr<Lane>> lanes;  // video lanes first (in order), then sonar
   int64_t corrupt = 0;
   int64_t corrupt_frames = 0;
-
-  ~Impl() {
-    for (auto& l : lanes) Close(l->fmt, l->io);
-  }
 
   AVFormatContext* OpenCtx(AVIOContext** io) {
     AVFormatContext* fmt = avformat_alloc_context();
@@ -269,11 +281,14 @@ struct MovReader::Impl {
           sws_getContext(f->width, f->height, src, f->width, f->height, dst, SWS_BICUBIC, nullptr, nullptr, nullptr));
       SERDP_CHECK_THROW(l.sws, Error, "cannot convert pixel format ", av_get_pix_fmt_name(src));
       // Tagged matrix (frame, then container); untagged: BT.709 for HD, BT.601 for SD, as FFmpeg.
-      AVColorSpace cs = f->colorspace != AVCOL_SPC_UNSPECIFIED ? f->colorspace : l.dec->colorspace;
-      if (cs == AVCOL_SPC_UNSPECIFIED || cs == AVCOL_SPC_RESERVED)
+      // Read as int: FFmpeg copies the file's tag unchecked, and loading a value outside the enum
+      // as the enum is undefined behaviour (fuzz_mov). Unknown values count as unspecified.
+      int cs =
+          EnumValue(f->colorspace) != AVCOL_SPC_UNSPECIFIED ? EnumValue(f->colorspace) : EnumValue(l.dec->colorspace);
+      if (cs < 0 || cs >= AVCOL_SPC_NB || cs == AVCOL_SPC_UNSPECIFIED || cs == AVCOL_SPC_RESERVED)
         cs = f->height >= 720 ? AVCOL_SPC_BT709 : AVCOL_SPC_BT470BG;
       const int* coef = sws_getCoefficients(cs == AVCOL_SPC_BT709 ? SWS_CS_ITU709 : SWS_CS_ITU601);
-      const int src_full = l.dec->color_range == AVCOL_RANGE_JPEG ? 1 : 0;
+      const int src_full = EnumValue(l.dec->color_range) == AVCOL_RANGE_JPEG ? 1 : 0;
       sws_setColorspaceDetails(l.sws.get(), coef, src_full, coef, 1, 0, 1 << 16, 1 << 16);
       l.sws_fmt = src;
     }

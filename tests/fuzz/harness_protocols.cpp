@@ -1,26 +1,29 @@
-// libFuzzer entry: every bmsdi parser must either succeed or throw a bmsdi::Error.
-// Build: cmake --preset fuzz && cmake --build build/fuzz --target fuzz_bmsdi_parsers
-#include <cstddef>
-#include <cstdint>
+// Harnesses of the two wire protocols: Oculus (its library entry point) and bmsdi.
 #include <cstring>
 #include <string_view>
 #include <vector>
 
 #include "bmsdi/bmsdi.h"
+#include "harness.h"
+#include "oculus/fuzz_entry.h"
 
-extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  namespace bmsdi = serdp::bmsdi;
+namespace serdp::fuzz {
+
+int FuzzOculus(const uint8_t* data, size_t size) { return oculus::FuzzOneInput(data, size); }
+
+int FuzzBmsdi(const uint8_t* data, size_t size) {
   try {
     const auto r = bmsdi::Decode({data, size});
     for (const auto& d : r.messages) (void)bmsdi::FormatMessage(d.message);
   } catch (const bmsdi::Error&) {
   }
+  const std::string_view text(reinterpret_cast<const char*>(data), size);
   try {
-    (void)bmsdi::ParseCommand(std::string_view(reinterpret_cast<const char*>(data), size), 4);
+    (void)bmsdi::ParseCommand(text, 4);
   } catch (const bmsdi::Error&) {
   }
   try {
-    (void)bmsdi::ParseHex(std::string_view(reinterpret_cast<const char*>(data), size));
+    (void)bmsdi::ParseHex(text);
   } catch (const bmsdi::Error&) {
   }
   std::vector<std::uint32_t> words(size / 4);
@@ -31,3 +34,5 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   }
   return 0;
 }
+
+}  // namespace serdp::fuzz
