@@ -24,8 +24,7 @@
 #include "core/progress.h"
 #include "core/trajectory.h"
 #include "core/yaml.h"
-#include "eval/metrics.h"
-#include "eval/pose_track.h"
+#include "eval/report.h"
 #include "input/stereo_source.h"
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
@@ -46,48 +45,6 @@ struct Args {
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
-
-std::string StatsJson(const eval::ErrorStatistics& s) {
-  std::ostringstream o;
-  o << "{\"count\": " << s.count << ", \"rmse\": " << JsonNumber(s.rmse) << ", \"mean\": " << JsonNumber(s.mean)
-    << ", \"median\": " << JsonNumber(s.median) << ", \"std\": " << JsonNumber(s.std)
-    << ", \"min\": " << JsonNumber(s.min) << ", \"max\": " << JsonNumber(s.max) << "}";
-  return o.str();
-}
-
-double PathLength(const eval::PoseTrack& t) {
-  double l = 0;
-  for (size_t i = 1; i < t.size(); ++i) l += (t.Position(i) - t.Position(i - 1)).norm();
-  return l;
-}
-
-// SE(3)-aligned ATE (headline: stereo is metric), Sim(3) scale, RPE per frame; JSON object.
-std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::string* summary) {
-  const eval::PoseTrack gt = eval::ReadPoseTrack(gt_path);
-  const eval::PoseTrack est = eval::PoseTrack::FromTrajectory(traj);
-  eval::ApeOptions se3;
-  se3.align = eval::AlignMode::kSe3;
-  const eval::ApeResult a = eval::ComputeApe(gt, est, se3);
-  eval::ApeOptions sim3 = se3;
-  sim3.align = eval::AlignMode::kSim3;
-  const eval::ApeResult b = eval::ComputeApe(gt, est, sim3);
-  eval::RpeOptions ro;
-  ro.delta = 1;
-  ro.unit = eval::DeltaUnit::kFrames;
-  const eval::RpeResult r = eval::ComputeRpe(gt, est, ro);
-  const double gt_len = PathLength(a.reference), est_len = PathLength(a.estimate);
-  std::ostringstream o;
-  o << "{\"gt\": " << JsonString(gt_path.string()) << ", \"pairs\": " << a.stats.count
-    << ", \"ate_se3\": " << StatsJson(a.stats) << ", \"ate_sim3\": " << StatsJson(b.stats)
-    << ", \"sim3_scale\": " << JsonNumber(b.alignment.s) << ", \"rpe_1frame\": " << StatsJson(r.stats)
-    << ", \"gt_path_length_m\": " << JsonNumber(gt_len) << ", \"est_path_length_m\": " << JsonNumber(est_len)
-    << ", \"path_length_ratio\": " << JsonNumber(gt_len > 0 ? est_len / gt_len : NAN) << "}";
-  char line[256];
-  std::snprintf(line, sizeof line, "ate_se3_rmse %.6f m, sim3_scale %.6f, rpe_rmse %.6f m, path_ratio %.6f",
-                a.stats.rmse, b.alignment.s, r.stats.rmse, gt_len > 0 ? est_len / gt_len : NAN);
-  *summary = line;
-  return o.str();
-}
 
 int Run(int argc, char** argv) {
   CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, an EuRoC mav0 folder or two image folders"};
@@ -280,7 +237,12 @@ int Run(int argc, char** argv) {
      << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
-  if (!a.gt.empty() && traj.size() >= 2) js << ",\n  \"eval\": " << Evaluate(a.gt, traj, &summary);
+  if (!a.gt.empty()) {  // an estimate that cannot be evaluated (lost tracking) still writes its stats
+    const eval::TrajectoryReport rep = eval::EvaluateTrajectory(a.gt, traj);
+    js << ",\n  \"eval\": " << rep.json;
+    summary = rep.summary;
+    if (!rep.ok) spdlog::warn("--gt: {}", rep.error);
+  }
   js << "\n}\n";
   WriteTextFile(out / "stats.json", js.str());
   char line[256];
