@@ -38,7 +38,7 @@ std::unique_ptr<Input> Open(const fs::path& input, const InputOptions& options) 
 #undef SERDP_INPUT_TRY_KIND
   throw InvalidData(
       input.string() +
-      ": not an input serdp reads (a .mov/.mp4 recording, an .mcap with ROS 2 messages or an EuRoC / serdp_sim "
+      ": not an input serdp reads (a .mov/.mp4 recording, an .mcap with ROS 2 messages, a ROS 1 .bag or an EuRoC / serdp_sim "
       "data set folder)");
 }
 

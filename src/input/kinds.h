@@ -3,7 +3,7 @@
 // file, which defines, in namespace serdp::input::kinds,
 //   bool Accepts<Name>(const std::filesystem::path& input);   // cheap test: is it mine?
 //   std::unique_ptr<Input> Open<Name>(const std::filesystem::path& input, const InputOptions&);
-// Adding a kind (a ROS bag, MCAP) is that file plus one X(...) line here.
+// Adding a kind is that file plus one X(...) line here.
 #include <filesystem>
 #include <memory>
 
@@ -12,6 +12,7 @@
 #define SERDP_INPUT_KINDS(X) \
   X(Mov)                     \
   X(Mcap)                    \
+  X(Bag)                     \
   X(Euroc)
 
 namespace serdp::input::kinds {

@@ -4,9 +4,6 @@
 // from serdp's metadata record, else from the camera_info topics. Times are the header
 // stamps minus the wall epoch serdp's metadata records (0 for other writers), paired by the
 // one pairing rule. Messages are taken in file order (log time order for rosbag2 and serdp).
-#include <Eigen/Geometry>
-#include <opencv2/imgcodecs.hpp>
-#include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
 #include <set>
@@ -16,6 +13,7 @@
 #include "core/error_kinds.h"
 #include "input/file_input.h"
 #include "input/kinds.h"
+#include "input/ros_common.h"
 #include "input/track_pairer.h"
 #include "ros/convert.h"
 #include "ros/mcap.h"
@@ -27,57 +25,11 @@ namespace {
 
 using ros::MessageType;
 
-bool EndsWith(const std::string& s, const std::string& e) {
-  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
-}
-
-bool IsImageType(const std::string& t) {
-  return t == MessageType<ros::Image>::kName || t == MessageType<ros::CompressedImage>::kName;
-}
-bool IsSonarType(const std::string& t) {
-  return t == MessageType<ros::OculusPing>::kName || t == MessageType<ros::ProjectedSonarImage>::kName;
-}
-
-// 8-bit (or as recorded) image in the requested mode; 16-bit scaled to 8-bit.
-cv::Mat ToMode(cv::Mat img, ImageMode mode) {
-  if (img.depth() == CV_16U) img.convertTo(img, CV_8U, 1.0 / 256.0);
-  if (mode == ImageMode::kGrey && img.channels() == 3) cv::cvtColor(img, img, cv::COLOR_BGR2GRAY);
-  if (mode == ImageMode::kBgr && img.channels() == 1) cv::cvtColor(img, img, cv::COLOR_GRAY2BGR);
-  return img;
-}
-
+// The image message of a channel of `type`, decoded.
 cv::Mat DecodeImage(const std::string& type, std::span<const uint8_t> cdr, const std::string& topic) {
-  if (type == MessageType<ros::CompressedImage>::kName) {
-    const auto m = ros::Deserialize<ros::CompressedImage>(cdr);
-    cv::Mat img = cv::imdecode(cv::Mat(1, static_cast<int>(m.data.size()), CV_8U, const_cast<uint8_t*>(m.data.data())),
-                               cv::IMREAD_UNCHANGED);
-    if (img.empty()) throw FormatError(topic + ": CompressedImage '" + m.format + "' does not decode");
-    if (img.channels() == 4) cv::cvtColor(img, img, cv::COLOR_BGRA2BGR);
-    return img;
-  }
-  const auto m = ros::Deserialize<ros::Image>(cdr);
-  int cv_type = -1;
-  if (m.encoding == "mono8" || m.encoding == "8UC1") cv_type = CV_8UC1;
-  if (m.encoding == "mono16" || m.encoding == "16UC1") cv_type = CV_16UC1;
-  if (m.encoding == "bgr8" || m.encoding == "rgb8" || m.encoding == "8UC3") cv_type = CV_8UC3;
-  if (m.encoding == "bgr16" || m.encoding == "rgb16") cv_type = CV_16UC3;
-  if (cv_type < 0)
-    throw InvalidData(topic + ": image encoding '" + m.encoding + "' (mono8, mono16, bgr8, rgb8 are read)");
-  const cv::Mat view(static_cast<int>(m.height), static_cast<int>(m.width), cv_type);
-  const size_t row = view.cols * view.elemSize();
-  if (m.step < row || m.data.size() < static_cast<size_t>(m.step) * m.height)
-    throw FormatError(topic + ": Image of " + std::to_string(m.width) + "x" + std::to_string(m.height) + " " +
-                      m.encoding + " with step " + std::to_string(m.step) + " and " + std::to_string(m.data.size()) +
-                      " data bytes");
-  cv::Mat img(view.rows, view.cols, cv_type);
-  for (int r = 0; r < img.rows; ++r) std::memcpy(img.ptr(r), m.data.data() + static_cast<size_t>(r) * m.step, row);
-  if (img.depth() == CV_16U && m.is_bigendian)
-    for (int r = 0; r < img.rows; ++r) {
-      auto* p = img.ptr<uint16_t>(r);
-      for (int i = 0; i < img.cols * img.channels(); ++i) p[i] = static_cast<uint16_t>((p[i] >> 8) | (p[i] << 8));
-    }
-  if (m.encoding.rfind("rgb", 0) == 0) cv::cvtColor(img, img, cv::COLOR_RGB2BGR);
-  return img;
+  if (type == MessageType<ros::CompressedImage>::kName)
+    return detail::DecodeRosImage(ros::Deserialize<ros::CompressedImage>(cdr), topic);
+  return detail::DecodeRosImage(ros::Deserialize<ros::Image>(cdr), topic);
 }
 
 // Everything a file without a summary does not say up front: one pass over it.
@@ -182,87 +134,26 @@ class McapInput : public Input {
   }
 
  private:
-  std::optional<uint16_t> Find(const std::string& topic) const {
-    for (const auto& [id, c] : scan_.channels)
-      if (c.topic == topic) return id;
-    return std::nullopt;
-  }
   std::string TypeOf(uint16_t id) const {
     const auto& c = scan_.channels.at(id);
     auto s = scan_.schemas.find(c.schema_id);
     return s == scan_.schemas.end() ? std::string() : s->second.name;
   }
-  // A requested topic must exist and be of a type serdp reads, in CDR.
-  uint16_t Require(const std::string& topic, bool (*accepts)(const std::string&), const char* what) const {
-    auto id = Find(topic);
-    if (!id) throw InvalidData(path_.string() + ": no topic " + topic + " (" + what + ")");
-    const std::string type = TypeOf(*id);
-    const auto& c = scan_.channels.at(*id);
-    if (!accepts(type) || c.message_encoding != "cdr")
-      throw InvalidData(path_.string() + ": topic " + topic + " has schema '" + type + "' in encoding '" +
-                        c.message_encoding + "': not a " + what + " serdp reads (see docs/ros.md)");
-    return *id;
-  }
-  // The default topic of a camera: serdp's name, else one with `side` in it ending in an
-  // image topic name, of an image type.
-  std::optional<uint16_t> DefaultCamera(const std::string& serdp_name, const std::string& side) const {
-    if (auto id = Find(serdp_name); id && IsImageType(TypeOf(*id))) return id;
-    for (const char* suffix :
-         {"image_raw", "image_rect", "image_raw/compressed", "image_rect/compressed", "compressed"})
-      for (const auto& [id, c] : scan_.channels)
-        if (c.topic.find(side) != std::string::npos && EndsWith(c.topic, suffix) && IsImageType(TypeOf(id)) &&
-            c.message_encoding == "cdr")
-          return id;
-    return std::nullopt;
-  }
   void ResolveTopics() {
-    const auto& t = options_.topics;
-    if (!t.left.empty())
-      image_[0] = Require(t.left, IsImageType, "camera image");
-    else
-      image_[0] = DefaultCamera("/stereo/left/image_raw", "left");
-    if (!t.right.empty())
-      image_[1] = Require(t.right, IsImageType, "camera image");
-    else
-      image_[1] = DefaultCamera("/stereo/right/image_raw", "right");
-    if (!image_[0] && image_[1] && t.right.empty()) image_[1].reset();
-    if (!t.sonar.empty()) {
-      sonar_ = Require(t.sonar, IsSonarType, "sonar ping");
-    } else {
-      for (const char* name : {"/sonar/raw", "/sonar/image"})
-        if (auto id = Find(name); id && !sonar_ && IsSonarType(TypeOf(*id))) sonar_ = id;
-      for (const auto& [id, c] : scan_.channels)
-        if (!sonar_ && IsSonarType(TypeOf(id)) && c.message_encoding == "cdr") sonar_ = id;
-    }
-    if (options_.frames && !image_[0])
-      throw InvalidData(path_.string() + ": no camera image topic (give --left-topic; see docs/ros.md)");
-    if (options_.frames && options_.stereo && !image_[1])
-      throw InvalidData(path_.string() +
-                        ": needs left and right image topics, found no right one (give --right-topic)");
-    auto info_of = [&](uint16_t image) {
-      std::string topic = scan_.channels.at(image).topic;
-      if (EndsWith(topic, "/compressed")) topic = topic.substr(0, topic.size() - 11);
-      return topic.substr(0, topic.rfind('/') + 1) + "camera_info";
+    std::vector<detail::RosChannel> channels;
+    for (const auto& [id, c] : scan_.channels) channels.push_back({id, c.topic, TypeOf(id), c.message_encoding == "cdr"});
+    const auto choice = detail::ChooseRosTopics(channels, options_, path_.string());
+    auto id16 = [](const std::optional<uint32_t>& id) {
+      return id ? std::optional<uint16_t>(static_cast<uint16_t>(*id)) : std::nullopt;
     };
     for (int cam = 0; cam < 2; ++cam) {
-      if (!image_[cam]) continue;
-      std::string topic = info_of(*image_[cam]);
-      if (!t.camera_info.empty()) {
-        topic = t.camera_info;
-        if (cam == 1) {
-          const auto p = topic.find("left");
-          if (p == std::string::npos) continue;
-          topic.replace(p, 4, "right");
-        }
-        Require(
-            topic, [](const std::string& s) { return s == MessageType<ros::CameraInfo>::kName; }, "camera_info");
-      }
-      if (auto id = Find(topic); id && TypeOf(*id) == MessageType<ros::CameraInfo>::kName) info_[cam] = id;
+      image_[cam] = id16(choice.image[cam]);
+      info_[cam] = id16(choice.info[cam]);
     }
+    sonar_ = id16(choice.sonar);
   }
 
-  // X_right = R X_left + T from the two camera_infos' rectifications and the right
-  // projection (P2 = [f 0 cx Tx; ...], Tx = -f B).
+  // The calibration of the first camera_info of each camera.
   std::optional<StereoCalibration> CalibrationFromCameraInfo() const {
     std::optional<ros::CameraInfo> info[2];
     ros::McapReader r(path_);
@@ -272,20 +163,7 @@ class McapInput : public Input {
       if (info[0] && info[1]) break;
     }
     if (!info[0] || !info[1]) return std::nullopt;
-    StereoCalibration c;
-    c.left = ros::FromCameraInfo(*info[0]);
-    c.right = ros::FromCameraInfo(*info[1]);
-    Eigen::Matrix3d R1, R2;
-    for (int i = 0; i < 9; ++i) {
-      R1(i / 3, i % 3) = info[0]->r[static_cast<size_t>(i)];
-      R2(i / 3, i % 3) = info[1]->r[static_cast<size_t>(i)];
-    }
-    const double f = info[1]->p[0];
-    if (f <= 0) return std::nullopt;
-    const Eigen::Vector3d t_rect(info[1]->p[3] / f, info[1]->p[7] / f, 0.0);
-    c.R = R2.transpose() * R1;
-    c.T = R2.transpose() * t_rect;
-    return c;
+    return detail::CalibrationFromCameraInfos(*info[0], *info[1]);
   }
 
   void Take(const ros::McapMessage& m) {
@@ -322,7 +200,7 @@ class McapInput : public Input {
     const int64_t index = frames_seen_[cam]++;
     if (!options_.frames) return;
     cv::Mat img;
-    if (options_.decode) img = ToMode(DecodeImage(type, m.data, topic), options_.image);
+    if (options_.decode) img = detail::ToImageMode(DecodeImage(type, m.data, topic), options_.image);
     pairs_.AddFrame(cam, index, t, std::move(img));
   }
 

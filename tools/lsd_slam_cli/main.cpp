@@ -88,12 +88,12 @@ std::string Evaluate(const fs::path& gt_path, const Trajectory& traj, std::strin
 }
 
 int Run(int argc, char** argv) {
-  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, an EuRoC mav0 folder or two image folders"};
+  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, a ROS 1 .bag, an EuRoC mav0 folder or two image folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable, 1 other.");
   Args a;
-  app.add_option("INPUT", a.input, ".mov / .mcap recording or EuRoC mav0 folder (or use --left/--right)");
+  app.add_option("INPUT", a.input, ".mov / .mcap / .bag recording or EuRoC mav0 folder (or use --left/--right)");
   app.add_option("--left", a.left, "folder of left images (with --right)");
   app.add_option("--right", a.right, "folder of right images (with --left)");
   app.add_option("--calib", a.calib,

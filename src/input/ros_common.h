@@ -1,0 +1,44 @@
+#pragma once
+// What the ROS recording kinds (mcap, bag) share: choosing the topics (the requested ones,
+// else the defaults of docs/ros.md), decoding sensor_msgs images, the stereo calibration
+// from two camera_infos. Types are named in the ROS 2 form ("sensor_msgs/msg/Image").
+#include <opencv2/core.hpp>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/calibration_io.h"
+#include "input/input.h"
+#include "ros/messages.h"
+
+namespace serdp::input::detail {
+
+struct RosChannel {
+  uint32_t id = 0;
+  std::string topic, type;
+  bool readable = true;  // in an encoding serdp reads (MCAP: cdr)
+};
+
+struct RosTopicChoice {
+  std::optional<uint32_t> image[2], info[2], sonar;
+};
+
+bool IsRosImageType(const std::string& type);
+bool IsRosSonarType(const std::string& type);
+
+// The requested topics (InvalidData when missing or of a type serdp does not read), else
+// the defaults; InvalidData when the options need cameras the recording does not have.
+RosTopicChoice ChooseRosTopics(const std::vector<RosChannel>& channels, const InputOptions& options,
+                               const std::string& path);
+
+// 16-bit scaled to 8-bit, then grey / BGR as the mode asks.
+cv::Mat ToImageMode(cv::Mat img, ImageMode mode);
+cv::Mat DecodeRosImage(const ros::Image& m, const std::string& topic);
+cv::Mat DecodeRosImage(const ros::CompressedImage& m, const std::string& topic);
+
+// X_right = R X_left + T from the two camera_infos' rectifications and the right
+// projection (P2 = [f 0 cx Tx; ...], Tx = -f B).
+std::optional<StereoCalibration> CalibrationFromCameraInfos(const ros::CameraInfo& left, const ros::CameraInfo& right);
+
+}  // namespace serdp::input::detail
