@@ -46,7 +46,7 @@ class BagInput : public Input {
       spdlog::warn("{}", scan.note());
     }
     std::vector<detail::RosChannel> channels;
-    for (const auto& [id, c] : connections_) channels.push_back({id, c.topic, LongTypeName(c.type), true});
+    for (const auto& [id, c] : connections_) channels.push_back({id, c.topic, LongTypeName(c.type), true, "ros1"});
     const auto choice = detail::ChooseRosTopics(channels, options_, path.string());
     for (int cam = 0; cam < 2; ++cam) {
       image_[cam] = choice.image[cam];
@@ -125,8 +125,8 @@ class BagInput : public Input {
   }
 
   void Take(const ros::BagMessage& m) {
-    const bool mine = (image_[0] && m.conn == *image_[0]) || (image_[1] && m.conn == *image_[1]) ||
-                      (sonar_ && m.conn == *sonar_);
+    const bool mine =
+        (image_[0] && m.conn == *image_[0]) || (image_[1] && m.conn == *image_[1]) || (sonar_ && m.conn == *sonar_);
     if (!mine) {
       ++skipped_[m.conn];
       return;
@@ -143,8 +143,8 @@ class BagInput : public Input {
         if (type == MessageType<ros::OculusPing>::kName)
           bytes = oculus::MakeShared(ros::DeserializeRos1<ros::OculusPing>(m.data).data);
         else
-          bytes = oculus::MakeShared(ros::ToOculusPing(ros::DeserializeRos1<ros::ProjectedSonarImage>(m.data),
-                                                       static_cast<uint32_t>(index)));
+          bytes = oculus::MakeShared(
+              ros::ToOculusPing(ros::DeserializeRos1<ros::ProjectedSonarImage>(m.data), static_cast<uint32_t>(index)));
       } catch (const Error& e) {
         ++corrupt_;
         spdlog::warn("{}: {} message {}: {} (skipped)", path_.string(), topic, index, e.what());
@@ -195,9 +195,7 @@ class BagInput : public Input {
 
 }  // namespace
 
-bool AcceptsBag(const fs::path& input) {
-  return fs::is_regular_file(input) && detail::LowerExtension(input) == ".bag";
-}
+bool AcceptsBag(const fs::path& input) { return fs::is_regular_file(input) && detail::LowerExtension(input) == ".bag"; }
 
 std::unique_ptr<Input> OpenBag(const fs::path& input, const InputOptions& options) {
   return std::make_unique<BagInput>(input, options);

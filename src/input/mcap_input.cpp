@@ -141,7 +141,8 @@ class McapInput : public Input {
   }
   void ResolveTopics() {
     std::vector<detail::RosChannel> channels;
-    for (const auto& [id, c] : scan_.channels) channels.push_back({id, c.topic, TypeOf(id), c.message_encoding == "cdr"});
+    for (const auto& [id, c] : scan_.channels)
+      channels.push_back({id, c.topic, TypeOf(id), c.message_encoding == "cdr", c.message_encoding});
     const auto choice = detail::ChooseRosTopics(channels, options_, path_.string());
     auto id16 = [](const std::optional<uint32_t>& id) {
       return id ? std::optional<uint16_t>(static_cast<uint16_t>(*id)) : std::nullopt;

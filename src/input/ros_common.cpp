@@ -26,14 +26,14 @@ const RosChannel* Find(const std::vector<RosChannel>& channels, const std::strin
 }
 
 // A requested topic must exist and be of a type serdp reads.
-uint32_t Require(const std::vector<RosChannel>& channels, const std::string& topic,
-                 bool (*accepts)(const std::string&), const char* what, const std::string& path) {
+uint32_t Require(const std::vector<RosChannel>& channels, const std::string& topic, bool (*accepts)(const std::string&),
+                 const char* what, const std::string& path) {
   const RosChannel* c = Find(channels, topic);
   if (!c) throw InvalidData(path + ": no topic " + topic + " (" + what + ")");
   if (!accepts(c->type) || !c->readable)
     throw InvalidData(path + ": topic " + topic + " has type '" + c->type + "'" +
-                      (c->readable ? "" : " in an encoding serdp does not read") + ": not a " + what +
-                      " serdp reads (see docs/ros.md)");
+                      (c->readable ? "" : " in encoding '" + c->encoding + "', which serdp does not read") +
+                      ": not a " + what + " serdp reads (see docs/ros.md)");
   return c->id;
 }
 
@@ -44,8 +44,7 @@ std::optional<uint32_t> DefaultCamera(const std::vector<RosChannel>& channels, c
   if (const RosChannel* c = Find(channels, serdp_name); c && IsRosImageType(c->type) && c->readable) return c->id;
   for (const char* suffix : {"image_raw", "image_rect", "image_raw/compressed", "image_rect/compressed", "compressed"})
     for (const auto& c : channels)
-      if (c.topic.find(side) != std::string::npos && EndsWith(c.topic, suffix) && IsRosImageType(c.type) &&
-          c.readable)
+      if (c.topic.find(side) != std::string::npos && EndsWith(c.topic, suffix) && IsRosImageType(c.type) && c.readable)
         return c.id;
   return std::nullopt;
 }

@@ -18,6 +18,7 @@ struct RosChannel {
   uint32_t id = 0;
   std::string topic, type;
   bool readable = true;  // in an encoding serdp reads (MCAP: cdr)
+  std::string encoding;  // the message encoding, for the error when not readable
 };
 
 struct RosTopicChoice {

@@ -166,7 +166,7 @@ TEST(Bag, LsdSlamReconstructsTheBagAsTheDataSet) {
 
 TEST(Bag, CutShortIsReadUpToTheLastCompleteChunk) {
   const fs::path full = WriteBag("mono8_chunks", "--encoding mono8 --compression lz4 --chunk-threshold 60000");
-  const fs::path cut = test::TempDir("bag") / "cut.bag";
+  const fs::path cut = full.parent_path() / "cut.bag";  // TempDir would empty the folder
   const auto size = fs::file_size(full);
   fs::copy_file(full, cut, fs::copy_options::overwrite_existing);
   fs::resize_file(cut, size * 6 / 10);
@@ -195,7 +195,7 @@ TEST(Bag, CutShortIsReadUpToTheLastCompleteChunk) {
             0)
       << log;
   EXPECT_NE(log.find("cut short: read"), std::string::npos) << log;
-  const fs::path junk = test::TempDir("bag") / "junk.bag";
+  const fs::path junk = full.parent_path() / "junk.bag";
   std::ofstream(junk) << "#ROSBAG V1.2\nnot a 2.0 bag";
   EXPECT_EQ(test::RunCommand(bin + "/lsd_slam_cli '" + junk.string() + "' -q -o '" +
                                  test::TempDir("bag_junk").string() + "' 2>&1",
