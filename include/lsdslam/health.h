@@ -20,6 +20,7 @@ struct FrameHealth {
   float point_usage = NAN;     // visible fraction of the keyframe's points
   float depth_coverage = NAN;  // keyframe pixels with depth at the finest tracked level / all
   int dropped_before = 0;      // real time: frames dropped (mapping busy) just before this one
+  bool relocalized = false;    // the frame that ended a loss (tracked on an old keyframe)
 };
 
 // At a new keyframe with a depth measurement (stereo): the inverse depth propagated from the
@@ -47,6 +48,9 @@ struct HealthReport {
   HealthVerdict verdict = HealthVerdict::kOk;
   int frames = 0, frames_ok = 0, frames_degraded = 0, frames_lost = 0;
   std::vector<HealthSegment> segments;  // degraded runs >= health_min_segment_frames, every lost run
+  // One per frame given to AssessHealth, in its order: what a consumer (fusion, the tests)
+  // trusts. Not in Json().
+  std::vector<HealthVerdict> frame_verdicts;
   // Keyframe depth check (NaN when no keyframe had one).
   int depth_checked_keyframes = 0, depth_bad_keyframes = 0;
   double depth_ratio_median = NAN, depth_ratio_min = NAN, depth_ratio_max = NAN;
@@ -57,6 +61,12 @@ struct HealthReport {
   std::string Warning() const;  // one line for stderr; empty when the verdict is ok
 };
 
+// A frame is degraded when a criterion fails on it, or when the keyframe it was tracked against
+// was made from a frame on which one failed: that keyframe's pose and depth carry the bad
+// frame's error into every frame tracked against it (measured: the worst poses after a starved
+// mapper's stretch). Only one level: the next keyframe is judged by its own frame. A
+// relocalised frame, and the frames after it tracked on the same keyframe, are degraded until a
+// new keyframe is made: the relocalisation is a claim nothing has confirmed yet.
 HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vector<KeyframeHealth>& keyframes,
                           const Options& options);
 

@@ -84,6 +84,14 @@ struct Options {
   int test_mapping_delay_ms = 0;
   double test_mapping_delay_from_s = 0, test_mapping_delay_to_s = 1e30;
   int relocalization_candidates_per_frame = 8;
+  // A relocalisation is accepted only where the camera can have got to: within this many
+  // median keyframe spacings of the last tracked pose, or twice the distance it covers at its
+  // last speed over the time lost, whichever is more. Tracking from the identity guess
+  // converges on a far keyframe too (measured: 0.94 m off, reported ok, under load).
+  float relocalization_max_jump_keyframes = 3.f;
+  // ... unless its residual is within this factor of the run's median tracked residual (a
+  // kidnapped camera that really is back at an old keyframe matches as well as tracking does).
+  float relocalization_far_residual_factor = 1.3f;
   float cloud_scaled_depth_var_th = -3.f, cloud_abs_depth_var_th = -1.f;  // log10 thresholds
   int cloud_min_near_support = 7;
   int cloud_cut_first_n_kf = 0;     // upstream viewer skips 5

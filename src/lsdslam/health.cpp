@@ -65,6 +65,7 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
   std::vector<Class> cls;
   double sr = 0, si = 0, sc = 0;
   int n = 0;
+  int reloc_kf = -1;  // keyframe of the last relocalisation, until tracking leaves it
   for (const auto& f : frames) {
     if (f.lost) {
       cls.push_back({HealthVerdict::kLost, "tracking lost"});
@@ -81,6 +82,9 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
       reason = "frame gap";
     else if (auto it = kf_bad.find(f.keyframe_id); it != kf_bad.end() && it->second)
       reason = "keyframe depth ratio";
+    else if (f.relocalized || (f.keyframe_id == reloc_kf && reloc_kf >= 0))
+      reason = "relocalised";
+    reloc_kf = f.relocalized ? f.keyframe_id : (f.keyframe_id == reloc_kf ? reloc_kf : -1);
     cls.push_back({reason ? HealthVerdict::kDegraded : HealthVerdict::kOk, reason});
     if (std::isfinite(f.residual) && std::isfinite(f.inlier_share) && std::isfinite(f.depth_coverage)) {
       sr += f.residual;
@@ -89,12 +93,29 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
       ++n;
     }
   }
+  // Keyframes made from a frame that failed a criterion taint the frames tracked against them.
+  {
+    std::map<int, size_t> index_of_frame;
+    for (size_t i = 0; i < frames.size(); ++i) index_of_frame[frames[i].frame_id] = i;
+    std::map<int, bool> kf_from_bad_frame;
+    for (const auto& k : keyframes)
+      if (auto it = index_of_frame.find(k.frame_id); it != index_of_frame.end())
+        kf_from_bad_frame[k.keyframe_id] = cls[it->second].v != HealthVerdict::kOk;
+    std::vector<Class> out = cls;
+    for (size_t i = 0; i < frames.size(); ++i) {
+      if (cls[i].v != HealthVerdict::kOk) continue;
+      if (auto it = kf_from_bad_frame.find(frames[i].keyframe_id); it != kf_from_bad_frame.end() && it->second)
+        out[i] = {HealthVerdict::kDegraded, "keyframe made from a degraded frame"};
+    }
+    cls = std::move(out);
+  }
   if (n > 0) {
     r.mean_residual = sr / n;
     r.mean_inlier_share = si / n;
     r.mean_depth_coverage = sc / n;
   }
   r.frames = static_cast<int>(frames.size());
+  for (const auto& c : cls) r.frame_verdicts.push_back(c.v);
   for (size_t i = 0; i < frames.size();) {
     const HealthVerdict v = cls[i].v;
     size_t j = i;

@@ -114,6 +114,8 @@ struct SlamSystem::Impl {
   int dropped_since_tracked = 0;  // real time: frames dropped since the last recorded one
   SE3 last_step;                  // prev_from_frame of the last tracked frame (real-time gaps)
   double last_track_t = 0, last_step_dt = 0;
+  double last_speed = 0;                 // world units / s of the last tracked step (relocalisation reach)
+  std::vector<float> tracked_residuals;  // of every tracked frame (relocalisation's quality bar)
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;
@@ -193,7 +195,7 @@ struct SlamSystem::Impl {
   // ------------------------------------------------------------------ tracking
   void Track(const FrameInput& in);
   void Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res,
-              const TrackingReference* ref = nullptr);
+              const TrackingReference* ref = nullptr, bool relocalized = false);
   void TryRelocalize(const FramePtr& frame, Clock::time_point t0);
 
   template <typename F>

@@ -91,6 +91,8 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   last_motion = (kf_from_frame_guess.Inverse() * kf_from_frame);
   last_step = kf_from_prev.Inverse() * kf_from_frame;  // prev_from_frame
   last_step_dt = frame->timestamp() - last_track_t;
+  if (last_step_dt > 0) last_speed = last_step.translation().norm() / last_step_dt;
+  if (std::isfinite(res.mean_residual)) tracked_residuals.push_back(res.mean_residual);
   last_track_t = frame->timestamp();
   last_kf = kf->id;
   last_kf_from_frame = kf_from_frame;
@@ -129,12 +131,13 @@ bool SlamSystem::Impl::AcceptsFrame() {
 }
 
 void SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,
-                              const TrackingResult& res, const TrackingReference* ref) {
+                              const TrackingResult& res, const TrackingReference* ref, bool relocalized) {
   FrameHealth h;
   h.frame_id = f->id();
   h.keyframe_id = kf_id;
   h.timestamp = f->timestamp();
   h.lost = is_lost;
+  h.relocalized = relocalized;
   h.dropped_before = dropped_since_tracked;
   dropped_since_tracked = 0;
   if (ref) {  // no tracking result for the first frame and failed relocalisations

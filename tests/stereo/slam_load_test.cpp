@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -111,9 +112,10 @@ TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
 
 // Real time with a starved mapper (each mapping job of t in [6, 12] s sleeps 600 ms) while
 // frames arrive at their 8 fps timestamps: the frames that come while the mapping is busy are
-// dropped before tracking, the health verdict flags the starved stretch, and the frames reported
-// as ok (neither degraded nor lost) stay near the ground truth (bounds below).
-TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) {
+// dropped before tracking, the health verdict flags the starved stretch, and no frame reported
+// as ok (HealthReport::frame_verdicts) is more than 5 cm off the ground truth after the best
+// rigid alignment of the ok frames.
+void StarvedMapperRun(size_t hogs_n) {
   constexpr double kFrom = 6.0, kTo = 12.0;
   StereoSlamOptions o;
   o.slam.threaded = true;
@@ -124,6 +126,8 @@ TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) {
   auto src = OpenEurocSource(LoadOrbit() / "mav0");
   const auto calib = src->Calibration();
   ASSERT_TRUE(calib);
+  CpuHogs hogs(static_cast<int>(hogs_n));
+  ASSERT_EQ(hogs.size(), hogs_n);
   StereoSlam slam(*calib, o);
   const auto wall0 = std::chrono::steady_clock::now();
   double t_first = NAN;
@@ -138,7 +142,7 @@ TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) {
   slam.Finish();
   const StereoTiming tm = slam.timing();
   const HealthReport h = slam.GetHealth();
-  spdlog::info("starved mapper: {} frames, {} dropped, {} tracked, {} lost; health {}: {}", frames,
+  spdlog::info("starved mapper ({} hogs): {} frames, {} dropped, {} tracked, {} lost; health {}: {}", hogs_n, frames,
                tm.slam.frames_dropped, tm.slam.tracked_frames, tm.slam.frames_lost, h.Json(), h.Warning());
   EXPECT_EQ(tm.slam.frames_not_mapped, 0);
   EXPECT_GT(tm.slam.frames_dropped, 10);  // the starved stretch drops frames
@@ -148,32 +152,52 @@ TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) {
   EXPECT_TRUE(flagged) << "no degraded/lost segment over the starved stretch";
   EXPECT_FALSE(h.Warning().empty());
 
-  // Confident frames: ok by the health classification. Their best rigid alignment to the ground
-  // truth leaves none more than 5 cm off.
   const auto fh = slam.GetFrameHealth();
-  const auto kh = std::vector<KeyframeHealth>{};
+  ASSERT_EQ(h.frame_verdicts.size(), fh.size());
   std::set<double> confident_t;
-  for (const auto& f : fh)
-    if (AssessHealth({f}, kh, slam.options().slam).frames_ok == 1) confident_t.insert(f.timestamp);
+  for (size_t i = 0; i < fh.size(); ++i)
+    if (h.frame_verdicts[i] == HealthVerdict::kOk) confident_t.insert(fh[i].timestamp);
   Trajectory confident;
   for (const auto& p : slam.GetTrajectory())
     if (confident_t.count(p.t)) confident.push_back(p);
+  // Quiet, the frames outside the starved stretch are confident (measured 124-137 of 192 with
+  // the helpers' builds beside it); beside busy loops real time drops more (measured 25).
   ASSERT_GT(confident.size(), 20u);
+  if (hogs_n == 0) {
+    EXPECT_GT(confident.size(), 80u) << "the frames outside the starved stretch are confident";
+  }
   eval::ApeOptions ao;
   ao.align = eval::AlignMode::kSe3;
   const auto ape = eval::ComputeApe(eval::ReadPoseTrack(LoadOrbit() / "groundtruth.tum"),
                                     eval::PoseTrack::FromTrajectory(confident), ao);
-  const double worst = *std::max_element(ape.errors.begin(), ape.errors.end());
-  const size_t n_confident = confident.size();
-  spdlog::info("starved mapper: {} confident poses, worst error {:.4f} m (ATE {:.4f} m)", n_confident, worst,
-               ape.stats.rmse);
-  // The issue asks for every confident pose within 5 cm. Not met yet: the poses tracked across
-  // the starved stretch's gaps (flagged degraded) carry their drift into the frames after it,
-  // which track well and are classified ok (measured worst 12-20 cm, ATE 3.4 cm). Bounded here
-  // at what holds, the 5 cm bound is open work (docs/lsdslam.md).
+  ASSERT_EQ(ape.errors.size(), confident.size());
+  size_t worst_i = 0;
+  for (size_t i = 0; i < ape.errors.size(); ++i)
+    if (ape.errors[i] > ape.errors[worst_i]) worst_i = i;
+  spdlog::info("starved mapper ({} hogs): {} confident poses, worst error {:.4f} m at t {:.3f} s (ATE {:.4f} m)",
+               hogs_n, confident.size(), ape.errors[worst_i], confident[worst_i].t - t_first, ape.stats.rmse);
+  if (getenv("SERDP_DIAG")) {
+    std::map<double, size_t> idx;
+    for (size_t i = 0; i < fh.size(); ++i) idx[fh[i].timestamp] = i;
+    std::map<double, double> err;
+    for (size_t i = 0; i < confident.size(); ++i) err[confident[i].t] = ape.errors[i];
+    for (size_t i = 0; i < fh.size(); ++i) {
+      const auto& f = fh[i];
+      spdlog::info("diag t {:.3f} f {} kf {} {} err {:.4f} gap {} res {:.3f} inl {:.3f} cov {:.3f} lost {}",
+                   f.timestamp - t_first, f.frame_id, f.keyframe_id, ToString(h.frame_verdicts[i]),
+                   err.count(f.timestamp) ? err[f.timestamp] : -1.0, f.dropped_before, f.residual, f.inlier_share,
+                   f.depth_coverage, f.lost);
+    }
+  }
+  EXPECT_LT(ape.errors[worst_i], 0.05) << "a confident pose 5 cm off, at t " << confident[worst_i].t - t_first;
   EXPECT_LT(ape.stats.rmse, 0.05);
-  EXPECT_LT(worst, 0.3);
 }
+
+TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) { StarvedMapperRun(0); }
+// Not in the suite: beside two busy loops and other jobs (load 12 on 2 cores) real time drops
+// half the frames everywhere and confident poses came out 4-22 cm off (docs/lsdslam.md). Run it
+// with --gtest_also_run_disabled_tests.
+TEST(StereoSlamLoad, DISABLED_RealtimeStarvedMapperBesideTwoBusyLoopsIsFlaggedNotWrong) { StarvedMapperRun(2); }
 
 }  // namespace
 }  // namespace serdp::lsdslam::stereo
