@@ -1,6 +1,8 @@
 #pragma once
-// Station::Impl: the io thread's server state (station.cpp) and the preview thread
-// (preview.cpp). Sessions live on the io thread only; the preview thread posts to it.
+// The server every page shares (station.cpp): HTTP requests, WebSocket clients with bounded
+// queues, the token / Origin / Host rules. Station::Impl (the recorder's page, preview.cpp,
+// slam.cpp) and the player's page (player.cpp) derive from it and add their API and threads.
+// Sessions live on the io thread only; other threads post to it (Broadcast).
 #include <atomic>
 #include <condition_variable>
 #include <memory>
@@ -8,6 +10,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <string_view>
 #include <thread>
 
 #include "api.h"
@@ -17,7 +20,49 @@
 namespace serdp::station {
 
 class WsSession;
-struct Outgoing;
+
+// One message to every client: text (JSON) or binary (kind byte + JPEG).
+struct Outgoing {
+  std::shared_ptr<const std::string> data;
+  bool binary = false;
+};
+
+struct Server {
+  // First member: destroyed last, after everything that holds its executor.
+  boost::asio::io_context io;
+  StationOptions opt;
+  std::string index = "/";  // the compiled-in page served at "/"
+  std::optional<boost::asio::ip::tcp::acceptor> acceptor;
+  std::thread io_thread;
+  uint16_t bound_port = 0;
+  bool started = false, stopped = false;
+
+  std::set<std::shared_ptr<WsSession>> sessions;  // io thread only
+  std::string three_js;                           // read once at Listen
+
+  std::mutex wake_mutex;
+  std::condition_variable wake_cv;
+  bool stopping = false;  // guarded by wake_mutex
+
+  std::atomic<int64_t> http_requests{0}, refused{0}, clients{0}, ws_sent{0}, ws_dropped{0}, previews{0};
+
+  explicit Server(StationOptions o) : opt(std::move(o)) {}
+  virtual ~Server() = default;
+  // An /api/ request that passed the security checks (io thread).
+  virtual Reply Route(std::string_view method, std::string_view path, const Query& query) = 0;
+  virtual StationStats Stats() const;
+
+  // Binds (random token for a non-loopback address), reads three.js, starts the io thread.
+  // CantCreateError if the address cannot be bound.
+  void Listen();
+  // Wakes the workers (stopping = true): call, join them, then Close().
+  void Wake();
+  // Closes the acceptor and every session, joins the io thread.
+  void Close();
+  std::string Url() const;
+  void Accept();               // io thread
+  void Broadcast(Outgoing m);  // any thread
+};
 
 // The stereo SLAM on the live pairs (slam.cpp): its own thread takes the newest pair whenever it
 // is free (the pairs in between are skipped for SLAM, counted; the file has them all), pushes
@@ -34,38 +79,18 @@ class LiveSlam {
   std::unique_ptr<Impl> impl_;
 };
 
-// One message to every client: text (status JSON) or binary (kind byte + JPEG).
-struct Outgoing {
-  std::shared_ptr<const std::string> data;
-  bool binary = false;
-};
-
-struct Station::Impl {
-  // First member: destroyed last, after everything that holds its executor.
-  boost::asio::io_context io;
-  StationOptions opt;
+struct Station::Impl : Server {
   recorder::Recorder& rec;
   Api api;
-  std::optional<boost::asio::ip::tcp::acceptor> acceptor;
-  std::thread io_thread, preview_thread;
-  uint16_t bound_port = 0;
-  bool started = false, stopped = false;
-
-  std::set<std::shared_ptr<WsSession>> sessions;  // io thread only
-  std::string three_js;                           // read once at Start
+  std::thread preview_thread;
   std::unique_ptr<LiveSlam> slam;
 
-  std::mutex wake_mutex;
-  std::condition_variable wake_cv;
-  bool stopping = false;  // guarded by wake_mutex
-
-  std::atomic<int64_t> http_requests{0}, refused{0}, clients{0}, ws_sent{0}, ws_dropped{0}, previews{0};
-
-  Impl(StationOptions o, recorder::Recorder& r) : opt(std::move(o)), rec(r), api(r) {}
-  StationStats Stats() const;
-  void Accept();               // io thread
-  void Broadcast(Outgoing m);  // any thread
-  void PreviewLoop();          // preview thread (preview.cpp)
+  Impl(StationOptions o, recorder::Recorder& r) : Server(std::move(o)), rec(r), api(r) {}
+  Reply Route(std::string_view method, std::string_view path, const Query& query) override {
+    return api.Handle(method, path, query, Stats());
+  }
+  StationStats Stats() const override;
+  void PreviewLoop();  // preview thread (preview.cpp)
 };
 
 }  // namespace serdp::station

@@ -10,15 +10,14 @@
 
 #include <chrono>
 
+#include "images.h"
 #include "impl.h"
 #include "oculus/fan_image.h"
 #include "recorder/recorder.h"
 
 namespace serdp::station {
 
-namespace {
-
-cv::Mat Preview(const cv::Mat& frame, int width) {
+cv::Mat PreviewImage(const cv::Mat& frame, int width) {
   cv::Mat x = frame;
   if (x.depth() == CV_16U) x.convertTo(x, CV_8U, 1.0 / 257.0);
   if (x.depth() != CV_8U) return {};
@@ -33,17 +32,15 @@ cv::Mat Preview(const cv::Mat& frame, int width) {
 }
 
 // Binary message: kind byte (0 left / cam0, 1 right, 2 sonar fan) + JPEG.
-std::shared_ptr<const std::string> Jpeg(uint8_t kind, const cv::Mat& bgr, int quality) {
+std::shared_ptr<const std::string> EncodeJpeg(int kind, const cv::Mat& bgr, int quality) {
   std::vector<uint8_t> buf;
   if (bgr.empty() || !cv::imencode(".jpg", bgr, buf, {cv::IMWRITE_JPEG_QUALITY, quality})) return nullptr;
   auto s = std::make_shared<std::string>();
   s->reserve(buf.size() + 1);
-  s->push_back(static_cast<char>(kind));
+  if (kind >= 0) s->push_back(static_cast<char>(kind));
   s->append(buf.begin(), buf.end());
   return s;
 }
-
-}  // namespace
 
 void Station::Impl::PreviewLoop() {
   // Lowest priority for this thread only (Linux: nice is per thread): capture and encoding first.
@@ -80,7 +77,7 @@ void Station::Impl::PreviewLoop() {
         next_preview = now + preview_period;
         const std::vector<cv::Mat> frames = rec.LatestFrames();
         for (size_t i = 0; i < frames.size() && i < 2; ++i) {
-          if (auto m = Jpeg(static_cast<uint8_t>(i), Preview(frames[i], opt.preview_width), opt.jpeg_quality)) {
+          if (auto m = EncodeJpeg(static_cast<int>(i), PreviewImage(frames[i], opt.preview_width), opt.jpeg_quality)) {
             previews.fetch_add(1);
             Broadcast({std::move(m), true});
           }
@@ -89,7 +86,7 @@ void Station::Impl::PreviewLoop() {
         if (ping && ping != last_ping) {
           last_ping = ping;
           if (auto v = oculus::PingView::TryParse(ping)) {
-            if (auto m = Jpeg(2, fan.Render(*v), opt.jpeg_quality)) {
+            if (auto m = EncodeJpeg(2, fan.Render(*v), opt.jpeg_quality)) {
               previews.fetch_add(1);
               Broadcast({std::move(m), true});
             }

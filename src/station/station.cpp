@@ -86,7 +86,7 @@ std::string Refusal(const std::string& token, const Request& req, const Query& q
 
 class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
-  WsSession(tcp::socket socket, Station::Impl& st) : ws_(std::move(socket)), st_(st) {}
+  WsSession(tcp::socket socket, Server& st) : ws_(std::move(socket)), st_(st) {}
 
   void Accept(Request req) {
     beast::get_lowest_layer(ws_).expires_never();
@@ -142,7 +142,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   websocket::stream<beast::tcp_stream> ws_;
-  Station::Impl& st_;
+  Server& st_;
   beast::flat_buffer buf_;
   std::deque<Outgoing> queue_;
   bool writing_ = false, closed_ = false;
@@ -150,7 +150,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
 
 class HttpSession : public std::enable_shared_from_this<HttpSession> {
  public:
-  HttpSession(tcp::socket socket, Station::Impl& st) : stream_(std::move(socket)), st_(st) {}
+  HttpSession(tcp::socket socket, Server& st) : stream_(std::move(socket)), st_(st) {}
 
   void Read() {
     parser_.emplace();
@@ -183,13 +183,13 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
       return;
     }
     const std::string_view method(req.method_string().data(), req.method_string().size());
-    if (path.substr(0, 5) == "/api/") return Respond(req, st_.api.Handle(method, path, query, st_.Stats()));
+    if (path.substr(0, 5) == "/api/") return Respond(req, st_.Route(method, path, query));
     if (method != "GET" && method != "HEAD") return Respond(req, Reply{405, "text/plain", "use GET\n"});
     if (path == "/three.min.js") {
       if (st_.three_js.empty()) return Respond(req, Reply{404, "text/plain", "libjs-three is not installed\n"});
       return Respond(req, Reply{200, "text/javascript; charset=utf-8", st_.three_js});
     }
-    const WebAsset* a = FindAsset(path);
+    const WebAsset* a = FindAsset(path == "/" ? std::string_view(st_.index) : path);
     if (!a) return Respond(req, Reply{404, "text/plain", "not found\n"});
     Respond(req, Reply{200, std::string(a->content_type), std::string(a->data)}, path == "/" && !token.empty());
   }
@@ -221,12 +221,12 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
   }
 
   beast::tcp_stream stream_;
-  Station::Impl& st_;
+  Server& st_;
   beast::flat_buffer buf_;
   std::optional<http::request_parser<http::string_body>> parser_;
 };
 
-StationStats Station::Impl::Stats() const {
+StationStats Server::Stats() const {
   StationStats s;
   s.http_requests = http_requests.load();
   s.refused = refused.load();
@@ -234,12 +234,17 @@ StationStats Station::Impl::Stats() const {
   s.ws_sent = ws_sent.load();
   s.ws_dropped = ws_dropped.load();
   s.previews_encoded = previews.load();
+  return s;
+}
+
+StationStats Station::Impl::Stats() const {
+  StationStats s = Server::Stats();
   s.controls_applied = api.applied.load();
   s.controls_refused = api.refused.load();
   return s;
 }
 
-void Station::Impl::Accept() {
+void Server::Accept() {
   acceptor->async_accept(asio::make_strand(io), [this](beast::error_code e, tcp::socket socket) {
     if (e == asio::error::operation_aborted || !acceptor->is_open()) return;
     if (!e) std::make_shared<HttpSession>(std::move(socket), *this)->Read();
@@ -247,11 +252,69 @@ void Station::Impl::Accept() {
   });
 }
 
-void Station::Impl::Broadcast(Outgoing m) {
+void Server::Broadcast(Outgoing m) {
   asio::post(io, [this, m = std::move(m)] {
     const auto all = sessions;  // Send may close (and erase) a session
     for (const auto& s : all) s->Send(m);
   });
+}
+
+void Server::Listen() {
+  if (opt.token.empty() && !IsLoopback(opt.address)) opt.token = RandomToken();
+  try {
+    const tcp::endpoint ep(asio::ip::make_address(opt.address), opt.port);
+    acceptor.emplace(io);
+    acceptor->open(ep.protocol());
+    acceptor->set_option(asio::socket_base::reuse_address(true));
+    acceptor->bind(ep);
+    acceptor->listen();
+    bound_port = acceptor->local_endpoint().port();
+  } catch (const boost::system::system_error& e) {
+    throw CantCreateError("station: cannot listen on " + opt.address + ":" + std::to_string(opt.port) + ": " +
+                          e.code().message());
+  }
+  {  // Debian's libjs-three, at its installed path (the only file read, never a requested one)
+    std::ifstream f(kThreeJs, std::ios::binary);
+    three_js.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+    if (three_js.empty()) spdlog::warn("station: {} not found: no 3D view (apt-get install libjs-three)", kThreeJs);
+  }
+  started = true;
+  Accept();
+  io_thread = std::thread([this] { io.run(); });
+}
+
+void Server::Wake() {
+  {
+    std::lock_guard l(wake_mutex);
+    stopping = true;
+  }
+  wake_cv.notify_all();
+}
+
+void Server::Close() {
+  asio::post(io, [this] {
+    boost::system::error_code ec;
+    acceptor->close(ec);
+    const auto all = sessions;
+    for (const auto& s : all) s->Close();
+  });
+  // Let the closes run, then leave whatever HTTP exchange is still open.
+  std::this_thread::sleep_for(std::chrono::milliseconds(50));
+  io.stop();
+  io_thread.join();
+  sessions.clear();
+}
+
+std::string Server::Url() const {
+  std::string host = opt.address;
+  const auto a = asio::ip::make_address(host);
+  if (a.is_unspecified())
+    host = asio::ip::host_name();
+  else if (a.is_v6())
+    host = "[" + host + "]";
+  std::string u = "http://" + host + ":" + std::to_string(bound_port) + "/";
+  if (!opt.token.empty()) u += "?token=" + opt.token;
+  return u;
 }
 
 Station::Station(StationOptions options, recorder::Recorder& recorder) {
@@ -264,28 +327,8 @@ Station::~Station() { Stop(); }
 void Station::Start() {
   Impl& m = *impl_;
   if (m.started) return;
-  if (m.opt.token.empty() && !IsLoopback(m.opt.address)) m.opt.token = RandomToken();
-  try {
-    const tcp::endpoint ep(asio::ip::make_address(m.opt.address), m.opt.port);
-    m.acceptor.emplace(m.io);
-    m.acceptor->open(ep.protocol());
-    m.acceptor->set_option(asio::socket_base::reuse_address(true));
-    m.acceptor->bind(ep);
-    m.acceptor->listen();
-    m.bound_port = m.acceptor->local_endpoint().port();
-  } catch (const boost::system::system_error& e) {
-    throw CantCreateError("station: cannot listen on " + m.opt.address + ":" + std::to_string(m.opt.port) + ": " +
-                          e.code().message());
-  }
-  {  // Debian's libjs-three, at its installed path (the only file read, never a requested one)
-    std::ifstream f(kThreeJs, std::ios::binary);
-    m.three_js.assign(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
-    if (m.three_js.empty()) spdlog::warn("station: {} not found: no 3D view (apt-get install libjs-three)", kThreeJs);
-  }
+  m.Listen();
   if (m.opt.slam) m.slam = std::make_unique<LiveSlam>(m);
-  m.started = true;
-  m.Accept();
-  m.io_thread = std::thread([&m] { m.io.run(); });
   m.preview_thread = std::thread([&m] { m.PreviewLoop(); });
   spdlog::info("station: {}", url());
 }
@@ -294,41 +337,15 @@ void Station::Stop() {
   Impl& m = *impl_;
   if (!m.started || m.stopped) return;
   m.stopped = true;
-  {
-    std::lock_guard l(m.wake_mutex);
-    m.stopping = true;
-  }
-  m.wake_cv.notify_all();
+  m.Wake();
   m.preview_thread.join();
   if (m.slam) m.slam->Finish();  // writes the trajectory and cloud beside the file
-  asio::post(m.io, [&m] {
-    boost::system::error_code ec;
-    m.acceptor->close(ec);
-    const auto all = m.sessions;
-    for (const auto& s : all) s->Close();
-  });
-  // Let the closes run, then leave whatever HTTP exchange is still open.
-  std::this_thread::sleep_for(std::chrono::milliseconds(50));
-  m.io.stop();
-  m.io_thread.join();
-  m.sessions.clear();
+  m.Close();
 }
 
 uint16_t Station::port() const { return impl_->bound_port; }
 const std::string& Station::token() const { return impl_->opt.token; }
-
-std::string Station::url() const {
-  const Impl& m = *impl_;
-  std::string host = m.opt.address;
-  const auto a = asio::ip::make_address(host);
-  if (a.is_unspecified())
-    host = asio::ip::host_name();
-  else if (a.is_v6())
-    host = "[" + host + "]";
-  std::string u = "http://" + host + ":" + std::to_string(m.bound_port) + "/";
-  if (!m.opt.token.empty()) u += "?token=" + m.opt.token;
-  return u;
-}
+std::string Station::url() const { return impl_->Url(); }
 
 StationStats Station::stats() const { return impl_->Stats(); }
 

@@ -33,10 +33,11 @@ def check(cond, msg):
 class Recorder:
     """serdp_recorder with --ui; collects stderr, parses the station's address from it."""
 
-    def __init__(self, *args, ui="127.0.0.1:0"):
+    def __init__(self, *args, ui="127.0.0.1:0", cmd=None):
         self.mov = os.path.join(OUT, "rec.mov")
         # Every Recorder of a test writes OUT/rec.mov: --force replaces the previous one (docs/cli.md).
-        cmd = [os.path.join(BIN, "serdp_recorder"), "--sim", "--force", "-o", self.mov, "--ui", ui, *args]
+        # cmd: another tool that prints "station: open URL" (serdp_player --ui).
+        cmd = cmd or [os.path.join(BIN, "serdp_recorder"), "--sim", "--force", "-o", self.mov, "--ui", ui, *args]
         self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.err_lines = []
         self.url = None
@@ -338,42 +339,71 @@ def test_slow_client():
           f"{s['station']['ws_dropped']} message(s) dropped by {s['duration_s']:.1f} s")
 
 
-def test_browser():
-    chrome = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-    check(os.access(chrome, os.X_OK), f"{chrome} not found (scripts/setup installs chromium)")
-    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam")
-    profile = tempfile.mkdtemp()
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
-             "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
-             "--window-size=1280,1100", "--remote-debugging-port=0", "about:blank"]
-    ch = subprocess.Popen([chrome, *flags], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+class Chrome:
+    """Debian's chromium, headless, driven over the DevTools protocol (one page target)."""
+
+    def __init__(self):
+        chrome = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+        check(os.access(chrome, os.X_OK), f"{chrome} not found (scripts/setup installs chromium)")
+        self.profile = tempfile.mkdtemp()
+        flags = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+                 f"--user-data-dir={self.profile}", "--window-size=1280,1100", "--remote-debugging-port=0",
+                 "about:blank"]
+        self.p = subprocess.Popen([chrome, *flags], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         devtools = None
         end = time.time() + 30
         while time.time() < end and devtools is None:
-            line = ch.stderr.readline()
+            line = self.p.stderr.readline()
             m = re.search(r"DevTools listening on ws://127.0.0.1:(\d+)(/\S+)", line)
             if m:
                 devtools = int(m.group(1)), m.group(2)
-        check(devtools, "chromium did not start its DevTools endpoint")
+        if not devtools:
+            self.close()
+            fail("chromium did not start its DevTools endpoint")
         # The page target (not the browser) evaluates scripts.
         with urllib.request.urlopen(f"http://127.0.0.1:{devtools[0]}/json/list", timeout=10) as r:
             page = next(t for t in json.load(r) if t["type"] == "page")
         path = page["webSocketDebuggerUrl"].split(f":{devtools[0]}", 1)[1]
-        cdp = WebSocket(devtools[0], path)
-        check(cdp.status == 101, f"DevTools handshake {cdp.status}")
-        ids = iter(range(1, 1 << 30))
+        self.cdp = WebSocket(devtools[0], path)
+        check(self.cdp.status == 101, f"DevTools handshake {self.cdp.status}")
+        self.ids = iter(range(1, 1 << 30))
 
-        def call(method, **params):
-            i = next(ids)
-            cdp.send_text(json.dumps({"id": i, "method": method, "params": params}))
-            while True:
-                op, msg = cdp.recv()
-                m = json.loads(msg)
-                if m.get("id") == i:
-                    check("error" not in m, f"{method}: {m.get('error')}")
-                    return m["result"]
+    def call(self, method, **params):
+        i = next(self.ids)
+        self.cdp.send_text(json.dumps({"id": i, "method": method, "params": params}))
+        while True:
+            op, msg = self.cdp.recv()
+            m = json.loads(msg)
+            if m.get("id") == i:
+                check("error" not in m, f"{method}: {m.get('error')}")
+                return m["result"]
 
+    def eval(self, expression, loading=False):
+        """The JSON value of `expression` (a string the page builds with JSON.stringify); None
+        if it throws while `loading` (the page is not there yet)."""
+        r = self.call("Runtime.evaluate", returnByValue=True, expression=expression)
+        if loading and "exceptionDetails" in r:
+            return None
+        check("exceptionDetails" not in r, f"{expression[:80]}: {r.get('exceptionDetails')}")
+        return json.loads(r["result"]["value"])
+
+    def screenshot(self, png):
+        shot = self.call("Page.captureScreenshot", format="png")
+        with open(png, "wb") as f:
+            f.write(base64.b64decode(shot["data"]))
+
+    def close(self):
+        self.p.kill()
+        self.p.wait()
+        shutil.rmtree(self.profile, ignore_errors=True)
+
+
+def test_browser():
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam")
+    ch = Chrome()
+    call = ch.call
+    try:
         def probe():
             r = call("Runtime.evaluate", returnByValue=True,
                      expression="JSON.stringify({probe: Object.assign({}, document.getElementById('probe').dataset),"
@@ -399,10 +429,8 @@ def test_browser():
             b = probe()
         time.sleep(1.5)  # the next push re-renders the view
         b = probe()
-        shot = call("Page.captureScreenshot", format="png")
         png = os.path.join(OUT, "station.png")
-        with open(png, "wb") as f:
-            f.write(base64.b64decode(shot["data"]))
+        ch.screenshot(png)
         print(f"station/browser: page state {json.dumps(b)}")
         p, q = a["probe"], b["probe"]
         for k in ("cam0", "cam1", "fan"):
@@ -423,9 +451,7 @@ def test_browser():
         check("focus" in c["msg"].lower() and "outside" in c["msg"].lower(), f"refusal not shown: {c['msg']!r}")
         print(f"station/browser: ok, screenshot {png}")
     finally:
-        ch.kill()
-        ch.wait()
-        shutil.rmtree(profile, ignore_errors=True)
+        ch.close()
         rec.p.terminate()
         code, summary = rec.finish(timeout=60)
     # The SLAM's outputs beside the file, the file itself lossless.
@@ -442,7 +468,150 @@ def test_browser():
           f"{len(poses)} poses in {traj}")
 
 
+def nearest(values, t):
+    """Index of the value nearest t in sorted values (the earlier one on a tie)."""
+    best = 0
+    for i, v in enumerate(values):
+        if abs(v - t) < abs(values[best] - t):
+            best = i
+    return best
+
+
+def test_player():
+    # A recording with its live SLAM outputs beside it (rec.trajectory.tum, rec.cloud.ply).
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "8", "--slam")
+    code, summary = rec.finish(timeout=90)
+    check(code == 0 and summary["finalized"], f"recording: {code} {summary}")
+    traj = rec.mov.replace(".mov", ".trajectory.tum")
+    check(os.path.exists(traj), f"the recorder's --slam wrote no {traj}")
+    poses = [[float(x) for x in l.split()] for l in open(traj) if l.strip() and not l.startswith("#")]
+    check(len(poses) >= 2, f"{traj}: {len(poses)} poses")
+    # The truth, through another code path: the extraction's index of every sample's pts.
+    x = os.path.join(OUT, "extract")
+    p = subprocess.run([os.path.join(BIN, "serdp_player"), rec.mov, "--extract", x, "-q"], capture_output=True,
+                       text=True, timeout=120)
+    check(p.returncode == 0, f"extract: {p.returncode} {p.stderr}")
+    pts = {"left": [], "right": [], "sonar": []}
+    for line in open(os.path.join(x, "index.csv")).readlines()[1:]:
+        stream, _, _, t, _ = line.strip().split(",")
+        pts[stream].append(round(float(t) * 1e9))
+    for k in pts:
+        pts[k].sort()
+        check(len(pts[k]) >= 10, f"extract: {len(pts[k])} {k} samples")
+    duration = max(v[-1] for v in pts.values()) * 1e-9
+
+    # Bad input: one line and the documented code (66 missing input), a bad --ui is usage (2).
+    p = subprocess.run([os.path.join(BIN, "serdp_player"), os.path.join(OUT, "missing.mov"), "--ui", "0"],
+                       capture_output=True, text=True, timeout=30)
+    check(p.returncode == 66, f"missing file: {p.returncode} {p.stderr}")
+    p = subprocess.run([os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "host:x"], capture_output=True,
+                       text=True, timeout=30)
+    check(p.returncode == 2 and "--ui" in p.stderr, f"bad --ui: {p.returncode} {p.stderr}")
+    # Not loopback: a token, required.
+    pl = Recorder(cmd=[os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "0.0.0.0:0"])
+    check(pl.token and len(pl.token) >= 32, f"a non-loopback bind needs a printed token: {pl.url}")
+    st, _ = pl.request("GET", "/api/info")
+    check(st == 401, f"/api/info without the token: {st}")
+    st, _ = pl.request("GET", "/api/info", pl.token)
+    check(st == 200, f"/api/info with the token: {st}")
+    st, _ = pl.request("GET", "/api/info", pl.token, headers={"Origin": "http://evil.example"})
+    check(st == 403, f"cross-origin: {st}")
+    pl.p.terminate()
+    pl.p.wait(30)
+    check(pl.p.returncode == 130, f"SIGTERM: exit {pl.p.returncode}")
+
+    pl = Recorder(cmd=[os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "127.0.0.1:0"])
+    st, b = pl.api("GET", "/api/seek?t=x")
+    check(st == 400 and "number" in b.get("error", ""), f"bad t: {st} {b}")
+    st, b = pl.api("GET", "/api/image?kind=0&index=100000")
+    check(st == 400, f"image out of range: {st} {b}")
+    ch = Chrome()
+    try:
+        ch.call("Page.enable")
+        ch.call("Page.navigate", url=pl.url)
+        state = "JSON.stringify(Object.assign({}, document.getElementById('probe').dataset, {" \
+                "w0: document.getElementById('cam0').naturalWidth, w1: document.getElementById('cam1').naturalWidth," \
+                "w2: document.getElementById('fan').naturalWidth, msg: document.getElementById('message').textContent," \
+                "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1}))"
+
+        def wait_for(what, pred, timeout=30):
+            end = time.time() + timeout
+            while time.time() < end:
+                s = ch.eval(state, loading=True)
+                if s is not None and pred(s):
+                    return s
+                time.sleep(0.1)
+            fail(f"timed out waiting for {what}; page {s}")
+
+        wait_for("the first frame", lambda s: int(s["shown"]) >= 1)
+        # Scrub to t: the page shows, per stream, the sample whose pts is nearest t (times a
+        # few ms from any midpoint, so "nearest" is not a tie).
+        ts = [0.0, duration]
+        for k in range(1, 8):
+            ts.append(duration * k / 8)
+        checked = 0
+        def margin(v, tn):  # how much nearer the nearest is than the next nearest
+            d = sorted(abs(u - tn) for u in v)
+            return d[1] - d[0] if len(d) > 1 else 1e18
+
+        for t in ts:
+            for _ in range(20):
+                if min(margin(v, round(t * 1e9)) for v in pts.values()) > 3e6:
+                    break
+                t = min(duration, t + 0.004) if t < duration else t - 0.004
+            tn = round(t * 1e9)
+            near = {k: pts[k][nearest(pts[k], tn)] for k in pts}
+            ch.call("Runtime.evaluate", expression=f"playerSeek({t!r})")
+            s = wait_for(f"the page at t={t}", lambda s: abs(float(s["shownT"]) - t) < 2e-6)
+            got = {"left": int(s["pts0"]), "right": int(s["pts1"]), "sonar": int(s["pts2"])}
+            check(got == near, f"t={t:.3f}: page shows pts {got}, nearest are {near}")
+            check(s["w0"] > 0 and s["w1"] > 0 and s["w2"] > 0, f"t={t:.3f}: an image did not decode {s}")
+            checked += 1
+        # The pose nearest t is marked.
+        t = duration / 2
+        ch.call("Runtime.evaluate", expression=f"playerSeek({t!r})")
+        s = wait_for("the middle", lambda s: abs(float(s["shownT"]) - t) < 2e-6)
+        times = [p[0] for p in poses]
+        check(int(s["poses"]) == len(poses), f"3D view: {s['poses']} poses, the file has {len(poses)}")
+        check(int(s["poseIndex"]) == nearest(times, t), f"pose #{s['poseIndex']} marked, nearest is "
+              f"#{nearest(times, t)}")
+        time.sleep(0.5)
+        s = ch.eval(state)
+        check(s["px3d"] > 100, f"the 3D view drew {s['px3d']} pixels")
+        png = os.path.join(OUT, "player.png")
+        ch.screenshot(png)
+        # Every frame, as fast as it decodes: the left pts steps through the file's frames.
+        ch.call("Runtime.evaluate", expression="playerSeek(0); document.getElementById('play-max').click()")
+        seen = set()
+        end = time.time() + 20
+        while time.time() < end:
+            s = ch.eval(state)
+            seen.add(int(s["pts0"]))
+            if s["playing"] == "0" and len(seen) > 5:
+                break
+            time.sleep(0.05)
+        check(len(seen) >= 10 and all(p in pts["left"] for p in seen),
+              f"play (every frame): {len(seen)} distinct left frames seen, all in the file: "
+              f"{all(p in pts['left'] for p in seen)}; page {s}")
+        # 2x: time runs (frames change) and stops at the end.
+        ch.call("Runtime.evaluate", expression="playerSeek(0); document.getElementById('play-2').click()")
+        time.sleep(1.5)
+        a = ch.eval(state)
+        s = wait_for("2x to reach the end", lambda s: s["playing"] == "0" and abs(float(s["shownT"]) - duration) < 1e-3,
+                     timeout=duration + 20)
+        check(float(a["t"]) > 0 and int(s["seeks"]) > int(a["seeks"]) and
+              abs(float(s["shownT"]) - duration) < 1e-3, f"2x: from {a} to {s}")
+        check(s["msg"] == "", f"page message: {s['msg']!r}")
+        print(f"station/player: ok, {checked} scrubbed times show the nearest pts of left / right / sonar; "
+              f"{len(poses)} poses, every-frame play showed {len(seen)} frames; screenshot {png}")
+    finally:
+        ch.close()
+        pl.p.terminate()
+        pl.p.wait(30)
+
+
 if __name__ == "__main__":
     shutil.rmtree(OUT, ignore_errors=True)
     os.makedirs(OUT)
-    {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser}[TEST]()
+    {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser,
+     "player": test_player}[TEST]()

@@ -10,6 +10,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <thread>
 
 #include "common/run_tool.h"
 #include "common/signals.h"
@@ -22,6 +23,7 @@
 #include "core/yaml.h"
 #include "input/input.h"
 #include "ros/export/export.h"
+#include "station/player.h"
 #include "videoencoder/extract.h"
 #include "videoencoder/reader.h"
 
@@ -70,18 +72,42 @@ int Run(int argc, char** argv) {
   app.add_option("--mcap-compression", compression, "--export-mcap chunk compression: zstd | lz4 | none")
       ->check(CLI::IsMember({"zstd", "lz4", "none"}))
       ->capture_default_str();
+  std::string ui, ui_token, slam_dir;
+  auto* ui_opt = app.add_option("--ui", ui,
+                                "[ADDR:]PORT: play FILE in the browser (docs/station.md), 127.0.0.1 unless ADDR; "
+                                "runs until SIGINT/SIGTERM");
+  app.add_option("--ui-token", ui_token, "token the page must present (default: random when ADDR is not loopback)")
+      ->needs(ui_opt);
+  app.add_option("--slam-dir", slam_dir,
+                 "lsd_slam_cli -o folder to show with --ui (default: X.trajectory.tum / X.cloud.ply beside X.mov)")
+      ->needs(ui_opt);
   tools::AddTopicFlags(app, topics);
   app.add_flag("-q,--quiet", quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", verbosity, "more logging (-vv: trace)");
   tools::Parse(app, argc, argv);
   InitLogging({quiet ? -1 : verbosity});
   const tools::SignalStop signals;  // before the reader's threads start
-  if (!info && extract_dir.empty() && euroc_dir.empty() && !play && export_mcap.empty())
-    throw InvalidArgument("nothing to do: give --info, --extract DIR, --euroc DIR, --export-mcap OUT or --play");
+  if (!info && extract_dir.empty() && euroc_dir.empty() && !play && export_mcap.empty() && ui.empty())
+    throw InvalidArgument("nothing to do: give --info, --extract DIR, --euroc DIR, --export-mcap OUT, --play or --ui");
   if (sonar_png && extract_dir.empty()) throw InvalidArgument("--sonar-png needs --extract DIR");
   if (to >= 0 && to < from) throw InvalidArgument("--to must not be before --from");
   if (!std::filesystem::is_regular_file(file)) throw NoInputError(file + ": no such file");
   if (access(file.c_str(), R_OK) != 0) throw NoInputError(file + ": not readable");
+  if (!ui.empty()) {
+    if (info || !extract_dir.empty() || !euroc_dir.empty() || play || !export_mcap.empty())
+      throw InvalidArgument("--ui goes alone (no --info, --extract, --euroc, --export-mcap, --play)");
+    station::PlayerOptions po;
+    station::ParseListen(ui, &po.station);
+    po.station.token = ui_token;
+    po.file = file;
+    po.slam_dir = slam_dir;
+    station::Player player(po);
+    player.Start();
+    std::cerr << "serdp_player: station: open " << player.url() << "\n" << std::flush;
+    while (!signals.interrupted()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    player.Stop();
+    return exit_code::kInterrupted;
+  }
   if (!extract_dir.empty()) CheckOutput(extract_dir, OutputKind::kFolder, force, {file}, "--extract");
   if (!euroc_dir.empty()) CheckOutput(euroc_dir, OutputKind::kFolder, force, {file}, "--euroc");
   if (!export_mcap.empty()) CheckOutput(export_mcap, OutputKind::kFile, force, {file}, "--export-mcap");
