@@ -22,11 +22,11 @@ struct PlayerOptions {
   // An lsd_slam_cli -o folder (trajectory.tum, cloud.ply); "" = X.trajectory.tum / X.cloud.ply
   // beside X.mov when present (serdp_recorder --slam writes them).
   std::string slam_dir;
-  int image_width = 640;      // camera frames are scaled down to this width (64..1920)
-  int fan_width = 480;        // sonar fan image width (64..1920)
-  int jpeg_quality = 80;      // 10..100
+  int image_width = 640;         // camera frames are scaled down to this width (64..1920)
+  int fan_width = 480;           // sonar fan image width (64..1920)
+  int jpeg_quality = 80;         // 10..100
   int max_cloud_points = 50000;  // cloud points sent to the page (subsampled above)
-  void Validate() const;      // InvalidArgument naming the field
+  void Validate() const;         // InvalidArgument naming the field
 };
 
 class Player {

@@ -4,6 +4,7 @@
 // slam.cpp) and the player's page (player.cpp) derive from it and add their API and threads.
 // Sessions live on the io thread only; other threads post to it (Broadcast).
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <memory>
 #include <mutex>
@@ -17,9 +18,21 @@
 #include "station/asio.h"
 #include "station/station.h"
 
+namespace serdp {
+class JsonWriter;
+}
+namespace serdp::lsdslam::stereo {
+class StereoSlam;
+}
+
 namespace serdp::station {
 
 class WsSession;
+
+// The SLAM members of a "slam" message (slam.cpp): dropped_by_slam, poses, trajectory [x, y, z,
+// ...], last_t and, with `cloud`, cloud_points and cloud (subsampled to about 20 000 points).
+// Call on the thread that feeds the SLAM.
+void SlamMembers(JsonWriter& j, const lsdslam::stereo::StereoSlam& slam, bool cloud);
 
 // One message to every client: text (JSON) or binary (kind byte + JPEG).
 struct Outgoing {
@@ -62,6 +75,9 @@ struct Server {
   std::string Url() const;
   void Accept();               // io thread
   void Broadcast(Outgoing m);  // any thread
+  // Waits (at most `max`) until every client's queue has been written: the last message of a
+  // run reaches the pages before Close. Any thread but the io thread.
+  void Flush(std::chrono::milliseconds max);
 };
 
 // The stereo SLAM on the live pairs (slam.cpp): its own thread takes the newest pair whenever it

@@ -31,7 +31,7 @@ namespace ve = videoencoder;
 
 namespace {
 
-constexpr int kSonarKind = 2;  // image kinds: 0 left / cam0, 1 right, 2 sonar fan
+constexpr int kSonarKind = 2;         // image kinds: 0 left / cam0, 1 right, 2 sonar fan
 constexpr size_t kCacheEntries = 48;  // JPEGs kept: a few seeks' worth
 
 // Index of the value nearest t in sorted `v` (the earlier one on a tie); -1 if empty.
@@ -130,7 +130,8 @@ struct Player::Impl : Server {
       const PlyVertices v = ReadPlyVertexTable(c);
       const int x = v.Column("x"), y = v.Column("y"), z = v.Column("z");
       SERDP_CHECK_THROW(x >= 0 && y >= 0 && z >= 0, FormatError, c.string(), ": no x, y, z vertex properties");
-      const size_t step = po.max_cloud_points > 0 ? std::max<size_t>(1, v.size() / static_cast<size_t>(po.max_cloud_points)) : 0;
+      const size_t step =
+          po.max_cloud_points > 0 ? std::max<size_t>(1, v.size() / static_cast<size_t>(po.max_cloud_points)) : 0;
       for (size_t i = 0; step > 0 && i < v.size(); i += step)
         for (int col : {x, y, z}) cloud.push_back(static_cast<float>(v.At(i, col)));
       cloud_file = c.string();
@@ -165,7 +166,8 @@ struct Player::Impl : Server {
         want.erase(it);
         std::shared_ptr<const std::string> jpeg;
         if (kind == kSonarKind) {
-          if (auto view = std::get<ve::SonarSample>(*s).View()) jpeg = EncodeJpeg(-1, fan.Render(*view), po.jpeg_quality);
+          if (auto view = std::get<ve::SonarSample>(*s).View())
+            jpeg = EncodeJpeg(-1, fan.Render(*view), po.jpeg_quality);
         } else {
           jpeg = EncodeJpeg(-1, PreviewImage(std::get<ve::VideoSample>(*s).image, po.image_width), po.jpeg_quality);
         }
@@ -238,9 +240,14 @@ struct Player::Impl : Server {
     for (const auto& [k, i] : at) {
       if (i < 0) continue;
       const int64_t p = pts[static_cast<size_t>(k)][static_cast<size_t>(i)];
-      j.BeginObject().Member("kind", k).Member("index", i).Member("pts_ns", p).Member("pts_s", static_cast<double>(p) * 1e-9);
+      j.BeginObject()
+          .Member("kind", k)
+          .Member("index", i)
+          .Member("pts_ns", p)
+          .Member("pts_s", static_cast<double>(p) * 1e-9);
       const auto it = cache.find({k, i});
-      j.Member("image", it != cache.end() ? "/api/image?kind=" + std::to_string(k) + "&index=" + std::to_string(i) : "");
+      j.Member("image",
+               it != cache.end() ? "/api/image?kind=" + std::to_string(k) + "&index=" + std::to_string(i) : "");
       if (it != cache.end()) j.Member("decoded_pts_ns", it->second.pts_ns);
       j.EndObject();
     }
@@ -253,7 +260,8 @@ struct Player::Impl : Server {
       j.Member("next_s", static_cast<double>(lp[static_cast<size_t>(shown + 1)]) * 1e-9);
     if (shown > 0) j.Member("previous_s", static_cast<double>(lp[static_cast<size_t>(shown - 1)]) * 1e-9);
     if (!traj.empty()) {
-      const auto it = std::lower_bound(traj.begin(), traj.end(), t_s, [](const StampedPose& a, double v) { return a.t < v; });
+      const auto it =
+          std::lower_bound(traj.begin(), traj.end(), t_s, [](const StampedPose& a, double v) { return a.t < v; });
       size_t i = static_cast<size_t>(it - traj.begin());
       if (i == traj.size() || (i > 0 && t_s - traj[i - 1].t <= traj[i].t - t_s)) --i;
       const auto& p = traj[i];

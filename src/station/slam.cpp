@@ -43,6 +43,25 @@ void Positions(JsonWriter& j, const std::vector<Eigen::Vector3f>& p) {
 
 }  // namespace
 
+void SlamMembers(JsonWriter& j, const lsdslam::stereo::StereoSlam& slam, bool cloud) {
+  const Trajectory traj = slam.GetTrajectory();
+  std::vector<Eigen::Vector3f> p;
+  p.reserve(traj.size());
+  for (const auto& q : traj) p.push_back(q.p.cast<float>());
+  j.Member("dropped_by_slam", static_cast<int64_t>(slam.timing().slam.frames_dropped));
+  j.Member("poses", static_cast<int64_t>(traj.size())).Key("trajectory");
+  Positions(j, p);
+  if (!traj.empty()) j.Member("last_t", traj.back().t);
+  if (cloud) {
+    const lsdslam::PointCloud c = slam.GetPointCloud();
+    const size_t step = std::max<size_t>(1, c.size() / 20000);  // at most ~20k points per push
+    std::vector<Eigen::Vector3f> pts;
+    for (size_t i = 0; i < c.size(); i += step) pts.emplace_back(c[i].x, c[i].y, c[i].z);
+    j.Member("cloud_points", static_cast<int64_t>(c.size())).Key("cloud");
+    Positions(j, pts);
+  }
+}
+
 struct LiveSlam::Impl {
   Station::Impl& st;
   std::thread thread;
@@ -81,23 +100,9 @@ struct LiveSlam::Impl {
   }
 
   void Publish(bool cloud) {
-    const Trajectory traj = slam->GetTrajectory();
-    std::vector<Eigen::Vector3f> p;
-    p.reserve(traj.size());
-    for (const auto& q : traj) p.push_back(q.p.cast<float>());
     JsonWriter j(6);
     j.BeginObject().Member("type", "slam").Member("fed", fed).Member("skipped", skipped);
-    j.Member("dropped_by_slam", static_cast<int64_t>(slam->timing().slam.frames_dropped));
-    j.Member("poses", static_cast<int64_t>(traj.size())).Key("trajectory");
-    Positions(j, p);
-    if (cloud) {
-      const lsdslam::PointCloud c = slam->GetPointCloud();
-      const size_t step = std::max<size_t>(1, c.size() / 20000);  // at most ~20k points per push
-      std::vector<Eigen::Vector3f> pts;
-      for (size_t i = 0; i < c.size(); i += step) pts.emplace_back(c[i].x, c[i].y, c[i].z);
-      j.Member("cloud_points", static_cast<int64_t>(c.size())).Key("cloud");
-      Positions(j, pts);
-    }
+    SlamMembers(j, *slam, cloud);
     j.EndObject();
     st.Broadcast({std::make_shared<const std::string>(j.str()), false});
   }

@@ -4,6 +4,7 @@
 
 #include <deque>
 #include <fstream>
+#include <future>
 #include <iterator>
 #include <random>
 
@@ -111,6 +112,8 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     queue_.push_back(m);
     if (!writing_) Write();
   }
+
+  bool Idle() const { return closed_ || queue_.empty(); }
 
   void Close() {
     if (closed_) return;
@@ -257,6 +260,22 @@ void Server::Broadcast(Outgoing m) {
     const auto all = sessions;  // Send may close (and erase) a session
     for (const auto& s : all) s->Send(m);
   });
+}
+
+void Server::Flush(std::chrono::milliseconds max) {
+  const auto end = std::chrono::steady_clock::now() + max;
+  while (std::chrono::steady_clock::now() < end) {
+    auto idle = std::make_shared<std::promise<bool>>();  // outlives a wait that times out
+    auto f = idle->get_future();
+    asio::post(io, [this, idle] {
+      bool all = true;
+      for (const auto& s : sessions) all = all && s->Idle();
+      idle->set_value(all);
+    });
+    if (f.wait_until(end) != std::future_status::ready) return;  // io thread busy past the limit
+    if (f.get()) return;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
 }
 
 void Server::Listen() {

@@ -30,6 +30,7 @@
 #include "lsdslam/point_cloud.h"
 #include "lsdslam/stereo/stereo_slam.h"
 #include "ros/export/results.h"
+#include "station/slam_view.h"
 
 namespace {
 
@@ -39,7 +40,7 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap;
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token;
   input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
@@ -47,7 +48,9 @@ struct Args {
 };
 
 int Run(int argc, char** argv) {
-  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, a ROS 1 .bag, an EuRoC mav0 folder or two image folders"};
+  CLI::App app{
+      "lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, a ROS 1 .bag, an EuRoC mav0 folder or two image "
+      "folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable or not\n"
@@ -83,6 +86,8 @@ int Run(int argc, char** argv) {
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
   tools::AddTopicFlags(app, a.topics);
   app.add_option("--export-mcap", a.mcap, "also write /slam/pose, /slam/path, /slam/cloud as MCAP (docs/ros.md)");
+  auto* ui = app.add_option("--ui", a.ui, "[ADDR:]PORT: the live 3D view in a browser (docs/station.md)");
+  app.add_option("--ui-token", a.ui_token, "token the page must present (default: random off loopback)")->needs(ui);
   app.add_flag("-q,--quiet", a.quiet, "no progress bar, warnings only");
   app.add_flag("-v,--verbose", a.verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
@@ -143,6 +148,10 @@ int Run(int argc, char** argv) {
   ProgressBar bar(total > 0 ? total : 0, "lsd_slam", a.quiet);
   int64_t read = 0, processed = 0, dropped = 0;
   double first_t = NAN, last_t = NAN, prev_t = NAN, period = 0;
+  // The page: after the outputs are checked, before the run (its address is on stderr).
+  const auto view = station::StartSlamView(a.ui, a.ui_token, a.input.empty() ? a.left : a.input);
+  if (view) std::fprintf(stderr, "lsd_slam_cli: station: open %s\n", view->url().c_str());
+  station::SlamProgress sp{0, total, 0, 0, 0};
   const auto wall0 = Clock::now();
   bool interrupted = false;
   while (a.max_frames == 0 || read < a.max_frames) {
@@ -169,8 +178,11 @@ int Run(int argc, char** argv) {
     slam.ProcessFrame(f->timestamp, f->left, f->right);
     ++processed;
     bar.Update(read);
+    sp = {read, total, processed, dropped, f->timestamp - first_t};
+    if (view) view->Update(slam, sp);
   }
   slam.Finish();
+  if (view) view->Finish(slam, {read, total, processed, dropped, sp.t});
   bar.Finish();
   const double wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
   const int64_t bad = source->bad_frames();  // skipped, counted; the run fails when they are the majority
