@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """station/<test>: serdp_recorder --sim --ui run as a process, driven through its HTTP API and
 WebSocket (a minimal client below), and its page loaded in headless Chromium over the DevTools
-protocol.   station_test.py api|security|slow_client|browser BIN_DIR OUT_DIR"""
+protocol.   station_test.py api|security|slow_client|browser|player|slam_view BIN_DIR OUT_DIR"""
 import base64
 import json
 import os
@@ -610,8 +610,88 @@ def test_player():
         pl.p.wait(30)
 
 
+def test_slam_view():
+    # A recording, then lsd_slam_cli --realtime --ui on it: the page shows the SLAM growing.
+    mov = os.path.join(OUT, "rec.mov")
+    p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--stereo", "--size", "320x240", "--fps", "15",
+                        "--duration", "12", "-o", mov, "-q"], capture_output=True, text=True, timeout=120)
+    check(p.returncode == 0, f"recording: {p.returncode} {p.stderr[-2000:]}")
+    cli = os.path.join(BIN, "lsd_slam_cli")
+    p = subprocess.run([cli, mov, "-o", os.path.join(OUT, "bad"), "--ui", "host:x"], capture_output=True, text=True,
+                       timeout=30)
+    check(p.returncode == 2 and "--ui" in p.stderr, f"bad --ui: {p.returncode} {p.stderr}")
+    # Not loopback: a printed token, required on the API and the WebSocket.
+    pl = Recorder(cmd=[cli, mov, "-o", os.path.join(OUT, "tok"), "--realtime", "-q", "--ui", "0.0.0.0:0"])
+    check(pl.token and len(pl.token) >= 32, f"a non-loopback bind needs a printed token: {pl.url}")
+    st, _ = pl.request("GET", "/api/status")
+    check(st == 401, f"/api/status without the token: {st}")
+    st, _ = pl.request("GET", "/", pl.token)
+    check(st == 200, f"the page with the token: {st}")
+    ws = WebSocket(pl.port, "/ws")
+    check(ws.status == 401, f"WebSocket without the token: {ws.status}")
+    pl.p.terminate()
+    pl.p.wait(60)
+    check(pl.p.returncode == 130, f"SIGTERM: exit {pl.p.returncode}")
+
+    out = os.path.join(OUT, "slam")
+    run = Recorder(cmd=[cli, mov, "-o", out, "--realtime", "-q", "--ui", "127.0.0.1:0"])
+    ch = Chrome()
+    try:
+        ch.call("Page.enable")
+        ch.call("Page.navigate", url=run.url)
+        state = "JSON.stringify(Object.assign({}, document.getElementById('probe').dataset, {" \
+                "msg: document.getElementById('message').textContent," \
+                "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1}))"
+        samples = []
+        end = time.time() + 90
+        while time.time() < end:
+            s = ch.eval(state, loading=True)
+            if s is not None:
+                samples.append(s)
+                if s["done"] == "1":
+                    break
+                if int(s["poses"]) >= 4 and int(s["points"]) > 0 and not os.path.exists(
+                        os.path.join(OUT, "slam_live.png")):
+                    time.sleep(0.5)
+                    ch.screenshot(os.path.join(OUT, "slam_live.png"))
+            time.sleep(0.2)
+        check(samples and samples[-1]["done"] == "1", f"the page never saw the end: {samples[-1:]}")
+        live = [s for s in samples if s["done"] == "0" and int(s["updates"]) > 0]
+        check(len({s["poses"] for s in live}) >= 3,
+              f"the trajectory did not grow while it ran: {[s['poses'] for s in live]}")
+        time.sleep(0.5)  # the last message re-renders the view
+        b = ch.eval(state)
+        png = os.path.join(OUT, "slam.png")
+        ch.screenshot(png)
+    finally:
+        ch.close()
+    try:
+        run.p.wait(60)
+    except subprocess.TimeoutExpired:
+        run.p.kill()
+        fail("lsd_slam_cli did not exit")
+    check(run.p.returncode == 0, f"lsd_slam_cli: exit {run.p.returncode} {run.stderr()[-2000:]}")
+    # The page's final state is the run's outputs: every pose, the newest marked, the cloud's size.
+    poses = [[float(x) for x in l.split()] for l in open(os.path.join(out, "trajectory.tum"))
+             if l.strip() and not l.startswith("#")]
+    check(int(b["poses"]) == len(poses) and len(poses) >= 4, f"page {b['poses']} poses, trajectory.tum {len(poses)}")
+    mark = [float(v) for v in b["pose"].split(",")]
+    check(all(abs(m - v) <= 6e-4 for m, v in zip(mark, poses[-1][1:4])),
+          f"marked pose {mark}, newest in trajectory.tum {poses[-1][1:4]}")
+    with open(os.path.join(out, "cloud.ply"), "rb") as f:
+        head = f.read(4096).split(b"end_header")[0].decode()
+    n = int(re.search(r"element vertex (\d+)", head).group(1))
+    check(int(b["points"]) == n and n > 0, f"page {b['points']} cloud points, cloud.ply {n}")
+    check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels")
+    stats = json.load(open(os.path.join(out, "stats.json")))
+    check(int(b["read"]) == stats["frames"], f"page read {b['read']}, stats.json frames {stats['frames']}")
+    print(f"station/slam_view: ok, the page followed {len(live)} live updates to {len(poses)} poses and {n} "
+          f"points ({stats['frames_processed']} of {stats['frames']} pairs processed); screenshots {png}, "
+          f"{os.path.join(OUT, 'slam_live.png')}")
+
+
 if __name__ == "__main__":
     shutil.rmtree(OUT, ignore_errors=True)
     os.makedirs(OUT)
     {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser,
-     "player": test_player}[TEST]()
+     "player": test_player, "slam_view": test_slam_view}[TEST]()
