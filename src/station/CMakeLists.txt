@@ -2,7 +2,7 @@
 # page's files in web/ are compiled in (embed.cmake), so nothing is read from disk at run time.
 # viewer3d.js is the demo report's 3D view (scripts/report), shared; three.js itself is served
 # from Debian's libjs-three at its installed path (station.cpp).
-set(_web_files index.html station.js station.css player.html player.js slam.html slam.js ${PROJECT_SOURCE_DIR}/scripts/report/viewer3d.js)
+set(_web_files index.html station.js station.css player.html player.js slam.html slam.js colors.js ${PROJECT_SOURCE_DIR}/scripts/report/viewer3d.js)
 set(_web_deps "")
 foreach(f IN LISTS _web_files)
   if(IS_ABSOLUTE ${f})

@@ -64,7 +64,8 @@ struct Player::Impl : Server {
   std::vector<std::vector<int64_t>> pts;  // per image kind (0, 1 video, 2 sonar): sample pts in ns
   int64_t duration_ns = 0;
   Trajectory traj;
-  std::vector<float> cloud;  // xyz
+  std::vector<float> cloud;  // xyz, subsampled to max_cloud_points
+  int64_t cloud_file_points = 0;
   std::string traj_file, cloud_file;
   oculus::FanImageRenderer fan;
   struct Decoded {
@@ -130,11 +131,14 @@ struct Player::Impl : Server {
       const PlyVertices v = ReadPlyVertexTable(c);
       const int x = v.Column("x"), y = v.Column("y"), z = v.Column("z");
       SERDP_CHECK_THROW(x >= 0 && y >= 0 && z >= 0, FormatError, c.string(), ": no x, y, z vertex properties");
-      const size_t step =
-          po.max_cloud_points > 0 ? std::max<size_t>(1, v.size() / static_cast<size_t>(po.max_cloud_points)) : 0;
+      const size_t step = po.max_cloud_points > 0
+                              ? std::max<size_t>(1, (v.size() + static_cast<size_t>(po.max_cloud_points) - 1) /
+                                                        static_cast<size_t>(po.max_cloud_points))
+                              : 0;
       for (size_t i = 0; step > 0 && i < v.size(); i += step)
         for (int col : {x, y, z}) cloud.push_back(static_cast<float>(v.At(i, col)));
       cloud_file = c.string();
+      cloud_file_points = static_cast<int64_t>(v.size());
     }
     if (!traj_file.empty() || !cloud_file.empty())
       spdlog::info("player: SLAM: {} poses ({}), {} cloud points ({})", traj.size(), traj_file, cloud.size() / 3,
@@ -220,7 +224,10 @@ struct Player::Impl : Server {
     for (const auto& p : traj) j.Value(p.t);
     j.EndArray().Key("trajectory").BeginArray();
     for (const auto& p : traj) j.Value(Round3(p.p.x())).Value(Round3(p.p.y())).Value(Round3(p.p.z()));
-    j.EndArray().Member("cloud_points", static_cast<int64_t>(cloud.size() / 3)).Key("cloud").BeginArray();
+    j.EndArray()
+        .Member("cloud_points", cloud_file_points)
+        .Member("cloud_shown", static_cast<int64_t>(cloud.size() / 3));
+    j.Key("cloud").BeginArray();
     for (float v : cloud) j.Value(Round3(v));
     j.EndArray().EndObject().EndObject();
     return Json(j.str());

@@ -573,6 +573,12 @@ def test_player():
         s = wait_for("the middle", lambda s: abs(float(s["shownT"]) - t) < 2e-6)
         times = [p[0] for p in poses]
         check(int(s["poses"]) == len(poses), f"3D view: {s['poses']} poses, the file has {len(poses)}")
+        with open(rec.mov.replace(".mov", ".cloud.ply"), "rb") as f:
+            n = int(re.search(rb"element vertex (\d+)", f.read(4096)).group(1))
+        check(int(s["cloudPoints"]) == n and n > 0, f"3D view: {s['cloudPoints']} cloud points, cloud.ply has {n}")
+        st, b = pl.api("GET", "/api/info")
+        check(0 < b["slam"]["cloud_shown"] <= min(n, 50000) and len(b["slam"]["cloud"]) == 3 * b["slam"]["cloud_shown"],
+              f"/api/info: {b['slam']['cloud_shown']} of {n} cloud points sent")
         check(int(s["poseIndex"]) == nearest(times, t), f"pose #{s['poseIndex']} marked, nearest is "
               f"#{nearest(times, t)}")
         time.sleep(0.5)
@@ -593,17 +599,32 @@ def test_player():
         check(len(seen) >= 10 and all(p in pts["left"] for p in seen),
               f"play (every frame): {len(seen)} distinct left frames seen, all in the file: "
               f"{all(p in pts['left'] for p in seen)}; page {s}")
-        # 2x: time runs (frames change) and stops at the end.
-        ch.call("Runtime.evaluate", expression="playerSeek(0); document.getElementById('play-2').click()")
-        time.sleep(1.5)
-        a = ch.eval(state)
-        s = wait_for("2x to reach the end", lambda s: s["playing"] == "0" and abs(float(s["shownT"]) - duration) < 1e-3,
-                     timeout=duration + 20)
-        check(float(a["t"]) > 0 and int(s["seeks"]) > int(a["seeks"]) and
-              abs(float(s["shownT"]) - duration) < 1e-3, f"2x: from {a} to {s}")
+        # 1x and 2x: the time shown runs forward through the file and play stops at the end
+        # (how fast is not asserted: a loaded machine shows fewer, later frames, never a backlog).
+        played = {}
+        for speed in ("1", "2"):
+            ch.call("Runtime.evaluate", expression="playerSeek(0)")
+            wait_for("t = 0", lambda s: float(s["shownT"]) == 0)
+            ch.call("Runtime.evaluate", expression=f"document.getElementById('play-{speed}').click()")
+            shown, end = [], time.time() + duration / int(speed) + 60
+            while time.time() < end:
+                s = ch.eval(state)
+                if s["playing"] == speed and float(s["shownT"]) > 0:
+                    shown.append(float(s["shownT"]))
+                if s["playing"] == "0":
+                    break
+                time.sleep(0.1)
+            check(s["playing"] == "0", f"{speed}x still playing after {duration / int(speed) + 60:.0f} s: page {s}")
+            s = wait_for(f"{speed}x to show the end ({duration:.3f} s)", lambda s: abs(float(s["shownT"]) - duration) < 1e-3)
+            check(len(set(shown)) >= 3 and shown == sorted(shown),
+                  f"{speed}x: the time shown did not run forward: {shown}")
+            check(int(s["pts0"]) == pts["left"][-1], f"{speed}x: the end shows left pts {s['pts0']}, last is "
+                  f"{pts['left'][-1]}")
+            played[speed] = len(set(shown))
         check(s["msg"] == "", f"page message: {s['msg']!r}")
         print(f"station/player: ok, {checked} scrubbed times show the nearest pts of left / right / sonar; "
-              f"{len(poses)} poses, every-frame play showed {len(seen)} frames; screenshot {png}")
+              f"{len(poses)} poses, every-frame play showed {len(seen)} frames, 1x / 2x {played['1']} / {played['2']} "
+              f"distinct times; screenshot {png}")
     finally:
         ch.close()
         pl.p.terminate()

@@ -9,6 +9,8 @@ const withToken = (url) => (token ? url + (url.includes('?') ? '&' : '?') + 'tok
 const probe = $('probe');
 const imgs = [$('cam0'), $('cam1'), $('fan')];
 let info = null, view = null, busy = false, wanted = null, last = null;
+const cloudColors = (c) => (window.serdpColors ? serdpColors.height(c, '-y') : null);
+const trajColors = (n) => (window.serdpColors ? serdpColors.solid(n, serdpColors.trajectory) : null);
 let play = null;  // {speed, t0, wall0} or {every: true}
 
 function message(text, error) {
@@ -57,7 +59,7 @@ async function show(t) {
 
 function markPose(p) {
   probe.dataset.poseIndex = p.index;
-  $('slam-info').textContent = `${info.slam.poses} poses, ${info.slam.cloud_points} cloud points; pose #${p.index} ` +
+  $('slam-info').textContent = `${slamText()}; pose #${p.index} ` +
     `at ${p.t.toFixed(3)} s: (${p.position.map((v) => v.toFixed(3)).join(', ')})` + (view ? '' : ' (no three.js)');
   if (view) view.setLayer('pose', new Float32Array(p.position), new Uint8Array([255, 60, 40]), 'points', 10);
 }
@@ -122,6 +124,12 @@ function step(dir) {
   if (to !== undefined && to !== null) seek(to);
 }
 
+function slamText() {
+  const s = info.slam;
+  return `${s.poses} poses, ${s.cloud_points} cloud points` +
+    (s.cloud_shown < s.cloud_points ? ` (${s.cloud_shown} shown)` : '');
+}
+
 function showSlam() {
   const s = info.slam;
   probe.dataset.poses = s.poses;
@@ -130,11 +138,11 @@ function showSlam() {
   $('slam').hidden = false;
   if (window.SerdpView && window.THREE) view = new SerdpView($('view3d'), { up: '-y' });
   if (view) {
-    if (s.cloud_points) view.setLayer('cloud', new Float32Array(s.cloud), null, 'points', 1);
-    if (s.poses) view.setLayer('trajectory', new Float32Array(s.trajectory), null, 'line');
+    if (s.cloud_points) view.setLayer('cloud', new Float32Array(s.cloud), cloudColors(s.cloud), 'points', 1);
+    if (s.poses) view.setLayer('trajectory', new Float32Array(s.trajectory), trajColors(s.poses), 'line');
     view.fit();
   }
-  $('slam-info').textContent = `${s.poses} poses, ${s.cloud_points} cloud points` + (view ? '' : ' (no three.js)');
+  $('slam-info').textContent = slamText() + (view ? '' : ' (no three.js)');
 }
 
 async function main() {
@@ -157,5 +165,5 @@ async function main() {
 }
 
 // For scripts and tests: seek(t) and wait until the page shows it.
-window.playerSeek = (t) => { stop(); seek(t); };
+window.playerSeek = (t) => { stop(); $('scrub').value = t; seek(t); };
 main().catch((e) => message('player: ' + e, true));

@@ -7,6 +7,8 @@ const token = new URLSearchParams(location.search).get('token');
 const withToken = (url) => (token ? url + (url.includes('?') ? '&' : '?') + 'token=' + encodeURIComponent(token) : url);
 const probe = $('probe');
 let view = null, done = false;
+const cloudColors = (c) => (window.serdpColors ? serdpColors.height(c, '-y') : null);
+const trajColors = (n) => (window.serdpColors ? serdpColors.solid(n, serdpColors.trajectory) : null);
 
 function state(text, cls) {
   $('state').textContent = text;
@@ -18,8 +20,8 @@ function show(m) {
   const first = !view || !view.layers.trajectory;
   const tr = m.trajectory;
   if (view) {
-    view.setLayer('trajectory', new Float32Array(tr), null, 'line');
-    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), null, 'points', 1);
+    view.setLayer('trajectory', new Float32Array(tr), trajColors(tr.length / 3), 'line');
+    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), cloudColors(m.cloud), 'points', 1);
     if (tr.length >= 3)
       view.setLayer('pose', new Float32Array(tr.slice(tr.length - 3)), new Uint8Array([255, 60, 40]), 'points', 10);
     if (first || m.cloud) view.fit();

@@ -62,13 +62,15 @@ function showStatus(s) {
 }
 
 let view = null;
+const cloudColors = (c) => (window.serdpColors ? serdpColors.height(c, '-y') : null);
+const trajColors = (n) => (window.serdpColors ? serdpColors.solid(n, serdpColors.trajectory) : null);
 function showSlam(m) {
   $('slam').hidden = false;
   if (!view && window.SerdpView && window.THREE) view = new SerdpView($('view3d'), { up: '-y' });
   const first = !view || !view.layers.trajectory;
   if (view) {
-    view.setLayer('trajectory', new Float32Array(m.trajectory), null, 'line');
-    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), null, 'points', 1);
+    view.setLayer('trajectory', new Float32Array(m.trajectory), trajColors(m.trajectory.length / 3), 'line');
+    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), cloudColors(m.cloud), 'points', 1);
     if (first || m.cloud) view.fit();
   }
   $('slam-info').textContent = `${m.poses} poses, ${m.fed} pairs tracked, ${m.skipped} skipped for SLAM` +
