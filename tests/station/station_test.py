@@ -436,7 +436,7 @@ def test_browser():
         for k in ("cam0", "cam1", "fan"):
             check(int(q[k]) > int(p[k]) > 0, f"{k}: images did not keep coming ({p[k]} then {q[k]})")
             check(int(q[k + "Distinct"]) >= 2, f"{k}: the images did not change ({q[k + 'Distinct']} distinct)")
-            check(b[k] > 0, f"{k}: the image did not decode (width {b[k]})")
+            check(int(q.get(k + "Width", 0)) > 0, f"{k}: no image decoded (width {q.get(k + 'Width')})")
         check(int(q["lastFrames"]) > int(q["firstFrames"]) >= 0, f"frame counter did not rise: {q}")
         check(int(q["lastPings"]) > int(q["firstPings"]) >= 0, f"ping counter did not rise: {q}")
         check(b["rec"] == "REC", f"recording state shown as {b['rec']!r}")

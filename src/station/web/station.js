@@ -18,6 +18,8 @@ function hash(bytes) {  // FNV-1a: tells images apart for the probe
 function showImage(kind, bytes) {
   const img = $(kind);
   const old = img.src;
+  // naturalWidth is 0 while a new src decodes: the probe keeps the last decoded width.
+  img.onload = () => { probe.dataset[kind + 'Width'] = img.naturalWidth; };
   img.src = URL.createObjectURL(new Blob([bytes], { type: 'image/jpeg' }));
   if (old.startsWith('blob:')) URL.revokeObjectURL(old);
   probe.dataset[kind] = Number(probe.dataset[kind]) + 1;
