@@ -99,7 +99,8 @@ class Recorder {
   // and the latest ping; empty / nullptr before the first.
   // `t` / `sequence` (optional) get its capture time and a count that grows with every instant.
   std::vector<cv::Mat> LatestFrames(Timestamp* t = nullptr, int64_t* sequence = nullptr) const;
-  oculus::SharedBytes LatestPing() const;
+  // The same for the latest ping: its receive time (the clock of the frames) and a count of pings.
+  oculus::SharedBytes LatestPing(Timestamp* t = nullptr, int64_t* sequence = nullptr) const;
   // One camera-control command group to the source's camera-control output (the SDI output of
   // a DeckLink, else the log). InvalidArgument for a bad group; Error before Run opened the source.
   void SendCameraControl(const std::vector<uint8_t>& command_group);

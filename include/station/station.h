@@ -41,7 +41,12 @@ struct StationOptions {
   // serdp_recorder --slam: the stereo SLAM on the live pairs (station/slam.cpp), its trajectory
   // and cloud in the page's 3D view and, at the end, X.trajectory.tum / X.cloud.ply beside X.mov.
   bool slam = false;
-  std::string slam_calib;              // stereo calibration; "" = the one the recording writes beside the file (sim)
+  std::string slam_calib;  // stereo calibration; "" = the one the recording writes beside the file (sim)
+  // serdp_recorder --fuse (needs slam): the pings fused with the SLAM's poses (station/fuse.cpp),
+  // occupied voxels in the 3D view, X.occupied.ply / X.mesh.ply / X.fusion.json at the end.
+  bool fuse = false;
+  std::string fuse_extrinsic;          // camera-to-sonar extrinsic; "" = X.sonar_extrinsic.yaml beside the file (sim)
+  double fuse_voxel_m = 0.05;          // voxel side (0.005..0.5 m): coarse, the whole fan is carved live
   int send_buffer_bytes = 262144;      // kernel send buffer per client (bounds what a stalled one holds)
   void Validate() const;               // InvalidArgument naming the field
   void Describe(YamlWriter& y) const;  // every field but the token
@@ -92,6 +97,7 @@ class Station {
 // when `listen` is empty (InvalidArgument for a bad address, CantCreateError if unbindable).
 std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen,
                                       const std::string& token = "", bool slam = false,
-                                      const std::string& slam_calib = "");
+                                      const std::string& slam_calib = "", bool fuse = false,
+                                      const std::string& fuse_extrinsic = "");
 
 }  // namespace serdp::station

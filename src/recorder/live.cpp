@@ -74,8 +74,10 @@ std::vector<cv::Mat> Recorder::LatestFrames(Timestamp* t, int64_t* sequence) con
   return impl_->preview_frames;
 }
 
-oculus::SharedBytes Recorder::LatestPing() const {
+oculus::SharedBytes Recorder::LatestPing(Timestamp* t, int64_t* sequence) const {
   std::lock_guard l(impl_->preview_mutex);
+  if (t) *t = impl_->preview_ping_t;
+  if (sequence) *sequence = impl_->preview_ping_sequence;
   return impl_->preview_ping;
 }
 

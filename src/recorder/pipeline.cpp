@@ -138,6 +138,8 @@ void Recorder::Impl::OnPing(const oculus::Ping& p) {
   if (opt.display || opt.live_view) {
     std::lock_guard l(preview_mutex);
     preview_ping = p.data;
+    preview_ping_t = p.t;
+    ++preview_ping_sequence;
   }
   std::lock_guard l(sonar_mutex);
   ++pings_received;

@@ -91,6 +91,8 @@ struct Recorder::Impl {
   Timestamp preview_t;
   int64_t preview_sequence = 0;
   oculus::SharedBytes preview_ping;
+  Timestamp preview_ping_t;
+  int64_t preview_ping_sequence = 0;
   std::unique_ptr<oculus::FanImageRenderer> fan;
 
   // pipeline.cpp

@@ -18,9 +18,9 @@ add_custom_command(OUTPUT ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
   DEPENDS ${_web_deps} ${CMAKE_CURRENT_SOURCE_DIR}/embed.cmake
   COMMENT "Embedding the station's page" VERBATIM)
 serdp_add_library(NAME station
-  SRCS options.cpp api.cpp station.cpp preview.cpp slam.cpp player.cpp slam_view.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
+  SRCS options.cpp api.cpp station.cpp preview.cpp slam.cpp fuse.cpp player.cpp slam_view.cpp ${CMAKE_CURRENT_BINARY_DIR}/web_assets.cpp
   PUBLIC_LIBS serdp::core
-  PRIVATE_LIBS serdp::recorder serdp::videoencoder serdp::lsdslam_stereo serdp::lsdslam serdp::oculus serdp::blackmagic serdp::bmsdi spdlog::spdlog Boost::headers
+  PRIVATE_LIBS serdp::recorder serdp::fusion serdp::videoencoder serdp::lsdslam_stereo serdp::lsdslam serdp::oculus serdp::blackmagic serdp::bmsdi spdlog::spdlog Boost::headers
                Threads::Threads opencv_core opencv_imgproc opencv_imgcodecs
   PACKAGES spdlog Boost Threads OpenCV)
 target_include_directories(serdp_station PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -6,6 +6,7 @@
 #include <atomic>
 #include <chrono>
 #include <condition_variable>
+#include <filesystem>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -15,6 +16,7 @@
 #include <thread>
 
 #include "api.h"
+#include "core/trajectory.h"
 #include "station/asio.h"
 #include "station/station.h"
 
@@ -89,6 +91,24 @@ class LiveSlam {
   ~LiveSlam();
   // Stops the thread, finishes the map, writes X.trajectory.tum and X.cloud.ply. Idempotent.
   void Finish();
+  struct Impl;
+
+ private:
+  std::unique_ptr<Impl> impl_;
+};
+
+// serdp_recorder --fuse (fuse.cpp): the pings fused into an occupancy grid with the live SLAM's
+// poses on its own thread; occupied voxels to the pages ("fusion" messages), X.occupied.ply,
+// X.mesh.ply and X.fusion.json beside the file at the end.
+class LiveFusion {
+ public:
+  LiveFusion(Station::Impl& station, const std::filesystem::path& mov, int64_t record_start_ns,
+             const std::filesystem::path& extrinsic, double voxel);
+  ~LiveFusion();
+  void SetTrajectory(Trajectory t);  // the SLAM's newest, after each pair (the SLAM's thread)
+  // Stops the thread, fuses the pings still waiting with the final trajectory, writes the
+  // outputs. Idempotent.
+  void Finish(const Trajectory& final_trajectory);
   struct Impl;
 
  private:

@@ -18,6 +18,8 @@ void StationOptions::Validate() const {
   SERDP_CHECK_ARG(jpeg_quality >= 10 && jpeg_quality <= 100, "StationOptions.jpeg_quality must be in [10, 100]");
   SERDP_CHECK_ARG(status_hz >= 0.2 && status_hz <= 20, "StationOptions.status_hz must be in [0.2, 20]");
   SERDP_CHECK_ARG(client_queue >= 1 && client_queue <= 1024, "StationOptions.client_queue must be in [1, 1024]");
+  SERDP_CHECK_ARG(!fuse || slam, "StationOptions.fuse needs slam (the poses)");
+  SERDP_CHECK_ARG(fuse_voxel_m >= 0.005 && fuse_voxel_m <= 0.5, "StationOptions.fuse_voxel_m must be in [0.005, 0.5]");
   SERDP_CHECK_ARG(send_buffer_bytes >= 4096, "StationOptions.send_buffer_bytes must be >= 4096");
   for (char c : token)
     SERDP_CHECK_ARG(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_',
@@ -34,7 +36,10 @@ void StationOptions::Describe(YamlWriter& y) const {
       .Field("jpeg_quality", jpeg_quality)
       .Field("status_hz", status_hz)
       .Field("client_queue", static_cast<uint64_t>(client_queue))
-      .Field("send_buffer_bytes", send_buffer_bytes);
+      .Field("send_buffer_bytes", send_buffer_bytes)
+      .Field("slam", slam)
+      .Field("fuse", fuse)
+      .Field("fuse_voxel_m", fuse_voxel_m);
 }
 
 void ParseListen(const std::string& listen, StationOptions* options) {

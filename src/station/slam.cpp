@@ -73,6 +73,7 @@ struct LiveSlam::Impl {
   int64_t record_start_ns = 0;
   int64_t fed = 0, skipped = 0, last_sequence = -1;
   std::string error;
+  std::unique_ptr<LiveFusion> fusion;  // --fuse
 
   explicit Impl(Station::Impl& s) : st(s) {}
 
@@ -96,6 +97,14 @@ struct LiveSlam::Impl {
     file = s.file;
     record_start_ns = s.record_start_ns;
     spdlog::info("station: SLAM on the live pairs ({} from {})", s.file, calib.string());
+    if (st.opt.fuse) {
+      const fs::path ex =
+          st.opt.fuse_extrinsic.empty() ? recorder::SonarExtrinsicPath(s.file) : fs::path(st.opt.fuse_extrinsic);
+      if (fs::exists(ex))
+        fusion = std::make_unique<LiveFusion>(st, s.file, s.record_start_ns, ex, st.opt.fuse_voxel_m);
+      else
+        spdlog::warn("station: --fuse: no camera-to-sonar extrinsic {}: recording without fusion", ex.string());
+    }
     return true;
   }
 
@@ -124,6 +133,7 @@ struct LiveSlam::Impl {
           last_sequence = seq;
           slam->ProcessFrame(static_cast<double>(t.ns - record_start_ns) * 1e-9, frames[0], frames[1]);
           ++fed;
+          if (fusion) fusion->SetTrajectory(slam->GetTrajectory());
         }
         const auto now = SteadyTime::now();
         if (now >= next_publish && st.clients.load() > 0) {
@@ -172,6 +182,7 @@ void LiveSlam::Finish() {
         "station: SLAM took {} pair(s), skipped {} (the file has them all), mapping dropped {}; {} poses -> {}, "
         "cloud -> {}",
         m.fed, m.skipped, m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string());
+    if (m.fusion) m.fusion->Finish(t);
   } catch (const std::exception& e) {
     spdlog::error("station: finishing the SLAM: {}", e.what());
   }

@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """station/<test>: serdp_recorder --sim --ui run as a process, driven through its HTTP API and
 WebSocket (a minimal client below), and its page loaded in headless Chromium over the DevTools
-protocol.   station_test.py api|security|slow_client|browser|player|slam_view BIN_DIR OUT_DIR"""
+protocol.   station_test.py api|security|slow_client|browser|player|slam_view|fuse BIN_DIR OUT_DIR"""
 import base64
 import json
+import math
 import os
+import random
 import re
 import shutil
 import socket
@@ -468,6 +470,96 @@ def test_browser():
           f"{len(poses)} poses in {traj}")
 
 
+def ply_vertices(path):
+    """(count, [(x, y, z), ...]) of a binary little-endian PLY's vertices (float/uchar/int properties)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    head, body = data.split(b"end_header\n", 1)
+    head = head.decode()
+    n = int(re.search(r"element vertex (\d+)", head).group(1))
+    props = re.findall(r"property (\w+) (\w+)", head.split("element vertex")[1].split("element")[0])
+    fmt = "<" + "".join({"float": "f", "uchar": "B", "int": "i"}[t] for t, _ in props)
+    names = [name for _, name in props]
+    ix, iy, iz = names.index("x"), names.index("y"), names.index("z")
+    size = struct.calcsize(fmt)
+    pts = []
+    for i in range(n):
+        v = struct.unpack_from(fmt, body, i * size)
+        pts.append((v[ix], v[iy], v[iz]))
+    return n, pts
+
+
+def test_fuse():
+    # --fuse: the pings of the simulated tank (--sim-head-sonar) fused with the live SLAM's poses.
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam", "--fuse",
+                   "--sim-head-sonar", "--sim-ping-hz", "10")
+    p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--fuse", "--ui", "0", "-o",
+                        os.path.join(OUT, "x.mov")], capture_output=True, text=True, timeout=30)
+    check(p.returncode == 2 and "--slam" in p.stderr, f"--fuse without --slam: {p.returncode} {p.stderr}")
+    ch = Chrome()
+    state = "JSON.stringify(Object.assign({}, document.getElementById('probe').dataset, {" \
+            "info: document.getElementById('fusion-info').textContent," \
+            "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1," \
+            "layer: (typeof view !== 'undefined' && view && view.layers.voxels) ? view.layers.voxels.positions.length / 3 : 0}))"
+    try:
+        ch.call("Page.enable")
+        ch.call("Page.navigate", url=rec.url)
+        end, s = time.time() + 120, None
+        while time.time() < end:
+            s = ch.eval(state, loading=True)
+            if s is not None and int(s["fusionUpdates"]) >= 2 and int(s["fusionVoxels"]) > 0 and s["layer"] > 0:
+                break
+            time.sleep(0.5)
+        check(s and int(s["fusionUpdates"]) >= 2 and int(s["fusionVoxels"]) > 0 and s["layer"] > 0,
+              f"the page never showed occupied voxels: {s}")
+        time.sleep(1)  # the view re-renders
+        s = ch.eval(state)
+        check(s["px3d"] > 100, f"the 3D view drew {s['px3d']} pixels")
+        png = os.path.join(OUT, "fuse.png")
+        ch.screenshot(png)
+    finally:
+        ch.close()
+        st, b = rec.api("POST", "/api/record?action=stop")
+        code, summary = rec.finish(timeout=90)
+    check(st == 200 and code == 0 and summary["finalized"], f"stop: {st} {code} {summary}")
+    check(min(summary["frames"].values()) == summary["samples_captured"], f"the file lost frames: {summary}")
+    # The outputs beside the file agree with each other and with the page's last count.
+    base = rec.mov[:-4]
+    stats = json.load(open(base + ".fusion.json"))
+    n, occ = ply_vertices(base + ".occupied.ply")
+    check(n == stats["occupied_voxels"] and n > 0, f"occupied.ply {n}, fusion.json {stats['occupied_voxels']}")
+    check(n >= int(s["fusionVoxels"]) * 0.5, f"{n} occupied at the end, the page showed {s['fusionVoxels']} earlier")
+    check(stats["pings_fused"] >= int(s["fusionPings"]) > 0, f"pings fused {stats['pings_fused']}, page {s['fusionPings']}")
+    check(stats["pings_taken"] == stats["pings_fused"] + stats["pings_without_pose"] + stats["pings_unparsable"] +
+          stats["pings_dropped_waiting"], f"the ping counters do not add up: {stats}")
+    check(os.path.getsize(base + ".mesh.ply") > 100, "no mesh.ply")
+    lo, hi, v = stats["bounds"][:3], stats["bounds"][3:], stats["voxel_m"]
+    check(all(lo[k] - v <= p[k] <= hi[k] + v for p in occ for k in range(3)), "an occupied voxel outside the volume")
+    # Where the cameras saw the tank, the sonar did too: the SLAM cloud's points have an occupied
+    # voxel within one voxel far more often than points drawn uniformly in the volume (the
+    # voxels' fill alone); wrong poses, times or extrinsic bring the two together.
+    _, cloud = ply_vertices(base + ".cloud.ply")
+    cloud = [p for p in cloud[::max(1, len(cloud) // 5000)] if all(lo[k] <= p[k] <= hi[k] for k in range(3))]
+    check(len(cloud) > 100, f"{len(cloud)} SLAM cloud points in the fusion volume")
+    cells = {tuple(int(math.floor(x / v)) for x in p) for p in occ}
+
+    def near(points):
+        keys = (tuple(int(math.floor(x / v)) for x in p) for p in points)
+        return sum(any((k[0] + a, k[1] + b, k[2] + c) in cells for a in (-1, 0, 1) for b in (-1, 0, 1)
+                       for c in (-1, 0, 1)) for k in keys) / len(points)
+
+    rnd = random.Random(1)
+    uniform = [tuple(rnd.uniform(lo[k], hi[k]) for k in range(3)) for _ in cloud]
+    at_cloud, at_random = near(cloud), near(uniform)
+    volume = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
+    print(f"station/fuse: {stats['pings_fused']} of {stats['pings_taken'] + stats['pings_skipped']} pings fused, "
+          f"{n} occupied voxels of {v} m in {volume:.2f} m^3; an occupied voxel within one voxel of "
+          f"{at_cloud:.2f} of the SLAM cloud's points, of {at_random:.2f} of uniform points; screenshot {png}")
+    check(at_cloud >= 0.5 and at_cloud >= 1.5 * at_random,
+          f"the occupied voxels are not where the cameras saw surfaces: {at_cloud:.2f} vs {at_random:.2f} uniform")
+    print("station/fuse: ok")
+
+
 def nearest(values, t):
     """Index of the value nearest t in sorted values (the earlier one on a tie)."""
     best = 0
@@ -715,4 +807,4 @@ if __name__ == "__main__":
     shutil.rmtree(OUT, ignore_errors=True)
     os.makedirs(OUT)
     {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser,
-     "player": test_player, "slam_view": test_slam_view}[TEST]()
+     "player": test_player, "slam_view": test_slam_view, "fuse": test_fuse}[TEST]()

@@ -94,6 +94,13 @@ int Run(int argc, char** argv) {
                "X.cloud.ply beside X.mov (needs --ui)")
       ->needs(ui_opt);
   app.add_option("--calib", slam_calib, "stereo calibration for --slam (default: the one a --sim recording writes)");
+  bool fuse = false;
+  std::string fuse_extrinsic;
+  app.add_flag("--fuse", fuse,
+               "fuse the pings with the --slam poses: occupied voxels in the page's 3D view, X.occupied.ply, "
+               "X.mesh.ply, X.fusion.json beside X.mov (needs --slam)");
+  app.add_option("--extrinsic", fuse_extrinsic,
+                 "camera-to-sonar extrinsic for --fuse (default: the one a --sim recording writes)");
   app.add_option("--queue", o.queue_depth, "capture samples buffered in front of the encoders")->capture_default_str();
   app.add_option("--camera-address", camera_address, "camera-control destination: 1, 2 or 255 (all)")
       ->check(CLI::IsMember({1, 2, 255}))
@@ -146,7 +153,8 @@ int Run(int argc, char** argv) {
 
   o.live_view = !ui.empty();
   recorder::Recorder rec(o);
-  const auto ui_station = station::StartStation(rec, ui, ui_token, slam, slam_calib);
+  if (fuse && !slam) throw InvalidArgument("--fuse needs --slam (its poses)");
+  const auto ui_station = station::StartStation(rec, ui, ui_token, slam, slam_calib, fuse, fuse_extrinsic);
   if (ui_station) std::cerr << "serdp_recorder: station: open " << ui_station->url() << "\n" << std::flush;
   // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
   std::thread watcher([&rec, sigs] {

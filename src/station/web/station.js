@@ -82,6 +82,20 @@ function showSlam(m) {
   probe.dataset.slamUpdates = Number(probe.dataset.slamUpdates) + 1;
 }
 
+// --fuse: the occupied voxels of the sonar fusion (orange, 2 px: the cloud stays visible).
+function showFusion(m) {
+  if (view) {
+    const n = m.voxels.length / 3;
+    view.setLayer('voxels', new Float32Array(m.voxels),
+      window.serdpColors ? serdpColors.solid(n, [255, 140, 0]) : null, 'points', 2);
+  }
+  $('fusion-info').textContent = `fusion: ${m.occupied} occupied voxels of ${m.voxel_m * 100} cm, ` +
+    `${m.pings_fused} pings fused (${m.pings_skipped} not taken, ${m.pings_without_pose} without a pose)`;
+  probe.dataset.fusionVoxels = m.occupied;
+  probe.dataset.fusionPings = m.pings_fused;
+  probe.dataset.fusionUpdates = Number(probe.dataset.fusionUpdates) + 1;
+}
+
 function message(text, error) {
   $('message').textContent = text;
   $('message').className = error ? 'error' : '';
@@ -113,7 +127,7 @@ function connect() {
   ws.onmessage = (ev) => {
     if (typeof ev.data === 'string') {
       const m = JSON.parse(ev.data);
-      return m.type === 'slam' ? showSlam(m) : showStatus(m);
+      return m.type === 'slam' ? showSlam(m) : m.type === 'fusion' ? showFusion(m) : showStatus(m);
     }
     const bytes = new Uint8Array(ev.data);
     if (bytes.length > 1 && bytes[0] < kinds.length) showImage(kinds[bytes[0]], bytes.subarray(1));
