@@ -74,6 +74,7 @@ struct LiveFusion::Impl {
   std::vector<double> xs[3];
   int64_t last_seq = -1;
   int64_t taken = 0, skipped = 0, dropped = 0, without_pose = 0, unparsable = 0, fused = 0;
+  double integrate_s = 0;  // time in AcousticIntegrator::Integrate (what limits the pings taken)
 
   Impl(Station::Impl& s, fs::path m, int64_t start, const fs::path& extrinsic, double voxel)
       : st(s),
@@ -147,7 +148,9 @@ struct LiveFusion::Impl {
   }
 
   void Integrate(const oculus::SonarImage& img, const Eigen::Isometry3d& ws) {
+    const auto t0 = SteadyTime::now();
     integrator->Integrate(img, ws);
+    integrate_s += std::chrono::duration<double>(SteadyTime::now() - t0).count();
     ++fused;
   }
 
@@ -186,7 +189,8 @@ struct LiveFusion::Impl {
   void Counters(JsonWriter& j) {
     j.Member("pings_taken", taken).Member("pings_skipped", skipped).Member("pings_dropped_waiting", dropped);
     j.Member("pings_without_pose", without_pose).Member("pings_unparsable", unparsable).Member("pings_fused", fused);
-    j.Member("voxel_m", grid.options().voxel_size);
+    j.Member("voxel_m", grid.options().voxel_size)
+        .Member("integrate_ms_per_ping", fused > 0 ? integrate_s * 1e3 / static_cast<double>(fused) : 0.0);
   }
 
   void Publish() {

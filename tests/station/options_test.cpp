@@ -58,6 +58,13 @@ TEST(StationOptions, ValidateNamesTheField) {
   b = o;
   b.jpeg_quality = 101;
   expect_bad(b, "jpeg_quality");
+  b = o;
+  b.fuse = true;  // the fusion takes the SLAM's poses
+  expect_bad(b, "fuse needs slam");
+  b.slam = true;
+  EXPECT_NO_THROW(b.Validate());
+  b.fuse_voxel_m = 0.001;
+  expect_bad(b, "fuse_voxel_m");
 }
 
 }  // namespace
