@@ -35,7 +35,7 @@ using SteadyTime = std::chrono::steady_clock;
 
 namespace {
 constexpr size_t kMaxWaiting = 256;  // pings waiting for a pose before the oldest is dropped
-constexpr size_t kBoundPings = 16;   // pings whose returns set the working volume
+constexpr size_t kBoundPings = 8;    // pings whose returns set the working volume
 constexpr double kBoundsMargin = 0.5;
 constexpr double kMaxSide = 6.0;          // m: the working volume's side at most
 constexpr double kMaxPoseGap = 0.25;      // s: a ping this far from every pose has none
@@ -178,7 +178,10 @@ struct LiveFusion::Impl {
       }
       AddBoundPoints(img, ws);
       early.emplace_back(img, ws);
-      if (early.size() >= kBoundPings) MakeVolume();
+      if (early.size() >= kBoundPings && !MakeVolume() && early.size() > 8 * kBoundPings) {
+        early.erase(early.begin());  // pings with (almost) no returns: keep waiting for some, bounded
+        ++dropped;
+      }
     }
     if (last && !integrator && !MakeVolume()) {
       without_pose += static_cast<int64_t>(early.size());

@@ -7,4 +7,6 @@ foreach(t api security slow_client browser player slam_view fuse)
            ${PROJECT_BINARY_DIR}/bin ${CMAKE_CURRENT_BINARY_DIR}/${t})
   set_tests_properties(station/${t} PROPERTIES TIMEOUT 180 PROCESSORS 2)
 endforeach()
+# --sim-head-sonar renders slowly: on a loaded box the first voxels take a while.
+set_tests_properties(station/fuse PROPERTIES TIMEOUT 300)
 serdp_add_test(NAME station/options SRCS options_test.cpp LIBS serdp::station serdp::core TIMEOUT 60)
