@@ -66,6 +66,8 @@ struct Player::Impl : Server {
   Trajectory traj;
   std::vector<float> cloud;  // xyz, subsampled to max_cloud_points
   int64_t cloud_file_points = 0;
+  std::vector<float> voxels;  // serdp_recorder --fuse's X.occupied.ply (voxel centres), when there
+  std::string voxels_file;
   std::string traj_file, cloud_file;
   oculus::FanImageRenderer fan;
   struct Decoded {
@@ -139,6 +141,15 @@ struct Player::Impl : Server {
         for (int col : {x, y, z}) cloud.push_back(static_cast<float>(v.At(i, col)));
       cloud_file = c.string();
       cloud_file_points = static_cast<int64_t>(v.size());
+    }
+    const fs::path occ = fs::path(po.file).replace_extension(".occupied.ply");
+    if (po.slam_dir.empty() && fs::is_regular_file(occ)) {
+      const PlyVertices v = ReadPlyVertexTable(occ);
+      const int x = v.Column("x"), y = v.Column("y"), z = v.Column("z");
+      SERDP_CHECK_THROW(x >= 0 && y >= 0 && z >= 0, FormatError, occ.string(), ": no x, y, z vertex properties");
+      for (size_t i = 0; i < v.size(); ++i)
+        for (int col : {x, y, z}) voxels.push_back(static_cast<float>(v.At(i, col)));
+      voxels_file = occ.string();
     }
     if (!traj_file.empty() || !cloud_file.empty())
       spdlog::info("player: SLAM: {} poses ({}), {} cloud points ({})", traj.size(), traj_file, cloud.size() / 3,
@@ -229,6 +240,9 @@ struct Player::Impl : Server {
         .Member("cloud_shown", static_cast<int64_t>(cloud.size() / 3));
     j.Key("cloud").BeginArray();
     for (float v : cloud) j.Value(Round3(v));
+    j.EndArray().Member("voxels_file", voxels_file).Member("voxels_count", static_cast<int64_t>(voxels.size() / 3));
+    j.Key("voxels").BeginArray();
+    for (float v : voxels) j.Value(Round3(v));
     j.EndArray().EndObject().EndObject();
     return Json(j.str());
   }

@@ -557,6 +557,15 @@ def test_fuse():
           f"{at_cloud:.2f} of the SLAM cloud's points, of {at_random:.2f} of uniform points; screenshot {png}")
     check(at_cloud >= 0.5 and at_cloud >= 1.5 * at_random,
           f"the occupied voxels are not where the cameras saw surfaces: {at_cloud:.2f} vs {at_random:.2f} uniform")
+    # The player shows them beside the file.
+    pl = Recorder(cmd=[os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "127.0.0.1:0"])
+    try:
+        st, b = pl.api("GET", "/api/info")
+        check(st == 200 and b["slam"]["voxels_count"] == n and len(b["slam"]["voxels"]) == 3 * n,
+              f"the player's /api/info: {st} {b['slam'].get('voxels_count')} voxels, occupied.ply {n}")
+    finally:
+        pl.p.terminate()
+        pl.p.wait(30)
     print("station/fuse: ok")
 
 

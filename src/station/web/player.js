@@ -127,19 +127,25 @@ function step(dir) {
 function slamText() {
   const s = info.slam;
   return `${s.poses} poses, ${s.cloud_points} cloud points` +
-    (s.cloud_shown < s.cloud_points ? ` (${s.cloud_shown} shown)` : '');
+    (s.cloud_shown < s.cloud_points ? ` (${s.cloud_shown} shown)` : '') +
+    (s.voxels_count ? `, ${s.voxels_count} occupied voxels (--fuse)` : '');
 }
 
 function showSlam() {
   const s = info.slam;
   probe.dataset.poses = s.poses;
   probe.dataset.cloudPoints = s.cloud_points;
-  if (!s.poses && !s.cloud_points) return;
+  probe.dataset.voxels = s.voxels_count;
+  if (!s.poses && !s.cloud_points && !s.voxels_count) return;
   $('slam').hidden = false;
   if (window.SerdpView && window.THREE) view = new SerdpView($('view3d'), { up: '-y' });
   if (view) {
     if (s.cloud_points) view.setLayer('cloud', new Float32Array(s.cloud), cloudColors(s.cloud), 'points', 1);
     if (s.poses) view.setLayer('trajectory', new Float32Array(s.trajectory), trajColors(s.poses), 'line');
+    if (s.voxels_count) {  // serdp_recorder --fuse's occupied voxels
+      view.setLayer('voxels', new Float32Array(s.voxels),
+        window.serdpColors ? serdpColors.solid(s.voxels_count, [255, 140, 0]) : null, 'points', 2);
+    }
     view.fit();
   }
   $('slam-info').textContent = slamText() + (view ? '' : ' (no three.js)');
