@@ -188,10 +188,13 @@ def test_api():
     # 0.5 * 2048 = 0x0400 little-endian, 2 bytes padding.
     st, b = rec.api("POST", "/api/camera?camera=both&control=focus&value=0.5")
     check(st == 200 and b.get("sent") == "ff 06 00 00 00 00 80 00 00 04 00 00", f"focus: {st} {b}")
-    time.sleep(0.3)
+    want = ("camera control -> camera 1: 01 04 00 00 00 01 00 00",
+            "camera control -> camera all: ff 06 00 00 00 00 80 00 00 04 00 00")
+    end = time.time() + 10  # the log reaches this process through a pipe and a reader thread
+    while time.time() < end and not all(line in rec.stderr() for line in want):
+        time.sleep(0.1)
     log = rec.stderr()
-    for line in ("camera control -> camera 1: 01 04 00 00 00 01 00 00",
-                 "camera control -> camera all: ff 06 00 00 00 00 80 00 00 04 00 00"):
+    for line in want:
         check(line in log, f"the camera-control output never got '{line}'")
     sent_before = log.count("camera control ->")
     # Out of range / unknown: refused with a message, nothing sent.
@@ -448,8 +451,11 @@ def test_browser():
         # A control from the page itself: its focus button, out of range, shows the refusal.
         call("Runtime.evaluate", expression="document.getElementById('cam-focus-value').value = 2;"
                                             "document.querySelector('#camera-rows button').click()")
-        time.sleep(1)
+        end = time.time() + 20  # the POST's reply: poll, a loaded box answers late
         c = probe()
+        while time.time() < end and not ("focus" in c["msg"].lower() and "outside" in c["msg"].lower()):
+            time.sleep(0.2)
+            c = probe()
         check("focus" in c["msg"].lower() and "outside" in c["msg"].lower(), f"refusal not shown: {c['msg']!r}")
         print(f"station/browser: ok, screenshot {png}")
     finally:
