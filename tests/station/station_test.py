@@ -423,10 +423,24 @@ def test_browser():
 
         call("Page.enable")
         call("Page.navigate", url=rec.url)
-        time.sleep(6)
-        a = probe()
-        time.sleep(5)
-        b = probe()
+        kinds = ("cam0", "cam1", "fan")
+
+        def until(pred, timeout=60):  # polls: a loaded box sends previews late (nice 19), never fails early
+            end = time.time() + timeout
+            x = None
+            while time.time() < end:
+                r = call("Runtime.evaluate", returnByValue=True, expression="document.getElementById('probe') ? 1 : 0")
+                x = probe() if r.get("result", {}).get("value") == 1 else None  # the page may not be there yet
+                if x is not None and pred(x):
+                    break
+                time.sleep(0.5)
+            check(x is not None, "the page never loaded")
+            return x
+
+        a = until(lambda x: all(int(x["probe"][k]) > 0 for k in kinds) and int(x["probe"]["lastFrames"]) >= 0)
+        time.sleep(3)
+        b = until(lambda x: all(int(x["probe"][k]) > int(a["probe"][k]) and int(x["probe"][k + "Distinct"]) >= 2
+                                for k in kinds) and int(x["probe"]["lastPings"]) > int(x["probe"]["firstPings"]))
         # The live SLAM (nice 10, skipping pairs while busy) needs a few poses on this machine.
         end = time.time() + 60
         while time.time() < end and int(b["probe"]["slamPoses"]) < 4:
