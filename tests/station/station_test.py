@@ -490,6 +490,17 @@ def test_browser():
           f"{len(poses)} poses in {traj}")
 
 
+def drawn(ch, state, timeout=20):
+    """The page state once its 3D view has drawn (> 100 pixels), polled; the last state otherwise."""
+    end = time.time() + timeout
+    s = ch.eval(state)
+    while time.time() < end and s["px3d"] <= 100:
+        time.sleep(0.2)
+        s = ch.eval(state)
+    time.sleep(0.3)  # for the screenshot only: the newest layer's frame
+    return ch.eval(state)
+
+
 def ply_vertices(path):
     """(count, [(x, y, z), ...]) of a binary little-endian PLY's vertices (float/uchar/int properties)."""
     with open(path, "rb") as f:
@@ -532,8 +543,7 @@ def test_fuse():
             time.sleep(0.5)
         check(s and int(s["fusionUpdates"]) >= 2 and int(s["fusionVoxels"]) > 0 and s["layer"] > 0,
               f"the page never showed occupied voxels: {s}")
-        time.sleep(1)  # the view re-renders
-        s = ch.eval(state)
+        s = drawn(ch, state)
         check(s["px3d"] > 100, f"the 3D view drew {s['px3d']} pixels")
         png = os.path.join(OUT, "fuse.png")
         ch.screenshot(png)
@@ -702,8 +712,7 @@ def test_player():
               f"/api/info: {b['slam']['cloud_shown']} of {n} cloud points sent")
         check(int(s["poseIndex"]) == nearest(times, t), f"pose #{s['poseIndex']} marked, nearest is "
               f"#{nearest(times, t)}")
-        time.sleep(0.5)
-        s = ch.eval(state)
+        s = drawn(ch, state)
         check(s["px3d"] > 100, f"the 3D view drew {s['px3d']} pixels")
         png = os.path.join(OUT, "player.png")
         ch.screenshot(png)
@@ -776,8 +785,12 @@ def test_slam_view():
     check(pl.p.returncode == 130, f"SIGTERM: exit {pl.p.returncode}")
 
     out = os.path.join(OUT, "slam")
-    run = Recorder(cmd=[cli, mov, "-o", out, "--realtime", "-q", "--ui", "127.0.0.1:0"])
-    ch = Chrome()
+    ch = Chrome()  # first: on a loaded box it starts slower than a 12 s run lasts
+    try:
+        run = Recorder(cmd=[cli, mov, "-o", out, "--realtime", "-q", "--ui", "127.0.0.1:0"])
+    except SystemExit:
+        ch.close()
+        raise
     try:
         ch.call("Page.enable")
         ch.call("Page.navigate", url=run.url)
@@ -801,8 +814,7 @@ def test_slam_view():
         live = [s for s in samples if s["done"] == "0" and int(s["updates"]) > 0]
         check(len({s["poses"] for s in live}) >= 3,
               f"the trajectory did not grow while it ran: {[s['poses'] for s in live]}")
-        time.sleep(0.5)  # the last message re-renders the view
-        b = ch.eval(state)
+        b = drawn(ch, state)
         png = os.path.join(OUT, "slam.png")
         ch.screenshot(png)
     finally:
