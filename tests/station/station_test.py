@@ -65,12 +65,18 @@ class Recorder:
 
     def finish(self, timeout=30):
         """Waits for the exit; returns (exit code, summary)."""
+        # Not communicate(): it would read stderr too, racing the thread that collects it.
+        got = []
+        reader = threading.Thread(target=lambda: got.append(self.p.stdout.read()), daemon=True)
+        reader.start()
         try:
-            out, _ = self.p.communicate(timeout=timeout)
+            self.p.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.p.kill()
             fail("the recorder did not exit")
-        self.t.join(5)
+        reader.join(10)
+        self.t.join(10)
+        out = got[0] if got else ""
         try:
             return self.p.returncode, json.loads(out)
         except ValueError:
