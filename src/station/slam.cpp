@@ -43,6 +43,25 @@ void Positions(JsonWriter& j, const std::vector<Eigen::Vector3f>& p) {
 
 }  // namespace
 
+void SlamMembers(JsonWriter& j, const lsdslam::stereo::StereoSlam& slam, bool cloud) {
+  const Trajectory traj = slam.GetTrajectory();
+  std::vector<Eigen::Vector3f> p;
+  p.reserve(traj.size());
+  for (const auto& q : traj) p.push_back(q.p.cast<float>());
+  j.Member("dropped_by_slam", static_cast<int64_t>(slam.timing().slam.frames_dropped));
+  j.Member("poses", static_cast<int64_t>(traj.size())).Key("trajectory");
+  Positions(j, p);
+  if (!traj.empty()) j.Member("last_t", traj.back().t);
+  if (cloud) {
+    const lsdslam::PointCloud c = slam.GetPointCloud();
+    const size_t step = std::max<size_t>(1, c.size() / 20000);  // at most ~20k points per push
+    std::vector<Eigen::Vector3f> pts;
+    for (size_t i = 0; i < c.size(); i += step) pts.emplace_back(c[i].x, c[i].y, c[i].z);
+    j.Member("cloud_points", static_cast<int64_t>(c.size())).Key("cloud");
+    Positions(j, pts);
+  }
+}
+
 struct LiveSlam::Impl {
   Station::Impl& st;
   std::thread thread;
@@ -54,6 +73,7 @@ struct LiveSlam::Impl {
   int64_t record_start_ns = 0;
   int64_t fed = 0, skipped = 0, last_sequence = -1;
   std::string error;
+  std::unique_ptr<LiveFusion> fusion;  // --fuse
 
   explicit Impl(Station::Impl& s) : st(s) {}
 
@@ -77,27 +97,21 @@ struct LiveSlam::Impl {
     file = s.file;
     record_start_ns = s.record_start_ns;
     spdlog::info("station: SLAM on the live pairs ({} from {})", s.file, calib.string());
+    if (st.opt.fuse) {
+      const fs::path ex =
+          st.opt.fuse_extrinsic.empty() ? recorder::SonarExtrinsicPath(s.file) : fs::path(st.opt.fuse_extrinsic);
+      if (fs::exists(ex))
+        fusion = std::make_unique<LiveFusion>(st, s.file, s.record_start_ns, ex, st.opt.fuse_voxel_m);
+      else
+        spdlog::warn("station: --fuse: no camera-to-sonar extrinsic {}: recording without fusion", ex.string());
+    }
     return true;
   }
 
   void Publish(bool cloud) {
-    const Trajectory traj = slam->GetTrajectory();
-    std::vector<Eigen::Vector3f> p;
-    p.reserve(traj.size());
-    for (const auto& q : traj) p.push_back(q.p.cast<float>());
     JsonWriter j(6);
     j.BeginObject().Member("type", "slam").Member("fed", fed).Member("skipped", skipped);
-    j.Member("dropped_by_slam", static_cast<int64_t>(slam->timing().slam.frames_dropped));
-    j.Member("poses", static_cast<int64_t>(traj.size())).Key("trajectory");
-    Positions(j, p);
-    if (cloud) {
-      const lsdslam::PointCloud c = slam->GetPointCloud();
-      const size_t step = std::max<size_t>(1, c.size() / 20000);  // at most ~20k points per push
-      std::vector<Eigen::Vector3f> pts;
-      for (size_t i = 0; i < c.size(); i += step) pts.emplace_back(c[i].x, c[i].y, c[i].z);
-      j.Member("cloud_points", static_cast<int64_t>(c.size())).Key("cloud");
-      Positions(j, pts);
-    }
+    SlamMembers(j, *slam, cloud);
     j.EndObject();
     st.Broadcast({std::make_shared<const std::string>(j.str()), false});
   }
@@ -119,6 +133,7 @@ struct LiveSlam::Impl {
           last_sequence = seq;
           slam->ProcessFrame(static_cast<double>(t.ns - record_start_ns) * 1e-9, frames[0], frames[1]);
           ++fed;
+          if (fusion) fusion->SetTrajectory(slam->GetTrajectory());
         }
         const auto now = SteadyTime::now();
         if (now >= next_publish && st.clients.load() > 0) {
@@ -167,6 +182,7 @@ void LiveSlam::Finish() {
         "station: SLAM took {} pair(s), skipped {} (the file has them all), mapping dropped {}; {} poses -> {}, "
         "cloud -> {}",
         m.fed, m.skipped, m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string());
+    if (m.fusion) m.fusion->Finish(t);
   } catch (const std::exception& e) {
     spdlog::error("station: finishing the SLAM: {}", e.what());
   }

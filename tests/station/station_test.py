@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """station/<test>: serdp_recorder --sim --ui run as a process, driven through its HTTP API and
 WebSocket (a minimal client below), and its page loaded in headless Chromium over the DevTools
-protocol.   station_test.py api|security|slow_client|browser BIN_DIR OUT_DIR"""
+protocol.   station_test.py api|security|slow_client|browser|player|slam_view|fuse BIN_DIR OUT_DIR"""
 import base64
 import json
+import math
 import os
+import random
 import re
 import shutil
 import socket
@@ -33,10 +35,11 @@ def check(cond, msg):
 class Recorder:
     """serdp_recorder with --ui; collects stderr, parses the station's address from it."""
 
-    def __init__(self, *args, ui="127.0.0.1:0"):
+    def __init__(self, *args, ui="127.0.0.1:0", cmd=None):
         self.mov = os.path.join(OUT, "rec.mov")
         # Every Recorder of a test writes OUT/rec.mov: --force replaces the previous one (docs/cli.md).
-        cmd = [os.path.join(BIN, "serdp_recorder"), "--sim", "--force", "-o", self.mov, "--ui", ui, *args]
+        # cmd: another tool that prints "station: open URL" (serdp_player --ui).
+        cmd = cmd or [os.path.join(BIN, "serdp_recorder"), "--sim", "--force", "-o", self.mov, "--ui", ui, *args]
         self.p = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.err_lines = []
         self.url = None
@@ -62,12 +65,18 @@ class Recorder:
 
     def finish(self, timeout=30):
         """Waits for the exit; returns (exit code, summary)."""
+        # Not communicate(): it would read stderr too, racing the thread that collects it.
+        got = []
+        reader = threading.Thread(target=lambda: got.append(self.p.stdout.read()), daemon=True)
+        reader.start()
         try:
-            out, _ = self.p.communicate(timeout=timeout)
+            self.p.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
             self.p.kill()
             fail("the recorder did not exit")
-        self.t.join(5)
+        reader.join(10)
+        self.t.join(10)
+        out = got[0] if got else ""
         try:
             return self.p.returncode, json.loads(out)
         except ValueError:
@@ -185,10 +194,13 @@ def test_api():
     # 0.5 * 2048 = 0x0400 little-endian, 2 bytes padding.
     st, b = rec.api("POST", "/api/camera?camera=both&control=focus&value=0.5")
     check(st == 200 and b.get("sent") == "ff 06 00 00 00 00 80 00 00 04 00 00", f"focus: {st} {b}")
-    time.sleep(0.3)
+    want = ("camera control -> camera 1: 01 04 00 00 00 01 00 00",
+            "camera control -> camera all: ff 06 00 00 00 00 80 00 00 04 00 00")
+    end = time.time() + 10  # the log reaches this process through a pipe and a reader thread
+    while time.time() < end and not all(line in rec.stderr() for line in want):
+        time.sleep(0.1)
     log = rec.stderr()
-    for line in ("camera control -> camera 1: 01 04 00 00 00 01 00 00",
-                 "camera control -> camera all: ff 06 00 00 00 00 80 00 00 04 00 00"):
+    for line in want:
         check(line in log, f"the camera-control output never got '{line}'")
     sent_before = log.count("camera control ->")
     # Out of range / unknown: refused with a message, nothing sent.
@@ -338,42 +350,71 @@ def test_slow_client():
           f"{s['station']['ws_dropped']} message(s) dropped by {s['duration_s']:.1f} s")
 
 
-def test_browser():
-    chrome = os.environ.get("CHROMIUM", "/usr/bin/chromium")
-    check(os.access(chrome, os.X_OK), f"{chrome} not found (scripts/setup installs chromium)")
-    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam")
-    profile = tempfile.mkdtemp()
-    flags = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader", "--disable-background-networking",
-             "--disable-component-update", "--disable-sync", "--no-first-run", f"--user-data-dir={profile}",
-             "--window-size=1280,1100", "--remote-debugging-port=0", "about:blank"]
-    ch = subprocess.Popen([chrome, *flags], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
-    try:
+class Chrome:
+    """Debian's chromium, headless, driven over the DevTools protocol (one page target)."""
+
+    def __init__(self):
+        chrome = os.environ.get("CHROMIUM", "/usr/bin/chromium")
+        check(os.access(chrome, os.X_OK), f"{chrome} not found (scripts/setup installs chromium)")
+        self.profile = tempfile.mkdtemp()
+        flags = ["--headless", "--no-sandbox", "--disable-gpu", "--enable-unsafe-swiftshader",
+                 "--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+                 f"--user-data-dir={self.profile}", "--window-size=1280,1100", "--remote-debugging-port=0",
+                 "about:blank"]
+        self.p = subprocess.Popen([chrome, *flags], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         devtools = None
         end = time.time() + 30
         while time.time() < end and devtools is None:
-            line = ch.stderr.readline()
+            line = self.p.stderr.readline()
             m = re.search(r"DevTools listening on ws://127.0.0.1:(\d+)(/\S+)", line)
             if m:
                 devtools = int(m.group(1)), m.group(2)
-        check(devtools, "chromium did not start its DevTools endpoint")
+        if not devtools:
+            self.close()
+            fail("chromium did not start its DevTools endpoint")
         # The page target (not the browser) evaluates scripts.
         with urllib.request.urlopen(f"http://127.0.0.1:{devtools[0]}/json/list", timeout=10) as r:
             page = next(t for t in json.load(r) if t["type"] == "page")
         path = page["webSocketDebuggerUrl"].split(f":{devtools[0]}", 1)[1]
-        cdp = WebSocket(devtools[0], path)
-        check(cdp.status == 101, f"DevTools handshake {cdp.status}")
-        ids = iter(range(1, 1 << 30))
+        self.cdp = WebSocket(devtools[0], path)
+        check(self.cdp.status == 101, f"DevTools handshake {self.cdp.status}")
+        self.ids = iter(range(1, 1 << 30))
 
-        def call(method, **params):
-            i = next(ids)
-            cdp.send_text(json.dumps({"id": i, "method": method, "params": params}))
-            while True:
-                op, msg = cdp.recv()
-                m = json.loads(msg)
-                if m.get("id") == i:
-                    check("error" not in m, f"{method}: {m.get('error')}")
-                    return m["result"]
+    def call(self, method, **params):
+        i = next(self.ids)
+        self.cdp.send_text(json.dumps({"id": i, "method": method, "params": params}))
+        while True:
+            op, msg = self.cdp.recv()
+            m = json.loads(msg)
+            if m.get("id") == i:
+                check("error" not in m, f"{method}: {m.get('error')}")
+                return m["result"]
 
+    def eval(self, expression, loading=False):
+        """The JSON value of `expression` (a string the page builds with JSON.stringify); None
+        if it throws while `loading` (the page is not there yet)."""
+        r = self.call("Runtime.evaluate", returnByValue=True, expression=expression)
+        if loading and "exceptionDetails" in r:
+            return None
+        check("exceptionDetails" not in r, f"{expression[:80]}: {r.get('exceptionDetails')}")
+        return json.loads(r["result"]["value"])
+
+    def screenshot(self, png):
+        shot = self.call("Page.captureScreenshot", format="png")
+        with open(png, "wb") as f:
+            f.write(base64.b64decode(shot["data"]))
+
+    def close(self):
+        self.p.kill()
+        self.p.wait()
+        shutil.rmtree(self.profile, ignore_errors=True)
+
+
+def test_browser():
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam")
+    ch = Chrome()
+    call = ch.call
+    try:
         def probe():
             r = call("Runtime.evaluate", returnByValue=True,
                      expression="JSON.stringify({probe: Object.assign({}, document.getElementById('probe').dataset),"
@@ -388,10 +429,24 @@ def test_browser():
 
         call("Page.enable")
         call("Page.navigate", url=rec.url)
-        time.sleep(6)
-        a = probe()
-        time.sleep(5)
-        b = probe()
+        kinds = ("cam0", "cam1", "fan")
+
+        def until(pred, timeout=60):  # polls: a loaded box sends previews late (nice 19), never fails early
+            end = time.time() + timeout
+            x = None
+            while time.time() < end:
+                r = call("Runtime.evaluate", returnByValue=True, expression="document.getElementById('probe') ? 1 : 0")
+                x = probe() if r.get("result", {}).get("value") == 1 else None  # the page may not be there yet
+                if x is not None and pred(x):
+                    break
+                time.sleep(0.5)
+            check(x is not None, "the page never loaded")
+            return x
+
+        a = until(lambda x: all(int(x["probe"][k]) > 0 for k in kinds) and int(x["probe"]["lastFrames"]) >= 0)
+        time.sleep(3)
+        b = until(lambda x: all(int(x["probe"][k]) > int(a["probe"][k]) and int(x["probe"][k + "Distinct"]) >= 2
+                                for k in kinds) and int(x["probe"]["lastPings"]) > int(x["probe"]["firstPings"]))
         # The live SLAM (nice 10, skipping pairs while busy) needs a few poses on this machine.
         end = time.time() + 60
         while time.time() < end and int(b["probe"]["slamPoses"]) < 4:
@@ -399,16 +454,14 @@ def test_browser():
             b = probe()
         time.sleep(1.5)  # the next push re-renders the view
         b = probe()
-        shot = call("Page.captureScreenshot", format="png")
         png = os.path.join(OUT, "station.png")
-        with open(png, "wb") as f:
-            f.write(base64.b64decode(shot["data"]))
+        ch.screenshot(png)
         print(f"station/browser: page state {json.dumps(b)}")
         p, q = a["probe"], b["probe"]
         for k in ("cam0", "cam1", "fan"):
             check(int(q[k]) > int(p[k]) > 0, f"{k}: images did not keep coming ({p[k]} then {q[k]})")
             check(int(q[k + "Distinct"]) >= 2, f"{k}: the images did not change ({q[k + 'Distinct']} distinct)")
-            check(b[k] > 0, f"{k}: the image did not decode (width {b[k]})")
+            check(int(q.get(k + "Width", 0)) > 0, f"{k}: no image decoded (width {q.get(k + 'Width')})")
         check(int(q["lastFrames"]) > int(q["firstFrames"]) >= 0, f"frame counter did not rise: {q}")
         check(int(q["lastPings"]) > int(q["firstPings"]) >= 0, f"ping counter did not rise: {q}")
         check(b["rec"] == "REC", f"recording state shown as {b['rec']!r}")
@@ -418,14 +471,15 @@ def test_browser():
         # A control from the page itself: its focus button, out of range, shows the refusal.
         call("Runtime.evaluate", expression="document.getElementById('cam-focus-value').value = 2;"
                                             "document.querySelector('#camera-rows button').click()")
-        time.sleep(1)
+        end = time.time() + 20  # the POST's reply: poll, a loaded box answers late
         c = probe()
+        while time.time() < end and not ("focus" in c["msg"].lower() and "outside" in c["msg"].lower()):
+            time.sleep(0.2)
+            c = probe()
         check("focus" in c["msg"].lower() and "outside" in c["msg"].lower(), f"refusal not shown: {c['msg']!r}")
         print(f"station/browser: ok, screenshot {png}")
     finally:
-        ch.kill()
-        ch.wait()
-        shutil.rmtree(profile, ignore_errors=True)
+        ch.close()
         rec.p.terminate()
         code, summary = rec.finish(timeout=60)
     # The SLAM's outputs beside the file, the file itself lossless.
@@ -442,7 +496,362 @@ def test_browser():
           f"{len(poses)} poses in {traj}")
 
 
+def drawn(ch, state, timeout=20):
+    """The page state once its 3D view has drawn (> 100 pixels), polled; the last state otherwise."""
+    end = time.time() + timeout
+    s = ch.eval(state)
+    while time.time() < end and s["px3d"] <= 100:
+        time.sleep(0.2)
+        s = ch.eval(state)
+    time.sleep(0.3)  # for the screenshot only: the newest layer's frame
+    return ch.eval(state)
+
+
+def ply_vertices(path):
+    """(count, [(x, y, z), ...]) of a binary little-endian PLY's vertices (float/uchar/int properties)."""
+    with open(path, "rb") as f:
+        data = f.read()
+    head, body = data.split(b"end_header\n", 1)
+    head = head.decode()
+    n = int(re.search(r"element vertex (\d+)", head).group(1))
+    props = re.findall(r"property (\w+) (\w+)", head.split("element vertex")[1].split("element")[0])
+    fmt = "<" + "".join({"float": "f", "uchar": "B", "int": "i"}[t] for t, _ in props)
+    names = [name for _, name in props]
+    ix, iy, iz = names.index("x"), names.index("y"), names.index("z")
+    size = struct.calcsize(fmt)
+    pts = []
+    for i in range(n):
+        v = struct.unpack_from(fmt, body, i * size)
+        pts.append((v[ix], v[iy], v[iz]))
+    return n, pts
+
+
+def test_fuse():
+    # --fuse: the pings of the simulated tank (--sim-head-sonar) fused with the live SLAM's poses.
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "90", "--slam", "--fuse",
+                   "--sim-head-sonar", "--sim-ping-hz", "10")
+    p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--fuse", "--ui", "0", "-o",
+                        os.path.join(OUT, "x.mov")], capture_output=True, text=True, timeout=30)
+    check(p.returncode == 2 and "--slam" in p.stderr, f"--fuse without --slam: {p.returncode} {p.stderr}")
+    ch = Chrome()
+    state = "JSON.stringify(Object.assign({}, document.getElementById('probe').dataset, {" \
+            "info: document.getElementById('fusion-info').textContent," \
+            "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1," \
+            "layer: (typeof view !== 'undefined' && view && view.layers.voxels) ? view.layers.voxels.positions.length / 3 : 0}))"
+    try:
+        ch.call("Page.enable")
+        ch.call("Page.navigate", url=rec.url)
+        end, s = time.time() + 120, None
+        while time.time() < end:
+            s = ch.eval(state, loading=True)
+            if s is not None and int(s["fusionUpdates"]) >= 2 and int(s["fusionVoxels"]) > 0 and s["layer"] > 0:
+                break
+            time.sleep(0.5)
+        check(s and int(s["fusionUpdates"]) >= 2 and int(s["fusionVoxels"]) > 0 and s["layer"] > 0,
+              f"the page never showed occupied voxels: {s}")
+        s = drawn(ch, state)
+        check(s["px3d"] > 100, f"the 3D view drew {s['px3d']} pixels")
+        png = os.path.join(OUT, "fuse.png")
+        ch.screenshot(png)
+    finally:
+        ch.close()
+        st, b = rec.api("POST", "/api/record?action=stop")
+        code, summary = rec.finish(timeout=90)
+    check(st == 200 and code == 0 and summary["finalized"], f"stop: {st} {code} {summary}")
+    check(min(summary["frames"].values()) == summary["samples_captured"], f"the file lost frames: {summary}")
+    # The outputs beside the file agree with each other and with the page's last count.
+    base = rec.mov[:-4]
+    stats = json.load(open(base + ".fusion.json"))
+    n, occ = ply_vertices(base + ".occupied.ply")
+    check(n == stats["occupied_voxels"] and n > 0, f"occupied.ply {n}, fusion.json {stats['occupied_voxels']}")
+    check(n >= int(s["fusionVoxels"]) * 0.5, f"{n} occupied at the end, the page showed {s['fusionVoxels']} earlier")
+    check(stats["pings_fused"] >= int(s["fusionPings"]) > 0, f"pings fused {stats['pings_fused']}, page {s['fusionPings']}")
+    check(stats["pings_taken"] == stats["pings_fused"] + stats["pings_without_pose"] + stats["pings_unparsable"] +
+          stats["pings_dropped_waiting"], f"the ping counters do not add up: {stats}")
+    check(os.path.getsize(base + ".mesh.ply") > 100, "no mesh.ply")
+    lo, hi, v = stats["bounds"][:3], stats["bounds"][3:], stats["voxel_m"]
+    check(all(lo[k] - v <= p[k] <= hi[k] + v for p in occ for k in range(3)), "an occupied voxel outside the volume")
+    # Where the cameras saw the tank, the sonar did too: the SLAM cloud's points have an occupied
+    # voxel within one voxel far more often than points drawn uniformly in the volume (the
+    # voxels' fill alone); wrong poses, times or extrinsic bring the two together.
+    _, cloud = ply_vertices(base + ".cloud.ply")
+    cloud = [p for p in cloud[::max(1, len(cloud) // 5000)] if all(lo[k] <= p[k] <= hi[k] for k in range(3))]
+    check(len(cloud) > 100, f"{len(cloud)} SLAM cloud points in the fusion volume")
+    cells = {tuple(int(math.floor(x / v)) for x in p) for p in occ}
+
+    def near(points):
+        keys = (tuple(int(math.floor(x / v)) for x in p) for p in points)
+        return sum(any((k[0] + a, k[1] + b, k[2] + c) in cells for a in (-1, 0, 1) for b in (-1, 0, 1)
+                       for c in (-1, 0, 1)) for k in keys) / len(points)
+
+    rnd = random.Random(1)
+    uniform = [tuple(rnd.uniform(lo[k], hi[k]) for k in range(3)) for _ in cloud]
+    at_cloud, at_random = near(cloud), near(uniform)
+    volume = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
+    print(f"station/fuse: {stats['pings_fused']} of {stats['pings_taken'] + stats['pings_skipped']} pings fused, "
+          f"{n} occupied voxels of {v} m in {volume:.2f} m^3; an occupied voxel within one voxel of "
+          f"{at_cloud:.2f} of the SLAM cloud's points, of {at_random:.2f} of uniform points; screenshot {png}")
+    check(at_cloud >= 0.5 and at_cloud >= 1.5 * at_random,
+          f"the occupied voxels are not where the cameras saw surfaces: {at_cloud:.2f} vs {at_random:.2f} uniform")
+    # The player shows them beside the file.
+    pl = Recorder(cmd=[os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "127.0.0.1:0"])
+    try:
+        st, b = pl.api("GET", "/api/info")
+        check(st == 200 and b["slam"]["voxels_count"] == n and len(b["slam"]["voxels"]) == 3 * n,
+              f"the player's /api/info: {st} {b['slam'].get('voxels_count')} voxels, occupied.ply {n}")
+    finally:
+        pl.p.terminate()
+        pl.p.wait(30)
+    print("station/fuse: ok")
+
+
+def nearest(values, t):
+    """Index of the value nearest t in sorted values (the earlier one on a tie)."""
+    best = 0
+    for i, v in enumerate(values):
+        if abs(v - t) < abs(values[best] - t):
+            best = i
+    return best
+
+
+def test_player():
+    # A recording with its live SLAM outputs beside it (rec.trajectory.tum, rec.cloud.ply).
+    rec = Recorder("--stereo", "--size", "320x240", "--fps", "15", "--duration", "8", "--slam")
+    code, summary = rec.finish(timeout=90)
+    check(code == 0 and summary["finalized"], f"recording: {code} {summary}")
+    traj = rec.mov.replace(".mov", ".trajectory.tum")
+    check(os.path.exists(traj), f"the recorder's --slam wrote no {traj}")
+    poses = [[float(x) for x in l.split()] for l in open(traj) if l.strip() and not l.startswith("#")]
+    check(len(poses) >= 2, f"{traj}: {len(poses)} poses")
+    # The truth, through another code path: the extraction's index of every sample's pts.
+    x = os.path.join(OUT, "extract")
+    p = subprocess.run([os.path.join(BIN, "serdp_player"), rec.mov, "--extract", x, "-q"], capture_output=True,
+                       text=True, timeout=120)
+    check(p.returncode == 0, f"extract: {p.returncode} {p.stderr}")
+    pts = {"left": [], "right": [], "sonar": []}
+    for line in open(os.path.join(x, "index.csv")).readlines()[1:]:
+        stream, _, _, t, _ = line.strip().split(",")
+        pts[stream].append(round(float(t) * 1e9))
+    for k in pts:
+        pts[k].sort()
+        check(len(pts[k]) >= 10, f"extract: {len(pts[k])} {k} samples")
+    duration = max(v[-1] for v in pts.values()) * 1e-9
+
+    # Bad input: one line and the documented code (66 missing input), a bad --ui is usage (2).
+    p = subprocess.run([os.path.join(BIN, "serdp_player"), os.path.join(OUT, "missing.mov"), "--ui", "0"],
+                       capture_output=True, text=True, timeout=30)
+    check(p.returncode == 66, f"missing file: {p.returncode} {p.stderr}")
+    p = subprocess.run([os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "host:x"], capture_output=True,
+                       text=True, timeout=30)
+    check(p.returncode == 2 and "--ui" in p.stderr, f"bad --ui: {p.returncode} {p.stderr}")
+    # Not loopback: a token, required.
+    pl = Recorder(cmd=[os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "0.0.0.0:0"])
+    check(pl.token and len(pl.token) >= 32, f"a non-loopback bind needs a printed token: {pl.url}")
+    st, _ = pl.request("GET", "/api/info")
+    check(st == 401, f"/api/info without the token: {st}")
+    st, _ = pl.request("GET", "/api/info", pl.token)
+    check(st == 200, f"/api/info with the token: {st}")
+    st, _ = pl.request("GET", "/api/info", pl.token, headers={"Origin": "http://evil.example"})
+    check(st == 403, f"cross-origin: {st}")
+    pl.p.terminate()
+    pl.p.wait(30)
+    check(pl.p.returncode == 130, f"SIGTERM: exit {pl.p.returncode}")
+
+    pl = Recorder(cmd=[os.path.join(BIN, "serdp_player"), rec.mov, "--ui", "127.0.0.1:0"])
+    st, b = pl.api("GET", "/api/seek?t=x")
+    check(st == 400 and "number" in b.get("error", ""), f"bad t: {st} {b}")
+    st, b = pl.api("GET", "/api/image?kind=0&index=100000")
+    check(st == 400, f"image out of range: {st} {b}")
+    ch = Chrome()
+    try:
+        ch.call("Page.enable")
+        ch.call("Page.navigate", url=pl.url)
+        state = "JSON.stringify(Object.assign({}, document.getElementById('probe').dataset, {" \
+                "w0: document.getElementById('cam0').naturalWidth, w1: document.getElementById('cam1').naturalWidth," \
+                "w2: document.getElementById('fan').naturalWidth, msg: document.getElementById('message').textContent," \
+                "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1}))"
+
+        def wait_for(what, pred, timeout=30):
+            end = time.time() + timeout
+            while time.time() < end:
+                s = ch.eval(state, loading=True)
+                if s is not None and pred(s):
+                    return s
+                time.sleep(0.1)
+            fail(f"timed out waiting for {what}; page {s}")
+
+        wait_for("the first frame", lambda s: int(s["shown"]) >= 1)
+        # Scrub to t: the page shows, per stream, the sample whose pts is nearest t (times a
+        # few ms from any midpoint, so "nearest" is not a tie).
+        ts = [0.0, duration]
+        for k in range(1, 8):
+            ts.append(duration * k / 8)
+        checked = 0
+        def margin(v, tn):  # how much nearer the nearest is than the next nearest
+            d = sorted(abs(u - tn) for u in v)
+            return d[1] - d[0] if len(d) > 1 else 1e18
+
+        for t in ts:
+            for _ in range(20):
+                if min(margin(v, round(t * 1e9)) for v in pts.values()) > 3e6:
+                    break
+                t = min(duration, t + 0.004) if t < duration else t - 0.004
+            tn = round(t * 1e9)
+            near = {k: pts[k][nearest(pts[k], tn)] for k in pts}
+            ch.call("Runtime.evaluate", expression=f"playerSeek({t!r})")
+            s = wait_for(f"the page at t={t}", lambda s: abs(float(s["shownT"]) - t) < 2e-6)
+            got = {"left": int(s["pts0"]), "right": int(s["pts1"]), "sonar": int(s["pts2"])}
+            check(got == near, f"t={t:.3f}: page shows pts {got}, nearest are {near}")
+            check(s["w0"] > 0 and s["w1"] > 0 and s["w2"] > 0, f"t={t:.3f}: an image did not decode {s}")
+            checked += 1
+        # The pose nearest t is marked.
+        t = duration / 2
+        ch.call("Runtime.evaluate", expression=f"playerSeek({t!r})")
+        s = wait_for("the middle", lambda s: abs(float(s["shownT"]) - t) < 2e-6)
+        times = [p[0] for p in poses]
+        check(int(s["poses"]) == len(poses), f"3D view: {s['poses']} poses, the file has {len(poses)}")
+        with open(rec.mov.replace(".mov", ".cloud.ply"), "rb") as f:
+            n = int(re.search(rb"element vertex (\d+)", f.read(4096)).group(1))
+        check(int(s["cloudPoints"]) == n and n > 0, f"3D view: {s['cloudPoints']} cloud points, cloud.ply has {n}")
+        st, b = pl.api("GET", "/api/info")
+        check(0 < b["slam"]["cloud_shown"] <= min(n, 50000) and len(b["slam"]["cloud"]) == 3 * b["slam"]["cloud_shown"],
+              f"/api/info: {b['slam']['cloud_shown']} of {n} cloud points sent")
+        check(int(s["poseIndex"]) == nearest(times, t), f"pose #{s['poseIndex']} marked, nearest is "
+              f"#{nearest(times, t)}")
+        s = drawn(ch, state)
+        check(s["px3d"] > 100, f"the 3D view drew {s['px3d']} pixels")
+        png = os.path.join(OUT, "player.png")
+        ch.screenshot(png)
+        # Every frame, as fast as it decodes: the left pts steps through the file's frames.
+        ch.call("Runtime.evaluate", expression="playerSeek(0); document.getElementById('play-max').click()")
+        seen = set()
+        end = time.time() + 20
+        while time.time() < end:
+            s = ch.eval(state)
+            seen.add(int(s["pts0"]))
+            if s["playing"] == "0" and len(seen) > 5:
+                break
+            time.sleep(0.05)
+        check(len(seen) >= 10 and all(p in pts["left"] for p in seen),
+              f"play (every frame): {len(seen)} distinct left frames seen, all in the file: "
+              f"{all(p in pts['left'] for p in seen)}; page {s}")
+        # 1x and 2x: the time shown runs forward through the file and play stops at the end
+        # (how fast is not asserted: a loaded machine shows fewer, later frames, never a backlog).
+        played = {}
+        for speed in ("1", "2"):
+            ch.call("Runtime.evaluate", expression="playerSeek(0)")
+            wait_for("t = 0", lambda s: float(s["shownT"]) == 0)
+            ch.call("Runtime.evaluate", expression=f"document.getElementById('play-{speed}').click()")
+            shown, end = [], time.time() + duration / int(speed) + 60
+            while time.time() < end:
+                s = ch.eval(state)
+                if s["playing"] == speed and float(s["shownT"]) > 0:
+                    shown.append(float(s["shownT"]))
+                if s["playing"] == "0":
+                    break
+                time.sleep(0.1)
+            check(s["playing"] == "0", f"{speed}x still playing after {duration / int(speed) + 60:.0f} s: page {s}")
+            s = wait_for(f"{speed}x to show the end ({duration:.3f} s)", lambda s: abs(float(s["shownT"]) - duration) < 1e-3)
+            check(len(set(shown)) >= 3 and shown == sorted(shown),
+                  f"{speed}x: the time shown did not run forward: {shown}")
+            check(int(s["pts0"]) == pts["left"][-1], f"{speed}x: the end shows left pts {s['pts0']}, last is "
+                  f"{pts['left'][-1]}")
+            played[speed] = len(set(shown))
+        check(s["msg"] == "", f"page message: {s['msg']!r}")
+        print(f"station/player: ok, {checked} scrubbed times show the nearest pts of left / right / sonar; "
+              f"{len(poses)} poses, every-frame play showed {len(seen)} frames, 1x / 2x {played['1']} / {played['2']} "
+              f"distinct times; screenshot {png}")
+    finally:
+        ch.close()
+        pl.p.terminate()
+        pl.p.wait(30)
+
+
+def test_slam_view():
+    # A recording, then lsd_slam_cli --realtime --ui on it: the page shows the SLAM growing.
+    mov = os.path.join(OUT, "rec.mov")
+    p = subprocess.run([os.path.join(BIN, "serdp_recorder"), "--sim", "--stereo", "--size", "320x240", "--fps", "15",
+                        "--duration", "12", "-o", mov, "-q"], capture_output=True, text=True, timeout=120)
+    check(p.returncode == 0, f"recording: {p.returncode} {p.stderr[-2000:]}")
+    cli = os.path.join(BIN, "lsd_slam_cli")
+    p = subprocess.run([cli, mov, "-o", os.path.join(OUT, "bad"), "--ui", "host:x"], capture_output=True, text=True,
+                       timeout=30)
+    check(p.returncode == 2 and "--ui" in p.stderr, f"bad --ui: {p.returncode} {p.stderr}")
+    # Not loopback: a printed token, required on the API and the WebSocket.
+    pl = Recorder(cmd=[cli, mov, "-o", os.path.join(OUT, "tok"), "--realtime", "-q", "--ui", "0.0.0.0:0"])
+    check(pl.token and len(pl.token) >= 32, f"a non-loopback bind needs a printed token: {pl.url}")
+    st, _ = pl.request("GET", "/api/status")
+    check(st == 401, f"/api/status without the token: {st}")
+    st, _ = pl.request("GET", "/", pl.token)
+    check(st == 200, f"the page with the token: {st}")
+    ws = WebSocket(pl.port, "/ws")
+    check(ws.status == 401, f"WebSocket without the token: {ws.status}")
+    pl.p.terminate()
+    pl.p.wait(60)
+    check(pl.p.returncode == 130, f"SIGTERM: exit {pl.p.returncode}")
+
+    out = os.path.join(OUT, "slam")
+    ch = Chrome()  # first: on a loaded box it starts slower than a 12 s run lasts
+    try:
+        run = Recorder(cmd=[cli, mov, "-o", out, "--realtime", "-q", "--ui", "127.0.0.1:0"])
+    except SystemExit:
+        ch.close()
+        raise
+    try:
+        ch.call("Page.enable")
+        ch.call("Page.navigate", url=run.url)
+        state = "JSON.stringify(Object.assign({}, document.getElementById('probe').dataset, {" \
+                "msg: document.getElementById('message').textContent," \
+                "px3d: (typeof view !== 'undefined' && view) ? view.drawnPixels() : -1}))"
+        samples = []
+        end = time.time() + 90
+        while time.time() < end:
+            s = ch.eval(state, loading=True)
+            if s is not None:
+                samples.append(s)
+                if s["done"] == "1":
+                    break
+                if int(s["poses"]) >= 4 and int(s["points"]) > 0 and not os.path.exists(
+                        os.path.join(OUT, "slam_live.png")):
+                    time.sleep(0.5)
+                    ch.screenshot(os.path.join(OUT, "slam_live.png"))
+            time.sleep(0.2)
+        check(samples and samples[-1]["done"] == "1", f"the page never saw the end: {samples[-1:]}")
+        live = [s for s in samples if s["done"] == "0" and int(s["updates"]) > 0]
+        check(len({s["poses"] for s in live}) >= 3,
+              f"the trajectory did not grow while it ran: {[s['poses'] for s in live]}")
+        b = drawn(ch, state)
+        png = os.path.join(OUT, "slam.png")
+        ch.screenshot(png)
+    finally:
+        ch.close()
+    try:
+        run.p.wait(60)
+    except subprocess.TimeoutExpired:
+        run.p.kill()
+        fail("lsd_slam_cli did not exit")
+    check(run.p.returncode == 0, f"lsd_slam_cli: exit {run.p.returncode} {run.stderr()[-2000:]}")
+    # The page's final state is the run's outputs: every pose, the newest marked, the cloud's size.
+    poses = [[float(x) for x in l.split()] for l in open(os.path.join(out, "trajectory.tum"))
+             if l.strip() and not l.startswith("#")]
+    check(int(b["poses"]) == len(poses) and len(poses) >= 4, f"page {b['poses']} poses, trajectory.tum {len(poses)}")
+    mark = [float(v) for v in b["pose"].split(",")]
+    check(all(abs(m - v) <= 6e-4 for m, v in zip(mark, poses[-1][1:4])),
+          f"marked pose {mark}, newest in trajectory.tum {poses[-1][1:4]}")
+    with open(os.path.join(out, "cloud.ply"), "rb") as f:
+        head = f.read(4096).split(b"end_header")[0].decode()
+    n = int(re.search(r"element vertex (\d+)", head).group(1))
+    check(int(b["points"]) == n and n > 0, f"page {b['points']} cloud points, cloud.ply {n}")
+    check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels")
+    stats = json.load(open(os.path.join(out, "stats.json")))
+    check(int(b["read"]) == stats["frames"], f"page read {b['read']}, stats.json frames {stats['frames']}")
+    print(f"station/slam_view: ok, the page followed {len(live)} live updates to {len(poses)} poses and {n} "
+          f"points ({stats['frames_processed']} of {stats['frames']} pairs processed); screenshots {png}, "
+          f"{os.path.join(OUT, 'slam_live.png')}")
+
+
 if __name__ == "__main__":
     shutil.rmtree(OUT, ignore_errors=True)
     os.makedirs(OUT)
-    {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser}[TEST]()
+    {"api": test_api, "security": test_security, "slow_client": test_slow_client, "browser": test_browser,
+     "player": test_player, "slam_view": test_slam_view, "fuse": test_fuse}[TEST]()

@@ -18,6 +18,8 @@ function hash(bytes) {  // FNV-1a: tells images apart for the probe
 function showImage(kind, bytes) {
   const img = $(kind);
   const old = img.src;
+  // naturalWidth is 0 while a new src decodes: the probe keeps the last decoded width.
+  img.onload = () => { probe.dataset[kind + 'Width'] = img.naturalWidth; };
   img.src = URL.createObjectURL(new Blob([bytes], { type: 'image/jpeg' }));
   if (old.startsWith('blob:')) URL.revokeObjectURL(old);
   probe.dataset[kind] = Number(probe.dataset[kind]) + 1;
@@ -62,13 +64,15 @@ function showStatus(s) {
 }
 
 let view = null;
+const cloudColors = (c) => (window.serdpColors ? serdpColors.height(c, '-y') : null);
+const trajColors = (n) => (window.serdpColors ? serdpColors.solid(n, serdpColors.trajectory) : null);
 function showSlam(m) {
   $('slam').hidden = false;
   if (!view && window.SerdpView && window.THREE) view = new SerdpView($('view3d'), { up: '-y' });
   const first = !view || !view.layers.trajectory;
   if (view) {
-    view.setLayer('trajectory', new Float32Array(m.trajectory), null, 'line');
-    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), null, 'points', 1);
+    view.setLayer('trajectory', new Float32Array(m.trajectory), trajColors(m.trajectory.length / 3), 'line');
+    if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), cloudColors(m.cloud), 'points', 1);
     if (first || m.cloud) view.fit();
   }
   $('slam-info').textContent = `${m.poses} poses, ${m.fed} pairs tracked, ${m.skipped} skipped for SLAM` +
@@ -76,6 +80,20 @@ function showSlam(m) {
   probe.dataset.slamPoses = m.poses;
   if (m.cloud_points !== undefined) probe.dataset.slamPoints = m.cloud_points;
   probe.dataset.slamUpdates = Number(probe.dataset.slamUpdates) + 1;
+}
+
+// --fuse: the occupied voxels of the sonar fusion (orange, 2 px: the cloud stays visible).
+function showFusion(m) {
+  if (view) {
+    const n = m.voxels.length / 3;
+    view.setLayer('voxels', new Float32Array(m.voxels),
+      window.serdpColors ? serdpColors.solid(n, [255, 140, 0]) : null, 'points', 2);
+  }
+  $('fusion-info').textContent = `fusion: ${m.occupied} occupied voxels of ${m.voxel_m * 100} cm, ` +
+    `${m.pings_fused} pings fused (${m.pings_skipped} not taken, ${m.pings_without_pose} without a pose)`;
+  probe.dataset.fusionVoxels = m.occupied;
+  probe.dataset.fusionPings = m.pings_fused;
+  probe.dataset.fusionUpdates = Number(probe.dataset.fusionUpdates) + 1;
 }
 
 function message(text, error) {
@@ -109,7 +127,7 @@ function connect() {
   ws.onmessage = (ev) => {
     if (typeof ev.data === 'string') {
       const m = JSON.parse(ev.data);
-      return m.type === 'slam' ? showSlam(m) : showStatus(m);
+      return m.type === 'slam' ? showSlam(m) : m.type === 'fusion' ? showFusion(m) : showStatus(m);
     }
     const bytes = new Uint8Array(ev.data);
     if (bytes.length > 1 && bytes[0] < kinds.length) showImage(kinds[bytes[0]], bytes.subarray(1));
