@@ -25,3 +25,5 @@ serdp_add_test(NAME stereo/disparity_range SRCS disparity_range_test.cpp LIBS se
 if(TARGET lsd_slam_cli)
   add_dependencies(test_stereo_disparity_range lsd_slam_cli)
 endif()
+# Issue 16 item 2: the dense matcher's variance against the simulator's ground-truth depth.
+serdp_add_test(NAME stereo/sgm_sim SRCS sgm_sim_test.cpp LIBS serdp::lsdslam_stereo serdp::sim TIMEOUT 240)

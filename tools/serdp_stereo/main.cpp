@@ -23,6 +23,7 @@
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/pfm.h"
 #include "lsdslam/stereo/rectifier.h"
+#include "lsdslam/stereo/sgm.h"
 
 namespace {
 
@@ -36,6 +37,7 @@ struct Args {
   double gt_scale = 1.0;
   bool bench = false, quiet = false, force = false;
   int repeat = 10;
+  lsdslam::stereo::SgmOptions sgm;
   int verbosity = 0;
   double max_memory_mb = 4096;
 };
@@ -59,11 +61,10 @@ cv::Mat LoadGroundTruth(const std::string& path, double scale) {
   return gt / scale;
 }
 
-double TimeMs(const std::function<void()>& f, int repeat) {
-  f();  // warm-up (allocations, thread pool)
+double TimeMs(const std::function<void()>& f) {
   const auto t0 = Clock::now();
-  for (int i = 0; i < repeat; ++i) f();
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count() / repeat;
+  f();
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
 int Run(int argc, char** argv) {
@@ -76,8 +77,10 @@ int Run(int argc, char** argv) {
   app.add_option("LEFT", a.left, "left image")->required();
   app.add_option("RIGHT", a.right, "right image")->required();
   app.add_option("-o", a.out, "output disparity (PFM, little-endian, +inf = no match)")->required();
-  app.add_option("--method", a.method, "serdp (semi-dense, for SLAM) or sgbm (OpenCV SGBM_3WAY, dense)")
-      ->check(CLI::IsMember({"serdp", "sgbm"}))
+  app.add_option("--method", a.method,
+                 "dense (serdp's SGM, the depth the map uses), serdp (semi-dense, for tracking) or sgbm (OpenCV "
+                 "SGBM_3WAY)")
+      ->check(CLI::IsMember({"dense", "serdp", "sgbm"}))
       ->capture_default_str();
   app.add_option("--max-disp", a.max_disp, "disparity search range [px]")
       ->check(CLI::Range(3, 1024))
@@ -88,6 +91,12 @@ int Run(int argc, char** argv) {
   app.add_option("--gt", a.gt, "ground-truth disparity (grey PNG or PFM; 0 = unknown) to score against");
   app.add_option("--gt-scale", a.gt_scale, "ground truth d = value / K")
       ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--p1", a.sgm.p1, "dense: SGM penalty for a 1 px disparity step")->capture_default_str();
+  app.add_option("--p2", a.sgm.p2, "dense: SGM penalty for a larger step")->capture_default_str();
+  app.add_option("--p2-grad", a.sgm.p2_grad, "dense: P2 / (1 + |dI| / K) across edges, 0 = constant")
+      ->capture_default_str();
+  app.add_option("--uniqueness", a.sgm.uniqueness, "dense: required margin of the best cost (fraction)")
       ->capture_default_str();
   app.add_flag("--bench", a.bench, "also time serdp and OpenCV SGBM_3WAY on the same pair and print the ratio");
   app.add_option("--repeat", a.repeat, "runs per method for --bench")
@@ -109,6 +118,8 @@ int Run(int argc, char** argv) {
   mo.max_disparity = a.max_disp;
   SgbmOptions so;
   so.max_disparity = a.max_disp;
+  SgmOptions go = a.sgm;
+  go.max_disparity = a.max_disp;
   cv::Mat left = LoadImage(a.left), right = LoadImage(a.right);
   // After the inputs (a missing one is reported as such), before any work.
   const std::vector<std::filesystem::path> inputs{a.left, a.right, a.calib, a.gt};
@@ -122,7 +133,9 @@ int Run(int argc, char** argv) {
     std::printf("rectified f %.3f px, baseline %.6f m\n", rect.Geometry().f, rect.Geometry().baseline);
   }
   if (left.size() != right.size()) throw FormatError("left and right sizes differ");
-  const double need = a.method == "serdp" ? SerdpDisparityBytes(left.size(), mo) : SgbmDisparityBytes(left.size(), so);
+  const double need = a.method == "serdp"   ? SerdpDisparityBytes(left.size(), mo)
+                      : a.method == "dense" ? SgmDisparityBytes(left.size(), go)
+                                            : SgbmDisparityBytes(left.size(), so);
   if (need > a.max_memory_mb * 1e6) {
     char msg[256];
     std::snprintf(msg, sizeof msg,
@@ -132,7 +145,9 @@ int Run(int argc, char** argv) {
   }
   DisparityMap result;
   auto run = [&] {
-    result = a.method == "serdp" ? ComputeSerdpDisparity(left, right, mo) : ComputeSgbmDisparity(left, right, so);
+    result = a.method == "serdp"   ? ComputeSerdpDisparity(left, right, mo)
+             : a.method == "dense" ? ComputeSgmDisparity(left, right, go)
+                                   : ComputeSgbmDisparity(left, right, so);
   };
   const auto t0 = Clock::now();
   run();
@@ -142,6 +157,8 @@ int Run(int argc, char** argv) {
   opts.Field("left", a.left).Field("right", a.right).Field("calib", a.calib).Field("method", a.method);
   if (a.method == "serdp")
     opts.Section("matcher", mo);
+  else if (a.method == "dense")
+    opts.Section("sgm", go);
   else
     opts.Section("sgbm", so);
   opts.Save(OptionsPathBeside(a.out));
@@ -153,10 +170,18 @@ int Run(int argc, char** argv) {
   }
   if (a.bench) {
     DisparityMap tmp;
-    const double ms_serdp = TimeMs([&] { tmp = ComputeSerdpDisparity(left, right, mo); }, a.repeat);
-    const double ms_sgbm = TimeMs([&] { tmp = ComputeSgbmDisparity(left, right, so); }, a.repeat);
-    std::printf("bench_serdp_ms %.3f\nbench_sgbm3way_ms %.3f\nbench_ratio_serdp_over_sgbm %.3f\n", ms_serdp, ms_sgbm,
-                ms_serdp / ms_sgbm);
+    // Interleaved, so a change of machine load hits all three alike.
+    const std::function<void()> dense = [&] { tmp = ComputeSgmDisparity(left, right, go); };
+    const std::function<void()> semi = [&] { tmp = ComputeSerdpDisparity(left, right, mo); };
+    const std::function<void()> sgbm = [&] { tmp = ComputeSgbmDisparity(left, right, so); };
+    dense(), semi(), sgbm();  // warm-up (allocations, thread pool)
+    double ms_dense = 0, ms_serdp = 0, ms_sgbm = 0;
+    for (int i = 0; i < a.repeat; ++i) ms_dense += TimeMs(dense), ms_serdp += TimeMs(semi), ms_sgbm += TimeMs(sgbm);
+    ms_dense /= a.repeat, ms_serdp /= a.repeat, ms_sgbm /= a.repeat;
+    std::printf(
+        "bench_dense_ms %.3f\nbench_serdp_ms %.3f\nbench_sgbm3way_ms %.3f\nbench_ratio_dense_over_sgbm "
+        "%.3f\nbench_ratio_serdp_over_sgbm %.3f\nbench_simd %s\n",
+        ms_dense, ms_serdp, ms_sgbm, ms_dense / ms_sgbm, ms_serdp / ms_sgbm, SgmUsesAvx2() ? "avx2" : "sse2");
   }
   return exit_code::kOk;
 }

@@ -16,6 +16,7 @@ namespace serdp::lsdslam::stereo {
 struct DisparityMap {
   cv::Mat disparity;       // CV_32F, pixels, NaN = no match
   cv::Mat confidence;      // CV_32F in [0, 1], 0 where no match
+  cv::Mat sigma;           // CV_32F disparity standard deviation (px), NaN where no match; dense matcher only
   double Density() const;  // fraction of pixels with a disparity
   // serdp matcher only: pixels whose search ran to max_disparity (not cut short by the image
   // border), and how many of them had their best cost on the last two disparities searched --
