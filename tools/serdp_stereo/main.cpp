@@ -96,6 +96,7 @@ int Run(int argc, char** argv) {
   app.add_option("--p2", a.sgm.p2, "dense: SGM penalty for a larger step")->capture_default_str();
   app.add_option("--p2-grad", a.sgm.p2_grad, "dense: P2 / (1 + |dI| / K) across edges, 0 = constant")
       ->capture_default_str();
+  app.add_option("--paths", a.sgm.paths, "dense: SGM paths, 8 or 4")->capture_default_str();
   app.add_option("--uniqueness", a.sgm.uniqueness, "dense: required margin of the best cost (fraction)")
       ->capture_default_str();
   app.add_flag("--bench", a.bench, "also time serdp and OpenCV SGBM_3WAY on the same pair and print the ratio");

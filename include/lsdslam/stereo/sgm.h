@@ -1,7 +1,7 @@
 #pragma once
 // serdp's dense matcher: semi-global matching (Hirschmueller 2008) on a census cost.
 //  1. Census 9x7 of both images; cost C(x, y, d) = Hamming distance, d in [0, max_disparity).
-//  2. Eight paths (two scans of four, run in parallel): Lr(p, d) = C(p, d) + min(Lr(p - r, d),
+//  2. Eight paths (a forward and a backward scan of four, horizontal stripes in parallel): Lr(p, d) = C(p, d) + min(Lr(p - r, d),
 //     Lr(p - r, d +- 1) + P1, min_k Lr(p - r, k) + P2) - min_k Lr(p - r, k), P2 lowered across
 //     intensity edges; int16 lanes along d, SSE2 or AVX2 chosen at run time.
 //  3. Winner-takes-all on the sum, uniqueness, left-right consistency (the right view's
@@ -24,6 +24,8 @@ struct SgmOptions {
   // The best sum must beat every sum with |d - d_best| > 1 by this fraction: second * (1 - u) >= best.
   float uniqueness = 0.1f;
   int max_lr_diff = 1;  // left-right check tolerance (px); < 0 = off
+  int paths = 8;  // 8 (the four axes and four diagonals) or 4 (horizontal and vertical)
+  int stripe_overlap = 32;  // rows of run-up where the image is split into one stripe per thread
   int speckle_window = 100;  // regions of up to this many pixels ...
   float speckle_range = 2;   // ... differing from their surround by more than this (px) are removed
   void Validate() const;

@@ -4,13 +4,17 @@
 #include <opencv2/imgproc.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
-#include <tbb/parallel_invoke.h>
+#include <tbb/task_arena.h>
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -28,7 +32,6 @@ using sgm_detail::kFar;
 using sgm_detail::WtaPixel;
 
 constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
-constexpr std::uint8_t kInvalidCost = 127;  // d beyond the right image: never preferred
 
 cv::Mat ToGrey(const cv::Mat& img, const char* which) {
   SERDP_CHECK_ARG(!img.empty(), which, " image is empty");
@@ -52,6 +55,29 @@ bool HaveAvx2() {
   return avx2;
 }
 
+// Buffers reused across calls on the same thread: a fresh cost volume and pass sums would be
+// zero-filled and page-faulted in on every call, which cost as much as the matching itself.
+template <typename T>
+struct Buffer {
+  std::unique_ptr<T[]> data;
+  size_t size = 0;
+  T* Get(size_t n) {
+    if (n > size) data.reset(new T[n]), size = n;  // uninitialised: every element is written before use
+    return data.get();
+  }
+  void Release() { data.reset(), size = 0; }
+};
+
+struct Workspace {
+  Buffer<std::uint8_t> cost;
+  Buffer<std::int16_t> sum;
+  Buffer<WtaPixel> wta;
+  // Kept only while small enough to be worth keeping.
+  void Trim(size_t keep_bytes) {
+    if (cost.size * 3 > keep_bytes) cost.Release(), sum.Release(), wta.Release();
+  }
+};
+
 }  // namespace
 
 bool SgmUsesAvx2() { return HaveAvx2(); }
@@ -63,6 +89,8 @@ void SgmOptions::Validate() const {
   SERDP_CHECK_ARG(p2_grad >= 0, "SGM p2_grad must be >= 0");
   SERDP_CHECK_ARG(uniqueness >= 0 && uniqueness < 1, "SGM uniqueness must be in [0, 1)");
   SERDP_CHECK_ARG(speckle_window >= 0 && speckle_range >= 0, "SGM speckle settings must be >= 0");
+  SERDP_CHECK_ARG(paths == 4 || paths == 8, "SGM paths must be 4 or 8, got ", paths);
+  SERDP_CHECK_ARG(stripe_overlap >= 0, "SGM stripe_overlap must be >= 0");
 }
 
 void SgmOptions::Describe(YamlWriter& y) const {
@@ -72,6 +100,8 @@ void SgmOptions::Describe(YamlWriter& y) const {
   y.Field("p2_grad", p2_grad);
   y.Field("uniqueness", uniqueness);
   y.Field("max_lr_diff", max_lr_diff);
+  y.Field("paths", paths);
+  y.Field("stripe_overlap", stripe_overlap);
   y.Field("speckle_window", speckle_window);
   y.Field("speckle_range", speckle_range);
 }
@@ -79,8 +109,9 @@ void SgmOptions::Describe(YamlWriter& y) const {
 double SgmDisparityBytes(cv::Size size, const SgmOptions& o) {
   const double px = static_cast<double>(size.width) * size.height;
   const double dp = (o.max_disparity + 15) / 16 * 16;
-  // cost (1 B) and two pass sums (2 B each) per pixel and disparity; census, results.
-  return px * dp * 5 + px * (2 * 8 + 3 * 4 + 10);
+  // cost (1 B) and forward sums (2 B) per pixel and disparity, plus the stripes' overlap;
+  // census, results.
+  return px * dp * 3 * 1.3 + px * (2 * 8 + 3 * 4 + 10);
 }
 
 DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in, const SgmOptions& o) {
@@ -92,48 +123,58 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
   SERDP_CHECK_ARG(w >= nd + 2 * kCensusRx + 2 && h > 2 * kCensusRy + 2, "the ", w, "x", h,
                   " pair is too small for SGM with max_disparity ", nd);
   const int dp = (nd + 15) / 16 * 16;
-  const cv::Mat cl = detail::Census(left), cr = detail::Census(right);
-  const size_t n = static_cast<size_t>(w) * h;
-  std::vector<std::uint8_t> cost(n * dp);
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const auto& range) {
-    for (int y = range.begin(); y != range.end(); ++y) {
-      const auto* L = cl.ptr<std::uint64_t>(y);
-      const auto* R = cr.ptr<std::uint64_t>(y);
-      for (int x = 0; x < w; ++x) {
-        std::uint8_t* c = cost.data() + (static_cast<size_t>(y) * w + x) * dp;
-        const int d_end = std::clamp(x - kCensusRx + 1, 0, nd);
-        for (int d = 0; d < d_end; ++d) c[d] = static_cast<std::uint8_t>(__builtin_popcountll(L[x] ^ R[x - d]));
-        std::fill(c + d_end, c + dp, kInvalidCost);
-      }
-    }
-  });
-  sgm_detail::Volume v;
-  v.cost = cost.data();
-  v.w = w;
-  v.h = h;
-  v.dp = dp;
-  v.p1 = o.p1;
-  v.p2 = o.p2;
-  v.p2_grad = o.p2_grad;
-  v.guide = left.ptr<std::uint8_t>(0);
-  std::vector<std::int16_t> fwd(n * dp), bwd(n * dp);
-  const bool avx2 = HaveAvx2();
-  auto pass = [&](bool forward) {
-    (avx2 ? sgm_detail::avx2::AggregatePass : sgm_detail::sse2::AggregatePass)(v, forward,
-                                                                              forward ? fwd.data() : bwd.data());
+  auto T0 = std::chrono::steady_clock::now();
+  auto lap = [&](const char* what) {
+    static const bool on = std::getenv("SERDP_SGM_PROFILE") != nullptr;
+    const auto t = std::chrono::steady_clock::now();
+    if (on) std::fprintf(stderr, "%s %.2f ms\n", what, std::chrono::duration<double, std::milli>(t - T0).count());
+    T0 = t;
   };
-  tbb::parallel_invoke([&] { pass(true); }, [&] { pass(false); });
-  std::vector<WtaPixel> wta(n);
-  tbb::parallel_for(tbb::blocked_range<int>(0, h), [&](const auto& range) {
-    for (int y = range.begin(); y != range.end(); ++y) {
-      const size_t off = static_cast<size_t>(y) * w;
-      (avx2 ? sgm_detail::avx2::WtaRow : sgm_detail::sse2::WtaRow)(fwd.data() + off * dp, bwd.data() + off * dp, w,
-                                                                    dp, nd, kCensusRx, wta.data() + off);
-    }
+  const cv::Mat cl = detail::Census(left), cr = detail::Census(right);
+  lap("census");
+  const size_t n = static_cast<size_t>(w) * h;
+  thread_local Workspace ws;
+  // Horizontal stripes, one per thread, each scanned with o.stripe_overlap rows of run-up past
+  // its ends so that the vertical and diagonal paths arrive settled (Hirschmueller 2008 tiles
+  // large images the same way).
+  const int threads = std::max(1, tbb::this_task_arena::max_concurrency());
+  const int stripes = std::clamp(h / std::max(1, 4 * o.stripe_overlap), 1, threads);
+  std::vector<sgm_detail::Stripe> parts(static_cast<size_t>(stripes));
+  size_t scratch = 0;
+  for (int i = 0; i < stripes; ++i) {
+    sgm_detail::Stripe& s = parts[static_cast<size_t>(i)];
+    s.census_left = cl.ptr<std::uint64_t>(0);
+    s.census_right = cr.ptr<std::uint64_t>(0);
+    s.guide = left.ptr<std::uint8_t>(0);
+    s.w = w;
+    s.h = h;
+    s.d_count = nd;
+    s.dp = dp;
+    s.margin = kCensusRx;
+    s.p1 = o.p1;
+    s.p2 = o.p2;
+    s.p2_grad = o.p2_grad;
+    s.eight_paths = o.paths == 8;
+    s.out_begin = h * i / stripes;
+    s.out_end = h * (i + 1) / stripes;
+    s.scan_begin = i == 0 ? 0 : std::max(0, s.out_begin - o.stripe_overlap);
+    s.scan_end = i == stripes - 1 ? h : std::min(h, s.out_end + o.stripe_overlap);
+    scratch += static_cast<size_t>(s.scan_end - s.scan_begin) * w * dp;
+  }
+  std::uint8_t* cost = ws.cost.Get(scratch);
+  std::int16_t* sum = ws.sum.Get(scratch);
+  WtaPixel* const wta = ws.wta.Get(n);
+  for (auto& s : parts) {
+    s.cost = cost;
+    s.sum = sum;
+    const size_t len = static_cast<size_t>(s.scan_end - s.scan_begin) * w * dp;
+    cost += len, sum += len;
+  }
+  const bool avx2 = HaveAvx2();
+  tbb::parallel_for(0, stripes, [&](int i) {
+    (avx2 ? sgm_detail::avx2::MatchStripe : sgm_detail::sse2::MatchStripe)(parts[static_cast<size_t>(i)], wta);
   });
-  std::vector<std::int16_t>().swap(fwd);
-  std::vector<std::int16_t>().swap(bwd);
-
+  lap("wta");
   DisparityMap out;
   cv::Mat disp16(left.size(), CV_16S, cv::Scalar(-16));
   out.confidence = cv::Mat::zeros(left.size(), CV_32F);
@@ -144,7 +185,7 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
     std::vector<std::int16_t> right_cost(static_cast<size_t>(w)), right_d(static_cast<size_t>(w));
     size_t searched = 0, hits = 0;
     for (int y = range.begin(); y != range.end(); ++y) {
-      const WtaPixel* r = wta.data() + static_cast<size_t>(y) * w;
+      const WtaPixel* r = wta + static_cast<size_t>(y) * w;
       // The right view's disparity: of the left pixels landing on a right pixel, the cheapest.
       std::fill(right_cost.begin(), right_cost.end(), kFar);
       std::fill(right_d.begin(), right_d.end(), std::int16_t{-1});
@@ -187,6 +228,7 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
     limit_searched += searched;
     limit_hits += hits;
   });
+  lap("check");
   if (o.speckle_window > 0)
     cv::filterSpeckles(disp16, -16, o.speckle_window, static_cast<double>(std::lround(16 * o.speckle_range)));
   out.disparity.create(left.size(), CV_32F);
@@ -205,6 +247,8 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
       }
     }
   }
+  lap("speckle+out");
+  ws.Trim(static_cast<size_t>(512) << 20);
   out.limit_searched = limit_searched;
   out.limit_hits = limit_hits;
   return out;
