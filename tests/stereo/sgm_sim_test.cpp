@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <vector>
 
 #include "lsdslam/stereo/depth.h"
@@ -65,6 +66,9 @@ Honesty Measure(int width, int height) {
         ++h.evaluated;
         h.within3 += err <= 3 * std::sqrt(var);
         h.bad2 += std::abs(d.disparity.at<float>(y, x) - f.disparity.at<float>(y, x)) > 2;
+        if (std::getenv("SGM_DUMP"))
+          std::fprintf(stderr, "E %.4f %.4f %.4f\n", d.disparity.at<float>(y, x) - f.disparity.at<float>(y, x),
+                       d.confidence.at<float>(y, x), d.sigma.at<float>(y, x));
       }
   }
   h.density = pixels ? static_cast<double>(matched) / static_cast<double>(pixels) : 0;

@@ -25,6 +25,8 @@ struct InverseDepthMap {
   cv::Mat variance;  // CV_32F, (1/m)^2, NaN where no measurement
 };
 
+// Where the disparity map carries a per-pixel sigma (the dense matcher), sigma_rho =
+// sigma / (f B); elsewhere the model's sigma_d_px inflated by the confidence.
 InverseDepthMap DisparityToInverseDepth(const DisparityMap& disparity, const StereoDepthModel& model);
 
 }  // namespace serdp::lsdslam::stereo

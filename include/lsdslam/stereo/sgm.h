@@ -19,15 +19,23 @@ namespace serdp::lsdslam::stereo {
 
 struct SgmOptions {
   int max_disparity = 128;  // search d in [0, max_disparity)
-  int p1 = 10, p2 = 120;    // smoothness penalties in census bits (a 9x7 census costs 0..62)
-  int p2_grad = 0;          // P2 / (1 + |dI| / p2_grad) along each path; 0 = constant P2
+  // Smoothness penalties in census bits (a 9x7 census costs 0..62). Chosen on the Middlebury
+  // pairs (docs/stereo.md): a weak P2 lowered further across intensity edges did best.
+  int p1 = 16, p2 = 96;
+  int p2_grad = 8;  // P2 / (1 + |dI| / p2_grad) along each path; 0 = constant P2
   // The best sum must beat every sum with |d - d_best| > 1 by this fraction: second * (1 - u) >= best.
-  float uniqueness = 0.1f;
+  float uniqueness = 0.15f;
   int max_lr_diff = 1;  // left-right check tolerance (px); < 0 = off
-  int paths = 8;  // 8 (the four axes and four diagonals) or 4 (horizontal and vertical)
+  // 4 (horizontal and vertical) or 8 (and the diagonals). Four were as accurate on Middlebury
+  // (cone bad-2 0.0290 vs 0.0293, Cloth3 0.0091 vs 0.0087) at about half the aggregation time.
+  int paths = 4;
   int stripe_overlap = 32;  // rows of run-up where the image is split into one stripe per thread
   int speckle_window = 100;  // regions of up to this many pixels ...
   float speckle_range = 2;   // ... differing from their surround by more than this (px) are removed
+  // A pair whose cost volume (width x height x disparities) exceeds this is matched at half
+  // resolution (INTER_AREA) and the disparity, its sigma and the range doubled back: wide
+  // ranges on large images (the tank at 640x480, 0.25 m: 329 px) stay fast and small.
+  double max_volume_cells = 6e7;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };

@@ -24,6 +24,8 @@ InverseDepthMap DisparityToInverseDepth(const DisparityMap& disp, const StereoDe
   SERDP_CHECK_ARG(disp.disparity.type() == CV_32F, "disparity must be CV_32F");
   SERDP_CHECK_ARG(disp.confidence.empty() || disp.confidence.size() == disp.disparity.size(),
                   "confidence size differs from disparity");
+  SERDP_CHECK_ARG(disp.sigma.empty() || (disp.sigma.size() == disp.disparity.size() && disp.sigma.type() == CV_32F),
+                  "sigma must be CV_32F of the disparity's size");
   constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
   InverseDepthMap out;
   out.idepth.create(disp.disparity.size(), CV_32F);
@@ -32,6 +34,7 @@ InverseDepthMap DisparityToInverseDepth(const DisparityMap& disp, const StereoDe
   for (int y = 0; y < disp.disparity.rows; ++y) {
     const float* d = disp.disparity.ptr<float>(y);
     const float* c = disp.confidence.empty() ? nullptr : disp.confidence.ptr<float>(y);
+    const float* sd = disp.sigma.empty() ? nullptr : disp.sigma.ptr<float>(y);
     float* rho = out.idepth.ptr<float>(y);
     float* var = out.variance.ptr<float>(y);
     for (int x = 0; x < disp.disparity.cols; ++x) {
@@ -40,7 +43,9 @@ InverseDepthMap DisparityToInverseDepth(const DisparityMap& disp, const StereoDe
         rho[x] = var[x] = kNaN;
         continue;
       }
-      const double s = m.SigmaInverseDepth(c ? c[x] : 1.0f);
+      // The matcher's own sigma where it gives one (the dense matcher), else the model's.
+      const double s = sd && std::isfinite(sd[x]) && sd[x] > 0 ? sd[x] / (m.focal_px * m.baseline_m)
+                                                               : m.SigmaInverseDepth(c ? c[x] : 1.0f);
       rho[x] = static_cast<float>(dd / fb);
       var[x] = static_cast<float>(s * s);
     }

@@ -91,6 +91,7 @@ void SgmOptions::Validate() const {
   SERDP_CHECK_ARG(speckle_window >= 0 && speckle_range >= 0, "SGM speckle settings must be >= 0");
   SERDP_CHECK_ARG(paths == 4 || paths == 8, "SGM paths must be 4 or 8, got ", paths);
   SERDP_CHECK_ARG(stripe_overlap >= 0, "SGM stripe_overlap must be >= 0");
+  SERDP_CHECK_ARG(max_volume_cells > 0, "SGM max_volume_cells must be > 0");
 }
 
 void SgmOptions::Describe(YamlWriter& y) const {
@@ -104,6 +105,7 @@ void SgmOptions::Describe(YamlWriter& y) const {
   y.Field("stripe_overlap", stripe_overlap);
   y.Field("speckle_window", speckle_window);
   y.Field("speckle_range", speckle_range);
+  y.Field("max_volume_cells", max_volume_cells);
 }
 
 double SgmDisparityBytes(cv::Size size, const SgmOptions& o) {
@@ -123,6 +125,29 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
   SERDP_CHECK_ARG(w >= nd + 2 * kCensusRx + 2 && h > 2 * kCensusRy + 2, "the ", w, "x", h,
                   " pair is too small for SGM with max_disparity ", nd);
   const int dp = (nd + 15) / 16 * 16;
+  if (static_cast<double>(w) * h * dp > o.max_volume_cells && w >= 64 && h >= 48) {
+    cv::Mat lh, rh;
+    cv::resize(left, lh, cv::Size(w / 2, h / 2), 0, 0, cv::INTER_AREA);
+    cv::resize(right, rh, lh.size(), 0, 0, cv::INTER_AREA);
+    SgmOptions oh = o;
+    oh.max_disparity = std::max(3, (nd + 1) / 2 + 1);
+    oh.speckle_window = o.speckle_window / 4;
+    oh.speckle_range = o.speckle_range / 2;
+    const DisparityMap half = ComputeSgmDisparity(lh, rh, oh);
+    // Pixel 2i and 2i + 1 take the half-resolution pixel i (exactly 2x; an odd last row or
+    // column has none of its own and stays unmatched).
+    DisparityMap out;
+    out.disparity = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
+    out.sigma = cv::Mat(left.size(), CV_32F, cv::Scalar(kNaN));
+    out.confidence = cv::Mat::zeros(left.size(), CV_32F);
+    const cv::Rect even(0, 0, lh.cols * 2, lh.rows * 2);
+    cv::resize(half.disparity * 2.0, out.disparity(even), even.size(), 0, 0, cv::INTER_NEAREST);
+    cv::resize(half.sigma * 2.0, out.sigma(even), even.size(), 0, 0, cv::INTER_NEAREST);
+    cv::resize(half.confidence, out.confidence(even), even.size(), 0, 0, cv::INTER_NEAREST);
+    out.limit_searched = half.limit_searched;
+    out.limit_hits = half.limit_hits;
+    return out;
+  }
   auto T0 = std::chrono::steady_clock::now();
   auto lap = [&](const char* what) {
     static const bool on = std::getenv("SERDP_SGM_PROFILE") != nullptr;
