@@ -7,8 +7,12 @@
 //   Cloth3 SGBM      1.33 %                  78.7 %
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <filesystem>
+
 #include "core/error.h"
 #include "lsdslam/stereo/disparity.h"
+#include "lsdslam/stereo/sgm.h"
 #include "stereo_test_util.h"
 #include "test_util.h"
 
@@ -80,6 +84,44 @@ TEST(Middlebury, Cloth3Sgbm) {
   const auto s = RunSgbm(kCloth);
   EXPECT_LT(s.bad2, 0.020);
   EXPECT_GT(s.density, 0.75);
+}
+
+// Issue 16 item 2: the dense matcher (the depth the map can trust) against OpenCV SGBM_3WAY
+// with the issue's settings (block 5, P1 8*25, P2 32*25, uniqueness 10, speckle 100 / 2,
+// disp12MaxDiff 1, the same range), both computed here on the same pair: bad-2 among matched
+// pixels no worse than SGBM's, at least half of the pixels with ground truth matched. Missing
+// data fails (never skips): the bound is the point of the test.
+void DenseVersusSgbm(const Case& c) {
+  const auto dir = serdp::test::SharedDataDir();
+  ASSERT_FALSE(dir.empty()) << "../shared/data not found (set SERDP_SHARED_DIR)";
+  ASSERT_TRUE(std::filesystem::exists(dir / c.gt)) << "missing " << (dir / c.gt);
+  const auto d = Load(c);
+  SgbmOptions so;
+  so.max_disparity = c.max_disp;
+  SgmOptions go;
+  go.max_disparity = c.max_disp;
+  const auto sgbm = ScoreDisparity(ComputeSgbmDisparity(d.left, d.right, so).disparity, d.gt);
+  const auto dense = ScoreDisparity(ComputeSgmDisparity(d.left, d.right, go).disparity, d.gt);
+  std::printf("%s: dense bad1 %.4f bad2 %.4f gt_coverage %.3f | SGBM_3WAY bad1 %.4f bad2 %.4f gt_coverage %.3f\n",
+              c.left, dense.bad1, dense.bad2, dense.gt_coverage, sgbm.bad1, sgbm.bad2, sgbm.gt_coverage);
+  ASSERT_GT(sgbm.evaluated, 10000u);
+  EXPECT_LE(dense.bad2, sgbm.bad2);
+  EXPECT_GE(dense.gt_coverage, 0.5);
+}
+
+TEST(Middlebury, ConeDenseAtLeastAsGoodAsSgbm) { DenseVersusSgbm(kCone); }
+TEST(Middlebury, Cloth3DenseAtLeastAsGoodAsSgbm) { DenseVersusSgbm(kCloth); }
+
+TEST(Sgm, RejectsBadInput) {
+  cv::Mat a(40, 200, CV_8U, cv::Scalar(0)), b(41, 200, CV_8U, cv::Scalar(0));
+  EXPECT_THROW(ComputeSgmDisparity(a, b), InvalidArgument);
+  EXPECT_THROW(ComputeSgmDisparity(cv::Mat(), a), InvalidArgument);
+  SgmOptions o;
+  o.max_disparity = 190;  // wider than the 200 px pair allows with the census margin
+  EXPECT_THROW(ComputeSgmDisparity(a, a, o), InvalidArgument);
+  o = {};
+  o.p2 = o.p1 - 1;
+  EXPECT_THROW(o.Validate(), InvalidArgument);
 }
 
 // Wide ranges are searched coarse-to-fine (MatcherOptions::coarse_to_fine_above). Forced on

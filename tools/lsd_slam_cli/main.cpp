@@ -39,7 +39,7 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap;
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, depth_matcher = "semi";
   input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
@@ -75,6 +75,10 @@ int Run(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-disp", a.max_disp, "disparity search range [px] (0 = from --min-depth)")
       ->check(CLI::Range(0, 0) | CLI::Range(8, 1024))
+      ->capture_default_str();
+  app.add_option("--depth-matcher", a.depth_matcher,
+                 "stereo depth the map fuses: dense (SGM) or semi (gradient pixels only)")
+      ->check(CLI::IsMember({"dense", "semi"}))
       ->capture_default_str();
   app.add_option("--sigma-d", a.sigma_d, "disparity noise of a confident match [px]")->capture_default_str();
   app.add_option("--illumination-sigma", a.illumination_sigma,
@@ -122,6 +126,7 @@ int Run(int argc, char** argv) {
   so.illumination_sigma_px = a.illumination_sigma;
   so.matcher.max_disparity = a.max_disp;
   so.min_depth_m = a.min_depth;
+  so.dense_matcher = a.depth_matcher == "dense";
   if (a.sequential) so.slam.threaded = false;
   if (a.realtime) so.slam.threaded = true;
   if (a.realtime) so.slam.block_until_mapped = false;  // drop frames before tracking, never map late

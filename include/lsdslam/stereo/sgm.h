@@ -36,6 +36,9 @@ struct SgmOptions {
   // resolution (INTER_AREA) and the disparity, its sigma and the range doubled back: wide
   // ranges on large images (the tank at 640x480, 0.25 m: 329 px) stay fast and small.
   double max_volume_cells = 6e7;
+  // sigma of a fully confident match (px); DisparityMap::sigma = sigma_d_px / max(confidence,
+  // 0.05), checked against the simulator's ground truth (tests/stereo/sgm_sim_test.cpp).
+  float sigma_d_px = 0.5f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };

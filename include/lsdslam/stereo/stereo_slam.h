@@ -23,6 +23,7 @@
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"
+#include "lsdslam/stereo/sgm.h"
 
 namespace serdp {
 class YamlWriter;
@@ -42,6 +43,12 @@ struct StereoSlamOptions {
   // any resolution and baseline. A value > 0 is used as given (and may cut close objects off:
   // DisparityStats tells).
   MatcherOptions matcher = AutoRangeMatcher();
+  // The measurement the map fuses: serdp's dense SGM matcher (dense_matcher, issue 16 item 2:
+  // at least as accurate as OpenCV SGBM_3WAY at >= half the pixels, with a per-pixel sigma) or
+  // the semi-dense gradient-pixel matcher above. Both use the range resolved into
+  // matcher.max_disparity; sgm.max_disparity is ignored.
+  bool dense_matcher = false;
+  SgmOptions sgm;
   double min_depth_m = 0.25;
   double sigma_d_px = 0.5;       // disparity noise of a fully confident match
   double min_confidence = 0.05;  // floor of the confidence used to inflate the variance

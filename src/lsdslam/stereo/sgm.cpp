@@ -92,6 +92,7 @@ void SgmOptions::Validate() const {
   SERDP_CHECK_ARG(paths == 4 || paths == 8, "SGM paths must be 4 or 8, got ", paths);
   SERDP_CHECK_ARG(stripe_overlap >= 0, "SGM stripe_overlap must be >= 0");
   SERDP_CHECK_ARG(max_volume_cells > 0, "SGM max_volume_cells must be > 0");
+  SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "SGM sigma_d_px must be > 0");
 }
 
 void SgmOptions::Describe(YamlWriter& y) const {
@@ -106,6 +107,7 @@ void SgmOptions::Describe(YamlWriter& y) const {
   y.Field("speckle_window", speckle_window);
   y.Field("speckle_range", speckle_range);
   y.Field("max_volume_cells", max_volume_cells);
+  y.Field("sigma_d_px", sigma_d_px);
 }
 
 double SgmDisparityBytes(cv::Size size, const SgmOptions& o) {
@@ -246,8 +248,7 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
         const float margin = p.second < kFar ? static_cast<float>(p.second - p.best) / std::max<float>(p.second, 1)
                                              : 1.0f;
         conf[x] = std::min(1.0f, margin / 0.4f);
-        // Provisional: calibrated on the simulator (docs/stereo.md).
-        sig[x] = 0.5f / std::max(0.05f, conf[x]);
+        sig[x] = o.sigma_d_px / std::max(0.05f, conf[x]);
       }
     }
     limit_searched += searched;

@@ -62,6 +62,9 @@ void StereoSlamOptions::Validate() const {
   MatcherOptions m = matcher;
   if (m.max_disparity == 0) m.max_disparity = m.min_disparity + 3;  // resolved from min_depth_m later
   m.Validate();
+  SgmOptions g = sgm;
+  g.max_disparity = m.max_disparity;
+  g.Validate();
   SERDP_CHECK_ARG(std::isfinite(min_depth_m) && min_depth_m > 0, "StereoSlamOptions.min_depth_m must be > 0, got ",
                   min_depth_m);
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "StereoSlamOptions.sigma_d_px must be > 0");
@@ -75,6 +78,8 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Comment("slam: the lsdslam options, in options.yaml (lsdslam::SaveOptions)");
   y.Section("rectifier", rectifier);
   y.Section("matcher", matcher);
+  y.Field("dense_matcher", dense_matcher);
+  y.Section("sgm", sgm);
   y.Field("min_depth_m", min_depth_m);
   y.Field("sigma_d_px", sigma_d_px);
   y.Field("min_confidence", min_confidence);
@@ -197,7 +202,11 @@ StereoSlam::~StereoSlam() {
 }
 
 DepthMeasurementImage StereoSlam::Measure(const cv::Mat& left_rect, const cv::Mat& right_rect) const {
-  const DisparityMap d = ComputeSerdpDisparity(left_rect, right_rect, impl_->opt.matcher);
+  SgmOptions sgm = impl_->opt.sgm;
+  sgm.max_disparity = impl_->opt.matcher.max_disparity;
+  sgm.sigma_d_px = static_cast<float>(impl_->opt.sigma_d_px);
+  const DisparityMap d = impl_->opt.dense_matcher ? ComputeSgmDisparity(left_rect, right_rect, sgm)
+                                                  : ComputeSerdpDisparity(left_rect, right_rect, impl_->opt.matcher);
   {
     std::lock_guard lock(impl_->timing_mutex);
     impl_->disparity.searched += d.limit_searched;
