@@ -117,7 +117,7 @@ TEST(Sgm, RejectsBadInput) {
   EXPECT_THROW(ComputeSgmDisparity(a, b), InvalidArgument);
   EXPECT_THROW(ComputeSgmDisparity(cv::Mat(), a), InvalidArgument);
   SgmOptions o;
-  o.max_disparity = 190;  // wider than the 200 px pair allows with the census margin
+  o.max_disparity = 195;  // wider than the 200 px pair allows with the census margin (nd + 10)
   EXPECT_THROW(ComputeSgmDisparity(a, a, o), InvalidArgument);
   o = {};
   o.p2 = o.p1 - 1;
@@ -140,8 +140,8 @@ TEST(Middlebury, CoarseToFineKeepsAccuracy) {
     SCOPED_TRACE(c.left);
     ASSERT_GT(a.evaluated, 10000u);
     ASSERT_GT(b.evaluated, 10000u);
-    std::printf("%s: full bad2 %.4f density %.3f | coarse-to-fine bad2 %.4f density %.3f\n", c.left, a.bad2,
-                a.density, b.bad2, b.density);
+    std::printf("%s: full bad2 %.4f density %.3f | coarse-to-fine bad2 %.4f density %.3f\n", c.left, a.bad2, a.density,
+                b.bad2, b.density);
     // Measured: cone 0.0484 / 0.391 full, 0.0458 / 0.393 coarse-to-fine; Cloth3 0.0124 / 0.456,
     // 0.0140 / 0.463.
     EXPECT_LT(b.bad2, a.bad2 + 0.003);
