@@ -83,8 +83,9 @@ double TimeMs(const std::function<void()>& f) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void Bench(const Pair& p, int repeat, const std::string& only) {
+void Bench(const Pair& p, int repeat, const std::string& only, int paths) {
   SgmOptions go;
+  if (paths > 0) go.paths = paths;
   go.max_disparity = p.max_disp;
   SgbmOptions so;
   so.max_disparity = p.max_disp;
@@ -100,8 +101,9 @@ void Bench(const Pair& p, int repeat, const std::string& only) {
     if (run_dense) ms_dense.push_back(TimeMs(f_dense));
     if (run_sgbm) ms_sgbm.push_back(TimeMs(f_sgbm));
   }
-  std::printf("{\"pair\": \"%s\", \"size\": \"%dx%d\", \"max_disp\": %d, \"repeat\": %d, \"simd\": \"%s\"",
-              p.name.c_str(), p.left.cols, p.left.rows, p.max_disp, repeat, SgmUsesAvx2() ? "avx2" : "sse2");
+  std::printf(
+      "{\"pair\": \"%s\", \"size\": \"%dx%d\", \"max_disp\": %d, \"repeat\": %d, \"simd\": \"%s\", \"paths\": %d",
+      p.name.c_str(), p.left.cols, p.left.rows, p.max_disp, repeat, SgmUsesAvx2() ? "avx2" : "sse2", go.paths);
   if (run_dense) {
     const DisparityScore s = ScoreDisparity(dense.disparity, p.gt);
     std::printf(",\n \"dense_ms\": %.2f, \"dense_bad2\": %.4f, \"dense_gt_coverage\": %.3f", Median(ms_dense), s.bad2,
@@ -127,19 +129,21 @@ int Run(int argc, char** argv) {
   std::string data = DefaultData().string(), only;
   int repeat = 15;
   bool no_sim = false;
+  int paths = 0;
   app.add_option("--data", data, "shared data folder (holds middlebury/)")->capture_default_str();
   app.add_option("--repeat", repeat, "timed runs per method and pair (median)")
       ->check(CLI::Range(1, 1000))
       ->capture_default_str();
   app.add_option("--only", only, "time one method only (for a profiler)")->check(CLI::IsMember({"dense", "sgbm"}));
   app.add_flag("--no-sim", no_sim, "skip the rendered 640x480 pair");
+  app.add_option("--paths", paths, "dense: SGM paths (3, 4 or 8) instead of the default");
   tools::Parse(app, argc, argv);
   const fs::path mb = fs::path(data) / "middlebury";
   std::vector<Pair> pairs = {
       Middlebury(mb, "cone", "cone/im2.png", "cone/im6.png", "cone/disp2.png", 4.0, 64),
       Middlebury(mb, "Cloth3", "Cloth3/view1.png", "Cloth3/view5.png", "Cloth3/disp1.png", 2.0, 128)};
   if (!no_sim) pairs.push_back(SimPair());
-  for (const Pair& p : pairs) Bench(p, repeat, only);
+  for (const Pair& p : pairs) Bench(p, repeat, only, paths);
   return exit_code::kOk;
 }
 

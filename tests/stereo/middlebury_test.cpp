@@ -7,7 +7,9 @@
 //   Cloth3 SGBM      1.33 %                  78.7 %
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 
 #include "core/error.h"
@@ -111,6 +113,30 @@ void DenseVersusSgbm(const Case& c) {
 
 TEST(Middlebury, ConeDenseAtLeastAsGoodAsSgbm) { DenseVersusSgbm(kCone); }
 TEST(Middlebury, Cloth3DenseAtLeastAsGoodAsSgbm) { DenseVersusSgbm(kCloth); }
+
+// The SSE2 and AVX2 kernels compute the same sums, so the same disparities, in every path mode.
+TEST(Sgm, Sse2AndAvx2Agree) {
+  SERDP_REQUIRE_SHARED(kCone.gt);
+  if (!SgmUsesAvx2()) GTEST_SKIP() << "this CPU has no AVX2: only the SSE2 kernels can run";
+  const auto d = Load(kCone);
+  for (int paths : {3, 4, 8}) {
+    SgmOptions o;
+    o.max_disparity = kCone.max_disp;
+    o.paths = paths;
+    const cv::Mat a = ComputeSgmDisparity(d.left, d.right, o).disparity;
+    setenv("SERDP_SGM_NO_AVX2", "1", 1);
+    const cv::Mat b = ComputeSgmDisparity(d.left, d.right, o).disparity;
+    unsetenv("SERDP_SGM_NO_AVX2");
+    ASSERT_GT(ScoreDisparity(a, d.gt).gt_coverage, 0.5) << paths;
+    int differ = 0;
+    for (int y = 0; y < a.rows; ++y)
+      for (int x = 0; x < a.cols; ++x) {
+        const float p = a.at<float>(y, x), q = b.at<float>(y, x);
+        differ += !(p == q || (std::isnan(p) && std::isnan(q)));
+      }
+    EXPECT_EQ(differ, 0) << paths << " paths";
+  }
+}
 
 TEST(Sgm, RejectsBadInput) {
   cv::Mat a(40, 200, CV_8U, cv::Scalar(0)), b(41, 200, CV_8U, cv::Scalar(0));

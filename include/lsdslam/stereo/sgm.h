@@ -1,9 +1,11 @@
 #pragma once
 // serdp's dense matcher: semi-global matching (Hirschmueller 2008) on a census cost.
 //  1. Census 9x7 of both images; cost C(x, y, d) = Hamming distance, d in [0, max_disparity).
-//  2. Eight paths (a forward and a backward scan of four, horizontal stripes in parallel): Lr(p, d) = C(p, d) + min(Lr(p - r, d),
+//  2. Paths r (horizontal stripes in parallel): Lr(p, d) = C(p, d) + min(Lr(p - r, d),
 //     Lr(p - r, d +- 1) + P1, min_k Lr(p - r, k) + P2) - min_k Lr(p - r, k), P2 lowered across
-//     intensity edges; int16 lanes along d, SSE2 or AVX2 chosen at run time.
+//     intensity edges; int16 lanes along d, SSE2 or AVX2 chosen at run time. Default: three
+//     paths (left, right, top) in one pass down the image, one row of costs in memory; 4 or 8
+//     paths scan forward and backward over a stored cost volume.
 //  3. Winner-takes-all on the sum, uniqueness, left-right consistency (the right view's
 //     disparity from the same sums), parabola sub-pixel, speckle filter.
 //  4. A per-pixel disparity sigma from the cost curve (DisparityMap::sigma), see docs/stereo.md.
@@ -26,10 +28,13 @@ struct SgmOptions {
   // The best sum must beat every sum with |d - d_best| > 1 by this fraction: second * (1 - u) >= best.
   float uniqueness = 0.15f;
   int max_lr_diff = 1;  // left-right check tolerance (px); < 0 = off
-  // 4 (horizontal and vertical) or 8 (and the diagonals). Four were as accurate on Middlebury
-  // (cone bad-2 0.0290 vs 0.0293, Cloth3 0.0091 vs 0.0087) at about half the aggregation time.
-  int paths = 4;
-  int stripe_overlap = 32;  // rows of run-up where the image is split into one stripe per thread
+  // 3 (left, right, top: one pass), 4 (and bottom) or 8 (and the diagonals). On Middlebury three
+  // were the most accurate (bad-2 cone 0.0242, Cloth3 0.0080; four 0.0290 / 0.0091, eight
+  // 0.0293 / 0.0087) and the fastest: no cost volume (docs/stereo.md).
+  int paths = 3;
+  // Rows of run-up where the image is split into one stripe per thread (the vertical paths
+  // enter a stripe settled; 0 changed bad-2 on Middlebury by < 0.0001).
+  int stripe_overlap = 16;
   int speckle_window = 100;  // regions of up to this many pixels ...
   float speckle_range = 2;   // ... differing from their surround by more than this (px) are removed
   // A pair whose cost volume (width x height x disparities) exceeds this is matched at half

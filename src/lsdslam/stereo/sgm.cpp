@@ -10,9 +10,9 @@
 #include <atomic>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -89,7 +89,7 @@ void SgmOptions::Validate() const {
   SERDP_CHECK_ARG(p2_grad >= 0, "SGM p2_grad must be >= 0");
   SERDP_CHECK_ARG(uniqueness >= 0 && uniqueness < 1, "SGM uniqueness must be in [0, 1)");
   SERDP_CHECK_ARG(speckle_window >= 0 && speckle_range >= 0, "SGM speckle settings must be >= 0");
-  SERDP_CHECK_ARG(paths == 4 || paths == 8, "SGM paths must be 4 or 8, got ", paths);
+  SERDP_CHECK_ARG(paths == 3 || paths == 4 || paths == 8, "SGM paths must be 3, 4 or 8, got ", paths);
   SERDP_CHECK_ARG(stripe_overlap >= 0, "SGM stripe_overlap must be >= 0");
   SERDP_CHECK_ARG(max_volume_cells > 0, "SGM max_volume_cells must be > 0");
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "SGM sigma_d_px must be > 0");
@@ -113,9 +113,10 @@ void SgmOptions::Describe(YamlWriter& y) const {
 double SgmDisparityBytes(cv::Size size, const SgmOptions& o) {
   const double px = static_cast<double>(size.width) * size.height;
   const double dp = (o.max_disparity + 15) / 16 * 16;
-  // cost (1 B) and forward sums (2 B) per pixel and disparity, plus the stripes' overlap;
-  // census, results.
-  return px * dp * 3 * 1.3 + px * (2 * 8 + 3 * 4 + 10);
+  // cost (1 B) and forward sums (2 B) per pixel and disparity, plus the stripes' overlap (3
+  // paths: one row of each per thread); census, results.
+  const double volume = o.paths == 3 ? size.width * dp * 3 * 16 : px * dp * 3 * 1.3;
+  return volume + px * (2 * 8 + 3 * 4 + 10);
 }
 
 DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in, const SgmOptions& o) {
@@ -181,12 +182,13 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
     s.p1 = o.p1;
     s.p2 = o.p2;
     s.p2_grad = o.p2_grad;
-    s.eight_paths = o.paths == 8;
+    s.paths = o.paths;
     s.out_begin = h * i / stripes;
     s.out_end = h * (i + 1) / stripes;
     s.scan_begin = i == 0 ? 0 : std::max(0, s.out_begin - o.stripe_overlap);
     s.scan_end = i == stripes - 1 ? h : std::min(h, s.out_end + o.stripe_overlap);
-    scratch += static_cast<size_t>(s.scan_end - s.scan_begin) * w * dp;
+    if (o.paths == 3) s.scan_end = s.out_end;  // one pass down: run-up above only
+    scratch += static_cast<size_t>(o.paths == 3 ? 1 : s.scan_end - s.scan_begin) * w * dp;
   }
   std::uint8_t* cost = ws.cost.Get(scratch);
   std::int16_t* sum = ws.sum.Get(scratch);
@@ -194,10 +196,11 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
   for (auto& s : parts) {
     s.cost = cost;
     s.sum = sum;
-    const size_t len = static_cast<size_t>(s.scan_end - s.scan_begin) * w * dp;
+    const size_t len = static_cast<size_t>(o.paths == 3 ? 1 : s.scan_end - s.scan_begin) * w * dp;
     cost += len, sum += len;
   }
-  const bool avx2 = HaveAvx2();
+  // SERDP_SGM_NO_AVX2 forces the SSE2 kernels (tests compare the two).
+  const bool avx2 = HaveAvx2() && std::getenv("SERDP_SGM_NO_AVX2") == nullptr;
   tbb::parallel_for(0, stripes, [&](int i) {
     (avx2 ? sgm_detail::avx2::MatchStripe : sgm_detail::sse2::MatchStripe)(parts[static_cast<size_t>(i)], wta);
   });
@@ -219,8 +222,8 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
       for (int x = kCensusRx; x < w - kCensusRx; ++x) {
         if (r[x].d < 0) continue;
         const int xr = x - r[x].d;
-        if (r[x].best < right_cost[static_cast<size_t>(xr)]) right_cost[static_cast<size_t>(xr)] = r[x].best,
-                                                          right_d[static_cast<size_t>(xr)] = r[x].d;
+        if (r[x].best < right_cost[static_cast<size_t>(xr)])
+          right_cost[static_cast<size_t>(xr)] = r[x].best, right_d[static_cast<size_t>(xr)] = r[x].d;
       }
       std::int16_t* d16 = disp16.ptr<std::int16_t>(y);
       float* conf = out.confidence.ptr<float>(y);
@@ -232,8 +235,7 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
           ++searched;
           hits += p.d >= nd - 2;
         }
-        if (p.second < kFar && static_cast<float>(p.second) * (1 - o.uniqueness) < static_cast<float>(p.best))
-          continue;
+        if (p.second < kFar && static_cast<float>(p.second) * (1 - o.uniqueness) < static_cast<float>(p.best)) continue;
         if (o.max_lr_diff >= 0) {
           const int rd = right_d[static_cast<size_t>(x - p.d)];
           if (rd >= 0 && std::abs(rd - p.d) > o.max_lr_diff) continue;
@@ -245,8 +247,8 @@ DisparityMap ComputeSgmDisparity(const cv::Mat& left_in, const cv::Mat& right_in
         }
         const float d = static_cast<float>(p.d) + sub;
         d16[x] = static_cast<std::int16_t>(std::lround(16 * d));
-        const float margin = p.second < kFar ? static_cast<float>(p.second - p.best) / std::max<float>(p.second, 1)
-                                             : 1.0f;
+        const float margin =
+            p.second < kFar ? static_cast<float>(p.second - p.best) / std::max<float>(p.second, 1) : 1.0f;
         conf[x] = std::min(1.0f, margin / 0.4f);
         sig[x] = o.sigma_d_px / std::max(0.05f, conf[x]);
       }

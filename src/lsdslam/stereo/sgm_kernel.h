@@ -22,21 +22,23 @@ struct Stripe {
   // P2 is divided by 1 + |I(p) - I(p - r)| / p2_grad along each path (larger jumps are allowed
   // across intensity edges, Hirschmueller 2008); 0 = constant P2.
   int p2_grad = 0;
-  bool eight_paths = true;  // else four (horizontal and vertical)
+  // 8 (horizontal, vertical, diagonals), 4 (horizontal, vertical), both in a forward and a
+  // backward scan over a stored cost volume; 3 (left, right, top) in one pass over the rows.
+  int paths = 4;
   // Rows [scan_begin, scan_end) are aggregated; winners are written for [out_begin, out_end)
   // (inside it; the rest is run-up so paths enter the output rows already settled).
   int scan_begin = 0, scan_end = 0, out_begin = 0, out_end = 0;
-  std::uint8_t* cost = nullptr;  // (scan_end - scan_begin) x w x dp scratch
+  std::uint8_t* cost = nullptr;  // (scan_end - scan_begin) x w x dp scratch (3 paths: w x dp)
   std::int16_t* sum = nullptr;   // same size, scratch
 };
 
 // Winner-takes-all over the summed paths of one pixel.
 struct WtaPixel {
-  std::int16_t d = -1;        // best disparity, -1 = none searched
-  std::int16_t best = kFar;   // its aggregated cost
-  std::int16_t second = kFar; // best cost with |d' - d| > 1
-  std::int16_t left = kFar;   // cost at d - 1
-  std::int16_t right = kFar;  // cost at d + 1
+  std::int16_t d = -1;         // best disparity, -1 = none searched
+  std::int16_t best = kFar;    // its aggregated cost
+  std::int16_t second = kFar;  // best cost with |d' - d| > 1
+  std::int16_t left = kFar;    // cost at d - 1
+  std::int16_t right = kFar;   // cost at d + 1
 };
 
 // Forward scan (paths from the left and the rows above) storing its sums, then the backward

@@ -53,7 +53,7 @@ inline V Eq(V a, V b) { return _mm_cmpeq_epi16(a, b); }
 inline V Blend(V a, V b, V mask) { return _mm_or_si128(_mm_and_si128(mask, b), _mm_andnot_si128(mask, a)); }
 #endif
 
-constexpr int kPad = 16;  // kFar sentinels before and after each vector (d = -1 and d = dp)
+constexpr int kPad = 16;                    // kFar sentinels before and after each vector (d = -1 and d = dp)
 constexpr std::uint8_t kInvalidCost = 127;  // d beyond the right image: never preferred
 
 // Costs of row y: the Hamming distance of the census strings, d fastest.
@@ -69,7 +69,8 @@ class CostRows {
     const std::uint64_t* R = s_.census_right + static_cast<size_t>(y) * w;
     for (int i = 0; i < w; ++i) {
       const std::uint64_t v = R[w - 1 - i];
-      for (int k = 0; k < 8; ++k) planes_[static_cast<size_t>(k) * stride + i] = static_cast<std::uint8_t>(v >> (8 * k));
+      for (int k = 0; k < 8; ++k)
+        planes_[static_cast<size_t>(k) * stride + i] = static_cast<std::uint8_t>(v >> (8 * k));
     }
     const __m256i lut = _mm256_setr_epi8(0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4, 0, 1, 1, 2, 1, 2, 2, 3, 1, 2,
                                          2, 3, 2, 3, 3, 4);
@@ -85,8 +86,9 @@ class CostRows {
         for (int k = 0; k < 8; ++k) {
           const __m256i v = _mm256_xor_si256(
               lb[k], _mm256_loadu_si256(reinterpret_cast<const __m256i*>(base + static_cast<size_t>(k) * stride + d0)));
-          acc = _mm256_add_epi8(acc, _mm256_add_epi8(_mm256_shuffle_epi8(lut, _mm256_and_si256(v, low)),
-                                                     _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16(v, 4), low))));
+          acc = _mm256_add_epi8(
+              acc, _mm256_add_epi8(_mm256_shuffle_epi8(lut, _mm256_and_si256(v, low)),
+                                   _mm256_shuffle_epi8(lut, _mm256_and_si256(_mm256_srli_epi16(v, 4), low))));
         }
         if (d0 + 32 <= s_.dp)
           _mm256_storeu_si256(reinterpret_cast<__m256i*>(c + d0), acc);
@@ -153,8 +155,8 @@ class Scan {
   // One row: costs c (w x dp), guide rows of this and the previous row in scan order (prev =
   // nullptr on the first row); the sum of the paths into out (w x dp).
   template <bool kEight>
-  __attribute__((noinline)) void Row(const Stripe& s, const std::uint8_t* c_row, const std::uint8_t* g_row, const std::uint8_t* g_prev,
-           bool forward, std::int16_t* out) {
+  __attribute__((noinline)) void Row(const Stripe& s, const std::uint8_t* c_row, const std::uint8_t* g_row,
+                                     const std::uint8_t* g_prev, bool forward, std::int16_t* out) {
     const int w = w_, dp = dp_, stride = stride_, sg = forward ? 1 : -1;
     std::int16_t* hprev = horiz_.data() + kPad;
     std::int16_t* hcur = horiz_.data() + stride + kPad;
@@ -274,6 +276,97 @@ void WtaRow(const Stripe& s, const std::int16_t* fwd, const std::int16_t* bwd, s
   }
 }
 
+// Right-to-left path of one row, added to the other paths' sum of the row (fwd), with each
+// pixel's winner taken on the fly: the one pass of the three-path mode needs no cost volume.
+class BackwardHorizontal {
+ public:
+  BackwardHorizontal(const Stripe& s) : s_(s), stride_(s.dp + 2 * kPad) {
+    buf_.assign(2 * static_cast<size_t>(stride_), kFar);
+    tmp_.assign(static_cast<size_t>(s.dp) + 2 * kPad, kFar);
+    for (int g = 0; g < 256; ++g)
+      p2_of_[static_cast<size_t>(g)] =
+          static_cast<std::int16_t>(s.p2_grad > 0 ? std::max(s.p1 + 1, s.p2 * s.p2_grad / (s.p2_grad + g)) : s.p2);
+  }
+
+  void Row(const std::uint8_t* c_row, const std::uint8_t* g_row, const std::int16_t* fwd, WtaPixel* out) {
+    const int w = s_.w, dp = s_.dp;
+    std::int16_t* prev = buf_.data() + kPad;
+    std::int16_t* cur = buf_.data() + stride_ + kPad;
+    std::int16_t* tmp = tmp_.data() + kPad;
+    std::fill_n(prev, dp, std::int16_t{0});
+    int hmin = 0;
+    const V vp1 = Set1(s_.p1), far = Set1(kFar), step = Set1(kL);
+    V iota;
+    {
+      alignas(32) std::int16_t lanes[kL];
+      for (int i = 0; i < kL; ++i) lanes[i] = static_cast<std::int16_t>(i);
+      iota = LoadV(lanes);
+    }
+    for (int x = w - 1; x >= 0; --x) {
+      const int p2 = x < w - 1 ? p2_of_[static_cast<size_t>(std::abs(g_row[x] - g_row[x + 1]))] : s_.p2;
+      const V vmin = Set1(hmin), vp2 = Set1(hmin + p2);
+      const int d_end = std::min(s_.d_count, x - s_.margin + 1);
+      const int n = d_end >= 3 ? (d_end + kL - 1) / kL * kL : 0;
+      const V last = Set1(d_end - 1);
+      const std::uint8_t* c = c_row + static_cast<size_t>(x) * dp;
+      const std::int16_t* f = fwd + static_cast<size_t>(x) * dp;
+      V acc = far, bmin = far, bidx = far, idx = iota;
+      for (int j = 0; j < dp; j += kL) {
+        const V m = Min(Min(LoadV(prev + j), Adds(LoadV(prev + j - 1), vp1)), Min(Adds(LoadV(prev + j + 1), vp1), vp2));
+        const V lr = Subs(Adds(LoadCost(c + j), m), vmin);
+        StoreV(cur + j, lr);
+        acc = Min(acc, lr);
+        if (j < n) {
+          V t = Adds(lr, LoadV(f + j));
+          if (j + kL > d_end) t = Blend(t, far, Gt(idx, last));  // d >= d_end: not searched
+          StoreV(tmp + j, t);
+          bidx = Blend(bidx, idx, Gt(bmin, t));  // strictly better: the first d wins ties
+          bmin = Min(bmin, t);
+          idx = Adds(idx, step);
+        }
+      }
+      hmin = HMin(acc);
+      std::swap(prev, cur);
+      WtaPixel& r = out[x];
+      r = WtaPixel{};
+      if (n == 0) continue;
+      const int best = HMin(bmin);
+      const int d1 = HMin(Blend(far, bidx, Eq(bmin, Set1(best))));
+      r.d = static_cast<std::int16_t>(d1);
+      r.best = static_cast<std::int16_t>(best);
+      r.left = d1 > 0 ? tmp[d1 - 1] : kFar;
+      r.right = d1 + 1 < d_end ? tmp[d1 + 1] : kFar;
+      tmp[d1] = kFar;
+      if (d1 > 0) tmp[d1 - 1] = kFar;
+      if (d1 + 1 < n) tmp[d1 + 1] = kFar;
+      V m2 = far;
+      for (int j = 0; j < n; j += kL) m2 = Min(m2, LoadV(tmp + j));
+      r.second = static_cast<std::int16_t>(HMin(m2));
+    }
+  }
+
+ private:
+  const Stripe& s_;
+  int stride_;
+  std::vector<std::int16_t> buf_, tmp_;
+  std::array<std::int16_t, 256> p2_of_;
+};
+
+// Three paths in one pass down the rows: left-to-right and top-down (Scan), then right-to-left
+// with the winners. Only one row of costs and sums is kept.
+void MatchOnePass(const Stripe& s, WtaPixel* wta) {
+  Scan scan(s.w, s.dp);
+  scan.Reset(s);
+  CostRows costs(s);
+  BackwardHorizontal back(s);
+  auto guide = [&](int y) { return s.guide + static_cast<size_t>(y) * s.w; };
+  for (int y = s.scan_begin; y < s.out_end; ++y) {
+    costs.Row(y, s.cost);
+    scan.template Row<false>(s, s.cost, guide(y), y > s.scan_begin ? guide(y - 1) : nullptr, true, s.sum);
+    if (y >= s.out_begin) back.Row(s.cost, guide(y), s.sum, wta + static_cast<size_t>(y) * s.w);
+  }
+}
+
 template <bool kEight>
 void Match(const Stripe& s, WtaPixel* wta) {
   const size_t row = static_cast<size_t>(s.w) * s.dp;
@@ -294,14 +387,17 @@ void Match(const Stripe& s, WtaPixel* wta) {
     const size_t i = static_cast<size_t>(y - s.scan_begin);
     scan.template Row<kEight>(s, s.cost + i * row, guide(y), y < s.scan_end - 1 ? guide(y + 1) : nullptr, false,
                               back.data());
-    if (y < s.out_end) WtaRow(s, s.sum + i * row, back.data(), tmp_buf.data() + kPad, wta + static_cast<size_t>(y) * s.w);
+    if (y < s.out_end)
+      WtaRow(s, s.sum + i * row, back.data(), tmp_buf.data() + kPad, wta + static_cast<size_t>(y) * s.w);
   }
 }
 
 }  // namespace
 
 void MatchStripe(const Stripe& s, WtaPixel* wta) {
-  if (s.eight_paths)
+  if (s.paths == 3)
+    MatchOnePass(s, wta);
+  else if (s.paths == 8)
     Match<true>(s, wta);
   else
     Match<false>(s, wta);
