@@ -39,7 +39,7 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, depth_matcher = "semi";
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, depth_matcher = "dense";
   input::RosTopics topics;
   bool mono = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
@@ -47,7 +47,9 @@ struct Args {
 };
 
 int Run(int argc, char** argv) {
-  CLI::App app{"lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, a ROS 1 .bag, an EuRoC mav0 folder or two image folders"};
+  CLI::App app{
+      "lsd_slam_cli: metric stereo LSD-SLAM on a .mov, an .mcap, a ROS 1 .bag, an EuRoC mav0 folder or two image "
+      "folders"};
   app.footer(
       "Outputs in -o DIR: trajectory.tum, keyframes.tum, cloud.ply, stats.json, options.yaml, stereo_options.yaml.\n"
       "Exit codes: 0 ok, 2 usage, 65 bad calibration/config/data, 66 input missing, 73 output not writable or not\n"
@@ -77,7 +79,7 @@ int Run(int argc, char** argv) {
       ->check(CLI::Range(0, 0) | CLI::Range(8, 1024))
       ->capture_default_str();
   app.add_option("--depth-matcher", a.depth_matcher,
-                 "stereo depth the map fuses: dense (SGM) or semi (gradient pixels only)")
+                 "stereo depth the map fuses: dense (SGM, the default) or semi (gradient pixels only)")
       ->check(CLI::IsMember({"dense", "semi"}))
       ->capture_default_str();
   app.add_option("--sigma-d", a.sigma_d, "disparity noise of a confident match [px]")->capture_default_str();

@@ -44,10 +44,14 @@ struct StereoSlamOptions {
   // DisparityStats tells).
   MatcherOptions matcher = AutoRangeMatcher();
   // The measurement the map fuses: serdp's dense SGM matcher (dense_matcher, issue 16 item 2:
-  // at least as accurate as OpenCV SGBM_3WAY at >= half the pixels, with a per-pixel sigma) or
-  // the semi-dense gradient-pixel matcher above. Both use the range resolved into
-  // matcher.max_disparity; sgm.max_disparity is ignored.
-  bool dense_matcher = false;
+  // more accurate than OpenCV SGBM_3WAY at >= half the pixels, with a per-pixel sigma) or the
+  // semi-dense gradient-pixel matcher above. Both use the range resolved into
+  // matcher.max_disparity; sgm.max_disparity is ignored. Dense by default: on the sim orbits it
+  // halved the SE(3) ATE (docs/stereo.md, "Which matcher the map trusts").
+  bool dense_matcher = true;
+  // Dense matches are fused only where the left image's 3x3 maximum gradient reaches this
+  // (grey levels / px, as lsdslam min_use_grad); 0 = every match.
+  double dense_min_gradient = 0;
   SgmOptions sgm;
   double min_depth_m = 0.25;
   double sigma_d_px = 0.5;       // disparity noise of a fully confident match

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <sstream>
 #include <mutex>
@@ -62,6 +63,8 @@ void StereoSlamOptions::Validate() const {
   MatcherOptions m = matcher;
   if (m.max_disparity == 0) m.max_disparity = m.min_disparity + 3;  // resolved from min_depth_m later
   m.Validate();
+  SERDP_CHECK_ARG(dense_min_gradient >= 0 && std::isfinite(dense_min_gradient),
+                  "StereoSlamOptions.dense_min_gradient must be >= 0");
   SgmOptions g = sgm;
   g.max_disparity = m.max_disparity;
   g.Validate();
@@ -79,6 +82,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Section("rectifier", rectifier);
   y.Section("matcher", matcher);
   y.Field("dense_matcher", dense_matcher);
+  y.Field("dense_min_gradient", dense_min_gradient);
   y.Section("sgm", sgm);
   y.Field("min_depth_m", min_depth_m);
   y.Field("sigma_d_px", sigma_d_px);
@@ -213,14 +217,26 @@ DepthMeasurementImage StereoSlam::Measure(const cv::Mat& left_rect, const cv::Ma
     impl_->disparity.at_limit += d.limit_hits;
   }
   const InverseDepthMap inv = DisparityToInverseDepth(d, impl_->model);
+  // Dense depth on flat pixels adds tracking and mapping work but little information: keep the
+  // pixels whose 3x3 maximum gradient reaches dense_min_gradient (as the map's own min_use_grad).
+  cv::Mat keep;
+  if (impl_->opt.dense_matcher && impl_->opt.dense_min_gradient > 0) {
+    cv::Mat gx, gy, mag;
+    cv::Sobel(left_rect, gx, CV_32F, 1, 0, 1, 0.5);  // central differences / 2
+    cv::Sobel(left_rect, gy, CV_32F, 0, 1, 1, 0.5);
+    cv::magnitude(gx, gy, mag);
+    cv::dilate(mag, mag, cv::Mat());
+    keep = mag >= impl_->opt.dense_min_gradient;
+  }
   DepthMeasurementImage m;
   m.idepth = ImageF(inv.idepth.cols, inv.idepth.rows, 0.f);
   m.var = ImageF(inv.idepth.cols, inv.idepth.rows, 0.f);
   for (int y = 0; y < inv.idepth.rows; ++y) {
     const float* r = inv.idepth.ptr<float>(y);
     const float* v = inv.variance.ptr<float>(y);
+    const std::uint8_t* k = keep.empty() ? nullptr : keep.ptr<std::uint8_t>(y);
     for (int x = 0; x < inv.idepth.cols; ++x)
-      if (std::isfinite(r[x]) && r[x] > 0 && std::isfinite(v[x]) && v[x] > 0) {
+      if (std::isfinite(r[x]) && r[x] > 0 && std::isfinite(v[x]) && v[x] > 0 && (!k || k[x])) {
         m.idepth(x, y) = r[x];
         m.var(x, y) = v[x];
       }
