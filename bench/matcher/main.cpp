@@ -3,7 +3,8 @@
 // interleaved repeats and their ratio, with bad-2 and ground-truth coverage for the record.
 // Pairs: Middlebury cone (64 px) and Cloth3 (128 px) from --data, and a rendered 640x480 tank
 // pair searched to 0.25 m (the SLAM's default range; --no-sim skips it).
-//   serdp_bench_matcher [--data DIR] [--repeat 15] [--only dense|sgbm] [--no-sim]
+//   serdp_bench_matcher [--data DIR] [--repeat 15] [--only dense|sgbm] [--no-sim] [--paths N]
+//                       [--max-volume-cells C]
 // stdout: one JSON object per pair. Exit codes as every tool (docs/cli.md): 66 data missing.
 #include <CLI/CLI.hpp>
 #include <opencv2/imgcodecs.hpp>
@@ -83,9 +84,10 @@ double TimeMs(const std::function<void()>& f) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
-void Bench(const Pair& p, int repeat, const std::string& only, int paths) {
+void Bench(const Pair& p, int repeat, const std::string& only, int paths, double max_volume) {
   SgmOptions go;
   if (paths > 0) go.paths = paths;
+  if (max_volume > 0) go.max_volume_cells = max_volume;
   go.max_disparity = p.max_disp;
   SgbmOptions so;
   so.max_disparity = p.max_disp;
@@ -130,6 +132,7 @@ int Run(int argc, char** argv) {
   int repeat = 15;
   bool no_sim = false;
   int paths = 0;
+  double max_volume = 0;
   app.add_option("--data", data, "shared data folder (holds middlebury/)")->capture_default_str();
   app.add_option("--repeat", repeat, "timed runs per method and pair (median)")
       ->check(CLI::Range(1, 1000))
@@ -137,13 +140,16 @@ int Run(int argc, char** argv) {
   app.add_option("--only", only, "time one method only (for a profiler)")->check(CLI::IsMember({"dense", "sgbm"}));
   app.add_flag("--no-sim", no_sim, "skip the rendered 640x480 pair");
   app.add_option("--paths", paths, "dense: SGM paths (3, 4 or 8) instead of the default");
+  app.add_option("--max-volume-cells", max_volume,
+                 "dense: match at half resolution above this many cells (default SgmOptions')")
+      ->check(CLI::PositiveNumber);
   tools::Parse(app, argc, argv);
   const fs::path mb = fs::path(data) / "middlebury";
   std::vector<Pair> pairs = {
       Middlebury(mb, "cone", "cone/im2.png", "cone/im6.png", "cone/disp2.png", 4.0, 64),
       Middlebury(mb, "Cloth3", "Cloth3/view1.png", "Cloth3/view5.png", "Cloth3/disp1.png", 2.0, 128)};
   if (!no_sim) pairs.push_back(SimPair());
-  for (const Pair& p : pairs) Bench(p, repeat, only, paths);
+  for (const Pair& p : pairs) Bench(p, repeat, only, paths, max_volume);
   return exit_code::kOk;
 }
 
