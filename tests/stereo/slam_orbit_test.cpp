@@ -96,6 +96,7 @@ TEST(StereoSlam, CliErrors) {
   EXPECT_EQ(serdp::test::RunCommand(tool + " /nonexistent/mav0 -q -o " + (serdp::test::TempDir() / "x").string(), &o),
             66);
   EXPECT_EQ(serdp::test::RunCommand(tool + " --bogus", &o), 2);
+  EXPECT_EQ(serdp::test::RunCommand(tool + " --depth-matcher sgbm " + serdp::test::TempDir().string(), &o), 2);
   EXPECT_EQ(serdp::test::RunCommand(tool + " --left " + serdp::test::TempDir().string(), &o), 2);
 }
 
