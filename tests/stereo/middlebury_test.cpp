@@ -5,6 +5,8 @@
 //   cone   SGBM      4.53 %                  81.2 %
 //   Cloth3 serdp     1.24 %                  45.6 %
 //   Cloth3 SGBM      1.33 %                  78.7 %
+// The dense SGM matcher is bounded by SGBM_3WAY computed in the same test (measured: cone 2.42 %
+// at 82.9 % of the GT pixels, Cloth3 0.80 % at 86.2 %).
 #include <gtest/gtest.h>
 
 #include <cmath>
