@@ -5,10 +5,18 @@
 //   cone   SGBM      4.53 %                  81.2 %
 //   Cloth3 serdp     1.24 %                  45.6 %
 //   Cloth3 SGBM      1.33 %                  78.7 %
+// The dense SGM matcher is bounded by SGBM_3WAY computed in the same test (measured: cone 2.42 %
+// at 82.9 % of the GT pixels, Cloth3 0.80 % at 86.2 %).
 #include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 
 #include "core/error.h"
 #include "lsdslam/stereo/disparity.h"
+#include "lsdslam/stereo/sgm.h"
 #include "stereo_test_util.h"
 #include "test_util.h"
 
@@ -82,6 +90,68 @@ TEST(Middlebury, Cloth3Sgbm) {
   EXPECT_GT(s.density, 0.75);
 }
 
+// Issue 16 item 2: the dense matcher (the depth the map can trust) against OpenCV SGBM_3WAY
+// with the issue's settings (block 5, P1 8*25, P2 32*25, uniqueness 10, speckle 100 / 2,
+// disp12MaxDiff 1, the same range), both computed here on the same pair: bad-2 among matched
+// pixels no worse than SGBM's, at least half of the pixels with ground truth matched. Missing
+// data fails (never skips): the bound is the point of the test.
+void DenseVersusSgbm(const Case& c) {
+  const auto dir = serdp::test::SharedDataDir();
+  ASSERT_FALSE(dir.empty()) << "../shared/data not found (set SERDP_SHARED_DIR)";
+  ASSERT_TRUE(std::filesystem::exists(dir / c.gt)) << "missing " << (dir / c.gt);
+  const auto d = Load(c);
+  SgbmOptions so;
+  so.max_disparity = c.max_disp;
+  SgmOptions go;
+  go.max_disparity = c.max_disp;
+  const auto sgbm = ScoreDisparity(ComputeSgbmDisparity(d.left, d.right, so).disparity, d.gt);
+  const auto dense = ScoreDisparity(ComputeSgmDisparity(d.left, d.right, go).disparity, d.gt);
+  std::printf("%s: dense bad1 %.4f bad2 %.4f gt_coverage %.3f | SGBM_3WAY bad1 %.4f bad2 %.4f gt_coverage %.3f\n",
+              c.left, dense.bad1, dense.bad2, dense.gt_coverage, sgbm.bad1, sgbm.bad2, sgbm.gt_coverage);
+  ASSERT_GT(sgbm.evaluated, 10000u);
+  EXPECT_LE(dense.bad2, sgbm.bad2);
+  EXPECT_GE(dense.gt_coverage, 0.5);
+}
+
+TEST(Middlebury, ConeDenseAtLeastAsGoodAsSgbm) { DenseVersusSgbm(kCone); }
+TEST(Middlebury, Cloth3DenseAtLeastAsGoodAsSgbm) { DenseVersusSgbm(kCloth); }
+
+// The SSE2 and AVX2 kernels compute the same sums, so the same disparities, in every path mode.
+TEST(Sgm, Sse2AndAvx2Agree) {
+  SERDP_REQUIRE_SHARED(kCone.gt);
+  if (!SgmUsesAvx2()) GTEST_SKIP() << "this CPU has no AVX2: only the SSE2 kernels can run";
+  const auto d = Load(kCone);
+  for (int paths : {3, 4, 8}) {
+    SgmOptions o;
+    o.max_disparity = kCone.max_disp;
+    o.paths = paths;
+    const cv::Mat a = ComputeSgmDisparity(d.left, d.right, o).disparity;
+    setenv("SERDP_SGM_NO_AVX2", "1", 1);
+    const cv::Mat b = ComputeSgmDisparity(d.left, d.right, o).disparity;
+    unsetenv("SERDP_SGM_NO_AVX2");
+    ASSERT_GT(ScoreDisparity(a, d.gt).gt_coverage, 0.5) << paths;
+    int differ = 0;
+    for (int y = 0; y < a.rows; ++y)
+      for (int x = 0; x < a.cols; ++x) {
+        const float p = a.at<float>(y, x), q = b.at<float>(y, x);
+        differ += !(p == q || (std::isnan(p) && std::isnan(q)));
+      }
+    EXPECT_EQ(differ, 0) << paths << " paths";
+  }
+}
+
+TEST(Sgm, RejectsBadInput) {
+  cv::Mat a(40, 200, CV_8U, cv::Scalar(0)), b(41, 200, CV_8U, cv::Scalar(0));
+  EXPECT_THROW(ComputeSgmDisparity(a, b), InvalidArgument);
+  EXPECT_THROW(ComputeSgmDisparity(cv::Mat(), a), InvalidArgument);
+  SgmOptions o;
+  o.max_disparity = 195;  // wider than the 200 px pair allows with the census margin (nd + 10)
+  EXPECT_THROW(ComputeSgmDisparity(a, a, o), InvalidArgument);
+  o = {};
+  o.p2 = o.p1 - 1;
+  EXPECT_THROW(o.Validate(), InvalidArgument);
+}
+
 // Wide ranges are searched coarse-to-fine (MatcherOptions::coarse_to_fine_above). Forced on
 // for the given pairs it must stay about as accurate and dense as the full search.
 TEST(Middlebury, CoarseToFineKeepsAccuracy) {
@@ -98,8 +168,8 @@ TEST(Middlebury, CoarseToFineKeepsAccuracy) {
     SCOPED_TRACE(c.left);
     ASSERT_GT(a.evaluated, 10000u);
     ASSERT_GT(b.evaluated, 10000u);
-    std::printf("%s: full bad2 %.4f density %.3f | coarse-to-fine bad2 %.4f density %.3f\n", c.left, a.bad2,
-                a.density, b.bad2, b.density);
+    std::printf("%s: full bad2 %.4f density %.3f | coarse-to-fine bad2 %.4f density %.3f\n", c.left, a.bad2, a.density,
+                b.bad2, b.density);
     // Measured: cone 0.0484 / 0.391 full, 0.0458 / 0.393 coarse-to-fine; Cloth3 0.0124 / 0.456,
     // 0.0140 / 0.463.
     EXPECT_LT(b.bad2, a.bad2 + 0.003);
