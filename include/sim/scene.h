@@ -16,7 +16,9 @@
 
 namespace serdp::sim {
 
-enum class FloorKind { kConcrete, kGravel };
+// kUniform: plain floor and wall of one grey each, no texture (a CAD-like backdrop: only object
+// edges carry information).
+enum class FloorKind { kConcrete, kGravel, kUniform };
 
 enum class ObjectType {
   kCinderblock,     // 0.39 x 0.19 x 0.19 m block with two vertical holes; size = length [m]
@@ -47,6 +49,7 @@ struct ObjectSpec {
   Eigen::Vector3d dims{0.1, 0.1, 0.1};
   double albedo = -1;    // optical albedo in [0,1]; <0 = type default
   double acoustic = -1;  // acoustic reflectivity; <0 = type default
+  bool flat = false;     // untextured: every face one albedo (flat-shaded CAD look)
   ChessboardSpec board;  // kChessboard only
 };
 
@@ -73,7 +76,11 @@ struct SceneSpec {
 // Oceanography-tank variant (gravel floor, UXO, fiducial, four steel spheres).
 SceneSpec DefaultTankScene();
 SceneSpec DefaultGravelScene();
-// "tank" | "gravel" | path to a scene YAML file. Throws InvalidArgument / FormatError / IoError.
+// CAD-like scene: flat-shaded untextured boxes and a sphere (albedo 0.2..0.85) standing within
+// 0.1 m of the tank centre on a uniform grey floor (FloorKind::kUniform). Seen from the
+// close gantry of ApplyScenePreset("cad") they are 0.3-0.5 m away and only their edges carry information.
+SceneSpec DefaultCadScene();
+// "tank" | "gravel" | "cad" | path to a scene YAML file. Throws InvalidArgument / FormatError / IoError.
 SceneSpec LoadSceneSpec(const std::string& name_or_path);
 // OpenCV FileStorage YAML (format in docs/sim.md).
 SceneSpec ReadSceneSpec(const std::filesystem::path& path);

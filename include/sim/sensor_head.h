@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <memory>
 #include <optional>
+#include <string>
 #include <variant>
 
 #include "core/camera.h"
@@ -42,6 +43,11 @@ struct SensorHeadOptions {
   bool realtime = false;   // Next() waits until the clock reaches the sample time
   void Validate() const;
 };
+
+// What a built-in scene name sets besides the scene (serdp_sim --scene NAME, before the other
+// flags): "cad" is seen from a close gantry (arm 0.3 m, head 0.25 m up: its objects 0.3-0.5 m
+// away) at exposure 0.2, so the head lights at that range do not saturate. Other names: nothing.
+void ApplyScenePreset(const std::string& scene_name, SensorHeadOptions* head);
 
 // Fire configuration equivalent to the sonar options (8-bit, v2, metres, simple return).
 oculus::FireConfig FireConfigFor(const SonarOptions& sonar);

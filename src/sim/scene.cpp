@@ -24,6 +24,7 @@ using detail::FilteredSquare;
 double Scene::Impl::FloorTexture(double x, double y) const {
   const uint32_t seed = spec.texture_seed * 7919u + 11u;
   const Vector3d p(x, y, 0);
+  if (spec.tank.floor == FloorKind::kUniform) return floor_mat.albedo;
   if (spec.tank.floor == FloorKind::kGravel) {
     // Stones ~2.5 cm with dark crevices and per-stone tone, plus fine grain.
     const double cell = 0.022;
@@ -45,6 +46,7 @@ double Scene::Impl::FloorTexture(double x, double y) const {
 }
 
 double Scene::Impl::WallTexture(double u, double z) const {
+  if (spec.tank.floor == FloorKind::kUniform) return wall_mat.albedo;
   const uint32_t seed = spec.texture_seed * 104729u + 5u;
   const Vector3d p(u, z, 0);
   const double big = Fbm3(p / 0.3, 3, seed);
@@ -218,6 +220,8 @@ Scene::Scene(const SceneSpec& spec) : impl_(std::make_unique<Impl>()) {
         obj.reflector_strength = os.acoustic >= 0 ? os.acoustic : 1.0;
         break;
     }
+    if (os.flat)
+      for (Part& p : obj.parts) p.mat.tex = Tex::kUniform;
     // Bounding sphere in object coordinates from the parts' corners.
     Eigen::AlignedBox3d box;
     for (Part& p : obj.parts) {

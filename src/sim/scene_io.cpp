@@ -50,6 +50,7 @@ Eigen::Vector3d ReadVec(const cv::FileNode& n, const char* key, const Eigen::Vec
 SceneSpec LoadSceneSpec(const std::string& name_or_path) {
   if (name_or_path == "tank") return DefaultTankScene();
   if (name_or_path == "gravel") return DefaultGravelScene();
+  if (name_or_path == "cad") return DefaultCadScene();
   return ReadSceneSpec(name_or_path);
 }
 
@@ -87,8 +88,10 @@ SceneSpec ReadSceneSpec(const std::filesystem::path& path) {
         t.floor = FloorKind::kConcrete;
       } else if (f == "gravel") {
         t.floor = FloorKind::kGravel;
+      } else if (f == "uniform") {
+        t.floor = FloorKind::kUniform;
       } else {
-        throw FormatError("scene " + where + ": tank.floor must be concrete or gravel, got '" + f + "'");
+        throw FormatError("scene " + where + ": tank.floor must be concrete, gravel or uniform, got '" + f + "'");
       }
     }
   }
@@ -111,6 +114,7 @@ SceneSpec ReadSceneSpec(const std::filesystem::path& path) {
       o.dims = ReadVec(n, "dims", o.dims, w);
       o.albedo = ReadNum(n, "albedo", -1);
       o.acoustic = ReadNum(n, "acoustic", -1);
+      o.flat = ReadNum(n, "flat", 0) != 0;
       o.board.cols = static_cast<int>(ReadNum(n, "cols", o.board.cols));
       o.board.rows = static_cast<int>(ReadNum(n, "rows", o.board.rows));
       o.board.square = ReadNum(n, "square", o.board.square);
@@ -138,7 +142,10 @@ void WriteSceneSpec(const std::filesystem::path& path, const SceneSpec& s) {
   fs << "center"
      << "[" << s.tank.center.x() << s.tank.center.y() << "]";
   fs << "floor_z" << s.tank.floor_z << "wall_height" << s.tank.wall_height << "water_depth" << s.tank.water_depth;
-  fs << "floor" << (s.tank.floor == FloorKind::kGravel ? "gravel" : "concrete");
+  fs << "floor"
+     << (s.tank.floor == FloorKind::kGravel    ? "gravel"
+         : s.tank.floor == FloorKind::kUniform ? "uniform"
+                                               : "concrete");
   fs << "texture_resolution" << s.tank.texture_resolution;
   fs << "}";
   fs << "objects"
@@ -158,6 +165,7 @@ void WriteSceneSpec(const std::filesystem::path& path, const SceneSpec& s) {
          << "[" << o.dims.x() << o.dims.y() << o.dims.z() << "]";
     if (o.albedo >= 0) fs << "albedo" << o.albedo;
     if (o.acoustic >= 0) fs << "acoustic" << o.acoustic;
+    if (o.flat) fs << "flat" << 1;
     if (o.type == ObjectType::kChessboard)
       fs << "cols" << o.board.cols << "rows" << o.board.rows << "square" << o.board.square << "margin"
          << o.board.margin;

@@ -155,4 +155,37 @@ SceneSpec DefaultGravelScene() {
   return s;
 }
 
+SceneSpec DefaultCadScene() {
+  SceneSpec s;
+  s.name = "cad";
+  s.tank.floor = FloorKind::kUniform;
+  const Eigen::Vector2d c = s.tank.center;
+  const double z = s.tank.floor_z;
+  // Boxes of different greys, sizes and yaws (edges in every direction) and one sphere, around
+  // the tank centre; the floor is albedo 0.5.
+  struct B {
+    double dx, dy, yaw, albedo;
+    Eigen::Vector3d dims;
+  };
+  for (const B& b : {B{0.0, 0.0, 20, 0.85, {0.07, 0.05, 0.05}}, B{0.075, -0.045, -35, 0.2, {0.04, 0.08, 0.03}},
+                     B{-0.06, 0.045, 10, 0.7, {0.04, 0.04, 0.09}}, B{0.05, 0.075, 55, 0.3, {0.05, 0.03, 0.07}},
+                     B{-0.085, -0.04, -70, 0.8, {0.03, 0.06, 0.02}}}) {
+    ObjectSpec o;
+    o.type = ObjectType::kBox;
+    o.flat = true;
+    o.albedo = b.albedo;
+    o.dims = b.dims;
+    o.pose = PoseFromXyzYpr({c.x() + b.dx, c.y() + b.dy, z}, b.yaw);
+    s.objects.push_back(o);
+  }
+  ObjectSpec sp;
+  sp.type = ObjectType::kSphere;
+  sp.flat = true;
+  sp.radius = 0.03;
+  sp.albedo = 0.3;
+  sp.pose = PoseFromXyzYpr({c.x() - 0.015, c.y() - 0.085, z + 0.03}, 0);
+  s.objects.push_back(sp);
+  return s;
+}
+
 }  // namespace serdp::sim

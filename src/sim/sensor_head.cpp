@@ -33,6 +33,13 @@ SonarExtrinsic DefaultSonarExtrinsic(double baseline) {
   return e;
 }
 
+void ApplyScenePreset(const std::string& scene_name, SensorHeadOptions* head) {
+  if (scene_name != "cad") return;
+  head->gantry.arm_radius = 0.3;
+  head->gantry.head_height = 0.25;
+  head->cameras.exposure = 0.2;
+}
+
 void SensorHeadOptions::Validate() const {
   scene.Validate();
   if (trajectory.empty()) gantry.Validate();

@@ -6,6 +6,8 @@
 #include <fstream>
 
 #include "core/error.h"
+#include "sim/motion.h"
+#include "sim/sensor_head.h"
 #include "test_util.h"
 
 namespace serdp::sim {
@@ -95,6 +97,61 @@ TEST(SimScene, PlyHasHeaderAndPoints) {
   const auto header_end = f.tellg();
   f.seekg(0, std::ios::end);
   EXPECT_EQ(static_cast<size_t>(f.tellg() - header_end), n * 27);
+}
+
+
+// The cad scene: flat-shaded objects on a uniform floor, 0.3-0.5 m from its close orbit.
+TEST(SimScene, CadSceneIsFlatAndNearFromItsOrbit) {
+  const SceneSpec s = LoadSceneSpec("cad");
+  EXPECT_EQ(s.name, "cad");
+  EXPECT_EQ(s.tank.floor, FloorKind::kUniform);
+  ASSERT_GE(s.objects.size(), 4u);
+  for (const ObjectSpec& o : s.objects) EXPECT_TRUE(o.flat);
+  // Round trip keeps the uniform floor and the flat flag.
+  const auto path = test::TempDir("cad") / "scene.yaml";
+  WriteSceneSpec(path, s);
+  const SceneSpec r = ReadSceneSpec(path);
+  EXPECT_EQ(r.tank.floor, FloorKind::kUniform);
+  ASSERT_EQ(r.objects.size(), s.objects.size());
+  for (const ObjectSpec& o : r.objects) EXPECT_TRUE(o.flat);
+  Scene scene(s);
+  // Albedo is one value per face and one for the whole floor: no texture anywhere.
+  Hit h;
+  const Eigen::Vector3d top = s.objects[0].pose * Eigen::Vector3d(0, 0, 0.3);
+  double a0 = -1;
+  for (double dx : {-0.02, 0.0, 0.017}) {
+    const Ray ray{top + Eigen::Vector3d(dx, 0.01, 0), {0, 0, -1}};
+    ASSERT_TRUE(scene.Intersect(ray, 1, &h));
+    EXPECT_EQ(h.object, 0);
+    const double a = scene.Albedo(ray, h, 1e-4);
+    if (a0 < 0) a0 = a;
+    EXPECT_DOUBLE_EQ(a, a0);
+  }
+  EXPECT_DOUBLE_EQ(a0, s.objects[0].albedo);
+  double f0 = -1;
+  for (double x : {-0.6, 0.5, 0.8}) {
+    const Ray ray{{x, -0.5, 0.5}, {0, 0, -1}};
+    ASSERT_TRUE(scene.Intersect(ray, 2, &h));
+    EXPECT_EQ(h.object, -1);
+    const double a = scene.Albedo(ray, h, 1e-4);
+    if (f0 < 0) f0 = a;
+    EXPECT_DOUBLE_EQ(a, f0);
+  }
+  // From the preset's close gantry (arm 0.3 m, head 0.25 m), the objects' centres are 0.3-0.5 m
+  // from the camera at any arm angle.
+  SensorHeadOptions head;
+  ApplyScenePreset("cad", &head);
+  for (double yaw : {-110.0, -50.0, 10.0}) {
+    GantryOptions g = head.gantry;
+    g.arm_yaw_start_deg = g.arm_yaw_end_deg = yaw;
+    g.head_yaw_sweep_deg = 0;
+    const Eigen::Vector3d cam = GantryMotion(g).WorldFromHead(0).translation();
+    for (const ObjectSpec& o : s.objects) {
+      const Eigen::Vector3d c = o.pose * Eigen::Vector3d(0, 0, o.type == ObjectType::kBox ? o.dims.z() / 2 : 0);
+      EXPECT_GT((c - cam).norm(), 0.28) << yaw;
+      EXPECT_LT((c - cam).norm(), 0.52) << yaw;
+    }
+  }
 }
 
 }  // namespace

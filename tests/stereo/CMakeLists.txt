@@ -25,3 +25,5 @@ serdp_add_test(NAME stereo/disparity_range SRCS disparity_range_test.cpp LIBS se
 if(TARGET lsd_slam_cli)
   add_dependencies(test_stereo_disparity_range lsd_slam_cli)
 endif()
+# Issue 16 item 3: scenes unlike ours (cad, wide baseline, narrow lens).
+serdp_add_test(NAME stereo/slam_scenes SRCS slam_scenes_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 600)

@@ -4,6 +4,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <regex>
@@ -44,9 +45,10 @@ int Run(int argc, char** argv) {
   std::string scene = "tank", trajectory = "orbit", size = "640x480", out_dir, sonar_mode = "hf";
   int frames = 100, beams = 512, verbosity = 0;
   double fps = 30, sonar_rate = 10, turbidity = 0, sonar_range = 2.0, exposure_time = 0, wobble = 0, orbit_deg = 0;
+  double baseline = 0, focal = 0, hfov = 0, arm_radius = 0, head_height = 0, exposure = 0;
   uint64_t seed = 1;
   bool bench = false, no_depth = false, no_ply = false, quiet = false, force = false;
-  app.add_option("--scene", scene, "tank | gravel | calib-target | scene YAML file")->capture_default_str();
+  app.add_option("--scene", scene, "tank | gravel | cad | calib-target | scene YAML file")->capture_default_str();
   app.add_option("--trajectory", trajectory, "orbit (gantry) | TUM file (left camera, world frame)")
       ->capture_default_str();
   app.add_option("--frames", frames, "stereo frames to render")->capture_default_str()->check(CLI::Range(1, 1000000));
@@ -58,6 +60,17 @@ int Run(int argc, char** argv) {
   app.add_option("--turbidity", turbidity, "water attenuation coefficient [1/m] (0 = clear)")
       ->capture_default_str()
       ->check(CLI::Range(0.0, 20.0));
+  app.add_option("--baseline", baseline, "stereo baseline [m] (default 0.15)")->check(CLI::Range(0.01, 2.0));
+  auto* focal_opt = app.add_option("--focal", focal, "focal length [px] (default 0.85 x width)")
+                        ->check(CLI::Range(10.0, 100000.0));
+  app.add_option("--hfov", hfov, "horizontal field of view [deg] instead of --focal")
+      ->check(CLI::Range(10.0, 150.0))
+      ->excludes(focal_opt);
+  app.add_option("--exposure", exposure, "gain on radiance (default 1; cad: 0.2)")->check(CLI::Range(0.01, 100.0));
+  app.add_option("--arm-radius", arm_radius, "gantry arm radius [m] (default 0.75; cad: 0.3)")
+      ->check(CLI::Range(0.05, 5.0));
+  app.add_option("--head-height", head_height, "camera height above the fiducial [m] (default 0.55; cad: 0.25)")
+      ->check(CLI::Range(0.05, 5.0));
   app.add_option("--seed", seed, "noise seed (same seed, same bytes)")->capture_default_str();
   app.add_option("-o,--output", out_dir, "output directory");
   app.add_option("--sonar-mode", sonar_mode, "hf (2.1 MHz, 60 deg) | lf (1.2 MHz, 130 deg)")
@@ -88,6 +101,13 @@ int Run(int argc, char** argv) {
   sim::SensorHeadOptions head;
   if (!ParseSize(size, &head.cameras.width, &head.cameras.height))
     throw InvalidArgument("--size must be WxH, e.g. 640x480 (got '" + size + "')");
+  sim::ApplyScenePreset(scene, &head);
+  if (baseline > 0) head.cameras.baseline = baseline;
+  if (focal > 0) head.cameras.focal_px = focal;
+  if (hfov > 0) head.cameras.focal_px = head.cameras.width / 2.0 / std::tan(hfov * 3.14159265358979323846 / 360.0);
+  if (exposure > 0) head.cameras.exposure = exposure;
+  if (arm_radius > 0) head.gantry.arm_radius = arm_radius;
+  if (head_height > 0) head.gantry.head_height = head_height;
   head.cameras.fps = fps;
   head.cameras.turbidity = turbidity;
   head.cameras.exposure_time = exposure_time;
@@ -98,7 +118,7 @@ int Run(int argc, char** argv) {
   head.sonar.max_range = sonar_range;
   head.extrinsic = sim::DefaultSonarExtrinsic(head.cameras.baseline);
   // Within the gantry's limits (sim/motion.h): at most 120 deg, at up to 15 deg/s.
-  head.gantry = sim::OrbitGantry(frames / fps, orbit_deg);
+  head.gantry = sim::OrbitGantry(frames / fps, orbit_deg, head.gantry);
   head.gantry.wobble_deg = wobble;
   head.gantry.wobble_m = wobble * 0.001;
 
@@ -129,7 +149,7 @@ int Run(int argc, char** argv) {
                 static_cast<long long>(sum.pings));
     return exit_code::kOk;
   }
-  if (scene != "tank" && scene != "gravel" && !std::filesystem::exists(scene))
+  if (scene != "tank" && scene != "gravel" && scene != "cad" && !std::filesystem::exists(scene))
     throw NoInputError("scene file not found: " + scene);
   head.scene = sim::LoadSceneSpec(scene);
   if (trajectory != "orbit") {

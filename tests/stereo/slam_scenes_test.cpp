@@ -1,0 +1,85 @@
+// Issue 16, item 3: scenes unlike ours. The stereo SLAM with its defaults (no flag but the
+// input and the calibration) on serdp_sim scenes and rigs that break the tank orbit's
+// assumptions: flat-shaded untextured objects on a uniform floor seen from 0.3-0.5 m (cad), a
+// wider baseline, another focal length. Bounds: Sim(3) scale within 1 %, SE(3) ATE below 0.5 %
+// of the path (the issue's), on reduced runs (320x240, 20 fps, 150 frames).
+#include "sim/dataset.h"
+#include "sim/sensor_head.h"
+#include "slam_test_util.h"
+#include "test_util_sim.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using namespace testing;
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 150;  // 7.5 s of the gantry's 10 s sweep at 20 fps: about 107 deg
+
+struct SceneRun {
+  GtScore score;
+  double path_m = 0;
+  size_t keyframes = 0;
+  HealthVerdict verdict = HealthVerdict::kOk;
+  std::string warning;
+};
+
+SceneRun RunOn(const fs::path& dataset) {
+  auto src = OpenEurocSource(dataset / "mav0");
+  const RunResult r = RunSequential(*src, StereoSlamOptions{});
+  SceneRun s;
+  s.score = ScoreAgainst(dataset / "groundtruth.tum", r.traj);
+  const Trajectory gt = ReadTumTrajectory(dataset / "groundtruth.tum");
+  for (size_t i = 1; i < gt.size(); ++i) s.path_m += (gt[i].p - gt[i - 1].p).norm();
+  s.keyframes = r.keyframes.size();
+  s.verdict = r.health.verdict;
+  s.warning = r.health.Warning();
+  spdlog::info("{}: {} poses, {} keyframes, path {:.3f} m, ATE(SE3) {:.5f} m = {:.3f} % of the path, sim3 scale "
+               "{:.5f}, path ratio {:.5f}",
+               dataset.filename().string(), s.score.pairs, s.keyframes, s.path_m, s.score.ate_se3,
+               100 * s.score.ate_se3 / s.path_m, s.score.scale, s.score.path_ratio);
+  return s;
+}
+
+void ExpectIssueBounds(const SceneRun& s, double max_ate_share = 0.005) {
+  EXPECT_GE(s.score.pairs, static_cast<size_t>(kFrames * 97 / 100));
+  EXPECT_NEAR(s.score.scale, 1.0, 0.01);
+  EXPECT_LT(s.score.ate_se3, max_ate_share * s.path_m);
+}
+
+sim::DatasetOptions& Base(sim::DatasetOptions& o) {
+  o.head.sonar_rate = 0;
+  o.frames = kFrames;
+  return o;
+}
+
+// Flat-shaded untextured boxes and a sphere on a uniform grey floor, 0.3-0.5 m away (the cad
+// preset's close gantry: arm 0.3 m, head 0.25 m up; 0.56 m of path).
+TEST(StereoSlamScenes, CadFlatShadedNearObjects) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
+    Base(o).head.scene = sim::DefaultCadScene();
+    sim::ApplyScenePreset("cad", &o.head);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// The tank orbit with twice the baseline (0.3 m): disparities up to ~140 px at 320x240.
+TEST(StereoSlamScenes, WideBaseline) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_wide_baseline", [](sim::DatasetOptions& o) {
+    Base(o).head.cameras.baseline = 0.3;
+    o.head.extrinsic = sim::DefaultSonarExtrinsic(0.3);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// The tank orbit through a narrow lens: 40 deg horizontal field of view (f = 1.37 x width,
+// against the default 0.85 x width).
+TEST(StereoSlamScenes, NarrowFieldOfView) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_narrow_fov", [](sim::DatasetOptions& o) {
+    Base(o).head.cameras.focal_px = o.head.cameras.width / 2.0 / std::tan(20.0 * 3.14159265358979323846 / 180.0);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo
