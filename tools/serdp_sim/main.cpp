@@ -46,6 +46,7 @@ int Run(int argc, char** argv) {
   int frames = 100, beams = 512, verbosity = 0;
   double fps = 30, sonar_rate = 10, turbidity = 0, sonar_range = 2.0, exposure_time = 0, wobble = 0, orbit_deg = 0;
   double baseline = 0, focal = 0, hfov = 0, arm_radius = 0, head_height = 0, exposure = 0;
+  double light_power = -1, ambient = -1;
   uint64_t seed = 1;
   bool bench = false, no_depth = false, no_ply = false, quiet = false, force = false;
   app.add_option("--scene", scene, "tank | gravel | cad | calib-target | scene YAML file")->capture_default_str();
@@ -61,12 +62,16 @@ int Run(int argc, char** argv) {
       ->capture_default_str()
       ->check(CLI::Range(0.0, 20.0));
   app.add_option("--baseline", baseline, "stereo baseline [m] (default 0.15)")->check(CLI::Range(0.01, 2.0));
-  auto* focal_opt = app.add_option("--focal", focal, "focal length [px] (default 0.85 x width)")
-                        ->check(CLI::Range(10.0, 100000.0));
+  auto* focal_opt =
+      app.add_option("--focal", focal, "focal length [px] (default 0.85 x width)")->check(CLI::Range(10.0, 100000.0));
   app.add_option("--hfov", hfov, "horizontal field of view [deg] instead of --focal")
       ->check(CLI::Range(10.0, 150.0))
       ->excludes(focal_opt);
   app.add_option("--exposure", exposure, "gain on radiance (default 1; cad: 0.2)")->check(CLI::Range(0.01, 100.0));
+  app.add_option("--light-power", light_power, "radiance of each head light on white at 1 m (default 0.5; 0 = off)")
+      ->check(CLI::Range(0.0, 100.0));
+  app.add_option("--ambient", ambient, "non-directional light, fraction of white (default 0.03)")
+      ->check(CLI::Range(0.0, 10.0));
   app.add_option("--arm-radius", arm_radius, "gantry arm radius [m] (default 0.75; cad: 0.3)")
       ->check(CLI::Range(0.05, 5.0));
   app.add_option("--head-height", head_height, "camera height above the fiducial [m] (default 0.55; cad: 0.25)")
@@ -106,6 +111,8 @@ int Run(int argc, char** argv) {
   if (focal > 0) head.cameras.focal_px = focal;
   if (hfov > 0) head.cameras.focal_px = head.cameras.width / 2.0 / std::tan(hfov * 3.14159265358979323846 / 360.0);
   if (exposure > 0) head.cameras.exposure = exposure;
+  if (light_power >= 0) head.cameras.light_power = light_power;
+  if (ambient >= 0) head.cameras.ambient = ambient;
   if (arm_radius > 0) head.gantry.arm_radius = arm_radius;
   if (head_height > 0) head.gantry.head_height = head_height;
   head.cameras.fps = fps;
