@@ -2,7 +2,8 @@
 // input and the calibration) on serdp_sim scenes and rigs that break the tank orbit's
 // assumptions: flat-shaded untextured objects on a uniform floor seen from 0.3-0.5 m (cad), a
 // wider baseline, another focal length. Bounds: Sim(3) scale within 1 %, SE(3) ATE below 0.5 %
-// of the path (the issue's), on reduced runs (320x240, 20 fps, 150 frames).
+// of the path (the issue's), on reduced runs (320x240, 20 fps, 150 frames). Measured numbers and
+// the cad failure analysis: docs/lsdslam.md, "Scenes unlike ours".
 #include "sim/dataset.h"
 #include "sim/sensor_head.h"
 #include "slam_test_util.h"
@@ -34,10 +35,11 @@ SceneRun RunOn(const fs::path& dataset) {
   s.keyframes = r.keyframes.size();
   s.verdict = r.health.verdict;
   s.warning = r.health.Warning();
-  spdlog::info("{}: {} poses, {} keyframes, path {:.3f} m, ATE(SE3) {:.5f} m = {:.3f} % of the path, sim3 scale "
-               "{:.5f}, path ratio {:.5f}",
-               dataset.filename().string(), s.score.pairs, s.keyframes, s.path_m, s.score.ate_se3,
-               100 * s.score.ate_se3 / s.path_m, s.score.scale, s.score.path_ratio);
+  spdlog::info(
+      "{}: {} poses, {} keyframes, path {:.3f} m, ATE(SE3) {:.5f} m = {:.3f} % of the path, sim3 scale "
+      "{:.5f}, path ratio {:.5f}",
+      dataset.filename().string(), s.score.pairs, s.keyframes, s.path_m, s.score.ate_se3,
+      100 * s.score.ate_se3 / s.path_m, s.score.scale, s.score.path_ratio);
   return s;
 }
 
@@ -59,6 +61,17 @@ TEST(StereoSlamScenes, CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
     Base(o).head.scene = sim::DefaultCadScene();
     sim::ApplyScenePreset("cad", &o.head);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// The textured tank from a close gantry (arm 0.3 m, head 0.33 m up): the floor and objects
+// 0.33-0.5 m away for most of the arc (median depth 0.46-0.49 m; the cinderblock's top comes to
+// 0.18 m at the end, beyond the default --min-depth 0.25 m). 0.56 m of path.
+TEST(StereoSlamScenes, CloseTexturedObjects) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_close", [](sim::DatasetOptions& o) {
+    Base(o).head.gantry.arm_radius = 0.3;
+    o.head.gantry.head_height = 0.33;
   });
   ExpectIssueBounds(RunOn(d));
 }
