@@ -94,5 +94,46 @@ TEST(StereoSlamScenes, NarrowFieldOfView) {
   ExpectIssueBounds(RunOn(d));
 }
 
+// Issue 16, item 5: mono under the simulator's default head lights (lights ride on the head, so
+// the shading of every surface changes with the pose). The tank orbit at 30 fps, 300 frames
+// (10 s, 120 deg of arm, 1.57 m of path), reduced to 320x240. Bound: Sim(3) ATE < 20 mm over
+// >= 270 poses.
+const fs::path& MonoLightsDataset() {
+  return serdp::test::SimDataset("slam_mono_head_lights", [](sim::DatasetOptions& o) {
+    o.head.sonar_rate = 0;
+    o.head.cameras.fps = 30;
+    o.frames = 300;
+  });
+}
+
+GtScore RunMono(bool stereo_init) {
+  auto src = OpenEurocSource(MonoLightsDataset() / "mav0");
+  StereoSlamOptions o;
+  o.mono = true;
+  o.mono_stereo_init = stereo_init;
+  const RunResult r = RunSequential(*src, o);
+  const GtScore s = ScoreAgainst(MonoLightsDataset() / "groundtruth.tum", r.traj);
+  spdlog::info("mono, head lights, {} init: {} poses, {} keyframes, ATE(Sim3) {:.5f} m, sim3 scale {:.4f}",
+               stereo_init ? "stereo" : "random", s.pairs, r.keyframes.size(), s.ate_sim3, s.scale);
+  return s;
+}
+
+// Upstream mono: random first keyframe. Fails today (107 mm at 320x240, 86 mm at 640x480; with
+// the lights off 69 mm): the scale drifts by a factor ~2 along the arc while the random depth
+// converges, whatever the lighting (docs/lsdslam.md, "Mono under head lights").
+TEST(StereoSlamMonoHeadLights, RandomInitialization) {
+  const GtScore s = RunMono(false);
+  EXPECT_GE(s.pairs, 270u);
+  EXPECT_LT(s.ate_sim3, 0.020);
+}
+
+// The same with the first keyframe from the first pair's stereo (every later depth monocular):
+// the head lights then cost little (5.6 mm).
+TEST(StereoSlamMonoHeadLights, StereoSeededFirstKeyframe) {
+  const GtScore s = RunMono(true);
+  EXPECT_GE(s.pairs, 270u);
+  EXPECT_LT(s.ate_sim3, 0.020);
+}
+
 }  // namespace
 }  // namespace serdp::lsdslam::stereo

@@ -66,7 +66,7 @@ inline RunResult RunSequential(StereoSource& src, StereoSlamOptions o, int max_f
 // A trajectory scored against a ground-truth TUM file: SE(3) ATE, Sim(3) scale, estimated /
 // true path length, associated poses.
 struct GtScore {
-  double ate_se3 = NAN, scale = NAN, path_ratio = NAN;
+  double ate_se3 = NAN, scale = NAN, path_ratio = NAN, ate_sim3 = NAN;
   size_t pairs = 0;
 };
 inline GtScore ScoreAgainst(const fs::path& groundtruth_tum, const Trajectory& traj) {
@@ -82,7 +82,7 @@ inline GtScore ScoreAgainst(const fs::path& groundtruth_tum, const Trajectory& t
     lg += (a.reference.Position(i) - a.reference.Position(i - 1)).norm();
     le += (a.estimate.Position(i) - a.estimate.Position(i - 1)).norm();
   }
-  return {a.stats.rmse, b.alignment.s, le / lg, a.stats.count};
+  return {a.stats.rmse, b.alignment.s, le / lg, b.stats.rmse, a.stats.count};
 }
 
 inline double MaxPositionDifference(const Trajectory& a, const Trajectory& b) {

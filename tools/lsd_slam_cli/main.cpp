@@ -41,7 +41,7 @@ using Clock = std::chrono::steady_clock;
 struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap;
   input::RosTopics topics;
-  bool mono = false, realtime = false, quiet = false, sequential = false, force = false;
+  bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
@@ -60,6 +60,7 @@ int Run(int argc, char** argv) {
                  "stereo calibration: OpenCV stereo YAML, EuRoC mav0 folder, or LEFT.yaml,RIGHT.yaml (ROS); "
                  "default: the one embedded in / beside the input");
   app.add_flag("--mono", a.mono, "monocular LSD-SLAM on the left camera (scale arbitrary)");
+  app.add_flag("--mono-stereo-init", a.mono_stereo_init, "with --mono: first keyframe from the first pair's stereo");
   app.add_option("-o,--output", a.out, "output folder")->capture_default_str();
   app.add_flag("--force", a.force, "write into a non-empty output folder (replacing its files)");
   app.add_flag("--realtime", a.realtime, "pace input at its timestamps, drop frames when behind (counted)");
@@ -91,6 +92,7 @@ int Run(int argc, char** argv) {
   const bool folders = !a.left.empty() || !a.right.empty();
   if (folders && (a.left.empty() || a.right.empty())) throw InvalidArgument("--left and --right go together");
   if (folders == !a.input.empty()) throw InvalidArgument("give INPUT or --left DIR --right DIR (one of them)");
+  if (a.mono_stereo_init && !a.mono) throw InvalidArgument("--mono-stereo-init goes with --mono");
   if (a.realtime && a.sequential) throw InvalidArgument("--realtime needs the threaded mode (drop --sequential)");
   // NaN / inf are refused by tools::Parse; --gt is checked before the run, not after it.
   if (a.fps <= 0 || a.sigma_d <= 0 || a.illumination_sigma < 0)
@@ -117,6 +119,7 @@ int Run(int argc, char** argv) {
     so.slam = lsdslam::LoadOptions(a.config);
   }
   so.mono = a.mono;
+  so.mono_stereo_init = a.mono_stereo_init;
   so.stereo_every_n_frames = a.stereo_every;
   so.sigma_d_px = a.sigma_d;
   so.illumination_sigma_px = a.illumination_sigma;

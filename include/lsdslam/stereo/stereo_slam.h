@@ -59,6 +59,9 @@ struct StereoSlamOptions {
   double illumination_sigma_px = 4.0;
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
+  // Mono only: seed the first keyframe from the first pair's static stereo instead of the
+  // random initialisation (every later depth is monocular; the right images are not used again).
+  bool mono_stereo_init = false;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 

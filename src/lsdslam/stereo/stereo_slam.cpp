@@ -81,6 +81,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
   y.Field("illumination_sigma_px", illumination_sigma_px);
   y.Field("mono", mono);
+  y.Field("mono_stereo_init", mono_stereo_init);
 }
 
 // Adds the static-stereo measurement to keyframes whose frame did not carry one (mode
@@ -223,11 +224,13 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   Impl& s = *impl_;
   SERDP_CHECK_ARG(!left.empty(), "StereoSlam::ProcessFrame: empty left image");
   SERDP_CHECK_ARG(s.opt.mono || !right.empty(), "StereoSlam::ProcessFrame: empty right image in stereo mode");
+  const bool seed = s.opt.mono && s.opt.mono_stereo_init && s.frames == 0;
+  SERDP_CHECK_ARG(!seed || !right.empty(), "StereoSlam::ProcessFrame: mono_stereo_init needs the first right image");
   if (!s.system->AcceptsFrame()) return;  // real time, mapping busy: dropped (counted) before any work
   const auto t0 = Clock::now();
   cv::Mat lr, rr;
   const cv::Mat lg = Grey(left);
-  s.rectifier.Rectify(lg, s.opt.mono ? lg : Grey(right), &lr, &rr);
+  s.rectifier.Rectify(lg, s.opt.mono && !seed ? lg : Grey(right), &lr, &rr);
   const double t_rect = MsSince(t0);
   FrameInput in;
   in.timestamp = timestamp;
@@ -245,6 +248,10 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
       in.measurements = std::make_shared<const DepthMeasurementImage>(Measure(lr, rr));
       t_stereo = MsSince(t1);
     }
+  } else if (seed) {
+    const auto t1 = Clock::now();
+    in.measurements = std::make_shared<const DepthMeasurementImage>(Measure(lr, rr));
+    t_stereo = MsSince(t1);
   }
   {
     std::lock_guard lock(s.timing_mutex);
