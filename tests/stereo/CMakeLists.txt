@@ -27,3 +27,5 @@ if(TARGET lsd_slam_cli)
 endif()
 # Issue 16 item 2: the dense matcher's variance against the simulator's ground-truth depth.
 serdp_add_test(NAME stereo/sgm_sim SRCS sgm_sim_test.cpp LIBS serdp::lsdslam_stereo serdp::sim TIMEOUT 240)
+# Issue 16 item 3: scenes unlike ours (cad, wide baseline, narrow lens).
+serdp_add_test(NAME stereo/slam_scenes SRCS slam_scenes_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 600)

@@ -1,0 +1,139 @@
+// Issue 16, item 3: scenes unlike ours. The stereo SLAM with its defaults (no flag but the
+// input and the calibration) on serdp_sim scenes and rigs that break the tank orbit's
+// assumptions: flat-shaded untextured objects on a uniform floor seen from 0.3-0.5 m (cad), a
+// wider baseline, another focal length. Bounds: Sim(3) scale within 1 %, SE(3) ATE below 0.5 %
+// of the path (the issue's), on reduced runs (320x240, 20 fps, 150 frames). Measured numbers and
+// the cad failure analysis: docs/lsdslam.md, "Scenes unlike ours".
+#include "sim/dataset.h"
+#include "sim/sensor_head.h"
+#include "slam_test_util.h"
+#include "test_util_sim.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using namespace testing;
+namespace fs = std::filesystem;
+
+constexpr int kFrames = 150;  // 7.5 s of the gantry's 10 s sweep at 20 fps: about 107 deg
+
+struct SceneRun {
+  GtScore score;
+  double path_m = 0;
+  size_t keyframes = 0;
+  HealthVerdict verdict = HealthVerdict::kOk;
+  std::string warning;
+};
+
+SceneRun RunOn(const fs::path& dataset) {
+  auto src = OpenEurocSource(dataset / "mav0");
+  const RunResult r = RunSequential(*src, StereoSlamOptions{});
+  SceneRun s;
+  s.score = ScoreAgainst(dataset / "groundtruth.tum", r.traj);
+  const Trajectory gt = ReadTumTrajectory(dataset / "groundtruth.tum");
+  for (size_t i = 1; i < gt.size(); ++i) s.path_m += (gt[i].p - gt[i - 1].p).norm();
+  s.keyframes = r.keyframes.size();
+  s.verdict = r.health.verdict;
+  s.warning = r.health.Warning();
+  spdlog::info(
+      "{}: {} poses, {} keyframes, path {:.3f} m, ATE(SE3) {:.5f} m = {:.3f} % of the path, sim3 scale "
+      "{:.5f}, path ratio {:.5f}",
+      dataset.filename().string(), s.score.pairs, s.keyframes, s.path_m, s.score.ate_se3,
+      100 * s.score.ate_se3 / s.path_m, s.score.scale, s.score.path_ratio);
+  return s;
+}
+
+void ExpectIssueBounds(const SceneRun& s, double max_ate_share = 0.005) {
+  EXPECT_GE(s.score.pairs, static_cast<size_t>(kFrames * 97 / 100));
+  EXPECT_NEAR(s.score.scale, 1.0, 0.01);
+  EXPECT_LT(s.score.ate_se3, max_ate_share * s.path_m);
+}
+
+sim::DatasetOptions& Base(sim::DatasetOptions& o) {
+  o.head.sonar_rate = 0;
+  o.frames = kFrames;
+  return o;
+}
+
+// Flat-shaded untextured boxes and a sphere on a uniform grey floor, 0.3-0.5 m away (the cad
+// preset's close gantry: arm 0.3 m, head 0.25 m up; 0.56 m of path).
+TEST(StereoSlamScenes, CadFlatShadedNearObjects) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
+    Base(o).head.scene = sim::DefaultCadScene();
+    sim::ApplyScenePreset("cad", &o.head);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// The textured tank from a close gantry (arm 0.3 m, head 0.33 m up): the floor and objects
+// 0.33-0.5 m away for most of the arc (median depth 0.46-0.49 m; the cinderblock's top comes to
+// 0.18 m at the end, beyond the default --min-depth 0.25 m). 0.56 m of path.
+TEST(StereoSlamScenes, CloseTexturedObjects) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_close", [](sim::DatasetOptions& o) {
+    Base(o).head.gantry.arm_radius = 0.3;
+    o.head.gantry.head_height = 0.33;
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// The tank orbit with twice the baseline (0.3 m): disparities up to ~140 px at 320x240.
+TEST(StereoSlamScenes, WideBaseline) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_wide_baseline", [](sim::DatasetOptions& o) {
+    Base(o).head.cameras.baseline = 0.3;
+    o.head.extrinsic = sim::DefaultSonarExtrinsic(0.3);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// The tank orbit through a narrow lens: 40 deg horizontal field of view (f = 1.37 x width,
+// against the default 0.85 x width).
+TEST(StereoSlamScenes, NarrowFieldOfView) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_narrow_fov", [](sim::DatasetOptions& o) {
+    Base(o).head.cameras.focal_px = o.head.cameras.width / 2.0 / std::tan(20.0 * 3.14159265358979323846 / 180.0);
+  });
+  ExpectIssueBounds(RunOn(d));
+}
+
+// Issue 16, item 5: mono under the simulator's default head lights (lights ride on the head, so
+// the shading of every surface changes with the pose). The tank orbit at 30 fps, 300 frames
+// (10 s, 120 deg of arm, 1.57 m of path), reduced to 320x240. Bound: Sim(3) ATE < 20 mm over
+// >= 270 poses.
+const fs::path& MonoLightsDataset() {
+  return serdp::test::SimDataset("slam_mono_head_lights", [](sim::DatasetOptions& o) {
+    o.head.sonar_rate = 0;
+    o.head.cameras.fps = 30;
+    o.frames = 300;
+  });
+}
+
+GtScore RunMono(bool stereo_init) {
+  auto src = OpenEurocSource(MonoLightsDataset() / "mav0");
+  StereoSlamOptions o;
+  o.mono = true;
+  o.mono_stereo_init = stereo_init;
+  const RunResult r = RunSequential(*src, o);
+  const GtScore s = ScoreAgainst(MonoLightsDataset() / "groundtruth.tum", r.traj);
+  spdlog::info("mono, head lights, {} init: {} poses, {} keyframes, ATE(Sim3) {:.5f} m, sim3 scale {:.4f}",
+               stereo_init ? "stereo" : "random", s.pairs, r.keyframes.size(), s.ate_sim3, s.scale);
+  return s;
+}
+
+// Upstream mono: random first keyframe. Fails today (107 mm at 320x240, 86 mm at 640x480; with
+// the lights off 69 mm): the scale drifts by a factor ~2 along the arc while the random depth
+// converges, whatever the lighting (docs/lsdslam.md, "Mono under head lights").
+TEST(StereoSlamMonoHeadLights, RandomInitialization) {
+  const GtScore s = RunMono(false);
+  EXPECT_GE(s.pairs, 270u);
+  EXPECT_LT(s.ate_sim3, 0.020);
+}
+
+// The same with the first keyframe from the first pair's stereo (every later depth monocular):
+// the head lights then cost little (5.6 mm).
+TEST(StereoSlamMonoHeadLights, StereoSeededFirstKeyframe) {
+  const GtScore s = RunMono(true);
+  EXPECT_GE(s.pairs, 270u);
+  EXPECT_LT(s.ate_sim3, 0.020);
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo
