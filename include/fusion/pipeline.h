@@ -57,7 +57,8 @@ struct PipelineOptions {
   // (the turbidity signal); frames the SLAM lost get quality 0.
   double clear_density = 0.08;
   // Working volume; unset = the 2..98 % box of the pings' strongest returns (one per beam, at
-  // elevation 0), grown by bounds_margin (covers the elevation spread and the water in front).
+  // elevation 0), grown by bounds_margin (covers the elevation spread and the water in front),
+  // clipped to what the sonar's fans reach along the poses (PipelineStats::bounds_source).
   std::optional<Eigen::AlignedBox3d> bounds;
   double bounds_margin = 0.15;  // m
   double max_volume_m3 = 12.0;  // guard against a runaway automatic box
@@ -88,6 +89,10 @@ struct PipelineStats {
   // With the stereo SLAM's poses and the sonar: its map against the sonar's ranges (scale_check.h).
   std::optional<ScaleCheck> scale_check;
   Eigen::AlignedBox3d bounds;  // empty when stopped before it was known
+  // "given" (PipelineOptions::bounds) or "auto": the strongest returns' 2..98 % box grown by
+  // bounds_margin, clipped to the sonar's fans along the poses out to bounds_reach_m.
+  std::string bounds_source;
+  double bounds_reach_m = 0;  // auto: 98th percentile of the strongest returns' range + margin
   bool interrupted = false;    // options.stop ended the run early
   std::string interrupted_in;  // the stage it ended in: "slam", "bounds", "vision", "sonar"
 };

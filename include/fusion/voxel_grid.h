@@ -48,9 +48,12 @@ struct Voxel {
   uint8_t vision_occluded = 0;
   // What depth maps of good quality (VisualOptions::min_quality_confident) saw here: a
   // surface point (kConfidentHit, the anchors of VoxelGridOptions::sonar_isolation_radius) or
-  // a ray passing through (kConfidentFree).
+  // a ray passing through (kConfidentFree). Bits 2..7: the highest quality (0..63 for 0..1) of
+  // the depth maps that observed the voxel at all (VisionQuality).
   uint8_t vision_confident = 0;
   static constexpr uint8_t kConfidentHit = 1, kConfidentFree = 2;
+  static constexpr int kQualityShift = 2, kQualitySteps = 63;
+  float VisionQuality() const { return static_cast<float>(vision_confident >> kQualityShift) / kQualitySteps; }
 };
 
 enum class Source : uint8_t { kNone = 0, kSonar = 1, kVision = 2, kBoth = 3 };
@@ -79,6 +82,12 @@ struct VoxelGridOptions {
   // leave ghosts a few voxels off them. Farther from every camera surface the sonar decides
   // alone. 0 = off.
   int sonar_isolation_radius = 4;
+  // Never worse than the better sensor: where the best depth map that observed a voxel had a
+  // quality (turbidity, stereo density, tracking health) below vision_trusted_quality, the
+  // cameras' rules blend into the sonar-only ones, linearly down to vision_weak_quality, where
+  // the sonar alone decides. Weak stereo is mostly wrong (turbidity 1 /m: vision IoU 0.08).
+  float vision_weak_quality = 0.4f;
+  float vision_trusted_quality = 0.7f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -107,6 +116,12 @@ class VoxelGrid {
   void AddVision(Voxel& v, float delta) const;
   // Sets Voxel::kConfidentHit or kConfidentFree on the voxel k (allocated).
   void MarkVisionConfident(const VoxelKey& k, uint8_t flag);
+  // Records that a depth map of this quality (0..1) observed v (Voxel::VisionQuality).
+  static void NoteVisionQuality(Voxel& v, float quality) {
+    const int q = std::clamp(static_cast<int>(quality * Voxel::kQualitySteps + 0.5f), 0, int{Voxel::kQualitySteps});
+    if (q > (v.vision_confident >> Voxel::kQualityShift))
+      v.vision_confident = static_cast<uint8_t>((v.vision_confident & 3) | (q << Voxel::kQualityShift));
+  }
   static void AddVisionOccluded(Voxel& v) {
     if (v.vision_occluded < UINT8_MAX) ++v.vision_occluded;
   }
@@ -119,6 +134,8 @@ class VoxelGrid {
   // The fused log-odds of voxel k (see Voxel); v = *Find(k). Looks at k's neighbourhood only
   // for sonar-only evidence the cameras never observed (sonar_isolation_radius).
   float LogOdds(const VoxelKey& k, const Voxel& v) const;
+  // The cameras' weight in LogOdds (0..1) from the voxel's VisionQuality; 0 when unobserved.
+  float VisionWeight(const Voxel& v) const;
   bool IsOccupied(const VoxelKey& k, const Voxel& v) const { return LogOdds(k, v) > options_.occupied_threshold; }
   // A confident camera surface (Voxel::vision_confident, vision log-odds above the threshold)
   // within `radius` voxels (Chebyshev) of k.

@@ -60,9 +60,9 @@ struct RecorderOptions {
   // Treat the source as live (drop-and-count when the encoders fall behind) even when it is
   // a file or memory source (benchmarks).
   bool force_live = false;
-  // Embedded simulator pings rendered from the simulated tank (same scene as the cameras)
-  // instead of the oculus library's synthetic scene (default, cheaper).
-  bool sim_head_sonar = false;
+  // Embedded simulator pings rendered from the simulated tank, the scene the cameras see
+  // (default); false = the oculus library's synthetic sphere scene (--sim-synthetic-sonar).
+  bool sim_head_sonar = true;
   // Simulated head motion (camera sim): orbit = the tank gantry orbit serdp_sim uses (r = 0.75 m
   // about the tank centre, within the gantry limits of sim/motion.h over --duration, 10 s when
   // unset) | static = the orbit's start pose | a TUM file (world_from_left_camera).

@@ -10,6 +10,7 @@
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <tuple>
 #include <variant>
 
 #include "core/camera.h"
@@ -20,6 +21,7 @@
 #include "fusion/oculus_adapter.h"
 #include "input/input.h"
 #include "input/stereo_source.h"
+#include "lsdslam/health.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"
@@ -209,6 +211,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   std::vector<lsdslam::stereo::StereoSlam::KeyframeDepth> keyframe_maps;
   std::vector<Eigen::Vector3f> slam_map;  // the SLAM's cloud in its own world, for the scale check
   Trajectory slam_traj;                   // the SLAM's poses in that world (before any anchoring)
+  std::vector<std::tuple<double, double, double>> tracking_weight;  // [t0, t1]: weight of the depth
   const bool need_stereo = !options.poses || options.vision;
   std::unique_ptr<input::StereoSource> src;
   std::optional<StereoCalibration> calib;
@@ -237,6 +240,12 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       slam_traj = res.trajectory;
       for (const auto& p : slam.GetPointCloud()) slam_map.emplace_back(p.x, p.y, p.z);
     }
+    // Tracking health per frame time: lost frames give no depth, degraded ones half weight.
+    for (const auto& h : slam.GetFrameHealth())
+      if (h.lost) tracking_weight.emplace_back(h.timestamp, h.timestamp, 0.0);
+    for (const auto& seg : slam.GetHealth().segments)
+      if (seg.verdict != lsdslam::HealthVerdict::kOk)
+        tracking_weight.emplace_back(seg.t0, seg.t1, seg.verdict == lsdslam::HealthVerdict::kLost ? 0.0 : 0.5);
     const Trajectory kfs = slam.GetKeyframeTrajectory();
     if (options.slam_keyframe_depth) keyframe_maps = slam.GetKeyframeDepthMaps();
     st.keyframes = static_cast<int64_t>(kfs.size());
@@ -252,17 +261,24 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   std::sort(res.trajectory.begin(), res.trajectory.end(),
             [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
 
-  // Working volume: the robust box of the first returns (one pass of detection only).
+  // Working volume: the robust box of the strongest returns, clipped to the sonar's reach along
+  // the poses (one pass of detection only).
   if (options.bounds) {
     st.bounds = *options.bounds;
+    st.bounds_source = "given";
   } else {
-    std::vector<double> xs[3];
+    std::vector<double> xs[3], ranges;
+    std::vector<Eigen::Isometry3d> sonar_poses;
+    double half_bearing = 0, half_elevation = 0;
     ForEachPing(in, options, "bounds", &st, [&](double t, const oculus::PingView& ping) {
       const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
       if (!pose) return;
       const oculus::SonarImage img = ToPolarImage(ping);
       const BeamDetections det = DetectReturns(img, options.acoustic);
       const Eigen::Isometry3d ws = *pose * left_from_sonar;
+      sonar_poses.push_back(ws);
+      half_bearing = std::max({half_bearing, std::abs(img.bearings.front()), std::abs(img.bearings.back())});
+      half_elevation = std::max(half_elevation, 0.5 * img.elevation_aperture);
       // The strongest return of each beam (the scene, not near-field clutter), at elevation 0.
       const int r0 = std::max(1, static_cast<int>(std::ceil(options.acoustic.min_range / img.range_resolution)));
       for (int b = 0; b < img.n_beams; b += 4) {
@@ -271,6 +287,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
         for (int r = r0; r < img.n_ranges; ++r)
           if (img.at(r, b) > best_v) best_v = img.at(best = r, b);
         if (best < 0) continue;
+        ranges.push_back(best * img.range_resolution);
         const Eigen::Vector3d p = ws * SonarPolarToCartesian({best * img.range_resolution, img.bearings[b], 0});
         for (int k = 0; k < 3; ++k) xs[k].push_back(p[k]);
       }
@@ -278,12 +295,28 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     st.pings = st.pings_unparsable = 0;
     if (st.interrupted) return res;
     if (xs[0].size() < 10) throw FormatError("the pings show (almost) no returns: cannot bound the working volume");
+    Eigen::AlignedBox3d returns;
     for (int k = 0; k < 3; ++k) {
       auto& v = xs[k];
       std::sort(v.begin(), v.end());
-      st.bounds.min()[k] = v[v.size() * 2 / 100] - options.bounds_margin;
-      st.bounds.max()[k] = v[v.size() * 98 / 100] + options.bounds_margin;
+      returns.min()[k] = v[v.size() * 2 / 100] - options.bounds_margin;
+      returns.max()[k] = v[v.size() * 98 / 100] + options.bounds_margin;
     }
+    // The sonar's reach: every fan (out to the 98th percentile of the strongest returns' range,
+    // plus the margin) along the poses. Returns the sonar saw off its beam axis (elevation) or
+    // clutter far out do not stretch the box beyond what any ping covered.
+    std::sort(ranges.begin(), ranges.end());
+    st.bounds_reach_m = ranges[ranges.size() * 98 / 100] + options.bounds_margin;
+    Eigen::AlignedBox3d reach;
+    for (const auto& ws : sonar_poses) {
+      reach.extend(ws.translation());
+      for (double b : {-half_bearing, 0.0, half_bearing})
+        for (double e : {-half_elevation, 0.0, half_elevation})
+          reach.extend(ws * SonarPolarToCartesian({st.bounds_reach_m, b, e}));
+    }
+    st.bounds = returns.intersection(reach);
+    st.bounds_source = "auto";
+    if (st.bounds.isEmpty()) throw FormatError("the pings' returns lie outside the sonar's reach: give the bounds");
     if (st.bounds.volume() > options.max_volume_m3)
       throw InvalidArgument("automatic working volume of " + std::to_string(st.bounds.volume()) +
                             " m^3 exceeds max_volume_m3 (give the bounds)");
@@ -302,8 +335,9 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       throw InvalidArgument(msg);
     }
   }
-  spdlog::info("working volume [{:.2f} {:.2f} {:.2f}] .. [{:.2f} {:.2f} {:.2f}] m", st.bounds.min().x(),
-               st.bounds.min().y(), st.bounds.min().z(), st.bounds.max().x(), st.bounds.max().y(), st.bounds.max().z());
+  spdlog::info("working volume ({}) [{:.2f} {:.2f} {:.2f}] .. [{:.2f} {:.2f} {:.2f}] m, {:.2f} m^3", st.bounds_source,
+               st.bounds.min().x(), st.bounds.min().y(), st.bounds.min().z(), st.bounds.max().x(), st.bounds.max().y(),
+               st.bounds.max().z(), st.bounds.volume());
 
   // Visual update: the stereo depth (with variance) of the keyframes, or every n-th frame.
   if (options.vision) {
@@ -377,8 +411,12 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
         obs.inverse_depth.assign(id.ptr<float>(), id.ptr<float>() + id.total());
         obs.inverse_depth_variance.assign(var.ptr<float>(), var.ptr<float>() + var.total());
       }
-      // The turbidity signal is the stereo density of the pair, whichever depth enters.
-      obs.quality = static_cast<float>(std::min(1.0, disp.Density() / options.clear_density));
+      // The turbidity signal is the stereo density of the pair, whichever depth enters, times
+      // the SLAM's tracking health at that frame.
+      double tracking = 1.0;
+      for (const auto& [a, b, w] : tracking_weight)
+        if (f->timestamp >= a - 1e-6 && f->timestamp <= b + 1e-6) tracking = std::min(tracking, w);
+      obs.quality = static_cast<float>(tracking * std::min(1.0, disp.Density() / options.clear_density));
       res.depth_times.push_back(f->timestamp);
       const auto vs = visual.Integrate(obs);
       ++(vs.skipped ? st.depth_maps_skipped : st.depth_maps_fused);

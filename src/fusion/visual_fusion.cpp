@@ -113,6 +113,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
   for (const auto& [k, d] : delta) {
     Voxel& v = grid_.At(k);
     grid_.AddVision(v, d);
+    VoxelGrid::NoteVisionQuality(v, q);
     if (confident) grid_.MarkVisionConfident(k, d > 0 ? Voxel::kConfidentHit : Voxel::kConfidentFree);
     ++(d > 0 ? stats.voxels_occupied : stats.voxels_free);
   }

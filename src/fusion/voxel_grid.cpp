@@ -20,6 +20,8 @@ void VoxelGridOptions::Validate() const {
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
+  SERDP_CHECK_ARG(vision_weak_quality >= 0 && vision_trusted_quality <= 1 && vision_weak_quality <= vision_trusted_quality,
+                  "vision qualities: 0 <= vision_weak_quality <= vision_trusted_quality <= 1");
 }
 
 void VoxelGridOptions::Describe(YamlWriter& y) const {
@@ -32,6 +34,8 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("sonar_margin_where_occluded", sonar_margin_where_occluded);
   y.Field("min_occluding_depth_maps", min_occluding_depth_maps);
   y.Field("sonar_isolation_radius", sonar_isolation_radius);
+  y.Field("vision_weak_quality", vision_weak_quality);
+  y.Field("vision_trusted_quality", vision_trusted_quality);
 }
 
 VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
@@ -84,20 +88,33 @@ void VoxelGrid::MarkVisionConfident(const VoxelKey& k, uint8_t flag) {
   v.vision_confident |= flag;
 }
 
+float VoxelGrid::VisionWeight(const Voxel& v) const {
+  if (!(v.vision_free | v.vision_occupied)) return 0.f;
+  const float q = v.VisionQuality(), lo = options_.vision_weak_quality, hi = options_.vision_trusted_quality;
+  if (q >= hi) return 1.f;
+  if (q <= lo) return 0.f;
+  return (q - lo) / (hi - lo);
+}
+
 float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   const float s = SonarLogOdds(v);
-  if (v.vision_free | v.vision_occupied) {
-    // A voxel the cameras only ever saw as water, at least once in a good depth map, stays
-    // theirs; elsewhere the sonar supports them.
-    if (v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)) return v.vision_log_odds;
-    return v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, s);
-  }
-  if (s <= 0) return s;
-  if (v.vision_occluded >= options_.min_occluding_depth_maps) return s - options_.sonar_margin_where_occluded;
-  if (s > options_.occupied_threshold && options_.sonar_isolation_radius > 0 && !VisionSurfaceWithin(k, 1) &&
-      VisionSurfaceWithin(k, options_.sonar_isolation_radius))
-    return 0.f;
-  return s;
+  // The sonar's rules where the cameras did not (or only weakly) observe the voxel.
+  auto sonar_alone = [&] {
+    if (s <= 0) return s;
+    if (v.vision_occluded >= options_.min_occluding_depth_maps) return s - options_.sonar_margin_where_occluded;
+    if (s > options_.occupied_threshold && options_.sonar_isolation_radius > 0 && !VisionSurfaceWithin(k, 1) &&
+        VisionSurfaceWithin(k, options_.sonar_isolation_radius))
+      return 0.f;
+    return s;
+  };
+  const float w = VisionWeight(v);
+  if (w <= 0.f) return sonar_alone();
+  // A voxel the cameras only ever saw as water, at least once in a good depth map, stays
+  // theirs; elsewhere the sonar supports them.
+  const float cam = v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)
+                        ? v.vision_log_odds
+                        : v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, s);
+  return w >= 1.f ? cam : w * cam + (1.f - w) * sonar_alone();
 }
 
 bool VoxelGrid::VisionSurfaceWithin(const VoxelKey& k, int radius) const {

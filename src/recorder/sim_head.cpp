@@ -63,8 +63,8 @@ void Recorder::Impl::StartSimSonar() {
     sim_server_options.status_port = FreeUdpPort();
     sim_server_options.broadcast = false;
     sim_server_options.max_ping_hz = opt.sim_ping_hz;
-    // Default: the oculus library's synthetic scene (renders at the protocol rate); the
-    // tank's ray-traced sonar is consistent with the cameras but slower (~1 Hz on 2 cores).
+    // Default: pings ray-traced from the tank the cameras see; --sim-synthetic-sonar: the
+    // oculus library's synthetic sphere scene.
     sim_server_options.source = (head && opt.sim_head_sonar) ? head->MakePingSource() : nullptr;
     sim_server_options.clock = clock;
     sim_server_configured = true;

@@ -204,6 +204,7 @@ TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
   for (int x = -8; x <= 8; ++x) {
     const VoxelKey k{x, 0, 0};
     grid.AddVision(grid.At(k), 0.85f);
+    VoxelGrid::NoteVisionQuality(grid.At(k), 1.0f);
     grid.MarkVisionConfident(k, Voxel::kConfidentHit);
   }
   for (int z : {1, 3, 6}) grid.AddSonar(grid.At({0, 0, z}), 2.0f);
@@ -216,6 +217,7 @@ TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
   VoxelGrid plain(VoxelGridOptions{.voxel_size = 0.01, .sonar_isolation_radius = 0});
   for (int x = -8; x <= 8; ++x) {
     plain.AddVision(plain.At({x, 0, 0}), 0.85f);
+    VoxelGrid::NoteVisionQuality(plain.At({x, 0, 0}), 1.0f);
     plain.MarkVisionConfident({x, 0, 0}, Voxel::kConfidentHit);
   }
   plain.AddSonar(plain.At({0, 0, 3}), 2.0f);
@@ -223,11 +225,13 @@ TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
   // Water a good depth map saw stays water whatever the sonar adds; a weak (turbid) ray does not.
   Voxel& water = grid.At({20, 0, 0});
   grid.AddVision(water, -0.1f);
+  VoxelGrid::NoteVisionQuality(water, 1.0f);
   grid.MarkVisionConfident({20, 0, 0}, Voxel::kConfidentFree);
   grid.AddSonar(water, 3.0f);
   EXPECT_FALSE(occupied({20, 0, 0}));
   Voxel& murky = grid.At({20, 10, 0});
   grid.AddVision(murky, -0.1f);
+  VoxelGrid::NoteVisionQuality(murky, 0.6f);
   grid.AddSonar(murky, 3.0f);
   EXPECT_TRUE(occupied({20, 10, 0}));
   // Behind camera surfaces (occluded by 2 depth maps) the sonar alone never makes a voxel occupied.
@@ -236,6 +240,39 @@ TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
   VoxelGrid::AddVisionOccluded(hidden);
   VoxelGrid::AddVisionOccluded(hidden);
   EXPECT_FALSE(occupied({40, 0, 0}));
+}
+
+// Never worse than the better sensor, per voxel: a camera surface from depth maps of low quality
+// (turbid, sparse stereo) does not outvote the sonar's free space, and a weak camera ray does not
+// erase a sonar surface; from good depth maps the cameras decide.
+TEST(Occupancy, WeakDepthMapsLeaveTheSonarDecide) {
+  VoxelGrid grid;
+  const VoxelGridOptions& o = grid.options();
+  auto make = [&](int x, float vision, float sonar, float quality) {
+    Voxel& v = grid.At({x, 0, 0});
+    grid.AddVision(v, vision);
+    grid.AddSonar(v, sonar);
+    VoxelGrid::NoteVisionQuality(v, quality);
+    return VoxelKey{x, 0, 0};
+  };
+  auto occupied = [&](const VoxelKey& k) { return grid.IsOccupied(k, *grid.Find(k)); };
+  const VoxelKey weak_hit = make(0, 2.0f, -1.0f, 0.2f), good_hit = make(2, 2.0f, -1.0f, 1.0f);
+  const VoxelKey weak_ray = make(4, -0.4f, 2.0f, 0.2f), mid_hit = make(6, 2.0f, -1.0f, 0.5f * (o.vision_weak_quality + o.vision_trusted_quality));
+  EXPECT_FALSE(occupied(weak_hit));  // the sonar carved it: weak stereo does not put a surface there
+  EXPECT_TRUE(occupied(good_hit));   // a good depth map does
+  EXPECT_TRUE(occupied(weak_ray));   // a weak ray does not erase the sonar's surface
+  // In between, the two rules blend linearly (the sonar's -1 carries no positive support).
+  const float w = grid.VisionWeight(*grid.Find(mid_hit));
+  EXPECT_GT(w, 0.4f);
+  EXPECT_LT(w, 0.6f);
+  EXPECT_NEAR(grid.LogOdds(mid_hit, *grid.Find(mid_hit)), w * 2.0f + (1 - w) * -1.0f, 1e-5f);
+  EXPECT_FLOAT_EQ(grid.VisionWeight(*grid.Find(weak_hit)), 0.f);
+  EXPECT_FLOAT_EQ(grid.VisionWeight(*grid.Find(good_hit)), 1.f);
+  // The quality is the best of the depth maps that observed the voxel.
+  Voxel v;
+  VoxelGrid::NoteVisionQuality(v, 0.9f);
+  VoxelGrid::NoteVisionQuality(v, 0.1f);
+  EXPECT_NEAR(v.VisionQuality(), 0.9f, 1.0f / Voxel::kQualitySteps);
 }
 
 TEST(Occupancy, LowQualityObservationIsSkipped) {

@@ -123,7 +123,9 @@ int Fuse(const FuseArgs& a) {
      << ",\n  \"pings_unparsable\": " << s.pings_unparsable << ",\n  \"voxel_m\": " << Num(a.voxel)
      << ",\n  \"interrupted\": " << (s.interrupted ? "true" : "false");
   if (s.interrupted) js << ",\n  \"interrupted_in\": \"" << s.interrupted_in << "\"";
-  js << ",\n  \"bounds\": " << bounds << ",\n  \"blocks\": " << r.grid.num_blocks()
+  js << ",\n  \"bounds\": " << bounds << ",\n  \"bounds_source\": \"" << s.bounds_source << "\"";
+  if (s.bounds_source == "auto") js << ",\n  \"bounds_reach_m\": " << Num(s.bounds_reach_m);
+  js << ",\n  \"blocks\": " << r.grid.num_blocks()
      << ",\n  \"voxels_allocated\": " << r.grid.num_blocks() * fusion::VoxelGrid::kBlockVoxels
      << ",\n  \"voxels_occupied\": {\"sonar\": " << occ[1] << ", \"vision\": " << occ[2] << ", \"both\": " << occ[3]
      << "},\n  \"mesh_vertices\": " << mesh.vertices.size() << ", \"mesh_triangles\": " << mesh.triangles.size()
@@ -151,6 +153,11 @@ int Fuse(const FuseArgs& a) {
   std::string text = line;
   if (iou >= 0) {
     std::snprintf(line, sizeof line, " iou %.4f", iou);
+    text += line;
+  }
+  if (!s.bounds.isEmpty()) {
+    std::snprintf(line, sizeof line, "\nbounds %s %s (%.2f m^3)", bounds.c_str(), s.bounds_source.c_str(),
+                  s.bounds.volume());
     text += line;
   }
   if (s.interrupted) text += "\ninterrupted in the " + s.interrupted_in + " stage";

@@ -104,8 +104,10 @@ int Run(int argc, char** argv) {
   app.add_option("--ping-rate", o.ping_rate, "sonar ping rate asked for")
       ->check(CLI::IsMember({"normal", "high", "highest", "low", "lowest"}))
       ->capture_default_str();
-  app.add_flag("--sim-head-sonar", o.sim_head_sonar,
-               "embedded simulator: render pings from the simulated tank (slow) instead of the synthetic scene");
+  bool synthetic_sonar = false;
+  app.add_flag("--sim-synthetic-sonar", synthetic_sonar,
+               "embedded simulator: the oculus synthetic sphere scene instead of pings rendered from the tank");
+  app.add_flag("--sim-head-sonar", o.sim_head_sonar, "embedded simulator: pings from the tank (the default)")->group("");
   app.add_option("--sim-ping-hz", o.sim_ping_hz, "embedded simulator: cap the ping rate (Hz)");
   app.add_option("--sim-trajectory", o.sim_trajectory,
                  "simulated head motion: orbit (tank gantry, r = 0.75 m, over --duration) | static | TUM file")
@@ -131,6 +133,7 @@ int Run(int argc, char** argv) {
   o.output = output;
   o.output_dir = output_dir;
   if (o.sim && sonar_opt->count() == 0) o.sonar = "auto";
+  if (synthetic_sonar) o.sim_head_sonar = false;
   if (!size_str.empty() && !tools::ParseFrameSize(size_str, &o.size.width, &o.size.height))
     throw InvalidArgument("--size must be WxH (e.g. 1920x1080), got '" + size_str + "'");
   if (!outage_str.empty() && !ParseOutage(outage_str, &o.sim_sonar_outage_at_s, &o.sim_sonar_outage_s))
