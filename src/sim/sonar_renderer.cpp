@@ -161,13 +161,17 @@ struct SonarRenderer::Impl {
     }
     // Beamforming: each beam is a weighted sum over ray columns.
     const int nb = static_cast<int>(bearings.size());
-    cv::Mat out(n_ranges, nb, CV_32F, cv::Scalar(0));
+    // Beam-major (contiguous per beam, so the inner loop vectorizes), transposed once after: the
+    // column walk of the range x beam image was a quarter of the recorder's CPU time.
+    cv::Mat by_beam(nb, n_ranges, CV_32F, cv::Scalar(0));
     auto beams = [&](int b0, int b1) {
-      for (int b = b0; b < b1; ++b)
+      for (int b = b0; b < b1; ++b) {
+        float* dst = by_beam.ptr<float>(b);
         for (const auto& [j, wgt] : taps[b]) {
           const float* col = &acc[static_cast<size_t>(j) * n_ranges];
-          for (int r = 0; r < n_ranges; ++r) out.at<float>(r, b) += wgt * col[r];
+          for (int r = 0; r < n_ranges; ++r) dst[r] += wgt * col[r];
         }
+      }
     };
     if (parallel) {
       detail::ParallelFor(tbb::blocked_range<int>(0, nb, 32),
@@ -175,6 +179,8 @@ struct SonarRenderer::Impl {
     } else {
       beams(0, nb);
     }
+    cv::Mat out;
+    cv::transpose(by_beam, out);
     // Point scatterers (fiducial weights, calibration reflector), with an occlusion check.
     const Eigen::Isometry3d sonar_from_world = world_from_sonar.inverse();
     const double w = opt.BeamWidthDeg() * kDeg;
@@ -214,6 +220,7 @@ struct SonarRenderer::Impl {
     const double alpha = opt.absorption_db_per_m / 8.685889638;  // nepers per metre, two-way
     const double noise_i = opt.noise_floor > 0 ? std::pow(opt.noise_floor / 255.0, 1.0 / opt.gamma) / k : 0.0;
     const uint64_t key = SplitMix(seed * 0x2545F4914F6CDD1Dull + static_cast<uint64_t>(ping_id) * 0x9E37ull + 0x50ull);
+    const auto gammaf = static_cast<float>(opt.gamma);
     img.intensity.create(lin.rows, lin.cols, CV_8U);
     img.level.create(lin.rows, lin.cols, CV_32F);
     auto rows = [&](int r0, int r1) {
@@ -242,7 +249,10 @@ struct SonarRenderer::Impl {
             h = SplitMix(h + 1);
             v += -noise_i * std::log(U01(h));
           }
-          const double out = std::min(1.0, std::pow(std::max(0.0, k * v), opt.gamma));
+          // Single precision: the level is stored as a float and quantized to 8 bits anyway, and
+          // the double pow was the sonar's largest cost in the recorder.
+          const double out =
+              std::min(1.0, static_cast<double>(std::pow(static_cast<float>(std::max(0.0, k * v)), gammaf)));
           lv[b] = static_cast<float>(out);
           o[b] = static_cast<uint8_t>(255.0 * out + 0.5);
         }

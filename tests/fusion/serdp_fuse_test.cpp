@@ -114,32 +114,47 @@ TEST(SerdpFuse, StereoSlamPosesWithVision) {
   EXPECT_GT(iou, 0.45);
 }
 
-// The recorder's own output: serdp_recorder --sim (simulated tank, sonar rendered from it by the
-// Oculus simulator over loopback) records 6 s into a .mov with its side files, serdp_fuse reads
-// it (video tracks = stereo pair, sonar track = pings with their pts) and is scored against the
-// tank's surface (--scene).
+// The recorder's own output with its default flags: serdp_recorder --sim (simulated tank, sonar
+// rendered from the same tank by the Oculus simulator over loopback at the default ping rate)
+// records 6 s into a .mov with its side files; serdp_fuse reads it with no --bounds (the working
+// volume comes from the poses and the sonar's reach) and is scored against the tank (--scene).
+// The recording is real-time: under load it holds fewer frames and pings, so the checks are on
+// what it holds (its summary), not on a wall-clock rate.
 TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
   const fs::path dir = test::TempDir("serdp_fuse_mov");
   const fs::path mov = dir / "rec.mov", scene = TinyDataset() / "scene.ply";
   std::string so;
   const std::string rec = (test::ToolDir() / "serdp_recorder").string() +
-                          " --sim --stereo --sonar auto --sim-head-sonar --sim-ping-hz 8 --sim-trajectory orbit"
-                          " --duration 6 --size 320x240 --fps 10 -q -o " +
+                          " --sim --stereo --sonar auto --sim-trajectory orbit --duration 6 --size 320x240 --fps 10 -q"
+                          " -o " +
                           mov.string();
   ASSERT_EQ(test::RunCommand(rec, &so), 0) << rec << "\n" << so;
-  auto fuse = [&](const std::string& name, const std::string& extra) {
+  const double recorded = JsonNumber(so, "pings");
+  std::printf("recorder --sim: %g pings in 6 s (%g received)\n", recorded, JsonNumber(so, "pings_received"));
+  // Some pings at all (the default rate is 10 Hz; even a loaded machine renders a few per second).
+  ASSERT_GE(recorded, 6) << so;
+  std::string fused_log;
+  auto fuse = [&](const std::string& name, const std::string& extra, std::string* log = nullptr) {
     const fs::path out = dir / name;
     const std::string cmd = Tool() + " " + mov.string() + " -o " + out.string() + " --scene " + scene.string() + extra;
     std::string o;
     EXPECT_EQ(test::RunCommand(cmd, &o), 0) << cmd << "\n" << o;
+    if (log) *log = o;
     return ReadAll(out / "stats.json");
   };
-  const std::string fused = fuse("fused", ""), vision = fuse("vision", " --no-sonar"),
+  const std::string fused = fuse("fused", "", &fused_log), vision = fuse("vision", " --no-sonar"),
                     sonar = fuse("sonar", " --no-vision");
   EXPECT_NE(fused.find("\"input_kind\": \"mov\""), std::string::npos) << fused;
   EXPECT_NE(fused.find("\"pose_source\": \"stereo_slam\""), std::string::npos);
   EXPECT_NE(fused.find("\"aligned_to_groundtruth\": true"), std::string::npos);  // rec.groundtruth.tum
-  EXPECT_GE(JsonNumber(fused, "pings_fused"), 30);  // 8 Hz over 6 s, minus the sonar's start-up
+  // The working volume was chosen automatically, said in stats.json and on stderr.
+  EXPECT_NE(fused.find("\"bounds_source\": \"auto\""), std::string::npos) << fused;
+  EXPECT_GT(JsonNumber(fused, "bounds_reach_m"), 0.5);
+  EXPECT_NE(fused_log.find("working volume (auto)"), std::string::npos) << fused_log;
+  EXPECT_NE(fused_log.find("\nbounds ["), std::string::npos) << fused_log;
+  // Every recorded ping is fused.
+  EXPECT_EQ(JsonNumber(fused, "pings"), recorded);
+  EXPECT_EQ(JsonNumber(fused, "pings_fused"), recorded);
   EXPECT_EQ(JsonNumber(fused, "pings_without_pose"), 0);
   EXPECT_GT(JsonNumber(fused, "depth_maps_fused"), 3);
   EXPECT_EQ(JsonNumber(vision, "pings_fused"), 0);
@@ -151,12 +166,11 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
       ate, JsonNumber(fused, "iou"), JsonNumber(fused, "precision"), JsonNumber(fused, "recall"),
       JsonNumber(vision, "iou"), JsonNumber(vision, "precision"), JsonNumber(vision, "recall"),
       JsonNumber(sonar, "iou"), JsonNumber(sonar, "precision"), JsonNumber(sonar, "recall"));
-  // Measured: ATE 4.0 mm; fused 0.612 / 0.813 / 0.662, vision 0.632 / 0.883 / 0.644, sonar
-  // 0.189 / 0.230 / 0.303 (the recording is real-time, so pings fall a little differently from
-  // run to run; without the acoustic shadow fused 0.515; with the stereo measurement at the
-  // keyframes instead of the SLAM's keyframe maps: fused 0.420, vision 0.440). Scene-wide (floor and walls included)
-  // the sonar adds surface the cameras did not see (recall) but, where they never looked, at its own low precision:
-  // fused is below vision alone here (docs/fusion.md).
+  // Measured (default flags, load ~10 on 2 cores): 60 pings in 6 s (the configured 10 Hz), ATE
+  // 4.0 mm; fused 0.596 / 0.782 / 0.662, vision 0.628 / 0.876 / 0.640, sonar 0.177 / 0.206 /
+  // 0.339. Before the renderer's speed-up, under the same load, 13-29 pings were recorded and the
+  // recall gain shrank to +0.001. Scene-wide (floor and walls included) fused is below vision
+  // alone: docs/fusion.md.
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.01);
   EXPECT_GT(JsonNumber(fused, "iou"), JsonNumber(sonar, "iou") + 0.2);
