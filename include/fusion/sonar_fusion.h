@@ -52,6 +52,12 @@ struct AcousticOptions {
   bool shadow_from_vision = true;
   int shadow_elevation_bins = 24;
   double shadow_margin_voxels = 4.0;
+  // The sonar's own surfaces (voxels its log-odds already holds occupied, above
+  // self_shadow_log_odds) cast the same shadow in each ping: without it the floor's return arcs
+  // fill the ground below the floor wherever no camera looked (sim tank, GT poses: sonar alone
+  // 0.511 -> 0.534 mean object IoU). Shadowed arc cells get no update (unknown, as a shadow is).
+  bool shadow_from_sonar = true;
+  float self_shadow_log_odds = 0.4f;
   bool parallel = true;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml

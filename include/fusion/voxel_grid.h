@@ -86,7 +86,7 @@ struct VoxelGridOptions {
   // quality (turbidity, stereo density, tracking health) below vision_trusted_quality, the
   // cameras' rules blend into the sonar-only ones, linearly down to vision_weak_quality, where
   // the sonar alone decides. Weak stereo is mostly wrong (turbidity 1 /m: vision IoU 0.08).
-  float vision_weak_quality = 0.4f;
+  float vision_weak_quality = 0.6f;
   float vision_trusted_quality = 0.7f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml

@@ -55,6 +55,8 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("shadow_from_vision", shadow_from_vision);
   y.Field("shadow_elevation_bins", shadow_elevation_bins);
   y.Field("shadow_margin_voxels", shadow_margin_voxels);
+  y.Field("shadow_from_sonar", shadow_from_sonar);
+  y.Field("self_shadow_log_odds", self_shadow_log_odds);
   y.Field("parallel", parallel);
 }
 
@@ -238,9 +240,15 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
     });
   }
   const double shadow_margin = options_.shadow_margin_voxels * vs;
-  auto shadowed = [&](int beam, double tan_e, double r) {
+  // The sonar's own surfaces cast shadows too (shadow_from_sonar): voxels the sonar already
+  // holds as occupied, found while classifying this ping's fan (pass 1), merged into the map
+  // before the arcs are resolved (pass 1b).
+  const bool self_shadow = options_.shadow_from_sonar;
+  if (self_shadow && shadow.empty())
+    shadow.assign(static_cast<size_t>(img.n_beams) * ne, std::numeric_limits<float>::max());
+  const float self_threshold = options_.self_shadow_log_odds;
+  auto shadowed = [&](int beam, int eb, double r) {
     if (shadow.empty()) return false;
-    const size_t eb = static_cast<size_t>(elevation_bin(tan_e));
     float nearest = std::numeric_limits<float>::max();
     for (int b = std::max(0, beam - 1); b <= std::min(img.n_beams - 1, beam + 1); ++b)
       nearest = std::min(nearest, shadow[static_cast<size_t>(b) * ne + eb]);
@@ -265,6 +273,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
   constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
+  std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);  // elevation bin of each arc cell
   const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;
   std::vector<int32_t> arc_total(n_cells, 0), arc_known_free(n_cells, 0);
   const bool resolve = options_.known_free_pings > 0;
@@ -286,11 +295,23 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
           const double y2 = p.y() * p.y();
           if (y2 > tan2_ap * h2 || p.z() <= 0) continue;
           if (!bounds_.contains(pw)) continue;
-          const int beam = beam_of(p.x() / std::sqrt(h2));
+          const double h = std::sqrt(h2);
+          const int beam = beam_of(p.x() / h);
           if (beam < 0) continue;
           const int bin = std::min(static_cast<int>(std::sqrt(r2) * inv_res + 0.5), img.n_ranges - 1);
           const int first = det.first_return[beam];
           const int j = (z * B + y) * B + x;
+          const int eb = elevation_bin(p.y() / h);
+          ebins[i][j] = static_cast<uint8_t>(eb);
+          // Water a good depth map saw (and no camera hit) casts no shadow, however the arcs filled it.
+          if (self_shadow && block_first[i] && grid_.SonarLogOdds(block_first[i][j]) > self_threshold &&
+              (block_first[i][j].vision_occupied > 0 || !(block_first[i][j].vision_confident & Voxel::kConfidentFree))) {
+            std::atomic_ref<float> s(shadow[static_cast<size_t>(beam) * ne + eb]);
+            const auto range = static_cast<float>(std::sqrt(r2));
+            float cur = s.load(std::memory_order_relaxed);
+            while (range < cur && !s.compare_exchange_weak(cur, range, std::memory_order_relaxed)) {
+            }
+          }
           if ((first < 0 || bin < first - margin_bins) && y2 <= tan2_carve * h2) {
             c[j] = kFree;
           } else if (first >= 0 && bin >= first - range_halfwidth) {
@@ -305,10 +326,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
                   known_free =
                       v.sonar_free >= options_.known_free_pings && grid_.SonarLogOdds(v) < options_.known_free_log_odds;
                 }
-                // Behind a camera surface: like known free water, not where this return came from.
-                const bool shade = shadowed(beam, p.y() / std::sqrt(h2), std::sqrt(r2));
-                c[j] = cell | (known_free || shade ? kKnownFreeBit : 0) | (shade ? kShadowBit : 0);
-                known_free = known_free || shade;
+                // Shadows (behind a camera or sonar surface) are resolved in pass 1b.
+                c[j] = cell | (known_free ? kKnownFreeBit : 0);
                 if (resolve || !shadow.empty()) {
                   std::atomic_ref<int32_t>(arc_total[cell]).fetch_add(1, std::memory_order_relaxed);
                   if (known_free)
@@ -380,7 +399,21 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
       for (size_t i = 0; i < nblocks; ++i) task(i);
     }
   };
+  // Pass 1b: arc cells behind a surface nearer along their direction (this ping's shadow map,
+  // complete after pass 1) are like known free water: the sound cannot reach them, the return
+  // came from the arc's other cells.
+  auto shade = [&](size_t i) {
+    for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
+      int32_t& c = cls[i][j];
+      if (c < 0 || (c & kKnownFreeBit)) continue;
+      const int bin = c / img.n_beams, beam = c % img.n_beams;
+      if (!shadowed(beam, ebins[i][j], bin * img.range_resolution)) continue;
+      std::atomic_ref<int32_t>(arc_known_free[c]).fetch_add(1, std::memory_order_relaxed);
+      c |= kKnownFreeBit | kShadowBit;
+    }
+  };
   run(classify);
+  if (!shadow.empty()) run(shade);
   run(apply);
   // Serial: allocate the blocks this ping touched for the first time.
   for (size_t i = 0; i < nblocks; ++i) {

@@ -38,7 +38,9 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("vision_trusted_quality", vision_trusted_quality);
 }
 
-VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
+VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) {
+  options_.Validate();
+}
 
 VoxelKey VoxelGrid::KeyOf(const Eigen::Vector3d& p) const {
   const double s = 1.0 / options_.voxel_size;

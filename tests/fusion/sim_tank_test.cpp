@@ -219,9 +219,12 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
                 tp[c][1], tp[c][2], fp[c][0], fp[c][1], fp[c][2]);
 }
 
-Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false) {
+Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
+            bool raw_vision = false) {
   Tank& tank = SharedTank();
   VoxelGridOptions go{.voxel_size = kVoxel};
+  // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
+  if (raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
   VisualOptions vo;
   VoxelGrid grid(go);
   AcousticOptions ao;
@@ -320,6 +323,34 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
     if (c >= 2.5) {
       EXPECT_GT(f, 0.45);
     }
+  }
+}
+
+// Never worse than the better sensor in turbid water, ground-truth poses: the cameras' weight
+// falls with the per-frame quality (stereo density relative to clear water), so where their
+// depth is unreliable the sonar decides. Every object and the mean, at 1.0 and 2.5 /m.
+TEST(SimTank, NeverWorseThanBetterSensor) {
+  const Result sonar = Fuse(true, nullptr, 1);
+  const double clear_density = MeanDensity(StereoDepths(0.0));
+  ASSERT_GT(clear_density, 0.05);
+  for (double c : {1.0, 2.5}) {
+    const auto depths = StereoDepths(c);
+    // Vision alone: the cameras' raw model (weighted by its quality it would be empty here).
+    const Result vision = Fuse(false, &depths, clear_density, false, true), fused = Fuse(true, &depths, clear_density);
+    const double v = 0.5 * (vision.block.iou + vision.uxo.iou), s = 0.5 * (sonar.block.iou + sonar.uxo.iou),
+                 f = 0.5 * (fused.block.iou + fused.uxo.iou);
+    std::printf(
+        "never worse, turbidity %.1f /m: mean IoU vision %.3f sonar %.3f fused %.3f (fused - max %+.4f; cinderblock "
+        "%.3f %.3f %.3f, UXO %.3f %.3f %.3f)\n",
+        c, v, s, f, f - std::max(v, s), vision.block.iou, sonar.block.iou, fused.block.iou, vision.uxo.iou,
+        sonar.uxo.iou, fused.uxo.iou);
+    // Measured: 1.0 /m vision 0.079, sonar 0.534, fused 0.534; 2.5 /m vision 0.000, sonar 0.534,
+    // fused 0.534: the weak depth maps (quality < vision_weak_quality) leave the sonar decide, so
+    // fused equals the sonar, never below it (before: 0.503 / 0.509 against the sonar's 0.511).
+    // The target (fused >= max + 0.02) is NOT met: depth this turbid adds nothing right.
+    EXPECT_GE(f, std::max(v, s)) << "turbidity " << c;
+    EXPECT_GE(fused.block.iou, std::max(vision.block.iou, sonar.block.iou)) << "turbidity " << c;
+    EXPECT_GE(fused.uxo.iou, std::max(vision.uxo.iou, sonar.uxo.iou)) << "turbidity " << c;
   }
 }
 
