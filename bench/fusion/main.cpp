@@ -32,10 +32,11 @@ struct BenchResult {
 // camera_surface: a wall of confident camera hits 1.6 m ahead (2 m x 1.5 m, ~30 000 voxels at
 // 10 mm), so each ping also builds its acoustic shadow map.
 BenchResult RunBench(const std::vector<oculus::SonarImage>& pings, double voxel, bool parallel,
-                     bool camera_surface = false) {
+                     bool camera_surface = false, bool sonar_shadow = true) {
   fusion::VoxelGrid grid(fusion::VoxelGridOptions{.voxel_size = voxel});
   fusion::AcousticOptions opt;
   opt.parallel = parallel;
+  opt.shadow_from_sonar = sonar_shadow;
   const Eigen::AlignedBox3d bounds(Eigen::Vector3d(-1.0, -0.5, 0.0), Eigen::Vector3d(1.0, 1.0, 2.2));
   if (camera_surface)
     for (double x = -1.0; x < 1.0; x += voxel)
@@ -75,12 +76,16 @@ int Bench(int n_pings, int beams, double voxel) {
   const BenchResult seq = RunBench(pings, voxel, false);
   const BenchResult par = RunBench(pings, voxel, true);
   const BenchResult shadow = RunBench(pings, voxel, true, true);
+  // The previous method (no shadow from the sonar's own surfaces), same pings, same run.
+  const BenchResult previous = RunBench(pings, voxel, true, true, false);
   std::printf("{\"pings\": %d, \"beams\": %d, \"ranges\": %d, \"voxel_m\": %.4f,\n", n_pings, beams,
               pings.front().n_ranges, voxel);
   std::printf(" \"pings_per_s_parallel\": %.1f, \"pings_per_s_sequential\": %.1f, \"parallel_speedup\": %.2f,\n",
               par.pings_per_s, seq.pings_per_s, par.pings_per_s / seq.pings_per_s);
   std::printf(" \"pings_per_s_parallel_with_camera_surface\": %.1f, \"realtime_ratio_with_camera_surface\": %.2f,\n",
               shadow.pings_per_s, shadow.pings_per_s / 40.0);
+  std::printf(" \"pings_per_s_with_camera_surface_without_sonar_shadow\": %.1f, \"sonar_shadow_cost_ratio\": %.2f,\n",
+              previous.pings_per_s, shadow.pings_per_s / previous.pings_per_s);
   std::printf(" \"realtime_ratio_vs_40hz\": %.2f, \"mapped_m3\": %.3f, \"bytes\": %zu, \"mb_per_m3\": %.1f}\n",
               par.pings_per_s / 40.0, par.mapped_m3, par.bytes, par.bytes / 1e6 / std::max(par.mapped_m3, 1e-9));
   return exit_code::kOk;
