@@ -266,7 +266,8 @@ TEST(SimTank, SonarAloneReconstructsObjectsAndCarvesFreeSpace) {
   std::printf("sonar only: cinderblock IoU %.3f (P %.3f R %.3f), UXO IoU %.3f (P %.3f R %.3f), carved %.4f of %zu\n",
               r.block.iou, r.block.precision, r.block.recall, r.uxo.iou, r.uxo.precision, r.uxo.recall, r.carved,
               r.carved_n);
-  // Measured: carved 0.9655 of 110 033, IoU 0.582 / 0.440 (plain log-odds sum, without the
+  // Measured with the sonar's own shadow (AcousticOptions::shadow_from_sonar): carved 0.9609 of
+  // 110 033, IoU 0.589 / 0.479. Before it: carved 0.9655, IoU 0.582 / 0.440 (plain log-odds sum, without the
   // known-free arc handling and the carving count: carved 0.943, IoU 0.584 / 0.449). The
   // issue's bound: carving removes > 95 % of the free space the pings saw.
   EXPECT_GT(r.carved_n, 100000u);
@@ -292,7 +293,8 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
         c, MeanDensity(depths), v, s, f, vision.block.iou, sonar.block.iou, fused.block.iou, vision.uxo.iou,
         sonar.uxo.iou, fused.uxo.iou);
     if (c == 0.0) {
-      // Measured (docs/fusion.md): vision 0.756 / 0.907, sonar 0.582 / 0.440, fused 0.852 /
+      // Measured with the sonar's own shadow: vision 0.756 / 0.907, sonar 0.589 / 0.479, fused
+      // 0.847 / 0.902 (mean 0.874). Before it (docs/fusion.md): sonar 0.582 / 0.440, fused 0.852 /
       // 0.897 (mean 0.874 vs vision 0.831; 0.858 / 0.896 without the acoustic shadow). The
       // cinderblock beats either sensor by 0.10; the UXO, which these 32 views see almost whole,
       // misses vision alone by 0.010 (sonar-only voxels next to the surfaces the cameras saw).
