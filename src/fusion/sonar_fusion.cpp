@@ -305,7 +305,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
           ebins[i][j] = static_cast<uint8_t>(eb);
           // Water a good depth map saw (and no camera hit) casts no shadow, however the arcs filled it.
           if (self_shadow && block_first[i] && grid_.SonarLogOdds(block_first[i][j]) > self_threshold &&
-              (block_first[i][j].vision_occupied > 0 || !(block_first[i][j].vision_confident & Voxel::kConfidentFree))) {
+              (block_first[i][j].vision_occupied > 0 ||
+               !(block_first[i][j].vision_confident & Voxel::kConfidentFree))) {
             std::atomic_ref<float> s(shadow[static_cast<size_t>(beam) * ne + eb]);
             const auto range = static_cast<float>(std::sqrt(r2));
             float cur = s.load(std::memory_order_relaxed);

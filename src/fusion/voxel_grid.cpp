@@ -20,8 +20,9 @@ void VoxelGridOptions::Validate() const {
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
-  SERDP_CHECK_ARG(vision_weak_quality >= 0 && vision_trusted_quality <= 1 && vision_weak_quality <= vision_trusted_quality,
-                  "vision qualities: 0 <= vision_weak_quality <= vision_trusted_quality <= 1");
+  SERDP_CHECK_ARG(
+      vision_weak_quality >= 0 && vision_trusted_quality <= 1 && vision_weak_quality <= vision_trusted_quality,
+      "vision qualities: 0 <= vision_weak_quality <= vision_trusted_quality <= 1");
 }
 
 void VoxelGridOptions::Describe(YamlWriter& y) const {
@@ -38,9 +39,7 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("vision_trusted_quality", vision_trusted_quality);
 }
 
-VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) {
-  options_.Validate();
-}
+VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
 
 VoxelKey VoxelGrid::KeyOf(const Eigen::Vector3d& p) const {
   const double s = 1.0 / options_.voxel_size;

@@ -440,7 +440,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // to issue 16 they were clearly better (0.924 vs 0.887), partly because this pipeline's own
   // matcher searched a fixed 96 px; with the range from the closest depth: 0.929 vs 0.910.
   EXPECT_GT(v, vst - 0.01);
-  EXPECT_GT(f, v - 0.01);    // NOT better than vision alone here (see above)
+  EXPECT_GT(f, v - 0.01);  // NOT better than vision alone here (see above)
   EXPECT_GT(f, s + 0.4);
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
   EXPECT_GT(fst, std::max(vst, s) + 0.02);
