@@ -65,7 +65,8 @@ TEST(SerdpFuse, GroundTruthPosesSonarOnly) {
   EXPECT_GT(PlyVertexCount(out / "mesh.ply"), 1000u);
   const double iou = JsonNumber(js, "iou");
   std::printf("serdp_fuse GT poses, sonar only: scene IoU %.3f\n", iou);
-  // Measured 0.142 (0.148 before the sonar's own shadow): 3 s of the orbit, every surface in the volume (floor, fiducial, wall).
+  // Measured 0.142 (0.148 before the sonar's own shadow): 3 s of the orbit, every surface in the volume (floor,
+  // fiducial, wall).
   EXPECT_GT(iou, 0.12);
 }
 
@@ -108,8 +109,8 @@ TEST(SerdpFuse, StereoSlamPosesWithVision) {
   const double ate = JsonNumber(js, "slam_ate_m"), iou = JsonNumber(js, "iou");
   std::printf("serdp_fuse SLAM poses + vision: ATE %.4f m, scene IoU %.3f\n", ate, iou);
   // Measured: ATE 0.8 mm, scene IoU 0.639 with the sonar's own shadow (0.515 before it: sonar +
-  // the SLAM's keyframe depth maps + the acoustic shadow; 0.361 without the shadow, 0.253 with the stereo measurement at the keyframes, 0.186
-  // before the isolation and camera-water rules of docs/fusion.md).
+  // the SLAM's keyframe depth maps + the acoustic shadow; 0.361 without the shadow, 0.253 with the stereo measurement
+  // at the keyframes, 0.186 before the isolation and camera-water rules of docs/fusion.md).
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(iou, 0.45);
 }
@@ -168,9 +169,9 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
       JsonNumber(sonar, "iou"), JsonNumber(sonar, "precision"), JsonNumber(sonar, "recall"));
   // Measured (default flags, load ~10 on 2 cores): 60 pings in 6 s (the configured 10 Hz), ATE
   // 4.9 mm; fused 0.622 / 0.839 / 0.653, vision 0.629 / 0.887 / 0.634, sonar 0.187 / 0.261 /
-  // 0.299 (before the sonar's own shadow: fused 0.596 / 0.782 / 0.662). Before the renderer's speed-up, under the same load, 13-29 pings were recorded and the
-  // recall gain shrank to +0.001. Scene-wide (floor and walls included) fused is below vision
-  // alone: docs/fusion.md.
+  // 0.299 (before the sonar's own shadow: fused 0.596 / 0.782 / 0.662). Before the renderer's speed-up, under the same
+  // load, 13-29 pings were recorded and the recall gain shrank to +0.001. Scene-wide (floor and walls included) fused
+  // is below vision alone: docs/fusion.md.
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.01);
   EXPECT_GT(JsonNumber(fused, "iou"), JsonNumber(sonar, "iou") + 0.2);
