@@ -32,6 +32,7 @@ struct KeyframeHealth {
   double timestamp = 0;
   float depth_ratio = NAN;  // NaN: no measurement (mono, or stereo on keyframes only)
   int depth_ratio_points = 0;
+  std::vector<int> linked;  // keyframes with a pose-graph edge to this one (odometry or loop)
 };
 
 enum class HealthVerdict { kOk, kDegraded, kLost };
@@ -66,7 +67,10 @@ struct HealthReport {
 // frame's error into every frame tracked against it (measured: the worst poses after a starved
 // mapper's stretch). Only one level: the next keyframe is judged by its own frame. A
 // relocalised frame, and the frames after it tracked on the same keyframe, are degraded until a
-// new keyframe is made: the relocalisation is a claim nothing has confirmed yet.
+// new keyframe is made: the relocalisation is a claim nothing has confirmed yet. After a
+// degraded or lost segment, every later frame is degraded too unless the pose graph links a
+// keyframe made after the segment to one made before it (a loop back, or a short segment the
+// keyframe chain spans): otherwise the segment's drift stays in all that follows.
 HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vector<KeyframeHealth>& keyframes,
                           const Options& options);
 

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cstdio>
 #include <map>
+#include <set>
 #include <sstream>
 
 #include "core/json.h"
@@ -94,6 +95,7 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
     }
   }
   // Keyframes made from a frame that failed a criterion taint the frames tracked against them.
+  std::vector<HealthVerdict> first_pass;
   {
     std::map<int, size_t> index_of_frame;
     for (size_t i = 0; i < frames.size(); ++i) index_of_frame[frames[i].frame_id] = i;
@@ -102,12 +104,40 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
       if (auto it = index_of_frame.find(k.frame_id); it != index_of_frame.end())
         kf_from_bad_frame[k.keyframe_id] = cls[it->second].v != HealthVerdict::kOk;
     std::vector<Class> out = cls;
+    for (const auto& c : cls) first_pass.push_back(c.v);
     for (size_t i = 0; i < frames.size(); ++i) {
       if (cls[i].v != HealthVerdict::kOk) continue;
       if (auto it = kf_from_bad_frame.find(frames[i].keyframe_id); it != kf_from_bad_frame.end() && it->second)
         out[i] = {HealthVerdict::kDegraded, "keyframe made from a degraded frame"};
     }
     cls = std::move(out);
+  }
+  // A segment's drift stays in everything after it unless the graph links across it.
+  {
+    std::vector<std::pair<size_t, size_t>> runs;  // first-pass degraded / lost runs worth a segment
+    for (size_t i = 0; i < frames.size();) {
+      size_t j = i;
+      while (j < frames.size() && first_pass[j] == first_pass[i]) ++j;
+      const int len = static_cast<int>(j - i);
+      if (first_pass[i] == HealthVerdict::kLost ||
+          (first_pass[i] == HealthVerdict::kDegraded && len >= o.health_min_segment_frames))
+        runs.emplace_back(i, j - 1);
+      i = j;
+    }
+    for (const auto& [i0, i1] : runs) {
+      const int f0 = frames[i0].frame_id, f1 = frames[i1].frame_id;
+      std::set<int> before;
+      for (const auto& k : keyframes)
+        if (k.frame_id < f0) before.insert(k.keyframe_id);
+      bool anchored = false;
+      for (const auto& k : keyframes)
+        if (k.frame_id > f1)
+          for (int l : k.linked) anchored |= before.count(l) > 0;
+      if (anchored) continue;
+      for (size_t i = i1 + 1; i < frames.size(); ++i)
+        if (cls[i].v == HealthVerdict::kOk) cls[i] = {HealthVerdict::kDegraded, "drift since a degraded segment"};
+      break;  // everything after is flagged already
+    }
   }
   if (n > 0) {
     r.mean_residual = sr / n;

@@ -1,6 +1,7 @@
 // SlamSystem: public API, initialisation and keyframe notifications (slam_system.h).
 #include "lsdslam/slam_system.h"
 
+#include <map>
 #include <sstream>
 
 #include "slam_system_impl.h"
@@ -188,8 +189,18 @@ std::vector<FrameHealth> SlamSystem::GetFrameHealth() const {
 std::vector<KeyframeHealth> SlamSystem::GetKeyframeHealth() const {
   std::lock_guard lock(impl_->graph_mutex);
   std::vector<KeyframeHealth> out;
-  for (const auto& k : impl_->keyframes)
-    out.push_back(KeyframeHealth{k->id, k->frame->id(), k->frame->timestamp(), k->depth_ratio, k->depth_ratio_points});
+  std::map<int, size_t> index;
+  for (const auto& k : impl_->keyframes) {
+    index[k->id] = out.size();
+    out.push_back(
+        KeyframeHealth{k->id, k->frame->id(), k->frame->timestamp(), k->depth_ratio, k->depth_ratio_points, {}});
+  }
+  for (const auto& e : impl_->graph.edges()) {
+    auto a = index.find(e.from), b = index.find(e.to);
+    if (a == index.end() || b == index.end()) continue;
+    out[a->second].linked.push_back(e.to);
+    out[b->second].linked.push_back(e.from);
+  }
   return out;
 }
 
