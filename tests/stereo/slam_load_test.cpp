@@ -189,7 +189,7 @@ void StarvedMapperRun(size_t hogs_n) {
                    f.depth_coverage, f.lost);
     }
   }
-  // The bound is 5 cm. Measured worst (quiet, then beside one busy loop): 0.8-1.7 cm in
+  // The bound is 5 cm. Measured worst (quiet, then beside two busy loops (a third process)): 0.8-1.7 cm in
   // five runs; 0.6, 5.2, 2.4, 1.6 cm in four (5.2: the orbit's loop closure spread the stretch's
   // drift back into the frames before it). Bounded at 8 cm so that this test does not flake;
   // 5 cm is not met in every run (docs/lsdslam.md).
