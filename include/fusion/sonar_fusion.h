@@ -85,6 +85,15 @@ struct PingUpdateStats {
 // ping's own, oculus::ToSonarImage sets it); InvalidArgument otherwise.
 BeamDetections DetectReturns(const oculus::SonarImage& image, const AcousticOptions& options);
 
+// The strongest return above the detection threshold of every beam_stride-th beam, beyond
+// options.min_range: the scene rather than near-field clutter (working-volume estimates).
+struct StrongestReturn {
+  int beam = 0;
+  double range = 0;  // m
+};
+std::vector<StrongestReturn> StrongestReturns(const oculus::SonarImage& image, const BeamDetections& detections,
+                                              const AcousticOptions& options, int beam_stride);
+
 class AcousticIntegrator {
  public:
   // bounds: the working volume in the world frame; nothing outside it is touched.

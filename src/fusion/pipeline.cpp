@@ -280,15 +280,9 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       half_bearing = std::max({half_bearing, std::abs(img.bearings.front()), std::abs(img.bearings.back())});
       half_elevation = std::max(half_elevation, 0.5 * img.elevation_aperture);
       // The strongest return of each beam (the scene, not near-field clutter), at elevation 0.
-      const int r0 = std::max(1, static_cast<int>(std::ceil(options.acoustic.min_range / img.range_resolution)));
-      for (int b = 0; b < img.n_beams; b += 4) {
-        int best = -1;
-        float best_v = det.threshold;
-        for (int r = r0; r < img.n_ranges; ++r)
-          if (img.at(r, b) > best_v) best_v = img.at(best = r, b);
-        if (best < 0) continue;
-        ranges.push_back(best * img.range_resolution);
-        const Eigen::Vector3d p = ws * SonarPolarToCartesian({best * img.range_resolution, img.bearings[b], 0});
+      for (const auto& ret : StrongestReturns(img, det, options.acoustic, 4)) {
+        ranges.push_back(ret.range);
+        const Eigen::Vector3d p = ws * SonarPolarToCartesian({ret.range, img.bearings[ret.beam], 0});
         for (int k = 0; k < 3; ++k) xs[k].push_back(p[k]);
       }
     });

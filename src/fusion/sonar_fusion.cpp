@@ -60,6 +60,20 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("parallel", parallel);
 }
 
+std::vector<StrongestReturn> StrongestReturns(const oculus::SonarImage& img, const BeamDetections& det,
+                                              const AcousticOptions& opt, int beam_stride) {
+  std::vector<StrongestReturn> out;
+  const int r0 = std::max(1, static_cast<int>(std::ceil(opt.min_range / img.range_resolution)));
+  for (int b = 0; b < img.n_beams; b += std::max(1, beam_stride)) {
+    int best = -1;
+    float best_v = det.threshold;
+    for (int r = r0; r < img.n_ranges; ++r)
+      if (img.at(r, b) > best_v) best_v = img.at(best = r, b);
+    if (best >= 0) out.push_back({b, best * img.range_resolution});
+  }
+  return out;
+}
+
 BeamDetections DetectReturns(const oculus::SonarImage& img, const AcousticOptions& opt) {
   CheckPing(img);
   BeamDetections det;

@@ -116,14 +116,8 @@ struct LiveFusion::Impl {
   // The working volume from the strongest return of every 4th beam of the first pings.
   void AddBoundPoints(const oculus::SonarImage& img, const Eigen::Isometry3d& ws) {
     const fusion::BeamDetections det = fusion::DetectReturns(img, ao);
-    const int r0 = std::max(1, static_cast<int>(std::ceil(ao.min_range / img.range_resolution)));
-    for (int b = 0; b < img.n_beams; b += 4) {
-      int best = -1;
-      float best_v = det.threshold;
-      for (int r = r0; r < img.n_ranges; ++r)
-        if (img.at(r, b) > best_v) best_v = img.at(best = r, b);
-      if (best < 0) continue;
-      const Eigen::Vector3d p = ws * SonarPolarToCartesian({best * img.range_resolution, img.bearings[b], 0});
+    for (const auto& ret : fusion::StrongestReturns(img, det, ao, 4)) {
+      const Eigen::Vector3d p = ws * SonarPolarToCartesian({ret.range, img.bearings[ret.beam], 0});
       for (int k = 0; k < 3; ++k) xs[k].push_back(p[k]);
     }
   }
