@@ -27,6 +27,9 @@ Mesh ExtractSurface(const VoxelGrid& grid);
 // both yellow), source (uchar 1 sonar, 2 vision, 3 both), log_odds (float).
 void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid);
 void WriteMeshPly(const std::filesystem::path& path, const Mesh& mesh);
+// Diagnostics (serdp_fuse --voxels): one CSV row per voxel with any positive evidence or
+// occupied: centre, both sensors' log-odds and counters, the vision flags, the fused log-odds.
+void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid);
 
 using VoxelSet = std::unordered_set<VoxelKey, VoxelKeyHash>;
 // k or one of its 26 neighbours is in the set (the "within one voxel" of EvaluateSurface).

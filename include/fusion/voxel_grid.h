@@ -88,6 +88,11 @@ struct VoxelGridOptions {
   // the sonar alone decides. Weak stereo is mostly wrong (turbidity 1 /m: vision IoU 0.08).
   float vision_weak_quality = 0.6f;
   float vision_trusted_quality = 0.7f;
+  // Cameras that disagree: each depth map that saw a hit voxel from behind a nearer surface
+  // (Voxel::vision_occluded) adds this to its vision log-odds. Depth noise on surfaces seen at
+  // grazing angles (the floor) leaves hits below them that no ray carves; the other maps see
+  // them occluded. 0 = off.
+  float vision_occluded_log_odds = -0.1f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -124,6 +129,11 @@ class VoxelGrid {
   }
   static void AddVisionOccluded(Voxel& v) {
     if (v.vision_occluded < UINT8_MAX) ++v.vision_occluded;
+  }
+  // The cameras' log-odds of a voxel, with the occlusions of its hits applied.
+  float VisionLogOdds(const Voxel& v) const {
+    return v.vision_occupied > 0 ? v.vision_log_odds + options_.vision_occluded_log_odds * v.vision_occluded
+                                 : v.vision_log_odds;
   }
   // The sonar's log-odds of a voxel, with the carving count applied.
   float SonarLogOdds(const Voxel& v) const {

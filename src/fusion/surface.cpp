@@ -4,6 +4,7 @@
 #include <array>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -108,6 +109,22 @@ Mesh ExtractSurface(const VoxelGrid& grid) {
   });
   for (const auto& base : cubes) builder.Cube(base);
   return mesh;
+}
+
+void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid) {
+  std::ofstream f(path);
+  if (!f) throw CantCreateError("cannot write " + path.string());
+  f << "x,y,z,sonar_lo,sonar_occ,sonar_free,vision_lo,vision_occ,vision_free,vision_occluded,vision_confident,fused_"
+       "lo\n";
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    const float lo = grid.LogOdds(k, v);
+    if (v.sonar_occupied == 0 && v.vision_occupied == 0 && lo <= grid.options().occupied_threshold) return;
+    const Eigen::Vector3d c = grid.CenterOf(k);
+    f << c.x() << ',' << c.y() << ',' << c.z() << ',' << grid.SonarLogOdds(v) << ',' << v.sonar_occupied << ','
+      << v.sonar_free << ',' << v.vision_log_odds << ',' << int{v.vision_occupied} << ',' << int{v.vision_free} << ','
+      << int{v.vision_occluded} << ',' << int{v.vision_confident} << ',' << lo << '\n';
+  });
+  if (!f) throw WriteError("write error on " + path.string());
 }
 
 void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid) {

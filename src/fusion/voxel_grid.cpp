@@ -19,6 +19,7 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(sonar_isolation_radius >= 0 && sonar_isolation_radius < VoxelGrid::kBlockSide,
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
+  SERDP_CHECK_ARG(vision_occluded_log_odds <= 0, "vision_occluded_log_odds must be <= 0");
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
   SERDP_CHECK_ARG(
       vision_weak_quality >= 0 && vision_trusted_quality <= 1 && vision_weak_quality <= vision_trusted_quality,
@@ -37,6 +38,7 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("sonar_isolation_radius", sonar_isolation_radius);
   y.Field("vision_weak_quality", vision_weak_quality);
   y.Field("vision_trusted_quality", vision_trusted_quality);
+  y.Field("vision_occluded_log_odds", vision_occluded_log_odds);
 }
 
 VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
@@ -114,7 +116,7 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   // theirs; elsewhere the sonar supports them.
   const float cam = v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)
                         ? v.vision_log_odds
-                        : v.vision_log_odds + options_.sonar_weight_where_seen * std::max(0.f, s);
+                        : VisionLogOdds(v) + options_.sonar_weight_where_seen * std::max(0.f, s);
   return w >= 1.f ? cam : w * cam + (1.f - w) * sonar_alone();
 }
 
@@ -135,7 +137,7 @@ bool VoxelGrid::VisionSurfaceWithin(const VoxelKey& k, int radius) const {
           for (int y = y0; y <= y1; ++y)
             for (int x = x0; x <= x1; ++x) {
               const Voxel& n = block[IndexInBlock({x, y, z})];
-              if ((n.vision_confident & Voxel::kConfidentHit) && n.vision_log_odds > options_.occupied_threshold)
+              if ((n.vision_confident & Voxel::kConfidentHit) && VisionLogOdds(n) > options_.occupied_threshold)
                 return true;
             }
       }
@@ -188,7 +190,7 @@ void VoxelGrid::ForEachConfidentSurface(const std::function<bool(const VoxelKey&
       for (int y = 0; y < kBlockSide; ++y)
         for (int x = 0; x < kBlockSide; ++x) {
           const Voxel& v = block->voxels[(z * kBlockSide + y) * kBlockSide + x];
-          if ((v.vision_confident & Voxel::kConfidentHit) && v.vision_log_odds > options_.occupied_threshold)
+          if ((v.vision_confident & Voxel::kConfidentHit) && VisionLogOdds(v) > options_.occupied_threshold)
             f({bk.x * kBlockSide + x, bk.y * kBlockSide + y, bk.z * kBlockSide + z}, v);
         }
   }

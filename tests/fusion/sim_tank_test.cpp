@@ -196,7 +196,7 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
   VoxelSet vision_pred, sonar_pred;
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
     if (!region.contains(grid.CenterOf(k))) return;
-    const bool s = grid.SonarLogOdds(v) > thr, c = (v.vision_free | v.vision_occupied) && v.vision_log_odds > thr;
+    const bool s = grid.SonarLogOdds(v) > thr, c = (v.vision_free | v.vision_occupied) && grid.VisionLogOdds(v) > thr;
     if (s) sonar_pred.insert(k);
     if (c) vision_pred.insert(k);
     if (!grid.IsOccupied(k, v)) return;

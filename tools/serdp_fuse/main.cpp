@@ -52,6 +52,7 @@ struct FuseArgs {
   bool quiet = false, force = false;
   double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds;
+  bool voxels_csv = false;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -98,6 +99,7 @@ int Fuse(const FuseArgs& a) {
   bar.reset();
   const auto t1 = std::chrono::steady_clock::now();
   fusion::WriteOccupiedPly(out / "occupied.ply", r.grid);
+  if (a.voxels_csv) fusion::WriteVoxelsCsv(out / "voxels.csv", r.grid);
   const fusion::Mesh mesh = fusion::ExtractSurface(r.grid);
   fusion::WriteMeshPly(out / "mesh.ply", mesh);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -187,6 +189,7 @@ int Run(int argc, char** argv) {
                  "pings up to this many seconds past either end of the trajectory use the end pose (the last good "
                  "pose when the optics are lost); farther ones are skipped and counted")
       ->check(CLI::NonNegativeNumber);
+  app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
   app.add_flag("--bench", bench, "benchmark the acoustic update (pings/s, memory per m^3)");
   app.add_option("--pings", pings, "benchmark: number of pings")->check(CLI::Range(1, 100000));
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));
