@@ -92,7 +92,7 @@ struct PipelineStats {
   // "given" (PipelineOptions::bounds) or "auto": the strongest returns' 2..98 % box grown by
   // bounds_margin, clipped to the sonar's fans along the poses out to bounds_reach_m.
   std::string bounds_source;
-  double bounds_reach_m = 0;  // auto: 98th percentile of the strongest returns' range + margin
+  double bounds_reach_m = 0;   // auto: 98th percentile of the strongest returns' range + margin
   bool interrupted = false;    // options.stop ended the run early
   std::string interrupted_in;  // the stage it ended in: "slam", "bounds", "vision", "sonar"
 };

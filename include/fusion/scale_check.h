@@ -18,14 +18,14 @@
 namespace serdp::fusion {
 
 struct ScaleCheckOptions {
-  int beams_per_group = 4;      // ~1 deg at 256 beams over 60 deg
-  double min_range = 0.2;       // m; nearer returns and map points are ignored (near field)
+  int beams_per_group = 4;  // ~1 deg at 256 beams over 60 deg
+  double min_range = 0.2;   // m; nearer returns and map points are ignored (near field)
   // A beam's range = the first bin at or above this fraction of its strongest return (its
   // leading edge). Measured on the sim tank, correct calibration: 1.0 (the peak) gives a median
   // ratio of 1.052, 0.5 1.010, 0.25 1.005.
   double edge_fraction = 0.25;
-  int min_groups = 100;         // fewer comparisons than this: no verdict
-  double warn_deviation = 0.03; // |median - 1| above this: warn
+  int min_groups = 100;          // fewer comparisons than this: no verdict
+  double warn_deviation = 0.03;  // |median - 1| above this: warn
   size_t max_map_points = 60000;
   void Validate() const;
 };
@@ -33,8 +33,8 @@ struct ScaleCheckOptions {
 struct ScaleCheck {
   int64_t pings = 0, groups = 0;  // pings compared, beam groups with both a return and map points
   double ratio_median = 0, ratio_q25 = 0, ratio_q75 = 0;  // sonar range / map range (0 = none)
-  bool valid = false;  // groups >= min_groups
-  bool ok = true;      // !valid, or |median - 1| <= warn_deviation
+  bool valid = false;                                     // groups >= min_groups
+  bool ok = true;                                         // !valid, or |median - 1| <= warn_deviation
   // {"pings", "groups", "ratio_median", "ratio_q25", "ratio_q75", "valid", "ok"}
   std::string Json() const;
   std::string Warning() const;  // empty when ok

@@ -58,6 +58,11 @@ struct AcousticOptions {
   // 0.511 -> 0.534 mean object IoU). Shadowed arc cells get no update (unknown, as a shadow is).
   bool shadow_from_sonar = true;
   float self_shadow_log_odds = 0.4f;
+  // The sonar's own surfaces shadow arc cells this far behind them (voxels). They are the band
+  // the elevation arcs leave around a surface, so a margin below shadow_margin_voxels thins the
+  // band's far side: the ground 1-4 cm below the floor where no camera looked (4 voxels, the
+  // camera margin, before issue 20).
+  double self_shadow_margin_voxels = 2.0;
   bool parallel = true;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml

@@ -75,6 +75,12 @@ struct VoxelGridOptions {
   // the sonar alone never makes an occluded voxel occupied.
   float sonar_margin_where_occluded = 4.0f;
   int min_occluding_depth_maps = 2;
+  // ... but a voxel fewer depth maps than this saw occluded is taken for a face they saw only
+  // the front of (a cinderblock's holes and far walls): there the sonar decides alone (no
+  // margin, no isolation rule). 0 = off, the default: 15 gives the cinderblock +0.04 (SLAM
+  // orbit) and +0.08 (half orbit) but costs the UXO 0.01-0.08, whose inside and underside lie
+  // behind few maps in some runs and many in others (docs/fusion.md, issue 20).
+  int sonar_decides_below_occluding_depth_maps = 0;
   // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
   // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within
   // this many voxels but none within one voxel: where the cameras mapped the surroundings, a
@@ -89,10 +95,11 @@ struct VoxelGridOptions {
   float vision_weak_quality = 0.6f;
   float vision_trusted_quality = 0.7f;
   // Cameras that disagree: each depth map that saw a hit voxel from behind a nearer surface
-  // (Voxel::vision_occluded) adds this to its vision log-odds. Depth noise on surfaces seen at
-  // grazing angles (the floor) leaves hits below them that no ray carves; the other maps see
-  // them occluded. 0 = off.
-  float vision_occluded_log_odds = -0.1f;
+  // (Voxel::vision_occluded) adds this to its vision log-odds. Depth noise on the floor, seen
+  // at grazing angles, leaves hits below it that no ray carves and the other maps see occluded
+  // (demo orbit, whole scene: vision 0.718 -> 0.796 with -0.1), but so are the walls of a
+  // cinderblock's holes (cinderblock -0.07). 0 = off, the default.
+  float vision_occluded_log_odds = 0.0f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };

@@ -76,7 +76,6 @@ def main():
         if k in fused:
             continue
         t = near(truth, k)
-        src = fused_src = 0
         key2 = ("vision-only", region(k), 0)
         rows.setdefault(key2, [0, 0])[0 if t else 1] += 1
     print("voxels occupied in one model only: (set, region, fused source) TP FP")
@@ -95,4 +94,5 @@ def main():
     print("true voxels covered by vision only:", lost_by_region)
 
 
-main()
+if __name__ == "__main__":
+    main()

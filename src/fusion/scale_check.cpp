@@ -14,8 +14,8 @@ namespace serdp::fusion {
 namespace {
 
 // The beam's main echo, where it starts: the first bin at or above edge_fraction of the beam's
-// strongest detected return (the nearest surface in the fan, as the map's nearest point). The first CFAR detection is often near-field ringing or a speckle
-// of the water column, which the camera map has no surface for. -1 = no return.
+// strongest detected return (the nearest surface in the fan, as the map's nearest point). The first CFAR detection is
+// often near-field ringing or a speckle of the water column, which the camera map has no surface for. -1 = no return.
 int LeadingEdge(const oculus::SonarImage& img, const BeamDetections& det, int b, int min_bin, double edge_fraction) {
   int best = -1;
   float best_v = det.threshold;

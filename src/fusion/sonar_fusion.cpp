@@ -35,7 +35,7 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(max_arc_boost >= 1, "max_arc_boost must be >= 1");
   SERDP_CHECK_ARG(arc_beam_window >= 0, "arc_beam_window must be >= 0");
   SERDP_CHECK_ARG(shadow_elevation_bins >= 1 && shadow_elevation_bins <= 1024, "shadow_elevation_bins in [1, 1024]");
-  SERDP_CHECK_ARG(shadow_margin_voxels >= 0, "shadow_margin_voxels must be >= 0");
+  SERDP_CHECK_ARG(shadow_margin_voxels >= 0 && self_shadow_margin_voxels >= 0, "shadow margins must be >= 0");
 }
 
 void AcousticOptions::Describe(YamlWriter& y) const {
@@ -57,6 +57,7 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("shadow_margin_voxels", shadow_margin_voxels);
   y.Field("shadow_from_sonar", shadow_from_sonar);
   y.Field("self_shadow_log_odds", self_shadow_log_odds);
+  y.Field("self_shadow_margin_voxels", self_shadow_margin_voxels);
   y.Field("parallel", parallel);
 }
 
@@ -235,7 +236,11 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   auto elevation_bin = [&](double tan_e) {
     return std::clamp(static_cast<int>((tan_e / tan_half_ap + 1.0) * 0.5 * ne), 0, ne - 1);
   };
+  // Each entry is the range beyond which the direction is in shadow: the surface's range plus
+  // its margin (camera surfaces shadow_margin_voxels, the sonar's own self_shadow_margin_voxels).
   std::vector<float> shadow;
+  const double shadow_margin = options_.shadow_margin_voxels * vs;
+  const auto self_margin = static_cast<float>(options_.self_shadow_margin_voxels * vs);
   if (options_.shadow_from_vision) {
     // Surfaces nearer than min_range cast shadows too.
     auto keep = [&](const VoxelKey& bk) { return block_in_fan(bk, 0.0); };
@@ -250,10 +255,9 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
       if (beam < 0) return;
       if (shadow.empty()) shadow.assign(static_cast<size_t>(img.n_beams) * ne, std::numeric_limits<float>::max());
       float& s = shadow[static_cast<size_t>(beam) * ne + elevation_bin(tan_e)];
-      s = std::min(s, static_cast<float>(std::sqrt(r2)));
+      s = std::min(s, static_cast<float>(std::sqrt(r2) + shadow_margin));
     });
   }
-  const double shadow_margin = options_.shadow_margin_voxels * vs;
   // The sonar's own surfaces cast shadows too (shadow_from_sonar): voxels the sonar already
   // holds as occupied, found while classifying this ping's fan (pass 1), merged into the map
   // before the arcs are resolved (pass 1b).
@@ -266,7 +270,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
     float nearest = std::numeric_limits<float>::max();
     for (int b = std::max(0, beam - 1); b <= std::min(img.n_beams - 1, beam + 1); ++b)
       nearest = std::min(nearest, shadow[static_cast<size_t>(b) * ne + eb]);
-    return nearest < r - shadow_margin;
+    return nearest < r;
   };
 
   // Serial: keep the blocks the fan can touch (cheap bounding-sphere cull), with any storage
@@ -322,7 +326,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
               (block_first[i][j].vision_occupied > 0 ||
                !(block_first[i][j].vision_confident & Voxel::kConfidentFree))) {
             std::atomic_ref<float> s(shadow[static_cast<size_t>(beam) * ne + eb]);
-            const auto range = static_cast<float>(std::sqrt(r2));
+            const auto range = static_cast<float>(std::sqrt(r2)) + self_margin;
             float cur = s.load(std::memory_order_relaxed);
             while (range < cur && !s.compare_exchange_weak(cur, range, std::memory_order_relaxed)) {
             }

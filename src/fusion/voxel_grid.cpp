@@ -16,6 +16,8 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(sonar_margin_where_occluded >= 0, "sonar_margin_where_occluded must be >= 0, got ",
                   sonar_margin_where_occluded);
   SERDP_CHECK_ARG(sonar_carved_pings >= 0, "sonar_carved_pings must be >= 0");
+  SERDP_CHECK_ARG(sonar_decides_below_occluding_depth_maps >= 0,
+                  "sonar_decides_below_occluding_depth_maps must be >= 0");
   SERDP_CHECK_ARG(sonar_isolation_radius >= 0 && sonar_isolation_radius < VoxelGrid::kBlockSide,
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
@@ -35,6 +37,7 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("sonar_carved_pings", sonar_carved_pings);
   y.Field("sonar_margin_where_occluded", sonar_margin_where_occluded);
   y.Field("min_occluding_depth_maps", min_occluding_depth_maps);
+  y.Field("sonar_decides_below_occluding_depth_maps", sonar_decides_below_occluding_depth_maps);
   y.Field("sonar_isolation_radius", sonar_isolation_radius);
   y.Field("vision_weak_quality", vision_weak_quality);
   y.Field("vision_trusted_quality", vision_trusted_quality);
@@ -104,7 +107,10 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   // The sonar's rules where the cameras did not (or only weakly) observe the voxel.
   auto sonar_alone = [&] {
     if (s <= 0) return s;
-    if (v.vision_occluded >= options_.min_occluding_depth_maps) return s - options_.sonar_margin_where_occluded;
+    if (v.vision_occluded >= options_.min_occluding_depth_maps) {
+      if (v.vision_occluded < options_.sonar_decides_below_occluding_depth_maps) return s;
+      return s - options_.sonar_margin_where_occluded;
+    }
     if (s > options_.occupied_threshold && options_.sonar_isolation_radius > 0 && !VisionSurfaceWithin(k, 1) &&
         VisionSurfaceWithin(k, options_.sonar_isolation_radius))
       return 0.f;

@@ -368,6 +368,12 @@ const std::filesystem::path& OrbitDataset() {
   });
 }
 
+// Every surface in the working volume (floor and the objects), as serdp_fuse scores scene.ply.
+double SceneIou(const VoxelGrid& grid) {
+  Tank& tank = SharedTank();
+  return EvaluateSurface(grid, tank.all_surface, tank.bounds).iou;
+}
+
 double MeanIou(const VoxelGrid& grid) {
   Tank& tank = SharedTank();
   return 0.5 * (EvaluateSurface(grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]).iou +
@@ -423,6 +429,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
     std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
                 iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
   std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
+  std::printf("  whole scene (keyframe maps): vision %.3f fused %.3f\n", SceneIou(vision.grid), SceneIou(fused.grid));
   // Measured (issue 16, disparity range from the closest depth): SLAM keyframe maps: vision
   // 0.929 (0.910 0.948), fused 0.926; stereo at keyframes: vision 0.910 (0.862 0.958), fused
   // 0.932 (0.904 0.961); ground-truth poses 0.921. Before:
@@ -447,6 +454,48 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
   EXPECT_GT(iou(fused_st, kUxo), std::max(iou(vision_st, kUxo), iou(sonar, kUxo)));
   EXPECT_GT(fst, v - 0.01);  // about as good as the best vision we have (0.923 vs 0.924)
+}
+
+}  // namespace
+}  // namespace serdp::fusion
+
+namespace serdp::fusion {
+namespace {
+
+// Half an orbit (180 deg in 12 s, 96 frames at 8 fps, 96 pings): the cameras see one side of
+// each object, the sonar's fan reaches part of the other side.
+const std::filesystem::path& HalfOrbitDataset() {
+  return test::SimDataset("fusion_half_orbit_data", [](sim::DatasetOptions& o) {
+    o.head.cameras.fps = o.head.sonar_rate = 8;
+    o.head.gantry = Orbit(40);
+    o.head.gantry.arm_yaw_end_deg = 0;
+    o.head.gantry.duration = 12;
+    o.frames = 96;
+  });
+}
+
+// Where the cameras saw only the front of a face (camera-occluded by fewer than
+// sonar_decides_below_occluding_depth_maps maps), the sonar decides: the cinderblock's holes
+// and far walls. Stereo-SLAM poses and keyframe maps, both sensors on the same poses.
+TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
+  PipelineOptions o;
+  o.bounds = SharedTank().bounds;
+  PipelineOptions vo = o, ho = o;
+  vo.sonar = false;
+  ho.grid.sonar_decides_below_occluding_depth_maps = 15;
+  const PipelineResult fused = RunPipeline(HalfOrbitDataset(), o), vision = RunPipeline(HalfOrbitDataset(), vo),
+                       hidden = RunPipeline(HalfOrbitDataset(), ho);
+  ASSERT_EQ(fused.stats.pose_source, "stereo_slam");
+  EXPECT_GT(fused.stats.pings_fused, 80);
+  Tank& tank = SharedTank();
+  auto iou = [&](const PipelineResult& r, int obj) {
+    return EvaluateSurface(r.grid, tank.object_surface[obj], tank.object_region[obj]).iou;
+  };
+  std::printf("half orbit (ATE %.4f m, %lld keyframes), scene / cinderblock / UXO IoU:\n", fused.stats.slam_ate_m,
+              static_cast<long long>(fused.stats.keyframes));
+  for (const auto& [name, r] : {std::pair{"vision", &vision}, std::pair{"fused", &fused},
+                                std::pair{"fused, sonar decides where occluded < 15", &hidden}})
+    std::printf("  %s: %.3f / %.3f / %.3f\n", name, SceneIou(r->grid), iou(*r, kCinderblock), iou(*r, kUxo));
 }
 
 }  // namespace
