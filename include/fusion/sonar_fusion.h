@@ -59,10 +59,10 @@ struct AcousticOptions {
   bool shadow_from_sonar = true;
   float self_shadow_log_odds = 0.4f;
   // The sonar's own surfaces shadow arc cells this far behind them (voxels). They are the band
-  // the elevation arcs leave around a surface, so a margin below shadow_margin_voxels thins the
-  // band's far side: the ground 1-4 cm below the floor where no camera looked (4 voxels, the
-  // camera margin, before issue 20).
-  double self_shadow_margin_voxels = 2.0;
+  // the elevation arcs leave around a surface; a smaller margin thins the band's far side (the
+  // ground 1-4 cm below the floor where no camera looked): 2 gives sonar alone 0.534 -> 0.541
+  // per object and the demo scene +0.002, but costs the cinderblock fused 0.02 (GT poses).
+  double self_shadow_margin_voxels = 4.0;
   bool parallel = true;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml

@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
 """Top-down slice of occupied voxels, vision alone beside fused, over the true surface.
 
-slice_png.py SCENE.ply VISION/occupied.ply FUSED/occupied.ply ZMIN ZMAX XMIN XMAX YMIN YMAX OUT.png
-Each panel: true surface samples in the z band grey; occupied voxels in the band green where
+slice_png.py SCENE.ply ZMIN ZMAX XMIN XMAX YMIN YMAX OUT.png A/occupied.ply [B/occupied.ply ...]
+One panel per model, left to right. Each panel: true surface samples in the z band grey; occupied voxels in the band green where
 a true voxel lies within one voxel, red where none does (false positives). No dependencies."""
 import math
 import struct
@@ -24,15 +24,15 @@ def png(path, w, h, rows):
 
 
 def main():
-    scene, vis, fus = sys.argv[1:4]
-    z0, z1, x0, x1, y0, y1 = map(float, sys.argv[4:10])
-    out = sys.argv[10]
+    scene = sys.argv[1]
+    z0, z1, x0, x1, y0, y1 = map(float, sys.argv[2:8])
+    out, models = sys.argv[8], sys.argv[9:]
     band = lambda p: z0 <= p["z"] <= z1 and x0 <= p["x"] <= x1 and y0 <= p["y"] <= y1
     truth_pts = [p for p in read_ply(scene)]
     truth = {key(p) for p in truth_pts}
     nx, ny = int((x1 - x0) / VOX), int((y1 - y0) / VOX)
     gap = 6
-    w, h = 2 * nx * S + gap, ny * S
+    w, h = len(models) * (nx * S + gap) - gap, ny * S
     img = [[255] * (3 * w) for _ in range(h)]
 
     def put(panel, p, rgb):
@@ -44,16 +44,17 @@ def main():
                 xx = panel * (nx * S + gap) + i * S + dx
                 img[j * S + dy][3 * xx : 3 * xx + 3] = rgb
 
-    for panel, path in enumerate((vis, fus)):
+    for panel, path in enumerate(models):
         for p in truth_pts:
             if band(p):
                 put(panel, p, (190, 190, 190))
         for p in read_ply(path):
             if band(p):
                 put(panel, p, (0, 170, 0) if near(truth, key(p)) else (220, 0, 0))
-    for y in range(h):  # separator
-        for xx in range(nx * S, nx * S + gap):
-            img[y][3 * xx : 3 * xx + 3] = (0, 0, 0)
+    for panel in range(1, len(models)):  # separators
+        for y in range(h):
+            for xx in range(panel * (nx * S + gap) - gap, panel * (nx * S + gap)):
+                img[y][3 * xx : 3 * xx + 3] = (0, 0, 0)
     png(out, w, h, img)
 
 
