@@ -496,10 +496,10 @@ TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
   for (const auto& [name, r] : {std::pair{"vision", &vision}, std::pair{"fused", &fused},
                                 std::pair{"fused, sonar decides where occluded < 15", &hidden}})
     std::printf("  %s: %.3f / %.3f / %.3f\n", name, SceneIou(r->grid), iou(*r, kCinderblock), iou(*r, kUxo));
-  // Measured (serdp_fuse on the same orbit, auto bounds, approximate object boxes): scene
-  // vision 0.731, fused 0.725 (default), 0.711 (option); cinderblock 0.828 / 0.835 / 0.915; UXO
-  // 0.819 / 0.814 / 0.796. The target (scene fused >= vision + 0.05) is NOT met: the
-  // sonar's surfaces where the cameras never looked stay below the cameras' precision.
+  // Measured: ATE 6.8 mm, 13 keyframes; scene vision 0.591, fused 0.591, with the option 0.579;
+  // cinderblock 0.646 / 0.662 / 0.723; UXO 0.829 / 0.829 / 0.784. The target (scene fused
+  // >= vision + 0.05) is NOT met: where the cameras never looked the sonar's surfaces stay below
+  // their precision, and the option's gain on the cinderblock is paid on the UXO.
   EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.02);
   EXPECT_GT(iou(fused, kCinderblock), iou(vision, kCinderblock) - 0.01);
   // The option completes the cinderblock's hidden walls (docs/img/fusion_half_orbit_slice.png).
