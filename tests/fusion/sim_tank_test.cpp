@@ -448,6 +448,9 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // matcher searched a fixed 96 px; with the range from the closest depth: 0.929 vs 0.910.
   EXPECT_GT(v, vst - 0.01);
   EXPECT_GT(f, v - 0.01);  // NOT better than vision alone here (see above)
+  // Whole scene, the tank's bounds (issue 20's first row, there with serdp_fuse's automatic
+  // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705.
+  EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.01);
   EXPECT_GT(f, s + 0.4);
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
   EXPECT_GT(fst, std::max(vst, s) + 0.02);
