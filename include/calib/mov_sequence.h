@@ -1,5 +1,6 @@
 #pragma once
-// Calibration input from a serdp_recorder .mov (read through serdp::input): the left video track
+// Calibration input from a recording file, a serdp_recorder .mov, an .mcap or a ROS 1 .bag
+// (read through serdp::input): the left video track
 // (the first video track) and the sonar track's raw Oculus pings with their timestamps. Each
 // ping is paired with the left frame nearest in time; pairs farther apart than
 // SequenceOptions::max_pair_dt_ns are rejected, and a frame keeps only its nearest ping.
@@ -48,6 +49,7 @@ class MovSequence : public CalibSequence {
     int64_t dt = 0;  // |ping - frame|
     std::shared_ptr<const std::vector<uint8_t>> bytes;
   };
+  input::InputOptions LeftImages(input::ImageMode mode) const;  // with the topics asked for
   std::filesystem::path path_;
   SequenceOptions options_;
   std::vector<int64_t> left_pts_;

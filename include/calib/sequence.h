@@ -1,7 +1,8 @@
 #pragma once
 // A calibration recording: left camera frames, each paired with one sonar ping. Two sources:
-// a serdp_sim data set directory (SimDataset, sim_dataset.h) and a serdp_recorder .mov
-// (MovSequence, mov_sequence.h), both read through serdp::input. The calibration pipeline
+// a serdp_sim data set directory (SimDataset, sim_dataset.h) and a recording file: a
+// serdp_recorder .mov, an .mcap or a ROS 1 .bag (MovSequence, mov_sequence.h), all read
+// through serdp::input. The calibration pipeline
 // sees only this interface.
 #include <opencv2/core.hpp>
 
@@ -15,6 +16,7 @@
 
 #include "calib/board.h"
 #include "calib/projection.h"
+#include "input/input.h"
 
 namespace serdp::calib {
 
@@ -46,10 +48,11 @@ struct SequenceOptions {
   // most this (ns); 20 ms is less than a frame period at 30 fps, so a ping never pairs with
   // a frame it did not overlap. Each frame keeps the nearest of the pings paired with it.
   int64_t max_pair_dt_ns = 20'000'000;
+  input::RosTopics topics;  // .mcap / .bag: the topics read (empty = docs/ros.md defaults)
   void Validate() const;
 };
 
-// SimDataset for a directory, MovSequence for a regular file ending in .mov/.mp4.
+// SimDataset for a directory, MovSequence for a recording file (.mov/.mp4, .mcap, .bag).
 // Throws IoError (missing), InvalidArgument (neither), FormatError (malformed).
 std::unique_ptr<CalibSequence> OpenCalibSequence(const std::filesystem::path& input,
                                                  const SequenceOptions& options = {});

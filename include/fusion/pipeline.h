@@ -1,6 +1,7 @@
 #pragma once
 // Sonar (+ vision) occupancy fusion on a whole data set, what `serdp_fuse INPUT -o DIR` runs:
-// a serdp_sim data set folder or a .mov recorded by serdp_recorder. Poses come from a TUM
+// a serdp_sim data set folder, a .mov recorded by serdp_recorder, or a ROS recording (.mcap
+// with ROS 2 messages, ROS 1 .bag) with cameras and a sonar topic. Poses come from a TUM
 // trajectory of the left camera or, without one, from the stereo SLAM run on the input's
 // stereo frames; each ping's pose is the camera pose interpolated at the ping time x the
 // camera-to-sonar extrinsic. See docs/fusion.md.
@@ -20,6 +21,7 @@
 #include "fusion/surface.h"
 #include "fusion/visual_fusion.h"
 #include "fusion/voxel_grid.h"
+#include "input/input.h"
 
 namespace serdp {
 class YamlWriter;
@@ -32,9 +34,11 @@ struct PipelineOptions {
   // the stereo SLAM (serdp::lsdslam::stereo) for poses.
   std::optional<std::filesystem::path> poses;
   // Unset = the file beside the input: DIR/sonar_extrinsic.yaml, DIR/calibration.yaml for a
-  // data set folder, X.sonar_extrinsic.yaml, X.calibration.yaml for X.mov (the .mov's
-  // serdp_calibration tag is the calibration fallback).
+  // data set folder, X.sonar_extrinsic.yaml, X.calibration.yaml for X.mov / X.mcap / X.bag;
+  // else what the input carries (the .mov's serdp_calibration tag; an MCAP's serdp metadata,
+  // else its tf_static and camera_info topics; a bag's tf_static and camera_info).
   std::optional<std::filesystem::path> extrinsic, calibration;
+  input::RosTopics topics;  // ROS recordings: the topics to read (empty = docs/ros.md defaults)
   // True surface to evaluate against (PLY points, e.g. serdp_sim's scene.ply); unset = the data
   // set's scene.ply (a .mov has none).
   std::optional<std::filesystem::path> scene;
@@ -78,7 +82,7 @@ struct PipelineOptions {
 };
 
 struct PipelineStats {
-  std::string input_kind;               // "sim" or "mov"
+  std::string input_kind;               // "sim", "mov", "mcap" or "bag"
   std::string pose_source;              // "file", "stereo_slam"
   bool aligned_to_groundtruth = false;  // SLAM world anchored to the ground truth's first pose
   int64_t frames = 0, keyframes = 0, depth_maps_fused = 0, depth_maps_skipped = 0;
@@ -92,7 +96,7 @@ struct PipelineStats {
   // "given" (PipelineOptions::bounds) or "auto": the strongest returns' 2..98 % box grown by
   // bounds_margin, clipped to the sonar's fans along the poses out to bounds_reach_m.
   std::string bounds_source;
-  double bounds_reach_m = 0;  // auto: 98th percentile of the strongest returns' range + margin
+  double bounds_reach_m = 0;   // auto: 98th percentile of the strongest returns' range + margin
   bool interrupted = false;    // options.stop ended the run early
   std::string interrupted_in;  // the stage it ended in: "slam", "bounds", "vision", "sonar"
 };

@@ -79,6 +79,7 @@ void DeserializeRos1(std::span<const uint8_t> b, CompressedImage& m);
 void DeserializeRos1(std::span<const uint8_t> b, CameraInfo& m);
 void DeserializeRos1(std::span<const uint8_t> b, OculusPing& m);
 void DeserializeRos1(std::span<const uint8_t> b, ProjectedSonarImage& m);
+void DeserializeRos1(std::span<const uint8_t> b, TFMessage& m);
 template <class T>
 T DeserializeRos1(std::span<const uint8_t> b) {
   T m;
@@ -87,5 +88,6 @@ T DeserializeRos1(std::span<const uint8_t> b) {
 }
 // The header stamp of a ROS 1 message that starts with std_msgs/Header.
 Time Ros1StampOf(std::span<const uint8_t> b);
+Header Ros1HeaderOf(std::span<const uint8_t> b);
 
 }  // namespace serdp::ros

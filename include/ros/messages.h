@@ -169,5 +169,7 @@ std::string ShortTypeName(const std::string& name);
 // The header stamp of a CDR message that starts with std_msgs/Header (all above but
 // TFMessage). Throws FormatError when too short.
 Time StampOf(std::span<const uint8_t> cdr);
+// The whole std_msgs/Header of such a message (stamp and frame_id).
+Header HeaderOf(std::span<const uint8_t> cdr);
 
 }  // namespace serdp::ros

@@ -17,6 +17,7 @@ MovSequence::MovSequence(const std::filesystem::path& path, const SequenceOption
   input::InputOptions io;
   io.stereo = false;  // the left camera
   io.decode = false;
+  io.topics = options_.topics;
   auto reader = input::Open(path, io);
   if (reader->cameras() == 0) throw FormatError(path.string() + ": no video track");
   if (!reader->has_pings()) throw FormatError(path.string() + ": no sonar track");
@@ -88,6 +89,12 @@ MovSequence::MovSequence(const std::filesystem::path& path, const SequenceOption
 
 MovSequence::~MovSequence() = default;
 
+input::InputOptions MovSequence::LeftImages(input::ImageMode mode) const {
+  auto o = input::InputOptions::LeftImages(mode);
+  o.topics = options_.topics;
+  return o;
+}
+
 int MovSequence::num_frames() const { return static_cast<int>(left_pts_.size()); }
 
 int64_t MovSequence::frame_time(int frame) const {
@@ -105,7 +112,7 @@ std::vector<int> MovSequence::PairedFrames() const {
 
 void MovSequence::ForEachPairedFrame(const std::function<void(int, const cv::Mat&)>& fn) const {
   if (pairs_.empty()) return;
-  auto reader = input::Open(path_, input::InputOptions::LeftImages(input::ImageMode::kGrey));
+  auto reader = input::Open(path_, LeftImages(input::ImageMode::kGrey));
   const int last = pairs_.rbegin()->first;
   while (auto s = reader->Next()) {
     const auto* v = std::get_if<input::Frame>(&*s);
@@ -118,7 +125,7 @@ void MovSequence::ForEachPairedFrame(const std::function<void(int, const cv::Mat
 
 cv::Mat MovSequence::LeftImage(int frame) const {
   const int64_t t = frame_time(frame);
-  auto reader = input::Open(path_, input::InputOptions::LeftImages(input::ImageMode::kBgr));
+  auto reader = input::Open(path_, LeftImages(input::ImageMode::kBgr));
   reader->Seek(Timestamp(t));
   while (auto s = reader->Next()) {
     const auto* v = std::get_if<input::Frame>(&*s);

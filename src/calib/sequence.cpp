@@ -12,8 +12,10 @@ std::unique_ptr<CalibSequence> OpenCalibSequence(const std::filesystem::path& in
   input::InputOptions scan;
   scan.stereo = false;
   scan.decode = false;
+  scan.topics = options.topics;
   // The input layer says what INPUT is (IoError when missing, InvalidArgument when unknown).
-  if (input::Open(input, scan)->kind() == "mov") return std::make_unique<MovSequence>(input, options);
+  const std::string kind = input::Open(input, scan)->kind();
+  if (kind == "mov" || kind == "mcap" || kind == "bag") return std::make_unique<MovSequence>(input, options);
   return std::make_unique<SimDataset>(input);
 }
 

@@ -88,44 +88,57 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
 }
 
 struct Inputs {
-  std::string kind;  // "sim" or "mov"
-  fs::path path;     // the folder or the .mov
-  fs::path extrinsic, calibration, groundtruth, scene_ply;
+  std::string kind;  // an input kind with pings: "sim", "mov", "mcap", "bag"
+  fs::path path;     // the folder or the file
+  input::RosTopics topics;
+  SonarExtrinsic extrinsic;
+  fs::path calibration, groundtruth, scene_ply;
 };
 
-input::InputOptions PingsOnly() {
+input::InputOptions PingsOnly(const input::RosTopics& topics) {
   input::InputOptions o;
   o.frames = false;
+  o.topics = topics;
   return o;
 }
 
 Inputs Resolve(const fs::path& path, const PipelineOptions& o) {
   Inputs in;
   in.path = path;
+  in.topics = o.topics;
   {
-    // The input layer knows the layouts and where their side files live.
-    const auto probe = input::Open(path, PingsOnly());
+    // The input layer knows the layouts, where their side files live and what they embed.
+    const auto probe = input::Open(path, PingsOnly(o.topics));
     in.kind = probe->kind();
-    if (in.kind != "sim" && in.kind != "mov")
-      throw IoError("not a serdp_sim data set (no sonar/pings.csv): " + path.string());
-    in.extrinsic = probe->files().extrinsic;
+    if (!probe->has_pings())
+      throw IoError("no sonar pings in " + path.string() +
+                    " (a serdp_sim data set with sonar/pings.csv, a .mov with a sonar track, an .mcap / .bag with a "
+                    "sonar topic)");
     in.calibration = probe->files().calibration;
     in.groundtruth = probe->files().groundtruth;
     if (in.kind == "sim") in.scene_ply = probe->files().root / "scene.ply";
+    if (o.extrinsic) {
+      in.extrinsic = ReadSonarExtrinsic(*o.extrinsic);
+    } else if (auto e = probe->Extrinsic()) {
+      in.extrinsic = *e;
+    } else {
+      const std::string carried = in.kind == "mcap" || in.kind == "bag" ? " and no tf_static to the sonar" : "";
+      throw IoError("no camera-to-sonar extrinsic: " + probe->files().extrinsic.string() + carried +
+                    " (give --extrinsic)");
+    }
   }
-  if (o.extrinsic) in.extrinsic = *o.extrinsic;
   if (o.calibration) in.calibration = *o.calibration;
   if (o.scene) {
     in.scene_ply = *o.scene;
     if (!fs::exists(in.scene_ply)) throw IoError("scene not found: " + in.scene_ply.string());
   }
-  if (!fs::exists(in.extrinsic))
-    throw IoError("no camera-to-sonar extrinsic: " + in.extrinsic.string() + " (give --extrinsic)");
   if (o.calibration && !fs::exists(in.calibration)) throw IoError("calibration not found: " + in.calibration.string());
   return in;
 }
 
-std::unique_ptr<input::StereoSource> OpenStereo(const Inputs& in) { return input::OpenStereoSource(in.path); }
+std::unique_ptr<input::StereoSource> OpenStereo(const Inputs& in) {
+  return input::OpenStereoSource(in.path, in.topics);
+}
 
 StereoCalibration Calibration(const Inputs& in, const input::StereoSource& src) {
   if (fs::exists(in.calibration)) return ReadStereoCalibration(in.calibration);
@@ -149,7 +162,7 @@ bool Stopped(const PipelineOptions& o, PipelineStats* stats, const char* stage) 
 
 void ForEachPing(const Inputs& in, const PipelineOptions& o, const char* stage, PipelineStats* stats,
                  const std::function<void(double, const oculus::PingView&)>& fn) {
-  const auto pings = input::Open(in.path, PingsOnly());
+  const auto pings = input::Open(in.path, PingsOnly(in.topics));
   while (auto s = pings->Next()) {
     if (Stopped(o, stats, stage)) break;
     const auto* p = std::get_if<input::Ping>(&*s);
@@ -204,7 +217,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   st.input_kind = in.kind;
   if (fs::exists(in.groundtruth)) res.groundtruth = ReadTumTrajectory(in.groundtruth);
   if (!in.scene_ply.empty() && fs::exists(in.scene_ply)) res.true_surface = ReadPlyVertices(in.scene_ply);
-  const Eigen::Isometry3d left_from_sonar = LeftFromSonar(ReadSonarExtrinsic(in.extrinsic));
+  const Eigen::Isometry3d left_from_sonar = LeftFromSonar(in.extrinsic);
 
   // Poses: a trajectory file, or the stereo SLAM on the input's frames.
   std::vector<double> depth_times;  // frames whose stereo depth enters the visual update

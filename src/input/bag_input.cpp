@@ -59,6 +59,7 @@ class BagInput : public Input {
     files_.extrinsic = stem.string() + ".sonar_extrinsic.yaml";
     files_.groundtruth = stem.string() + ".groundtruth.tum";
     if (info_[0] && info_[1] && !fs::exists(files_.calibration)) embedded_ = CalibrationFromCameraInfo();
+    if (!fs::exists(files_.extrinsic)) tf_extrinsic_ = ExtrinsicFromTf();
   }
 
   std::string kind() const override { return "bag"; }
@@ -76,6 +77,10 @@ class BagInput : public Input {
   std::optional<StereoCalibration> Calibration() const override {
     if (fs::exists(files_.calibration)) return ReadStereoCalibration(files_.calibration);
     return embedded_;
+  }
+  std::optional<SonarExtrinsic> Extrinsic() const override {
+    if (fs::exists(files_.extrinsic)) return Input::Extrinsic();
+    return tf_extrinsic_;
   }
 
   std::optional<Sample> Next() override {
@@ -124,6 +129,38 @@ class BagInput : public Input {
     return detail::CalibrationFromCameraInfos(*info[0], *info[1]);
   }
 
+  // The extrinsic of the tf_static topic (as in mcap_input.cpp).
+  std::optional<SonarExtrinsic> ExtrinsicFromTf() const {
+    std::optional<uint32_t> tf;
+    for (const auto& [id, c] : connections_)
+      if (TypeOf(id) == MessageType<ros::TFMessage>::kName && c.topic.ends_with("tf_static")) tf = id;
+    if (!tf) return std::nullopt;
+    detail::RosFrames f;
+    f.have_left = !image_[0];
+    f.have_sonar = !sonar_;
+    ros::BagReader r(path_);
+    while (!f.Done()) {
+      const auto m = r.Next();
+      if (!m) break;
+      try {
+        if (m->conn == *tf) {
+          for (auto& t : ros::DeserializeRos1<ros::TFMessage>(m->data).transforms) f.tf.push_back(std::move(t));
+          f.have_tf = true;
+        } else if (!f.have_left && m->conn == *image_[0]) {
+          f.have_left = true;
+          if (auto id = ros::Ros1HeaderOf(m->data).frame_id; !id.empty()) f.left = id;
+        } else if (!f.have_sonar && m->conn == *sonar_) {
+          f.have_sonar = true;
+          if (auto id = ros::Ros1HeaderOf(m->data).frame_id; !id.empty()) f.sonar = id;
+        }
+      } catch (const Error& e) {
+        spdlog::warn("{}: {}: {} (no extrinsic from TF)", path_.string(), TopicOf(m->conn), e.what());
+        return std::nullopt;
+      }
+    }
+    return detail::ExtrinsicFromTf(f.tf, f.left, f.sonar);
+  }
+
   void Take(const ros::BagMessage& m) {
     const bool mine =
         (image_[0] && m.conn == *image_[0]) || (image_[1] && m.conn == *image_[1]) || (sonar_ && m.conn == *sonar_);
@@ -134,10 +171,10 @@ class BagInput : public Input {
     const std::string type = TypeOf(m.conn);
     const std::string topic = TopicOf(m.conn);
     const Timestamp t(ros::Ros1StampOf(m.data).ToNs());
-    if (seek_ && t < *seek_) return;
+    const bool before_seek = seek_ && t < *seek_;  // counted, so indexes stay the file's
     if (sonar_ && m.conn == *sonar_) {
       const int64_t index = pings_seen_++;
-      if (!options_.pings) return;
+      if (!options_.pings || before_seek) return;
       oculus::SharedBytes bytes;
       try {
         if (type == MessageType<ros::OculusPing>::kName)
@@ -155,7 +192,7 @@ class BagInput : public Input {
     }
     const int cam = m.conn == *image_[0] ? 0 : 1;
     const int64_t index = frames_seen_[cam]++;
-    if (!options_.frames) return;
+    if (!options_.frames || before_seek) return;
     cv::Mat img;
     if (options_.decode) {
       img = type == MessageType<ros::CompressedImage>::kName
@@ -185,6 +222,7 @@ class BagInput : public Input {
   std::map<uint32_t, uint64_t> counts_;
   std::optional<uint32_t> image_[2], info_[2], sonar_;
   std::optional<StereoCalibration> embedded_;
+  std::optional<SonarExtrinsic> tf_extrinsic_;
   detail::TrackPairer pairs_{options_};
   std::map<uint32_t, int64_t> skipped_;
   int64_t skipped_total_ = 0, corrupt_ = 0, pings_seen_ = 0;

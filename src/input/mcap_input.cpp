@@ -78,6 +78,7 @@ class McapInput : public Input {
       if (auto x = md.find("sonar_extrinsic"); x != md.end()) extrinsic_text_ = x->second;
     }
     if (!embedded_ && info_[0] && info_[1]) embedded_ = CalibrationFromCameraInfo();
+    if (extrinsic_text_.empty() && !fs::exists(files_.extrinsic)) tf_extrinsic_ = ExtrinsicFromTf();
   }
 
   std::string kind() const override { return "mcap"; }
@@ -100,7 +101,8 @@ class McapInput : public Input {
     return embedded_;
   }
   std::optional<SonarExtrinsic> Extrinsic() const override {
-    if (fs::exists(files_.extrinsic) || extrinsic_text_.empty()) return Input::Extrinsic();
+    if (fs::exists(files_.extrinsic)) return Input::Extrinsic();
+    if (extrinsic_text_.empty()) return tf_extrinsic_;
     const fs::path tmp = fs::temp_directory_path() /
                          ("serdp_mcap_extrinsic_" + std::to_string(reinterpret_cast<uintptr_t>(this)) + ".yaml");
     { std::ofstream(tmp) << extrinsic_text_; }
@@ -167,6 +169,40 @@ class McapInput : public Input {
     return detail::CalibrationFromCameraInfos(*info[0], *info[1]);
   }
 
+  // The extrinsic of the tf_static topic: its transforms, the frame_ids of the first left
+  // image and sonar message (a pass over the start of the file).
+  std::optional<SonarExtrinsic> ExtrinsicFromTf() const {
+    std::optional<uint16_t> tf;
+    for (const auto& [id, c] : scan_.channels)
+      if (TypeOf(id) == MessageType<ros::TFMessage>::kName && c.topic.ends_with("tf_static")) tf = id;
+    if (!tf) return std::nullopt;
+    detail::RosFrames f;
+    f.have_left = !image_[0];
+    f.have_sonar = !sonar_;
+    ros::McapReader r(path_);
+    while (!f.Done()) {
+      const auto m = r.Next();
+      if (!m) break;
+      try {
+        if (m->channel_id == *tf) {
+          for (auto& t : ros::Deserialize<ros::TFMessage>(m->data).transforms) f.tf.push_back(std::move(t));
+          f.have_tf = true;
+        } else if (!f.have_left && m->channel_id == *image_[0]) {
+          f.have_left = true;
+          if (auto id = ros::HeaderOf(m->data).frame_id; !id.empty()) f.left = id;
+        } else if (!f.have_sonar && m->channel_id == *sonar_) {
+          f.have_sonar = true;
+          if (auto id = ros::HeaderOf(m->data).frame_id; !id.empty()) f.sonar = id;
+        }
+      } catch (const Error& e) {
+        spdlog::warn("{}: {}: {} (no extrinsic from TF)", path_.string(), scan_.channels.at(m->channel_id).topic,
+                     e.what());
+        return std::nullopt;
+      }
+    }
+    return detail::ExtrinsicFromTf(f.tf, f.left, f.sonar);
+  }
+
   void Take(const ros::McapMessage& m) {
     const bool mine = (image_[0] && m.channel_id == *image_[0]) || (image_[1] && m.channel_id == *image_[1]) ||
                       (sonar_ && m.channel_id == *sonar_);
@@ -178,10 +214,10 @@ class McapInput : public Input {
     const std::string type = TypeOf(m.channel_id);
     const std::string& topic = scan_.channels.at(m.channel_id).topic;
     const Timestamp t(ros::StampOf(m.data).ToNs() - epoch_);
-    if (seek_ && t < *seek_) return;
+    const bool before_seek = seek_ && t < *seek_;  // counted, so indexes stay the file's
     if (sonar_ && m.channel_id == *sonar_) {
       const int64_t index = pings_seen_++;
-      if (!options_.pings) return;
+      if (!options_.pings || before_seek) return;
       oculus::SharedBytes bytes;
       try {
         if (type == MessageType<ros::OculusPing>::kName)
@@ -199,7 +235,7 @@ class McapInput : public Input {
     }
     const int cam = m.channel_id == *image_[0] ? 0 : 1;
     const int64_t index = frames_seen_[cam]++;
-    if (!options_.frames) return;
+    if (!options_.frames || before_seek) return;
     cv::Mat img;
     if (options_.decode) img = detail::ToImageMode(DecodeImage(type, m.data, topic), options_.image);
     pairs_.AddFrame(cam, index, t, std::move(img));
@@ -227,6 +263,7 @@ class McapInput : public Input {
   int64_t epoch_ = 0;
   std::optional<StereoCalibration> embedded_;
   std::string extrinsic_text_;
+  std::optional<SonarExtrinsic> tf_extrinsic_;
   detail::TrackPairer pairs_{options_};
   std::map<uint16_t, int64_t> skipped_;
   int64_t skipped_total_ = 0, corrupt_ = 0, pings_seen_ = 0;

@@ -5,6 +5,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cstring>
+#include <map>
 
 #include "core/error.h"
 #include "core/error_kinds.h"
@@ -160,6 +161,39 @@ std::optional<StereoCalibration> CalibrationFromCameraInfos(const ros::CameraInf
   c.R = R2.transpose() * R1;
   c.T = R2.transpose() * t_rect;
   return c;
+}
+
+std::optional<SonarExtrinsic> ExtrinsicFromTf(const std::vector<ros::TransformStamped>& transforms,
+                                              const std::string& left_frame, const std::string& sonar_frame) {
+  // parent_from_child of every child frame; a frame's pose in its root by walking up.
+  std::map<std::string, std::pair<std::string, Eigen::Isometry3d>> up;
+  for (const auto& t : transforms) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    T.linear() = Eigen::Quaterniond(t.rotation.w, t.rotation.x, t.rotation.y, t.rotation.z).normalized().matrix();
+    T.translation() = Eigen::Vector3d(t.translation.x, t.translation.y, t.translation.z);
+    up[t.child_frame_id] = {t.header.frame_id, T};
+  }
+  auto root_from = [&](std::string f, std::string* root) {
+    Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+    for (size_t hops = 0; hops <= up.size(); ++hops) {  // bounded: a cycle ends here
+      auto it = up.find(f);
+      if (it == up.end()) break;
+      T = it->second.second * T;
+      f = it->second.first;
+    }
+    *root = f;
+    return T;
+  };
+  std::string root_left, root_sonar;
+  const Eigen::Isometry3d w_left = root_from(left_frame, &root_left);
+  const Eigen::Isometry3d w_sonar = root_from(sonar_frame, &root_sonar);
+  if (root_left != root_sonar || left_frame == sonar_frame) return std::nullopt;
+  // p_left = L * p_ros_sonar, p_ros_sonar = M * p_serdp_sonar; X_sonar = R X_left + t.
+  const Eigen::Isometry3d left_from_sonar = w_left.inverse() * w_sonar;
+  SonarExtrinsic e;
+  e.R = (left_from_sonar.linear() * ros::SonarAxesToRos()).transpose();
+  e.t = -e.R * left_from_sonar.translation();
+  return e;
 }
 
 }  // namespace serdp::input::detail

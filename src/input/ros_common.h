@@ -42,4 +42,19 @@ cv::Mat DecodeRosImage(const ros::CompressedImage& m, const std::string& topic);
 // projection (P2 = [f 0 cx Tx; ...], Tx = -f B).
 std::optional<StereoCalibration> CalibrationFromCameraInfos(const ros::CameraInfo& left, const ros::CameraInfo& right);
 
+// The camera -> sonar extrinsic from TF transforms (tf_static): the sonar frame (ROS sonar
+// axes, ros/convert.h) in the left camera's frame, directly or through a common parent
+// (base_link -> camera, base_link -> sonar); nullopt when the frames are not connected.
+std::optional<SonarExtrinsic> ExtrinsicFromTf(const std::vector<ros::TransformStamped>& transforms,
+                                              const std::string& left_frame, const std::string& sonar_frame);
+
+// What a recording's first messages say about its frames: the TF transforms of its
+// tf_static topic and the frame_ids of the first left image and sonar message.
+struct RosFrames {
+  std::vector<ros::TransformStamped> tf;
+  std::string left = "stereo_left", sonar = "sonar";  // serdp's names until a message says otherwise
+  bool have_left = false, have_sonar = false, have_tf = false;
+  bool Done() const { return have_left && have_sonar && have_tf; }
+};
+
 }  // namespace serdp::input::detail

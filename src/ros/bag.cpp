@@ -16,8 +16,14 @@ namespace {
 
 constexpr char kMagic[] = "#ROSBAG V2.0\n";
 constexpr size_t kMagicSize = sizeof(kMagic) - 1;
-enum Op : uint8_t { kMessage = 0x02, kBagHeader = 0x03, kIndexData = 0x04, kChunk = 0x05, kChunkInfo = 0x06,
-                    kConnection = 0x07 };
+enum Op : uint8_t {
+  kMessage = 0x02,
+  kBagHeader = 0x03,
+  kIndexData = 0x04,
+  kChunk = 0x05,
+  kChunkInfo = 0x06,
+  kConnection = 0x07
+};
 
 template <class T>
 T Le(const uint8_t* p) {
@@ -56,8 +62,9 @@ std::vector<uint8_t> Decompress(const std::string& how, std::span<const uint8_t>
                                 const std::string& what) {
   std::vector<uint8_t> out(size);
   if (how == "none") {
-    if (in.size() != size) throw FormatError(what + ": uncompressed chunk of " + std::to_string(in.size()) +
-                                             " bytes, header says " + std::to_string(size));
+    if (in.size() != size)
+      throw FormatError(what + ": uncompressed chunk of " + std::to_string(in.size()) + " bytes, header says " +
+                        std::to_string(size));
     std::memcpy(out.data(), in.data(), in.size());
     return out;
   }
@@ -120,7 +127,8 @@ class Ros1Cursor {
   }
   std::vector<uint8_t> Bytes() {
     const uint32_t n = Length(1);
-    std::vector<uint8_t> v(b_.begin() + static_cast<std::ptrdiff_t>(p_), b_.begin() + static_cast<std::ptrdiff_t>(p_ + n));
+    std::vector<uint8_t> v(b_.begin() + static_cast<std::ptrdiff_t>(p_),
+                           b_.begin() + static_cast<std::ptrdiff_t>(p_ + n));
     p_ += n;
     return v;
   }
@@ -369,6 +377,23 @@ void DeserializeRos1(std::span<const uint8_t> b, ProjectedSonarImage& m) {
   m.image.beam_count = c.Get<uint32_t>();
   m.image.data = c.Bytes();
 }
+
+// tf2_msgs/TFMessage: geometry_msgs/TransformStamped[] (header, child_frame_id, transform).
+void DeserializeRos1(std::span<const uint8_t> b, TFMessage& m) {
+  Ros1Cursor c(b, "tf2_msgs/TFMessage");
+  m.transforms.resize(c.Length(4 + 12 + 4 + 4 + 56));
+  for (auto& t : m.transforms) {
+    t.header = c.ReadHeader();
+    t.child_frame_id = c.String();
+    t.translation = {c.Get<double>(), c.Get<double>(), c.Get<double>()};
+    t.rotation.x = c.Get<double>();
+    t.rotation.y = c.Get<double>();
+    t.rotation.z = c.Get<double>();
+    t.rotation.w = c.Get<double>();
+  }
+}
+
+Header Ros1HeaderOf(std::span<const uint8_t> b) { return Ros1Cursor(b, "std_msgs/Header").ReadHeader(); }
 
 Time Ros1StampOf(std::span<const uint8_t> b) {
   Ros1Cursor c(b, "std_msgs/Header");

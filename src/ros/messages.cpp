@@ -145,6 +145,13 @@ Time StampOf(std::span<const uint8_t> cdr) {
   return t;
 }
 
+Header HeaderOf(std::span<const uint8_t> cdr) {
+  CdrReader r(cdr);
+  Header h;
+  Get(r, h);
+  return h;
+}
+
 std::vector<uint8_t> Serialize(const Image& m) {
   CdrWriter w;
   Put(w, m.header);

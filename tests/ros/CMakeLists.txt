@@ -22,3 +22,8 @@ if(TARGET serdp_test_ros AND TARGET lsd_slam_cli AND TARGET serdp::eval)
   target_compile_definitions(test_ros_bag PRIVATE SERDP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_dependencies(test_ros_bag lsd_slam_cli)
 endif()
+# ros/fuse: serdp_fuse on a .mov and on its MCAP (the same fusion), tf_static / camera_info.
+if(TARGET serdp_test_ros AND TARGET serdp_player AND TARGET serdp_fuse)
+  serdp_add_test(NAME ros/fuse SRCS fuse_test.cpp LIBS serdp_test_ros serdp::ros serdp::input serdp::core TIMEOUT 600)
+  add_dependencies(test_ros_fuse serdp_player serdp_fuse)
+endif()

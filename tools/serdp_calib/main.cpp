@@ -17,6 +17,7 @@
 #include "calib/sim_dataset.h"
 #include "calib/stereo.h"
 #include "common/run_tool.h"
+#include "common/topic_flags.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/logging.h"
@@ -45,6 +46,7 @@ struct Args {
   double elevation_sigma_deg = 0;
   int redetect = 2;
   double max_pair_dt_ms = 20;
+  input::RosTopics topics;
   std::string subcell = "centroid";
   int frame = 0;
   double threshold = 128, min_range = 0, max_range = 1e9;
@@ -67,6 +69,7 @@ std::unique_ptr<calib::CalibSequence> Open(const Args& a) {
   if (!(a.max_pair_dt_ms > 0)) throw InvalidArgument("--max-pair-dt must be positive (ms)");
   calib::SequenceOptions so;
   so.max_pair_dt_ns = static_cast<int64_t>(a.max_pair_dt_ms * 1e6);
+  so.topics = a.topics;
   auto seq = calib::OpenCalibSequence(a.input, so);
   if (const auto* mov = dynamic_cast<const calib::MovSequence*>(seq.get())) {
     const auto& p = mov->pairing();
@@ -224,7 +227,8 @@ int Run(int argc, char** argv) {
   st->add_flag("--drop-outliers", a.drop_outliers, "recalibrate without the outlier views");
 
   auto* so = app.add_subcommand("sonar", "camera-to-sonar extrinsic from a target sequence");
-  so->add_option("input", a.input, "serdp_sim data set directory or serdp_recorder .mov")->required();
+  so->add_option("input", a.input, "serdp_sim data set directory, serdp_recorder .mov, .mcap or ROS 1 .bag")
+      ->required();
   so->add_option("--calib", a.calib, "stereo calibration YAML (left intrinsics used)")->required();
   so->add_option("--board", a.board, "inner corners COLSxROWS (default: the input's target.yaml)");
   so->add_option("--square", a.square, "square size <m> (with --board)");
@@ -249,7 +253,8 @@ int Run(int argc, char** argv) {
       ->check(CLI::IsMember({"centroid", "peak"}));
 
   auto* pr = app.add_subcommand("project", "draw sonar returns of one frame into the left image");
-  pr->add_option("input", a.input, "serdp_sim data set directory or serdp_recorder .mov")->required();
+  pr->add_option("input", a.input, "serdp_sim data set directory, serdp_recorder .mov, .mcap or ROS 1 .bag")
+      ->required();
   pr->add_option("--calib", a.calib, "stereo calibration YAML")->required();
   pr->add_option("--extrinsic", a.extrinsic, "sonar extrinsic YAML")->required();
   pr->add_option("--frame", a.frame, "frame index (left video frame of a .mov)")->required();
@@ -263,6 +268,7 @@ int Run(int argc, char** argv) {
   pr->add_option("--max-pair-dt", a.max_pair_dt_ms, ".mov: max ping-to-left-frame time difference <ms>")
       ->capture_default_str();
 
+  for (auto* sub : {so, pr}) tools::AddTopicFlags(*sub, a.topics);
   for (auto* sub : {st, so, pr}) sub->fallthrough();
   tools::Parse(app, argc, argv);
   InitLogging({a.quiet ? -1 : a.verbosity});

@@ -1,6 +1,6 @@
 // serdp_fuse: sonar (+ vision) occupancy fusion on a data set; --bench runs bench/fusion.
 //   serdp_fuse INPUT -o DIR [--poses TRAJ.tum] [--extrinsic E.yaml] [--calib C.yaml] [--scene S.ply] [--voxel M]
-//              [--no-vision | --no-sonar]
+//              [--no-vision | --no-sonar] [--left-topic T ...]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
 // Contract and outputs: docs/fusion.md.
 #include <CLI/CLI.hpp>
@@ -18,6 +18,7 @@
 #include "common/run_tool.h"
 #include "common/sibling.h"
 #include "common/signals.h"
+#include "common/topic_flags.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/json.h"
@@ -56,6 +57,7 @@ struct FuseArgs {
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
   double max_pose_gap = 0.2;
+  input::RosTopics topics;
   std::stop_token stop;
 };
 
@@ -77,6 +79,7 @@ int Fuse(const FuseArgs& a) {
   o.bounds = ParseBounds(a.bounds);
   o.stop = a.stop;
   o.max_memory_mb = a.max_memory_mb;
+  o.topics = a.topics;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   std::error_code ec;
@@ -172,7 +175,7 @@ int Run(int argc, char** argv) {
   int pings = 80, beams = 512, verbosity = 0;
   double voxel = 0.01;
   FuseArgs fa;
-  app.add_option("input", fa.input, "serdp_sim data set folder or a serdp_recorder .mov");
+  app.add_option("input", fa.input, "serdp_sim data set folder, a serdp_recorder .mov, an .mcap or a ROS 1 .bag");
   app.add_option("-o,--output", fa.out, "output directory (occupied.ply, mesh.ply, stats.json)");
   app.add_option("--poses", fa.poses, "left-camera trajectory (TUM); default: run the stereo SLAM");
   app.add_option("--extrinsic", fa.extrinsic, "camera-to-sonar extrinsic YAML (default: beside the input)");
@@ -187,6 +190,7 @@ int Run(int argc, char** argv) {
                  "pings up to this many seconds past either end of the trajectory use the end pose (the last good "
                  "pose when the optics are lost); farther ones are skipped and counted")
       ->check(CLI::NonNegativeNumber);
+  tools::AddTopicFlags(app, fa.topics);
   app.add_flag("--bench", bench, "benchmark the acoustic update (pings/s, memory per m^3)");
   app.add_option("--pings", pings, "benchmark: number of pings")->check(CLI::Range(1, 100000));
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));

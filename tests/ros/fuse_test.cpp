@@ -1,0 +1,189 @@
+// serdp_fuse on a ROS recording: a .mov exported to MCAP gives the .mov's fusion exactly (the
+// same frames, pings and stamps, the calibration and extrinsic from the file's serdp
+// metadata); without that metadata the extrinsic comes from /tf_static and the calibration
+// from the camera_info topics; the missing parts give the .mov's error map.
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <regex>
+#include <sstream>
+
+#include "core/sonar_geometry.h"
+#include "core/trajectory.h"
+#include "input/input.h"
+#include "ros/mcap.h"
+#include "ros_test_util.h"
+#include "sim/dataset.h"
+#include "test_util.h"
+#include "test_util_sim.h"
+
+namespace serdp::ros {
+namespace {
+namespace fs = std::filesystem;
+
+std::string ReadAll(const fs::path& p) {
+  std::ifstream f(p, std::ios::binary);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+double JsonNumber(const std::string& json, const std::string& key) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)"))) return NAN;
+  return std::stod(m[1]);
+}
+
+// The occupied voxels by source: {"sonar": a, "vision": b, "both": c}.
+std::vector<double> Occupied(const std::string& json) {
+  std::smatch m;
+  if (!std::regex_search(json, m, std::regex(R"("voxels_occupied": \{"sonar": (\d+), "vision": (\d+), "both": (\d+))")))
+    return {};
+  return {std::stod(m[1]), std::stod(m[2]), std::stod(m[3])};
+}
+
+// A copy of `in` without some topics and with the serdp metadata reduced to `keep`.
+void CopyMcap(const fs::path& in, const fs::path& out, const std::vector<std::string>& drop_topics,
+              const std::vector<std::string>& keep_metadata) {
+  McapReader r(in);
+  McapWriter w(out);
+  std::map<std::string, std::string> md;
+  for (const auto& k : keep_metadata)
+    if (auto it = r.metadata().at("serdp").find(k); it != r.metadata().at("serdp").end()) md[k] = it->second;
+  w.AddMetadata("serdp", md);
+  std::map<uint16_t, uint16_t> schema, channel;
+  for (const auto& [id, s] : r.schemas()) schema[id] = w.AddSchema(s.name, s.encoding, s.data);
+  for (const auto& [id, c] : r.channels())
+    if (std::find(drop_topics.begin(), drop_topics.end(), c.topic) == drop_topics.end())
+      channel[id] = w.AddChannel(schema.at(c.schema_id), c.topic, c.message_encoding);
+  while (auto m = r.Next())
+    if (channel.count(m->channel_id)) w.Write(channel.at(m->channel_id), m->log_time, m->publish_time, m->data);
+  w.Close();
+}
+
+class Fuse : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    mov_ = &test::MakeSimMov("fuse_mov", 40);
+    dir_ = test::TempDir("ros_fuse");
+    // The ground truth beside the .mov, on its clock: the sim's frame 0 (t = 1 s) is its t = 0.
+    const fs::path data =
+        test::SimDataset("ros_sim_40", [](sim::DatasetOptions& o) { o.frames = 40; });  // MakeSimMov's data set
+    Trajectory gt = ReadTumTrajectory(data / "groundtruth.tum");
+    for (auto& p : gt) p.t -= 1.0;
+    WriteTumTrajectory(mov_->path.parent_path() / "fuse_mov.groundtruth.tum", gt);
+    scene_ = test::SimDataset("ros_fuse_scene",
+                              [](sim::DatasetOptions& o) {
+                                o.frames = 2;
+                                o.write_ply = true;
+                                o.ply_spacing = 0.004;
+                              }) /
+             "scene.ply";
+    mcap_ = dir_ / "alone" / "rec.mcap";  // no side files: everything from the MCAP itself
+    fs::create_directories(mcap_.parent_path());
+    std::string log;
+    ASSERT_EQ(test::RunCommand(
+                  Player() + " '" + mov_->path.string() + "' --export-mcap '" + mcap_.string() + "' -q 2>&1", &log),
+              0)
+        << log;
+    WriteTumTrajectory(dir_ / "alone" / "rec.groundtruth.tum", gt);
+  }
+  static std::string Tool() { return (test::ToolDir() / "serdp_fuse").string(); }
+  static std::string Player() { return (test::ToolDir() / "serdp_player").string(); }
+  // serdp_fuse INPUT -o dir_/NAME --scene ...; its exit code, stats.json in *json.
+  static int RunFuse(const fs::path& input, const std::string& name, const std::string& extra, std::string* json,
+                     std::string* log) {
+    const fs::path out = dir_ / name;
+    const int rc = test::RunCommand(Tool() + " '" + input.string() + "' -o '" + out.string() + "' --scene '" +
+                                        scene_.string() + "' -q --force" + extra + " 2>&1",
+                                    log);
+    if (json) *json = ReadAll(out / "stats.json");
+    return rc;
+  }
+  static inline const test::SimMov* mov_ = nullptr;
+  static inline fs::path dir_, scene_, mcap_;
+};
+
+TEST_F(Fuse, McapGivesTheMovsFusion) {
+  std::string a, b, log;
+  ASSERT_EQ(RunFuse(mov_->path, "mov", "", &a, &log), 0) << log;
+  ASSERT_EQ(RunFuse(mcap_, "mcap", "", &b, &log), 0) << log;
+  EXPECT_NE(b.find("\"input_kind\": \"mcap\""), std::string::npos) << b;
+  EXPECT_NE(b.find("\"aligned_to_groundtruth\": true"), std::string::npos) << b;
+  const auto oa = Occupied(a), ob = Occupied(b);
+  ASSERT_EQ(oa.size(), 3u) << a;
+  std::printf("serdp_fuse .mov: occupied sonar/vision/both %g/%g/%g, IoU %.4f, ATE %.4f m; .mcap: %g/%g/%g, %.4f\n",
+              oa[0], oa[1], oa[2], JsonNumber(a, "iou"), JsonNumber(a, "slam_ate_m"), ob[0], ob[1], ob[2],
+              JsonNumber(b, "iou"));
+  EXPECT_GT(oa[0] + oa[1] + oa[2], 1000) << "something was fused";
+  EXPECT_GT(JsonNumber(a, "pings_fused"), 20);
+  // Identical: the same pixels (raw images), the same ping bytes (/sonar/raw), the same times
+  // (stamps - the recorded epoch), the same calibration and extrinsic (serdp metadata), and the
+  // SLAM runs unthreaded.
+  for (const char* key : {"frames", "keyframes", "pings", "pings_fused", "depth_maps_fused", "iou", "slam_ate_m"})
+    EXPECT_EQ(JsonNumber(a, key), JsonNumber(b, key)) << key;
+  EXPECT_EQ(oa, ob);
+  EXPECT_EQ(ReadAll(dir_ / "mov" / "occupied.ply"), ReadAll(dir_ / "mcap" / "occupied.ply"));
+}
+
+TEST_F(Fuse, ExtrinsicFromTfStaticCalibrationFromCameraInfo) {
+  // Only the wall epoch left of the serdp metadata: tf_static and camera_info carry the rest.
+  const fs::path dir = dir_ / "tf_in";
+  fs::create_directories(dir);
+  const fs::path tf = dir / "tf.mcap";
+  CopyMcap(mcap_, tf, {}, {"wall_epoch_ns"});
+  fs::copy_file(dir_ / "alone" / "rec.groundtruth.tum", dir / "tf.groundtruth.tum",
+                fs::copy_options::overwrite_existing);
+  const auto in = input::Open(tf);
+  const auto e = in->Extrinsic();
+  ASSERT_TRUE(e) << "from /tf_static";
+  const SonarExtrinsic truth = ReadSonarExtrinsic(mov_->path.parent_path() / "fuse_mov.sonar_extrinsic.yaml");
+  EXPECT_LT((e->R - truth.R).norm(), 1e-9);
+  EXPECT_LT((e->t - truth.t).norm(), 1e-9);
+  ASSERT_TRUE(in->Calibration()) << "from the camera_infos";
+
+  std::string a, b, log;
+  ASSERT_EQ(RunFuse(mov_->path, "mov2", "", &a, &log), 0) << log;
+  ASSERT_EQ(RunFuse(tf, "tf", "", &b, &log), 0) << log;
+  const auto oa = Occupied(a), ob = Occupied(b);
+  ASSERT_EQ(ob.size(), 3u) << b;
+  const double na = oa[0] + oa[1] + oa[2], nb = ob[0] + ob[1] + ob[2];
+  std::printf("serdp_fuse .mov: occupied %g, IoU %.4f; MCAP with tf_static + camera_info only: %g, IoU %.4f\n", na,
+              JsonNumber(a, "iou"), nb, JsonNumber(b, "iou"));
+  // The calibration through camera_info (K, D, the rectifications and the right projection)
+  // is the original to rounding, not bit for bit, so the SLAM may differ in the last digits:
+  // within 2 % of the voxels and 0.01 IoU.
+  EXPECT_NEAR(nb, na, 0.02 * na);
+  EXPECT_NEAR(JsonNumber(b, "iou"), JsonNumber(a, "iou"), 0.01);
+  EXPECT_EQ(JsonNumber(a, "pings_fused"), JsonNumber(b, "pings_fused"));
+}
+
+TEST_F(Fuse, MissingPartsAndTopics) {
+  const fs::path dir = dir_ / "missing_in";
+  fs::create_directories(dir);
+  std::string log;
+  // No extrinsic anywhere: 66 and the message of the .mov's case.
+  const fs::path no_tf = dir / "no_tf.mcap";
+  CopyMcap(mcap_, no_tf, {"/tf_static"}, {"wall_epoch_ns", "calibration"});
+  EXPECT_EQ(RunFuse(no_tf, "no_tf", "", nullptr, &log), 66) << log;
+  EXPECT_NE(log.find("no camera-to-sonar extrinsic"), std::string::npos) << log;
+  // ... unless given.
+  const fs::path extrinsic = mov_->path.parent_path() / "fuse_mov.sonar_extrinsic.yaml";
+  EXPECT_EQ(RunFuse(no_tf, "no_tf_given", " --extrinsic '" + extrinsic.string() + "' --no-vision", nullptr, &log), 0)
+      << log;
+  // No sonar topic: 66, said.
+  const fs::path no_sonar = dir / "no_sonar.mcap";
+  CopyMcap(mcap_, no_sonar, {"/sonar/raw", "/sonar/image"}, {"wall_epoch_ns", "calibration", "sonar_extrinsic"});
+  EXPECT_EQ(RunFuse(no_sonar, "no_sonar", "", nullptr, &log), 66) << log;
+  EXPECT_NE(log.find("no sonar pings"), std::string::npos) << log;
+  // The topic flags: a missing requested topic is 65 naming it; the other sonar topic works.
+  EXPECT_EQ(RunFuse(mcap_, "bad_topic", " --sonar-topic /nope", nullptr, &log), 65) << log;
+  EXPECT_NE(log.find("/nope"), std::string::npos) << log;
+  std::string js;
+  EXPECT_EQ(RunFuse(mcap_, "image_topic", " --sonar-topic /sonar/image --no-vision", &js, &log), 0) << log;
+  EXPECT_EQ(JsonNumber(js, "pings_fused"), static_cast<double>(mov_->pings)) << js;
+  EXPECT_EQ(RunFuse(mcap_, "left_topic", " --left-topic /stereo/left/camera_info", nullptr, &log), 65) << log;
+}
+
+}  // namespace
+}  // namespace serdp::ros
