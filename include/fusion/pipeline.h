@@ -108,6 +108,7 @@ struct PipelineResult {
   std::vector<double> depth_times;            // frames whose depth entered (keyframes with the SLAM)
   std::optional<Trajectory> groundtruth;      // when the input has one
   std::vector<Eigen::Vector3d> true_surface;  // scene.ply samples when the input has them
+  int64_t wall_epoch_ns = 0;                  // the input's (Input::WallEpochNs), 0 when it has none
 };
 
 // Throws IoError (missing input or side file), FormatError (malformed data), InvalidArgument.

@@ -92,6 +92,7 @@ struct Inputs {
   fs::path path;     // the folder or the file
   input::RosTopics topics;
   SonarExtrinsic extrinsic;
+  int64_t wall_epoch_ns = 0;
   fs::path calibration, groundtruth, scene_ply;
 };
 
@@ -115,6 +116,7 @@ Inputs Resolve(const fs::path& path, const PipelineOptions& o) {
                     " (a serdp_sim data set with sonar/pings.csv, a .mov with a sonar track, an .mcap / .bag with a "
                     "sonar topic)");
     in.calibration = probe->files().calibration;
+    in.wall_epoch_ns = probe->WallEpochNs().value_or(0);
     in.groundtruth = probe->files().groundtruth;
     if (in.kind == "sim") in.scene_ply = probe->files().root / "scene.ply";
     if (o.extrinsic) {
@@ -215,6 +217,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   PipelineResult res{VoxelGrid(options.grid), {}, {}, {}, {}, {}};
   PipelineStats& st = res.stats;
   st.input_kind = in.kind;
+  res.wall_epoch_ns = in.wall_epoch_ns;
   if (fs::exists(in.groundtruth)) res.groundtruth = ReadTumTrajectory(in.groundtruth);
   if (!in.scene_ply.empty() && fs::exists(in.scene_ply)) res.true_surface = ReadPlyVertices(in.scene_ply);
   const Eigen::Isometry3d left_from_sonar = LeftFromSonar(in.extrinsic);

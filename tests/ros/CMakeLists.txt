@@ -22,8 +22,16 @@ if(TARGET serdp_test_ros AND TARGET lsd_slam_cli AND TARGET serdp::eval)
   target_compile_definitions(test_ros_bag PRIVATE SERDP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_dependencies(test_ros_bag lsd_slam_cli)
 endif()
-# ros/fuse: serdp_fuse on a .mov and on its MCAP (the same fusion), tf_static / camera_info.
+# ros/fuse: serdp_fuse on a .mov and on its MCAP (the same fusion), tf_static / camera_info, a
+# python3-rosbag bag with pings, --export-mcap.
 if(TARGET serdp_test_ros AND TARGET serdp_player AND TARGET serdp_fuse)
   serdp_add_test(NAME ros/fuse SRCS fuse_test.cpp LIBS serdp_test_ros serdp::ros serdp::input serdp::core TIMEOUT 600)
+  target_compile_definitions(test_ros_fuse PRIVATE SERDP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   add_dependencies(test_ros_fuse serdp_player serdp_fuse)
+endif()
+# ros/recorder_camera: serdp_recorder --camera FILE.mcap / FILE.bag.
+if(TARGET serdp_test_ros AND TARGET serdp_player AND TARGET serdp_recorder_tool)
+  serdp_add_test(NAME ros/recorder_camera SRCS recorder_camera_test.cpp LIBS serdp_test_ros serdp::input serdp::core opencv_core TIMEOUT 300)
+  target_compile_definitions(test_ros_recorder_camera PRIVATE SERDP_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  add_dependencies(test_ros_recorder_camera serdp_player serdp_recorder_tool)
 endif()

@@ -1,17 +1,22 @@
 // serdp_fuse on a ROS recording: a .mov exported to MCAP gives the .mov's fusion exactly (the
 // same frames, pings and stamps, the calibration and extrinsic from the file's serdp
 // metadata); without that metadata the extrinsic comes from /tf_static and the calibration
-// from the camera_info topics; the missing parts give the .mov's error map.
+// from the camera_info topics; a python3-rosbag bag gives its data set's fusion; the missing
+// parts give the .mov's error map; --export-mcap's results read by the independent reader.
 #include <gtest/gtest.h>
 
+#include <cstring>
 #include <fstream>
+#include <map>
 #include <regex>
 #include <sstream>
 
+#include "core/ply.h"
 #include "core/sonar_geometry.h"
 #include "core/trajectory.h"
 #include "input/input.h"
 #include "ros/mcap.h"
+#include "ros/messages.h"
 #include "ros_test_util.h"
 #include "sim/dataset.h"
 #include "test_util.h"
@@ -183,6 +188,115 @@ TEST_F(Fuse, MissingPartsAndTopics) {
   EXPECT_EQ(RunFuse(mcap_, "image_topic", " --sonar-topic /sonar/image --no-vision", &js, &log), 0) << log;
   EXPECT_EQ(JsonNumber(js, "pings_fused"), static_cast<double>(mov_->pings)) << js;
   EXPECT_EQ(RunFuse(mcap_, "left_topic", " --left-topic /stereo/left/camera_info", nullptr, &log), 65) << log;
+}
+
+// A ROS 1 bag written by python3-rosbag from the sim data set, with its pings on /sonar/raw
+// and the extrinsic on /tf_static (tests/ros/write_bag.py --sonar), nothing beside it but the
+// ground truth: serdp_fuse gives the data set's fusion.
+TEST_F(Fuse, BagGivesTheDataSetsFusion) {
+  const fs::path data = test::SimDataset("ros_sim_40", [](sim::DatasetOptions& o) { o.frames = 40; });
+  const fs::path dir = dir_ / "bag_in", bag = dir / "rec.bag";
+  fs::create_directories(dir);
+  std::string log;
+  const std::string cmd = std::string("/usr/bin/python3 '") + SERDP_TEST_SOURCE_DIR + "/write_bag.py' '" +
+                          data.string() + "' '" + bag.string() + "' --sonar --compression lz4 2>&1";
+  ASSERT_EQ(test::RunCommand(cmd, &log), 0) << cmd << "\n" << log;
+  fs::copy_file(data / "groundtruth.tum", dir / "rec.groundtruth.tum", fs::copy_options::overwrite_existing);
+  const auto in = input::Open(bag);
+  const auto e = in->Extrinsic();
+  ASSERT_TRUE(e) << "from /tf_static";
+  const SonarExtrinsic truth = ReadSonarExtrinsic(data / "sonar_extrinsic.yaml");
+  EXPECT_LT((e->R - truth.R).norm(), 1e-9);
+  EXPECT_LT((e->t - truth.t).norm(), 1e-9);
+
+  std::string a, b;
+  ASSERT_EQ(RunFuse(data, "sim", "", &a, &log), 0) << log;
+  ASSERT_EQ(RunFuse(bag, "bag", "", &b, &log), 0) << log;
+  EXPECT_NE(b.find("\"input_kind\": \"bag\""), std::string::npos) << b;
+  EXPECT_NE(b.find("\"aligned_to_groundtruth\": true"), std::string::npos) << b;
+  const auto oa = Occupied(a), ob = Occupied(b);
+  ASSERT_EQ(ob.size(), 3u) << b;
+  const double na = oa[0] + oa[1] + oa[2], nb = ob[0] + ob[1] + ob[2];
+  std::printf("serdp_fuse sim data set: occupied %g, IoU %.4f, ATE %.4f m; its ROS 1 bag: %g, IoU %.4f, ATE %.4f m\n",
+              na, JsonNumber(a, "iou"), JsonNumber(a, "slam_ate_m"), nb, JsonNumber(b, "iou"),
+              JsonNumber(b, "slam_ate_m"));
+  EXPECT_GT(na, 1000);
+  EXPECT_EQ(JsonNumber(a, "pings_fused"), JsonNumber(b, "pings_fused"));
+  EXPECT_EQ(JsonNumber(a, "frames"), JsonNumber(b, "frames"));
+  // The same pixels, pings and stamps; the calibration through camera_info and the extrinsic
+  // through a quaternion are the originals to rounding: 2 % of the voxels, 0.01 IoU.
+  EXPECT_NEAR(nb, na, 0.02 * na);
+  EXPECT_NEAR(JsonNumber(b, "iou"), JsonNumber(a, "iou"), 0.01);
+}
+
+// --export-mcap: /fusion/occupied is occupied.ply's voxels (count, positions, source), the
+// poses are the ones fused, on the recording's clock; checked by the independent reader.
+TEST_F(Fuse, ExportMcapResults) {
+  const fs::path results = dir_ / "results.mcap";
+  std::string js, log;
+  ASSERT_EQ(RunFuse(mcap_, "export", " --export-mcap '" + results.string() + "'", &js, &log), 0) << log;
+  const PlyVertices ply = ReadPlyVertexTable(dir_ / "export" / "occupied.ply");
+  const auto occ = Occupied(js);
+  ASSERT_EQ(occ.size(), 3u);
+  ASSERT_EQ(static_cast<double>(ply.size()), occ[0] + occ[1] + occ[2]);
+  ASSERT_GT(ply.size(), 1000u);
+
+  std::string error;
+  const auto lines = test::RunMcapCheck(results, dir_, &error);
+  ASSERT_TRUE(error.empty()) << error;
+  std::map<std::string, std::vector<std::string>> channel;
+  std::vector<std::string> cloud;
+  for (const auto& l : lines) {
+    if (l[0] == "channel") channel[l[1]] = l;
+    if (l[0] == "cloud") cloud = l;
+    if (l[0] == "first") {
+      EXPECT_EQ(l.back(), "0") << l[1] << ": CDR bytes left over";
+    }
+  }
+  ASSERT_EQ(channel.size(), 3u);
+  for (const auto& [topic, type] :
+       std::map<std::string, std::string>{{"/fusion/occupied", "sensor_msgs/msg/PointCloud2"},
+                                          {"/slam/pose", "geometry_msgs/msg/PoseStamped"},
+                                          {"/slam/path", "nav_msgs/msg/Path"}}) {
+    ASSERT_TRUE(channel.count(topic)) << topic;
+    EXPECT_EQ(channel[topic][2], type) << topic;
+    EXPECT_EQ(channel[topic][4], "cdr") << topic;
+    EXPECT_EQ(channel[topic][8], "1") << topic << ": full schema";
+  }
+  EXPECT_EQ(channel["/fusion/occupied"][5], "1");
+  EXPECT_EQ(channel["/slam/path"][5], "1");
+  // cloud TOPIC width height point_step row_step is_bigendian is_dense fields FILE
+  ASSERT_EQ(cloud.size(), 10u);
+  EXPECT_EQ(cloud[1], "/fusion/occupied");
+  EXPECT_EQ(std::stoul(cloud[2]), ply.size()) << "a point per occupied voxel";
+  EXPECT_EQ(cloud[3], "1");
+  EXPECT_EQ(cloud[4], "16");
+  EXPECT_EQ(cloud[8], "x:0:7:1,y:4:7:1,z:8:7:1,source:12:7:1") << "float32 x y z source";
+  const std::string data = ReadAll(cloud[9]);
+  ASSERT_EQ(data.size(), ply.size() * 16);
+  const int cx = ply.Column("x"), cy = ply.Column("y"), cz = ply.Column("z"), cs = ply.Column("source");
+  size_t same = 0;
+  for (size_t i = 0; i < ply.size(); ++i) {
+    float v[4];
+    std::memcpy(v, data.data() + 16 * i, 16);
+    same += v[0] == ply.At(i, cx) && v[1] == ply.At(i, cy) && v[2] == ply.At(i, cz) && v[3] == ply.At(i, cs);
+  }
+  EXPECT_EQ(same, ply.size()) << "occupied.ply's points and sources, in its order";
+
+  // The poses: as many as the fused trajectory, on the recording's clock.
+  const int64_t poses = std::stoll(channel["/slam/pose"][5]);
+  EXPECT_GT(poses, mov_->frames / 2);
+  EXPECT_LE(poses, mov_->frames);
+  McapReader r(results);
+  while (auto m = r.Next()) {
+    if (r.channels().at(m->channel_id).topic != "/slam/path") continue;
+    const auto path = Deserialize<Path>(m->data);
+    ASSERT_EQ(static_cast<int64_t>(path.poses.size()), poses);
+    const double t0 = static_cast<double>(path.poses.front().header.stamp.ToNs() - mov_->wall_epoch_ns) * 1e-9;
+    EXPECT_NEAR(t0, 0.0, 1e-6) << "the first frame's time on the .mov's clock";
+  }
+  // Bad output path: 73 before any work.
+  EXPECT_EQ(RunFuse(mcap_, "export2", " --export-mcap /nonexistent/dir/x.mcap", nullptr, &log), 73) << log;
 }
 
 }  // namespace

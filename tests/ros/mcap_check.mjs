@@ -1,7 +1,7 @@
 // The independent check of an MCAP file serdp wrote: the published MCAP reader (@mcap/core,
 // CRCs validated, zstd/lz4 through @mcap/support) read twice, as a stream and through the
-// summary's indexes, and the first image, camera_info, sonar image and TF message decoded
-// with @foxglove/cdr. Prints one line per fact; the C++ test (export_test.cpp) compares them
+// summary's indexes, and the first image, camera_info, sonar image, point cloud and TF
+// message decoded with @foxglove/cdr. Prints one line per fact; the C++ test (export_test.cpp) compares them
 // with the recording. Usage: SERDP_NPM_DIR=/abs/build/ci/npm node mcap_check.mjs FILE.mcap OUTDIR
 import { readFile, writeFile, open } from "node:fs/promises";
 import { createRequire } from "node:module";
@@ -59,6 +59,18 @@ const decoders = {
              is_bigendian, dtype, beam_count, data: Buffer.from(data).toString("base64") };
   },
   "serdp_msgs/msg/OculusPing": (r) => ({ header: header(r), bytes: r.uint8Array().length }),
+  "sensor_msgs/msg/PointCloud2": (r) => {
+    const h = header(r);
+    const height = r.uint32(), width = r.uint32();
+    const n = r.sequenceLength();
+    const fields = [];
+    for (let i = 0; i < n; ++i) fields.push(`${r.string()}:${r.uint32()}:${r.uint8()}:${r.uint32()}`);
+    const is_bigendian = r.uint8(), point_step = r.uint32(), row_step = r.uint32();
+    const data = r.uint8Array();
+    const is_dense = r.uint8();
+    return { header: h, height, width, fields, is_bigendian, point_step, row_step, is_dense,
+             data: Buffer.from(data).toString("base64") };
+  },
   "tf2_msgs/msg/TFMessage": (r) => {
     const n = r.sequenceLength();
     const transforms = [];
@@ -149,6 +161,9 @@ for (const [topic, m] of Object.entries(first)) {
   if (m.data !== undefined) await writeFile(`${outdir}/${name}.bin`, Buffer.from(m.data, "base64"));
   out.push(`first ${topic} stamp ${m.header?.stamp_ns ?? "-"} log ${m.log_time} frame ${m.header?.frame_id ?? "-"} ` +
            `left ${m.cdr_bytes_left}`);
+  if (m.fields !== undefined)
+    out.push(`cloud ${topic} ${m.width} ${m.height} ${m.point_step} ${m.row_step} ${m.is_bigendian} ${m.is_dense} ` +
+             `${m.fields.join(",")} ${outdir}/${name}.bin`);
   if (m.encoding !== undefined) out.push(`image ${topic} ${m.width} ${m.height} ${m.encoding} ${m.step} ${outdir}/${name}.bin`);
   if (m.format !== undefined) out.push(`compressed ${topic} ${m.format} ${outdir}/${name}.bin`);
   if (m.distortion_model !== undefined)

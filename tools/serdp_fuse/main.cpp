@@ -1,6 +1,6 @@
 // serdp_fuse: sonar (+ vision) occupancy fusion on a data set; --bench runs bench/fusion.
 //   serdp_fuse INPUT -o DIR [--poses TRAJ.tum] [--extrinsic E.yaml] [--calib C.yaml] [--scene S.ply] [--voxel M]
-//              [--no-vision | --no-sonar] [--left-topic T ...]
+//              [--no-vision | --no-sonar] [--left-topic T ...] [--export-mcap OUT.mcap]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
 // Contract and outputs: docs/fusion.md.
 #include <CLI/CLI.hpp>
@@ -29,6 +29,7 @@
 #include "fusion/pipeline.h"
 #include "fusion/surface.h"
 #include "fusion/voxel_grid.h"
+#include "ros/export/results.h"
 
 namespace {
 
@@ -52,7 +53,7 @@ std::optional<Eigen::AlignedBox3d> ParseBounds(const std::string& s) {
 struct FuseArgs {
   bool quiet = false, force = false;
   double max_memory_mb = 4096;
-  std::string input, out, poses, extrinsic, calib, scene, bounds;
+  std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -82,6 +83,8 @@ int Fuse(const FuseArgs& a) {
   o.topics = a.topics;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
+  if (!a.mcap.empty())
+    CheckOutput(a.mcap, OutputKind::kFile, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "--export-mcap");
   std::error_code ec;
   fs::create_directories(out, ec);
   if (ec || !fs::is_directory(out)) throw serdp::CantCreateError("cannot create output directory " + out.string());
@@ -101,6 +104,16 @@ int Fuse(const FuseArgs& a) {
   bar.reset();
   const auto t1 = std::chrono::steady_clock::now();
   fusion::WriteOccupiedPly(out / "occupied.ply", r.grid);
+  if (!a.mcap.empty()) {  // occupied.ply's voxels, in its order, and the poses used
+    ros::ResultsMcap rm{r.trajectory, {}, "/fusion/occupied", "source", "map", r.wall_epoch_ns};
+    r.grid.ForEach([&](const fusion::VoxelKey& k, const fusion::Voxel& v) {
+      if (!r.grid.IsOccupied(k, v)) return;
+      const Eigen::Vector3d c = r.grid.CenterOf(k);
+      rm.cloud.push_back({static_cast<float>(c.x()), static_cast<float>(c.y()), static_cast<float>(c.z()),
+                          static_cast<float>(fusion::VoxelGrid::SourceOf(v))});
+    });
+    ros::WriteResultsMcap(a.mcap, rm);
+  }
   const fusion::Mesh mesh = fusion::ExtractSurface(r.grid);
   fusion::WriteMeshPly(out / "mesh.ply", mesh);
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
@@ -191,6 +204,9 @@ int Run(int argc, char** argv) {
                  "pose when the optics are lost); farther ones are skipped and counted")
       ->check(CLI::NonNegativeNumber);
   tools::AddTopicFlags(app, fa.topics);
+  app.add_option(
+      "--export-mcap", fa.mcap,
+      "also write /fusion/occupied (PointCloud2: x y z source), /slam/pose, /slam/path as MCAP (docs/ros.md)");
   app.add_flag("--bench", bench, "benchmark the acoustic update (pings/s, memory per m^3)");
   app.add_option("--pings", pings, "benchmark: number of pings")->check(CLI::Range(1, 100000));
   app.add_option("--beams", beams, "benchmark: beams per ping")->check(CLI::IsMember({256, 512}));
