@@ -5,3 +5,6 @@ serdp_add_test(NAME calib/cli SRCS cli_test.cpp LIBS serdp::core)
 add_dependencies(test_calib_cli serdp_calib_tool)
 serdp_add_test(NAME calib/pipeline SRCS pipeline_test.cpp LIBS serdp::calib serdp::videoencoder opencv_imgcodecs TIMEOUT 300)
 add_dependencies(test_calib_pipeline serdp_calib_tool serdp_sim_tool)
+if(TARGET serdp_player)
+  add_dependencies(test_calib_pipeline serdp_player)  # the .mov as MCAP
+endif()

@@ -111,11 +111,11 @@ TEST_F(Pipeline, ProjectPutsTheReflectorOnItsTruePixel) {
     for (const auto& [yaml, bound] : {std::pair{Dir() / "sonar_extrinsic.yaml", 3.0}, std::pair{tmp / "e.yaml", 5.0}}) {
       // Both extrinsics draw into the same overlay: --force (the second would be refused).
       const fs::path png = tmp / ("overlay" + std::to_string(frame) + ".png");
-      const int rc =
-          serdp::test::RunCommand(Tools() + "/serdp_calib project " + Dir().string() + " --calib " +
-                                      (Dir() / "calibration.yaml").string() + " --extrinsic " + yaml.string() +
-                                      " --frame " + std::to_string(frame) + " --force -o " + png.string() + " 2>/dev/null",
-                                  &out);
+      const int rc = serdp::test::RunCommand(Tools() + "/serdp_calib project " + Dir().string() + " --calib " +
+                                                 (Dir() / "calibration.yaml").string() + " --extrinsic " +
+                                                 yaml.string() + " --frame " + std::to_string(frame) + " --force -o " +
+                                                 png.string() + " 2>/dev/null",
+                                             &out);
       ASSERT_EQ(rc, 0) << out;
       ASSERT_TRUE(fs::exists(png));
       EXPECT_FALSE(cv::imread(png.string()).empty());
@@ -220,6 +220,51 @@ TEST_F(Pipeline, MovRecordingGivesTheSameAccuracy) {
       << out;
   EXPECT_NE(out.find("reflector:"), std::string::npos) << out;
   EXPECT_FALSE(cv::imread(png.string()).empty());
+}
+
+// The .mov exported to MCAP (serdp_player --export-mcap, raw images, /sonar/raw): serdp_calib
+// pairs and calibrates it exactly as the .mov (same pixels, pings and times), and project
+// seeks to the same frame.
+TEST_F(Pipeline, McapOfTheMovGivesTheSameExtrinsic) {
+  const fs::path tmp = serdp::test::TempDir();
+  int near = 0, far = 0;
+  const fs::path mov = RecordMov(Dir(), tmp / "calib.mov", &near, &far), mcap = tmp / "calib.mcap";
+  std::string out;
+  ASSERT_EQ(serdp::test::RunCommand(
+                Tools() + "/serdp_player " + mov.string() + " --export-mcap " + mcap.string() + " -q 2>&1", &out),
+            0)
+      << out;
+  const MovSequence seq(mcap);
+  EXPECT_EQ(seq.num_frames(), kFrames);
+  EXPECT_EQ(seq.pairing().pairs, kFrames);
+  EXPECT_EQ(seq.pairing().too_far, far);
+  EXPECT_EQ(seq.pairing().superseded, near);
+  const TargetSpec target = ReadTargetYaml(Dir() / "target.yaml");
+  const std::string board = " --board " + std::to_string(target.board.cols) + "x" + std::to_string(target.board.rows) +
+                            " --square " + std::to_string(target.board.square);
+  std::string out_mov, out_mcap;
+  double dt = 0, dr = 0, dt_mcap = 0, dr_mcap = 0;
+  Calibrate(mov.string(), board, tmp / "e_mov.yaml", &out_mov, &dt, &dr);
+  Calibrate(mcap.string(), board + " --sonar-topic /sonar/raw", tmp / "e_mcap.yaml", &out_mcap, &dt_mcap, &dr_mcap);
+  EXPECT_EQ(Accepted(out_mcap), Accepted(out_mov)) << out_mcap;
+  const SonarExtrinsic a = ReadSonarExtrinsic(tmp / "e_mov.yaml"), b = ReadSonarExtrinsic(tmp / "e_mcap.yaml");
+  EXPECT_EQ(a.t, b.t);
+  EXPECT_EQ(a.R, b.R);
+  // project: frame 3 of the MCAP is frame 3 of the .mov (Seek keeps the file's frame numbers).
+  std::string proj[2];
+  for (int i = 0; i < 2; ++i) {
+    const fs::path& in = i == 0 ? mov : mcap;
+    ASSERT_EQ(serdp::test::RunCommand(Tools() + "/serdp_calib project " + in.string() + board + " --calib " +
+                                          (Dir() / "calibration.yaml").string() + " --extrinsic " +
+                                          (tmp / "e_mov.yaml").string() + " --frame 3 -o " +
+                                          (tmp / ("p" + std::to_string(i) + ".png")).string() + " 2>/dev/null",
+                                      &proj[i]),
+              0)
+        << proj[i];
+  }
+  const auto reflector = [](const std::string& s) { return s.substr(s.find("reflector:")); };
+  ASSERT_NE(proj[1].find("reflector:"), std::string::npos) << proj[1];
+  EXPECT_EQ(reflector(proj[0]), reflector(proj[1]));
 }
 
 TEST_F(Pipeline, MovWithoutTargetOrPingsIsAClearError) {
