@@ -45,8 +45,13 @@ struct StationOptions {
   // serdp_recorder --fuse (needs slam): the pings fused with the SLAM's poses (station/fuse.cpp),
   // occupied voxels in the 3D view, X.occupied.ply / X.mesh.ply / X.fusion.json at the end.
   bool fuse = false;
-  std::string fuse_extrinsic;          // camera-to-sonar extrinsic; "" = X.sonar_extrinsic.yaml beside the file (sim)
-  double fuse_voxel_m = 0.05;          // voxel side (0.005..0.5 m): coarse, the whole fan is carved live
+  std::string fuse_extrinsic;  // camera-to-sonar extrinsic; "" = X.sonar_extrinsic.yaml beside the file (sim)
+  double fuse_voxel_m = 0.05;  // voxel side (0.005..0.5 m): coarse, the whole fan is carved live
+  // At the end, the outputs come from every ping and stereo frame of the finalized file, fused
+  // with the final trajectory (fusion::RunPipeline, sonar + vision) at this voxel side; the
+  // live grid (which sees only the pings the thread keeps up with) when false or when that fails.
+  bool fuse_final_pass = true;
+  double fuse_final_voxel_m = 0.01;    // 0.005..0.5 m
   int send_buffer_bytes = 262144;      // kernel send buffer per client (bounds what a stalled one holds)
   void Validate() const;               // InvalidArgument naming the field
   void Describe(YamlWriter& y) const;  // every field but the token
@@ -93,11 +98,10 @@ class Station {
   std::shared_ptr<Impl> impl_;
 };
 
-// serdp_recorder --ui [ADDR:]PORT [--ui-token T]: a started station for `recorder`, nullptr
-// when `listen` is empty (InvalidArgument for a bad address, CantCreateError if unbindable).
+// serdp_recorder --ui [ADDR:]PORT [--ui-token T]: a started station for `recorder` with
+// `options` (address and port from `listen`), nullptr when `listen` is empty
+// (InvalidArgument for a bad address or option, CantCreateError if unbindable).
 std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen,
-                                      const std::string& token = "", bool slam = false,
-                                      const std::string& slam_calib = "", bool fuse = false,
-                                      const std::string& fuse_extrinsic = "");
+                                      StationOptions options = {});
 
 }  // namespace serdp::station

@@ -3,7 +3,9 @@
 // waits until the SLAM has a pose after it (the pose is interpolated at the ping's receive
 // time), so nothing is fused on a guess; pings the thread never saw, or that waited too long,
 // are counted. The working volume is the box of the first pings' strongest returns, grown by a
-// margin (the offline pipeline does the same over every ping).
+// margin (the offline pipeline does the same over every ping). The live grid is for the page:
+// on two cores the thread keeps up with only some of the pings, so the outputs at the end come
+// from the finalized file, every ping and stereo frame fused with the final trajectory.
 #include <spdlog/spdlog.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
@@ -22,6 +24,7 @@
 #include "core/output.h"
 #include "core/sonar_geometry.h"
 #include "fusion/oculus_adapter.h"
+#include "fusion/pipeline.h"
 #include "fusion/sonar_fusion.h"
 #include "fusion/surface.h"
 #include "fusion/voxel_grid.h"
@@ -51,7 +54,7 @@ Eigen::Isometry3d LeftFromSonar(const SonarExtrinsic& e) {
 
 struct LiveFusion::Impl {
   Station::Impl& st;
-  fs::path mov;
+  fs::path mov, extrinsic_file;
   int64_t start_ns = 0;
   Eigen::Isometry3d left_from_sonar;
   fusion::VoxelGrid grid;
@@ -79,6 +82,7 @@ struct LiveFusion::Impl {
   Impl(Station::Impl& s, fs::path m, int64_t start, const fs::path& extrinsic, double voxel)
       : st(s),
         mov(std::move(m)),
+        extrinsic_file(extrinsic),
         start_ns(start),
         left_from_sonar(LeftFromSonar(ReadSonarExtrinsic(extrinsic))),
         grid([voxel] {
@@ -236,14 +240,23 @@ LiveFusion::LiveFusion(Station::Impl& station, const fs::path& mov, int64_t reco
   impl_->thread = std::thread([this] { impl_->Loop(); });
 }
 
-LiveFusion::~LiveFusion() { Finish({}); }
+LiveFusion::~LiveFusion() { Finish({}, {}); }
 
 void LiveFusion::SetTrajectory(Trajectory t) {
   std::lock_guard l(impl_->mutex);
   impl_->traj = std::move(t);
 }
 
-void LiveFusion::Finish(const Trajectory& final_trajectory) {
+namespace {
+void BoundsMember(JsonWriter& j, const Eigen::AlignedBox3d& b, bool known) {
+  j.Key("bounds").BeginArray();
+  for (int k = 0; k < 3; ++k) j.Value(known ? b.min()[k] : 0.0);
+  for (int k = 0; k < 3; ++k) j.Value(known ? b.max()[k] : 0.0);
+  j.EndArray();
+}
+}  // namespace
+
+void LiveFusion::Finish(const Trajectory& final_trajectory, const fs::path& trajectory_file) {
   Impl& m = *impl_;
   {
     std::lock_guard l(m.mutex);
@@ -255,26 +268,67 @@ void LiveFusion::Finish(const Trajectory& final_trajectory) {
   try {
     m.Poll();
     m.Fuse(final_trajectory, true);
+    const size_t live_occupied = m.grid.OccupiedVoxels().size();
+    // The final pass: what `serdp_fuse X.mov --poses X.trajectory.tum --extrinsic E` gives.
+    std::optional<fusion::PipelineResult> full;
+    std::string final_error;
+    if (m.st.opt.fuse_final_pass && !trajectory_file.empty()) {
+      spdlog::info("station: fusing every ping and stereo frame of {} with the final trajectory", m.mov.string());
+      try {
+        fusion::PipelineOptions po;
+        po.poses = trajectory_file;
+        po.extrinsic = m.extrinsic_file;
+        if (!m.st.opt.slam_calib.empty()) po.calibration = fs::path(m.st.opt.slam_calib);
+        po.grid.voxel_size = m.st.opt.fuse_final_voxel_m;
+        full.emplace(fusion::RunPipeline(m.mov, po));
+      } catch (const std::exception& e) {  // e.g. the file was not finalized: the live grid is what there is
+        final_error = e.what();
+        spdlog::error("station: the final fusion pass failed ({}): writing the live grid", final_error);
+      }
+    }
+    const fusion::VoxelGrid& grid = full ? full->grid : m.grid;
     const fs::path occ = fs::path(m.mov).replace_extension(".occupied.ply");
     const fs::path mesh = fs::path(m.mov).replace_extension(".mesh.ply");
     const fs::path stats = fs::path(m.mov).replace_extension(".fusion.json");
-    const size_t n = m.grid.OccupiedVoxels().size();
-    fusion::WriteOccupiedPly(occ, m.grid);
-    fusion::WriteMeshPly(mesh, fusion::ExtractSurface(m.grid));
+    const size_t n = grid.OccupiedVoxels().size();
+    fusion::WriteOccupiedPly(occ, grid);
+    fusion::WriteMeshPly(mesh, fusion::ExtractSurface(grid));
     JsonWriter j(9);
-    j.BeginObject();
-    m.Counters(j);
+    j.BeginObject().Member("source", full ? "file" : "live");
+    if (!final_error.empty()) j.Member("final_pass_error", final_error);
+    if (full) {
+      const fusion::PipelineStats& s = full->stats;
+      j.Member("pings", s.pings).Member("pings_fused", s.pings_fused);
+      j.Member("pings_without_pose", s.pings_without_pose).Member("pings_unparsable", s.pings_unparsable);
+      j.Member("frames", s.frames).Member("depth_maps_fused", s.depth_maps_fused);
+      j.Member("voxel_m", grid.options().voxel_size).Member("bounds_source", s.bounds_source);
+      BoundsMember(j, s.bounds, !s.bounds.isEmpty());
+      j.Member("seconds", s.seconds_sonar + s.seconds_vision);
+    } else {
+      m.Counters(j);
+      BoundsMember(j, m.bounds, m.integrator.has_value());
+    }
     j.Member("occupied_voxels", static_cast<int64_t>(n))
-        .Member("memory_bytes", static_cast<int64_t>(m.grid.MemoryBytes()));
-    j.Key("bounds").BeginArray();
-    for (int k = 0; k < 3; ++k) j.Value(m.integrator ? m.bounds.min()[k] : 0.0);
-    for (int k = 0; k < 3; ++k) j.Value(m.integrator ? m.bounds.max()[k] : 0.0);
-    j.EndArray().EndObject();
+        .Member("memory_bytes", static_cast<int64_t>(grid.MemoryBytes()));
+    int64_t by_source[4] = {0, 0, 0, 0};  // what serdp_fuse's stats.json calls voxels_occupied
+    grid.ForEach([&](const fusion::VoxelKey& k, const fusion::Voxel& v) {
+      if (grid.IsOccupied(k, v)) ++by_source[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
+    });
+    j.Key("voxels_occupied").BeginObject().Member("sonar", by_source[1]).Member("vision", by_source[2]);
+    j.Member("both", by_source[3]).EndObject();
+    j.Key("live").BeginObject();
+    m.Counters(j);
+    j.Member("occupied_voxels", static_cast<int64_t>(live_occupied));
+    BoundsMember(j, m.bounds, m.integrator.has_value());
+    j.EndObject().EndObject();
     WriteTextFile(stats, j.str() + "\n");
     spdlog::info(
-        "station: fusion took {} ping(s) ({} never seen, {} dropped waiting, {} without a pose), fused {}; {} "
-        "occupied voxels -> {}, {}, {}",
-        m.taken, m.skipped, m.dropped, m.without_pose, m.fused, n, occ.string(), mesh.string(), stats.string());
+        "station: live fusion took {} ping(s) ({} never seen, {} dropped waiting, {} without a pose), fused {}",
+        m.taken, m.skipped, m.dropped, m.without_pose, m.fused);
+    if (full)
+      spdlog::info("station: final fusion: {} of {} pings and {} depth maps from the file; {} occupied voxels",
+                   full->stats.pings_fused, full->stats.pings, full->stats.depth_maps_fused, n);
+    spdlog::info("station: fusion -> {}, {}, {}", occ.string(), mesh.string(), stats.string());
   } catch (const std::exception& e) {
     spdlog::error("station: finishing the fusion: {}", e.what());
   }

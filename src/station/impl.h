@@ -98,17 +98,19 @@ class LiveSlam {
 };
 
 // serdp_recorder --fuse (fuse.cpp): the pings fused into an occupancy grid with the live SLAM's
-// poses on its own thread; occupied voxels to the pages ("fusion" messages), X.occupied.ply,
-// X.mesh.ply and X.fusion.json beside the file at the end.
+// poses on its own thread; occupied voxels to the pages ("fusion" messages). At the end
+// X.occupied.ply, X.mesh.ply and X.fusion.json beside the file: from every ping and stereo
+// frame of the finalized file with the final trajectory (StationOptions::fuse_final_pass), or
+// from the live grid.
 class LiveFusion {
  public:
   LiveFusion(Station::Impl& station, const std::filesystem::path& mov, int64_t record_start_ns,
              const std::filesystem::path& extrinsic, double voxel);
   ~LiveFusion();
   void SetTrajectory(Trajectory t);  // the SLAM's newest, after each pair (the SLAM's thread)
-  // Stops the thread, fuses the pings still waiting with the final trajectory, writes the
-  // outputs. Idempotent.
-  void Finish(const Trajectory& final_trajectory);
+  // Stops the thread, fuses the pings still waiting with the final trajectory (written to
+  // `trajectory_file`, which the final pass reads), writes the outputs. Idempotent.
+  void Finish(const Trajectory& final_trajectory, const std::filesystem::path& trajectory_file);
   struct Impl;
 
  private:

@@ -20,6 +20,8 @@ void StationOptions::Validate() const {
   SERDP_CHECK_ARG(client_queue >= 1 && client_queue <= 1024, "StationOptions.client_queue must be in [1, 1024]");
   SERDP_CHECK_ARG(!fuse || slam, "StationOptions.fuse needs slam (the poses)");
   SERDP_CHECK_ARG(fuse_voxel_m >= 0.005 && fuse_voxel_m <= 0.5, "StationOptions.fuse_voxel_m must be in [0.005, 0.5]");
+  SERDP_CHECK_ARG(fuse_final_voxel_m >= 0.005 && fuse_final_voxel_m <= 0.5,
+                  "StationOptions.fuse_final_voxel_m must be in [0.005, 0.5]");
   SERDP_CHECK_ARG(send_buffer_bytes >= 4096, "StationOptions.send_buffer_bytes must be >= 4096");
   for (char c : token)
     SERDP_CHECK_ARG(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_',
@@ -39,7 +41,9 @@ void StationOptions::Describe(YamlWriter& y) const {
       .Field("send_buffer_bytes", send_buffer_bytes)
       .Field("slam", slam)
       .Field("fuse", fuse)
-      .Field("fuse_voxel_m", fuse_voxel_m);
+      .Field("fuse_voxel_m", fuse_voxel_m)
+      .Field("fuse_final_pass", fuse_final_pass)
+      .Field("fuse_final_voxel_m", fuse_final_voxel_m);
 }
 
 void ParseListen(const std::string& listen, StationOptions* options) {

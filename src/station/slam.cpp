@@ -182,7 +182,7 @@ void LiveSlam::Finish() {
         "station: SLAM took {} pair(s), skipped {} (the file has them all), mapping dropped {}; {} poses -> {}, "
         "cloud -> {}",
         m.fed, m.skipped, m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string());
-    if (m.fusion) m.fusion->Finish(t);
+    if (m.fusion) m.fusion->Finish(t, traj);
   } catch (const std::exception& e) {
     spdlog::error("station: finishing the SLAM: {}", e.what());
   }

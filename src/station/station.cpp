@@ -368,17 +368,9 @@ std::string Station::url() const { return impl_->Url(); }
 
 StationStats Station::stats() const { return impl_->Stats(); }
 
-std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen, const std::string& token,
-                                      bool slam, const std::string& slam_calib, bool fuse,
-                                      const std::string& fuse_extrinsic) {
+std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen, StationOptions o) {
   if (listen.empty()) return nullptr;
-  StationOptions o;
   ParseListen(listen, &o);
-  o.token = token;
-  o.slam = slam;
-  o.slam_calib = slam_calib;
-  o.fuse = fuse;
-  o.fuse_extrinsic = fuse_extrinsic;
   auto st = std::make_unique<Station>(o, recorder);
   st->Start();
   return st;

@@ -565,9 +565,24 @@ def test_fuse():
     n, occ = ply_vertices(base + ".occupied.ply")
     check(n == stats["occupied_voxels"] and n > 0, f"occupied.ply {n}, fusion.json {stats['occupied_voxels']}")
     check(n >= int(s["fusionVoxels"]) * 0.5, f"{n} occupied at the end, the page showed {s['fusionVoxels']} earlier")
-    check(stats["pings_fused"] >= int(s["fusionPings"]) > 0, f"pings fused {stats['pings_fused']}, page {s['fusionPings']}")
-    check(stats["pings_taken"] == stats["pings_fused"] + stats["pings_without_pose"] + stats["pings_unparsable"] +
-          stats["pings_dropped_waiting"], f"the ping counters do not add up: {stats}")
+    live = stats["live"]
+    check(live["pings_fused"] >= int(s["fusionPings"]) > 0, f"pings fused live {live['pings_fused']}, page {s['fusionPings']}")
+    check(live["pings_taken"] == live["pings_fused"] + live["pings_without_pose"] + live["pings_unparsable"] +
+          live["pings_dropped_waiting"], f"the live ping counters do not add up: {live}")
+    # The outputs come from the whole file: every ping the file holds, fused or counted, none
+    # lost because the live thread could not keep up.
+    check(stats["source"] == "file" and "final_pass_error" not in stats, f"the final pass did not run: {stats}")
+    check(stats["pings"] == summary["pings"] and stats["pings"] ==
+          stats["pings_fused"] + stats["pings_without_pose"] + stats["pings_unparsable"],
+          f"final pass: {stats['pings']} pings of the file's {summary['pings']} do not add up: {stats}")
+    check(stats["pings_fused"] >= 0.9 * stats["pings"] and stats["pings_fused"] > live["pings_fused"],
+          f"final pass fused {stats['pings_fused']} of {stats['pings']} pings, live {live['pings_fused']}")
+    check(stats["depth_maps_fused"] > 0, f"no depth map in the final pass: {stats}")
+    # Sonar and cameras agree where both looked: most camera surface voxels are also sonar
+    # returns (a wrong pose time base or extrinsic separates them).
+    by = stats["voxels_occupied"]
+    both_share = by["both"] / max(1, by["both"] + by["vision"])
+    check(both_share >= 0.3, f"only {both_share:.2f} of the camera surface voxels have sonar returns: {by}")
     check(os.path.getsize(base + ".mesh.ply") > 100, "no mesh.ply")
     lo, hi, v = stats["bounds"][:3], stats["bounds"][3:], stats["voxel_m"]
     check(all(lo[k] - v <= p[k] <= hi[k] + v for p in occ for k in range(3)), "an occupied voxel outside the volume")
@@ -588,7 +603,9 @@ def test_fuse():
     uniform = [tuple(rnd.uniform(lo[k], hi[k]) for k in range(3)) for _ in cloud]
     at_cloud, at_random = near(cloud), near(uniform)
     volume = (hi[0] - lo[0]) * (hi[1] - lo[1]) * (hi[2] - lo[2])
-    print(f"station/fuse: {stats['pings_fused']} of {stats['pings_taken'] + stats['pings_skipped']} pings fused, "
+    print(f"station/fuse: live {live['pings_fused']} of {live['pings_taken'] + live['pings_skipped']} pings, "
+          f"final {stats['pings_fused']} of {stats['pings']} pings and {stats['depth_maps_fused']} depth maps; "
+          f"{both_share:.2f} of the camera surface voxels with sonar returns; "
           f"{n} occupied voxels of {v} m in {volume:.2f} m^3; an occupied voxel within one voxel of "
           f"{at_cloud:.2f} of the SLAM cloud's points, of {at_random:.2f} of uniform points; screenshot {png}")
     check(at_cloud >= 0.5 and at_cloud >= 1.5 * at_random,

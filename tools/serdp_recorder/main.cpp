@@ -81,25 +81,28 @@ int Run(int argc, char** argv) {
                  "stop cleanly when free disk space (beyond what finalizing needs) drops below this")
       ->capture_default_str();
   app.add_flag("--display", o.display, "preview window with camera-control keys (needs DISPLAY)");
-  std::string ui, ui_token;
+  std::string ui;
+  station::StationOptions so;
   auto* ui_opt = app.add_option("--ui", ui,
                                 "[ADDR:]PORT: serve the operator's page (docs/station.md), 127.0.0.1 "
                                 "unless ADDR is given; prints the address to open");
-  app.add_option("--ui-token", ui_token, "token the page must present (default: random when ADDR is not loopback)")
+  app.add_option("--ui-token", so.token, "token the page must present (default: random when ADDR is not loopback)")
       ->needs(ui_opt);
-  bool slam = false;
-  std::string slam_calib;
-  app.add_flag("--slam", slam,
+  app.add_flag("--slam", so.slam,
                "run the stereo SLAM on the live pairs: the page's 3D view, X.trajectory.tum + "
                "X.cloud.ply beside X.mov (needs --ui)")
       ->needs(ui_opt);
-  app.add_option("--calib", slam_calib, "stereo calibration for --slam (default: the one a --sim recording writes)");
-  bool fuse = false;
-  std::string fuse_extrinsic;
-  app.add_flag("--fuse", fuse,
-               "fuse the pings with the --slam poses: occupied voxels in the page's 3D view, X.occupied.ply, "
-               "X.mesh.ply, X.fusion.json beside X.mov (needs --slam)");
-  app.add_option("--extrinsic", fuse_extrinsic,
+  app.add_option("--calib", so.slam_calib, "stereo calibration for --slam (default: the one a --sim recording writes)");
+  auto* fuse_opt =
+      app.add_flag("--fuse", so.fuse,
+                   "fuse the pings with the --slam poses: occupied voxels in the page's 3D view; at the end "
+                   "X.occupied.ply, X.mesh.ply, X.fusion.json beside X.mov from every ping and frame of the file "
+                   "(needs --slam)");
+  bool live_only = false;
+  app.add_flag("--fuse-live-only", live_only,
+               "--fuse: write the live grid at the end instead of fusing the whole file with the final poses")
+      ->needs(fuse_opt);
+  app.add_option("--extrinsic", so.fuse_extrinsic,
                  "camera-to-sonar extrinsic for --fuse (default: the one a --sim recording writes)");
   app.add_option("--queue", o.queue_depth, "capture samples buffered in front of the encoders")->capture_default_str();
   app.add_option("--camera-address", camera_address, "camera-control destination: 1, 2 or 255 (all)")
@@ -114,7 +117,8 @@ int Run(int argc, char** argv) {
   bool synthetic_sonar = false;
   app.add_flag("--sim-synthetic-sonar", synthetic_sonar,
                "embedded simulator: the oculus synthetic sphere scene instead of pings rendered from the tank");
-  app.add_flag("--sim-head-sonar", o.sim_head_sonar, "embedded simulator: pings from the tank (the default)")->group("");
+  app.add_flag("--sim-head-sonar", o.sim_head_sonar, "embedded simulator: pings from the tank (the default)")
+      ->group("");
   app.add_option("--sim-ping-hz", o.sim_ping_hz, "embedded simulator: cap the ping rate (Hz)");
   app.add_option("--sim-trajectory", o.sim_trajectory,
                  "simulated head motion: orbit (tank gantry, r = 0.75 m, over --duration) | static | TUM file")
@@ -156,8 +160,9 @@ int Run(int argc, char** argv) {
 
   o.live_view = !ui.empty();
   recorder::Recorder rec(o);
-  if (fuse && !slam) throw InvalidArgument("--fuse needs --slam (its poses)");
-  const auto ui_station = station::StartStation(rec, ui, ui_token, slam, slam_calib, fuse, fuse_extrinsic);
+  if (so.fuse && !so.slam) throw InvalidArgument("--fuse needs --slam (its poses)");
+  so.fuse_final_pass = !live_only;
+  const auto ui_station = station::StartStation(rec, ui, so);
   if (ui_station) std::cerr << "serdp_recorder: station: open " << ui_station->url() << "\n" << std::flush;
   // Signal watcher: SIGINT/SIGTERM stop, SIGUSR1 toggles recording, SIGUSR2 ends the watcher.
   std::thread watcher([&rec, sigs] {
