@@ -27,6 +27,7 @@
 #include <thread>
 
 #include "blackmagic/capture_source.h"
+#include "core/camera.h"
 #include "core/error.h"
 #include "recorder/recorder.h"
 #include "sim/sensor_head.h"
@@ -98,16 +99,18 @@ class MemorySource final : public bm::CaptureSource {
   Timestamp start_;
 };
 
-std::vector<std::array<cv::Mat, 2>> RenderFrames(cv::Size size, int n) {
+// `step` apart on the gantry motion; `calibration` (optional) gets the head's.
+std::vector<std::array<cv::Mat, 2>> RenderFrames(cv::Size size, int n, int step = 7, const fs::path& calibration = {}) {
   sim::SensorHeadOptions ho;
   ho.cameras.width = size.width;
   ho.cameras.height = size.height;
   ho.scene.tank.texture_resolution = 0.004;
   sim::SensorHead head(ho);
+  if (!calibration.empty()) WriteStereoCalibration(calibration, head.calibration());
   std::vector<std::array<cv::Mat, 2>> out;
   for (int k = 0; k < n; ++k) {
     // Spread over the gantry motion so consecutive frames differ like a moving camera.
-    sim::StereoFrame f = head.RenderStereo(static_cast<int64_t>(k) * 7);
+    sim::StereoFrame f = head.RenderStereo(static_cast<int64_t>(k) * step);
     std::array<cv::Mat, 2> pair;
     cv::cvtColor(f.left, pair[0], cv::COLOR_GRAY2BGR);  // cameras deliver colour
     cv::cvtColor(f.right, pair[1], cv::COLOR_GRAY2BGR);
@@ -155,6 +158,41 @@ int64_t TotalDrops(const RecorderSummary& s) {
 
 double Seconds(std::chrono::steady_clock::time_point a) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+}
+
+// serdp_recorder --ui --slam on consecutive orbit frames: the file lossless, the SLAM's share.
+std::string SlamRun(const BenchOptions& bo, const fs::path& dir) {
+  const fs::path calib = dir / "slam_calibration.yaml";
+  spdlog::info("bench: rendering {} orbit frames at {}x{} for the SLAM run", bo.slam_frames, bo.slam_size.width,
+               bo.slam_size.height);
+  auto frames = RenderFrames(bo.slam_size, bo.slam_frames, 1, calib);
+  RecorderOptions o;
+  o.camera = "memory";
+  o.stereo = true;
+  o.max_frames = bo.slam_frames;
+  o.codec = bo.codec;
+  o.profile = bo.profile;
+  o.output = dir / "slam.mov";
+  o.min_free_mb = 0;
+  o.status_interval_s = 5;
+  o.live_view = true;
+  Recorder rec(o);
+  rec.SetSource(std::make_unique<MemorySource>(frames, bo.fps, true, bo.slam_frames));
+  station::StationOptions so;
+  so.slam = true;
+  so.slam_calib = calib.string();
+  auto st = station::StartStation(rec, "127.0.0.1:0", so);
+  const RecorderSummary s = rec.Run();
+  st->Stop();  // finishes the SLAM
+  const station::StationStats ss = st->stats();
+  const int64_t written = s.frames_written.empty() ? 0 : s.frames_written[0];
+  std::ostringstream js;
+  js << "  \"slam\": {\"size\": \"" << bo.slam_size.width << "x" << bo.slam_size.height << "\", \"fps\": " << bo.fps
+     << ", \"pairs\": " << bo.slam_frames << ", \"frames_per_track\": " << written << ", \"drops\": " << TotalDrops(s)
+     << ", \"lossless\": " << (TotalDrops(s) == 0 && written == bo.slam_frames ? "true" : "false")
+     << ", \"slam_pairs_fed\": " << ss.slam_pairs_fed << ", \"slam_pairs_skipped\": " << ss.slam_pairs_skipped
+     << ", \"slam_frames_dropped\": " << ss.slam_frames_dropped << ", \"slam_poses\": " << ss.slam_poses << "},\n";
+  return js.str();
 }
 
 }  // namespace
@@ -226,6 +264,7 @@ std::string RunBenchmark(const BenchOptions& bo) {
     largest = std::move(frames);
   }
   js << "\n  ],\n  \"largest_sustained\": \"" << best << "\",\n";
+  if (bo.slam_frames > 0) js << SlamRun(bo, dir);
 
   // Throughput: the last size, unpaced, pipeline vs ffmpeg CLI on the same frames.
   const cv::Size size = largest.at(0)[0].size();

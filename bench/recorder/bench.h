@@ -20,6 +20,11 @@ struct BenchOptions {
   // no page, then with this many pages connected (reading every preview), to show what the
   // pages cost the recording (docs/station.md).
   int pages = 0;
+  // > 0: one more run with the station's live SLAM (serdp_recorder --ui --slam) on this many
+  // consecutive orbit frames at slam_size, live-paced at fps: the file must stay lossless while
+  // the SLAM takes what it can (its pairs taken / skipped reported).
+  int slam_frames = 0;
+  cv::Size slam_size{640, 480};
 };
 
 // Runs the benchmark, returns a JSON report.

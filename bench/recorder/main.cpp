@@ -32,6 +32,10 @@ int Run(int argc, char** argv) {
   app.add_option("--pages", bo.pages,
                  "record each size twice: station serving with no page, then with N pages connected")
       ->check(CLI::Range(0, 8));
+  app.add_option("--slam-frames", bo.slam_frames,
+                 "then record N consecutive 640x480 orbit frames with the station's live SLAM (--ui --slam): "
+                 "the file must stay lossless, the SLAM reports what it took and skipped")
+      ->check(CLI::Range(0, 100000));
   app.add_flag("-v", verbosity, "more logging (-vv trace)");
   tools::Parse(app, argc, argv);
   InitLogging(LogOptions{verbosity});

@@ -71,6 +71,9 @@ struct StationStats {
   int64_t previews_encoded = 0;  // JPEGs (cameras + fan) encoded
   int64_t controls_applied = 0;  // camera / sonar / record controls accepted
   int64_t controls_refused = 0;  // refused by validation (nothing sent)
+  // --slam: pairs the SLAM took and skipped (it was busy; the file has them all), frames its
+  // mapping dropped, poses in its trajectory (after Stop).
+  int64_t slam_pairs_fed = 0, slam_pairs_skipped = 0, slam_frames_dropped = 0, slam_poses = 0;
 };
 
 class Station {

@@ -91,6 +91,7 @@ class LiveSlam {
   ~LiveSlam();
   // Stops the thread, finishes the map, writes X.trajectory.tum and X.cloud.ply. Idempotent.
   void Finish();
+  void AddStats(StationStats* s) const;  // the slam_* counters
   struct Impl;
 
  private:

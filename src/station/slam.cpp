@@ -8,6 +8,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -71,7 +72,8 @@ struct LiveSlam::Impl {
   std::unique_ptr<lsdslam::stereo::StereoSlam> slam;
   std::string file;  // the recording's .mov
   int64_t record_start_ns = 0;
-  int64_t fed = 0, skipped = 0, last_sequence = -1;
+  std::atomic<int64_t> fed{0}, skipped{0}, dropped{0}, poses{0};  // read by Station::stats()
+  int64_t last_sequence = -1;
   std::string error;
   std::unique_ptr<LiveFusion> fusion;  // --fuse
 
@@ -110,7 +112,7 @@ struct LiveSlam::Impl {
 
   void Publish(bool cloud) {
     JsonWriter j(6);
-    j.BeginObject().Member("type", "slam").Member("fed", fed).Member("skipped", skipped);
+    j.BeginObject().Member("type", "slam").Member("fed", fed.load()).Member("skipped", skipped.load());
     SlamMembers(j, *slam, cloud);
     j.EndObject();
     st.Broadcast({std::make_shared<const std::string>(j.str()), false});
@@ -156,6 +158,13 @@ LiveSlam::LiveSlam(Station::Impl& station) : impl_(std::make_unique<Impl>(statio
 
 LiveSlam::~LiveSlam() { Finish(); }
 
+void LiveSlam::AddStats(StationStats* s) const {
+  s->slam_pairs_fed = impl_->fed.load();
+  s->slam_pairs_skipped = impl_->skipped.load();
+  s->slam_frames_dropped = impl_->dropped.load();
+  s->slam_poses = impl_->poses.load();
+}
+
 void LiveSlam::Finish() {
   Impl& m = *impl_;
   {
@@ -181,7 +190,9 @@ void LiveSlam::Finish() {
     spdlog::info(
         "station: SLAM took {} pair(s), skipped {} (the file has them all), mapping dropped {}; {} poses -> {}, "
         "cloud -> {}",
-        m.fed, m.skipped, m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string());
+        m.fed.load(), m.skipped.load(), m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string());
+    m.dropped = m.slam->timing().slam.frames_dropped;
+    m.poses = static_cast<int64_t>(t.size());
     if (m.fusion) m.fusion->Finish(t, traj);
   } catch (const std::exception& e) {
     spdlog::error("station: finishing the SLAM: {}", e.what());

@@ -244,6 +244,7 @@ StationStats Station::Impl::Stats() const {
   StationStats s = Server::Stats();
   s.controls_applied = api.applied.load();
   s.controls_refused = api.refused.load();
+  if (slam) slam->AddStats(&s);
   return s;
 }
 
@@ -346,8 +347,8 @@ Station::~Station() { Stop(); }
 void Station::Start() {
   Impl& m = *impl_;
   if (m.started) return;
+  if (m.opt.slam) m.slam = std::make_unique<LiveSlam>(m);  // before the io thread reads it (stats)
   m.Listen();
-  if (m.opt.slam) m.slam = std::make_unique<LiveSlam>(m);
   m.preview_thread = std::thread([&m] { m.PreviewLoop(); });
   spdlog::info("station: {}", url());
 }
