@@ -244,6 +244,7 @@ StationStats Station::Impl::Stats() const {
   StationStats s = Server::Stats();
   s.controls_applied = api.applied.load();
   s.controls_refused = api.refused.load();
+  if (slam) slam->AddStats(&s);
   return s;
 }
 
@@ -346,8 +347,8 @@ Station::~Station() { Stop(); }
 void Station::Start() {
   Impl& m = *impl_;
   if (m.started) return;
+  if (m.opt.slam) m.slam = std::make_unique<LiveSlam>(m);  // before the io thread reads it (stats)
   m.Listen();
-  if (m.opt.slam) m.slam = std::make_unique<LiveSlam>(m);
   m.preview_thread = std::thread([&m] { m.PreviewLoop(); });
   spdlog::info("station: {}", url());
 }
@@ -368,17 +369,9 @@ std::string Station::url() const { return impl_->Url(); }
 
 StationStats Station::stats() const { return impl_->Stats(); }
 
-std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen, const std::string& token,
-                                      bool slam, const std::string& slam_calib, bool fuse,
-                                      const std::string& fuse_extrinsic) {
+std::unique_ptr<Station> StartStation(recorder::Recorder& recorder, const std::string& listen, StationOptions o) {
   if (listen.empty()) return nullptr;
-  StationOptions o;
   ParseListen(listen, &o);
-  o.token = token;
-  o.slam = slam;
-  o.slam_calib = slam_calib;
-  o.fuse = fuse;
-  o.fuse_extrinsic = fuse_extrinsic;
   auto st = std::make_unique<Station>(o, recorder);
   st->Start();
   return st;
