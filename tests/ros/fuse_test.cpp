@@ -15,6 +15,8 @@
 #include "core/sonar_geometry.h"
 #include "core/trajectory.h"
 #include "input/input.h"
+#include "input/ros_common.h"
+#include "ros/convert.h"
 #include "ros/mcap.h"
 #include "ros/messages.h"
 #include "ros_test_util.h"
@@ -64,6 +66,37 @@ void CopyMcap(const fs::path& in, const fs::path& out, const std::vector<std::st
   while (auto m = r.Next())
     if (channel.count(m->channel_id)) w.Write(channel.at(m->channel_id), m->log_time, m->publish_time, m->data);
   w.Close();
+}
+
+// TF -> SonarExtrinsic: directly (stereo_left -> sonar) and through a common parent
+// (base_link -> stereo_left, base_link -> sonar), the ROS sonar axes undone; unconnected
+// frames give none.
+TEST(TfExtrinsic, DirectAndThroughACommonParent) {
+  SonarExtrinsic e;  // X_sonar = R X_left + t
+  e.R = Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.2, 1, -0.4).normalized()).toRotationMatrix();
+  e.t = {0.05, -0.12, 0.2};
+  // The sonar (ROS axes) in the left frame: p_left = (M R)^T p_ros - R^T t.
+  const Eigen::Matrix3d L = (SonarAxesToRos() * e.R).transpose();
+  const Eigen::Vector3d l = -e.R.transpose() * e.t;
+  const Header h{Time::FromNs(1), "stereo_left"};
+  auto check = [&](const std::optional<SonarExtrinsic>& got, const char* what) {
+    ASSERT_TRUE(got) << what;
+    EXPECT_LT((got->R - e.R).norm(), 1e-12) << what;
+    EXPECT_LT((got->t - e.t).norm(), 1e-12) << what;
+  };
+  check(input::detail::ExtrinsicFromTf({MakeTransform(h, "sonar", L, l)}, "stereo_left", "sonar"), "direct");
+  // base_link -> stereo_left = B; base_link -> sonar = B * (left -> sonar).
+  const Eigen::Matrix3d B = Eigen::AngleAxisd(-1.1, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d b(1.0, 0.2, -0.5);
+  const Header base{Time::FromNs(1), "base_link"};
+  const std::vector<TransformStamped> tree = {MakeTransform(base, "sonar_link", B * L, B * l + b),
+                                              MakeTransform(base, "cam_left", B, b)};
+  check(input::detail::ExtrinsicFromTf(tree, "cam_left", "sonar_link"), "through base_link");
+  EXPECT_FALSE(input::detail::ExtrinsicFromTf(tree, "cam_left", "sonar")) << "no such frame";
+  EXPECT_FALSE(input::detail::ExtrinsicFromTf(
+      {MakeTransform(base, "cam_left", B, b), MakeTransform({Time::FromNs(1), "odom"}, "sonar", L, l)}, "cam_left",
+      "sonar"))
+      << "two trees";
 }
 
 class Fuse : public ::testing::Test {
