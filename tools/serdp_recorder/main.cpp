@@ -47,8 +47,9 @@ int Run(int argc, char** argv) {
   int verbosity = 0;
   bool quiet = false, fast = false, bench = false;
   int camera_address = 255;
-  app.add_option("--camera", o.camera,
-                 "sim | folder:DIR | euroc:DIR | video:FILE[,FILE2] | v4l2:DEV[,DEV2] | decklink[:N]")
+  app.add_option(
+         "--camera", o.camera,
+         "sim | folder:DIR | euroc:DIR | video:FILE[,FILE2] | FILE.mcap | FILE.bag | v4l2:DEV[,DEV2] | decklink[:N]")
       ->capture_default_str();
   app.add_flag("--stereo", o.stereo, "record two cameras (left, right) paired by timestamp within 1/120 s");
   auto* sonar_opt =
