@@ -62,6 +62,13 @@ struct HealthReport {
   std::string Warning() const;  // one line for stderr; empty when the verdict is ok
 };
 
+// The criteria a tracked frame fails on its own (inlier share, residual, depth coverage, frame
+// gap): the first that fails, or nullptr. Tracking uses it too, to weight the frame's pose-graph
+// edge (Options::health_degraded_edge_weight).
+const char* FrameCriterion(const FrameHealth& f, const Options& options);
+// A keyframe depth check off by more than health_max_depth_ratio_error (NaN: not checked).
+bool DepthRatioBad(float depth_ratio, const Options& options);
+
 // A frame is degraded when a criterion fails on it, or when the keyframe it was tracked against
 // was made from a frame on which one failed: that keyframe's pose and depth carry the bad
 // frame's error into every frame tracked against it (measured: the worst poses after a starved

@@ -105,6 +105,10 @@ struct Options {
   float health_max_depth_ratio_error = 0.05f;
   int health_min_segment_frames = 3;  // shorter degraded runs are counted, not flagged
   int health_max_frame_gap = 2;       // real time: more frames dropped just before = degraded
+  // Information factor of a pose-graph edge measured by a degraded frame (own criterion,
+  // relocalised, on a keyframe made from one, or a keyframe whose depth check fails): a loop
+  // closure then moves the degraded stretch, not the confident keyframes before it.
+  float health_degraded_edge_weight = 0.01f;
 
   // Throws serdp::InvalidArgument naming the first offending field.
   void Validate() const;

@@ -39,6 +39,38 @@ const char* ToString(HealthVerdict v) {
   return "?";
 }
 
+const char* FrameCriterion(const FrameHealth& f, const Options& o) {
+  if (std::isfinite(f.inlier_share) && f.inlier_share < o.health_min_inlier_share) return "inlier share";
+  if (std::isfinite(f.residual) && f.residual > o.health_max_residual) return "residual";
+  if (std::isfinite(f.depth_coverage) && f.depth_coverage < o.health_min_depth_coverage) return "depth coverage";
+  if (f.dropped_before > o.health_max_frame_gap) return "frame gap";
+  return nullptr;
+}
+
+bool DepthRatioBad(float ratio, const Options& o) {
+  return std::isfinite(ratio) && std::abs(ratio - 1.0) > o.health_max_depth_ratio_error;
+}
+
+namespace {
+
+// Calls f(first, last) (indices, inclusive) for each maximal run of equal verdicts.
+template <typename F>
+void ForEachRun(const std::vector<HealthVerdict>& v, F&& f) {
+  for (size_t i = 0; i < v.size();) {
+    size_t j = i;
+    while (j < v.size() && v[j] == v[i]) ++j;
+    f(i, j - 1);
+    i = j;
+  }
+}
+
+bool IsSegment(HealthVerdict v, size_t len, const Options& o) {
+  return v == HealthVerdict::kLost ||
+         (v == HealthVerdict::kDegraded && len >= static_cast<size_t>(o.health_min_segment_frames));
+}
+
+}  // namespace
+
 HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vector<KeyframeHealth>& keyframes,
                           const Options& o) {
   HealthReport r;
@@ -47,9 +79,8 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
   for (const auto& k : keyframes) {
     if (!std::isfinite(k.depth_ratio)) continue;
     ratios.push_back(k.depth_ratio);
-    const bool bad = std::abs(k.depth_ratio - 1.0) > o.health_max_depth_ratio_error;
-    kf_bad[k.keyframe_id] = bad;
-    r.depth_bad_keyframes += bad;
+    kf_bad[k.keyframe_id] = DepthRatioBad(k.depth_ratio, o);
+    r.depth_bad_keyframes += kf_bad[k.keyframe_id];
   }
   r.depth_checked_keyframes = static_cast<int>(ratios.size());
   if (!ratios.empty()) {
@@ -58,35 +89,29 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
     r.depth_ratio_max = *std::max_element(ratios.begin(), ratios.end());
   }
 
-  // Per frame: verdict and the first failed criterion.
-  struct Class {
-    HealthVerdict v;
-    const char* reason;
-  };
-  std::vector<Class> cls;
+  // First pass, per frame: verdict and the first failed criterion.
+  std::vector<HealthVerdict>& v = r.frame_verdicts;
+  std::vector<const char*> reason(frames.size(), nullptr);
+  v.assign(frames.size(), HealthVerdict::kOk);
   double sr = 0, si = 0, sc = 0;
   int n = 0;
   int reloc_kf = -1;  // keyframe of the last relocalisation, until tracking leaves it
-  for (const auto& f : frames) {
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const FrameHealth& f = frames[i];
     if (f.lost) {
-      cls.push_back({HealthVerdict::kLost, "tracking lost"});
+      v[i] = HealthVerdict::kLost;
+      reason[i] = "tracking lost";
       continue;
     }
-    const char* reason = nullptr;
-    if (std::isfinite(f.inlier_share) && f.inlier_share < o.health_min_inlier_share)
-      reason = "inlier share";
-    else if (std::isfinite(f.residual) && f.residual > o.health_max_residual)
-      reason = "residual";
-    else if (std::isfinite(f.depth_coverage) && f.depth_coverage < o.health_min_depth_coverage)
-      reason = "depth coverage";
-    else if (f.dropped_before > o.health_max_frame_gap)
-      reason = "frame gap";
-    else if (auto it = kf_bad.find(f.keyframe_id); it != kf_bad.end() && it->second)
-      reason = "keyframe depth ratio";
-    else if (f.relocalized || (f.keyframe_id == reloc_kf && reloc_kf >= 0))
-      reason = "relocalised";
+    const char* why = FrameCriterion(f, o);
+    if (!why)
+      if (auto it = kf_bad.find(f.keyframe_id); it != kf_bad.end() && it->second) why = "keyframe depth ratio";
+    if (!why && (f.relocalized || (f.keyframe_id == reloc_kf && reloc_kf >= 0))) why = "relocalised";
     reloc_kf = f.relocalized ? f.keyframe_id : (f.keyframe_id == reloc_kf ? reloc_kf : -1);
-    cls.push_back({reason ? HealthVerdict::kDegraded : HealthVerdict::kOk, reason});
+    if (why) {
+      v[i] = HealthVerdict::kDegraded;
+      reason[i] = why;
+    }
     if (std::isfinite(f.residual) && std::isfinite(f.inlier_share) && std::isfinite(f.depth_coverage)) {
       sr += f.residual;
       si += f.inlier_share;
@@ -94,50 +119,42 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
       ++n;
     }
   }
+  // The first pass's segments, before the rules below widen them.
+  std::vector<std::pair<size_t, size_t>> first_runs;
+  ForEachRun(v, [&](size_t i0, size_t i1) {
+    if (IsSegment(v[i0], i1 - i0 + 1, o)) first_runs.emplace_back(i0, i1);
+  });
   // Keyframes made from a frame that failed a criterion taint the frames tracked against them.
-  std::vector<HealthVerdict> first_pass;
   {
     std::map<int, size_t> index_of_frame;
     for (size_t i = 0; i < frames.size(); ++i) index_of_frame[frames[i].frame_id] = i;
-    std::map<int, bool> kf_from_bad_frame;
+    std::set<int> kf_from_bad_frame;
     for (const auto& k : keyframes)
-      if (auto it = index_of_frame.find(k.frame_id); it != index_of_frame.end())
-        kf_from_bad_frame[k.keyframe_id] = cls[it->second].v != HealthVerdict::kOk;
-    std::vector<Class> out = cls;
-    for (const auto& c : cls) first_pass.push_back(c.v);
-    for (size_t i = 0; i < frames.size(); ++i) {
-      if (cls[i].v != HealthVerdict::kOk) continue;
-      if (auto it = kf_from_bad_frame.find(frames[i].keyframe_id); it != kf_from_bad_frame.end() && it->second)
-        out[i] = {HealthVerdict::kDegraded, "keyframe made from a degraded frame"};
-    }
-    cls = std::move(out);
+      if (auto it = index_of_frame.find(k.frame_id); it != index_of_frame.end() && v[it->second] != HealthVerdict::kOk)
+        kf_from_bad_frame.insert(k.keyframe_id);
+    for (size_t i = 0; i < frames.size(); ++i)
+      if (v[i] == HealthVerdict::kOk && kf_from_bad_frame.count(frames[i].keyframe_id)) {
+        v[i] = HealthVerdict::kDegraded;
+        reason[i] = "keyframe made from a degraded frame";
+      }
   }
   // A segment's drift stays in everything after it unless the graph links across it.
-  {
-    std::vector<std::pair<size_t, size_t>> runs;  // first-pass degraded / lost runs worth a segment
-    for (size_t i = 0; i < frames.size();) {
-      size_t j = i;
-      while (j < frames.size() && first_pass[j] == first_pass[i]) ++j;
-      const int len = static_cast<int>(j - i);
-      if (first_pass[i] == HealthVerdict::kLost ||
-          (first_pass[i] == HealthVerdict::kDegraded && len >= o.health_min_segment_frames))
-        runs.emplace_back(i, j - 1);
-      i = j;
-    }
-    for (const auto& [i0, i1] : runs) {
-      const int f0 = frames[i0].frame_id, f1 = frames[i1].frame_id;
-      std::set<int> before;
-      for (const auto& k : keyframes)
-        if (k.frame_id < f0) before.insert(k.keyframe_id);
-      bool anchored = false;
-      for (const auto& k : keyframes)
-        if (k.frame_id > f1)
-          for (int l : k.linked) anchored |= before.count(l) > 0;
-      if (anchored) continue;
-      for (size_t i = i1 + 1; i < frames.size(); ++i)
-        if (cls[i].v == HealthVerdict::kOk) cls[i] = {HealthVerdict::kDegraded, "drift since a degraded segment"};
-      break;  // everything after is flagged already
-    }
+  for (const auto& [i0, i1] : first_runs) {
+    const int f0 = frames[i0].frame_id, f1 = frames[i1].frame_id;
+    std::set<int> before;
+    for (const auto& k : keyframes)
+      if (k.frame_id < f0) before.insert(k.keyframe_id);
+    bool anchored = false;
+    for (const auto& k : keyframes)
+      if (k.frame_id > f1)
+        for (int l : k.linked) anchored |= before.count(l) > 0;
+    if (anchored) continue;
+    for (size_t i = i1 + 1; i < frames.size(); ++i)
+      if (v[i] == HealthVerdict::kOk) {
+        v[i] = HealthVerdict::kDegraded;
+        reason[i] = "drift since a degraded segment";
+      }
+    break;  // everything after is flagged already
   }
   if (n > 0) {
     r.mean_residual = sr / n;
@@ -145,37 +162,30 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
     r.mean_depth_coverage = sc / n;
   }
   r.frames = static_cast<int>(frames.size());
-  for (const auto& c : cls) r.frame_verdicts.push_back(c.v);
-  for (size_t i = 0; i < frames.size();) {
-    const HealthVerdict v = cls[i].v;
-    size_t j = i;
-    std::map<std::string, int> reasons;
-    while (j < frames.size() && cls[j].v == v) {
-      if (cls[j].reason) ++reasons[cls[j].reason];
-      ++j;
-    }
-    const int len = static_cast<int>(j - i);
-    if (v == HealthVerdict::kOk) r.frames_ok += len;
-    if (v == HealthVerdict::kDegraded) r.frames_degraded += len;
-    if (v == HealthVerdict::kLost) r.frames_lost += len;
-    if (v == HealthVerdict::kLost || (v == HealthVerdict::kDegraded && len >= o.health_min_segment_frames)) {
-      HealthSegment s;
-      s.verdict = v;
-      s.first_frame = frames[i].frame_id;
-      s.last_frame = frames[j - 1].frame_id;
-      s.t0 = frames[i].timestamp;
-      s.t1 = frames[j - 1].timestamp;
-      s.reason = std::max_element(reasons.begin(), reasons.end(), [](const auto& a, const auto& b) {
-                   return a.second < b.second;
-                 })->first;
-      r.segments.push_back(s);
-      if (v == HealthVerdict::kLost)
-        r.verdict = HealthVerdict::kLost;
-      else if (r.verdict == HealthVerdict::kOk)
-        r.verdict = HealthVerdict::kDegraded;
-    }
-    i = j;
-  }
+  ForEachRun(v, [&](size_t i0, size_t i1) {
+    const size_t len = i1 - i0 + 1;
+    (v[i0] == HealthVerdict::kOk         ? r.frames_ok
+     : v[i0] == HealthVerdict::kDegraded ? r.frames_degraded
+                                         : r.frames_lost) += static_cast<int>(len);
+    if (!IsSegment(v[i0], len, o)) return;
+    std::map<std::string, int> count;
+    for (size_t i = i0; i <= i1; ++i)
+      if (reason[i]) ++count[reason[i]];
+    HealthSegment s;
+    s.verdict = v[i0];
+    s.first_frame = frames[i0].frame_id;
+    s.last_frame = frames[i1].frame_id;
+    s.t0 = frames[i0].timestamp;
+    s.t1 = frames[i1].timestamp;
+    s.reason = std::max_element(count.begin(), count.end(), [](const auto& a, const auto& b) {
+                 return a.second < b.second;
+               })->first;
+    r.segments.push_back(s);
+    if (s.verdict == HealthVerdict::kLost)
+      r.verdict = HealthVerdict::kLost;
+    else if (r.verdict == HealthVerdict::kOk)
+      r.verdict = HealthVerdict::kDegraded;
+  });
   return r;
 }
 

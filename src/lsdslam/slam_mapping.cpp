@@ -95,7 +95,7 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
     TrackingResult rr;
     const int r = FindReactivation(job, &wf, &rr);
     if (r >= 0) {
-      AddReactivationEdge(map_kf, r, job.mf, rr);
+      AddReactivationEdge(map_kf, r, job.mf, rr, job.degraded);
       Reactivate(r);
       return;
     }
@@ -135,6 +135,7 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
   kf->parent = parent;
   kf->depth_ratio = depth_ratio;
   kf->depth_ratio_points = depth_ratio_points;
+  kf->from_degraded_frame = job.first_pass_degraded;
   {
     std::lock_guard lock(graph_mutex);
     kf->id = static_cast<int>(keyframes.size());
@@ -149,6 +150,9 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
     e.to = kf->id;
     e.from_from_to = KfPose(parent).Inverse() * pose;
     e.information = EdgeInformation(job.mf.tracking_hessian, Sim3(job.mf.frame_from_kf.Inverse()), 1e6);
+    // Degraded tracking measured this edge: let a loop closure correct it rather than the
+    // confident chain before it.
+    if (job.degraded || DepthRatioBad(depth_ratio, options)) e.information *= options.health_degraded_edge_weight;
     e.odometry = true;
     graph.AddEdge(e);
   }

@@ -81,7 +81,8 @@ void SlamSystem::Impl::Reactivate(int id) {
 
 // Loop edge from a re-activation: the frame was tracked on both the current keyframe y and
 // the re-activated keyframe x. The scale ratio is taken from the graph (weakly weighted).
-void SlamSystem::Impl::AddReactivationEdge(int y, int x, const MappingFrame& mf, const TrackingResult& on_x) {
+void SlamSystem::Impl::AddReactivationEdge(int y, int x, const MappingFrame& mf, const TrackingResult& on_x,
+                                           bool degraded) {
   std::lock_guard lock(graph_mutex);
   const double ratio = KfPose(x).scale() / KfPose(y).scale();
   const Sim3 A =
@@ -91,6 +92,7 @@ void SlamSystem::Impl::AddReactivationEdge(int y, int x, const MappingFrame& mf,
   e.to = x;
   e.from_from_to = A * Sim3(on_x.target_from_ref.Rigid());
   e.information = EdgeInformation(on_x.hessian, A, 1e2);
+  if (degraded) e.information *= options.health_degraded_edge_weight;
   graph.AddEdge(e);
   std::lock_guard tl(timing_mutex);
   ++counts.constraints_added;

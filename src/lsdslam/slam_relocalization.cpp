@@ -68,7 +68,7 @@ void SlamSystem::Impl::TryRelocalize(const FramePtr& frame, Clock::time_point t0
     lost_flag = false;
     last_kf = c->id;
     last_kf_from_frame = kf_from_frame;
-    Record(frame, c->id, kf_from_frame, false, res, ref.get(), true);
+    const FrameHealth health = Record(frame, c->id, kf_from_frame, false, res, ref.get(), true);
     AddTiming(&t_track, MsSince(t0), [](TimingStats& s) {
       ++s.tracked_frames;
       ++s.relocalizations;
@@ -77,6 +77,7 @@ void SlamSystem::Impl::TryRelocalize(const FramePtr& frame, Clock::time_point t0
     job.mf = MappingFrame{frame, res.target_from_ref.Rigid(), res.bad_level1, res.mean_residual, res.hessian};
     job.kf_id = c->id;
     job.reactivate_kf = c->id;
+    MarkDegraded(health, *c, &job);
     kf_requested = true;
     requested_at_kf = -2;
     Submit(std::move(job));

@@ -42,6 +42,7 @@ struct Keyframe {
   std::vector<DepthHypothesis> saved;  // for re-activation
   float depth_ratio = NAN;             // health: propagated / measured inverse depth (median)
   int depth_ratio_points = 0;
+  bool from_degraded_frame = false;  // its frame failed a health criterion (set before publishing)
   std::atomic<bool> finalized{false};
 };
 using KeyframePtr = std::shared_ptr<Keyframe>;
@@ -60,6 +61,10 @@ struct MappingJob {
   int kf_id = -1;              // keyframe the frame was tracked against
   bool make_keyframe = false;  // switch keyframe at this frame
   int reactivate_kf = -1;      // relocalisation: switch to this keyframe
+  // Health (lsdslam/health.h) at tracking time: the frame failed a criterion itself (or is
+  // relocalised, or its keyframe's depth check failed); `degraded` also when its keyframe was
+  // made from such a frame. Edges it measures are weighted by health_degraded_edge_weight.
+  bool first_pass_degraded = false, degraded = false;
 };
 
 struct Acc {
@@ -116,6 +121,7 @@ struct SlamSystem::Impl {
   double last_track_t = 0, last_step_dt = 0;
   double last_speed = 0;                 // world units / s of the last tracked step (relocalisation reach)
   std::vector<float> tracked_residuals;  // of every tracked frame (relocalisation's quality bar)
+  int reloc_kf = -1;                     // keyframe of the last relocalisation, until tracking leaves it
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;
@@ -194,8 +200,11 @@ struct SlamSystem::Impl {
 
   // ------------------------------------------------------------------ tracking
   void Track(const FrameInput& in);
-  void Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res,
-              const TrackingReference* ref = nullptr, bool relocalized = false);
+  FrameHealth Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res,
+                     const TrackingReference* ref = nullptr, bool relocalized = false);
+  // Sets job->first_pass_degraded / degraded from the frame's health (the rules of AssessHealth
+  // that tracking can apply as it goes).
+  void MarkDegraded(const FrameHealth& h, const Keyframe& kf, MappingJob* job);
   void TryRelocalize(const FramePtr& frame, Clock::time_point t0);
 
   template <typename F>
@@ -234,7 +243,7 @@ struct SlamSystem::Impl {
 
   // Loop edge from a re-activation: the frame was tracked on both the current keyframe y and
   // the re-activated keyframe x. The scale ratio is taken from the graph (weakly weighted).
-  void AddReactivationEdge(int y, int x, const MappingFrame& mf, const TrackingResult& on_x);
+  void AddReactivationEdge(int y, int x, const MappingFrame& mf, const TrackingResult& on_x, bool degraded);
 
   // ------------------------------------------------------------------ constraints
   void ConstraintLoop();

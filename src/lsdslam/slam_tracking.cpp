@@ -96,7 +96,7 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   last_track_t = frame->timestamp();
   last_kf = kf->id;
   last_kf_from_frame = kf_from_frame;
-  Record(frame, kf->id, kf_from_frame, false, res, ref.get());
+  const FrameHealth health = Record(frame, kf->id, kf_from_frame, false, res, ref.get());
 
   // Keyframe selection (scale-free: translation relative to the mean scene depth).
   bool make_kf = false;
@@ -119,7 +119,17 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   job.mf = MappingFrame{frame, frame_from_kf, res.bad_level1, res.mean_residual, res.hessian};
   job.kf_id = kf->id;
   job.make_keyframe = make_kf;
+  MarkDegraded(health, *kf, &job);
   Submit(std::move(job));
+}
+
+void SlamSystem::Impl::MarkDegraded(const FrameHealth& h, const Keyframe& kf, MappingJob* job) {
+  if (h.relocalized)
+    reloc_kf = kf.id;
+  else if (kf.id != reloc_kf)
+    reloc_kf = -1;
+  job->first_pass_degraded = FrameCriterion(h, options) || kf.id == reloc_kf || DepthRatioBad(kf.depth_ratio, options);
+  job->degraded = job->first_pass_degraded || kf.from_degraded_frame;
 }
 
 bool SlamSystem::Impl::AcceptsFrame() {
@@ -130,8 +140,8 @@ bool SlamSystem::Impl::AcceptsFrame() {
   return false;
 }
 
-void SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,
-                              const TrackingResult& res, const TrackingReference* ref, bool relocalized) {
+FrameHealth SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,
+                                     const TrackingResult& res, const TrackingReference* ref, bool relocalized) {
   FrameHealth h;
   h.frame_id = f->id();
   h.keyframe_id = kf_id;
@@ -165,6 +175,7 @@ void SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_f
     ev.point_usage = res.point_usage;
     observer->OnTrackedFrame(ev);
   }
+  return h;
 }
 
 void SlamSystem::Impl::Submit(MappingJob job) {
