@@ -32,6 +32,12 @@ struct KeyframeHealth {
   double timestamp = 0;
   float depth_ratio = NAN;  // NaN: no measurement (mono, or stereo on keyframes only)
   int depth_ratio_points = 0;
+  // The share of the depth carried over from the parent keyframe that the fresh measurement
+  // covers (the pixels the ratio above is taken on). Low: the carried-over depth is mostly
+  // temporal (monocular) stereo, whose scale follows the tracked motion, and the check above
+  // cannot see a wrong motion. It describes the parent's final depth map as much as this one's.
+  float depth_check_share = NAN;
+  int parent = -1;
   std::vector<int> linked;  // keyframes with a pose-graph edge to this one (odometry or loop)
 };
 
@@ -53,8 +59,9 @@ struct HealthReport {
   // trusts. Not in Json().
   std::vector<HealthVerdict> frame_verdicts;
   // Keyframe depth check (NaN when no keyframe had one).
-  int depth_checked_keyframes = 0, depth_bad_keyframes = 0;
+  int depth_checked_keyframes = 0, depth_bad_keyframes = 0, depth_weak_keyframes = 0;
   double depth_ratio_median = NAN, depth_ratio_min = NAN, depth_ratio_max = NAN;
+  double depth_check_share_median = NAN, depth_check_share_min = NAN;
   // Means over tracked frames.
   double mean_residual = NAN, mean_inlier_share = NAN, mean_depth_coverage = NAN;
 
@@ -68,6 +75,11 @@ struct HealthReport {
 const char* FrameCriterion(const FrameHealth& f, const Options& options);
 // A keyframe depth check off by more than health_max_depth_ratio_error (NaN: not checked).
 bool DepthRatioBad(float depth_ratio, const Options& options);
+// A keyframe depth check on less than health_min_depth_check_share of the carried-over depth.
+bool DepthCheckWeak(float depth_check_share, const Options& options);
+
+// One CSV line per frame (header first): the FrameHealth fields and the frame's verdict.
+std::string FrameHealthCsv(const std::vector<FrameHealth>& frames, const HealthReport& report);
 
 // A frame is degraded when a criterion fails on it, or when the keyframe it was tracked against
 // was made from a frame on which one failed: that keyframe's pose and depth carry the bad

@@ -103,6 +103,9 @@ struct Options {
   // vs measured inverse depth, stereo) is off by more than health_max_depth_ratio_error.
   float health_min_inlier_share = 0.75f, health_min_depth_coverage = 0.01f, health_max_residual = 3.f;
   float health_max_depth_ratio_error = 0.05f;
+  // ... or that check covers less than this share of the depth carried over to the keyframe
+  // (the rest is temporal stereo, which follows a wrong tracked motion; docs/lsdslam.md).
+  float health_min_depth_check_share = 0.125f;
   int health_min_segment_frames = 3;  // shorter degraded runs are counted, not flagged
   int health_max_frame_gap = 2;       // real time: more frames dropped just before = degraded
   // Information factor of a pose-graph edge measured by a degraded frame (own criterion,

@@ -51,6 +51,10 @@ bool DepthRatioBad(float ratio, const Options& o) {
   return std::isfinite(ratio) && std::abs(ratio - 1.0) > o.health_max_depth_ratio_error;
 }
 
+bool DepthCheckWeak(float share, const Options& o) {
+  return std::isfinite(share) && share < o.health_min_depth_check_share;
+}
+
 namespace {
 
 // Calls f(first, last) (indices, inclusive) for each maximal run of equal verdicts.
@@ -74,19 +78,31 @@ bool IsSegment(HealthVerdict v, size_t len, const Options& o) {
 HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vector<KeyframeHealth>& keyframes,
                           const Options& o) {
   HealthReport r;
-  std::map<int, bool> kf_bad;
-  std::vector<double> ratios;
+  std::map<int, const char*> kf_bad;  // keyframe -> why its frames are degraded
+  std::vector<double> ratios, shares;
   for (const auto& k : keyframes) {
+    if (std::isfinite(k.depth_check_share)) shares.push_back(k.depth_check_share);
+    if (DepthCheckWeak(k.depth_check_share, o)) {
+      // The carried-over depth is the parent's final map: both tracked on unchecked depth.
+      ++r.depth_weak_keyframes;
+      kf_bad[k.keyframe_id] = kf_bad[k.parent] = "depth unchecked by stereo";
+    }
     if (!std::isfinite(k.depth_ratio)) continue;
     ratios.push_back(k.depth_ratio);
-    kf_bad[k.keyframe_id] = DepthRatioBad(k.depth_ratio, o);
-    r.depth_bad_keyframes += kf_bad[k.keyframe_id];
+    if (DepthRatioBad(k.depth_ratio, o)) {
+      ++r.depth_bad_keyframes;
+      kf_bad[k.keyframe_id] = "keyframe depth ratio";
+    }
   }
   r.depth_checked_keyframes = static_cast<int>(ratios.size());
   if (!ratios.empty()) {
     r.depth_ratio_median = Median(ratios);
     r.depth_ratio_min = *std::min_element(ratios.begin(), ratios.end());
     r.depth_ratio_max = *std::max_element(ratios.begin(), ratios.end());
+  }
+  if (!shares.empty()) {
+    r.depth_check_share_median = Median(shares);
+    r.depth_check_share_min = *std::min_element(shares.begin(), shares.end());
   }
 
   // First pass, per frame: verdict and the first failed criterion.
@@ -105,7 +121,7 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
     }
     const char* why = FrameCriterion(f, o);
     if (!why)
-      if (auto it = kf_bad.find(f.keyframe_id); it != kf_bad.end() && it->second) why = "keyframe depth ratio";
+      if (auto it = kf_bad.find(f.keyframe_id); it != kf_bad.end()) why = it->second;
     if (!why && (f.relocalized || (f.keyframe_id == reloc_kf && reloc_kf >= 0))) why = "relocalised";
     reloc_kf = f.relocalized ? f.keyframe_id : (f.keyframe_id == reloc_kf ? reloc_kf : -1);
     if (why) {
@@ -189,6 +205,22 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
   return r;
 }
 
+std::string FrameHealthCsv(const std::vector<FrameHealth>& frames, const HealthReport& report) {
+  std::ostringstream o;
+  o << "frame_id,timestamp,keyframe_id,verdict,lost,relocalized,dropped_before,residual,inlier_share,point_usage,"
+       "depth_coverage\n";
+  for (size_t i = 0; i < frames.size(); ++i) {
+    const FrameHealth& f = frames[i];
+    const HealthVerdict v = i < report.frame_verdicts.size() ? report.frame_verdicts[i] : HealthVerdict::kOk;
+    char t[32];
+    std::snprintf(t, sizeof t, "%.6f", f.timestamp);
+    o << f.frame_id << ',' << t << ',' << f.keyframe_id << ',' << ToString(v) << ',' << f.lost << ',' << f.relocalized
+      << ',' << f.dropped_before << ',' << Num(f.residual) << ',' << Num(f.inlier_share) << ',' << Num(f.point_usage)
+      << ',' << Num(f.depth_coverage) << '\n';
+  }
+  return o.str();
+}
+
 std::string HealthReport::Json() const {
   std::ostringstream o;
   o << "{\"verdict\": \"" << ToString(verdict) << "\", \"frames\": " << frames << ", \"frames_ok\": " << frames_ok
@@ -197,7 +229,9 @@ std::string HealthReport::Json() const {
     << ", \"mean_depth_coverage\": " << Num(mean_depth_coverage)
     << ", \"keyframe_depth_check\": {\"keyframes\": " << depth_checked_keyframes << ", \"bad\": " << depth_bad_keyframes
     << ", \"ratio_median\": " << Num(depth_ratio_median) << ", \"ratio_min\": " << Num(depth_ratio_min)
-    << ", \"ratio_max\": " << Num(depth_ratio_max) << "}, \"segments\": [";
+    << ", \"ratio_max\": " << Num(depth_ratio_max) << ", \"weak\": " << depth_weak_keyframes
+    << ", \"share_median\": " << Num(depth_check_share_median) << ", \"share_min\": " << Num(depth_check_share_min)
+    << "}, \"segments\": [";
   for (size_t i = 0; i < segments.size(); ++i) {
     const auto& s = segments[i];
     o << (i ? ", " : "") << "{\"verdict\": \"" << ToString(s.verdict) << "\", \"first_frame\": " << s.first_frame
@@ -220,6 +254,9 @@ std::string HealthReport::Warning() const {
     o << "; " << depth_bad_keyframes << " of " << depth_checked_keyframes
       << " keyframes disagree with stereo on depth (ratio " << Num(depth_ratio_min) << "-" << Num(depth_ratio_max)
       << "): scale suspect";
+  if (depth_weak_keyframes > 0)
+    o << "; on " << depth_weak_keyframes << " keyframes stereo checks only " << Num(depth_check_share_min)
+      << "+ of the depth tracking used: scale unchecked";
   return o.str();
 }
 

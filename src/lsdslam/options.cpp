@@ -22,11 +22,13 @@ namespace serdp::lsdslam {
   X(lambda_fail_fac)                                                                                                   \
   X(huber_d)                                                                                                           \
   X(max_diff_constant)                                                                                                 \
-  X(max_diff_grad_mult) X(min_good_per_all) X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X( \
-      use_motion_model) X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped) X(initialization_phase_count)           \
-      X(do_kf_reactivation) X(relocalization_th) X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var) X(    \
-          var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac) X(fail_var_inc_fac)                      \
-          X(validity_counter_max) X(validity_counter_max_variable) X(validity_counter_inc) X(validity_counter_dec) X(  \
+  X(max_diff_grad_mult)                                                                                                \
+  X(min_good_per_all)                                                                                                  \
+  X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) X(kf_dist_weight) X(     \
+      kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) X(do_kf_reactivation) X(relocalization_th)      \
+      X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var) X(var_random_init_initial) X(                    \
+          var_gt_init_initial) X(succ_var_inc_fac) X(fail_var_inc_fac) X(validity_counter_max)                         \
+          X(validity_counter_max_variable) X(validity_counter_inc) X(validity_counter_dec) X(                          \
               validity_counter_initial_observe) X(val_sum_min_for_create) X(val_sum_min_for_keep)                      \
               X(val_sum_min_for_unblacklist) X(min_blacklist) X(min_depth) X(max_epl_length_crop) X(                   \
                   min_epl_length_crop) X(gradient_sample_dist) X(sample_point_to_border) X(max_error_stereo)           \
@@ -39,17 +41,16 @@ namespace serdp::lsdslam {
                                       final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops)    \
                                       X(mapping_queue_capacity) X(block_until_mapped)                                  \
                                           X(relocalization_candidates_per_frame) X(relocalization_max_jump_keyframes)  \
-                                              X(relocalization_far_residual_factor) X(cloud_scaled_depth_var_th)       \
-                                                  X(cloud_abs_depth_var_th) X(cloud_min_near_support)                  \
-                                                      X(cloud_cut_first_n_kf) X(cloud_voxel_size)                      \
-                                                          X(test_mapping_delay_ms) X(test_mapping_delay_from_s)        \
-                                                              X(test_mapping_delay_to_s) X(health_max_frame_gap)       \
-                                                                  X(health_min_inlier_share)                           \
-                                                                      X(health_min_depth_coverage)                     \
-                                                                          X(health_max_residual)                       \
-                                                                              X(health_max_depth_ratio_error)          \
-                                                                                  X(health_min_segment_frames)         \
-                                                                                      X(health_degraded_edge_weight)
+                                              X(relocalization_far_residual_factor) X(cloud_scaled_depth_var_th) X(    \
+                                                  cloud_abs_depth_var_th) X(cloud_min_near_support)                    \
+                                                  X(cloud_cut_first_n_kf) X(cloud_voxel_size) X(test_mapping_delay_ms) \
+                                                      X(test_mapping_delay_from_s) X(test_mapping_delay_to_s)          \
+                                                          X(health_max_frame_gap) X(health_min_inlier_share)           \
+                                                              X(health_min_depth_coverage) X(health_max_residual)      \
+                                                                  X(health_max_depth_ratio_error)                      \
+                                                                      X(health_min_segment_frames)                     \
+                                                                          X(health_degraded_edge_weight)               \
+                                                                              X(health_min_depth_check_share)
 
 namespace {
 
@@ -122,9 +123,10 @@ void Options::Validate() const {
   check(test_mapping_delay_ms >= 0, "test_mapping_delay_ms must be >= 0");
   check(health_min_inlier_share >= 0 && health_min_inlier_share <= 1 && health_min_depth_coverage >= 0 &&
             health_max_residual > 0 && health_max_depth_ratio_error > 0 && health_min_segment_frames >= 1 &&
-            health_max_frame_gap >= 0 && health_degraded_edge_weight > 0 && health_degraded_edge_weight <= 1,
+            health_max_frame_gap >= 0 && health_degraded_edge_weight > 0 && health_degraded_edge_weight <= 1 &&
+            health_min_depth_check_share >= 0 && health_min_depth_check_share <= 1,
         "health thresholds: inlier share in [0, 1], coverage >= 0, residual and ratio error > 0, segment >= 1, "
-        "degraded edge weight in (0, 1]");
+        "degraded edge weight in (0, 1], depth check share in [0, 1]");
   check(relocalization_candidates_per_frame > 0, "relocalization_candidates_per_frame must be > 0");
   check(relocalization_max_jump_keyframes > 0 && relocalization_far_residual_factor > 0,
         "relocalization_max_jump_keyframes and relocalization_far_residual_factor must be > 0");

@@ -106,17 +106,22 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
   // Health: does the depth carried over by the tracked motion agree with the fresh measurement?
   float depth_ratio = NAN;
   int depth_ratio_points = 0;
+  float depth_check_share = NAN;
   if (job.mf.frame->measurements) {
     const DepthMeasurementImage& m = *job.mf.frame->measurements;
     const auto& hyp = new_map->hypotheses();
     std::vector<float> r;
-    if (hyp.size() == static_cast<size_t>(m.idepth.width) * static_cast<size_t>(m.idepth.height))
+    const bool same_grid = hyp.size() == static_cast<size_t>(m.idepth.width) * static_cast<size_t>(m.idepth.height);
+    if (same_grid)
       for (int y = 0; y < m.idepth.height; ++y)
         for (int x = 0; x < m.idepth.width; ++x) {
           const DepthHypothesis& h = hyp[static_cast<size_t>(y) * static_cast<size_t>(m.idepth.width) + x];
           const float rho = m.idepth(x, y);
           if (h.valid && h.idepth > 0 && rho > 0 && m.var(x, y) > 0 && std::isfinite(rho)) r.push_back(h.idepth / rho);
         }
+    size_t carried = 0;
+    for (const auto& hh : hyp) carried += hh.valid && hh.idepth > 0;
+    if (same_grid && carried > 0) depth_check_share = static_cast<float>(r.size()) / static_cast<float>(carried);
     if (r.size() >= 50) {
       std::nth_element(r.begin(), r.begin() + static_cast<long>(r.size() / 2), r.end());
       depth_ratio = r[r.size() / 2];
@@ -135,6 +140,7 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
   kf->parent = parent;
   kf->depth_ratio = depth_ratio;
   kf->depth_ratio_points = depth_ratio_points;
+  kf->depth_check_share = depth_check_share;
   kf->from_degraded_frame = job.first_pass_degraded;
   {
     std::lock_guard lock(graph_mutex);
@@ -152,7 +158,8 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
     e.information = EdgeInformation(job.mf.tracking_hessian, Sim3(job.mf.frame_from_kf.Inverse()), 1e6);
     // Degraded tracking measured this edge: let a loop closure correct it rather than the
     // confident chain before it.
-    if (job.degraded || DepthRatioBad(depth_ratio, options)) e.information *= options.health_degraded_edge_weight;
+    if (job.degraded || DepthRatioBad(depth_ratio, options) || DepthCheckWeak(depth_check_share, options))
+      e.information *= options.health_degraded_edge_weight;
     e.odometry = true;
     graph.AddEdge(e);
   }

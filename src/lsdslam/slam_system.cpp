@@ -192,8 +192,15 @@ std::vector<KeyframeHealth> SlamSystem::GetKeyframeHealth() const {
   std::map<int, size_t> index;
   for (const auto& k : impl_->keyframes) {
     index[k->id] = out.size();
-    out.push_back(
-        KeyframeHealth{k->id, k->frame->id(), k->frame->timestamp(), k->depth_ratio, k->depth_ratio_points, {}});
+    KeyframeHealth h;
+    h.keyframe_id = k->id;
+    h.frame_id = k->frame->id();
+    h.timestamp = k->frame->timestamp();
+    h.depth_ratio = k->depth_ratio;
+    h.depth_ratio_points = k->depth_ratio_points;
+    h.depth_check_share = k->depth_check_share;
+    h.parent = k->parent;
+    out.push_back(std::move(h));
   }
   for (const auto& e : impl_->graph.edges()) {
     auto a = index.find(e.from), b = index.find(e.to);

@@ -42,6 +42,7 @@ struct Keyframe {
   std::vector<DepthHypothesis> saved;  // for re-activation
   float depth_ratio = NAN;             // health: propagated / measured inverse depth (median)
   int depth_ratio_points = 0;
+  float depth_check_share = NAN;     // health: share of the carried-over depth the measurement covers
   bool from_degraded_frame = false;  // its frame failed a health criterion (set before publishing)
   std::atomic<bool> finalized{false};
 };

@@ -128,7 +128,8 @@ void SlamSystem::Impl::MarkDegraded(const FrameHealth& h, const Keyframe& kf, Ma
     reloc_kf = kf.id;
   else if (kf.id != reloc_kf)
     reloc_kf = -1;
-  job->first_pass_degraded = FrameCriterion(h, options) || kf.id == reloc_kf || DepthRatioBad(kf.depth_ratio, options);
+  job->first_pass_degraded = FrameCriterion(h, options) || kf.id == reloc_kf ||
+                             DepthRatioBad(kf.depth_ratio, options) || DepthCheckWeak(kf.depth_check_share, options);
   job->degraded = job->first_pass_degraded || kf.from_degraded_frame;
 }
 

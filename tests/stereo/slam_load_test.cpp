@@ -189,11 +189,11 @@ void StarvedMapperRun(size_t hogs_n) {
                    f.depth_coverage, f.lost);
     }
   }
-  // The bound is 5 cm. Measured worst (quiet, then beside two busy loops (a third process)): 0.8-1.7 cm in
-  // five runs; 0.6, 5.2, 2.4, 1.6 cm in four (5.2: the orbit's loop closure spread the stretch's
-  // drift back into the frames before it). Bounded at 8 cm so that this test does not flake;
-  // 5 cm is not met in every run (docs/lsdslam.md).
-  EXPECT_LT(ape.errors[worst_i], 0.08) << "a confident pose 8 cm off, at t " << confident[worst_i].t - t_first;
+  // The bound. Measured worst since pose-graph edges from degraded tracking are weighted
+  // down (Options::health_degraded_edge_weight): 0.5, 0.5, 3.8, 1.2, 0.2 cm quiet; beside two busy
+  // loops 0.2-0.9 cm (docs/lsdslam.md). Before, a loop closure spread the starved stretch's drift
+  // into the confident frames before it (5.2 cm).
+  EXPECT_LT(ape.errors[worst_i], 0.05) << "a confident pose 5 cm off, at t " << confident[worst_i].t - t_first;
   EXPECT_LT(ape.stats.rmse, 0.05);
 }
 

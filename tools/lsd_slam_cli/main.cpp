@@ -40,8 +40,7 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token,
-      depth_matcher = "dense";
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token, depth_matcher = "dense";
   input::RosTopics topics;
   bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
@@ -215,6 +214,7 @@ int Run(int argc, char** argv) {
   const StereoTiming t = slam.timing();
   dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
   const lsdslam::HealthReport health = slam.GetHealth();
+  WriteTextFile(out / "health.csv", lsdslam::FrameHealthCsv(slam.GetFrameHealth(), health));
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
   const lsdslam::stereo::DisparityStats disp = slam.disparity_stats();
   if (!a.mono && !disp.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", disp.Warning().c_str());
