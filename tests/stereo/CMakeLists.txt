@@ -29,3 +29,5 @@ endif()
 serdp_add_test(NAME stereo/sgm_sim SRCS sgm_sim_test.cpp LIBS serdp::lsdslam_stereo serdp::sim TIMEOUT 240)
 # Issue 16 item 3: scenes unlike ours (cad, wide baseline, narrow lens).
 serdp_add_test(NAME stereo/slam_scenes SRCS slam_scenes_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 600)
+# Issue 16 item 6: turbid water (0.5 tracks; 1.0 and 2.5 /m never a confident wrong pose).
+serdp_add_test(NAME stereo/slam_turbid SRCS slam_turbid_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 240)
