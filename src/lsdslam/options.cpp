@@ -10,47 +10,35 @@
 namespace serdp::lsdslam {
 
 // One entry per scalar field: X(name).
-#define LSDSLAM_OPTION_FIELDS(X)                                                                                       \
-  X(min_use_grad)                                                                                                      \
-  X(camera_pixel_noise2)                                                                                               \
-  X(tracking_coarsest_level)                                                                                           \
-  X(tracking_finest_level)                                                                                             \
-  X(convergence_eps)                                                                                                   \
-  X(step_size_min)                                                                                                     \
-  X(lambda_initial)                                                                                                    \
-  X(lambda_success_fac)                                                                                                \
-  X(lambda_fail_fac)                                                                                                   \
-  X(huber_d)                                                                                                           \
-  X(max_diff_constant)                                                                                                 \
-  X(max_diff_grad_mult)                                                                                                \
-  X(min_good_per_all)                                                                                                  \
-  X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) X(kf_dist_weight) X(     \
-      kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) X(do_kf_reactivation) X(relocalization_th)      \
-      X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var) X(var_random_init_initial) X(                    \
-          var_gt_init_initial) X(succ_var_inc_fac) X(fail_var_inc_fac) X(validity_counter_max)                         \
-          X(validity_counter_max_variable) X(validity_counter_inc) X(validity_counter_dec) X(                          \
-              validity_counter_initial_observe) X(val_sum_min_for_create) X(val_sum_min_for_keep)                      \
-              X(val_sum_min_for_unblacklist) X(min_blacklist) X(min_depth) X(max_epl_length_crop) X(                   \
-                  min_epl_length_crop) X(gradient_sample_dist) X(sample_point_to_border) X(max_error_stereo)           \
-                  X(min_distance_error_stereo) X(stereo_epl_var_fac) X(min_epl_grad_squared) X(min_epl_length_squared) \
-                      X(min_epl_angle_squared) X(depth_smoothing_factor) X(diff_fac_smoothing) X(diff_fac_observe)     \
-                          X(diff_fac_prop_merge) X(diff_fac_inconsistent) X(use_subpixel_stereo)                       \
-                              X(allow_negative_idepths) X(random_seed) X(do_slam) X(max_loop_closure_candidates) X(    \
-                                  loop_closure_strictness) X(close_candidate_dist2) X(constraint_search_level_coarse)  \
-                                  X(constraint_search_level_fine) X(opt_iterations_per_run) X(opt_min_change) X(       \
-                                      final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops)    \
-                                      X(mapping_queue_capacity) X(block_until_mapped)                                  \
-                                          X(relocalization_candidates_per_frame) X(relocalization_max_jump_keyframes)  \
-                                              X(relocalization_far_residual_factor) X(cloud_scaled_depth_var_th) X(    \
-                                                  cloud_abs_depth_var_th) X(cloud_min_near_support)                    \
-                                                  X(cloud_cut_first_n_kf) X(cloud_voxel_size) X(test_mapping_delay_ms) \
-                                                      X(test_mapping_delay_from_s) X(test_mapping_delay_to_s)          \
-                                                          X(health_max_frame_gap) X(health_min_inlier_share)           \
-                                                              X(health_min_depth_coverage) X(health_max_residual)      \
-                                                                  X(health_max_depth_ratio_error)                      \
-                                                                      X(health_min_segment_frames)                     \
-                                                                          X(health_degraded_edge_weight)               \
-                                                                              X(health_min_depth_check_share)
+// clang-format reflows this list differently on every run.
+// clang-format off
+#define LSDSLAM_OPTION_FIELDS(X) \
+  X(min_use_grad) X(camera_pixel_noise2) X(tracking_coarsest_level) X(tracking_finest_level) \
+  X(convergence_eps) X(step_size_min) X(lambda_initial) X(lambda_success_fac) X(lambda_fail_fac) \
+  X(huber_d) X(max_diff_constant) X(max_diff_grad_mult) X(min_good_per_all) \
+  X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) \
+  X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) \
+  X(do_kf_reactivation) X(relocalization_th) X(reactivation_max_pose_diff) X(rescale_mean_idepth) \
+  X(max_var) X(var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac) \
+  X(fail_var_inc_fac) X(validity_counter_max) X(validity_counter_max_variable) \
+  X(validity_counter_inc) X(validity_counter_dec) X(validity_counter_initial_observe) \
+  X(val_sum_min_for_create) X(val_sum_min_for_keep) X(val_sum_min_for_unblacklist) X(min_blacklist) \
+  X(min_depth) X(max_epl_length_crop) X(min_epl_length_crop) X(gradient_sample_dist) \
+  X(sample_point_to_border) X(max_error_stereo) X(min_distance_error_stereo) X(stereo_epl_var_fac) \
+  X(min_epl_grad_squared) X(min_epl_length_squared) X(min_epl_angle_squared) \
+  X(depth_smoothing_factor) X(diff_fac_smoothing) X(diff_fac_observe) X(diff_fac_prop_merge) \
+  X(diff_fac_inconsistent) X(use_subpixel_stereo) X(allow_negative_idepths) X(random_seed) \
+  X(do_slam) X(max_loop_closure_candidates) X(loop_closure_strictness) X(close_candidate_dist2) \
+  X(constraint_search_level_coarse) X(constraint_search_level_fine) X(opt_iterations_per_run) \
+  X(opt_min_change) X(final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops) \
+  X(mapping_queue_capacity) X(block_until_mapped) X(relocalization_candidates_per_frame) \
+  X(relocalization_max_jump_keyframes) X(relocalization_far_residual_factor) \
+  X(cloud_scaled_depth_var_th) X(cloud_abs_depth_var_th) X(cloud_min_near_support) \
+  X(cloud_cut_first_n_kf) X(cloud_voxel_size) X(test_mapping_delay_ms) X(test_mapping_delay_from_s) \
+  X(test_mapping_delay_to_s) X(health_max_frame_gap) X(health_min_inlier_share) \
+  X(health_min_depth_coverage) X(health_max_residual) X(health_max_depth_ratio_error) \
+  X(health_min_segment_frames) X(health_degraded_edge_weight) X(health_min_depth_check_share)
+// clang-format on
 
 namespace {
 
