@@ -198,9 +198,11 @@ void StarvedMapperRun(size_t hogs_n) {
 }
 
 TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) { StarvedMapperRun(0); }
-// Not in the suite: beside two busy loops and other jobs (load 12 on 2 cores) real time drops
-// half the frames everywhere and confident poses came out 4-22 cm off (docs/lsdslam.md). Run it
-// with --gtest_also_run_disabled_tests.
+// Not in the suite: beside two busy loops and other jobs (load 9-12 on 2 cores) real time drops
+// 55-70 % of the frames everywhere. Confident poses were 4-22 cm off before degraded edges were
+// weighted down; now 0.2-0.9 cm in three of five runs, and the other two kept only 10-11
+// confident poses (fails the > 20 check; docs/lsdslam.md). Run it with
+// --gtest_also_run_disabled_tests.
 TEST(StereoSlamLoad, DISABLED_RealtimeStarvedMapperBesideTwoBusyLoopsIsFlaggedNotWrong) { StarvedMapperRun(2); }
 
 }  // namespace
