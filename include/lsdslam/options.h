@@ -28,6 +28,12 @@ struct Options {
   float min_good_per_all = 0.04f, min_good_per_good_bad = 0.5f, min_abs_good_per_all = 0.01f;
   bool use_affine_lighting = false;  // settings.cpp says true, ROS .cfg false; we follow the .cfg
   bool use_motion_model = false;     // initial guess = last tracked pose
+  // Tracking reference points on the far side of a depth edge (a valid neighbour within 2 px
+  // whose inverse depth exceeds this one by this fraction and 3 sigma) are not used: their
+  // appearance belongs to the occluding edge, which moves with the nearer surface, and on
+  // scenes whose only texture is silhouettes they pulled translation into rotation
+  // (docs/lsdslam.md, cad scene). 0 = off (upstream).
+  float tracking_occluded_margin = 0.f;
 
   // --- Keyframes
   float kf_dist_weight = 4.f, kf_usage_weight = 3.f;  // settings.cpp values

@@ -23,7 +23,9 @@ struct TrackingReference {
   int frame_id = -1;
   float mean_idepth = 1.f;
 };
-std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth);
+// occluded_margin > 0: skip points next to a clearly nearer one (Options::tracking_occluded_margin).
+std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
+                                                               float occluded_margin = 0.f);
 
 struct TrackingResult {
   Sim3 target_from_ref;  // scale 1 for SE(3) tracking

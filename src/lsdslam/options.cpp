@@ -2,6 +2,7 @@
 
 #include <opencv2/core.hpp>
 
+#include <cmath>
 #include <set>
 
 #include "core/error.h"
@@ -21,19 +22,21 @@ namespace serdp::lsdslam {
   X(lambda_success_fac)                                                                                                \
   X(lambda_fail_fac)                                                                                                   \
   X(huber_d)                                                                                                           \
-  X(max_diff_constant) X(max_diff_grad_mult) X(min_good_per_all) X(min_good_per_good_bad) X(min_abs_good_per_all) X(   \
-      use_affine_lighting) X(use_motion_model) X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped)                  \
-      X(initialization_phase_count) X(do_kf_reactivation) X(relocalization_th) X(reactivation_max_pose_diff) X(        \
-          rescale_mean_idepth) X(max_var) X(var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac)        \
-          X(fail_var_inc_fac) X(validity_counter_max) X(validity_counter_max_variable) X(validity_counter_inc) X(      \
-              validity_counter_dec) X(validity_counter_initial_observe) X(val_sum_min_for_create)                      \
-              X(val_sum_min_for_keep) X(val_sum_min_for_unblacklist) X(min_blacklist) X(min_depth) X(                  \
-                  max_epl_length_crop) X(min_epl_length_crop) X(gradient_sample_dist) X(sample_point_to_border)        \
-                  X(max_error_stereo) X(min_distance_error_stereo) X(stereo_epl_var_fac) X(min_epl_grad_squared) X(    \
-                      min_epl_length_squared) X(min_epl_angle_squared) X(depth_smoothing_factor) X(diff_fac_smoothing) \
-                      X(diff_fac_observe) X(diff_fac_prop_merge) X(diff_fac_inconsistent) X(use_subpixel_stereo)       \
-                          X(allow_negative_idepths) X(random_seed) X(do_slam) X(max_loop_closure_candidates)           \
-                              X(loop_closure_strictness) X(close_candidate_dist2) X(constraint_search_level_coarse)    \
+  X(max_diff_constant)                                                                                                 \
+  X(max_diff_grad_mult)                                                                                                \
+  X(min_good_per_all) X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) X(   \
+      tracking_occluded_margin) X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped) X(initialization_phase_count)   \
+      X(do_kf_reactivation) X(relocalization_th) X(reactivation_max_pose_diff) X(rescale_mean_idepth) X(max_var) X(    \
+          var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac) X(fail_var_inc_fac)                      \
+          X(validity_counter_max) X(validity_counter_max_variable) X(validity_counter_inc) X(validity_counter_dec) X(  \
+              validity_counter_initial_observe) X(val_sum_min_for_create) X(val_sum_min_for_keep)                      \
+              X(val_sum_min_for_unblacklist) X(min_blacklist) X(min_depth) X(max_epl_length_crop) X(                   \
+                  min_epl_length_crop) X(gradient_sample_dist) X(sample_point_to_border) X(max_error_stereo)           \
+                  X(min_distance_error_stereo) X(stereo_epl_var_fac) X(min_epl_grad_squared) X(min_epl_length_squared) \
+                      X(min_epl_angle_squared) X(depth_smoothing_factor) X(diff_fac_smoothing) X(diff_fac_observe)     \
+                          X(diff_fac_prop_merge) X(diff_fac_inconsistent) X(use_subpixel_stereo)                       \
+                              X(allow_negative_idepths) X(random_seed) X(do_slam) X(max_loop_closure_candidates) X(    \
+                                  loop_closure_strictness) X(close_candidate_dist2) X(constraint_search_level_coarse)  \
                                   X(constraint_search_level_fine) X(opt_iterations_per_run) X(opt_min_change) X(       \
                                       final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops)    \
                                       X(mapping_queue_capacity) X(block_until_mapped)                                  \
@@ -80,6 +83,8 @@ void Options::Validate() const {
   auto check = [](bool ok, const char* what) { SERDP_CHECK_ARG(ok, "lsdslam options: ", what); };
   check(min_use_grad >= 0, "min_use_grad must be >= 0");
   check(camera_pixel_noise2 > 0, "camera_pixel_noise2 must be > 0");
+  check(tracking_occluded_margin >= 0 && std::isfinite(tracking_occluded_margin),
+        "tracking_occluded_margin must be >= 0");
   check(tracking_finest_level >= 0 && tracking_coarsest_level < kPyramidLevels &&
             tracking_finest_level <= tracking_coarsest_level,
         "need 0 <= tracking_finest_level <= tracking_coarsest_level < 5");

@@ -4,7 +4,7 @@
 namespace serdp::lsdslam {
 
 void SlamSystem::Impl::PublishCurrent(const KeyframePtr& kf, bool reset_count) {
-  auto ref = MakeTrackingReference(*kf->frame, *kf->frame->depth());
+  auto ref = MakeTrackingReference(*kf->frame, *kf->frame->depth(), options.tracking_occluded_margin);
   std::lock_guard lock(current_mutex);
   kf->ref = ref;
   kf->depth = kf->frame->depth();
@@ -18,7 +18,7 @@ void SlamSystem::Impl::FinalizeCurrent() {
   depth_map->Finalize();
   KeyframePtr kf = GetKf(map_kf);
   auto depth = kf->frame->depth();
-  auto ref = MakeTrackingReference(*kf->frame, *depth);
+  auto ref = MakeTrackingReference(*kf->frame, *depth, options.tracking_occluded_margin);
   {
     std::lock_guard lock(current_mutex);
     kf->saved = depth_map->hypotheses();

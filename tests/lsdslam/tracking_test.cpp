@@ -148,5 +148,39 @@ TEST(Tracking, Sim3KeyframePairWithGroundTruthDepthIsReciprocal) {
   EXPECT_LT(maha, 6000.0 * opt.loop_closure_strictness);
 }
 
+// Options::tracking_occluded_margin: a depth step (far left half, near right half); the far
+// points within 2 px of the step (level 0) leave the reference, the near ones and the rest stay.
+TEST(Tracking, OccludedSideOfADepthEdgeIsNotTracked) {
+  const PinholeCamera cam{64, 48, 50, 50, 31.5, 23.5};
+  cv::Mat img(cam.height, cam.width, CV_8U);
+  cv::randu(img, 0, 255);
+  auto f = std::make_shared<Frame>(0, 0.0, cam, img);
+  ImageF id(cam.width, cam.height, 1.f), var(cam.width, cam.height, 1e-4f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = cam.width / 2; x < cam.width; ++x) id(x, y) = 2.f;
+  f->SetDepth(id, var);
+  auto has = [](const TrackingReference& r, int x, int y, int w) {
+    for (const auto& p : r.points[0])
+      if (p.pixel == y * w + x) return true;
+    return false;
+  };
+  const auto all = MakeTrackingReference(*f, *f->depth());
+  const auto kept = MakeTrackingReference(*f, *f->depth(), 0.02f);
+  const int y = cam.height / 2, e = cam.width / 2;
+  for (int x : {e - 2, e - 1}) {
+    EXPECT_TRUE(has(*all, x, y, cam.width));
+    EXPECT_FALSE(has(*kept, x, y, cam.width)) << x;
+  }
+  for (int x : {e - 4, e - 3, e, e + 1, e + 5}) EXPECT_TRUE(has(*kept, x, y, cam.width)) << x;
+  // Rows 2..h-3 of the level: 2 far columns per row gone, nothing else.
+  EXPECT_EQ(all->points[0].size() - kept->points[0].size(), static_cast<size_t>(2 * (cam.height - 4)));
+  // A step smaller than the margin is no edge.
+  for (int yy = 0; yy < cam.height; ++yy)
+    for (int x = cam.width / 2; x < cam.width; ++x) id(x, yy) = 1.01f;
+  f->SetDepth(id, var);
+  EXPECT_EQ(MakeTrackingReference(*f, *f->depth(), 0.02f)->points[0].size(),
+            MakeTrackingReference(*f, *f->depth())->points[0].size());
+}
+
 }  // namespace
 }  // namespace serdp::lsdslam

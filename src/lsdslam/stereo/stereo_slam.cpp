@@ -8,8 +8,8 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <sstream>
 #include <mutex>
+#include <sstream>
 
 #include "core/error.h"
 #include "core/json.h"
@@ -28,12 +28,20 @@ cv::Mat Grey(const cv::Mat& img) {
   return g;
 }
 
-// Local-mean division (see StereoSlamOptions::illumination_sigma_px); float 0..255, mean ~100.
-cv::Mat NormalizeIllumination(const cv::Mat& grey8, double sigma) {
-  cv::Mat f, blur;
+// The tracking image: Gaussian pre-blur (StereoSlamOptions::tracking_blur_px), then the
+// local-mean division (illumination_sigma_px); float 0..255, mean ~100 when normalised.
+cv::Mat TrackingImage(const cv::Mat& grey8, double sigma, double blur_px) {
+  cv::Mat f, out;
   grey8.convertTo(f, CV_32F);
+  if (blur_px > 0) {
+    cv::GaussianBlur(f, out, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
+  } else {
+    out = f;
+  }
+  if (sigma <= 0) return out;
+  cv::Mat blur;
   cv::GaussianBlur(f, blur, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
-  cv::Mat n = f / (blur + 1.0f) * 100.0f;
+  cv::Mat n = out / (blur + 1.0f) * 100.0f;
   cv::min(n, 255.0f, n);
   return n;
 }
@@ -48,6 +56,9 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   // keyframes twice as often as upstream keep the fast part of the gantry arc trackable.
   o.tracking_finest_level = 0;
   o.kf_dist_weight = 8.f;
+  // Tracking points on the far side of depth edges are left out: on the cad scene, whose only
+  // texture is silhouettes, they halved the error (docs/lsdslam.md).
+  o.tracking_occluded_margin = 0.02f;
   return o;
 }
 
@@ -75,6 +86,8 @@ void StereoSlamOptions::Validate() const {
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
   SERDP_CHECK_ARG(illumination_sigma_px >= 0 && std::isfinite(illumination_sigma_px),
                   "StereoSlamOptions.illumination_sigma_px must be >= 0");
+  SERDP_CHECK_ARG(tracking_blur_px >= 0 && std::isfinite(tracking_blur_px),
+                  "StereoSlamOptions.tracking_blur_px must be >= 0");
 }
 
 void StereoSlamOptions::Describe(YamlWriter& y) const {
@@ -89,6 +102,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("min_confidence", min_confidence);
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
   y.Field("illumination_sigma_px", illumination_sigma_px);
+  y.Field("tracking_blur_px", tracking_blur_px);
   y.Field("mono", mono);
   y.Field("mono_stereo_init", mono_stereo_init);
 }
@@ -126,7 +140,7 @@ struct StereoSlam::Impl {
   mutable std::mutex timing_mutex;
   double rectify_ms = 0, stereo_ms = 0;
   int stereo_frames = 0;
-  DisparityStats disparity;  // guarded by timing_mutex (Measure runs on both threads)
+  DisparityStats disparity;       // guarded by timing_mutex (Measure runs on both threads)
   std::vector<float> latency_ms;  // per processed frame, guarded by timing_mutex
 
   static RectifierOptions RectOptions(const StereoCalibration& c, RectifierOptions r) {
@@ -192,9 +206,10 @@ StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOpt
   if (!options.mono) {
     spdlog::info("stereo_slam: disparity search 0..{} px: depths from {:.3f} m", d.max_disparity, d.min_depth_m);
     if (d.clamped)
-      spdlog::warn("stereo_slam: a {} px wide image cannot reach min_depth {:.3f} m (f B = {:.1f} px m); "
-                   "the search stops at {} px = {:.3f} m",
-                   g.width, options.min_depth_m, g.f * g.baseline, d.max_disparity, d.min_depth_m);
+      spdlog::warn(
+          "stereo_slam: a {} px wide image cannot reach min_depth {:.3f} m (f B = {:.1f} px m); "
+          "the search stops at {} px = {:.3f} m",
+          g.width, options.min_depth_m, g.f * g.baseline, d.max_disparity, d.min_depth_m);
   }
 }
 
@@ -261,11 +276,13 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   in.timestamp = timestamp;
   in.image = lr;
   const double sigma = s.opt.illumination_sigma_px * lr.cols / 320.0;
-  if (sigma > 0) in.image = NormalizeIllumination(lr, sigma);
+  const double blur_px = s.opt.mono ? 0.0 : s.opt.tracking_blur_px * lr.cols / 320.0;
+  const bool filtered = sigma > 0 || blur_px > 0;
+  if (filtered) in.image = TrackingImage(lr, sigma, blur_px);
   double t_stereo = -1;
   if (!s.opt.mono) {
     // The keyframe extension matches Frame::image against this, so both are normalised alike.
-    in.right = sigma > 0 ? NormalizeIllumination(rr, sigma) : rr;
+    in.right = filtered ? TrackingImage(rr, sigma, blur_px) : rr;
     const bool measure =
         s.frames == 0 || (s.opt.stereo_every_n_frames > 0 && s.frames % s.opt.stereo_every_n_frames == 0);
     if (measure) {
