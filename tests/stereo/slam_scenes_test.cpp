@@ -57,9 +57,10 @@ sim::DatasetOptions& Base(sim::DatasetOptions& o) {
 
 // Flat-shaded untextured boxes and a sphere on a uniform grey floor, 0.3-0.5 m away (the cad
 // preset's close gantry: arm 0.3 m, head 0.25 m up; 0.56 m of path).
-// Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): ATE 13.1 mm =
-// 2.3 % of the path, scale 1.068 with the occluded-edge filter and the tracking blur (before:
-// 30.2 mm, 1.189; semi-dense matcher 82.9 mm, 1.605). Diagnosis: docs/lsdslam.md.
+// Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): ATE 30.2 mm =
+// 5.4 % of the path, scale 1.189 (semi-dense matcher 82.9 mm, 1.605; with the options
+// tracking_occluded_margin 0.02 and tracking_blur_px 1, off by default, 13.1 mm, 1.068).
+// Diagnosis: docs/lsdslam.md.
 TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
     Base(o).head.scene = sim::DefaultCadScene();

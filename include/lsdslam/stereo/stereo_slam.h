@@ -69,10 +69,10 @@ struct StereoSlamOptions {
   // of width (scaled with the image); 0 = off. The matcher always sees the plain images.
   double illumination_sigma_px = 4.0;
   // Stereo only: Gaussian pre-blur of the tracking image (sigma px per 320 px of width, before
-  // the normalisation; 0 = off; not measured on mono, so mono ignores it). On the dark, noisy
-  // cad scene it cut the SE(3) ATE from 20.1 to 13.1 mm; on the tank scenes it changed the
-  // error by -0.8 to +0.35 mm (docs/lsdslam.md, "Scenes unlike ours").
-  double tracking_blur_px = 1.0;
+  // the normalisation; 0 = off; mono ignores it). Off by default: 1 px cut the cad scene's
+  // SE(3) ATE (with slam.tracking_occluded_margin 0.02) from 20.1 to 13.1 mm but 0.7 px raised it,
+  // and it cost the tank orbit 0.84 -> 1.41 mm (docs/lsdslam.md, "Scenes unlike ours").
+  double tracking_blur_px = 0.0;
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
   // Mono only: seed the first keyframe from the first pair's static stereo instead of the

@@ -56,9 +56,6 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   // keyframes twice as often as upstream keep the fast part of the gantry arc trackable.
   o.tracking_finest_level = 0;
   o.kf_dist_weight = 8.f;
-  // Tracking points on the far side of depth edges are left out: on the cad scene, whose only
-  // texture is silhouettes, they halved the error (docs/lsdslam.md).
-  o.tracking_occluded_margin = 0.02f;
   return o;
 }
 
