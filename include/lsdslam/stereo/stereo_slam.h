@@ -68,6 +68,11 @@ struct StereoSlamOptions {
   // shading that is smooth over the window. sigma in pixels of the rectified image per 320 px
   // of width (scaled with the image); 0 = off. The matcher always sees the plain images.
   double illumination_sigma_px = 4.0;
+  // Stereo only: Gaussian pre-blur of the tracking image (sigma px per 320 px of width, before
+  // the normalisation; 0 = off; mono ignores it). Off by default: 1 px cut the cad scene's
+  // SE(3) ATE (with slam.tracking_occluded_margin 0.02) from 20.1 to 13.1 mm but 0.7 px raised it,
+  // and it cost the tank orbit 0.84 -> 1.41 mm (docs/lsdslam.md, "Scenes unlike ours").
+  double tracking_blur_px = 0.0;
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
   // Mono only: seed the first keyframe from the first pair's static stereo instead of the
