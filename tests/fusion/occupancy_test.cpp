@@ -5,8 +5,11 @@
 // based tests.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
+#include <map>
 #include <random>
+#include <tuple>
 
 #include "core/error.h"
 #include "core/sonar_geometry.h"
@@ -197,6 +200,38 @@ TEST(Occupancy, VisionAndSonarTogetherBeatEitherAlone) {
   EXPECT_GT(f.iou, v.iou);
 }
 
+// Issue 22's contract for file pipelines: the acoustic update on TBB threads (each block owned
+// by one task) gives exactly the grid of a single-thread run, camera evidence included.
+TEST(Occupancy, ParallelEqualsSequential) {
+  auto run = [](bool parallel) {
+    VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01});
+    AcousticOptions ao;
+    ao.parallel = parallel;
+    AcousticIntegrator acoustic(grid, ao, kBounds);
+    VisualIntegrator visual(grid, VisualOptions{}, kBounds);
+    std::mt19937 rng(7);
+    const auto views = Views();
+    for (size_t i = 0; i < views.size(); ++i) {
+      if (i % 18 < 6) visual.Integrate(RenderDepth(views[i]));
+      acoustic.Integrate(RenderPing(views[i], rng), views[i]);
+    }
+    std::map<std::tuple<int, int, int>, std::array<float, 3>> cells;
+    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+      cells[{k.x, k.y, k.z}] = {v.sonar_log_odds, static_cast<float>(v.sonar_free), grid.LogOdds(k, v)};
+    });
+    return cells;
+  };
+  const auto seq = run(false), par = run(true);
+  ASSERT_GT(seq.size(), 100000u);
+  ASSERT_EQ(seq.size(), par.size());
+  size_t differ = 0;
+  for (const auto& [k, v] : seq) {
+    const auto it = par.find(k);
+    if (it == par.end() || it->second != v) ++differ;
+  }
+  EXPECT_EQ(differ, 0u) << "voxels that differ between the threaded and the single-thread update";
+}
+
 // The rules that combine the sensors, on hand-set voxels: a confident camera surface at z = 0,
 // sonar-only evidence (log-odds 2) at z = 1, 3 and 6 voxels above it.
 TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
@@ -257,7 +292,8 @@ TEST(Occupancy, WeakDepthMapsLeaveTheSonarDecide) {
   };
   auto occupied = [&](const VoxelKey& k) { return grid.IsOccupied(k, *grid.Find(k)); };
   const VoxelKey weak_hit = make(0, 2.0f, -1.0f, 0.2f), good_hit = make(2, 2.0f, -1.0f, 1.0f);
-  const VoxelKey weak_ray = make(4, -0.4f, 2.0f, 0.2f), mid_hit = make(6, 2.0f, -1.0f, 0.5f * (o.vision_weak_quality + o.vision_trusted_quality));
+  const VoxelKey weak_ray = make(4, -0.4f, 2.0f, 0.2f),
+                 mid_hit = make(6, 2.0f, -1.0f, 0.5f * (o.vision_weak_quality + o.vision_trusted_quality));
   EXPECT_FALSE(occupied(weak_hit));  // the sonar carved it: weak stereo does not put a surface there
   EXPECT_TRUE(occupied(good_hit));   // a good depth map does
   EXPECT_TRUE(occupied(weak_ray));   // a weak ray does not erase the sonar's surface
