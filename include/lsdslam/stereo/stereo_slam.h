@@ -88,9 +88,9 @@ struct StereoSlamOptions {
 // The disparity search over the run: the range used, and how often the best match sat on its
 // last two disparities (the true one probably beyond: objects closer than min_depth_m).
 struct DisparityStats {
-  int max_disparity = 0;    // search d in [0, max_disparity)
-  double min_depth_m = 0;   // the depth that max_disparity reaches (f B / max_disparity)
-  bool clamped = false;     // the image is too narrow for the min_depth_m asked for
+  int max_disparity = 0;   // search d in [0, max_disparity)
+  double min_depth_m = 0;  // the depth that max_disparity reaches (f B / max_disparity)
+  bool clamped = false;    // the image is too narrow for the min_depth_m asked for
   size_t searched = 0, at_limit = 0;
   double AtLimitShare() const { return searched ? static_cast<double>(at_limit) / static_cast<double>(searched) : 0; }
   static constexpr double kWarnShare = 0.01;
