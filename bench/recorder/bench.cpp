@@ -253,7 +253,8 @@ std::string RunBenchmark(const BenchOptions& bo) {
       if (pages >= 0)
         js << ", \"pages\": " << pages << ", \"page_messages\": " << page_messages
            << ", \"page_mb\": " << static_cast<double>(page_bytes) / 1e6
-           << ", \"previews_encoded\": " << ss.previews_encoded << ", \"ws_dropped\": " << ss.ws_dropped;
+           << ", \"previews_encoded\": " << ss.previews_encoded << ", \"previews_deferred\": " << ss.previews_deferred
+           << ", \"ws_dropped\": " << ss.ws_dropped;
       js << "}";
       first = false;
       size_ok = size_ok && ok;

@@ -280,7 +280,8 @@ std::string Api::StatusJson(const StationStats& stats) {
   j.EndObject();
   j.Key("station").BeginObject().Member("clients", stats.clients).Member("ws_sent", stats.ws_sent);
   j.Member("ws_dropped", stats.ws_dropped).Member("refused", stats.refused);
-  j.Member("previews_encoded", stats.previews_encoded).Member("controls_applied", stats.controls_applied);
+  j.Member("previews_encoded", stats.previews_encoded).Member("previews_deferred", stats.previews_deferred);
+  j.Member("controls_applied", stats.controls_applied);
   j.Member("controls_refused", stats.controls_refused).EndObject();
   j.EndObject();
   return j.str();

@@ -59,7 +59,8 @@ struct Server {
   std::condition_variable wake_cv;
   bool stopping = false;  // guarded by wake_mutex
 
-  std::atomic<int64_t> http_requests{0}, refused{0}, clients{0}, ws_sent{0}, ws_dropped{0}, previews{0};
+  std::atomic<int64_t> http_requests{0}, refused{0}, clients{0}, ws_sent{0}, ws_dropped{0}, previews{0},
+      previews_deferred{0};
 
   explicit Server(StationOptions o) : opt(std::move(o)) {}
   virtual ~Server() = default;

@@ -56,6 +56,8 @@ void Station::Impl::PreviewLoop() {
   fo.width = opt.fan_width;
   oculus::FanImageRenderer fan(fo);
   oculus::SharedBytes last_ping;
+  int backoff = 1;          // preview period multiplier: capture first when the recording drops
+  int64_t last_drops = -1;  // capture drops at the last preview round
   while (true) {
     {
       std::unique_lock l(wake_mutex);
@@ -74,7 +76,18 @@ void Station::Impl::PreviewLoop() {
         Broadcast({std::make_shared<const std::string>(api.StatusJson(Stats())), false});
       }
       if (now >= next_preview) {
-        next_preview = now + preview_period;
+        // The encoders' backlog (not a source's own late frames): what the previews compete with.
+        const auto status_drops = rec.Status().drops;
+        const auto q = status_drops.find("capture_queue_full");
+        const int64_t drops = q == status_drops.end() ? 0 : q->second;
+        const bool dropping = last_drops >= 0 && drops > last_drops;
+        last_drops = drops;
+        backoff = dropping ? std::min(backoff * 2, 8) : std::max(backoff / 2, 1);
+        next_preview = now + preview_period * backoff;
+        if (dropping) {
+          previews_deferred.fetch_add(1);
+          continue;
+        }
         const std::vector<cv::Mat> frames = rec.LatestFrames();
         for (size_t i = 0; i < frames.size() && i < 2; ++i) {
           if (auto m = EncodeJpeg(static_cast<int>(i), PreviewImage(frames[i], opt.preview_width), opt.jpeg_quality)) {

@@ -237,6 +237,7 @@ StationStats Server::Stats() const {
   s.ws_sent = ws_sent.load();
   s.ws_dropped = ws_dropped.load();
   s.previews_encoded = previews.load();
+  s.previews_deferred = previews_deferred.load();
   return s;
 }
 
