@@ -171,6 +171,8 @@ class VoxelGrid {
   // Calls f(key, voxel) for every voxel of every allocated block.
   void ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
   std::vector<VoxelKey> OccupiedVoxels() const;
+  // Occupied voxels counted by SourceOf (index: Source); element 0 (kNone) stays 0.
+  std::array<int64_t, 4> OccupiedBySource() const;
 
  private:
   static VoxelKey BlockOf(const VoxelKey& k);

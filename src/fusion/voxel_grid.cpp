@@ -210,4 +210,12 @@ std::vector<VoxelKey> VoxelGrid::OccupiedVoxels() const {
   return out;
 }
 
+std::array<int64_t, 4> VoxelGrid::OccupiedBySource() const {
+  std::array<int64_t, 4> n{};
+  ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (IsOccupied(k, v)) ++n[static_cast<size_t>(SourceOf(v))];
+  });
+  return n;
+}
+
 }  // namespace serdp::fusion

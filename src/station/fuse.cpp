@@ -290,7 +290,8 @@ void LiveFusion::Finish(const Trajectory& final_trajectory, const fs::path& traj
     const fs::path occ = fs::path(m.mov).replace_extension(".occupied.ply");
     const fs::path mesh = fs::path(m.mov).replace_extension(".mesh.ply");
     const fs::path stats = fs::path(m.mov).replace_extension(".fusion.json");
-    const size_t n = grid.OccupiedVoxels().size();
+    const auto by_source = grid.OccupiedBySource();  // serdp_fuse's voxels_occupied
+    const int64_t n = by_source[1] + by_source[2] + by_source[3];
     fusion::WriteOccupiedPly(occ, grid);
     fusion::WriteMeshPly(mesh, fusion::ExtractSurface(grid));
     JsonWriter j(9);
@@ -310,10 +311,6 @@ void LiveFusion::Finish(const Trajectory& final_trajectory, const fs::path& traj
     }
     j.Member("occupied_voxels", static_cast<int64_t>(n))
         .Member("memory_bytes", static_cast<int64_t>(grid.MemoryBytes()));
-    int64_t by_source[4] = {0, 0, 0, 0};  // what serdp_fuse's stats.json calls voxels_occupied
-    grid.ForEach([&](const fusion::VoxelKey& k, const fusion::Voxel& v) {
-      if (grid.IsOccupied(k, v)) ++by_source[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
-    });
     j.Key("voxels_occupied").BeginObject().Member("sonar", by_source[1]).Member("vision", by_source[2]);
     j.Member("both", by_source[3]).EndObject();
     j.Key("live").BeginObject();

@@ -121,10 +121,7 @@ int Fuse(const FuseArgs& a) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 
   const auto& s = r.stats;
-  size_t occ[4] = {0, 0, 0, 0};
-  r.grid.ForEach([&](const fusion::VoxelKey& k, const fusion::Voxel& v) {
-    if (r.grid.IsOccupied(k, v)) ++occ[static_cast<int>(fusion::VoxelGrid::SourceOf(v))];
-  });
+  const auto occ = r.grid.OccupiedBySource();
   const double block_m3 = std::pow(fusion::VoxelGrid::kBlockSide * a.voxel, 3);
   std::string bounds = "null";  // unknown when stopped before the working volume was set
   if (!s.bounds.isEmpty())
@@ -165,9 +162,10 @@ int Fuse(const FuseArgs& a) {
   js << "\n}\n";
   WriteTextFile(out / "stats.json", js.str());
   char line[256];
-  std::snprintf(line, sizeof line, "pings %lld fused %lld depth_maps %lld occupied %zu poses %s",
+  std::snprintf(line, sizeof line, "pings %lld fused %lld depth_maps %lld occupied %lld poses %s",
                 static_cast<long long>(s.pings), static_cast<long long>(s.pings_fused),
-                static_cast<long long>(s.depth_maps_fused), occ[1] + occ[2] + occ[3], s.pose_source.c_str());
+                static_cast<long long>(s.depth_maps_fused), static_cast<long long>(occ[1] + occ[2] + occ[3]),
+                s.pose_source.c_str());
   std::string text = line;
   if (iou >= 0) {
     std::snprintf(line, sizeof line, " iou %.4f", iou);
