@@ -48,6 +48,10 @@ int RunCommand(const std::string& cmd, std::string* output = nullptr);
 
 // Rows of a comma-separated file as strings; blank lines and '#' comment lines skipped.
 std::vector<std::vector<std::string>> ReadCsv(const std::filesystem::path& path);
+// The whole file (binary); "" when it cannot be read.
+std::string ReadAll(const std::filesystem::path& path);
+// The number after "key": in a JSON text (the tools' stats.json), NaN when absent.
+double JsonNumber(const std::string& json, const std::string& key);
 
 // The calling thread's kernel id (gettid), for WaitUntilBlocked.
 pid_t ThreadId();

@@ -21,18 +21,8 @@ const fs::path& TinyDataset() {
   });
 }
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-double JsonNumber(const std::string& json, const std::string& key) {
-  std::smatch m;
-  if (!std::regex_search(json, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)"))) return NAN;
-  return std::stod(m[1]);
-}
+using test::JsonNumber;
+using test::ReadAll;
 
 std::string Tool() { return (test::ToolDir() / "serdp_fuse").string(); }
 

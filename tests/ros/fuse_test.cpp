@@ -28,18 +28,8 @@ namespace serdp::ros {
 namespace {
 namespace fs = std::filesystem;
 
-std::string ReadAll(const fs::path& p) {
-  std::ifstream f(p, std::ios::binary);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
-
-double JsonNumber(const std::string& json, const std::string& key) {
-  std::smatch m;
-  if (!std::regex_search(json, m, std::regex("\"" + key + "\": ([-0-9.eE+]+)"))) return NAN;
-  return std::stod(m[1]);
-}
+using test::JsonNumber;
+using test::ReadAll;
 
 // The occupied voxels by source: {"sonar": a, "vision": b, "both": c}.
 std::vector<double> Occupied(const std::string& json) {

@@ -15,10 +15,7 @@
 namespace serdp::lsdslam::stereo {
 namespace {
 
-std::string ReadAll(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
+using test::ReadAll;
 
 TEST(Pfm, RoundTripAndOrientation) {
   cv::Mat img(3, 4, CV_32F);

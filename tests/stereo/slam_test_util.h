@@ -95,18 +95,7 @@ inline double MaxPositionDifference(const Trajectory& a, const Trajectory& b) {
   return m;
 }
 
-inline double JsonNumber(const std::string& json, const std::string& key) {
-  const std::regex re("\"" + key + "\": ([-0-9.eE+]+)");
-  std::smatch m;
-  if (!std::regex_search(json, m, re)) return NAN;
-  return std::stod(m[1]);
-}
-
-inline std::string ReadAll(const fs::path& p) {
-  std::ifstream f(p);
-  std::stringstream s;
-  s << f.rdbuf();
-  return s.str();
-}
+using test::JsonNumber;
+using test::ReadAll;
 
 }  // namespace serdp::lsdslam::stereo::testing
