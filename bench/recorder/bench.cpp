@@ -174,6 +174,7 @@ std::string SlamRun(const BenchOptions& bo, const fs::path& dir) {
   o.profile = bo.profile;
   o.output = dir / "slam.mov";
   o.min_free_mb = 0;
+  o.queue_depth = bo.queue_depth;
   o.status_interval_s = 5;
   o.live_view = true;
   Recorder rec(o);
@@ -203,7 +204,7 @@ std::string RunBenchmark(const BenchOptions& bo) {
   fs::create_directories(dir);
   std::ostringstream js;
   js << "{\n  \"codec\": \"" << bo.codec << "\", \"profile\": \"" << bo.profile << "\", \"fps\": " << bo.fps
-     << ", \"seconds\": " << bo.seconds << ", \"sonar_hz\": " << bo.sonar_hz << ",\n  \"sustained\": [\n";
+     << ", \"seconds\": " << bo.seconds << ", \"sonar_hz\": " << bo.sonar_hz << ", \"queue\": " << bo.queue_depth << ",\n  \"sustained\": [\n";
   std::string best = "none";
   bool first = true;
   std::vector<std::array<cv::Mat, 2>> largest;
@@ -223,6 +224,7 @@ std::string RunBenchmark(const BenchOptions& bo) {
       o.profile = bo.profile;
       o.output = dir / ("sustained_" + std::to_string(size.width) + ".mov");
       o.min_free_mb = 0;
+      o.queue_depth = bo.queue_depth;
       o.status_interval_s = 5;
       o.live_view = pages >= 0;
       Recorder rec(o);
@@ -278,6 +280,7 @@ std::string RunBenchmark(const BenchOptions& bo) {
   o.profile = bo.profile;
   o.output = dir / "throughput.mov";
   o.min_free_mb = 0;
+  o.queue_depth = bo.queue_depth;
   o.status_interval_s = 5;
   Recorder rec(o);
   rec.SetSource(std::make_unique<MemorySource>(largest, bo.fps, false, n));

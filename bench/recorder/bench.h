@@ -2,8 +2,11 @@
 // serdp_recorder --bench: sustained-rate and encode-throughput benchmark (docs/recorder.md).
 #include <opencv2/core.hpp>
 
+#include <cstddef>
 #include <string>
 #include <vector>
+
+#include "recorder/options.h"
 
 namespace serdp::recorder {
 
@@ -25,6 +28,7 @@ struct BenchOptions {
   // the SLAM takes what it can (its pairs taken / skipped reported).
   int slam_frames = 0;
   cv::Size slam_size{640, 480};
+  size_t queue_depth = RecorderOptions{}.queue_depth;  // capture samples in front of the encoders
 };
 
 // Runs the benchmark, returns a JSON report.
