@@ -43,7 +43,8 @@ struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token, depth_matcher = "dense";
   input::RosTopics topics;
   bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
-  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
+  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, init_frames = 150;
+  std::string mono_init = "random";
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
 
@@ -64,6 +65,10 @@ int Run(int argc, char** argv) {
                  "default: the one embedded in / beside the input");
   app.add_flag("--mono", a.mono, "monocular LSD-SLAM on the left camera (scale arbitrary)");
   app.add_flag("--mono-stereo-init", a.mono_stereo_init, "with --mono: first keyframe from the first pair's stereo");
+  app.add_option("--mono-init", a.mono_init, "with --mono: first keyframe's depth (docs/lsdslam.md)")
+      ->check(CLI::IsMember({"random", "two-view", "bootstrap"}))
+      ->capture_default_str();
+  app.add_option("--mono-init-frames", a.init_frames, "frames --mono-init may buffer")->capture_default_str();
   app.add_option("-o,--output", a.out, "output folder")->capture_default_str();
   app.add_flag("--force", a.force, "write into a non-empty output folder (replacing its files)");
   app.add_flag("--realtime", a.realtime, "pace input at its timestamps, drop frames when behind (counted)");
@@ -129,6 +134,11 @@ int Run(int argc, char** argv) {
   }
   so.mono = a.mono;
   so.mono_stereo_init = a.mono_stereo_init;
+  using MonoInit = StereoSlamOptions::MonoInit;
+  so.mono_init = a.mono_init == "two-view"    ? MonoInit::kTwoView
+                 : a.mono_init == "bootstrap" ? MonoInit::kBootstrap
+                                              : MonoInit::kRandom;
+  so.mono_init_max_frames = a.init_frames;
   so.stereo_every_n_frames = a.stereo_every;
   so.sigma_d_px = a.sigma_d;
   so.illumination_sigma_px = a.illumination_sigma;
@@ -235,6 +245,8 @@ int Run(int argc, char** argv) {
      << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height
      << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
      << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
+     << ",\n  \"mono_init\": {\"buffered\": " << t.init_frames << ", \"pair_frame\": " << t.init_pair_frame
+     << ", \"ms\": " << JsonNumber(t.init_ms) << "}"
      << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
      << ",\n  \"frames_unreadable\": " << bad << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
      << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()

@@ -24,6 +24,7 @@
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"
 #include "lsdslam/stereo/sgm.h"
+#include "lsdslam/stereo/two_view_init.h"
 
 namespace serdp {
 class YamlWriter;
@@ -78,6 +79,25 @@ struct StereoSlamOptions {
   // Mono only: seed the first keyframe from the first pair's static stereo instead of the
   // random initialisation (every later depth is monocular; the right images are not used again).
   bool mono_stereo_init = false;
+  // Mono only, without mono_stereo_init: how the first keyframe's depth is made (docs/lsdslam.md,
+  // "Mono under head lights"). Scale stays arbitrary in every case.
+  //  kRandom: upstream's random inverse depth, refined as the camera moves.
+  //  kTwoView: the first frames are buffered until one has enough parallax to frame 0
+  //    (TwoViewInitializer: essential matrix, then the pair rectified and matched densely);
+  //    that depth seeds frame 0 and the buffered frames are tracked from there.
+  //  kBootstrap: a throw-away random-init pass over the first frames until the camera has
+  //    moved mono_bootstrap_baseline x the first keyframe's mean depth (estimated); then the
+  //    depth of its keyframe mono_bootstrap_keyframe (0 = the first; -1 = the last finalised,
+  //    warped back to frame 0 through its pass-1 pose) seeds frame 0 and the whole sequence is
+  //    tracked again.
+  // Both buffer at most mono_init_max_frames frames; kTwoView falls back to kRandom when no
+  // pair passes by then. Offline only: real time (slam.block_until_mapped off) uses kRandom.
+  enum class MonoInit { kRandom, kTwoView, kBootstrap };
+  MonoInit mono_init = MonoInit::kRandom;
+  int mono_init_max_frames = 150;
+  double mono_bootstrap_baseline = 0.2;
+  int mono_bootstrap_keyframe = 0;
+  TwoViewInitOptions two_view;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 
@@ -106,7 +126,11 @@ struct StereoTiming {
   // Per processed frame, ProcessFrame's entry to its pose (rectify, match, track, and any wait
   // for the mapping): median and 99th percentile.
   double latency_p50_ms = 0, latency_p99_ms = 0;
-  TimingStats slam;
+  // Mono initialisation (kTwoView / kBootstrap): frames buffered before the system started
+  // (tracked after it), the frame paired with frame 0 (-1: none, random fallback), wall time.
+  int init_frames = 0, init_pair_frame = -1;
+  double init_ms = 0;
+  TimingStats slam;  // the system that gave the outputs (not a bootstrap pass)
 };
 
 class StereoSlam {

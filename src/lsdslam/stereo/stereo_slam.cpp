@@ -14,6 +14,7 @@
 #include "core/error.h"
 #include "core/json.h"
 #include "core/yaml.h"
+#include "lsdslam/stereo/pfm.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -85,6 +86,11 @@ void StereoSlamOptions::Validate() const {
                   "StereoSlamOptions.illumination_sigma_px must be >= 0");
   SERDP_CHECK_ARG(tracking_blur_px >= 0 && std::isfinite(tracking_blur_px),
                   "StereoSlamOptions.tracking_blur_px must be >= 0");
+  SERDP_CHECK_ARG(mono_init_max_frames >= 2, "StereoSlamOptions.mono_init_max_frames must be >= 2");
+  two_view.Validate();
+  SERDP_CHECK_ARG(mono_bootstrap_baseline >= 0 && std::isfinite(mono_bootstrap_baseline),
+                  "StereoSlamOptions.mono_bootstrap_baseline must be >= 0");
+  SERDP_CHECK_ARG(mono_bootstrap_keyframe >= -1, "StereoSlamOptions.mono_bootstrap_keyframe must be >= -1");
 }
 
 void StereoSlamOptions::Describe(YamlWriter& y) const {
@@ -102,6 +108,12 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("tracking_blur_px", tracking_blur_px);
   y.Field("mono", mono);
   y.Field("mono_stereo_init", mono_stereo_init);
+  y.Field("mono_init", mono_init == MonoInit::kTwoView     ? "two_view"
+                       : mono_init == MonoInit::kBootstrap ? "bootstrap"
+                                                           : "random");
+  y.Field("mono_init_max_frames", mono_init_max_frames);
+  y.Field("mono_bootstrap_baseline", mono_bootstrap_baseline);
+  y.Field("mono_bootstrap_keyframe", mono_bootstrap_keyframe);
 }
 
 // Adds the static-stereo measurement to keyframes whose frame did not carry one (mode
@@ -133,6 +145,18 @@ struct StereoSlam::Impl {
   Eigen::Matrix3d R_rect;  // rect_left_from_cam_left
   std::unique_ptr<KeyframeStereoExtension> extension;
   std::unique_ptr<SlamSystem> system;
+  Observer* observer = nullptr;
+  // Mono initialisation (StereoSlamOptions::mono_init): until `system` starts, the frames
+  // are buffered and `boot` stands in (the bootstrap pass, or an idle system for the getters).
+  std::unique_ptr<SlamSystem> boot;
+  std::unique_ptr<TwoViewInitializer> two_view;
+  std::vector<FrameInput> boot_frames;
+  int init_frames = 0, init_pair_frame = -1;
+  double init_ms = 0;
+  SlamSystem& Sys() const { return system ? *system : *boot; }
+  void BootTrack(const FrameInput& in, const cv::Mat& grey8);
+  void Start(std::shared_ptr<const DepthMeasurementImage> seed);
+  std::shared_ptr<const DepthMeasurementImage> BootstrapSeed();
   int frames = 0;
   mutable std::mutex timing_mutex;
   double rectify_ms = 0, stereo_ms = 0;
@@ -190,10 +214,23 @@ StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOpt
   options.Validate();
   calibration.Validate();
   impl_ = std::make_unique<Impl>(calibration, options);
-  impl_->system = std::make_unique<SlamSystem>(impl_->camera, impl_->opt.slam, observer);
+  impl_->observer = observer;
+  const Options& so = impl_->opt.slam;
+  const bool offline = !so.threaded || so.block_until_mapped;
+  const auto mi = options.mono_init;
+  if (options.mono && !options.mono_stereo_init && mi != StereoSlamOptions::MonoInit::kRandom && offline) {
+    impl_->boot = std::make_unique<SlamSystem>(impl_->camera, so);
+    if (mi == StereoSlamOptions::MonoInit::kTwoView) {
+      TwoViewInitOptions tv = options.two_view;
+      tv.sigma_d_px = options.sigma_d_px;
+      impl_->two_view = std::make_unique<TwoViewInitializer>(impl_->camera, tv);
+    }
+  } else {
+    impl_->system = std::make_unique<SlamSystem>(impl_->camera, so, observer);
+  }
   if (!impl_->opt.mono) {
     impl_->extension = std::make_unique<KeyframeStereoExtension>(this);
-    impl_->system->AddMappingExtension(impl_->extension.get());
+    impl_->Sys().AddMappingExtension(impl_->extension.get());
   }
   const auto& g = impl_->rectifier.Geometry();
   spdlog::info("stereo_slam: {} {}x{}, f {:.3f} px, baseline {:.6f} m, sigma_rho {:.5f} 1/m",
@@ -212,7 +249,8 @@ StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOpt
 
 StereoSlam::~StereoSlam() {
   try {
-    if (impl_ && impl_->system) impl_->system->Finish();
+    if (impl_ && impl_->system) impl_->Sys().Finish();
+    if (impl_ && impl_->boot) impl_->boot->Finish();
   } catch (const std::exception& e) {
     spdlog::error("stereo_slam: finishing failed: {}", e.what());
   }
@@ -263,7 +301,7 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   SERDP_CHECK_ARG(s.opt.mono || !right.empty(), "StereoSlam::ProcessFrame: empty right image in stereo mode");
   const bool seed = s.opt.mono && s.opt.mono_stereo_init && s.frames == 0;
   SERDP_CHECK_ARG(!seed || !right.empty(), "StereoSlam::ProcessFrame: mono_stereo_init needs the first right image");
-  if (!s.system->AcceptsFrame()) return;  // real time, mapping busy: dropped (counted) before any work
+  if (!s.Sys().AcceptsFrame()) return;  // real time, mapping busy: dropped (counted) before any work
   const auto t0 = Clock::now();
   cv::Mat lr, rr;
   const cv::Mat lg = Grey(left);
@@ -301,23 +339,101 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
     }
   }
   ++s.frames;
-  s.system->TrackFrame(in);
+  if (s.boot)
+    s.BootTrack(in, lr);
+  else
+    s.system->TrackFrame(in);
   const double latency = MsSince(t0);
   std::lock_guard lock(s.timing_mutex);
   s.latency_ms.push_back(static_cast<float>(latency));
 }
 
-void StereoSlam::Finish() { impl_->system->Finish(); }
+void StereoSlam::Impl::BootTrack(const FrameInput& in, const cv::Mat& grey8) {
+  const auto t0 = Clock::now();
+  boot_frames.push_back(in);
+  const bool full = static_cast<int>(boot_frames.size()) >= opt.mono_init_max_frames;
+  std::shared_ptr<const DepthMeasurementImage> seed;
+  bool done = full;
+  if (two_view) {
+    if (two_view->Add(grey8)) {
+      seed = std::make_shared<const DepthMeasurementImage>(two_view->depth());
+      init_pair_frame = two_view->second_index();
+      spdlog::info("stereo_slam: mono two-view initialisation: {}", two_view->Describe());
+      done = true;
+    } else if (full) {
+      spdlog::warn("stereo_slam: mono two-view initialisation found no pair in {} frames (last: {}); random depth",
+                   boot_frames.size(), two_view->Describe());
+    }
+  } else {
+    boot->TrackFrame(in);
+    if (!done && opt.mono_bootstrap_baseline > 0) {
+      const Trajectory t = boot->GetTrajectory();
+      const auto kd = boot->GetKeyframeDepthMaps();
+      const double mean_depth = kd.empty() ? 1.0 : 1.0 / kd.front().depth->mean_idepth;
+      done = !t.empty() && t.back().p.norm() >= opt.mono_bootstrap_baseline * mean_depth;
+    }
+    if (done) seed = BootstrapSeed();
+  }
+  {
+    std::lock_guard lock(timing_mutex);
+    init_ms += MsSince(t0);
+  }
+  if (done) Start(seed);
+}
+
+std::shared_ptr<const DepthMeasurementImage> StereoSlam::Impl::BootstrapSeed() {
+  boot->Finish();
+  const auto kd = boot->GetKeyframeDepthMaps();
+  if (kd.empty()) return nullptr;
+  const int n = static_cast<int>(kd.size());
+  const int k = std::clamp(opt.mono_bootstrap_keyframe < 0 ? n - 2 : opt.mono_bootstrap_keyframe, 0, n - 1);
+  const KeyframeDepthMap& m = kd[static_cast<size_t>(k)];
+  init_pair_frame = m.pose.frame_id;
+  spdlog::info("stereo_slam: mono bootstrap: {} frames, {} keyframes; seeding frame 0 from keyframe {} (frame {})",
+               boot_frames.size(), n, k, m.pose.frame_id);
+  return std::make_shared<const DepthMeasurementImage>(
+      WarpInverseDepth(m.camera, m.depth->idepth[0], m.depth->var[0], camera, m.pose.world_from_kf, true));
+}
+
+void StereoSlam::Impl::Start(std::shared_ptr<const DepthMeasurementImage> seed) {
+  const auto t0 = Clock::now();
+  if (seed) {
+    if (const char* e = std::getenv("SERDP_BOOT_DUMP")) {  // TEMP experiment
+      const ImageF& a = seed->idepth;
+      const ImageF& b = seed->var;
+      WritePfm(std::string(e) + "_id.pfm", cv::Mat(a.height, a.width, CV_32F, const_cast<float*>(a.data.data())));
+      WritePfm(std::string(e) + "_var.pfm", cv::Mat(b.height, b.width, CV_32F, const_cast<float*>(b.data.data())));
+    }
+  }
+  system = std::make_unique<SlamSystem>(camera, opt.slam, observer);
+  for (size_t i = 0; i < boot_frames.size(); ++i) {
+    FrameInput f = boot_frames[i];
+    if (i == 0) f.measurements = seed;
+    system->TrackFrame(f);
+  }
+  init_frames = static_cast<int>(boot_frames.size());
+  boot_frames.clear();
+  boot.reset();
+  two_view.reset();
+  std::lock_guard lock(timing_mutex);
+  init_ms += MsSince(t0);
+}
+
+void StereoSlam::Finish() {
+  Impl& s = *impl_;
+  if (s.boot && !s.boot_frames.empty()) s.Start(s.two_view ? nullptr : s.BootstrapSeed());
+  impl_->Sys().Finish();
+}
 
 Trajectory StereoSlam::GetTrajectory() const {
-  Trajectory t = impl_->system->GetTrajectory();
+  Trajectory t = impl_->Sys().GetTrajectory();
   for (auto& p : t) p = StampedPose::From(p.t, impl_->ToCam(p.Pose()));
   return t;
 }
 
 Trajectory StereoSlam::GetKeyframeTrajectory() const {
   Trajectory t;
-  for (const auto& k : impl_->system->GetKeyframePoses())
+  for (const auto& k : impl_->Sys().GetKeyframePoses())
     t.push_back(StampedPose::From(k.timestamp, impl_->ToCam(k.world_from_kf.Rigid().Isometry())));
   return t;
 }
@@ -326,7 +442,7 @@ std::vector<StereoSlam::KeyframeDepth> StereoSlam::GetKeyframeDepthMaps() const 
   std::vector<KeyframeDepth> out;
   Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
   r.linear() = impl_->R_rect;
-  for (auto& k : impl_->system->GetKeyframeDepthMaps())
+  for (auto& k : impl_->Sys().GetKeyframeDepthMaps())
     out.push_back(
         {k.pose.timestamp, r.inverse() * k.pose.world_from_kf.Rigid().Isometry(), k.camera, std::move(k.depth)});
   return out;
@@ -334,12 +450,12 @@ std::vector<StereoSlam::KeyframeDepth> StereoSlam::GetKeyframeDepthMaps() const 
 
 std::vector<double> StereoSlam::GetKeyframeScales() const {
   std::vector<double> s;
-  for (const auto& k : impl_->system->GetKeyframePoses()) s.push_back(k.world_from_kf.scale());
+  for (const auto& k : impl_->Sys().GetKeyframePoses()) s.push_back(k.world_from_kf.scale());
   return s;
 }
 
 PointCloud StereoSlam::GetPointCloud() const {
-  PointCloud c = impl_->system->GetPointCloud();
+  PointCloud c = impl_->Sys().GetPointCloud();
   const Eigen::Matrix3f Rt = impl_->R_rect.transpose().cast<float>();
   for (auto& p : c) {
     const Eigen::Vector3f q = Rt * Eigen::Vector3f(p.x, p.y, p.z);
@@ -369,7 +485,10 @@ StereoTiming StereoSlam::timing() const {
       t.latency_p99_ms = q(0.99);
     }
   }
-  t.slam = impl_->system->timing();
+  t.slam = impl_->Sys().timing();
+  t.init_frames = impl_->init_frames;
+  t.init_pair_frame = impl_->init_pair_frame;
+  t.init_ms = impl_->init_ms;
   return t;
 }
 
@@ -396,8 +515,8 @@ DisparityStats StereoSlam::disparity_stats() const {
   return impl_->disparity;
 }
 
-std::vector<FrameHealth> StereoSlam::GetFrameHealth() const { return impl_->system->GetFrameHealth(); }
-HealthReport StereoSlam::GetHealth() const { return impl_->system->GetHealth(); }
+std::vector<FrameHealth> StereoSlam::GetFrameHealth() const { return impl_->Sys().GetFrameHealth(); }
+HealthReport StereoSlam::GetHealth() const { return impl_->Sys().GetHealth(); }
 
 const RectifiedGeometry& StereoSlam::geometry() const { return impl_->rectifier.Geometry(); }
 const StereoSlamOptions& StereoSlam::options() const { return impl_->opt; }
