@@ -31,3 +31,5 @@ serdp_add_test(NAME stereo/sgm_sim SRCS sgm_sim_test.cpp LIBS serdp::lsdslam_ste
 serdp_add_test(NAME stereo/slam_scenes SRCS slam_scenes_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 600)
 # Issue 16 item 6: turbid water (0.5 tracks; 1.0 and 2.5 /m never a confident wrong pose).
 serdp_add_test(NAME stereo/slam_turbid SRCS slam_turbid_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 240)
+# Issue 16 item 5: the mono two-view initialisation against the simulator's ground truth.
+serdp_add_test(NAME stereo/two_view_init SRCS two_view_init_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim opencv_imgcodecs TIMEOUT 240)

@@ -110,24 +110,45 @@ const fs::path& MonoLightsDataset() {
   });
 }
 
-GtScore RunMono(bool stereo_init) {
+using MonoInit = StereoSlamOptions::MonoInit;
+
+struct MonoRun {
+  GtScore score;
+  StereoTiming timing;
+};
+
+MonoRun RunMono(bool stereo_init, MonoInit init) {
   auto src = OpenEurocSource(MonoLightsDataset() / "mav0");
   StereoSlamOptions o;
   o.mono = true;
   o.mono_stereo_init = stereo_init;
+  o.mono_init = init;
   const RunResult r = RunSequential(*src, o);
   const GtScore s = ScoreAgainst(MonoLightsDataset() / "groundtruth.tum", r.traj);
   spdlog::info("mono, head lights, {} init: {} poses, {} keyframes, ATE(Sim3) {:.5f} m, sim3 scale {:.4f}",
-               stereo_init ? "stereo" : "random", s.pairs, r.keyframes.size(), s.ate_sim3, s.scale);
-  return s;
+               stereo_init ? "stereo" : (init == MonoInit::kTwoView ? "two-view" : "random"), s.pairs,
+               r.keyframes.size(), s.ate_sim3, s.scale);
+  return {s, r.timing};
 }
 
-// Upstream mono: random first keyframe. Fails today (107 mm at 320x240, 86 mm at 640x480; with
-// the lights off 69 mm): the scale drifts by a factor ~2 along the arc while the random depth
-// converges, whatever the lighting (docs/lsdslam.md, "Mono under head lights").
-// Out of the suite until it is met (run with --gtest_also_run_disabled_tests).
+// Honest mono, the default (--mono): the first keyframe's depth from two views of the left
+// camera (lsdslam/stereo/two_view_init.h), the buffered frames tracked from it. Measured 15.7 mm
+// here (13.0 mm at 640x480), docs/lsdslam.md, "Mono under head lights".
+TEST(StereoSlamMonoHeadLights, TwoViewInitialization) {
+  const MonoRun r = RunMono(false, StereoSlamOptions{}.mono_init);
+  ASSERT_EQ(StereoSlamOptions{}.mono_init, MonoInit::kTwoView);
+  EXPECT_GT(r.timing.init_pair_frame, 10);  // a pair was found (no random fallback), after the slow start
+  EXPECT_EQ(r.timing.init_frames, r.timing.init_pair_frame + 1);
+  EXPECT_GE(r.score.pairs, 270u);
+  EXPECT_LT(r.score.ate_sim3, 0.020);
+}
+
+// Upstream mono: random first keyframe. Fails (107 mm at 320x240, 86 mm at 640x480; with the
+// lights off 69 mm): the random depth converges to a wrong shape (inverse depth 18 % off in the
+// median, tilted top to bottom) and the scale drifts meanwhile, whatever the lighting.
+// Out of the suite (run with --gtest_also_run_disabled_tests).
 TEST(StereoSlamMonoHeadLights, DISABLED_RandomInitialization) {
-  const GtScore s = RunMono(false);
+  const GtScore s = RunMono(false, MonoInit::kRandom).score;
   EXPECT_GE(s.pairs, 270u);
   EXPECT_LT(s.ate_sim3, 0.020);
 }
@@ -135,7 +156,7 @@ TEST(StereoSlamMonoHeadLights, DISABLED_RandomInitialization) {
 // The same with the first keyframe from the first pair's stereo (every later depth monocular):
 // the head lights then cost little (5.6 mm).
 TEST(StereoSlamMonoHeadLights, StereoSeededFirstKeyframe) {
-  const GtScore s = RunMono(true);
+  const GtScore s = RunMono(true, MonoInit::kRandom).score;
   EXPECT_GE(s.pairs, 270u);
   EXPECT_LT(s.ate_sim3, 0.020);
 }

@@ -44,7 +44,7 @@ struct Args {
   input::RosTopics topics;
   bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, init_frames = 150;
-  std::string mono_init = "random";
+  std::string mono_init = "two-view";
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
 

@@ -93,7 +93,7 @@ struct StereoSlamOptions {
   // Both buffer at most mono_init_max_frames frames; kTwoView falls back to kRandom when no
   // pair passes by then. Offline only: real time (slam.block_until_mapped off) uses kRandom.
   enum class MonoInit { kRandom, kTwoView, kBootstrap };
-  MonoInit mono_init = MonoInit::kRandom;
+  MonoInit mono_init = MonoInit::kTwoView;
   int mono_init_max_frames = 150;
   double mono_bootstrap_baseline = 0.2;
   int mono_bootstrap_keyframe = 0;
@@ -129,8 +129,8 @@ struct StereoTiming {
   // Mono initialisation (kTwoView / kBootstrap): frames buffered before the system started
   // (tracked after it), the frame paired with frame 0 (-1: none, random fallback), wall time.
   int init_frames = 0, init_pair_frame = -1;
-  double init_ms = 0;
-  TimingStats slam;  // the system that gave the outputs (not a bootstrap pass)
+  double init_ms = 0;  // includes tracking the buffered frames once the system starts
+  TimingStats slam;    // the system that gave the outputs (not a bootstrap pass)
 };
 
 class StereoSlam {

@@ -14,7 +14,6 @@
 #include "core/error.h"
 #include "core/json.h"
 #include "core/yaml.h"
-#include "lsdslam/stereo/pfm.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -397,14 +396,6 @@ std::shared_ptr<const DepthMeasurementImage> StereoSlam::Impl::BootstrapSeed() {
 
 void StereoSlam::Impl::Start(std::shared_ptr<const DepthMeasurementImage> seed) {
   const auto t0 = Clock::now();
-  if (seed) {
-    if (const char* e = std::getenv("SERDP_BOOT_DUMP")) {  // TEMP experiment
-      const ImageF& a = seed->idepth;
-      const ImageF& b = seed->var;
-      WritePfm(std::string(e) + "_id.pfm", cv::Mat(a.height, a.width, CV_32F, const_cast<float*>(a.data.data())));
-      WritePfm(std::string(e) + "_var.pfm", cv::Mat(b.height, b.width, CV_32F, const_cast<float*>(b.data.data())));
-    }
-  }
   system = std::make_unique<SlamSystem>(camera, opt.slam, observer);
   for (size_t i = 0; i < boot_frames.size(); ++i) {
     FrameInput f = boot_frames[i];

@@ -186,8 +186,9 @@ struct TwoViewInitializer::Impl {
     const double znear = Quantile(zr, 0.02);
     if (!(znear > 0)) return false;
     SgmOptions sgm;
-    sgm.max_disparity =
-        std::clamp(static_cast<int>(std::ceil(g.f * g.baseline / (0.7 * znear))) + 4, 16, std::max(16, g.width - 12));
+    // At most half the width: a wide range on a large pair is matched at half resolution.
+    sgm.max_disparity = std::clamp(static_cast<int>(std::ceil(g.f * g.baseline / (0.7 * znear))) + 4, 16,
+                                   std::max(16, g.width / 2 - 12));
     sgm.sigma_d_px = static_cast<float>(opt.sigma_d_px);
     const DisparityMap dm = ComputeSgmDisparity(lr, rr, sgm);
     StereoDepthModel model;
@@ -244,7 +245,11 @@ bool TwoViewInitializer::Add(const cv::Mat& grey8) {
     s.cur = s.p0;
   } else {
     s.Track(grey8);
-    s.ok = s.TryPair(grey8);
+    try {
+      s.ok = s.TryPair(grey8);
+    } catch (const InvalidArgument& e) {  // a degenerate pair (rectification, range): try the next frame
+      std::snprintf(s.why, sizeof s.why, "frame %d: %s", s.frames - 1, e.what());
+    }
   }
   s.prev = grey8.clone();
   return s.ok;
