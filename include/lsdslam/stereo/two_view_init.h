@@ -22,7 +22,10 @@ struct TwoViewInitOptions {
   double min_parallax_deg = 5;    // median triangulation angle of the inliers to accept a pair
   double min_inlier_share = 0.5;  // of the corners still tracked
   int min_inliers = 80;
-  double ransac_px = 1.0;   // essential-matrix RANSAC threshold, per 320 px of width
+  double ransac_px = 1.0;  // essential-matrix RANSAC threshold, per 320 px of width
+  // cv::stereoRectify alpha of the pair: 0 keeps only pixels valid in both, which beyond ~8 deg
+  // of rotation leaves too little of the first frame; 0.5 kept a third of it matched.
+  double rectify_alpha = 0.5;
   double sigma_d_px = 0.5;  // disparity noise of a confident SGM match
   void Validate() const;
 };

@@ -3,6 +3,7 @@
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -162,13 +163,18 @@ struct TwoViewInitializer::Impl {
                   cur.size(), n, share, parallax);
     if (n < opt.min_inliers || share < opt.min_inlier_share || !(parallax >= opt.min_parallax_deg)) return false;
     // Horizontal enough for a left-right rectification (the rectifier's assumption).
-    if (std::abs(c1.x()) < std::abs(c1.y())) return false;
+    if (std::abs(c1.x()) < std::abs(c1.y())) {
+      spdlog::debug("two-view: {}: not horizontal", why);
+      return false;
+    }
     const bool first_left = c1.x() > 0;
     StereoCalibration calib;
     calib.left = calib.right = Intrinsics(cam);
     calib.R = first_left ? Re : Eigen::Matrix3d(Re.transpose());
     calib.T = first_left ? te : Eigen::Vector3d(-Re.transpose() * te);
-    const StereoRectifier rect(calib);
+    RectifierOptions ro;
+    ro.alpha = opt.rectify_alpha;
+    const StereoRectifier rect(calib, ro);
     const RectifiedGeometry& g = rect.Geometry();
     cv::Mat lr, rr;
     rect.Rectify(first_left ? first : img, first_left ? img : first, &lr, &rr);
@@ -214,7 +220,10 @@ struct TwoViewInitializer::Impl {
                   "frame %d: %zu corners, %d inliers (%.2f), parallax %.2f deg, dense depth on %.2f of the pixels, "
                   "median |dense / triangulated - 1| %.3f over %zu corners",
                   frames - 1, cur.size(), n, share, parallax, density, agree, ratio.size());
-    if (density < 0.2 || !(agree < 0.05)) return false;
+    if (density < 0.2 || !(agree < 0.05)) {
+      spdlog::debug("two-view: rejected {}", why);
+      return false;
+    }
     depth = WarpInverseDepth(cam, d.idepth, d.var, cam, Sim3(), true);
     second_from_first = SE3(Re, te);
     second = frames - 1;
