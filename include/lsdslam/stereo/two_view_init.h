@@ -18,15 +18,18 @@
 namespace serdp::lsdslam::stereo {
 
 struct TwoViewInitOptions {
-  int max_corners = 800;          // tracked from the first frame (Shi-Tomasi)
-  double min_parallax_deg = 5;    // median triangulation angle of the inliers to accept a pair
+  int max_corners = 800;  // tracked from the first frame (Shi-Tomasi)
+  // Median triangulation angle of the inliers to accept a pair. On the sim orbit (320x240) 5 deg
+  // gave 15.7 mm of Sim(3) ATE, 7-9 deg 6-10 mm, 10 deg 9.5 (21.3 at 640x480), 12 deg 4.3 (6.5).
+  double min_parallax_deg = 12;
   double min_inlier_share = 0.5;  // of the corners still tracked
   int min_inliers = 80;
   double ransac_px = 1.0;  // essential-matrix RANSAC threshold, per 320 px of width
   // cv::stereoRectify alpha of the pair: 0 keeps only pixels valid in both, which beyond ~8 deg
   // of rotation leaves too little of the first frame; 0.5 kept a third of it matched.
   double rectify_alpha = 0.5;
-  double sigma_d_px = 0.5;  // disparity noise of a confident SGM match
+  double min_density = 0.1;  // share of the first frame's pixels the pair must give a depth
+  double sigma_d_px = 0.5;   // disparity noise of a confident SGM match
   void Validate() const;
 };
 

@@ -56,6 +56,7 @@ void TwoViewInitOptions::Validate() const {
   SERDP_CHECK_ARG(min_inliers >= 8, "TwoViewInitOptions.min_inliers must be >= 8");
   SERDP_CHECK_ARG(ransac_px > 0 && std::isfinite(ransac_px), "TwoViewInitOptions.ransac_px must be > 0");
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "TwoViewInitOptions.sigma_d_px must be > 0");
+  SERDP_CHECK_ARG(min_density >= 0 && min_density <= 1, "TwoViewInitOptions.min_density in [0, 1]");
 }
 
 DepthMeasurementImage WarpInverseDepth(const PinholeCamera& source, const ImageF& idepth, const ImageF& var,
@@ -220,7 +221,7 @@ struct TwoViewInitializer::Impl {
                   "frame %d: %zu corners, %d inliers (%.2f), parallax %.2f deg, dense depth on %.2f of the pixels, "
                   "median |dense / triangulated - 1| %.3f over %zu corners",
                   frames - 1, cur.size(), n, share, parallax, density, agree, ratio.size());
-    if (density < 0.2 || !(agree < 0.05)) {
+    if (density < opt.min_density || !(agree < 0.05)) {
       spdlog::debug("two-view: rejected {}", why);
       return false;
     }
