@@ -132,8 +132,8 @@ MonoRun RunMono(bool stereo_init, MonoInit init) {
 }
 
 // Honest mono, the default (--mono): the first keyframe's depth from two views of the left
-// camera (lsdslam/stereo/two_view_init.h), the buffered frames tracked from it. Measured 15.7 mm
-// here (13.0 mm at 640x480), docs/lsdslam.md, "Mono under head lights".
+// camera (lsdslam/stereo/two_view_init.h), the buffered frames tracked from it. Measured 2.7 mm
+// here (6.5 mm at 640x480), docs/lsdslam.md, "Mono under head lights".
 TEST(StereoSlamMonoHeadLights, TwoViewInitialization) {
   const MonoRun r = RunMono(false, StereoSlamOptions{}.mono_init);
   ASSERT_EQ(StereoSlamOptions{}.mono_init, MonoInit::kTwoView);
