@@ -113,6 +113,13 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("mono_init_max_frames", mono_init_max_frames);
   y.Field("mono_bootstrap_baseline", mono_bootstrap_baseline);
   y.Field("mono_bootstrap_keyframe", mono_bootstrap_keyframe);
+  y.Field("two_view_max_corners", two_view.max_corners);
+  y.Field("two_view_min_parallax_deg", two_view.min_parallax_deg);
+  y.Field("two_view_min_inlier_share", two_view.min_inlier_share);
+  y.Field("two_view_min_inliers", two_view.min_inliers);
+  y.Field("two_view_ransac_px", two_view.ransac_px);
+  y.Field("two_view_rectify_alpha", two_view.rectify_alpha);
+  y.Field("two_view_min_density", two_view.min_density);
 }
 
 // Adds the static-stereo measurement to keyframes whose frame did not carry one (mode
@@ -412,7 +419,12 @@ void StereoSlam::Impl::Start(std::shared_ptr<const DepthMeasurementImage> seed) 
 
 void StereoSlam::Finish() {
   Impl& s = *impl_;
-  if (s.boot && !s.boot_frames.empty()) s.Start(s.two_view ? nullptr : s.BootstrapSeed());
+  if (s.boot && !s.boot_frames.empty()) {
+    if (s.two_view)
+      spdlog::warn("stereo_slam: mono two-view initialisation found no pair in the {} frames (last: {}); random depth",
+                   s.boot_frames.size(), s.two_view->Describe());
+    s.Start(s.two_view ? nullptr : s.BootstrapSeed());
+  }
   impl_->Sys().Finish();
 }
 
