@@ -5,6 +5,7 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <unordered_map>
 #include <vector>
 
 #include "fusion/voxel_grid.h"
@@ -42,6 +43,14 @@ struct VisualOptions {
   float min_quality_occlusion = 0.5f;  // only depth maps this good mark occlusion
   float min_quality_confident = 0.7f;  // ... and count their hits in Voxel::vision_confident
   float min_quality = 0.05f;           // below this the observation is skipped
+  // Thin surface (TSDF-like): every ray also averages its signed distance to the measured
+  // surface (in front > 0) over the voxels within the truncation of it; Finish() then keeps a
+  // camera hit only where that average crosses zero (a 6-neighbour has the other sign). Hits the averaged surface lies
+  // in front of or behind -- the depth noise smear of a floor seen at grazing angles -- stop counting as camera
+  // surface.
+  bool thin_surface = false;
+  double tsdf_truncation_voxels = 3.0;  // truncation = max(this x voxel, tsdf_truncation_sigmas x sigma_z)
+  double tsdf_truncation_sigmas = 1.0;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -53,15 +62,30 @@ struct VisualUpdateStats {
   bool skipped = false;
 };
 
+struct ThinSurfaceStats {
+  size_t hits = 0;     // voxels with camera hits
+  size_t demoted = 0;  // of those, not on the averaged surface
+};
+
 class VisualIntegrator {
  public:
   VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds);
   VisualUpdateStats Integrate(const DepthObservation& obs);
+  // VisualOptions::thin_surface: after the last depth map (before the sonar, whose shadows
+  // read the camera surfaces), demote the camera hits off the averaged surface to water
+  // (vision log-odds clamp_min). Without thin_surface it does nothing.
+  ThinSurfaceStats Finish();
+  // The averaged signed distance (m, in front > 0) of a voxel; false when no ray reached it.
+  bool SignedDistance(const VoxelKey& k, float* d) const;
 
  private:
+  struct Tsdf {
+    float sum = 0, weight = 0;
+  };
   VoxelGrid& grid_;
   VisualOptions options_;
   Eigen::AlignedBox3d bounds_;
+  std::unordered_map<VoxelKey, Tsdf, VoxelKeyHash> tsdf_;
 };
 
 }  // namespace serdp::fusion

@@ -432,6 +432,9 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       ++(vs.skipped ? st.depth_maps_skipped : st.depth_maps_fused);
       if (!vs.skipped && kf != keyframe_maps.end()) ++st.depth_maps_from_slam;
     }
+    const ThinSurfaceStats thin = visual.Finish();
+    if (thin.hits)
+      spdlog::info("thin surface: {} of {} camera hit voxels off the averaged surface", thin.demoted, thin.hits);
     if (!options.poses)
       st.frames = std::max(st.frames, index);
     else

@@ -24,6 +24,7 @@ void VisualOptions::Validate() const {
   SERDP_CHECK_ARG(pixel_stride >= 1, "pixel_stride >= 1");
   SERDP_CHECK_ARG(occlusion_depth >= 0, "occlusion_depth must be >= 0, got ", occlusion_depth);
   SERDP_CHECK_ARG(max_depth > 0 && max_sigma_voxels > 0 && default_variance > 0, "visual limits must be positive");
+  SERDP_CHECK_ARG(tsdf_truncation_voxels > 0 && tsdf_truncation_sigmas >= 0, "tsdf truncation must be positive");
 }
 
 void VisualOptions::Describe(YamlWriter& y) const {
@@ -39,6 +40,9 @@ void VisualOptions::Describe(YamlWriter& y) const {
   y.Field("min_quality_occlusion", min_quality_occlusion);
   y.Field("min_quality_confident", min_quality_confident);
   y.Field("min_quality", min_quality);
+  y.Field("thin_surface", thin_surface);
+  y.Field("tsdf_truncation_voxels", tsdf_truncation_voxels);
+  y.Field("tsdf_truncation_sigmas", tsdf_truncation_sigmas);
 }
 
 VisualIntegrator::VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds)
@@ -77,6 +81,18 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       if (bounds_.contains(pw)) {
         float& d = delta[grid_.KeyOf(pw)];
         d = std::max(d, static_cast<float>(options_.log_odds_occupied * w));
+      }
+      if (options_.thin_surface) {
+        const Eigen::Vector3d dir = (pw - origin).normalized();
+        const double mu = std::max(options_.tsdf_truncation_voxels * vs, options_.tsdf_truncation_sigmas * sigma_z);
+        const auto wf = static_cast<float>(w);
+        for (double s = -mu; s <= mu; s += 0.5 * vs) {
+          const Eigen::Vector3d p = pw + s * dir;
+          if (!bounds_.contains(p)) continue;
+          Tsdf& t = tsdf_[grid_.KeyOf(p)];
+          t.sum -= wf * static_cast<float>(s);  // in front of the surface (s < 0): positive
+          t.weight += wf;
+        }
       }
       if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion) {
         const Eigen::Vector3d dir = (pw - origin).normalized();
@@ -118,6 +134,38 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     ++(d > 0 ? stats.voxels_occupied : stats.voxels_free);
   }
   return stats;
+}
+
+bool VisualIntegrator::SignedDistance(const VoxelKey& k, float* d) const {
+  const auto it = tsdf_.find(k);
+  if (it == tsdf_.end() || !(it->second.weight > 0)) return false;
+  *d = it->second.sum / it->second.weight;
+  return true;
+}
+
+ThinSurfaceStats VisualIntegrator::Finish() {
+  ThinSurfaceStats st;
+  if (!options_.thin_surface) return st;
+  // Both voxels of a 6-neighbour pair whose averaged distances differ in sign hold the surface
+  // (one voxel of each pair thins it to holes and loses the one-voxel tolerance's support).
+  auto on_surface = [&](const VoxelKey& k, float d) {
+    static constexpr int kN[6][3] = {{1, 0, 0}, {-1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}, {0, 0, -1}};
+    for (const auto& o : kN) {
+      float dn = 0;
+      if (SignedDistance({k.x + o[0], k.y + o[1], k.z + o[2]}, &dn) && (dn > 0) != (d > 0)) return true;
+    }
+    return false;
+  };
+  std::vector<VoxelKey> demote;
+  grid_.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (v.vision_occupied == 0) return;
+    ++st.hits;
+    float d = 0;
+    if (SignedDistance(k, &d) && !on_surface(k, d)) demote.push_back(k);
+  });
+  for (const auto& k : demote) grid_.FindMutable(k)->vision_log_odds = grid_.options().clamp_min;
+  st.demoted = demote.size();
+  return st;
 }
 
 }  // namespace serdp::fusion

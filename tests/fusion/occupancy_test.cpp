@@ -192,12 +192,55 @@ TEST(Occupancy, VisionAndSonarTogetherBeatEitherAlone) {
       // Cameras see only the front half of the orbit (optics lost for the rest).
       if (vision && i % 18 < 6) visual.Integrate(RenderDepth(views[i]));
     }
+    visual.Finish();
     return EvaluateSurface(grid, SphereSurface(), kObjectRegion);
   };
   const SurfaceMetrics s = run(true, false), v = run(false, true), f = run(true, true);
   std::printf("IoU sonar %.3f vision %.3f fused %.3f\n", s.iou, v.iou, f.iou);
   EXPECT_GT(f.iou, s.iou);
   EXPECT_GT(f.iou, v.iou);
+}
+
+// Issue 20: depth noise on a floor seen at grazing angles leaves camera hits below it that no
+// ray carves (the rays end at the floor); the thin surface (VisualOptions::thin_surface) keeps
+// only the hits where the rays' averaged signed distance crosses zero.
+TEST(Occupancy, ThinSurfaceDropsTheFloorSmearBelowTheSurface) {
+  auto run = [](bool thin, size_t* below, size_t* floor) {
+    VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01});
+    VisualOptions vo;
+    vo.thin_surface = thin;
+    VisualIntegrator visual(grid, vo, kBounds);
+    std::mt19937 rng(11);
+    std::normal_distribution<double> noise(0.0, 0.015);  // depth noise, m
+    for (const auto& view : Views()) {
+      DepthObservation obs = RenderDepth(view);
+      for (size_t i = 0; i < obs.inverse_depth.size(); ++i) {
+        if (!(obs.inverse_depth[i] > 0)) continue;
+        const double z = 1.0 / obs.inverse_depth[i], zn = std::max(0.05, z + noise(rng));
+        obs.inverse_depth[i] = static_cast<float>(1.0 / zn);
+        obs.inverse_depth_variance[i] = static_cast<float>(std::pow(0.015 / (zn * zn), 2));
+      }
+      visual.Integrate(obs);
+    }
+    visual.Finish();
+    *below = *floor = 0;
+    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+      if (!grid.IsOccupied(k, v)) return;
+      const Eigen::Vector3d c = grid.CenterOf(k);
+      if ((c - kCentre).norm() < kRadius + 0.03) return;  // the sphere and its base
+      if (c.y() > kFloor + 0.015) ++*below;               // y is down: more than one voxel under the floor
+      if (std::abs(c.y() - kFloor) <= 0.015) ++*floor;
+    });
+    return EvaluateSurface(grid, SphereSurface(), kObjectRegion);
+  };
+  size_t below_counts = 0, floor_counts = 0, below_thin = 0, floor_thin = 0;
+  const SurfaceMetrics counts = run(false, &below_counts, &floor_counts), thin = run(true, &below_thin, &floor_thin);
+  std::printf("hit counting: below the floor %zu, on it %zu, sphere IoU %.3f; thin surface: %zu, %zu, %.3f\n",
+              below_counts, floor_counts, counts.iou, below_thin, floor_thin, thin.iou);
+  EXPECT_GT(below_counts, 1000u);
+  EXPECT_LT(below_thin, below_counts / 10);
+  EXPECT_GT(floor_thin, floor_counts * 9 / 10);
+  EXPECT_GT(thin.iou, counts.iou + 0.05);  // measured 0.872 -> 0.990
 }
 
 // Issue 22's contract for file pipelines: the acoustic update on TBB threads (each block owned

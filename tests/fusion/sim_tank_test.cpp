@@ -236,6 +236,7 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
       d.obs.quality = static_cast<float>(std::min(1.0, d.density / std::max(clear_density, 1e-6)));
       visual.Integrate(d.obs);
     }
+  visual.Finish();
   // After the depth maps: their surfaces cast the acoustic shadows.
   if (sonar)
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);

@@ -1,6 +1,6 @@
 // serdp_fuse: sonar (+ vision) occupancy fusion on a data set; --bench runs bench/fusion.
 //   serdp_fuse INPUT -o DIR [--poses TRAJ.tum] [--extrinsic E.yaml] [--calib C.yaml] [--scene S.ply] [--voxel M]
-//              [--no-vision | --no-sonar] [--left-topic T ...] [--export-mcap OUT.mcap]
+//              [--no-vision | --no-sonar] [--thin-surface] [--left-topic T ...] [--export-mcap OUT.mcap]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
 // Contract and outputs: docs/fusion.md.
 #include <CLI/CLI.hpp>
@@ -54,7 +54,7 @@ struct FuseArgs {
   bool quiet = false, force = false;
   double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
-  bool voxels_csv = false;
+  bool voxels_csv = false, thin_surface = false;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -82,6 +82,7 @@ int Fuse(const FuseArgs& a) {
   o.stop = a.stop;
   o.max_memory_mb = a.max_memory_mb;
   o.topics = a.topics;
+  o.visual.thin_surface = a.thin_surface;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   if (!a.mcap.empty())
@@ -203,6 +204,8 @@ int Run(int argc, char** argv) {
                  "pings up to this many seconds past either end of the trajectory use the end pose (the last good "
                  "pose when the optics are lost); farther ones are skipped and counted")
       ->check(CLI::NonNegativeNumber);
+  app.add_flag("--thin-surface", fa.thin_surface,
+               "camera hits only where the rays' averaged signed distance crosses zero (docs/fusion.md)");
   app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
   tools::AddTopicFlags(app, fa.topics);
   app.add_option(
