@@ -204,7 +204,8 @@ std::string RunBenchmark(const BenchOptions& bo) {
   fs::create_directories(dir);
   std::ostringstream js;
   js << "{\n  \"codec\": \"" << bo.codec << "\", \"profile\": \"" << bo.profile << "\", \"fps\": " << bo.fps
-     << ", \"seconds\": " << bo.seconds << ", \"sonar_hz\": " << bo.sonar_hz << ", \"queue\": " << bo.queue_depth << ",\n  \"sustained\": [\n";
+     << ", \"seconds\": " << bo.seconds << ", \"sonar_hz\": " << bo.sonar_hz << ", \"queue\": " << bo.queue_depth
+     << ",\n  \"sustained\": [\n";
   std::string best = "none";
   bool first = true;
   std::vector<std::array<cv::Mat, 2>> largest;

@@ -36,7 +36,8 @@ int Run(int argc, char** argv) {
                  "then record N consecutive 640x480 orbit frames with the station's live SLAM (--ui --slam): "
                  "the file must stay lossless, the SLAM reports what it took and skipped")
       ->check(CLI::Range(0, 100000));
-  app.add_option("--queue", bo.queue_depth, "capture samples buffered in front of the encoders (serdp_recorder --queue)")
+  app.add_option("--queue", bo.queue_depth,
+                 "capture samples buffered in front of the encoders (serdp_recorder --queue)")
       ->capture_default_str()
       ->check(CLI::Range(1, 100000));
   app.add_flag("-v", verbosity, "more logging (-vv trace)");

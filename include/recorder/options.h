@@ -33,9 +33,11 @@ struct RecorderOptions {
   bool start_paused = false;         // wait for SIGUSR1 (the \ key, the station) before recording
   // Stop cleanly when free space would drop below this (plus room for finalizing).
   int64_t min_free_mb = 256;
-  bool display = false;     // preview window (only when a display exists)
-  bool live_view = false;   // keep the latest frames and ping for Recorder::LatestFrames (--ui)
-  size_t queue_depth = 16;  // capture samples buffered in front of the encoders
+  bool display = false;    // preview window (only when a display exists)
+  bool live_view = false;  // keep the latest frames and ping for Recorder::LatestFrames (--ui)
+  // Capture samples buffered in front of the encoders: 2 s at 30 fps, so a transient slowdown of
+  // the encoders is absorbed in memory instead of dropped (1080p stereo, 8-bit: up to ~750 MB).
+  size_t queue_depth = 60;
   double status_interval_s = 1.0;
   bool status_line = true;       // the once-per-interval status line on stderr (-q: off)
   uint8_t camera_address = 255;  // camera-control destination: 1, 2 or 255 (all)

@@ -56,6 +56,10 @@ struct LiveStatus {
   std::vector<int64_t> frames;  // per track, taken by the writer
   int64_t samples_captured = 0;
   std::map<std::string, int64_t> drops;  // reason -> count (only non-zero), the summary's names
+  // Capture samples waiting for the encoders, and the queue's depth (--queue): a filling queue
+  // means the encoders are behind, before anything is dropped.
+  int64_t capture_queue = 0;
+  int64_t capture_queue_capacity = 0;
   int64_t file_bytes = 0;
   int64_t disk_free_bytes = -1;  // of the output directory; -1 unknown
   bool sonar = false;            // a sonar is configured

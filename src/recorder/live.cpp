@@ -37,6 +37,10 @@ LiveStatus Recorder::Status() const {
   s.size = m.info.size;
   s.fps = m.info.fps;
   s.samples_captured = m.captured.load();
+  if (m.queue) {
+    s.capture_queue = static_cast<int64_t>(m.queue->size());
+    s.capture_queue_capacity = static_cast<int64_t>(m.queue->capacity());
+  }
   auto w = m.Writer();
   videoencoder::WriterStats st;
   if (w) {

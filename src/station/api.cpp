@@ -255,6 +255,7 @@ std::string Api::StatusJson(const StationStats& stats) {
   j.Member("stopping", s.stopping).Member("file", s.file).Member("duration_s", s.duration_s);
   j.Member("camera", s.camera).Member("cameras", s.cameras).Member("width", s.size.width);
   j.Member("height", s.size.height).Member("fps", s.fps).Member("samples_captured", s.samples_captured);
+  j.Member("capture_queue", s.capture_queue).Member("capture_queue_capacity", s.capture_queue_capacity);
   j.Key("frames").BeginObject();
   for (size_t i = 0; i < s.frames.size(); ++i) j.Member(s.track_names[i], s.frames[i]);
   j.EndObject().Key("drops").BeginObject();

@@ -77,14 +77,16 @@ void Station::Impl::PreviewLoop() {
       }
       if (now >= next_preview) {
         // The encoders' backlog (not a source's own late frames): what the previews compete with.
-        const auto status_drops = rec.Status().drops;
-        const auto q = status_drops.find("capture_queue_full");
-        const int64_t drops = q == status_drops.end() ? 0 : q->second;
+        // A queue more than a quarter full means the encoders are behind: yield before they drop.
+        const recorder::LiveStatus rs = rec.Status();
+        const auto q = rs.drops.find("capture_queue_full");
+        const int64_t drops = q == rs.drops.end() ? 0 : q->second;
         const bool dropping = last_drops >= 0 && drops > last_drops;
+        const bool behind = rs.capture_queue_capacity > 0 && rs.capture_queue * 4 > rs.capture_queue_capacity;
         last_drops = drops;
-        backoff = dropping ? std::min(backoff * 2, 8) : std::max(backoff / 2, 1);
+        backoff = dropping || behind ? std::min(backoff * 2, 8) : std::max(backoff / 2, 1);
         next_preview = now + preview_period * backoff;
-        if (dropping) {
+        if (dropping || behind) {
           previews_deferred.fetch_add(1);
           continue;
         }
