@@ -93,7 +93,11 @@ class DepthMap {
   int width_, height_;
   FramePtr keyframe_;
   std::vector<DepthHypothesis> hyp_;
-  std::vector<DepthHypothesis> scratch_;  // output buffer of Regularize / FillHoles
+  // Regularize / FillHoles read a snapshot of the EKF state as planes (4 B per pixel each,
+  // not the 32 B hypothesis) so the 5x5 windows vectorise across x and write in place.
+  void SnapshotPlanes();
+  std::vector<float> plane_idepth_, plane_var_;
+  std::vector<int> plane_validity_, plane_valid_;
   int num_updates_ = 0;
   bool reactivated_ = false;
   std::mt19937 rng_;

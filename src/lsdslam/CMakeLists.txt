@@ -6,5 +6,5 @@ serdp_add_library(NAME lsdslam
   PACKAGES Eigen3 OpenCV TBB Ceres spdlog)
 # The tracking inner loops are written 4-wide (Eigen packets); -O3 lets GCC unroll the
 # fixed-size accumulation loops (-O2 keeps the accumulators in memory) and vectorise the
-# pyramid/gradient loops (-O2 uses GCC's very-cheap vectoriser model).
-set_source_files_properties(se3_tracker.cpp frame.cpp PROPERTIES COMPILE_OPTIONS "-O3")
+# pyramid/gradient and depth-map window loops (-O2 uses GCC's very-cheap vectoriser model).
+set_source_files_properties(se3_tracker.cpp frame.cpp depth_map.cpp PROPERTIES COMPILE_OPTIONS "-O3")

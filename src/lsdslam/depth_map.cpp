@@ -1,5 +1,6 @@
 #include "lsdslam/depth_map.h"
 
+#include <emmintrin.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -489,77 +490,136 @@ void DepthMap::Finalize() {
   WriteToKeyframe();
 }
 
+void DepthMap::SnapshotPlanes() {
+  // Padded so the last 4-lane group of the last row may read past the row end.
+  const size_t n = hyp_.size() + 8;
+  plane_idepth_.assign(n, 0.f);
+  plane_var_.assign(n, 1.f);
+  plane_validity_.assign(n, 0);
+  plane_valid_.assign(n, 0);
+  // Invalid pixels get var 1 so masked-out lanes never divide by zero.
+  ForRows(opt_.parallel_loops, 0, height_, [&](int y) {
+    const size_t i0 = static_cast<size_t>(y) * width_;
+    for (size_t i = i0; i < i0 + static_cast<size_t>(width_); ++i) {
+      const DepthHypothesis& h = hyp_[i];
+      if (!h.valid) continue;
+      plane_valid_[i] = -1;
+      plane_idepth_[i] = h.idepth;
+      plane_var_[i] = h.var;
+      plane_validity_[i] = h.validity;
+    }
+  });
+}
+
+// Both loops: 4 pixels per SSE2 group, each summing its 25 neighbours in the scalar order
+// (dy, dx) and adding exact zeros for the skipped ones, so the result is bit-identical to the
+// per-pixel loop (no FMA: SSE2 has none). Reads come from the snapshot, writes go in place.
 void DepthMap::Regularize(bool remove_occlusions) {
   const float reg_var = 0.075f * 0.075f * opt_.depth_smoothing_factor * opt_.depth_smoothing_factor;
-  scratch_ = hyp_;  // reuses its capacity: no fresh pages per call
-  std::vector<DepthHypothesis>& out = scratch_;
+  SnapshotPlanes();
+  const float* pid = plane_idepth_.data();
+  const float* pvar = plane_var_.data();
+  const int* pval = plane_validity_.data();
+  const int* pok = plane_valid_.data();
+  const __m128 dfs = _mm_set1_ps(opt_.diff_fac_smoothing);
+  const __m128i occ = _mm_set1_epi32(remove_occlusions ? -1 : 0);
   auto row = [&](int y) {
-    for (int x = 2; x < width_ - 2; ++x) {
-      const DepthHypothesis& c = at(x, y);
-      if (!c.valid) continue;
-      float sw = 0, swd = 0;
-      int val_sum = 0, n_occ = 0, n_comp = 0;
+    for (int x = 2; x < width_ - 2; x += 4) {
+      const size_t c = static_cast<size_t>(y) * width_ + x;
+      const __m128 cid = _mm_loadu_ps(pid + c), cvar = _mm_loadu_ps(pvar + c);
+      __m128 sw = _mm_setzero_ps(), swd = _mm_setzero_ps();
+      __m128i val_sum = _mm_setzero_si128(), n_occ = _mm_setzero_si128(), n_comp = _mm_setzero_si128();
       for (int dy = -2; dy <= 2; ++dy)
         for (int dx = -2; dx <= 2; ++dx) {
-          const DepthHypothesis& nb = at(x + dx, y + dy);
-          if (!nb.valid) continue;
-          const float diff = nb.idepth - c.idepth;
-          if (opt_.diff_fac_smoothing * diff * diff > nb.var + c.var) {
-            if (remove_occlusions && nb.idepth > c.idepth) ++n_occ;
-            continue;
-          }
-          ++n_comp;
-          val_sum += nb.validity;
-          const float w = 1.f / (nb.var + (dx * dx + dy * dy) * reg_var);
-          sw += w;
-          swd += w * nb.idepth;
+          const __m128 dvar = _mm_set1_ps(static_cast<float>(dx * dx + dy * dy) * reg_var);
+          const size_t i = c + static_cast<size_t>(static_cast<std::ptrdiff_t>(dy) * width_ + dx);
+          const __m128 nid = _mm_loadu_ps(pid + i), nvar = _mm_loadu_ps(pvar + i);
+          const __m128i ok = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pok + i));
+          const __m128i nval = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pval + i));
+          const __m128 diff = _mm_sub_ps(nid, cid);
+          const __m128 far = _mm_cmpgt_ps(_mm_mul_ps(_mm_mul_ps(dfs, diff), diff), _mm_add_ps(nvar, cvar));
+          const __m128i fari = _mm_castps_si128(far);
+          const __m128i use = _mm_andnot_si128(fari, ok);
+          const __m128i nearer = _mm_castps_si128(_mm_cmpgt_ps(nid, cid));
+          n_occ = _mm_sub_epi32(n_occ, _mm_and_si128(_mm_and_si128(ok, fari), _mm_and_si128(nearer, occ)));
+          n_comp = _mm_sub_epi32(n_comp, use);
+          val_sum = _mm_add_epi32(val_sum, _mm_and_si128(use, nval));
+          const __m128 usef = _mm_castsi128_ps(use);
+          const __m128 w = _mm_div_ps(_mm_set1_ps(1.f), _mm_add_ps(nvar, dvar));
+          sw = _mm_add_ps(sw, _mm_and_ps(usef, w));
+          swd = _mm_add_ps(swd, _mm_and_ps(usef, _mm_mul_ps(w, nid)));
         }
-      DepthHypothesis& o = out[static_cast<size_t>(y) * width_ + x];
-      if (val_sum < opt_.val_sum_min_for_keep || (remove_occlusions && n_occ > n_comp)) {
-        o.valid = false;
-        --o.blacklist;
-        continue;
+      alignas(16) float a_sw[4], a_swd[4];
+      alignas(16) int a_val[4], a_occ[4], a_comp[4];
+      _mm_store_ps(a_sw, sw);
+      _mm_store_ps(a_swd, swd);
+      _mm_store_si128(reinterpret_cast<__m128i*>(a_val), val_sum);
+      _mm_store_si128(reinterpret_cast<__m128i*>(a_occ), n_occ);
+      _mm_store_si128(reinterpret_cast<__m128i*>(a_comp), n_comp);
+      for (int j = 0; j < 4 && x + j < width_ - 2; ++j) {
+        if (!pok[c + j]) continue;
+        DepthHypothesis& o = hyp_[c + j];
+        if (a_val[j] < opt_.val_sum_min_for_keep || (remove_occlusions && a_occ[j] > a_comp[j])) {
+          o.valid = false;
+          --o.blacklist;
+          continue;
+        }
+        o.idepth_smoothed = a_swd[j] / a_sw[j];
+        o.var_smoothed = 1.f / a_sw[j];
       }
-      o.idepth_smoothed = swd / sw;
-      o.var_smoothed = 1.f / sw;
     }
   };
   ForRows(opt_.parallel_loops, 2, height_ - 2, row);
-  hyp_.swap(scratch_);
 }
 
 void DepthMap::FillHoles() {
-  scratch_ = hyp_;  // reuses its capacity: no fresh pages per call
-  std::vector<DepthHypothesis>& out = scratch_;
+  SnapshotPlanes();
+  const float* pid = plane_idepth_.data();
+  const float* pvar = plane_var_.data();
+  const int* pval = plane_validity_.data();
+  const int* pok = plane_valid_.data();
   const ImageF& mg = keyframe_->max_gradient(0);
   auto row = [&](int y) {
-    for (int x = 2; x < width_ - 2; ++x) {
-      const DepthHypothesis& c = at(x, y);
-      if (c.valid || mg(x, y) < opt_.min_use_grad) continue;
-      int val_sum = 0;
-      float sw = 0, swd = 0;
+    for (int x = 2; x < width_ - 2; x += 4) {
+      const size_t c = static_cast<size_t>(y) * width_ + x;
+      const int nj = std::min(4, width_ - 2 - x);
+      bool any = false;  // most groups have no hole to fill
+      for (int j = 0; j < nj; ++j) any |= !pok[c + j] && mg(x + j, y) >= opt_.min_use_grad;
+      if (!any) continue;
+      __m128 sw = _mm_setzero_ps(), swd = _mm_setzero_ps();
+      __m128i val_sum = _mm_setzero_si128();
       for (int dy = -2; dy <= 2; ++dy)
         for (int dx = -2; dx <= 2; ++dx) {
-          const DepthHypothesis& nb = at(x + dx, y + dy);
-          if (!nb.valid) continue;
-          val_sum += nb.validity;
-          const float w = 1.f / nb.var;
-          sw += w;
-          swd += w * nb.idepth;
+          const size_t i = c + static_cast<size_t>(static_cast<std::ptrdiff_t>(dy) * width_ + dx);
+          const __m128 nid = _mm_loadu_ps(pid + i), nvar = _mm_loadu_ps(pvar + i);
+          const __m128i ok = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pok + i));
+          const __m128i nval = _mm_loadu_si128(reinterpret_cast<const __m128i*>(pval + i));
+          val_sum = _mm_add_epi32(val_sum, _mm_and_si128(ok, nval));
+          const __m128 okf = _mm_castsi128_ps(ok);
+          const __m128 w = _mm_div_ps(_mm_set1_ps(1.f), nvar);
+          sw = _mm_add_ps(sw, _mm_and_ps(okf, w));
+          swd = _mm_add_ps(swd, _mm_and_ps(okf, _mm_mul_ps(w, nid)));
         }
-      const int need =
-          c.blacklist < opt_.min_blacklist ? opt_.val_sum_min_for_unblacklist : opt_.val_sum_min_for_create;
-      if (val_sum <= need || sw <= 0) continue;
-      DepthHypothesis& o = out[static_cast<size_t>(y) * width_ + x];
-      o.valid = true;
-      o.idepth = o.idepth_smoothed = swd / sw;
-      o.var = o.var_smoothed = opt_.var_random_init_initial;
-      o.validity = 0;
-      o.blacklist = 0;
+      alignas(16) float a_sw[4], a_swd[4];
+      alignas(16) int a_val[4];
+      _mm_store_ps(a_sw, sw);
+      _mm_store_ps(a_swd, swd);
+      _mm_store_si128(reinterpret_cast<__m128i*>(a_val), val_sum);
+      for (int j = 0; j < nj; ++j) {
+        if (pok[c + j] || mg(x + j, y) < opt_.min_use_grad) continue;
+        DepthHypothesis& o = hyp_[c + j];
+        const int need =
+            o.blacklist < opt_.min_blacklist ? opt_.val_sum_min_for_unblacklist : opt_.val_sum_min_for_create;
+        if (a_val[j] <= need || a_sw[j] <= 0) continue;
+        o.valid = true;
+        o.idepth = o.idepth_smoothed = a_swd[j] / a_sw[j];
+        o.var = o.var_smoothed = opt_.var_random_init_initial;
+        o.validity = 0;
+        o.blacklist = 0;
+      }
     }
   };
   ForRows(opt_.parallel_loops, 2, height_ - 2, row);
-  hyp_.swap(scratch_);
 }
 
 void DepthMap::WriteToKeyframe() {
