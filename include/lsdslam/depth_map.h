@@ -83,9 +83,17 @@ class DepthMap {
  private:
   // Epipolar line search for keyframe pixel (x, y) in `mf`; 0 on success, -1 out of bounds /
   // line too short, -2 ambiguous, -3 no good match, -4 bad epipolar geometry.
-  int LineStereo(int x, int y, float prior, float min_idepth, float max_idepth, const MappingFrame& mf, float* idepth,
-                 float* var, float* epl_length) const;
-  void ObservePixel(int x, int y, const std::vector<MappingFrame>& frames, DepthMapStats* stats);
+  // Per-frame epipolar geometry, computed once per update (not per pixel).
+  struct EplGeometry {
+    Eigen::Matrix3f R;  // frame_from_kf rotation
+    Eigen::Vector3f t;  // frame_from_kf translation
+    Eigen::Vector3f c;  // frame centre in keyframe coordinates
+  };
+  static EplGeometry Geometry(const MappingFrame& mf);
+  int LineStereo(int x, int y, float prior, float min_idepth, float max_idepth, const MappingFrame& mf,
+                 const EplGeometry& g, float* idepth, float* var, float* epl_length) const;
+  void ObservePixel(int x, int y, const std::vector<MappingFrame>& frames, const std::vector<EplGeometry>& geo,
+                    DepthMapStats* stats);
   DepthHypothesis& H(int x, int y) { return hyp_[static_cast<size_t>(y) * width_ + x]; }
 
   PinholeCamera camera_;

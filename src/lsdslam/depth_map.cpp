@@ -96,15 +96,23 @@ int DepthMap::NumValid() const {
   return static_cast<int>(std::count_if(hyp_.begin(), hyp_.end(), [](const auto& h) { return h.valid; }));
 }
 
+DepthMap::EplGeometry DepthMap::Geometry(const MappingFrame& mf) {
+  EplGeometry g;
+  g.R = mf.frame_from_kf.rotationMatrix().cast<float>();
+  g.t = mf.frame_from_kf.translation().cast<float>();
+  g.c = -(g.R.transpose() * g.t);
+  return g;
+}
+
 int DepthMap::LineStereo(int x, int y, float prior, float min_idepth, float max_idepth, const MappingFrame& mf,
-                         float* out_idepth, float* out_var, float* epl_length) const {
+                         const EplGeometry& g, float* out_idepth, float* out_var, float* epl_length) const {
   const Frame& kf = *keyframe_;
   const Frame& f = *mf.frame;
   const PinholeCamera& cam = camera_;
-  const Eigen::Matrix3f R = mf.frame_from_kf.rotationMatrix().cast<float>();
-  const Eigen::Vector3f t = mf.frame_from_kf.translation().cast<float>();
+  const Eigen::Matrix3f& R = g.R;
+  const Eigen::Vector3f& t = g.t;
   // Frame centre in keyframe coordinates -> epipolar direction in the keyframe image.
-  const Eigen::Vector3f c = -(R.transpose() * t);
+  const Eigen::Vector3f& c = g.c;
   const float fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;
   float lx = (x - cx) * c.z() - fx * c.x();
   float ly = (y - cy) * c.z() - fy * c.y();
@@ -192,15 +200,34 @@ int DepthMap::LineStereo(int x, int y, float prior, float min_idepth, float max_
   const int n = static_cast<int>(std::floor(len)) + 1;
   float errs[64] = {};
   const int nn = std::min(n, 64);
-  for (int i = 0; i < nn; ++i) {
-    const Eigen::Vector2f cpos = u_far + d * static_cast<float>(i);
-    float e = 0;
-    for (int k = 0; k < 5; ++k) {
-      const Eigen::Vector2f p = cpos + dcorr * static_cast<float>((k - 2) * opt_.gradient_sample_dist);
-      const float r = iff.Interp(p.x(), p.y()) - desc[k];
-      e += r * r;
+  if (opt_.gradient_sample_dist == 1.f) {
+    // Unit sample spacing: the 5-sample windows of neighbouring positions share 4 samples, so
+    // each frame pixel on the line is interpolated once (upstream's rolling window).
+    float smp[64 + 4];
+    for (int m = -2; m <= nn + 1; ++m) {
+      const Eigen::Vector2f p = u_far + d * static_cast<float>(m);
+      smp[m + 2] = iff.Interp(p.x(), p.y());
     }
-    errs[i] = e;
+    const int sg = sign > 0 ? 1 : -1;
+    for (int i = 0; i < nn; ++i) {
+      float e = 0;
+      for (int k = 0; k < 5; ++k) {
+        const float r = smp[i + sg * (k - 2) + 2] - desc[k];
+        e += r * r;
+      }
+      errs[i] = e;
+    }
+  } else {
+    for (int i = 0; i < nn; ++i) {
+      const Eigen::Vector2f cpos = u_far + d * static_cast<float>(i);
+      float e = 0;
+      for (int k = 0; k < 5; ++k) {
+        const Eigen::Vector2f p = cpos + dcorr * static_cast<float>((k - 2) * opt_.gradient_sample_dist);
+        const float r = iff.Interp(p.x(), p.y()) - desc[k];
+        e += r * r;
+      }
+      errs[i] = e;
+    }
   }
   int best = 0;
   for (int i = 1; i < nn; ++i)
@@ -255,16 +282,18 @@ int DepthMap::LineStereo(int x, int y, float prior, float min_idepth, float max_
   return 0;
 }
 
-void DepthMap::ObservePixel(int x, int y, const std::vector<MappingFrame>& frames, DepthMapStats* st) {
+void DepthMap::ObservePixel(int x, int y, const std::vector<MappingFrame>& frames, const std::vector<EplGeometry>& geo,
+                            DepthMapStats* st) {
   DepthHypothesis& h = H(x, y);
   const float mg = keyframe_->max_gradient(0)(x, y);
   const float max_id = 1.f / opt_.min_depth;
   if (!h.valid) {
     if (mg < opt_.min_use_grad || h.blacklist < opt_.min_blacklist) return;
-    const MappingFrame& mf = reactivated_ ? frames.back() : frames.front();
+    const size_t fi = reactivated_ ? frames.size() - 1 : 0;
+    const MappingFrame& mf = frames[fi];
     if (!mf.bad_level1.empty() && mf.bad_level1[static_cast<size_t>(y / 2) * (width_ / 2) + x / 2]) return;
     float rho, var, epl;
-    const int err = LineStereo(x, y, 1.f, 0.f, max_id, mf, &rho, &var, &epl);
+    const int err = LineStereo(x, y, 1.f, 0.f, max_id, mf, geo[fi], &rho, &var, &epl);
     if (err == -2 || err == -3) {
       --h.blacklist;
       ++st->failed;
@@ -284,9 +313,11 @@ void DepthMap::ObservePixel(int x, int y, const std::vector<MappingFrame>& frame
   }
   // Newest frame allowed by the skip logic.
   const MappingFrame* mf = nullptr;
-  for (auto it = frames.rbegin(); it != frames.rend(); ++it)
-    if (it->frame->id() >= h.next_stereo_frame_min_id) {
-      mf = &*it;
+  size_t fi = 0;
+  for (size_t k = frames.size(); k-- > 0;)
+    if (frames[k].frame->id() >= h.next_stereo_frame_min_id) {
+      mf = &frames[k];
+      fi = k;
       break;
     }
   if (!mf) {
@@ -297,7 +328,7 @@ void DepthMap::ObservePixel(int x, int y, const std::vector<MappingFrame>& frame
   float min_id = h.idepth_smoothed - sv, max_idp = std::min(h.idepth_smoothed + sv, max_id);
   if (!opt_.allow_negative_idepths) min_id = std::max(min_id, 0.f);
   float rho, var, epl = 0;
-  const int err = LineStereo(x, y, h.idepth_smoothed, min_id, max_idp, *mf, &rho, &var, &epl);
+  const int err = LineStereo(x, y, h.idepth_smoothed, min_id, max_idp, *mf, geo[fi], &rho, &var, &epl);
   if (err == -1 || err == -4) {
     ++st->out_of_bounds;
     return;
@@ -338,10 +369,13 @@ DepthMapStats DepthMap::Update(const std::vector<MappingFrame>& frames) {
   DepthMapStats total;
   if (frames.empty()) return total;
   const int y0 = 3, y1 = height_ - 3;
+  std::vector<EplGeometry> geo;
+  geo.reserve(frames.size());
+  for (const auto& mf : frames) geo.push_back(Geometry(mf));
   if (opt_.parallel_loops) {
     std::vector<DepthMapStats> rows(static_cast<size_t>(height_));
     ForRows(true, y0, y1, [&](int y) {
-      for (int x = 3; x < width_ - 3; ++x) ObservePixel(x, y, frames, &rows[y]);
+      for (int x = 3; x < width_ - 3; ++x) ObservePixel(x, y, frames, geo, &rows[y]);
     });
     for (const auto& r : rows) {
       total.created += r.created;
@@ -353,7 +387,7 @@ DepthMapStats DepthMap::Update(const std::vector<MappingFrame>& frames) {
     }
   } else {
     for (int y = y0; y < y1; ++y)
-      for (int x = 3; x < width_ - 3; ++x) ObservePixel(x, y, frames, &total);
+      for (int x = 3; x < width_ - 3; ++x) ObservePixel(x, y, frames, geo, &total);
   }
   // Temporal fusion of any external measurements carried by the frames.
   for (const auto& mf : frames)
