@@ -1,0 +1,147 @@
+// serdp_bench_stereo_slam: metric stereo SLAM throughput on a recorded (e.g. serdp_sim) EuRoC
+// set, frames preloaded: sequential, threaded offline and real time (paced at the timestamps,
+// dropping as lsd_slam_cli --realtime), each with fps, process CPU ms per frame, per-stage ms and
+// p50/p99 tracking latency. The peer, measured between the modes in the same run: OpenCV
+// SGBM_3WAY (issue 16's settings, the SLAM's disparity range) on the first rectified pair; every
+// mode prints its CPU ms per frame over that (load-independent-ish: both see the same machine).
+//   serdp_bench_stereo_slam MAV0 [--frames N] [--repeat R] [--modes sequential,threaded,realtime]
+// stdout: one JSON object per mode. Exit codes as every tool (docs/cli.md): 66 input missing.
+#include <CLI/CLI.hpp>
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "common/run_tool.h"
+#include "core/error.h"
+#include "core/exit_codes.h"
+#include "input/stereo_source.h"
+#include "lsdslam/stereo/disparity.h"
+#include "lsdslam/stereo/rectifier.h"
+#include "lsdslam/stereo/stereo_slam.h"
+
+namespace {
+
+using namespace serdp;
+using namespace serdp::lsdslam::stereo;
+using Clock = std::chrono::steady_clock;
+
+double ProcessCpuMs() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return (u.ru_utime.tv_sec + u.ru_stime.tv_sec) * 1e3 + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-3;
+}
+
+std::string LoadAverage() {
+  std::ifstream f("/proc/loadavg");
+  std::string one;
+  f >> one;
+  return one.empty() ? "null" : one;
+}
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v[v.size() / 2];
+}
+
+// SGBM_3WAY on the rectified pair: median wall ms of `repeat` runs (after a warm-up).
+double SgbmMs(const cv::Mat& l, const cv::Mat& r, int max_disp, int repeat) {
+  SgbmOptions so;
+  so.max_disparity = max_disp;
+  ComputeSgbmDisparity(l, r, so);
+  std::vector<double> ms;
+  for (int i = 0; i < repeat; ++i) {
+    const auto t0 = Clock::now();
+    ComputeSgbmDisparity(l, r, so);
+    ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
+  }
+  return Median(ms);
+}
+
+void RunMode(const std::string& mode, const StereoCalibration& calib, const std::vector<input::StereoInputFrame>& in,
+             double sgbm_ms) {
+  StereoSlamOptions so;
+  so.slam.threaded = mode != "sequential";
+  so.slam.block_until_mapped = mode != "realtime";
+  const std::string load0 = LoadAverage();
+  StereoSlam slam(calib, so);
+  const double c0 = ProcessCpuMs();
+  const auto w0 = Clock::now();
+  int processed = 0, paced_drops = 0;
+  for (size_t i = 0; i < in.size(); ++i) {
+    if (mode == "realtime") {  // as lsd_slam_cli --realtime
+      const auto due = w0 + std::chrono::duration_cast<Clock::duration>(
+                                std::chrono::duration<double>(in[i].timestamp - in[0].timestamp));
+      const double period = i > 0 ? in[i].timestamp - in[i - 1].timestamp : 1e-3;
+      if (processed > 0 && Clock::now() > due + std::chrono::duration_cast<Clock::duration>(
+                                                    std::chrono::duration<double>(std::max(period, 1e-3)))) {
+        ++paced_drops;
+        continue;
+      }
+      std::this_thread::sleep_until(due);
+    }
+    slam.ProcessFrame(in[i].timestamp, in[i].left, in[i].right);
+    ++processed;
+  }
+  slam.Finish();
+  const double wall_s = std::chrono::duration<double>(Clock::now() - w0).count();
+  const double cpu_ms = ProcessCpuMs() - c0;
+  const StereoTiming t = slam.timing();
+  const int dropped = paced_drops + t.slam.frames_dropped;
+  const double per_frame = cpu_ms / std::max<size_t>(in.size(), 1);
+  std::printf(
+      "{\"mode\": \"%s\", \"load_avg\": [%s, %s], \"frames\": %zu, \"processed\": %d, \"dropped\": %d, "
+      "\"tracked_share\": %.3f, \"keyframes\": %d,\n \"wall_s\": %.2f, \"fps\": %.2f, \"cpu_ms_per_input_frame\": "
+      "%.1f, \"latency_ms\": {\"p50\": %.1f, \"p99\": %.1f},\n \"stage_ms\": {\"rectify\": %.1f, \"stereo\": %.1f, "
+      "\"frame_build\": %.1f, \"tracking\": %.1f, \"tracking_cpu\": %.1f, \"mapping\": %.1f, \"mapping_cpu\": %.1f, "
+      "\"keyframe_create\": %.1f, \"keyframe_finalize\": %.1f, \"constraint_search\": %.1f},\n \"sgbm3way_ms\": "
+      "%.1f, \"cpu_per_frame_over_sgbm3way\": %.2f}\n",
+      mode.c_str(), load0.c_str(), LoadAverage().c_str(), in.size(), processed - t.slam.frames_dropped, dropped,
+      static_cast<double>(processed - t.slam.frames_dropped) / std::max<size_t>(in.size(), 1),
+      t.slam.keyframes_created + 1, wall_s, (processed - t.slam.frames_dropped) / std::max(wall_s, 1e-9), per_frame,
+      t.latency_p50_ms, t.latency_p99_ms, t.rectify_ms, t.stereo_ms, t.slam.frame_build_ms, t.slam.tracking_ms,
+      t.slam.tracking_cpu_ms, t.slam.mapping_ms, t.slam.mapping_cpu_ms, t.slam.keyframe_create_ms,
+      t.slam.keyframe_finalize_ms, t.slam.constraint_search_ms, sgbm_ms, per_frame / std::max(sgbm_ms, 1e-9));
+  std::fflush(stdout);
+}
+
+int Run(int argc, char** argv) {
+  CLI::App app{"serdp_bench_stereo_slam: stereo SLAM fps and stage ms vs OpenCV SGBM_3WAY, same run"};
+  std::string dir, modes = "sequential,threaded,realtime";
+  int frames = 0, repeat = 5;
+  app.add_option("MAV0", dir, "EuRoC mav0 folder (e.g. serdp_sim -o DIR: DIR/mav0)")->required();
+  app.add_option("--frames", frames, "first N pairs only (0 = all)")->check(CLI::NonNegativeNumber);
+  app.add_option("--repeat", repeat, "SGBM_3WAY runs per measurement (median)")->check(CLI::Range(1, 100));
+  app.add_option("--modes", modes, "comma list of sequential, threaded, realtime")->capture_default_str();
+  tools::Parse(app, argc, argv);
+  auto src = input::OpenEurocSource(dir);
+  const auto calib = src->Calibration();
+  if (!calib) throw InvalidData(dir + ": no calibration");
+  std::vector<input::StereoInputFrame> in;
+  while (auto f = src->Next()) {
+    in.push_back(std::move(*f));
+    if (frames > 0 && static_cast<int>(in.size()) >= frames) break;
+  }
+  if (in.empty()) throw InvalidData(dir + ": no frames");
+  const StereoRectifier rect(*calib);
+  cv::Mat l, r;
+  rect.Rectify(in[0].left, in[0].right, &l, &r);
+  const RectifiedGeometry& g = rect.Geometry();
+  const int max_disp = MaxDisparityForDepth(g.f, g.baseline, StereoSlamOptions{}.min_depth_m, l.cols);
+  std::stringstream ms(modes);
+  for (std::string m; std::getline(ms, m, ',');) {
+    if (m != "sequential" && m != "threaded" && m != "realtime") throw InvalidArgument("unknown mode " + m);
+    RunMode(m, *calib, in, SgbmMs(l, r, max_disp, repeat));
+  }
+  return exit_code::kOk;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) { return serdp::tools::RunTool("serdp_bench_stereo_slam", argc, argv, Run); }
