@@ -1,9 +1,10 @@
 // serdp_bench_stereo_slam: metric stereo SLAM throughput on a recorded (e.g. serdp_sim) EuRoC
 // set, frames preloaded: sequential, threaded offline and real time (paced at the timestamps,
 // dropping as lsd_slam_cli --realtime), each with fps, process CPU ms per frame, per-stage ms and
-// p50/p99 tracking latency. The peer, measured between the modes in the same run: OpenCV
-// SGBM_3WAY (issue 16's settings, the SLAM's disparity range) on the first rectified pair; every
-// mode prints its CPU ms per frame over that (load-independent-ish: both see the same machine).
+// p50/p99 tracking latency. The peer, measured before each mode in the same run: OpenCV
+// SGBM_3WAY (issue 16's settings, the SLAM's disparity range) on the first rectified pair; each
+// mode prints its process CPU ms per processed frame over SGBM's CPU ms per pair (CPU time, so
+// the ratio holds on a loaded machine; wall times do not).
 //   serdp_bench_stereo_slam MAV0 [--frames N] [--repeat R] [--modes sequential,threaded,realtime]
 // stdout: one JSON object per mode. Exit codes as every tool (docs/cli.md): 66 input missing.
 #include <CLI/CLI.hpp>
@@ -50,22 +51,27 @@ double Median(std::vector<double> v) {
   return v.empty() ? 0 : v[v.size() / 2];
 }
 
-// SGBM_3WAY on the rectified pair: median wall ms of `repeat` runs (after a warm-up).
-double SgbmMs(const cv::Mat& l, const cv::Mat& r, int max_disp, int repeat) {
+struct PeerMs {
+  double wall = 0, cpu = 0;  // median wall ms, mean process CPU ms per run
+};
+
+// SGBM_3WAY on the rectified pair, `repeat` runs after a warm-up.
+PeerMs SgbmMs(const cv::Mat& l, const cv::Mat& r, int max_disp, int repeat) {
   SgbmOptions so;
   so.max_disparity = max_disp;
   ComputeSgbmDisparity(l, r, so);
   std::vector<double> ms;
+  const double c0 = ProcessCpuMs();
   for (int i = 0; i < repeat; ++i) {
     const auto t0 = Clock::now();
     ComputeSgbmDisparity(l, r, so);
     ms.push_back(std::chrono::duration<double, std::milli>(Clock::now() - t0).count());
   }
-  return Median(ms);
+  return {Median(ms), (ProcessCpuMs() - c0) / repeat};
 }
 
 void RunMode(const std::string& mode, const StereoCalibration& calib, const std::vector<input::StereoInputFrame>& in,
-             double sgbm_ms) {
+             const PeerMs& sgbm) {
   StereoSlamOptions so;
   so.slam.threaded = mode != "sequential";
   so.slam.block_until_mapped = mode != "realtime";
@@ -94,20 +100,22 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
   const double cpu_ms = ProcessCpuMs() - c0;
   const StereoTiming t = slam.timing();
   const int dropped = paced_drops + t.slam.frames_dropped;
-  const double per_frame = cpu_ms / std::max<size_t>(in.size(), 1);
+  const int tracked = processed - t.slam.frames_dropped;
+  const double per_frame = cpu_ms / std::max(tracked, 1);
   std::printf(
       "{\"mode\": \"%s\", \"load_avg\": [%s, %s], \"frames\": %zu, \"processed\": %d, \"dropped\": %d, "
-      "\"tracked_share\": %.3f, \"keyframes\": %d,\n \"wall_s\": %.2f, \"fps\": %.2f, \"cpu_ms_per_input_frame\": "
-      "%.1f, \"latency_ms\": {\"p50\": %.1f, \"p99\": %.1f},\n \"stage_ms\": {\"rectify\": %.1f, \"stereo\": %.1f, "
-      "\"frame_build\": %.1f, \"tracking\": %.1f, \"tracking_cpu\": %.1f, \"mapping\": %.1f, \"mapping_cpu\": %.1f, "
-      "\"keyframe_create\": %.1f, \"keyframe_finalize\": %.1f, \"constraint_search\": %.1f},\n \"sgbm3way_ms\": "
-      "%.1f, \"cpu_per_frame_over_sgbm3way\": %.2f}\n",
-      mode.c_str(), load0.c_str(), LoadAverage().c_str(), in.size(), processed - t.slam.frames_dropped, dropped,
-      static_cast<double>(processed - t.slam.frames_dropped) / std::max<size_t>(in.size(), 1),
-      t.slam.keyframes_created + 1, wall_s, (processed - t.slam.frames_dropped) / std::max(wall_s, 1e-9), per_frame,
-      t.latency_p50_ms, t.latency_p99_ms, t.rectify_ms, t.stereo_ms, t.slam.frame_build_ms, t.slam.tracking_ms,
-      t.slam.tracking_cpu_ms, t.slam.mapping_ms, t.slam.mapping_cpu_ms, t.slam.keyframe_create_ms,
-      t.slam.keyframe_finalize_ms, t.slam.constraint_search_ms, sgbm_ms, per_frame / std::max(sgbm_ms, 1e-9));
+      "\"processed_share\": %.3f, \"keyframes_created\": %d,\n \"wall_s\": %.2f, \"fps\": %.2f, "
+      "\"cpu_ms_per_processed_frame\": %.1f, \"latency_ms\": {\"p50\": %.1f, \"p99\": %.1f},\n \"stage_ms\": "
+      "{\"rectify\": %.1f, \"stereo\": %.1f, \"frame_build\": %.1f, \"tracking\": %.1f, \"tracking_cpu\": %.1f, "
+      "\"mapping\": %.1f, \"mapping_cpu\": %.1f, \"keyframe_create\": %.1f, \"keyframe_finalize\": %.1f, "
+      "\"constraint_search\": %.1f},\n \"sgbm3way_ms\": %.1f, \"sgbm3way_cpu_ms\": %.1f, "
+      "\"cpu_per_frame_over_sgbm3way_cpu\": %.2f}\n",
+      mode.c_str(), load0.c_str(), LoadAverage().c_str(), in.size(), tracked, dropped,
+      static_cast<double>(tracked) / std::max<size_t>(in.size(), 1), t.slam.keyframes_created, wall_s,
+      tracked / std::max(wall_s, 1e-9), per_frame, t.latency_p50_ms, t.latency_p99_ms, t.rectify_ms, t.stereo_ms,
+      t.slam.frame_build_ms, t.slam.tracking_ms, t.slam.tracking_cpu_ms, t.slam.mapping_ms, t.slam.mapping_cpu_ms,
+      t.slam.keyframe_create_ms, t.slam.keyframe_finalize_ms, t.slam.constraint_search_ms, sgbm.wall, sgbm.cpu,
+      per_frame / std::max(sgbm.cpu, 1e-9));
   std::fflush(stdout);
 }
 
