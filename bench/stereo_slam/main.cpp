@@ -6,6 +6,7 @@
 // mode prints its process CPU ms per processed frame over SGBM's CPU ms per pair (CPU time, so
 // the ratio holds on a loaded machine; wall times do not).
 //   serdp_bench_stereo_slam MAV0 [--frames N] [--repeat R] [--modes sequential,threaded,realtime]
+//                           [--options options.yaml]
 // stdout: one JSON object per mode. Exit codes as every tool (docs/cli.md): 66 input missing.
 #include <CLI/CLI.hpp>
 #include <sys/resource.h>
@@ -23,6 +24,7 @@
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "input/stereo_source.h"
+#include "lsdslam/options.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/rectifier.h"
 #include "lsdslam/stereo/stereo_slam.h"
@@ -71,8 +73,9 @@ PeerMs SgbmMs(const cv::Mat& l, const cv::Mat& r, int max_disp, int repeat) {
 }
 
 void RunMode(const std::string& mode, const StereoCalibration& calib, const std::vector<input::StereoInputFrame>& in,
-             const PeerMs& sgbm) {
+             const std::string& options_yaml, const PeerMs& sgbm) {
   StereoSlamOptions so;
+  if (!options_yaml.empty()) so.slam = lsdslam::LoadOptions(options_yaml);
   so.slam.threaded = mode != "sequential";
   so.slam.block_until_mapped = mode != "realtime";
   const std::string load0 = LoadAverage();
@@ -121,11 +124,13 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
 
 int Run(int argc, char** argv) {
   CLI::App app{"serdp_bench_stereo_slam: stereo SLAM fps and stage ms vs OpenCV SGBM_3WAY, same run"};
-  std::string dir, modes = "sequential,threaded,realtime";
+  std::string dir, modes = "sequential,threaded,realtime", options_yaml;
   int frames = 0, repeat = 5;
   app.add_option("MAV0", dir, "EuRoC mav0 folder (e.g. serdp_sim -o DIR: DIR/mav0)")->required();
   app.add_option("--frames", frames, "first N pairs only (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_option("--repeat", repeat, "SGBM_3WAY runs per measurement (median)")->check(CLI::Range(1, 100));
+  app.add_option("--options", options_yaml, "lsdslam options YAML (an options.yaml of lsd_slam_cli, edited)")
+      ->check(CLI::ExistingFile);
   app.add_option("--modes", modes, "comma list of sequential, threaded, realtime")->capture_default_str();
   tools::Parse(app, argc, argv);
   auto src = input::OpenEurocSource(dir);
@@ -145,7 +150,7 @@ int Run(int argc, char** argv) {
   std::stringstream ms(modes);
   for (std::string m; std::getline(ms, m, ',');) {
     if (m != "sequential" && m != "threaded" && m != "realtime") throw InvalidArgument("unknown mode " + m);
-    RunMode(m, *calib, in, SgbmMs(l, r, max_disp, repeat));
+    RunMode(m, *calib, in, options_yaml, SgbmMs(l, r, max_disp, repeat));
   }
   return exit_code::kOk;
 }

@@ -75,9 +75,15 @@ TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
   const double dropped = JsonNumber(js, "frames_dropped");
   const double frames = JsonNumber(js, "frames");
   EXPECT_EQ(frames, 150);
-  // Real-time drops are allowed (counted).
+  // Real-time drops are allowed (counted): every pair read is either taken or dropped.
+  const double processed = JsonNumber(js, "frames_processed");
+  EXPECT_EQ(processed + dropped, frames);
   const Trajectory traj = ReadTumTrajectory(out / "trajectory.tum");
   EXPECT_EQ(static_cast<double>(traj.size()) + dropped + JsonNumber(js, "tracking_losses"), frames);
+  // Tracking latency of the taken frames (item 7): present and ordered.
+  const double p50 = JsonNumber(js, "p50"), p99 = JsonNumber(js, "p99");
+  EXPECT_GT(p50, 0);
+  EXPECT_LE(p50, p99);
   const OrbitScore s = Score(traj);
   spdlog::info("orbit realtime: {} poses ({} dropped), ATE(SE3) {:.5f} m, sim3 scale {:.5f} (stats.json {:.5f})",
                s.pairs, dropped, s.ate_se3, s.scale, scale);

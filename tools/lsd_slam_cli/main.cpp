@@ -212,7 +212,9 @@ int Run(int argc, char** argv) {
     ros::WriteResultsMcap(a.mcap, r);
   }
   const StereoTiming t = slam.timing();
-  dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
+  // Real time: frames that arrived while the mapping was busy were handed over but not taken.
+  dropped += t.slam.frames_dropped;
+  processed -= t.slam.frames_dropped;
   const lsdslam::HealthReport health = slam.GetHealth();
   WriteTextFile(out / "health.csv", lsdslam::FrameHealthCsv(slam.GetFrameHealth(), health));
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
