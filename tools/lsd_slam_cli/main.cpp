@@ -43,7 +43,7 @@ struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token, depth_matcher = "dense";
   input::RosTopics topics;
   bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
-  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0;
+  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, tracking_max_width = 0;
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
 
@@ -72,6 +72,10 @@ int Run(int argc, char** argv) {
   app.add_option("--fps", a.fps, "frame rate for image folders without ns file names")->capture_default_str();
   app.add_option("--max-frames", a.max_frames, "stop after N pairs (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_option("--stereo-every", a.stereo_every, "static stereo on every N-th tracked frame (0 = keyframes only)")
+      ->check(CLI::NonNegativeNumber)
+      ->capture_default_str();
+  app.add_option("--tracking-max-width", a.tracking_max_width,
+                 "track only down to the finest pyramid level narrower than 2x this [px] (0 = every level)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   app.add_option("--min-depth", a.min_depth, "closest scene depth [m]: sets the disparity search range")
@@ -130,6 +134,7 @@ int Run(int argc, char** argv) {
   so.mono = a.mono;
   so.mono_stereo_init = a.mono_stereo_init;
   so.stereo_every_n_frames = a.stereo_every;
+  so.tracking_max_width_px = a.tracking_max_width;
   so.sigma_d_px = a.sigma_d;
   so.illumination_sigma_px = a.illumination_sigma;
   so.matcher.max_disparity = a.max_disp;

@@ -73,6 +73,12 @@ struct StereoSlamOptions {
   // SE(3) ATE (with slam.tracking_occluded_margin 0.02) from 20.1 to 13.1 mm but 0.7 px raised it,
   // and it cost the tank orbit 0.84 -> 1.41 mm (docs/lsdslam.md, "Scenes unlike ours").
   double tracking_blur_px = 0.0;
+  // > 0: tracking stops at the finest pyramid level narrower than 2 x this (640 px: level 1,
+  // 320 px: level 0), or at slam.tracking_finest_level if that is coarser; 0 (default) = slam's
+  // level as given. 320 at 640x480 cut the tracking CPU 3.5x at the same orbit accuracy, but the
+  // EuRoC stationary test's still-camera motion rose 2.6 -> 3.2 mm (bound 3), so it is opt-in
+  // (docs/stereo.md, "SLAM throughput").
+  int tracking_max_width_px = 0;
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
   // Mono only: seed the first keyframe from the first pair's static stereo instead of the

@@ -52,8 +52,9 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   Options o;
   o.rescale_mean_idepth = false;
   o.pose_graph_scale_fixed = true;
-  // Measured on the simulated orbit (docs/stereo.md): tracking down to full resolution and
-  // keyframes twice as often as upstream keep the fast part of the gantry arc trackable.
+  // Measured on the simulated orbit (docs/stereo.md): tracking down to full resolution (at
+  // 320 px; wider images stop at tracking_max_width_px) and keyframes twice as often as
+  // upstream keep the fast part of the gantry arc trackable.
   o.tracking_finest_level = 0;
   o.kf_dist_weight = 8.f;
   return o;
@@ -79,6 +80,7 @@ void StereoSlamOptions::Validate() const {
   SERDP_CHECK_ARG(std::isfinite(min_depth_m) && min_depth_m > 0, "StereoSlamOptions.min_depth_m must be > 0, got ",
                   min_depth_m);
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "StereoSlamOptions.sigma_d_px must be > 0");
+  SERDP_CHECK_ARG(tracking_max_width_px >= 0, "StereoSlamOptions.tracking_max_width_px must be >= 0");
   SERDP_CHECK_ARG(min_confidence > 0 && min_confidence <= 1, "StereoSlamOptions.min_confidence must be in (0, 1]");
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
   SERDP_CHECK_ARG(illumination_sigma_px >= 0 && std::isfinite(illumination_sigma_px),
@@ -100,6 +102,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
   y.Field("illumination_sigma_px", illumination_sigma_px);
   y.Field("tracking_blur_px", tracking_blur_px);
+  y.Field("tracking_max_width_px", tracking_max_width_px);
   y.Field("mono", mono);
   y.Field("mono_stereo_init", mono_stereo_init);
 }
@@ -158,6 +161,13 @@ struct StereoSlam::Impl {
     model.min_confidence = opt.min_confidence;
     model.Validate();
     ResolveDisparityRange(g);
+    // Stereo and mono alike: the finest tracked level is at most 2 x tracking_max_width_px wide
+    // (640 px -> level 1, 320 px -> level 0), raised from slam.tracking_finest_level, never lowered.
+    if (opt.tracking_max_width_px > 0) {
+      int l = opt.slam.tracking_finest_level;
+      while (l < opt.slam.tracking_coarsest_level && (g.width >> l) >= 2 * opt.tracking_max_width_px) ++l;
+      opt.slam.tracking_finest_level = l;
+    }
     if (opt.mono) {
       opt.slam.rescale_mean_idepth = true;
       opt.slam.pose_graph_scale_fixed = false;
