@@ -200,34 +200,15 @@ int DepthMap::LineStereo(int x, int y, float prior, float min_idepth, float max_
   const int n = static_cast<int>(std::floor(len)) + 1;
   float errs[64] = {};
   const int nn = std::min(n, 64);
-  if (opt_.gradient_sample_dist == 1.f) {
-    // Unit sample spacing: the 5-sample windows of neighbouring positions share 4 samples, so
-    // each frame pixel on the line is interpolated once (upstream's rolling window).
-    float smp[64 + 4];
-    for (int m = -2; m <= nn + 1; ++m) {
-      const Eigen::Vector2f p = u_far + d * static_cast<float>(m);
-      smp[m + 2] = iff.Interp(p.x(), p.y());
+  for (int i = 0; i < nn; ++i) {
+    const Eigen::Vector2f cpos = u_far + d * static_cast<float>(i);
+    float e = 0;
+    for (int k = 0; k < 5; ++k) {
+      const Eigen::Vector2f p = cpos + dcorr * static_cast<float>((k - 2) * opt_.gradient_sample_dist);
+      const float r = iff.Interp(p.x(), p.y()) - desc[k];
+      e += r * r;
     }
-    const int sg = sign > 0 ? 1 : -1;
-    for (int i = 0; i < nn; ++i) {
-      float e = 0;
-      for (int k = 0; k < 5; ++k) {
-        const float r = smp[i + sg * (k - 2) + 2] - desc[k];
-        e += r * r;
-      }
-      errs[i] = e;
-    }
-  } else {
-    for (int i = 0; i < nn; ++i) {
-      const Eigen::Vector2f cpos = u_far + d * static_cast<float>(i);
-      float e = 0;
-      for (int k = 0; k < 5; ++k) {
-        const Eigen::Vector2f p = cpos + dcorr * static_cast<float>((k - 2) * opt_.gradient_sample_dist);
-        const float r = iff.Interp(p.x(), p.y()) - desc[k];
-        e += r * r;
-      }
-      errs[i] = e;
-    }
+    errs[i] = e;
   }
   int best = 0;
   for (int i = 1; i < nn; ++i)
