@@ -43,7 +43,7 @@ struct Args {
   std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token, depth_matcher = "dense";
   input::RosTopics topics;
   bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
-  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, init_frames = 150;
+  int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, init_frames = 150, tracking_max_width = 0;
   std::string mono_init = "two-view";
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
 };
@@ -79,6 +79,8 @@ int Run(int argc, char** argv) {
   app.add_option("--stereo-every", a.stereo_every, "static stereo on every N-th tracked frame (0 = keyframes only)")
       ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
+  app.add_option("--tracking-max-width", a.tracking_max_width, "track levels < 2x this wide only [px], 0 = all")
+      ->check(CLI::NonNegativeNumber);
   app.add_option("--min-depth", a.min_depth, "closest scene depth [m]: sets the disparity search range")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
@@ -140,6 +142,7 @@ int Run(int argc, char** argv) {
                                               : MonoInit::kRandom;
   so.mono_init_max_frames = a.init_frames;
   so.stereo_every_n_frames = a.stereo_every;
+  so.tracking_max_width_px = a.tracking_max_width;
   so.sigma_d_px = a.sigma_d;
   so.illumination_sigma_px = a.illumination_sigma;
   so.matcher.max_disparity = a.max_disp;
@@ -222,7 +225,9 @@ int Run(int argc, char** argv) {
     ros::WriteResultsMcap(a.mcap, r);
   }
   const StereoTiming t = slam.timing();
-  dropped += t.slam.frames_dropped;  // real time: arrived while the mapping was busy
+  // Real time: frames that arrived while the mapping was busy were handed over but not taken.
+  dropped += t.slam.frames_dropped;
+  processed -= t.slam.frames_dropped;
   const lsdslam::HealthReport health = slam.GetHealth();
   WriteTextFile(out / "health.csv", lsdslam::FrameHealthCsv(slam.GetFrameHealth(), health));
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
