@@ -117,6 +117,10 @@ class SlamSystem {
   // would be dropped, so it is counted as dropped now and the caller may skip its preparation
   // (e.g. stereo matching) and must not pass it to TrackFrame. Otherwise true.
   bool AcceptsFrame();
+  // The caller skipped n input frames (e.g. real-time pacing: the frame was already stale). They
+  // count toward the next tracked frame's dropped_before, so a gap the caller made is judged by
+  // the health like one the mapping made ("frame gap"); not counted in frames_dropped.
+  void NoteSkippedFrames(int n);
   // Drains the queues, finalises the current keyframe, runs the final optimisation and
   // joins the threads. Idempotent; TrackFrame may not be called afterwards.
   void Finish();

@@ -177,6 +177,9 @@ TimingStats SlamSystem::timing() const {
 }
 
 bool SlamSystem::AcceptsFrame() { return impl_->AcceptsFrame(); }
+void SlamSystem::NoteSkippedFrames(int n) {
+  if (n > 0 && impl_->initialized) impl_->dropped_since_tracked += n;
+}
 
 std::vector<FrameHealth> SlamSystem::GetFrameHealth() const {
   std::lock_guard lock(impl_->traj_mutex);

@@ -314,5 +314,36 @@ TEST(System, MonoFromRandomInitialization) {
   EXPECT_LT(r.ate / kRadius, 0.10);  // stated bound: 10 % of the radius on the 90 deg arc
 }
 
+// Frames the caller skipped (lsd_slam_cli --realtime drops stale frames before the system sees
+// them) count as a gap before the next tracked frame: the health must not call that pose ok.
+TEST(System, FramesSkippedByTheCallerAreAFrameGap) {
+  const Sequence& orbit = Orbit(60.0, 1.5);
+  Options opt = SequentialOptions();
+  SlamSystem slam(orbit.cam, opt);
+  for (size_t i = 0; i < 30; ++i) {
+    if (i >= 20 && i < 24) {  // four frames skipped by the caller
+      slam.NoteSkippedFrames(1);
+      continue;
+    }
+    slam.TrackFrame({orbit.t[i], orbit.images[i], {}, i == 0 ? orbit.first_depth : nullptr});
+  }
+  slam.Finish();
+  const std::vector<FrameHealth> fh = slam.GetFrameHealth();
+  const HealthReport health = slam.GetHealth();
+  ASSERT_EQ(fh.size(), health.frame_verdicts.size());
+  bool found = false;
+  for (size_t k = 0; k < fh.size(); ++k) {
+    if (std::lround(fh[k].timestamp * 30.0) == 24) {  // the first frame after the skipped ones
+      found = true;
+      EXPECT_EQ(fh[k].dropped_before, 4);
+      EXPECT_STREQ(FrameCriterion(fh[k], opt), "frame gap");
+      EXPECT_NE(health.frame_verdicts[k], HealthVerdict::kOk);
+    } else {
+      EXPECT_EQ(fh[k].dropped_before, 0) << "frame " << fh[k].frame_id;
+    }
+  }
+  EXPECT_TRUE(found);
+}
+
 }  // namespace
 }  // namespace serdp::lsdslam

@@ -151,7 +151,6 @@ int Run(int argc, char** argv) {
   if (a.sequential) so.slam.threaded = false;
   if (a.realtime) so.slam.threaded = true;
   if (a.realtime) so.slam.block_until_mapped = false;  // drop frames before tracking, never map late
-
   std::error_code ec;
   fs::create_directories(a.out, ec);
   if (ec || !fs::is_directory(a.out)) throw serdp::CantCreateError("cannot create output folder " + a.out);
@@ -191,6 +190,7 @@ int Run(int argc, char** argv) {
       if (processed > 0 && now > due + std::chrono::duration_cast<Clock::duration>(
                                            std::chrono::duration<double>(std::max(period, 1e-3)))) {
         ++dropped;
+        slam.NoteSkippedFrames(1);  // the health's frame-gap rule judges the next pose
         bar.Update(read);
         continue;
       }
@@ -288,9 +288,9 @@ int Run(int argc, char** argv) {
                 "frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
                 static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
                 kfs.size(), t.slam.frames_lost, processed / std::max(wall_s, 1e-9), duration / std::max(wall_s, 1e-9));
-  const std::string text = line + (summary.empty() ? "" : summary + "\n") +
-                           (interrupted ? "interrupted after " + std::to_string(read) + " frames\n" : "");
-  WriteStdout(text + "output " + out.string() + "\n");
+  WriteStdout(line + (summary.empty() ? "" : summary + "\n") +
+              (interrupted ? "interrupted after " + std::to_string(read) + " frames\n" : "") + "output " +
+              out.string() + "\n");
   return interrupted ? exit_code::kInterrupted : exit_code::kOk;
 }
 

@@ -152,6 +152,9 @@ class StereoSlam {
   // (slam.block_until_mapped off): a frame that arrives while the mapping is busy is dropped
   // before rectification (counted in timing().slam.frames_dropped).
   void ProcessFrame(double timestamp, const cv::Mat& left, const cv::Mat& right);
+  // The caller skipped n frames of the input (SlamSystem::NoteSkippedFrames): the health's
+  // frame-gap rule sees them.
+  void NoteSkippedFrames(int n);
   void Finish();
 
   // Every tracked frame (lost frames skipped), original left camera, world = first left camera.

@@ -311,6 +311,10 @@ DepthMeasurementImage StereoSlam::Measure(const cv::Mat& left_rect, const cv::Ma
   return m;
 }
 
+void StereoSlam::NoteSkippedFrames(int n) {
+  if (impl_->system) impl_->system->NoteSkippedFrames(n);
+}
+
 void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::Mat& right) {
   Impl& s = *impl_;
   SERDP_CHECK_ARG(!left.empty(), "StereoSlam::ProcessFrame: empty left image");
