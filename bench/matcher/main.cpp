@@ -21,6 +21,7 @@
 #include "common/run_tool.h"
 #include "core/error_kinds.h"
 #include "core/exit_codes.h"
+#include "core/stats.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/disparity.h"
 #include "lsdslam/stereo/sgm.h"
@@ -71,11 +72,6 @@ Pair SimPair() {
   Pair p{"sim_tank_640x480", f.left, f.right, f.disparity, 0};
   p.max_disp = MaxDisparityForDepth(renderer.calibration().left.fx, rig.baseline, 0.25, rig.width);
   return p;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
 }
 
 double TimeMs(const std::function<void()>& f) {

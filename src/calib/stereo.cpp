@@ -10,6 +10,7 @@
 
 #include "core/error.h"
 #include "core/error_kinds.h"
+#include "core/stats.h"
 #include "core/yaml.h"
 
 namespace serdp::calib {
@@ -62,12 +63,6 @@ CameraIntrinsics ToIntrinsics(const cv::Mat& k, const cv::Mat& d, cv::Size size)
   c.cy = k.at<double>(1, 2);
   for (int i = 0; i < 5 && i < static_cast<int>(d.total()); ++i) c.dist[static_cast<size_t>(i)] = d.at<double>(i);
   return c;
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return 0;
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 // A view is as bad as its worst error: either camera alone, or the pair (a mismatched or
@@ -146,7 +141,7 @@ StereoCalibResult CalibrateStereo(const std::vector<std::filesystem::path>& left
   std::vector<double> errs;
   for (const auto& v : res.views)
     if (v.used) errs.push_back(ViewError(v));
-  const double thresh = std::max(options.outlier_min_px, options.outlier_factor * Median(errs));
+  const double thresh = std::max(options.outlier_min_px, options.outlier_factor * (errs.empty() ? 0 : Median(errs)));
   Detected kept;
   for (size_t i = 0; i < det.view.size(); ++i) {
     ViewReport& v = res.views[det.view[i]];

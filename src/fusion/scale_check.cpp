@@ -9,6 +9,7 @@
 #include "core/error.h"
 #include "core/json.h"
 #include "core/sonar_geometry.h"
+#include "core/stats.h"
 
 namespace serdp::fusion {
 namespace {
@@ -109,15 +110,9 @@ ScaleCheck SonarScaleCheck::Result() const {
   c.pings = pings_;
   c.groups = static_cast<int64_t>(ratios_.size());
   if (ratios_.empty()) return c;
-  std::vector<double> r = ratios_;
-  auto q = [&](double f) {
-    const size_t k = std::min(r.size() - 1, static_cast<size_t>(f * static_cast<double>(r.size())));
-    std::nth_element(r.begin(), r.begin() + static_cast<std::ptrdiff_t>(k), r.end());
-    return r[k];
-  };
-  c.ratio_q25 = q(0.25);
-  c.ratio_median = q(0.5);
-  c.ratio_q75 = q(0.75);
+  c.ratio_q25 = Quantile(ratios_, 0.25);
+  c.ratio_median = Quantile(ratios_, 0.5);
+  c.ratio_q75 = Quantile(ratios_, 0.75);
   c.valid = c.groups >= opt_.min_groups;
   c.ok = !c.valid || std::abs(c.ratio_median - 1.0) <= opt_.warn_deviation;
   return c;

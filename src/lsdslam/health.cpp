@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "core/json.h"
+#include "core/stats.h"
 
 namespace serdp::lsdslam {
 
@@ -17,12 +18,6 @@ std::string Num(double v) {
   char b[64];
   std::snprintf(b, sizeof b, "%.6g", v);
   return b;
-}
-
-double Median(std::vector<double> v) {
-  if (v.empty()) return NAN;
-  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
-  return v[v.size() / 2];
 }
 
 }  // namespace
