@@ -13,6 +13,7 @@
 
 #include "core/error.h"
 #include "core/json.h"
+#include "core/stats.h"
 #include "core/yaml.h"
 
 namespace serdp::lsdslam::stereo {
@@ -166,6 +167,10 @@ struct StereoSlam::Impl {
   void BootTrack(const FrameInput& in, const cv::Mat& grey8);
   void Start(std::shared_ptr<const DepthMeasurementImage> seed);
   std::shared_ptr<const DepthMeasurementImage> BootstrapSeed();
+  void WarnNoPair() const {
+    spdlog::warn("stereo_slam: mono two-view initialisation found no pair in {} frames (last: {}); random depth",
+                 boot_frames.size(), two_view->Describe());
+  }
   int frames = 0;
   mutable std::mutex timing_mutex;
   double rectify_ms = 0, stereo_ms = 0;
@@ -265,7 +270,7 @@ StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOpt
 
 StereoSlam::~StereoSlam() {
   try {
-    if (impl_ && impl_->system) impl_->Sys().Finish();
+    if (impl_ && impl_->system) impl_->system->Finish();
     if (impl_ && impl_->boot) impl_->boot->Finish();
   } catch (const std::exception& e) {
     spdlog::error("stereo_slam: finishing failed: {}", e.what());
@@ -381,8 +386,7 @@ void StereoSlam::Impl::BootTrack(const FrameInput& in, const cv::Mat& grey8) {
       spdlog::info("stereo_slam: mono two-view initialisation: {}", two_view->Describe());
       done = true;
     } else if (full) {
-      spdlog::warn("stereo_slam: mono two-view initialisation found no pair in {} frames (last: {}); random depth",
-                   boot_frames.size(), two_view->Describe());
+      WarnNoPair();
     }
   } else {
     boot->TrackFrame(in);
@@ -434,9 +438,7 @@ void StereoSlam::Impl::Start(std::shared_ptr<const DepthMeasurementImage> seed) 
 void StereoSlam::Finish() {
   Impl& s = *impl_;
   if (s.boot && !s.boot_frames.empty()) {
-    if (s.two_view)
-      spdlog::warn("stereo_slam: mono two-view initialisation found no pair in the {} frames (last: {}); random depth",
-                   s.boot_frames.size(), s.two_view->Describe());
+    if (s.two_view) s.WarnNoPair();
     s.Start(s.two_view ? nullptr : s.BootstrapSeed());
   }
   impl_->Sys().Finish();
@@ -492,14 +494,8 @@ StereoTiming StereoSlam::timing() const {
     t.rectify_ms = t.frames ? impl_->rectify_ms / t.frames : 0;
     t.stereo_ms = t.stereo_frames ? impl_->stereo_ms / t.stereo_frames : 0;
     if (!impl_->latency_ms.empty()) {
-      std::vector<float> l = impl_->latency_ms;
-      auto q = [&](double f) {
-        const size_t k = std::min(l.size() - 1, static_cast<size_t>(f * static_cast<double>(l.size())));
-        std::nth_element(l.begin(), l.begin() + static_cast<std::ptrdiff_t>(k), l.end());
-        return static_cast<double>(l[k]);
-      };
-      t.latency_p50_ms = q(0.5);
-      t.latency_p99_ms = q(0.99);
+      t.latency_p50_ms = Quantile(impl_->latency_ms, 0.5);
+      t.latency_p99_ms = Quantile(impl_->latency_ms, 0.99);
     }
   }
   t.slam = impl_->Sys().timing();

@@ -12,6 +12,7 @@
 
 #include "core/camera.h"
 #include "core/error.h"
+#include "core/stats.h"
 #include "lsdslam/stereo/depth.h"
 #include "lsdslam/stereo/rectifier.h"
 #include "lsdslam/stereo/sgm.h"
@@ -28,13 +29,6 @@ CameraIntrinsics Intrinsics(const PinholeCamera& c) {
   i.cx = c.cx;
   i.cy = c.cy;
   return i;
-}
-
-double Quantile(std::vector<double> v, double q) {
-  if (v.empty()) return NAN;
-  const size_t k = std::min(v.size() - 1, static_cast<size_t>(q * static_cast<double>(v.size())));
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
-  return v[k];
 }
 
 ImageF ToImageF(const cv::Mat& m) {
@@ -148,15 +142,16 @@ struct TwoViewInitializer::Impl {
       for (int c = 0; c < 3; ++c) Re(r, c) = R.at<double>(r, c);
     }
     const Eigen::Vector3d c1 = -Re.transpose() * te;  // second camera centre in the first frame
-    std::vector<double> angle, z;
-    std::vector<cv::Point2f> pts;
+    std::vector<double> angle;
+    std::vector<Eigen::Vector3d> inl;  // triangulated inliers, first-camera coordinates
+    std::vector<cv::Point2f> pts;      // and their pixels in the first frame
     for (int i = 0; i < X.cols; ++i) {
       if (!mask.at<unsigned char>(i)) continue;
       const double w = X.at<double>(3, i);
       const Eigen::Vector3d p(X.at<double>(0, i) / w, X.at<double>(1, i) / w, X.at<double>(2, i) / w);
       const double a = std::acos(std::clamp(p.normalized().dot((p - c1).normalized()), -1.0, 1.0));
       angle.push_back(a * 180.0 / M_PI);
-      z.push_back(p.z());
+      inl.push_back(p);
       pts.push_back(p0[static_cast<size_t>(i)]);
     }
     const double parallax = Quantile(angle, 0.5), share = static_cast<double>(n) / static_cast<double>(cur.size());
@@ -183,13 +178,7 @@ struct TwoViewInitializer::Impl {
     const Sim3 rect_from_first =
         first_left ? Sim3(SE3(g.R_left, Eigen::Vector3d::Zero())) : Sim3(SE3(g.R_left * Re, g.R_left * te));
     std::vector<double> zr;
-    for (int i = 0; i < X.cols; ++i) {
-      if (!mask.at<unsigned char>(i)) continue;
-      const double w = X.at<double>(3, i);
-      zr.push_back(
-          (rect_from_first * Eigen::Vector3d(X.at<double>(0, i) / w, X.at<double>(1, i) / w, X.at<double>(2, i) / w))
-              .z());
-    }
+    for (const Eigen::Vector3d& p : inl) zr.push_back((rect_from_first * p).z());
     const double znear = Quantile(zr, 0.02);
     if (!(znear > 0)) return false;
     SgmOptions sgm;
@@ -213,7 +202,7 @@ struct TwoViewInitializer::Impl {
     for (size_t i = 0; i < pts.size(); ++i) {
       const int x = static_cast<int>(std::lround(pts[i].x)), y = static_cast<int>(std::lround(pts[i].y));
       if (x < 0 || y < 0 || x >= cam.width || y >= cam.height || !(d.var(x, y) > 0)) continue;
-      ratio.push_back(std::abs(d.idepth(x, y) * z[i] - 1.0));
+      ratio.push_back(std::abs(d.idepth(x, y) * inl[i].z() - 1.0));
     }
     const double density = static_cast<double>(valid) / static_cast<double>(cam.width * cam.height);
     const double agree = Quantile(ratio, 0.5);
