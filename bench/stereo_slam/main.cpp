@@ -17,12 +17,13 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-#include <thread>
 #include <vector>
 
 #include "common/run_tool.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
+#include "core/output.h"
+#include "core/stats.h"
 #include "input/stereo_source.h"
 #include "lsdslam/options.h"
 #include "lsdslam/stereo/disparity.h"
@@ -46,11 +47,6 @@ std::string LoadAverage() {
   std::string one;
   f >> one;
   return one.empty() ? "null" : one;
-}
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[v.size() / 2];
 }
 
 struct PeerMs {
@@ -85,15 +81,12 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
   int processed = 0, paced_drops = 0;
   for (size_t i = 0; i < in.size(); ++i) {
     if (mode == "realtime") {  // as lsd_slam_cli --realtime
-      const auto due = w0 + std::chrono::duration_cast<Clock::duration>(
-                                std::chrono::duration<double>(in[i].timestamp - in[0].timestamp));
-      const double period = i > 0 ? in[i].timestamp - in[i - 1].timestamp : 1e-3;
-      if (processed > 0 && Clock::now() > due + std::chrono::duration_cast<Clock::duration>(
-                                                    std::chrono::duration<double>(std::max(period, 1e-3)))) {
+      const double period = i > 0 ? in[i].timestamp - in[i - 1].timestamp : 0;
+      if (PaceFrame(w0, in[i].timestamp - in[0].timestamp, period, processed == 0) == PaceVerdict::kStale) {
         ++paced_drops;
+        slam.NoteSkippedFrames(1);
         continue;
       }
-      std::this_thread::sleep_until(due);
     }
     slam.ProcessFrame(in[i].timestamp, in[i].left, in[i].right);
     ++processed;

@@ -32,4 +32,12 @@ void WriteStdout(std::string_view text);
 // Sleeps until `deadline` unless `stop` is requested first; false when stopped.
 bool SleepUntil(std::chrono::steady_clock::time_point deadline, const std::stop_token& stop);
 
+// Real-time playback of timestamped frames (lsd_slam_cli --realtime, serdp_bench_stereo_slam):
+// the frame `offset_s` after the first one is due at start + offset_s. One that comes more than
+// a frame period (period_s, at least 1 ms) past due is stale, to be skipped and counted -- never
+// the first frame processed (`first`). Otherwise this sleeps until the frame is due.
+enum class PaceVerdict { kDue, kStale, kStopped };
+PaceVerdict PaceFrame(std::chrono::steady_clock::time_point start, double offset_s, double period_s, bool first,
+                      const std::stop_token& stop = {});
+
 }  // namespace serdp

@@ -1,5 +1,6 @@
 #include "core/output.h"
 
+#include <algorithm>
 #include <cerrno>
 #include <condition_variable>
 #include <cstdio>
@@ -73,6 +74,17 @@ bool SleepUntil(std::chrono::steady_clock::time_point deadline, const std::stop_
   std::unique_lock lock(m);
   cv.wait_until(lock, stop, deadline, [] { return false; });
   return !stop.stop_requested();
+}
+
+PaceVerdict PaceFrame(std::chrono::steady_clock::time_point start, double offset_s, double period_s, bool first,
+                      const std::stop_token& stop) {
+  using Clock = std::chrono::steady_clock;
+  auto span = [](double s) { return std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(s)); };
+  const auto due = start + span(offset_s);
+  const auto now = Clock::now();
+  if (!first && now > due + span(std::max(period_s, 1e-3))) return PaceVerdict::kStale;
+  if (now < due && !SleepUntil(due, stop)) return PaceVerdict::kStopped;
+  return PaceVerdict::kDue;
 }
 
 }  // namespace serdp

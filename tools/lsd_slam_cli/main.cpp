@@ -183,18 +183,14 @@ int Run(int argc, char** argv) {
     if (!std::isnan(prev_t)) period = f->timestamp - prev_t;
     prev_t = last_t = f->timestamp;
     if (a.realtime) {
-      const auto due =
-          wall0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(f->timestamp - first_t));
-      const auto now = Clock::now();
-      // Behind by more than a frame period: this frame is stale, skip it (counted).
-      if (processed > 0 && now > due + std::chrono::duration_cast<Clock::duration>(
-                                           std::chrono::duration<double>(std::max(period, 1e-3)))) {
+      const PaceVerdict pace = PaceFrame(wall0, f->timestamp - first_t, period, processed == 0, signals.token());
+      if (pace == PaceVerdict::kStale) {  // behind by more than a frame period: skipped, counted
         ++dropped;
         slam.NoteSkippedFrames(1);  // the health's frame-gap rule judges the next pose
         bar.Update(read);
         continue;
       }
-      if (now < due && !SleepUntil(due, signals.token())) continue;  // stopped while waiting: the loop ends
+      if (pace == PaceVerdict::kStopped) continue;  // stopped while waiting: the loop ends
     }
     slam.ProcessFrame(f->timestamp, f->left, f->right);
     ++processed;
