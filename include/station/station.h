@@ -69,8 +69,9 @@ struct StationStats {
   int64_t ws_sent = 0;           // messages written to clients
   int64_t ws_dropped = 0;        // messages dropped because a client's queue was full
   int64_t previews_encoded = 0;  // JPEGs (cameras + fan) encoded
-  // Preview rounds skipped because the encoders' queue dropped capture samples since the last
-  // one (capture_queue_full): the previews back off (period doubled, up to 8x) while it does.
+  // Preview rounds skipped because the encoders are behind: their queue dropped capture samples
+  // since the last round (capture_queue_full) or is more than a quarter full. The previews back
+  // off (period doubled, up to 8x) while they are.
   int64_t previews_deferred = 0;
   int64_t controls_applied = 0;  // camera / sonar / record controls accepted
   int64_t controls_refused = 0;  // refused by validation (nothing sent)

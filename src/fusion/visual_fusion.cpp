@@ -78,12 +78,12 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
       const Eigen::Vector3d pw = obs.world_from_camera * (ray * z);
       ++stats.pixels_used;
+      const Eigen::Vector3d dir = (pw - origin).normalized();  // the ray, for every walk below
       if (bounds_.contains(pw)) {
         float& d = delta[grid_.KeyOf(pw)];
         d = std::max(d, static_cast<float>(options_.log_odds_occupied * w));
       }
       if (options_.thin_surface) {
-        const Eigen::Vector3d dir = (pw - origin).normalized();
         const double mu = std::max(options_.tsdf_truncation_voxels * vs, options_.tsdf_truncation_sigmas * sigma_z);
         const auto wf = static_cast<float>(w);
         for (double s = -mu; s <= mu; s += 0.5 * vs) {
@@ -95,7 +95,6 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
         }
       }
       if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion) {
-        const Eigen::Vector3d dir = (pw - origin).normalized();
         for (double s = options_.occlusion_start_voxels * std::max(vs, sigma_z); s <= options_.occlusion_depth;
              s += 0.5 * vs) {
           const Eigen::Vector3d p = pw + s * dir;
@@ -106,7 +105,6 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       }
       if (!options_.carve_free) continue;
       // Walk the ray in half-voxel steps, stopping two voxels (and 2 sigma) short of the surface.
-      const Eigen::Vector3d dir = (pw - origin).normalized();
       const double len = (pw - origin).norm() - std::max(2 * vs, 2 * sigma_z);
       const auto free = static_cast<float>(options_.log_odds_free * w);
       for (double s = 0.5 * vs; s < len; s += 0.5 * vs) {
