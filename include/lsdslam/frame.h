@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <mutex>
 #include <vector>
@@ -108,6 +109,9 @@ class Frame {
   // Extension payloads, set before the frame enters the system.
   cv::Mat right_image;                                        // e.g. for lsdslam/stereo
   std::shared_ptr<const DepthMeasurementImage> measurements;  // fused by the mapping
+  // Deferred `measurements` (real time): made on the mapping thread, and only if the mapping
+  // uses this frame (SlamSystem::Impl::PrepareForMapping); the tracking path never pays for it.
+  std::function<std::shared_ptr<const DepthMeasurementImage>()> measure;
 
  private:
   int id_;

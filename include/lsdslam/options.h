@@ -81,11 +81,17 @@ struct Options {
   // tracked only after the mapping has integrated every earlier frame, and the constraint
   // search and optimisation of a finalised keyframe run before the next keyframe is made, on
   // the mapping thread: the result equals the sequential mode's; threads only overlap the
-  // caller's work (frame build, image reading, stereo) with the mapping. false (real time): a
-  // frame that arrives while the mapping lags two tracked frames behind is dropped before
-  // tracking (counted in frames_dropped), every tracked frame is mapped; constraint search and
-  // optimisation run on their own threads.
+  // caller's work (frame build, image reading, stereo) with the mapping. false (real time):
+  // tracking never waits; each mapping iteration takes the newest tracked frame(s) and skips
+  // the older ones (frames_not_mapped), as upstream; constraint search and optimisation run on
+  // their own threads.
   bool block_until_mapped = true;
+  // Real time: the mapping, constraint-search and optimisation threads run at this nice value
+  // above the caller's (0 = same), and the mapping's row loops on its own thread only
+  // (realtime_mapping_threads), so tracking, which must finish each frame within its period,
+  // gets a core whenever it needs one; the mapping takes the rest.
+  int realtime_worker_nice = 5;
+  int realtime_mapping_threads = 1;  // TBB concurrency of the mapping thread's loops (0 = TBB's)
   // Test hook (a starved mapper): extra sleep per mapping job of a frame stamped in [from, to] s.
   int test_mapping_delay_ms = 0;
   double test_mapping_delay_from_s = 0, test_mapping_delay_to_s = 1e30;

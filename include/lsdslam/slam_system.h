@@ -4,13 +4,15 @@
 // TrackFrame() in a fixed order, so the same input gives the same output. Threaded mode runs
 // the mapping on its own thread behind a bounded queue (core/bounded_queue.h); offline
 // (options.block_until_mapped, the default) it gives the sequential result whatever the machine
-// load, real time (block_until_mapped = false) drops frames before tracking when the mapping
-// lags, and maps every frame it tracked. What waits for what: docs/lsdslam.md, "Threading contract".
+// load; real time (block_until_mapped = false) tracks every frame and the mapping takes the
+// newest tracked one(s) when it gets to them (the others are counted in frames_not_mapped), as
+// upstream. What waits for what: docs/lsdslam.md, "Threading contract".
 //
 // Ownership: the caller owns tracking state; the mapping thread alone owns the DepthMap;
 // keyframes, the pose graph and the trajectory are shared under mutexes (see docs/lsdslam.md).
 #include <opencv2/core/mat.hpp>
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,6 +36,9 @@ struct FrameInput {
   // Optional inverse-depth measurements in this frame (e.g. static stereo). For the very first
   // frame they initialise the first keyframe instead of the random initialisation.
   std::shared_ptr<const DepthMeasurementImage> measurements;
+  // Or (real time) a function that makes them: called on the mapping thread only if the
+  // mapping uses the frame (Frame::measure). Ignored when `measurements` is set.
+  std::function<std::shared_ptr<const DepthMeasurementImage>()> measure;
 };
 
 struct KeyframePose {
@@ -93,8 +98,8 @@ struct TimingStats {
   double tracking_cpu_ms = 0, mapping_cpu_ms = 0;
   int tracked_frames = 0, mapping_updates = 0, keyframes_created = 0, keyframes_reactivated = 0,
       constraint_searches = 0, optimizations = 0, constraints_added = 0, frames_lost = 0, relocalizations = 0,
-      frames_not_mapped = 0;  // tracked but never mapped: 0 by the threading contract (kept as a check)
-  int frames_dropped = 0;     // real time: arrived while the mapping lagged, dropped before tracking
+      frames_not_mapped = 0;  // tracked, never mapped: real time, the mapping took a newer frame (0 offline)
+  int frames_dropped = 0;     // dropped before tracking: 0 (real time tracks every frame; kept for sums)
   int frames_remapped = 0;    // real time: tracked on a keyframe left meanwhile, mapped re-expressed
   // Totals (ms): the caller waiting for the mapping before tracking a frame (offline), and the
   // mapping thread waiting for a tracked frame.
@@ -111,12 +116,8 @@ class SlamSystem {
 
   void AddMappingExtension(MappingExtension* extension);  // before the first frame
   // Tracks one frame (and in sequential mode maps it). Timestamps must increase. Real-time
-  // mode: a frame that arrives while the mapping is busy is dropped here (counted).
+  // mode: never waits for the mapping; the mapping may skip the frame (frames_not_mapped).
   void TrackFrame(const FrameInput& input);
-  // Real-time mode: false while the mapping lags two tracked frames behind; the next frame
-  // would be dropped, so it is counted as dropped now and the caller may skip its preparation
-  // (e.g. stereo matching) and must not pass it to TrackFrame. Otherwise true.
-  bool AcceptsFrame();
   // The caller skipped n input frames (e.g. real-time pacing: the frame was already stale). They
   // count toward the next tracked frame's dropped_before, so a gap the caller made is judged by
   // the health like one the mapping made ("frame gap"); not counted in frames_dropped.

@@ -71,6 +71,7 @@ void SlamSystem::Impl::ProcessMappingJob(const MappingJob& job) {
   if (options.test_mapping_delay_ms > 0 && tj >= options.test_mapping_delay_from_s &&
       tj <= options.test_mapping_delay_to_s)
     std::this_thread::sleep_for(std::chrono::milliseconds(options.test_mapping_delay_ms));
+  if (job.mf.frame) PrepareForMapping(*job.mf.frame);
   if (job.make_keyframe) {
     SwitchKeyframe(job);
     return;
@@ -85,6 +86,42 @@ void SlamSystem::Impl::ProcessMappingJob(const MappingJob& job) {
   AddTiming(&t_map, MsSince(t0), [](TimingStats& c) { ++c.mapping_updates; });
   AddTiming(&c_map, ThreadCpuMs() - c0, [](TimingStats&) {});
   NotifyKeyframe(KeyframeEvent::Kind::kUpdated, kf);
+}
+
+void SlamSystem::Impl::PrepareForMapping(Frame& f) {
+  if (f.measurements || !f.measure) return;
+  f.measurements = f.measure();
+  f.measure = nullptr;
+}
+
+void SlamSystem::Impl::ProcessRealtimeBatch(std::vector<MappingJob>& jobs) {
+  size_t begin = 0;
+  int skipped = 0;
+  while (begin < jobs.size()) {
+    // A relocalisation switch ends a run of jobs; every switch is honoured, in order.
+    size_t end = begin;
+    while (end < jobs.size() && jobs[end].reactivate_kf < 0) ++end;
+    if (end > begin) {
+      size_t pick = end - 1;  // the newest frame
+      for (size_t i = begin; i < end; ++i)
+        if (jobs[i].make_keyframe) {
+          // The newest frame tracked on the requesting keyframe makes the new keyframe.
+          pick = i;
+          for (size_t k = i + 1; k < end; ++k)
+            if (jobs[k].kf_id == jobs[i].kf_id) pick = k;
+          jobs[pick].make_keyframe = true;
+          break;
+        }
+      skipped += static_cast<int>(end - begin) - 1;
+      ProcessMappingJob(jobs[pick]);
+    }
+    if (end < jobs.size()) ProcessMappingJob(jobs[end++]);
+    begin = end;
+  }
+  if (skipped > 0) {
+    std::lock_guard lock(timing_mutex);
+    counts.frames_not_mapped += skipped;
+  }
 }
 
 void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {

@@ -25,6 +25,7 @@ std::string TimingStats::Summary() const {
 
 void SlamSystem::Impl::Initialize(const FramePtr& frame) {
   depth_map = std::make_unique<DepthMap>(camera, options);
+  PrepareForMapping(*frame);
   if (frame->measurements) {
     depth_map->InitializeFromDepth(frame, frame->measurements->idepth, frame->measurements->var);
   } else {
@@ -176,7 +177,6 @@ TimingStats SlamSystem::timing() const {
   return t;
 }
 
-bool SlamSystem::AcceptsFrame() { return impl_->AcceptsFrame(); }
 void SlamSystem::NoteSkippedFrames(int n) {
   if (n > 0 && impl_->initialized) impl_->dropped_since_tracked += n;
 }

@@ -117,7 +117,7 @@ struct SlamSystem::Impl {
   bool kf_requested = false;  // waiting for the mapping to switch
   int requested_at_kf = -1;
   std::atomic<bool> lost_flag{false};
-  int dropped_since_tracked = 0;  // real time: frames dropped since the last recorded one
+  int dropped_since_tracked = 0;  // frames the caller skipped since the last recorded one
   SE3 last_step;                  // prev_from_frame of the last tracked frame (real-time gaps)
   double last_track_t = 0, last_step_dt = 0;
   double last_speed = 0;                 // world units / s of the last tracked step (relocalisation reach)
@@ -161,13 +161,6 @@ struct SlamSystem::Impl {
   // Offline: the caller has waited for the mapping, nothing else touches the map or graph.
   bool offline() const { return options.threaded && options.block_until_mapped; }
   bool realtime() const { return options.threaded && !options.block_until_mapped; }
-  // Real time: tracked frames the mapping may lag behind; one more and the next frame is
-  // dropped before tracking. Small, so tracking's map is at most this many frames stale.
-  static constexpr int kRealtimeMaxLag = 2;
-  bool MappingBusy() {
-    std::lock_guard lock(mapped_mutex);
-    return jobs_pushed - jobs_done >= kRealtimeMaxLag;
-  }
   std::mutex error_mutex;
   std::exception_ptr thread_error;
 
@@ -216,7 +209,6 @@ struct SlamSystem::Impl {
   }
 
   void Submit(MappingJob job);
-  bool AcceptsFrame();
   void WaitMapped();
   void Initialize(const FramePtr& frame);
   void NotifyKeyframe(KeyframeEvent::Kind kind, const KeyframePtr& kf);
@@ -232,6 +224,13 @@ struct SlamSystem::Impl {
 
   void FinalizeCurrent();
   void ProcessMappingJob(const MappingJob& job);
+  // Real time: the jobs queued since the last iteration, oldest first. Relocalisation switches
+  // are all honoured; otherwise only the newest frame is mapped, and a keyframe request is
+  // served by the newest frame tracked on the requesting keyframe (as upstream's
+  // latestTrackedFrame). The rest are counted in frames_not_mapped.
+  void ProcessRealtimeBatch(std::vector<MappingJob>& jobs);
+  // Makes a deferred measurement (Frame::measure) of a frame the mapping is about to use.
+  static void PrepareForMapping(Frame& f);
 
   // Keyframe re-activation: an existing keyframe close to the frame that tracks well.
   int FindReactivation(const MappingJob& job, Sim3* world_from_frame_out, TrackingResult* best_res);

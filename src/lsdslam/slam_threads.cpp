@@ -1,19 +1,50 @@
 // SlamSystem worker threads (mapping, constraint search, optimisation) and shutdown.
+#include <sys/resource.h>
+#include <sys/syscall.h>
+#include <tbb/task_arena.h>
+#include <unistd.h>
+
 #include "slam_system_impl.h"
 
 namespace serdp::lsdslam {
 
+namespace {
+// Real time: a worker thread yields to tracking (Options::realtime_worker_nice).
+void LowerThreadPriority(int nice) {
+  if (nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice) != 0)
+    spdlog::debug("lsdslam: could not lower a worker thread's priority");
+}
+}  // namespace
+
 void SlamSystem::Impl::StartThreads() {
   if (!options.threaded) return;
-  mapping_thread = std::thread([this] { Guard([this] { MappingLoop(); }); });
+  const int nice = realtime() ? options.realtime_worker_nice : 0;
+  mapping_thread = std::thread([this, nice] {
+    LowerThreadPriority(nice);
+    Guard([this] {
+      if (realtime() && options.realtime_mapping_threads > 0) {
+        tbb::task_arena arena(options.realtime_mapping_threads);
+        arena.execute([this] { MappingLoop(); });
+      } else {
+        MappingLoop();
+      }
+    });
+  });
   // Offline, the mapping thread runs the constraint search itself (before the next keyframe).
   if (options.do_slam && realtime()) {
-    constraint_thread = std::thread([this] { Guard([this] { ConstraintLoop(); }); });
-    optimization_thread = std::thread([this] { Guard([this] { OptimizationLoop(); }); });
+    constraint_thread = std::thread([this, nice] {
+      LowerThreadPriority(nice);
+      Guard([this] { ConstraintLoop(); });
+    });
+    optimization_thread = std::thread([this, nice] {
+      LowerThreadPriority(nice);
+      Guard([this] { OptimizationLoop(); });
+    });
   }
 }
 
 void SlamSystem::Impl::MappingLoop() {
+  std::vector<MappingJob> batch;
   for (;;) {
     const auto tw = Clock::now();
     auto job = mapping_queue.Pop();
@@ -23,10 +54,19 @@ void SlamSystem::Impl::MappingLoop() {
       wait_mapping_ms += ms;
     }
     if (!job) break;
-    ProcessMappingJob(*job);
+    int n = 1;
+    if (realtime()) {  // everything tracked meanwhile: the newest frames are the ones to map
+      batch.clear();
+      batch.push_back(std::move(*job));
+      while (auto more = mapping_queue.TryPop()) batch.push_back(std::move(*more));
+      n = static_cast<int>(batch.size());
+      ProcessRealtimeBatch(batch);
+    } else {
+      ProcessMappingJob(*job);
+    }
     {
       std::lock_guard lock(mapped_mutex);
-      ++jobs_done;
+      jobs_done += n;
     }
     mapped_cv.notify_all();
   }

@@ -5,9 +5,6 @@
 namespace serdp::lsdslam {
 
 void SlamSystem::Impl::Track(const FrameInput& in) {
-  // Real time: a frame tracked now would see a map that lacks the previous frame, and mapping
-  // it later against a keyframe left meanwhile would be impossible: drop it before tracking.
-  if (realtime() && initialized && !AcceptsFrame()) return;
   const auto tf = Clock::now();
   auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image);
   {
@@ -17,6 +14,7 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   }
   frame->right_image = in.right;
   frame->measurements = in.measurements;
+  if (!in.measurements) frame->measure = in.measure;
   if (!initialized) {
     Initialize(frame);
     return;
@@ -60,7 +58,7 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   if (options.use_motion_model) {
     kf_from_frame_guess = kf_from_frame_guess * last_motion.Inverse();
   } else if (realtime() && dropped_since_tracked > 0 && last_step_dt > 0) {
-    // Real time after dropped frames: the motion over the gap is several frames' worth; start
+    // Real time after skipped frames: the motion over the gap is several frames' worth; start
     // from the last step extrapolated at constant velocity instead of the last pose.
     const double ratio = (frame->timestamp() - last_track_t) / last_step_dt;
     kf_from_frame_guess = kf_from_prev * SE3::Exp(ratio * last_step.Log());
@@ -131,14 +129,6 @@ void SlamSystem::Impl::MarkDegraded(const FrameHealth& h, const Keyframe& kf, Ma
   job->first_pass_degraded = FrameCriterion(h, options) || kf.id == reloc_kf ||
                              DepthRatioBad(kf.depth_ratio, options) || DepthCheckWeak(kf.depth_check_share, options);
   job->degraded = job->first_pass_degraded || kf.from_degraded_frame;
-}
-
-bool SlamSystem::Impl::AcceptsFrame() {
-  if (!realtime() || !initialized || !MappingBusy()) return true;
-  ++dropped_since_tracked;
-  std::lock_guard lock(timing_mutex);
-  ++counts.frames_dropped;
-  return false;
 }
 
 FrameHealth SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,

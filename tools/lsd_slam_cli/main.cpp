@@ -71,7 +71,7 @@ int Run(int argc, char** argv) {
   app.add_option("--mono-init-frames", a.init_frames, "frames --mono-init may buffer")->capture_default_str();
   app.add_option("-o,--output", a.out, "output folder")->capture_default_str();
   app.add_flag("--force", a.force, "write into a non-empty output folder (replacing its files)");
-  app.add_flag("--realtime", a.realtime, "pace input at its timestamps, drop frames when behind (counted)");
+  app.add_flag("--realtime", a.realtime, "pace input at its timestamps, skip stale frames (counted)");
   app.add_option("--gt", a.gt, "ground-truth trajectory (TUM, EuRoC CSV, KITTI) to evaluate against");
   app.add_option("--config", a.config, "lsdslam options YAML (keys of options.yaml; missing keys = defaults)");
   app.add_option("--fps", a.fps, "frame rate for image folders without ns file names")->capture_default_str();
@@ -150,7 +150,7 @@ int Run(int argc, char** argv) {
   so.dense_matcher = a.depth_matcher == "dense";
   if (a.sequential) so.slam.threaded = false;
   if (a.realtime) so.slam.threaded = true;
-  if (a.realtime) so.slam.block_until_mapped = false;  // drop frames before tracking, never map late
+  if (a.realtime) so.slam.block_until_mapped = false;  // track every frame, map the newest
   std::error_code ec;
   fs::create_directories(a.out, ec);
   if (ec || !fs::is_directory(a.out)) throw serdp::CantCreateError("cannot create output folder " + a.out);
@@ -221,9 +221,6 @@ int Run(int argc, char** argv) {
     ros::WriteResultsMcap(a.mcap, r);
   }
   const StereoTiming t = slam.timing();
-  // Real time: frames that arrived while the mapping was busy were handed over but not taken.
-  dropped += t.slam.frames_dropped;
-  processed -= t.slam.frames_dropped;
   const lsdslam::HealthReport health = slam.GetHealth();
   WriteTextFile(out / "health.csv", lsdslam::FrameHealthCsv(slam.GetFrameHealth(), health));
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
@@ -254,7 +251,6 @@ int Run(int argc, char** argv) {
      << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin) << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax)
      << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
      << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped
-     << ",\n  \"frames_dropped_mapping_busy\": " << t.slam.frames_dropped
      << ",\n  \"frames_remapped\": " << t.slam.frames_remapped
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(t.slam.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << JsonNumber(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()

@@ -36,8 +36,9 @@ class StereoRectifier {
   explicit StereoRectifier(const StereoCalibration& calib, const RectifierOptions& options = {});
 
   const RectifiedGeometry& Geometry() const { return geometry_; }
-  // Remaps both images (any type cv::remap accepts) with bilinear interpolation. Input sizes
-  // must match the calibration; throws InvalidArgument otherwise.
+  // Remaps both images (any type cv::remap accepts) with bilinear interpolation; a null output
+  // skips its side (the input may then be empty). Input sizes must match the calibration;
+  // throws InvalidArgument otherwise.
   void Rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat* left_rect, cv::Mat* right_rect) const;
 
  private:

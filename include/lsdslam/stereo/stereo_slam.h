@@ -80,6 +80,11 @@ struct StereoSlamOptions {
   // EuRoC stationary test's still-camera motion rose 2.6 -> 3.2 mm (bound 3), so it is opt-in
   // (docs/stereo.md, "SLAM throughput").
   int tracking_max_width_px = 0;
+  // Real time (slam.threaded, not block_until_mapped) with tracking_max_width_px 0: this
+  // instead (320: 640x480 tracks down to level 1, 320x240 every level); 0 = every level.
+  // Tracking runs on every frame beside the mapping, and at level 0 it alone took ~30 of the
+  // 66 ms per frame two cores have at 30 fps (docs/stereo.md, "SLAM throughput").
+  int realtime_tracking_max_width_px = 320;
   // Monocular: left image only, no measurements, Sim(3) graph and mean-idepth rescaling.
   bool mono = false;
   // Mono only: seed the first keyframe from the first pair's static stereo instead of the
@@ -149,8 +154,8 @@ class StereoSlam {
 
   // Raw (distorted) pair as recorded, 8-bit grey or BGR of the calibration size; `right` may
   // be empty in mono mode. Timestamps (seconds) must increase. Real-time mode
-  // (slam.block_until_mapped off): a frame that arrives while the mapping is busy is dropped
-  // before rectification (counted in timing().slam.frames_dropped).
+  // (slam.block_until_mapped off): every frame is tracked; its static stereo is matched later,
+  // on the mapping thread, and only if the mapping uses the frame.
   void ProcessFrame(double timestamp, const cv::Mat& left, const cv::Mat& right);
   // The caller skipped n frames of the input (SlamSystem::NoteSkippedFrames): the health's
   // frame-gap rule sees them.

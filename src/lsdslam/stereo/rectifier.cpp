@@ -70,11 +70,14 @@ StereoRectifier::StereoRectifier(const StereoCalibration& calib, const Rectifier
 
 void StereoRectifier::Rectify(const cv::Mat& left, const cv::Mat& right, cv::Mat* left_rect,
                               cv::Mat* right_rect) const {
-  SERDP_CHECK_ARG(left.cols == calib_.left.width && left.rows == calib_.left.height && right.size() == left.size(),
-                  "image size ", left.cols, "x", left.rows, " / ", right.cols, "x", right.rows,
-                  " does not match the calibration ", calib_.left.width, "x", calib_.left.height);
-  cv::remap(left, *left_rect, map_lx_, map_ly_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
-  cv::remap(right, *right_rect, map_rx_, map_ry_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  const auto check = [&](const cv::Mat& m) {
+    SERDP_CHECK_ARG(m.cols == calib_.left.width && m.rows == calib_.left.height, "image size ", m.cols, "x", m.rows,
+                    " does not match the calibration ", calib_.left.width, "x", calib_.left.height);
+  };
+  if (left_rect) check(left);
+  if (right_rect) check(right);
+  if (left_rect) cv::remap(left, *left_rect, map_lx_, map_ly_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+  if (right_rect) cv::remap(right, *right_rect, map_rx_, map_ry_, cv::INTER_LINEAR, cv::BORDER_CONSTANT);
 }
 
 }  // namespace serdp::lsdslam::stereo

@@ -81,7 +81,8 @@ void StereoSlamOptions::Validate() const {
   SERDP_CHECK_ARG(std::isfinite(min_depth_m) && min_depth_m > 0, "StereoSlamOptions.min_depth_m must be > 0, got ",
                   min_depth_m);
   SERDP_CHECK_ARG(sigma_d_px > 0 && std::isfinite(sigma_d_px), "StereoSlamOptions.sigma_d_px must be > 0");
-  SERDP_CHECK_ARG(tracking_max_width_px >= 0, "StereoSlamOptions.tracking_max_width_px must be >= 0");
+  SERDP_CHECK_ARG(tracking_max_width_px >= 0 && realtime_tracking_max_width_px >= 0,
+                  "StereoSlamOptions.tracking_max_width_px and realtime_tracking_max_width_px must be >= 0");
   SERDP_CHECK_ARG(min_confidence > 0 && min_confidence <= 1, "StereoSlamOptions.min_confidence must be in (0, 1]");
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
   SERDP_CHECK_ARG(illumination_sigma_px >= 0 && std::isfinite(illumination_sigma_px),
@@ -109,6 +110,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("illumination_sigma_px", illumination_sigma_px);
   y.Field("tracking_blur_px", tracking_blur_px);
   y.Field("tracking_max_width_px", tracking_max_width_px);
+  y.Field("realtime_tracking_max_width_px", realtime_tracking_max_width_px);
   y.Field("mono", mono);
   y.Field("mono_stereo_init", mono_stereo_init);
   y.Field("mono_init", mono_init == MonoInit::kTwoView     ? "two_view"
@@ -172,6 +174,7 @@ struct StereoSlam::Impl {
                  boot_frames.size(), two_view->Describe());
   }
   int frames = 0;
+  bool realtime = false;  // threaded, not blocking until mapped
   mutable std::mutex timing_mutex;
   double rectify_ms = 0, stereo_ms = 0;
   int stereo_frames = 0;
@@ -198,9 +201,13 @@ struct StereoSlam::Impl {
     ResolveDisparityRange(g);
     // Stereo and mono alike: the finest tracked level is narrower than 2 x tracking_max_width_px
     // (640 px -> level 1, 320 px -> level 0), raised from slam.tracking_finest_level, never lowered.
-    if (opt.tracking_max_width_px > 0) {
+    realtime = opt.slam.threaded && !opt.slam.block_until_mapped;
+    const int max_w = opt.tracking_max_width_px > 0 ? opt.tracking_max_width_px
+                      : realtime                    ? opt.realtime_tracking_max_width_px
+                                                    : 0;
+    if (max_w > 0) {
       int l = opt.slam.tracking_finest_level;
-      while (l < opt.slam.tracking_coarsest_level && (g.width >> l) >= 2 * opt.tracking_max_width_px) ++l;
+      while (l < opt.slam.tracking_coarsest_level && (g.width >> l) >= 2 * max_w) ++l;
       opt.slam.tracking_finest_level = l;
     }
     if (opt.mono) {
@@ -326,11 +333,16 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   SERDP_CHECK_ARG(s.opt.mono || !right.empty(), "StereoSlam::ProcessFrame: empty right image in stereo mode");
   const bool seed = s.opt.mono && s.opt.mono_stereo_init && s.frames == 0;
   SERDP_CHECK_ARG(!seed || !right.empty(), "StereoSlam::ProcessFrame: mono_stereo_init needs the first right image");
-  if (!s.Sys().AcceptsFrame()) return;  // real time, mapping busy: dropped (counted) before any work
   const auto t0 = Clock::now();
+  const bool measure =
+      seed || (!s.opt.mono &&
+               (s.frames == 0 || (s.opt.stereo_every_n_frames > 0 && s.frames % s.opt.stereo_every_n_frames == 0)));
+  // Real time: the right image is rectified and matched on the mapping thread, and only if the
+  // mapping takes this frame; the tracking path rectifies the left image alone.
+  const bool defer = measure && s.realtime && s.frames > 0;
+  const bool need_right = seed || (!s.opt.mono && !defer);
   cv::Mat lr, rr;
-  const cv::Mat lg = Grey(left);
-  s.rectifier.Rectify(lg, s.opt.mono && !seed ? lg : Grey(right), &lr, &rr);
+  s.rectifier.Rectify(Grey(left), need_right ? Grey(right) : cv::Mat(), &lr, need_right ? &rr : nullptr);
   const double t_rect = MsSince(t0);
   FrameInput in;
   in.timestamp = timestamp;
@@ -340,21 +352,28 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   const bool filtered = sigma > 0 || blur_px > 0;
   if (filtered) in.image = TrackingImage(lr, sigma, blur_px);
   double t_stereo = -1;
-  if (!s.opt.mono) {
-    // The keyframe extension matches Frame::image against this, so both are normalised alike.
-    in.right = filtered ? TrackingImage(rr, sigma, blur_px) : rr;
-    const bool measure =
-        s.frames == 0 || (s.opt.stereo_every_n_frames > 0 && s.frames % s.opt.stereo_every_n_frames == 0);
-    if (measure) {
+  if (defer) {
+    cv::Mat rg = Grey(right);
+    if (rg.data == right.data) rg = rg.clone();  // the caller may reuse its buffer
+    in.measure = [this, lr, rg] {
       const auto t1 = Clock::now();
-      in.measurements = std::make_shared<const DepthMeasurementImage>(Measure(lr, rr));
-      t_stereo = MsSince(t1);
-    }
-  } else if (seed) {
+      cv::Mat r;
+      impl_->rectifier.Rectify(cv::Mat(), rg, nullptr, &r);
+      auto m = std::make_shared<const DepthMeasurementImage>(Measure(lr, r));
+      const double ms = MsSince(t1);
+      std::lock_guard lock(impl_->timing_mutex);
+      impl_->stereo_ms += ms;
+      ++impl_->stereo_frames;
+      return m;
+    };
+  } else if (measure) {
     const auto t1 = Clock::now();
     in.measurements = std::make_shared<const DepthMeasurementImage>(Measure(lr, rr));
     t_stereo = MsSince(t1);
   }
+  // Frames without a measurement keep the right image for the keyframe extension, which
+  // matches Frame::image against it: both normalised alike.
+  if (!s.opt.mono && !measure) in.right = filtered ? TrackingImage(rr, sigma, blur_px) : rr;
   {
     std::lock_guard lock(s.timing_mutex);
     s.rectify_ms += t_rect;
