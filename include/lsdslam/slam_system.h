@@ -38,7 +38,7 @@ struct FrameInput {
   std::shared_ptr<const DepthMeasurementImage> measurements;
   // Or (real time) a function that makes them: called on the mapping thread only if the
   // mapping uses the frame (Frame::measure). Ignored when `measurements` is set.
-  std::function<std::shared_ptr<const DepthMeasurementImage>()> measure;
+  std::function<std::shared_ptr<const DepthMeasurementImage>()> measure = nullptr;
 };
 
 struct KeyframePose {

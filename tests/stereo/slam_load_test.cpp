@@ -111,8 +111,8 @@ TEST(StereoSlamLoad, OfflineThreadedUnderLoadEqualsSequential) {
 }
 
 // Real time with a starved mapper (each mapping job of t in [6, 12] s sleeps 600 ms) while
-// frames arrive at their 8 fps timestamps: the frames that come while the mapping is busy are
-// dropped before tracking, the health verdict flags the starved stretch, and no frame reported
+// frames arrive at their 8 fps timestamps: every frame is tracked, the mapping skips the frames
+// that come while it is busy, the health verdict flags the starved stretch, and no frame reported
 // as ok (HealthReport::frame_verdicts) is more than 5 cm off the ground truth after the best
 // rigid alignment of the ok frames.
 void StarvedMapperRun(size_t hogs_n) {
@@ -142,10 +142,11 @@ void StarvedMapperRun(size_t hogs_n) {
   slam.Finish();
   const StereoTiming tm = slam.timing();
   const HealthReport h = slam.GetHealth();
-  spdlog::info("starved mapper ({} hogs): {} frames, {} dropped, {} tracked, {} lost; health {}: {}", hogs_n, frames,
-               tm.slam.frames_dropped, tm.slam.tracked_frames, tm.slam.frames_lost, h.Json(), h.Warning());
-  EXPECT_EQ(tm.slam.frames_not_mapped, 0);
-  EXPECT_GT(tm.slam.frames_dropped, 10);  // the starved stretch drops frames
+  spdlog::info("starved mapper ({} hogs): {} frames, {} not mapped, {} tracked, {} lost; health {}: {}", hogs_n,
+               frames, tm.slam.frames_not_mapped, tm.slam.tracked_frames, tm.slam.frames_lost, h.Json(), h.Warning());
+  // Real time tracks every frame; the starved mapping skips most of the stretch's frames.
+  EXPECT_EQ(tm.slam.frames_dropped, 0);
+  EXPECT_GT(tm.slam.frames_not_mapped, 10);
   EXPECT_NE(h.verdict, HealthVerdict::kOk);
   bool flagged = false;
   for (const auto& s : h.segments) flagged |= s.t1 >= t_first + kFrom && s.t0 <= t_first + kTo + 1.0;

@@ -22,6 +22,7 @@
 #include "core/logging.h"
 #include "core/output.h"
 #include "core/progress.h"
+#include "core/read_ahead.h"
 #include "core/trajectory.h"
 #include "core/yaml.h"
 #include "eval/report.h"
@@ -172,11 +173,13 @@ int Run(int argc, char** argv) {
   const auto view = station::StartSlamView(a.ui, a.ui_token, a.input.empty() ? a.left : a.input);
   if (view) std::fprintf(stderr, "lsd_slam_cli: station: open %s\n", view->url().c_str());
   station::SlamProgress sp{0, total, 0, 0, 0};
+  // Decoding runs ahead on its own thread (as a camera delivers decoded frames).
+  ReadAhead<input::StereoInputFrame> reader([&] { return source->Next(); }, 4);
   const auto wall0 = Clock::now();
   bool interrupted = false;
   while (a.max_frames == 0 || read < a.max_frames) {
     if ((interrupted = signals.interrupted())) break;
-    auto f = source->Next();
+    auto f = reader.Next();
     if (!f) break;
     ++read;
     if (std::isnan(first_t)) first_t = f->timestamp;
@@ -198,6 +201,7 @@ int Run(int argc, char** argv) {
     sp = {read, total, processed, dropped, f->timestamp - first_t};
     if (view) view->Update(slam, sp);
   }
+  reader.Stop();  // the source's counts below
   slam.Finish();
   if (view) view->Finish(slam, {read, total, processed, dropped, sp.t});
   bar.Finish();
@@ -220,18 +224,11 @@ int Run(int argc, char** argv) {
     for (const auto& p : cloud) r.cloud.push_back({p.x, p.y, p.z, p.intensity});
     ros::WriteResultsMcap(a.mcap, r);
   }
-  const StereoTiming t = slam.timing();
   const lsdslam::HealthReport health = slam.GetHealth();
   WriteTextFile(out / "health.csv", lsdslam::FrameHealthCsv(slam.GetFrameHealth(), health));
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
   const lsdslam::stereo::DisparityStats disp = slam.disparity_stats();
   if (!a.mono && !disp.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", disp.Warning().c_str());
-  const auto scales = slam.GetKeyframeScales();
-  double smin = 1, smax = 1;
-  if (!scales.empty()) {
-    smin = *std::min_element(scales.begin(), scales.end());
-    smax = *std::max_element(scales.begin(), scales.end());
-  }
   const double duration = std::isnan(first_t) ? 0 : last_t - first_t + (period > 0 ? period : 0);
   const auto& g = slam.geometry();
   std::ostringstream js;
@@ -243,27 +240,10 @@ int Run(int argc, char** argv) {
      << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height
      << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
      << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
-     << ",\n  \"mono_init\": {\"buffered\": " << t.init_frames << ", \"pair_frame\": " << t.init_pair_frame
-     << ", \"ms\": " << JsonNumber(t.init_ms) << "}"
      << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
-     << ",\n  \"frames_unreadable\": " << bad << ",\n  \"frames_tracked\": " << t.slam.tracked_frames
-     << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size()
-     << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin) << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax)
-     << ",\n  \"tracking_losses\": " << t.slam.frames_lost << ",\n  \"relocalizations\": " << t.slam.relocalizations
-     << ",\n  \"frames_not_mapped\": " << t.slam.frames_not_mapped
-     << ",\n  \"frames_remapped\": " << t.slam.frames_remapped
-     << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(t.slam.tracking_wait_ms)
-     << ", \"mapping_for_tracking\": " << JsonNumber(t.slam.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
-     << ",\n  \"disparity\": " << disp.Json() << ",\n  \"stereo_frames\": " << t.stereo_frames
-     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
-     << ", \"tracking\": " << JsonNumber(t.slam.tracking_ms) << ", \"mapping\": " << JsonNumber(t.slam.mapping_ms)
-     << ", \"keyframe_create\": " << JsonNumber(t.slam.keyframe_create_ms)
-     << ", \"keyframe_finalize\": " << JsonNumber(t.slam.keyframe_finalize_ms)
-     << ", \"constraint_search\": " << JsonNumber(t.slam.constraint_search_ms)
-     << ", \"optimization\": " << JsonNumber(t.slam.optimization_ms)
-     << "},\n  \"latency_ms\": {\"p50\": " << JsonNumber(t.latency_p50_ms)
-     << ", \"p99\": " << JsonNumber(t.latency_p99_ms) << "},\n  \"wall_s\": " << JsonNumber(wall_s)
-     << ",\n  \"sequence_s\": " << JsonNumber(duration)
+     << ",\n  \"frames_unreadable\": " << bad << ",\n  \"trajectory_poses\": " << traj.size()
+     << ",\n  \"keyframes\": " << kfs.size() << ",\n  " << slam.StatsJson(health)
+     << ",\n  \"wall_s\": " << JsonNumber(wall_s) << ",\n  \"sequence_s\": " << JsonNumber(duration)
      << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
@@ -279,7 +259,8 @@ int Run(int argc, char** argv) {
   std::snprintf(line, sizeof line,
                 "frames %lld processed %lld dropped %lld keyframes %zu lost %d fps %.2f realtime_factor %.3f\n",
                 static_cast<long long>(read), static_cast<long long>(processed), static_cast<long long>(dropped),
-                kfs.size(), t.slam.frames_lost, processed / std::max(wall_s, 1e-9), duration / std::max(wall_s, 1e-9));
+                kfs.size(), slam.timing().slam.frames_lost, processed / std::max(wall_s, 1e-9),
+                duration / std::max(wall_s, 1e-9));
   WriteStdout(line + (summary.empty() ? "" : summary + "\n") +
               (interrupted ? "interrupted after " + std::to_string(read) + " frames\n" : "") + "output " +
               out.string() + "\n");

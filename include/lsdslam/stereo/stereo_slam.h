@@ -178,6 +178,10 @@ class StereoSlam {
   };
   std::vector<KeyframeDepth> GetKeyframeDepthMaps() const;
   StereoTiming timing() const;
+  // lsd_slam_cli's stats.json members about the run (comma-separated `"key": value` pairs, no
+  // braces): mono_init, frames_tracked, keyframe scales, losses, frames_not_mapped, waits,
+  // `health` (as given), disparity, timing_ms (wall means; *_cpu: thread CPU), latency_ms.
+  std::string StatsJson(const HealthReport& health) const;
   DisparityStats disparity_stats() const;
   // Tracking health (lsdslam/health.h): per frame, and the summary with its verdict.
   std::vector<FrameHealth> GetFrameHealth() const;

@@ -524,6 +524,35 @@ StereoTiming StereoSlam::timing() const {
   return t;
 }
 
+std::string StereoSlam::StatsJson(const HealthReport& health) const {
+  const StereoTiming t = timing();
+  const auto scales = GetKeyframeScales();
+  const double smin = scales.empty() ? 1 : *std::min_element(scales.begin(), scales.end());
+  const double smax = scales.empty() ? 1 : *std::max_element(scales.begin(), scales.end());
+  const TimingStats& s = t.slam;
+  std::ostringstream js;
+  js << "\"mono_init\": {\"buffered\": " << t.init_frames << ", \"pair_frame\": " << t.init_pair_frame
+     << ", \"ms\": " << JsonNumber(t.init_ms) << "},\n  \"frames_tracked\": " << s.tracked_frames
+     << ",\n  \"keyframe_scale_min\": " << JsonNumber(smin) << ",\n  \"keyframe_scale_max\": " << JsonNumber(smax)
+     << ",\n  \"tracking_losses\": " << s.frames_lost << ",\n  \"relocalizations\": " << s.relocalizations
+     << ",\n  \"mapping_updates\": " << s.mapping_updates << ",\n  \"frames_not_mapped\": " << s.frames_not_mapped
+     << ",\n  \"frames_remapped\": " << s.frames_remapped
+     << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(s.tracking_wait_ms)
+     << ", \"mapping_for_tracking\": " << JsonNumber(s.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
+     << ",\n  \"disparity\": " << disparity_stats().Json() << ",\n  \"stereo_frames\": " << t.stereo_frames
+     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
+     << ", \"frame_build\": " << JsonNumber(s.frame_build_ms) << ", \"tracking\": " << JsonNumber(s.tracking_ms)
+     << ", \"tracking_cpu\": " << JsonNumber(s.tracking_cpu_ms) << ", \"mapping\": " << JsonNumber(s.mapping_ms)
+     << ", \"mapping_cpu\": " << JsonNumber(s.mapping_cpu_ms)
+     << ", \"keyframe_create\": " << JsonNumber(s.keyframe_create_ms)
+     << ", \"keyframe_finalize\": " << JsonNumber(s.keyframe_finalize_ms)
+     << ", \"constraint_search\": " << JsonNumber(s.constraint_search_ms)
+     << ", \"optimization\": " << JsonNumber(s.optimization_ms)
+     << "},\n  \"latency_ms\": {\"p50\": " << JsonNumber(t.latency_p50_ms)
+     << ", \"p99\": " << JsonNumber(t.latency_p99_ms) << "}";
+  return js.str();
+}
+
 std::string DisparityStats::Json() const {
   std::ostringstream o;
   o << "{\"max_px\": " << max_disparity << ", \"min_depth_m\": " << JsonNumber(min_depth_m)
