@@ -21,6 +21,12 @@ struct FrameHealth {
   float depth_coverage = NAN;  // keyframe pixels with depth at the finest tracked level / all
   int dropped_before = 0;      // real time: frames dropped (mapping busy) just before this one
   bool relocalized = false;    // the frame that ended a loss (tracked on an old keyframe)
+  // Frames (this one included) and seconds since keyframe selection first found a new keyframe
+  // due on this frame's keyframe (0 when none is due). Sequentially the mapping makes it within
+  // min_num_mapped + 1 frames; a starved real-time mapping leaves tracking on a keyframe it has
+  // moved away from for much longer.
+  int keyframe_overdue_frames = 0;
+  float keyframe_overdue_s = 0;
 };
 
 // At a new keyframe with a depth measurement (stereo): the inverse depth propagated from the

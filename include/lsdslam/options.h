@@ -92,6 +92,11 @@ struct Options {
   // gets a core whenever it needs one; the mapping takes the rest.
   int realtime_worker_nice = 5;
   int realtime_mapping_threads = 1;  // TBB concurrency of the mapping thread's loops (0 = TBB's)
+  // Real time: keyframe selection waits for this many mapping updates of the keyframe
+  // (min_num_mapped otherwise). The mapping takes a few frames per second there, and a stereo
+  // keyframe starts from static stereo: waiting for 5 updates left tracking on a keyframe it
+  // had moved far from whenever the mapping was slow.
+  int realtime_min_num_mapped = 1;
   // Test hook (a starved mapper): extra sleep per mapping job of a frame stamped in [from, to] s.
   int test_mapping_delay_ms = 0;
   double test_mapping_delay_from_s = 0, test_mapping_delay_to_s = 1e30;
@@ -120,6 +125,8 @@ struct Options {
   float health_min_depth_check_share = 0.125f;
   int health_min_segment_frames = 3;  // shorter degraded runs are counted, not flagged
   int health_max_frame_gap = 2;       // real time: more frames dropped just before = degraded
+  // Degraded: a keyframe overdue for more than min_num_mapped + 1 frames and this long (s).
+  float health_max_keyframe_overdue_s = 1.f;
   // Information factor of a pose-graph edge measured by a degraded frame (own criterion,
   // relocalised, on a keyframe made from one, or a keyframe whose depth check fails): a loop
   // closure then moves the degraded stretch, not the confident keyframes before it.

@@ -39,6 +39,8 @@ const char* FrameCriterion(const FrameHealth& f, const Options& o) {
   if (std::isfinite(f.residual) && f.residual > o.health_max_residual) return "residual";
   if (std::isfinite(f.depth_coverage) && f.depth_coverage < o.health_min_depth_coverage) return "depth coverage";
   if (f.dropped_before > o.health_max_frame_gap) return "frame gap";
+  if (f.keyframe_overdue_frames > o.min_num_mapped + 1 && f.keyframe_overdue_s > o.health_max_keyframe_overdue_s)
+    return "keyframe overdue";
   return nullptr;
 }
 
@@ -203,7 +205,7 @@ HealthReport AssessHealth(const std::vector<FrameHealth>& frames, const std::vec
 std::string FrameHealthCsv(const std::vector<FrameHealth>& frames, const HealthReport& report) {
   std::ostringstream o;
   o << "frame_id,timestamp,keyframe_id,verdict,lost,relocalized,dropped_before,residual,inlier_share,point_usage,"
-       "depth_coverage\n";
+       "depth_coverage,keyframe_overdue_frames,keyframe_overdue_s\n";
   for (size_t i = 0; i < frames.size(); ++i) {
     const FrameHealth& f = frames[i];
     const HealthVerdict v = i < report.frame_verdicts.size() ? report.frame_verdicts[i] : HealthVerdict::kOk;
@@ -211,7 +213,7 @@ std::string FrameHealthCsv(const std::vector<FrameHealth>& frames, const HealthR
     std::snprintf(t, sizeof t, "%.6f", f.timestamp);
     o << f.frame_id << ',' << t << ',' << f.keyframe_id << ',' << ToString(v) << ',' << f.lost << ',' << f.relocalized
       << ',' << f.dropped_before << ',' << Num(f.residual) << ',' << Num(f.inlier_share) << ',' << Num(f.point_usage)
-      << ',' << Num(f.depth_coverage) << '\n';
+      << ',' << Num(f.depth_coverage) << ',' << f.keyframe_overdue_frames << ',' << Num(f.keyframe_overdue_s) << '\n';
   }
   return o.str();
 }

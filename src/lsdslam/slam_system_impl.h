@@ -123,6 +123,10 @@ struct SlamSystem::Impl {
   double last_speed = 0;                 // world units / s of the last tracked step (relocalisation reach)
   std::vector<float> tracked_residuals;  // of every tracked frame (relocalisation's quality bar)
   int reloc_kf = -1;                     // keyframe of the last relocalisation, until tracking leaves it
+  int due_kf = -1, due_frames = 0;       // keyframe selection found a new keyframe due on due_kf ...
+  double due_t = 0;                      // ... since this frame time (FrameHealth::keyframe_overdue_*)
+  int record_overdue_frames = 0;         // for the next Record()
+  float record_overdue_s = 0;
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;

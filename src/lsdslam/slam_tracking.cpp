@@ -94,17 +94,28 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   last_track_t = frame->timestamp();
   last_kf = kf->id;
   last_kf_from_frame = kf_from_frame;
-  const FrameHealth health = Record(frame, kf->id, kf_from_frame, false, res, ref.get());
-
   // Keyframe selection (scale-free: translation relative to the mean scene depth).
+  const double dist = (kf_from_frame.translation() * ref->mean_idepth).norm();
+  const double score =
+      dist * dist * options.kf_dist_weight * options.kf_dist_weight +
+      (1.0 - res.point_usage) * (1.0 - res.point_usage) * options.kf_usage_weight * options.kf_usage_weight;
+  double min_val = std::min(0.2 + 0.8 * nkf / 5.0, 1.0);
+  if (nkf < 5) min_val *= 0.7;
+  if (score <= min_val) {
+    due_kf = -1;
+  } else if (due_kf != kf->id) {
+    due_kf = kf->id;
+    due_t = frame->timestamp();
+    due_frames = 0;
+  }
+  const bool due = due_kf == kf->id;
+  record_overdue_frames = due ? ++due_frames : 0;
+  record_overdue_s = due ? static_cast<float>(frame->timestamp() - due_t) : 0.f;
+  const FrameHealth health = Record(frame, kf->id, kf_from_frame, false, res, ref.get());
   bool make_kf = false;
-  if (!kf_requested && mapped >= options.min_num_mapped) {
-    const double dist = (kf_from_frame.translation() * ref->mean_idepth).norm();
-    const double score =
-        dist * dist * options.kf_dist_weight * options.kf_dist_weight +
-        (1.0 - res.point_usage) * (1.0 - res.point_usage) * options.kf_usage_weight * options.kf_usage_weight;
-    double min_val = std::min(0.2 + 0.8 * nkf / 5.0, 1.0);
-    if (nkf < 5) min_val *= 0.7;
+  // Real time: the mapping updates the keyframe a few times per second, not every frame.
+  const int min_mapped = realtime() ? options.realtime_min_num_mapped : options.min_num_mapped;
+  if (!kf_requested && mapped >= min_mapped) {
     if (score > min_val) {
       make_kf = true;
       kf_requested = true;
@@ -141,6 +152,10 @@ FrameHealth SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf
   h.relocalized = relocalized;
   h.dropped_before = dropped_since_tracked;
   dropped_since_tracked = 0;
+  h.keyframe_overdue_frames = record_overdue_frames;
+  h.keyframe_overdue_s = record_overdue_s;
+  record_overdue_frames = 0;
+  record_overdue_s = 0;
   if (ref) {  // no tracking result for the first frame and failed relocalisations
     const int lvl = options.tracking_finest_level;
     const PinholeCamera& c = f->camera(lvl);
