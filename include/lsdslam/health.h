@@ -19,7 +19,7 @@ struct FrameHealth {
   float inlier_share = NAN;    // good / (good + bad) residuals at the finest level
   float point_usage = NAN;     // visible fraction of the keyframe's points
   float depth_coverage = NAN;  // keyframe pixels with depth at the finest tracked level / all
-  int dropped_before = 0;      // real time: frames dropped (mapping busy) just before this one
+  int dropped_before = 0;      // real time: frames the caller skipped just before this one
   bool relocalized = false;    // the frame that ended a loss (tracked on an old keyframe)
   // Frames (this one included) and seconds since keyframe selection first found a new keyframe
   // due on this frame's keyframe (0 when none is due). Sequentially the mapping makes it within

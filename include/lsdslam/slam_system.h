@@ -119,8 +119,8 @@ class SlamSystem {
   // mode: never waits for the mapping; the mapping may skip the frame (frames_not_mapped).
   void TrackFrame(const FrameInput& input);
   // The caller skipped n input frames (e.g. real-time pacing: the frame was already stale). They
-  // count toward the next tracked frame's dropped_before, so a gap the caller made is judged by
-  // the health like one the mapping made ("frame gap"); not counted in frames_dropped.
+  // count toward the next tracked frame's dropped_before, so the health judges a gap the caller
+  // made ("frame gap"); not counted in frames_dropped.
   void NoteSkippedFrames(int n);
   // Drains the queues, finalises the current keyframe, runs the final optimisation and
   // joins the threads. Idempotent; TrackFrame may not be called afterwards.
