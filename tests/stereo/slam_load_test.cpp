@@ -142,8 +142,8 @@ void StarvedMapperRun(size_t hogs_n) {
   slam.Finish();
   const StereoTiming tm = slam.timing();
   const HealthReport h = slam.GetHealth();
-  spdlog::info("starved mapper ({} hogs): {} frames, {} not mapped, {} tracked, {} lost; health {}: {}", hogs_n,
-               frames, tm.slam.frames_not_mapped, tm.slam.tracked_frames, tm.slam.frames_lost, h.Json(), h.Warning());
+  spdlog::info("starved mapper ({} hogs): {} frames, {} not mapped, {} tracked, {} lost; health {}: {}", hogs_n, frames,
+               tm.slam.frames_not_mapped, tm.slam.tracked_frames, tm.slam.frames_lost, h.Json(), h.Warning());
   // Real time tracks every frame; the starved mapping skips most of the stretch's frames.
   EXPECT_EQ(tm.slam.frames_dropped, 0);
   EXPECT_GT(tm.slam.frames_not_mapped, 10);
