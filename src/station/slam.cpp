@@ -50,6 +50,7 @@ void SlamMembers(JsonWriter& j, const lsdslam::stereo::StereoSlam& slam, bool cl
   p.reserve(traj.size());
   for (const auto& q : traj) p.push_back(q.p.cast<float>());
   j.Member("dropped_by_slam", static_cast<int64_t>(slam.timing().slam.frames_dropped));
+  j.Member("health", lsdslam::ToString(slam.GetHealth().verdict));  // skipped pairs count as gaps
   j.Member("poses", static_cast<int64_t>(traj.size())).Key("trajectory");
   Positions(j, p);
   if (!traj.empty()) j.Member("last_t", traj.back().t);
@@ -131,7 +132,11 @@ struct LiveSlam::Impl {
         int64_t seq = 0;
         const std::vector<cv::Mat> frames = st.rec.LatestFrames(&t, &seq);
         if (seq != last_sequence && frames.size() == 2 && t.ns >= record_start_ns) {
-          if (last_sequence >= 0 && seq > last_sequence + 1) skipped += seq - last_sequence - 1;
+          if (last_sequence >= 0 && seq > last_sequence + 1) {
+            const int64_t gap = seq - last_sequence - 1;
+            skipped += gap;
+            slam->NoteSkippedFrames(static_cast<int>(std::min<int64_t>(gap, 1 << 20)));  // a gap for the health
+          }
           last_sequence = seq;
           slam->ProcessFrame(static_cast<double>(t.ns - record_start_ns) * 1e-9, frames[0], frames[1]);
           ++fed;
@@ -189,8 +194,9 @@ void LiveSlam::Finish() {
     lsdslam::WritePly(cloud, m.slam->GetPointCloud());
     spdlog::info(
         "station: SLAM took {} pair(s), skipped {} (the file has them all), mapping dropped {}; {} poses -> {}, "
-        "cloud -> {}",
-        m.fed.load(), m.skipped.load(), m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string());
+        "cloud -> {}; health {}",
+        m.fed.load(), m.skipped.load(), m.slam->timing().slam.frames_dropped, t.size(), traj.string(), cloud.string(),
+        lsdslam::ToString(m.slam->GetHealth().verdict));
     m.dropped = m.slam->timing().slam.frames_dropped;
     m.poses = static_cast<int64_t>(t.size());
     if (m.fusion) m.fusion->Finish(t, traj);

@@ -467,6 +467,7 @@ def test_browser():
         check(b["rec"] == "REC", f"recording state shown as {b['rec']!r}")
         check(b["controls"] >= 7, f"camera controls missing ({b['controls']})")
         check(int(q["slamPoses"]) >= 4 and int(q["slamUpdates"]) >= 2, f"3D view: trajectory of {q['slamPoses']} poses")
+        check(q.get("slamHealth") in ("ok", "degraded", "lost"), f"SLAM health not shown: {q.get('slamHealth')!r}")
         check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels (WebGL via three.js)")
         # A control from the page itself: its focus button, out of range, shows the refusal.
         call("Runtime.evaluate", expression="document.getElementById('cam-focus-value').value = 2;"

@@ -33,6 +33,8 @@ function show(m) {
   $('fed').textContent = m.fed;
   $('skipped').textContent = m.skipped;
   $('dropped').textContent = m.dropped_by_slam;
+  $('health').textContent = m.health;
+  probe.dataset.health = m.health;
   $('poses').textContent = m.poses;
   if (m.cloud_points !== undefined) $('points').textContent = m.cloud_points;
   const pose = tr.length >= 3 ? tr.slice(tr.length - 3) : null;

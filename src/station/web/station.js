@@ -75,9 +75,10 @@ function showSlam(m) {
     if (m.cloud) view.setLayer('cloud', new Float32Array(m.cloud), cloudColors(m.cloud), 'points', 1);
     if (first || m.cloud) view.fit();
   }
-  $('slam-info').textContent = `${m.poses} poses, ${m.fed} pairs tracked, ${m.skipped} skipped for SLAM` +
+  $('slam-info').textContent = `${m.poses} poses, ${m.fed} pairs tracked, ${m.skipped} skipped for SLAM, health ${m.health}` +
     (m.cloud_points !== undefined ? `, ${m.cloud_points} points` : '') + (view ? '' : ' (no three.js)');
   probe.dataset.slamPoses = m.poses;
+  probe.dataset.slamHealth = m.health;
   if (m.cloud_points !== undefined) probe.dataset.slamPoints = m.cloud_points;
   probe.dataset.slamUpdates = Number(probe.dataset.slamUpdates) + 1;
 }
