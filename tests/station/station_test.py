@@ -860,6 +860,8 @@ def test_slam_view():
         head = f.read(4096).split(b"end_header")[0].decode()
     n = int(re.search(r"element vertex (\d+)", head).group(1))
     check(int(b["points"]) == n and n > 0, f"page {b['points']} cloud points, cloud.ply {n}")
+    verdict = json.load(open(os.path.join(out, "stats.json")))["health"]["verdict"]
+    check(b.get("health") == verdict, f"page health {b.get('health')!r}, stats.json {verdict!r}")
     check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels")
     stats = json.load(open(os.path.join(out, "stats.json")))
     check(int(b["read"]) == stats["frames"], f"page read {b['read']}, stats.json frames {stats['frames']}")
