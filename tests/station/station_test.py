@@ -467,6 +467,7 @@ def test_browser():
         check(b["rec"] == "REC", f"recording state shown as {b['rec']!r}")
         check(b["controls"] >= 7, f"camera controls missing ({b['controls']})")
         check(int(q["slamPoses"]) >= 4 and int(q["slamUpdates"]) >= 2, f"3D view: trajectory of {q['slamPoses']} poses")
+        check(q.get("slamHealth") in ("ok", "degraded", "lost"), f"SLAM health not shown: {q.get('slamHealth')!r}")
         check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels (WebGL via three.js)")
         # A control from the page itself: its focus button, out of range, shows the refusal.
         call("Runtime.evaluate", expression="document.getElementById('cam-focus-value').value = 2;"
@@ -859,6 +860,8 @@ def test_slam_view():
         head = f.read(4096).split(b"end_header")[0].decode()
     n = int(re.search(r"element vertex (\d+)", head).group(1))
     check(int(b["points"]) == n and n > 0, f"page {b['points']} cloud points, cloud.ply {n}")
+    verdict = json.load(open(os.path.join(out, "stats.json")))["health"]["verdict"]
+    check(b.get("health") == verdict, f"page health {b.get('health')!r}, stats.json {verdict!r}")
     check(b["px3d"] > 100, f"the 3D view drew {b['px3d']} pixels")
     stats = json.load(open(os.path.join(out, "stats.json")))
     check(int(b["read"]) == stats["frames"], f"page read {b['read']}, stats.json frames {stats['frames']}")
