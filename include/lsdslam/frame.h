@@ -106,7 +106,9 @@ class Frame {
   void SetDepth(const ImageF& idepth0, const ImageF& var0);
 
   // Extension payloads, set before the frame enters the system.
-  cv::Mat right_image;                                        // e.g. for lsdslam/stereo
+  cv::Mat right_image;  // e.g. for lsdslam/stereo
+  // The rectified right image's pyramid while the frame is tracked (Options::tracking_right_baseline).
+  std::shared_ptr<const Frame> right_view;
   std::shared_ptr<const DepthMeasurementImage> measurements;  // fused by the mapping
 
  private:

@@ -34,6 +34,11 @@ struct Options {
   // scenes whose only texture is silhouettes they pulled translation into rotation
   // (docs/lsdslam.md, cad scene). 0 = off (upstream).
   float tracking_occluded_margin = 0.f;
+  // > 0: SE(3) tracking also aligns the keyframe points with the frame's second view
+  // (Frame::right_view, a rectified right image with the same intrinsics whose camera sits at
+  // x = +this in the frame's camera, in map units): both photometric residuals in one system, so
+  // every frame gets a metric parallax constraint on translation. 0 = left image only (upstream).
+  float tracking_right_baseline = 0.f;
 
   // --- Keyframes
   float kf_dist_weight = 4.f, kf_usage_weight = 3.f;  // settings.cpp values

@@ -18,14 +18,22 @@ struct TrackingReference {
     Eigen::Vector3f p;  // ray / idepth
     float idepth, var, intensity;
     int pixel;  // index into the level's image
+    // The keyframe's own right image agrees with this point's depth (MakeTrackingReference's
+    // `right`): only such points enter the right-view residuals of TrackSE3.
+    uint8_t right_ok = 1;
   };
   std::array<std::vector<Point>, kPyramidLevels> points;
   int frame_id = -1;
   float mean_idepth = 1.f;
 };
 // occluded_margin > 0: skip points next to a clearly nearer one (Options::tracking_occluded_margin).
+// right (the keyframe's rectified right view at x = +baseline): Point::right_ok = the right image
+// at the point's disparity matches within 3 sigma (pixel noise + depth variance); points on
+// occluding contours and half-occluded background fail it. Without it every point is right_ok.
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
-                                                               float occluded_margin = 0.f);
+                                                               float occluded_margin = 0.f,
+                                                               const Frame* right = nullptr, float baseline = 0.f,
+                                                               float pixel_noise2 = 16.f);
 
 struct TrackingResult {
   Sim3 target_from_ref;  // scale 1 for SE(3) tracking

@@ -5,7 +5,10 @@
 //  - an evaluation = a scalar warp pass (gather, compaction into structure-of-arrays buffers)
 //    plus a 4-wide weight/cost pass; the normal equations are built only for accepted poses;
 //  - the final evaluation of a level is the accepted one (no extra pass);
-//  - buffers live in a per-thread workspace (no allocation once warmed up).
+//  - buffers live in a per-thread workspace (no allocation once warmed up);
+//  - with a right view (Options::tracking_right_baseline, Frame::right_view) the same points are
+//    also warped into the right image at T_right = [I | (-b, 0, 0)] * T and both residual sets
+//    enter one system; the quality figures (good / bad, usage, residual) stay the left view's.
 #include <Eigen/Cholesky>
 
 #include <algorithm>
@@ -46,8 +49,8 @@ struct WarpBuffers {
 };
 
 struct Workspace {
-  std::array<std::vector<float>, kPyramidLevels> tex;  // [I, gx, gy, 0] per pixel
-  WarpBuffers bufs[2];
+  std::array<std::vector<float>, kPyramidLevels> tex, tex_right;  // [I, gx, gy, 0] per pixel
+  WarpBuffers bufs[2], right[2];
 };
 
 Workspace& ThreadWorkspace() {
@@ -76,6 +79,7 @@ struct LevelContext {
   float k_huber, pixel_noise2;
   float max_diff_constant, max_diff_grad_mult;
   bool affine_sums;
+  bool right_view;  // warping into the right image: Point::right_ok points only
 };
 
 // Warp + residual pass at pose (R, t): fills the buffers with the points that land inside.
@@ -91,6 +95,7 @@ void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f
   float usage = 0;  // summed in float per block, then double
   double usage_d = 0;
   for (const auto& pt : *c.pts) {
+    if (c.right_view && !pt.right_ok) continue;
     const Eigen::Vector3f q = R * pt.p + t;
     if (q.z() <= 1e-6f) continue;
     const float iz = 1.f / q.z();
@@ -210,11 +215,19 @@ void NormalEquations(WarpBuffers* B) {
   B->b = -b;  // J = -(the vectors above)
 }
 
+// The right view's residuals were weighted at q_r = q + (-b, 0, 0); the Jacobian's rotation
+// part needs the left-camera point q (dq_r / d[v w] = [I, -[q]x]).
+void ShiftToLeft(float baseline, WarpBuffers* B) {
+  for (int i = 0; i < B->padded; ++i) B->qx[i] += baseline;
+}
+
 }  // namespace
 
 TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const SE3& init, const Options& opt,
                         AlignmentLevels levels) {
   Workspace& ws = ThreadWorkspace();
+  const Frame* right = opt.tracking_right_baseline > 0 ? target.right_view.get() : nullptr;
+  const float baseline = opt.tracking_right_baseline;
   TrackingResult res;
   SE3 T = init;
   float aff_a = 1.f, aff_b = 0.f;
@@ -222,6 +235,7 @@ TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const
     if (ref.points[level].empty()) continue;
     const PinholeCamera& cam = target.camera(level);
     Interleave(target, level, &ws.tex[level]);
+    if (right) Interleave(*right, level, &ws.tex_right[level]);
     const LevelContext ctx{&ref.points[level],
                            ws.tex[level].data(),
                            cam.width,
@@ -234,25 +248,49 @@ TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const
                            opt.camera_pixel_noise2,
                            opt.max_diff_constant,
                            opt.max_diff_grad_mult,
-                           opt.use_affine_lighting};
+                           opt.use_affine_lighting,
+                           false};
+    LevelContext ctx_right = ctx;
+    ctx_right.tex = ws.tex_right[level].data();
+    ctx_right.affine_sums = false;
+    ctx_right.right_view = true;
     const int max_its = opt.max_iterations[level];
     const int level_pixels = cam.width * cam.height;
     WarpBuffers* cur = &ws.bufs[0];
     WarpBuffers* next = &ws.bufs[1];
-    auto eval = [&](const SE3& pose, WarpBuffers* B) {
+    WarpBuffers* cur_r = &ws.right[0];
+    WarpBuffers* next_r = &ws.right[1];
+    auto eval = [&](const SE3& pose, WarpBuffers* B, WarpBuffers* BR) {
       const Eigen::Matrix3f R = pose.rotationMatrix().cast<float>();
       const Eigen::Vector3f t = pose.translation().cast<float>();
       Warp(ctx, R, t, aff_a, aff_b, B);
       if (!(B->inside >= opt.min_abs_good_per_all * level_pixels && B->n > 0)) return false;
       Weights(ctx, t, B);
+      if (right) {
+        const Eigen::Vector3f tr = t - Eigen::Vector3f(baseline, 0.f, 0.f);
+        Warp(ctx_right, R, tr, aff_a, aff_b, BR);
+        Weights(ctx_right, tr, BR);
+        ShiftToLeft(baseline, BR);
+      }
       return true;
     };
-    if (!eval(T, cur)) {
+    // Mean Huber cost over both views' points.
+    auto mean_cost = [&](const WarpBuffers* B, const WarpBuffers* BR) {
+      return right ? (B->cost + BR->cost) / (B->n + BR->n) : B->cost / B->n;
+    };
+    auto normal_equations = [&](WarpBuffers* B, WarpBuffers* BR) {
+      NormalEquations(B);
+      if (!right) return;
+      NormalEquations(BR);
+      B->H += BR->H;
+      B->b += BR->b;
+    };
+    if (!eval(T, cur, cur_r)) {
       res.diverged = true;
       res.target_from_ref = Sim3(T);
       return res;
     }
-    NormalEquations(cur);
+    normal_equations(cur, cur_r);
     double lambda = opt.lambda_initial;
     for (int it = 0; it < max_its; ++it) {
       ++res.iterations;
@@ -266,16 +304,17 @@ TrackingResult TrackSE3(const TrackingReference& ref, const Frame& target, const
           break;
         }
         const SE3 Tn = SE3::Exp(delta) * T;
-        if (!eval(Tn, next)) {
+        if (!eval(Tn, next, next_r)) {
           res.diverged = true;
           res.target_from_ref = Sim3(T);
           return res;
         }
-        if (next->cost / next->n < cur->cost / cur->n) {
-          const double ratio = (next->cost / next->n) / (cur->cost / cur->n);
+        if (mean_cost(next, next_r) < mean_cost(cur, cur_r)) {
+          const double ratio = mean_cost(next, next_r) / mean_cost(cur, cur_r);
           T = Tn;
           std::swap(cur, next);
-          NormalEquations(cur);
+          std::swap(cur_r, next_r);
+          normal_equations(cur, cur_r);
           accepted = true;
           if (opt.use_affine_lighting) detail::UpdateAffineBrightness(*cur, &aff_a, &aff_b);
           lambda = lambda <= 0.2 ? 0.0 : lambda * opt.lambda_success_fac;

@@ -3,8 +3,16 @@
 
 namespace serdp::lsdslam {
 
+std::shared_ptr<const TrackingReference> SlamSystem::Impl::MakeRef(Keyframe& kf, const DepthLevels& depth) {
+  const float b = options.tracking_right_baseline;
+  if (b > 0 && !kf.right && !kf.frame->right_image.empty())
+    kf.right = std::make_shared<const Frame>(kf.frame->id(), kf.frame->timestamp(), camera, kf.frame->right_image);
+  return MakeTrackingReference(*kf.frame, depth, options.tracking_occluded_margin, b > 0 ? kf.right.get() : nullptr, b,
+                               options.camera_pixel_noise2);
+}
+
 void SlamSystem::Impl::PublishCurrent(const KeyframePtr& kf, bool reset_count) {
-  auto ref = MakeTrackingReference(*kf->frame, *kf->frame->depth(), options.tracking_occluded_margin);
+  auto ref = MakeRef(*kf, *kf->frame->depth());
   std::lock_guard lock(current_mutex);
   kf->ref = ref;
   kf->depth = kf->frame->depth();
@@ -18,7 +26,8 @@ void SlamSystem::Impl::FinalizeCurrent() {
   depth_map->Finalize();
   KeyframePtr kf = GetKf(map_kf);
   auto depth = kf->frame->depth();
-  auto ref = MakeTrackingReference(*kf->frame, *depth, options.tracking_occluded_margin);
+  auto ref = MakeRef(*kf, *depth);
+  kf->right.reset();
   {
     std::lock_guard lock(current_mutex);
     kf->saved = depth_map->hypotheses();

@@ -36,7 +36,7 @@ void SlamSystem::Impl::Initialize(const FramePtr& frame) {
   kf->id = 0;
   kf->frame = frame;
   kf->depth = frame->depth();
-  kf->ref = MakeTrackingReference(*frame, *kf->depth, options.tracking_occluded_margin);
+  kf->ref = MakeRef(*kf, *kf->depth);
   {
     std::lock_guard lock(graph_mutex);
     keyframes.push_back(kf);

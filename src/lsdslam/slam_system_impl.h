@@ -45,6 +45,9 @@ struct Keyframe {
   float depth_check_share = NAN;     // health: share of the carried-over depth the measurement covers
   bool from_degraded_frame = false;  // its frame failed a health criterion (set before publishing)
   std::atomic<bool> finalized{false};
+  // The keyframe's right-image pyramid while it is active (Options::tracking_right_baseline;
+  // the mapping thread's, built on first use, dropped at finalisation).
+  std::shared_ptr<const Frame> right;
 };
 using KeyframePtr = std::shared_ptr<Keyframe>;
 
@@ -224,6 +227,8 @@ struct SlamSystem::Impl {
   // ------------------------------------------------------------------ mapping
   void MappingLoop();
   void PublishCurrent(const KeyframePtr& kf, bool reset_count);
+  // The tracking reference of kf's depth (with the right-view check when the right view is on).
+  std::shared_ptr<const TrackingReference> MakeRef(Keyframe& kf, const DepthLevels& depth);
 
   KeyframePtr GetKf(int id) const {
     std::lock_guard lock(graph_mutex);

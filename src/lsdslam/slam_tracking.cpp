@@ -10,6 +10,8 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   if (realtime() && initialized && !AcceptsFrame()) return;
   const auto tf = Clock::now();
   auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image);
+  if (initialized && options.tracking_right_baseline > 0 && !in.right.empty())
+    frame->right_view = std::make_shared<const Frame>(frame->id(), in.timestamp, camera, in.right);
   {
     const double ms = MsSince(tf);
     std::lock_guard lock(timing_mutex);
@@ -180,6 +182,8 @@ FrameHealth SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf
 }
 
 void SlamSystem::Impl::Submit(MappingJob job) {
+  // The right view serves this frame's tracking only (memory; the mapping never reads it).
+  job.mf.frame->right_view.reset();
   if (!options.threaded) {
     ProcessMappingJob(job);
     return;

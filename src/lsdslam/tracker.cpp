@@ -28,7 +28,9 @@ bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, floa
 }  // namespace
 
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
-                                                               float occluded_margin) {
+                                                               float occluded_margin, const Frame* right,
+                                                               float baseline, float pixel_noise2) {
+  if (baseline <= 0) right = nullptr;
   auto ref = std::make_shared<TrackingReference>();
   ref->frame_id = keyframe.id();
   ref->mean_idepth = depth.mean_idepth;
@@ -43,6 +45,16 @@ std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyf
         if (occluded_margin > 0 && NextToNearer(id, var, x, y, l <= 1 ? 2 : 1, occluded_margin)) continue;
         const Eigen::Vector3d ray = cam.Ray(x, y);
         pts.push_back({(ray / rho).cast<float>(), rho, v, img(x, y), y * cam.width + x});
+        if (right) {
+          const float fb = static_cast<float>(cam.fx) * baseline, ur = static_cast<float>(x) - fb * rho;
+          bool ok = ur >= 1.f && ur < static_cast<float>(cam.width) - 2.f;
+          if (ok) {
+            const float r = img(x, y) - right->image(l).Interp(ur, static_cast<float>(y));
+            const float g = right->gx(l).Interp(ur, static_cast<float>(y)) * fb;
+            ok = r * r <= 9.f * (pixel_noise2 + v * g * g);
+          }
+          pts.back().right_ok = ok;
+        }
       }
   }
   return ref;

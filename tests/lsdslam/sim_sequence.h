@@ -76,7 +76,9 @@ struct SimCamera {
     return o;
   }
   // 8-bit left image at the pose; optional ground-truth inverse depth (1 / z, 0 = no surface).
-  cv::Mat Render(const SE3& world_from_cam, ImageF* idepth = nullptr, uint64_t seed = 1, int64_t index = 0) const {
+  // `right`: the right image (the rig's 0.15 m baseline; rectified, as the lenses are ideal).
+  cv::Mat Render(const SE3& world_from_cam, ImageF* idepth = nullptr, uint64_t seed = 1, int64_t index = 0,
+                 cv::Mat* right = nullptr) const {
     const sim::StereoFrame f =
         renderer.Render(sim::FixedMotion(ToIso(world_from_cam)), 0, seed, index, kParallelRender);
     if (idepth) {
@@ -87,6 +89,7 @@ struct SimCamera {
           if (z > 0) (*idepth)(x, y) = 1.f / z;
         }
     }
+    if (right) *right = f.right;
     return f.left;
   }
   std::optional<tbb::global_control> serial_;  // only during construction (declared first)

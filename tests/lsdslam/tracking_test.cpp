@@ -65,6 +65,57 @@ TEST(Tracking, RenderedPairWithGroundTruthDepth) {
   EXPECT_LT(flag_diff, r.bad_level1.size() / 1000);
 }
 
+// Options::tracking_right_baseline: the target's right image as a second view. With
+// ground-truth depth the pair tracks at least as well as the left image alone, its Hessian holds
+// more translation information, and a wrong baseline (the wrong side) makes it fail.
+TEST(Tracking, RightViewWithGroundTruthDepth) {
+  const SimCamera sc(320, 240);
+  const PinholeCamera& cam = sc.cam;
+  const double baseline = sc.renderer.calibration().Baseline();
+  const SE3 w_from_a = GantryPose(20);
+  const SE3 a_from_b = SE3::Exp((Vector6d() << 0.015, -0.01, 0.008, 0.01, -0.02, 0.012).finished());
+  ImageF gt;
+  cv::Mat rb;
+  const cv::Mat ia = sc.Render(w_from_a, &gt, 1, 0);
+  const cv::Mat ib = sc.Render(w_from_a * a_from_b, nullptr, 1, 1, &rb);
+  Options opt;
+  auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
+  ImageF var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (fa->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
+  DepthMap dm(cam, opt);
+  dm.InitializeFromDepth(fa, gt, var);
+  auto ref = MakeTrackingReference(*fa, *fa->depth());
+  Frame fb(1, 0.1, cam, ib);
+  fb.right_view = std::make_shared<const Frame>(1, 0.1, cam, rb);
+  auto track = [&](float b) {
+    Options o = opt;
+    o.tracking_right_baseline = b;
+    const TrackingResult r = TrackSE3(*ref, fb, SE3(), o, {3, 0});
+    const SE3 err = r.target_from_ref.Rigid() * a_from_b;
+    std::printf("right baseline %.3f m: %.3f mm, %.4f deg, H_xx %.3g\n", b, err.translation().norm() * 1e3,
+                LogSO3(err.quaternion()).norm() * 180 / M_PI, r.hessian(0, 0));
+    return std::make_pair(r, err);
+  };
+  const auto [left, left_err] = track(0.f);
+  const auto [both, both_err] = track(static_cast<float>(baseline));
+  ASSERT_TRUE(left.good);
+  ASSERT_TRUE(both.good);
+  EXPECT_LT(both_err.translation().norm(), 1e-3);
+  EXPECT_LT(LogSO3(both_err.quaternion()).norm(), 0.1 * M_PI / 180);
+  EXPECT_LT(both_err.translation().norm(), left_err.translation().norm() + 2e-4);
+  // Measured: 1.07 mm alone, 0.82 mm with the right view; H_xx 9.6e9 -> 1.35e10.
+  EXPECT_GT(both.hessian(0, 0), 1.25 * left.hessian(0, 0));
+  // The quality figures stay the left view's.
+  EXPECT_NEAR(both.good_per_good_bad, left.good_per_good_bad, 0.02);
+  // A right view that is not where the option says does not fit (measured 1.63 mm, H_xx 1.05e10:
+  // its residuals are mostly cut by the Huber weights).
+  const auto [wrong, wrong_err] = track(static_cast<float>(2 * baseline));
+  EXPECT_GT(wrong_err.translation().norm(), 1.5 * both_err.translation().norm());
+  EXPECT_LT(wrong.hessian(0, 0), 0.9 * both.hessian(0, 0));
+}
+
 TEST(Tracking, AffineBrightnessAndLossDetection) {
   const SimCamera sc(320, 240);
   const PinholeCamera& cam = sc.cam;

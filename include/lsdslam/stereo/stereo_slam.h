@@ -74,6 +74,11 @@ struct StereoSlamOptions {
   // SE(3) ATE (with slam.tracking_occluded_margin 0.02) from 20.1 to 13.1 mm but 0.7 px raised it,
   // and it cost the tank orbit 0.84 -> 1.41 mm (docs/lsdslam.md, "Scenes unlike ours").
   double tracking_blur_px = 0.0;
+  // Stereo only: track every frame against its rectified right image as well as its left one
+  // (slam.tracking_right_baseline = the rectified baseline): the keyframe points are projected
+  // into both, the photometric residuals solved together, so translation is constrained by the
+  // 2-view parallax of each frame, not only by the motion since the keyframe.
+  bool tracking_right_view = false;
   // > 0: tracking stops at the finest pyramid level narrower than 2 x this (640 px: level 1,
   // 320 px: level 0), or at slam.tracking_finest_level if that is coarser; 0 (default) = slam's
   // level as given. 320 at 640x480 cut the tracking CPU 3.5x at the same orbit accuracy, but the

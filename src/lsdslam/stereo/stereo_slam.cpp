@@ -108,6 +108,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
   y.Field("illumination_sigma_px", illumination_sigma_px);
   y.Field("tracking_blur_px", tracking_blur_px);
+  y.Field("tracking_right_view", tracking_right_view);
   y.Field("tracking_max_width_px", tracking_max_width_px);
   y.Field("mono", mono);
   y.Field("mono_stereo_init", mono_stereo_init);
@@ -206,9 +207,11 @@ struct StereoSlam::Impl {
     if (opt.mono) {
       opt.slam.rescale_mean_idepth = true;
       opt.slam.pose_graph_scale_fixed = false;
+      opt.slam.tracking_right_baseline = 0;
     } else {
       opt.slam.rescale_mean_idepth = false;
       opt.slam.pose_graph_scale_fixed = true;
+      opt.slam.tracking_right_baseline = opt.tracking_right_view ? static_cast<float>(g.baseline) : 0.f;
     }
   }
 
