@@ -76,7 +76,8 @@ TEST(Tracking, RightViewWithGroundTruthDepth) {
   const SE3 a_from_b = SE3::Exp((Vector6d() << 0.015, -0.01, 0.008, 0.01, -0.02, 0.012).finished());
   ImageF gt;
   cv::Mat rb;
-  const cv::Mat ia = sc.Render(w_from_a, &gt, 1, 0);
+  cv::Mat ra;
+  const cv::Mat ia = sc.Render(w_from_a, &gt, 1, 0, &ra);
   const cv::Mat ib = sc.Render(w_from_a * a_from_b, nullptr, 1, 1, &rb);
   Options opt;
   auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
@@ -87,6 +88,19 @@ TEST(Tracking, RightViewWithGroundTruthDepth) {
   DepthMap dm(cam, opt);
   dm.InitializeFromDepth(fa, gt, var);
   auto ref = MakeTrackingReference(*fa, *fa->depth());
+  // The keyframe's own right image confirms most of its points at the true baseline, few at a
+  // wrong one (Point::right_ok).
+  const Frame fra(0, 0.0, cam, ra);
+  auto right_ok_share = [&](float b) {
+    const auto r = MakeTrackingReference(*fa, *fa->depth(), 0.f, &fra, b, opt.camera_pixel_noise2);
+    size_t ok = 0;
+    for (const auto& p : r->points[0]) ok += p.right_ok;
+    return static_cast<double>(ok) / static_cast<double>(r->points[0].size());
+  };
+  const double ok_true = right_ok_share(static_cast<float>(baseline)), ok_wrong = right_ok_share(0.8f * baseline);
+  std::printf("right_ok share: %.3f at the true baseline, %.3f at 0.8 x\n", ok_true, ok_wrong);
+  EXPECT_GT(ok_true, 0.8);
+  EXPECT_LT(ok_wrong, 0.7 * ok_true);  // measured 0.854 and 0.506
   Frame fb(1, 0.1, cam, ib);
   fb.right_view = std::make_shared<const Frame>(1, 0.1, cam, rb);
   auto track = [&](float b) {

@@ -25,9 +25,9 @@ struct SceneRun {
   std::string warning;
 };
 
-SceneRun RunOn(const fs::path& dataset) {
+SceneRun RunOn(const fs::path& dataset, const StereoSlamOptions& options = {}) {
   auto src = OpenEurocSource(dataset / "mav0");
-  const RunResult r = RunSequential(*src, StereoSlamOptions{});
+  const RunResult r = RunSequential(*src, options);
   SceneRun s;
   s.score = ScoreAgainst(dataset / "groundtruth.tum", r.traj);
   const Trajectory gt = ReadTumTrajectory(dataset / "groundtruth.tum");
@@ -57,10 +57,10 @@ sim::DatasetOptions& Base(sim::DatasetOptions& o) {
 
 // Flat-shaded untextured boxes and a sphere on a uniform grey floor, 0.3-0.5 m away (the cad
 // preset's close gantry: arm 0.3 m, head 0.25 m up; 0.56 m of path).
-// Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): ATE 30.2 mm =
-// 5.4 % of the path, scale 1.189 (semi-dense matcher 82.9 mm, 1.605; with the options
-// tracking_occluded_margin 0.02 and tracking_blur_px 1, off by default, 13.1 mm, 1.068).
-// Diagnosis: docs/lsdslam.md.
+// Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): ATE 28.6 mm =
+// 5.1 % of the path, scale 1.176 (semi-dense matcher 82.9 mm, 1.605; with the options
+// tracking_occluded_margin 0.02 and tracking_blur_px 1, off by default, 12.1 mm, 1.061; with
+// tracking_right_view, off by default, 45.5 mm, 1.303: worse). Diagnosis: docs/lsdslam.md.
 TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
     Base(o).head.scene = sim::DefaultCadScene();
@@ -78,6 +78,19 @@ TEST(StereoSlamScenes, CloseTexturedObjects) {
     o.head.gantry.head_height = 0.33;
   });
   ExpectIssueBounds(RunOn(d));
+}
+
+// The same with StereoSlamOptions::tracking_right_view (off by default: it doubles the tracking
+// CPU and does not help cad): every frame also tracked against its own right image. Measured
+// 0.74 mm, scale 1.0005 (defaults: 1.00 mm, 0.9972).
+TEST(StereoSlamScenes, CloseTexturedObjectsRightView) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_close", [](sim::DatasetOptions& o) {
+    Base(o).head.gantry.arm_radius = 0.3;
+    o.head.gantry.head_height = 0.33;
+  });
+  StereoSlamOptions o;
+  o.tracking_right_view = true;
+  ExpectIssueBounds(RunOn(d, o));
 }
 
 // The tank orbit with twice the baseline (0.3 m): disparities up to ~140 px at 320x240.
