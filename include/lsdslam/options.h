@@ -34,6 +34,10 @@ struct Options {
   // scenes whose only texture is silhouettes they pulled translation into rotation
   // (docs/lsdslam.md, cad scene). 0 = off (upstream).
   float tracking_occluded_margin = 0.f;
+  // With the margin: also drop the near side of such an edge (a neighbour farther by the margin
+  // and 3 sigma). Both sides of a silhouette move unlike their depth says (docs/lsdslam.md, the
+  // cad scene's third diagnosis). Off by default.
+  bool tracking_occluded_both_sides = false;
   // > 0: SE(3) tracking also aligns the keyframe points with the frame's second view
   // (Frame::right_view, a rectified right image with the same intrinsics whose camera sits at
   // x = +this in the frame's camera, in map units): both photometric residuals in one system, so

@@ -26,14 +26,16 @@ struct TrackingReference {
   int frame_id = -1;
   float mean_idepth = 1.f;
 };
-// occluded_margin > 0: skip points next to a clearly nearer one (Options::tracking_occluded_margin).
+// occluded_margin > 0: skip points next to a clearly nearer one (Options::tracking_occluded_margin),
+// and with occluded_both_sides next to a clearly farther one too.
 // right (the keyframe's rectified right view at x = +baseline): Point::right_ok = the right image
 // at the point's disparity matches within 3 sigma (pixel noise + depth variance); points on
 // occluding contours and half-occluded background fail it. Without it every point is right_ok.
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
                                                                float occluded_margin = 0.f,
                                                                const Frame* right = nullptr, float baseline = 0.f,
-                                                               float pixel_noise2 = 16.f);
+                                                               float pixel_noise2 = 16.f,
+                                                               bool occluded_both_sides = false);
 
 struct TrackingResult {
   Sim3 target_from_ref;  // scale 1 for SE(3) tracking

@@ -8,7 +8,7 @@ std::shared_ptr<const TrackingReference> SlamSystem::Impl::MakeRef(Keyframe& kf,
   if (b > 0 && !kf.right && !kf.frame->right_image.empty())
     kf.right = std::make_shared<const Frame>(kf.frame->id(), kf.frame->timestamp(), camera, kf.frame->right_image);
   return MakeTrackingReference(*kf.frame, depth, options.tracking_occluded_margin, b > 0 ? kf.right.get() : nullptr, b,
-                               options.camera_pixel_noise2);
+                               options.camera_pixel_noise2, options.tracking_occluded_both_sides);
 }
 
 void SlamSystem::Impl::PublishCurrent(const KeyframePtr& kf, bool reset_count) {

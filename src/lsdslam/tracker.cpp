@@ -12,7 +12,7 @@ namespace serdp::lsdslam {
 namespace {
 // A valid neighbour within `r` px that is nearer by the margin and 3 sigma: (x, y) is on the
 // occluded side of a depth edge.
-bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, float margin) {
+bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, float margin, bool both_sides) {
   const float rho = id(x, y), v = var(x, y);
   const int x0 = std::max(0, x - r), x1 = std::min(id.width - 1, x + r);
   const int y0 = std::max(0, y - r), y1 = std::min(id.height - 1, y + r);
@@ -22,6 +22,8 @@ bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, floa
       if (vn <= 0) continue;
       const float d = id(xx, yy) - rho * (1.f + margin);
       if (d > 0 && d * d > 9.f * (vn + v)) return true;
+      const float f = rho * (1.f - margin) - id(xx, yy);  // the neighbour is farther
+      if (both_sides && f > 0 && f * f > 9.f * (vn + v)) return true;
     }
   return false;
 }
@@ -29,7 +31,8 @@ bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, floa
 
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
                                                                float occluded_margin, const Frame* right,
-                                                               float baseline, float pixel_noise2) {
+                                                               float baseline, float pixel_noise2,
+                                                               bool occluded_both_sides) {
   if (baseline <= 0) right = nullptr;
   auto ref = std::make_shared<TrackingReference>();
   ref->frame_id = keyframe.id();
@@ -42,7 +45,8 @@ std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyf
       for (int x = 2; x < cam.width - 2; ++x) {
         const float v = var(x, y), rho = id(x, y);
         if (v <= 0 || rho <= 1e-4f) continue;  // points at/behind infinity carry no translation info
-        if (occluded_margin > 0 && NextToNearer(id, var, x, y, l <= 1 ? 2 : 1, occluded_margin)) continue;
+        if (occluded_margin > 0 && NextToNearer(id, var, x, y, l <= 1 ? 2 : 1, occluded_margin, occluded_both_sides))
+          continue;
         const Eigen::Vector3d ray = cam.Ray(x, y);
         pts.push_back({(ray / rho).cast<float>(), rho, v, img(x, y), y * cam.width + x});
         if (right) {

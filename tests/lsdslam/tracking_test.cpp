@@ -239,6 +239,11 @@ TEST(Tracking, OccludedSideOfADepthEdgeIsNotTracked) {
   for (int x : {e - 4, e - 3, e, e + 1, e + 5}) EXPECT_TRUE(has(*kept, x, y, cam.width)) << x;
   // Rows 2..h-3 of the level: 2 far columns per row gone, nothing else.
   EXPECT_EQ(all->points[0].size() - kept->points[0].size(), static_cast<size_t>(2 * (cam.height - 4)));
+  // Both sides: the near side's 2 columns go too.
+  const auto both = MakeTrackingReference(*f, *f->depth(), 0.02f, nullptr, 0.f, 16.f, true);
+  for (int x : {e - 2, e - 1, e, e + 1}) EXPECT_FALSE(has(*both, x, y, cam.width)) << x;
+  for (int x : {e - 4, e - 3, e + 2, e + 5}) EXPECT_TRUE(has(*both, x, y, cam.width)) << x;
+  EXPECT_EQ(all->points[0].size() - both->points[0].size(), static_cast<size_t>(4 * (cam.height - 4)));
   // A step smaller than the margin is no edge.
   for (int yy = 0; yy < cam.height; ++yy)
     for (int x = cam.width / 2; x < cam.width; ++x) id(x, yy) = 1.01f;

@@ -60,7 +60,9 @@ sim::DatasetOptions& Base(sim::DatasetOptions& o) {
 // Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): ATE 28.6 mm =
 // 5.1 % of the path, scale 1.176 (semi-dense matcher 82.9 mm, 1.605; with the options
 // tracking_occluded_margin 0.02 and tracking_blur_px 1, off by default, 12.1 mm, 1.061; with
-// tracking_right_view, off by default, 45.5 mm, 1.303: worse). Diagnosis: docs/lsdslam.md.
+// tracking_right_view, off by default, 45.5 mm, 1.303: worse; margin 0.02 with
+// tracking_occluded_both_sides and blur 1, off by default, 7.1 mm, 1.029, the closest yet).
+// Diagnosis: docs/lsdslam.md.
 TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
     Base(o).head.scene = sim::DefaultCadScene();
