@@ -343,7 +343,9 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   // Real time: the right image is rectified and matched on the mapping thread, and only if the
   // mapping takes this frame; the tracking path rectifies the left image alone.
   const bool defer = measure && s.realtime && s.frames > 0;
-  const bool need_right = seed || (!s.opt.mono && !defer);
+  // The right view in the tracking (tracking_right_view) needs it on every frame.
+  const bool right_view = !s.opt.mono && s.opt.tracking_right_view;
+  const bool need_right = seed || right_view || (!s.opt.mono && !defer);
   cv::Mat lr, rr;
   s.rectifier.Rectify(Grey(left), need_right ? Grey(right) : cv::Mat(), &lr, need_right ? &rr : nullptr);
   const double t_rect = MsSince(t0);
@@ -356,12 +358,12 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   if (filtered) in.image = TrackingImage(lr, sigma, blur_px);
   double t_stereo = -1;
   if (defer) {
-    cv::Mat rg = Grey(right);
+    cv::Mat rg = need_right ? rr : Grey(right);
     if (rg.data == right.data) rg = rg.clone();  // the caller may reuse its buffer
-    in.measure = [this, lr, rg] {
+    in.measure = [this, lr, rg, rectified = need_right] {
       const auto t1 = Clock::now();
-      cv::Mat r;
-      impl_->rectifier.Rectify(cv::Mat(), rg, nullptr, &r);
+      cv::Mat r = rg;
+      if (!rectified) impl_->rectifier.Rectify(cv::Mat(), rg, nullptr, &r);
       auto m = std::make_shared<const DepthMeasurementImage>(Measure(lr, r));
       const double ms = MsSince(t1);
       std::lock_guard lock(impl_->timing_mutex);
@@ -375,8 +377,8 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
     t_stereo = MsSince(t1);
   }
   // Frames without a measurement keep the right image for the keyframe extension, which
-  // matches Frame::image against it: both normalised alike.
-  if (!s.opt.mono && !measure) in.right = filtered ? TrackingImage(rr, sigma, blur_px) : rr;
+  // matches Frame::image against it: both normalised alike (and so does the right view).
+  if (!s.opt.mono && (!measure || right_view)) in.right = filtered ? TrackingImage(rr, sigma, blur_px) : rr;
   {
     std::lock_guard lock(s.timing_mutex);
     s.rectify_ms += t_rect;
