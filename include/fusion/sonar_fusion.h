@@ -28,6 +28,9 @@ struct AcousticOptions {
   int cfar_train = 12;
   int cfar_guard = 3;
   double cfar_scale = 4.0;
+  // A strong return is a run of at least min_run_bins strong bins along the beam: the echo of a
+  // surface spans the pulse (3+ bins at 2.8 mm), speckle on the noise floor mostly one bin.
+  int min_run_bins = 3;
   // Only the central part of the aperture carves: the beam pattern falls off at the edges,
   // where a real surface may return too weakly to be detected.
   double carve_aperture_fraction = 0.95;

@@ -30,6 +30,7 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(log_odds_free < 0, "log_odds_free must be negative");
   SERDP_CHECK_ARG(log_odds_occupied > 0, "log_odds_occupied must be positive");
   SERDP_CHECK_ARG(cfar_train > 0 && cfar_guard >= 0, "CFAR window sizes must be positive");
+  SERDP_CHECK_ARG(min_run_bins >= 1, "min_run_bins must be >= 1");
   SERDP_CHECK_ARG(carve_aperture_fraction > 0 && carve_aperture_fraction <= 1, "carve_aperture_fraction in (0, 1]");
   SERDP_CHECK_ARG(known_free_pings >= 0, "known_free_pings must be >= 0");
   SERDP_CHECK_ARG(max_arc_boost >= 1, "max_arc_boost must be >= 1");
@@ -46,6 +47,7 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("cfar_train", cfar_train);
   y.Field("cfar_guard", cfar_guard);
   y.Field("cfar_scale", cfar_scale);
+  y.Field("min_run_bins", min_run_bins);
   y.Field("carve_aperture_fraction", carve_aperture_fraction);
   y.Field("free_margin_voxels", free_margin_voxels);
   y.Field("known_free_pings", known_free_pings);
@@ -70,7 +72,7 @@ std::vector<StrongestReturn> StrongestReturns(const oculus::SonarImage& img, con
     float best_v = det.threshold;
     for (int r = r0; r < img.n_ranges; ++r)
       if (img.at(r, b) > best_v) best_v = img.at(best = r, b);
-    if (best >= 0) out.push_back({b, best * img.range_resolution});
+    if (best >= 0) out.push_back({b, (best + 0.5) * img.range_resolution});
   }
   return out;
 }
@@ -114,10 +116,25 @@ BeamDetections DetectReturns(const oculus::SonarImage& img, const AcousticOption
           strong = v > opt.cfar_scale * std::max(mean, static_cast<double>(mad));
         }
       }
-      if (strong) {
-        det.strong[static_cast<size_t>(r) * img.n_beams + b] = 1;
-        if (det.first_return[b] < 0) det.first_return[b] = r;
+      if (strong) det.strong[static_cast<size_t>(r) * img.n_beams + b] = 1;
+    }
+    // A surface's echo spans several bins (the pulse); speckle on the noise floor exceeds the
+    // threshold in isolated bins, often in front of the surface, where a false first return stops
+    // the ping's carving. Runs shorter than min_run_bins are not returns.
+    auto at = [&](int r) -> uint8_t& { return det.strong[static_cast<size_t>(r) * img.n_beams + b]; };
+    for (int r = std::max(min_bin, 0); r < img.n_ranges;) {
+      if (!at(r)) {
+        ++r;
+        continue;
       }
+      int e = r;
+      while (e < img.n_ranges && at(e)) ++e;
+      if (e - r < opt.min_run_bins) {
+        for (int k = r; k < e; ++k) at(k) = 0;
+      } else if (det.first_return[b] < 0) {
+        det.first_return[b] = r;
+      }
+      r = e;
     }
   };
   if (opt.parallel) {
@@ -316,7 +333,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
           const double h = std::sqrt(h2);
           const int beam = beam_of(p.x() / h);
           if (beam < 0) continue;
-          const int bin = std::min(static_cast<int>(std::sqrt(r2) * inv_res + 0.5), img.n_ranges - 1);
+          // Bin k holds ranges [k, k + 1) x resolution (as the renderer and the scale check read it).
+          const int bin = std::min(static_cast<int>(std::sqrt(r2) * inv_res), img.n_ranges - 1);
           const int first = det.first_return[beam];
           const int j = (z * B + y) * B + x;
           const int eb = elevation_bin(p.y() / h);
@@ -426,7 +444,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
       int32_t& c = cls[i][j];
       if (c < 0 || (c & kKnownFreeBit)) continue;
       const int bin = c / img.n_beams, beam = c % img.n_beams;
-      if (!shadowed(beam, ebins[i][j], bin * img.range_resolution)) continue;
+      if (!shadowed(beam, ebins[i][j], (bin + 0.5) * img.range_resolution)) continue;
       std::atomic_ref<int32_t>(arc_known_free[c]).fetch_add(1, std::memory_order_relaxed);
       c |= kKnownFreeBit | kShadowBit;
     }

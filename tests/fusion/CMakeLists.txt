@@ -9,3 +9,7 @@ if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
   # Issue 16: the sonar-vs-map scale check (no ground truth) on a sim data set.
   serdp_add_test(NAME fusion/scale_check SRCS scale_check_test.cpp LIBS serdp::fusion serdp::sim serdp_test_sim TIMEOUT 300)
 endif()
+if(TARGET serdp::sim)
+  # Issue 20, fourth pass: the sonar returns the fusion integrates land on the true surfaces.
+  serdp_add_test(NAME fusion/sonar_geometry SRCS sonar_geometry_test.cpp LIBS serdp::fusion serdp::sim serdp_test_sim TIMEOUT 300)
+endif()
