@@ -6,6 +6,9 @@
 #include <Eigen/Core>
 #include <Eigen/Geometry>
 
+#include <array>
+#include <memory>
+#include <unordered_map>
 #include <vector>
 
 #include "fusion/voxel_grid.h"
@@ -66,6 +69,19 @@ struct AcousticOptions {
   // ground 1-4 cm below the floor where no camera looked): 2 gives sonar alone 0.534 -> 0.541
   // per object and the demo scene +0.002, but costs the cinderblock fused 0.02 (GT poses).
   double self_shadow_margin_voxels = 4.0;
+  // Elevation from consistency (two passes, RunPipeline): pass 1 integrates every ping as
+  // above; pass 2 integrates them again into a cleared sonar model, each return's increment
+  // spread along its arc in proportion to w = exp(support_gain * pass-1 sonar log-odds) x
+  // support_camera_hit where a confident camera surface is (x support_camera_water where good
+  // depth maps saw only water), normalised over the arc's unresolved cells (pooled over
+  // arc_beam_window beams) and at most support_max_share times the arc's mean share. Cells
+  // consistent with other pings and with the cameras get the evidence; the rest of the arc
+  // gets less than its even share. 0 passes = off (one pass, as before).
+  int support_passes = 0;
+  double support_gain = 1.0;
+  double support_camera_hit = 1.0;
+  double support_camera_water = 1.0;
+  double support_max_share = 8.0;
   bool parallel = true;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
@@ -102,13 +118,28 @@ struct StrongestReturn {
 std::vector<StrongestReturn> StrongestReturns(const oculus::SonarImage& image, const BeamDetections& detections,
                                               const AcousticOptions& options, int beam_stride);
 
+// The sonar log-odds of a grid after a first pass (per allocated block), the support of
+// AcousticOptions::support_passes.
+class SonarSupport {
+ public:
+  explicit SonarSupport(const VoxelGrid& grid);
+  // Log-odds of the block's voxels (key of its first voxel), nullptr when it had no block.
+  const float* Block(const VoxelKey& block_key) const;
+
+ private:
+  std::unordered_map<VoxelKey, std::unique_ptr<std::array<float, VoxelGrid::kBlockVoxels>>, VoxelKeyHash> blocks_;
+};
+
 class AcousticIntegrator {
  public:
   // bounds: the working volume in the world frame; nothing outside it is touched.
   AcousticIntegrator(VoxelGrid& grid, const AcousticOptions& options, const Eigen::AlignedBox3d& bounds);
   PingUpdateStats Integrate(const oculus::SonarImage& image, const Eigen::Isometry3d& world_from_sonar);
+  // Pass 2 of AcousticOptions::support_passes: arcs are spread by this support (nullptr: evenly).
+  void SetSupport(const SonarSupport* support) { support_ = support; }
 
  private:
+  const SonarSupport* support_ = nullptr;
   VoxelGrid& grid_;
   AcousticOptions options_;
   Eigen::AlignedBox3d bounds_;

@@ -168,6 +168,8 @@ class VoxelGrid {
   // keep_block(key of the block's first voxel) accepts.
   void ForEachConfidentSurface(const std::function<bool(const VoxelKey&)>& keep_block,
                                const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
+  // Forgets the sonar's evidence (log-odds and ping counts), keeping the cameras' and the blocks.
+  void ClearSonar();
   // Calls f(key, voxel) for every voxel of every allocated block.
   void ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const;
   std::vector<VoxelKey> OccupiedVoxels() const;

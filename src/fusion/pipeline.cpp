@@ -449,6 +449,22 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
   std::optional<SonarScaleCheck> scale_check;
   if (!slam_map.empty()) scale_check.emplace(slam_map);
+  // Elevation from consistency (AcousticOptions::support_passes): pass 1 as below, its sonar
+  // log-odds kept as the support, then the sonar model cleared and every ping integrated again.
+  std::optional<SonarSupport> support;
+  if (options.sonar && !st.interrupted && options.acoustic.support_passes > 0) {
+    PipelineStats scratch = st;
+    ForEachPing(in, options, "sonar", &scratch, [&](double t, const oculus::PingView& ping) {
+      if (const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap))
+        acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
+    });
+    st.interrupted = scratch.interrupted;
+    st.interrupted_in = scratch.interrupted_in;
+    support.emplace(res.grid);
+    res.grid.ClearSonar();
+    acoustic.SetSupport(&*support);
+    spdlog::info("sonar: support pass done ({:.1f} s)", Seconds(t0));
+  }
   if (options.sonar && !st.interrupted)
     ForEachPing(in, options, "sonar", &st, [&](double t, const oculus::PingView& ping) {
       const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);

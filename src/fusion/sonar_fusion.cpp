@@ -31,6 +31,9 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(log_odds_occupied > 0, "log_odds_occupied must be positive");
   SERDP_CHECK_ARG(cfar_train > 0 && cfar_guard >= 0, "CFAR window sizes must be positive");
   SERDP_CHECK_ARG(min_run_bins >= 1, "min_run_bins must be >= 1");
+  SERDP_CHECK_ARG(support_passes == 0 || support_passes == 1, "support_passes must be 0 or 1");
+  SERDP_CHECK_ARG(support_gain >= 0 && support_camera_hit > 0 && support_camera_water >= 0 && support_max_share >= 1,
+                  "support weights out of range");
   SERDP_CHECK_ARG(carve_aperture_fraction > 0 && carve_aperture_fraction <= 1, "carve_aperture_fraction in (0, 1]");
   SERDP_CHECK_ARG(known_free_pings >= 0, "known_free_pings must be >= 0");
   SERDP_CHECK_ARG(max_arc_boost >= 1, "max_arc_boost must be >= 1");
@@ -60,6 +63,11 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("shadow_from_sonar", shadow_from_sonar);
   y.Field("self_shadow_log_odds", self_shadow_log_odds);
   y.Field("self_shadow_margin_voxels", self_shadow_margin_voxels);
+  y.Field("support_passes", support_passes);
+  y.Field("support_gain", support_gain);
+  y.Field("support_camera_hit", support_camera_hit);
+  y.Field("support_camera_water", support_camera_water);
+  y.Field("support_max_share", support_max_share);
   y.Field("parallel", parallel);
 }
 
@@ -143,6 +151,21 @@ BeamDetections DetectReturns(const oculus::SonarImage& img, const AcousticOption
     for (int b = 0; b < img.n_beams; ++b) beam_task(b);
   }
   return det;
+}
+
+SonarSupport::SonarSupport(const VoxelGrid& grid) {
+  constexpr int B = VoxelGrid::kBlockSide;
+  grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    const VoxelKey bk{k.x - ((k.x % B) + B) % B, k.y - ((k.y % B) + B) % B, k.z - ((k.z % B) + B) % B};
+    auto& b = blocks_[bk];
+    if (!b) b = std::make_unique<std::array<float, VoxelGrid::kBlockVoxels>>();
+    (*b)[static_cast<size_t>(((k.z - bk.z) * B + (k.y - bk.y)) * B + (k.x - bk.x))] = grid.SonarLogOdds(v);
+  });
+}
+
+const float* SonarSupport::Block(const VoxelKey& block_key) const {
+  auto it = blocks_.find(block_key);
+  return it == blocks_.end() ? nullptr : it->second->data();
 }
 
 AcousticIntegrator::AcousticIntegrator(VoxelGrid& grid, const AcousticOptions& options,
@@ -394,6 +417,47 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
     return static_cast<float>(d * std::min(boost, options_.max_arc_boost));
   };
 
+  // Pass 2 (support_): each unresolved arc cell's weight, and the weights summed per (bin, beam).
+  const bool weigh = support_ != nullptr;
+  std::vector<std::array<float, VoxelGrid::kBlockVoxels>> weights(weigh ? nblocks : 0);
+  std::vector<float> arc_weight(weigh ? n_cells : 0, 0.f);
+  std::vector<int32_t> arc_open(weigh ? n_cells : 0, 0);
+  const float gain = static_cast<float>(options_.support_gain);
+  const float cam_hit = static_cast<float>(options_.support_camera_hit),
+              cam_water = static_cast<float>(options_.support_camera_water);
+  auto weigh_block = [&](size_t i) {
+    const float* sup = support_->Block(block_keys[i]);
+    for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
+      const int32_t c = cls[i][j];
+      if (c < 0 || (c & kKnownFreeBit)) continue;
+      float w = std::exp(gain * (sup ? sup[j] : 0.f));
+      if (block_first[i]) {
+        const Voxel& v = block_first[i][j];
+        if ((v.vision_confident & Voxel::kConfidentHit) && grid_.VisionLogOdds(v) > grid_.options().occupied_threshold)
+          w *= cam_hit;
+        else if ((v.vision_confident & Voxel::kConfidentFree) && v.vision_occupied == 0)
+          w *= cam_water;
+      }
+      weights[i][j] = w;
+      std::atomic_ref<float>(arc_weight[c]).fetch_add(w, std::memory_order_relaxed);
+      std::atomic_ref<int32_t>(arc_open[c]).fetch_add(1, std::memory_order_relaxed);
+    }
+  };
+  // The cell's weight over the mean weight of its arc's unresolved cells (pooled over beams).
+  auto share = [&](size_t i, int j, int32_t cell) {
+    const int bin = cell / img.n_beams, beam = cell % img.n_beams;
+    double sum = 0;
+    int64_t open = 0;
+    const int b_lo = std::max(0, beam - options_.arc_beam_window),
+              b_hi = std::min(img.n_beams - 1, beam + options_.arc_beam_window);
+    for (int b = b_lo; b <= b_hi; ++b) {
+      sum += arc_weight[static_cast<size_t>(bin) * img.n_beams + b];
+      open += arc_open[static_cast<size_t>(bin) * img.n_beams + b];
+    }
+    if (sum <= 0) return 1.0f;
+    return static_cast<float>(std::min(options_.support_max_share, weights[i][j] * static_cast<double>(open) / sum));
+  };
+
   std::vector<std::optional<std::array<float, VoxelGrid::kBlockVoxels>>> pending(nblocks);
   std::vector<std::array<size_t, 4>> counts(nblocks, {0, 0, 0, 0});
   auto apply = [&](size_t i) {
@@ -409,6 +473,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
           ++counts[i][(c & kShadowBit) ? 3 : 2];
         } else {
           d = arc_delta(c);
+          if (weigh) d *= share(i, j, c);
         }
       }
       delta[j] = d;
@@ -451,6 +516,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   };
   run(classify);
   if (!shadow.empty()) run(shade);
+  if (weigh) run(weigh_block);
   run(apply);
   // Serial: allocate the blocks this ping touched for the first time.
   for (size_t i = 0; i < nblocks; ++i) {

@@ -177,6 +177,15 @@ size_t VoxelGrid::BytesPerBlock() {
 
 size_t VoxelGrid::MemoryBytes() const { return blocks_.size() * BytesPerBlock(); }
 
+void VoxelGrid::ClearSonar() {
+  for (auto& [key, block] : blocks_)
+    for (Voxel& v : block->voxels) {
+      v.sonar_log_odds = 0.f;
+      v.sonar_occupied = 0;
+      v.sonar_free = 0;
+    }
+}
+
 void VoxelGrid::ForEach(const std::function<void(const VoxelKey&, const Voxel&)>& f) const {
   for (const auto& [bk, block] : blocks_) {
     for (int z = 0; z < kBlockSide; ++z)

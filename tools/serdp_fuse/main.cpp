@@ -3,6 +3,7 @@
 //              [--no-vision | --no-sonar] [--thin-surface] [--left-topic T ...] [--export-mcap OUT.mcap]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
 // Contract and outputs: docs/fusion.md.
+#include <cstdlib>
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
@@ -54,7 +55,7 @@ struct FuseArgs {
   bool quiet = false, force = false;
   double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
-  bool voxels_csv = false, thin_surface = false;
+  bool voxels_csv = false, thin_surface = false, sonar_support = false;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -83,6 +84,12 @@ int Fuse(const FuseArgs& a) {
   o.max_memory_mb = a.max_memory_mb;
   o.topics = a.topics;
   o.visual.thin_surface = a.thin_surface;
+  if (a.sonar_support) o.acoustic.support_passes = 1;
+  // TEMP experiment knobs
+  if (const char* e = std::getenv("SERDP_SUPPORT_GAIN")) o.acoustic.support_gain = std::atof(e);
+  if (const char* e = std::getenv("SERDP_SUPPORT_HIT")) o.acoustic.support_camera_hit = std::atof(e);
+  if (const char* e = std::getenv("SERDP_SUPPORT_WATER")) o.acoustic.support_camera_water = std::atof(e);
+  if (const char* e = std::getenv("SERDP_SUPPORT_SHARE")) o.acoustic.support_max_share = std::atof(e);
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   if (!a.mcap.empty())
@@ -206,6 +213,8 @@ int Run(int argc, char** argv) {
       ->check(CLI::NonNegativeNumber);
   app.add_flag("--thin-surface", fa.thin_surface,
                "camera hits only where the rays' averaged signed distance crosses zero (docs/fusion.md)");
+  app.add_flag("--sonar-support", fa.sonar_support,
+               "two sonar passes: arcs spread by the first pass's support and the cameras (docs/fusion.md)");
   app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
   tools::AddTopicFlags(app, fa.topics);
   app.add_option(
