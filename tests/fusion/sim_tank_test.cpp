@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <tuple>
 #include <unordered_set>
@@ -175,6 +176,7 @@ std::vector<Depth> StereoDepths(double turbidity) {
 
 struct Result {
   SurfaceMetrics block, uxo;
+  SurfaceMetrics scene;              // every surface in the tank's bounds, floor included
   MeshMetrics block_mesh, uxo_mesh;  // with_mesh only
   double carved = 0;
   size_t carved_n = 0;
@@ -220,7 +222,7 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
 }
 
 Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
-            bool raw_vision = false) {
+            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes) {
   Tank& tank = SharedTank();
   VoxelGridOptions go{.voxel_size = kVoxel};
   // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
@@ -228,6 +230,7 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
   VisualOptions vo;
   VoxelGrid grid(go);
   AcousticOptions ao;
+  ao.support_passes = support_passes;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
   VisualIntegrator visual(grid, vo, tank.bounds);
   if (depths)
@@ -240,6 +243,14 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
   // After the depth maps: their surfaces cast the acoustic shadows.
   if (sonar)
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
+  // Elevation from consistency: the second pass, as RunPipeline does it.
+  std::optional<SonarSupport> support;
+  if (sonar && ao.support_passes > 0) {
+    support.emplace(grid);
+    grid.ClearSonar();
+    acoustic.SetSupport(&*support);
+    for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
+  }
   if (sonar && depths && std::getenv("SERDP_FUSION_BREAKDOWN")) {
     PrintErrorBreakdown("cinderblock", grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
     PrintErrorBreakdown("uxo", grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
@@ -247,6 +258,7 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
   Result r;
   r.block = EvaluateSurface(grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
   r.uxo = EvaluateSurface(grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
+  r.scene = EvaluateSurface(grid, tank.all_surface, tank.bounds);
   r.carved = CarvedFraction(grid, tank.FreePredicate(grid), tank.bounds, CarveDenominator::kSeenFree, &r.carved_n);
   if (with_mesh) {
     const Mesh mesh = ExtractSurface(grid);
@@ -271,10 +283,26 @@ TEST(SimTank, SonarAloneReconstructsObjectsAndCarvesFreeSpace) {
   // 110 033, IoU 0.589 / 0.479. Before it: carved 0.9655, IoU 0.582 / 0.440 (plain log-odds sum, without the
   // known-free arc handling and the carving count: carved 0.943, IoU 0.584 / 0.449). The
   // issue's bound: carving removes > 95 % of the free space the pings saw.
-  EXPECT_GT(r.carved_n, 100000u);
-  EXPECT_GT(r.carved, 0.95);
-  EXPECT_GT(r.block.iou, 0.55);
-  EXPECT_GT(r.uxo.iou, 0.42);
+  // Fourth pass: before runs of min_run_bins were required, a speckle bin 0.5 m before the
+  // surface was most beams' first return and the ping carved nothing beyond it; now carved
+  // 0.9970 of 233 800, IoU 0.702 / 0.669 (scene-wide in the tank's bounds: see below).
+  EXPECT_GT(r.carved_n, 200000u);
+  EXPECT_GT(r.carved, 0.99);
+  EXPECT_GT(r.block.iou, 0.65);
+  EXPECT_GT(r.uxo.iou, 0.60);
+}
+
+// Elevation from consistency (AcousticOptions::support_passes, off by default): scene-wide the
+// second pass puts the arcs' evidence where other pings confirm it.
+TEST(SimTank, SupportPassRaisesTheSonarsScenePrecision) {
+  const Result one = Fuse(true, nullptr, 1, false, false, 0), two = Fuse(true, nullptr, 1, false, false, 1);
+  std::printf(
+      "sonar only, scene (tank bounds): one pass IoU %.3f P %.3f R %.3f; two passes IoU %.3f P %.3f R %.3f; "
+      "cinderblock %.3f -> %.3f, UXO %.3f -> %.3f\n",
+      one.scene.iou, one.scene.precision, one.scene.recall, two.scene.iou, two.scene.precision, two.scene.recall,
+      one.block.iou, two.block.iou, one.uxo.iou, two.uxo.iou);
+  EXPECT_GT(two.scene.precision, one.scene.precision + 0.03);
+  EXPECT_GT(two.scene.iou, one.scene.iou + 0.02);
 }
 
 TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
@@ -301,7 +329,8 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
       // misses vision alone by 0.010 (sonar-only voxels next to the surfaces the cameras saw).
       EXPECT_GT(f, std::max(v, s) + 0.03);
       EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.07);
-      EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.3);
+      // Fourth pass (speckle no longer a first return): sonar UXO 0.479 -> 0.669, fused 0.917.
+      EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.2);
       EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.02);
       // The mesh (marching tetrahedra on the same field): vertex-to-surface distance and the
       // share of the true surface with a vertex within one voxel.
@@ -452,7 +481,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // Whole scene, the tank's bounds (issue 20's first row, there with serdp_fuse's automatic
   // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705.
   EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.01);
-  EXPECT_GT(f, s + 0.4);
+  EXPECT_GT(f, s + 0.3);  // sonar 0.408 -> 0.562 since speckle is no longer a first return
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
   EXPECT_GT(fst, std::max(vst, s) + 0.02);
   EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);

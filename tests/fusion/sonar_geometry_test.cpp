@@ -3,6 +3,8 @@
 // message, ToPolarImage, the left-camera trajectory x the camera-to-sonar extrinsic) -- must
 // land on the simulated tank's surfaces: range (bin centre, resolution), bearing (table, sign)
 // and the extrinsic the fusion uses against the pose the simulator rendered each ping from.
+#include "core/sonar_geometry.h"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -11,7 +13,6 @@
 #include <cstdlib>
 #include <unordered_map>
 
-#include "core/sonar_geometry.h"
 #include "core/trajectory.h"
 #include "fusion/oculus_adapter.h"
 #include "fusion/pipeline.h"
@@ -80,11 +81,11 @@ Eigen::Isometry3d LeftFromSonar(const SonarExtrinsic& e) {
 }
 
 struct Audit {
-  std::vector<double> pose_mm, pose_deg;             // fusion's sonar pose vs the renderer's
-  std::vector<double> first_offset_bins;             // first return (bin centre) - nearest hit, in bins
-  std::vector<double> arc_dist;                      // strong return: arc to nearest scene.ply sample
-  std::vector<double> arc_signed_bins;               // strong return: signed range residual along the ray
-  std::vector<double> arc_signed_bins_edge;          // the same with bin k read as [k, k+1) * res
+  std::vector<double> pose_mm, pose_deg;     // fusion's sonar pose vs the renderer's
+  std::vector<double> first_offset_bins;     // first return (bin centre) - nearest hit, in bins
+  std::vector<double> arc_dist;              // strong return: arc to nearest scene.ply sample
+  std::vector<double> arc_signed_bins;       // strong return: signed range residual along the ray
+  std::vector<double> arc_signed_bins_edge;  // the same with bin k read as [k, k+1) * res
 };
 
 // The data set the demo flies (tank, 40 deg head pitch, 256 beams), 4 s of it at 8 fps with
@@ -174,16 +175,16 @@ Audit RunAudit() {
               a.first_offset_bins.size(), a.arc_signed_bins.size());
   std::printf("pose vs rendered: median %.3f mm / %.4f deg, max %.3f mm / %.4f deg\n", Quantile(a.pose_mm, 0.5),
               Quantile(a.pose_deg, 0.5), Quantile(a.pose_mm, 1.0), Quantile(a.pose_deg, 1.0));
-  std::printf("first return - nearest hit [bins]: q10 %.2f median %.2f q90 %.2f\n",
-              Quantile(a.first_offset_bins, 0.1), Quantile(a.first_offset_bins, 0.5),
-              Quantile(a.first_offset_bins, 0.9));
+  std::printf("first return - nearest hit [bins]: q10 %.2f median %.2f q90 %.2f\n", Quantile(a.first_offset_bins, 0.1),
+              Quantile(a.first_offset_bins, 0.5), Quantile(a.first_offset_bins, 0.9));
   std::printf("strong return range residual [bins], bin centre k*res: q10 %.2f median %.2f q90 %.2f\n",
               Quantile(a.arc_signed_bins, 0.1), Quantile(a.arc_signed_bins, 0.5), Quantile(a.arc_signed_bins, 0.9));
   std::printf("                                 bin centre (k+0.5)*res: q10 %.2f median %.2f q90 %.2f\n",
               Quantile(a.arc_signed_bins_edge, 0.1), Quantile(a.arc_signed_bins_edge, 0.5),
               Quantile(a.arc_signed_bins_edge, 0.9));
   std::printf("arc to nearest scene.ply sample: median %.1f mm p90 %.1f mm, > 10 mm: %.3f of %zu\n",
-              1e3 * Quantile(a.arc_dist, 0.5), 1e3 * Quantile(a.arc_dist, 0.9), FarShare(a.arc_dist), a.arc_dist.size());
+              1e3 * Quantile(a.arc_dist, 0.5), 1e3 * Quantile(a.arc_dist, 0.9), FarShare(a.arc_dist),
+              a.arc_dist.size());
   return a;
 }
 

@@ -3,13 +3,13 @@
 //              [--no-vision | --no-sonar] [--thin-surface] [--left-topic T ...] [--export-mcap OUT.mcap]
 //   serdp_fuse --bench [--pings N] [--beams 512] [--voxel M]
 // Contract and outputs: docs/fusion.md.
-#include <cstdlib>
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
