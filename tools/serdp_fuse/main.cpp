@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <memory>
@@ -85,11 +84,6 @@ int Fuse(const FuseArgs& a) {
   o.topics = a.topics;
   o.visual.thin_surface = a.thin_surface;
   if (a.sonar_support) o.acoustic.support_passes = 1;
-  // TEMP experiment knobs
-  if (const char* e = std::getenv("SERDP_SUPPORT_GAIN")) o.acoustic.support_gain = std::atof(e);
-  if (const char* e = std::getenv("SERDP_SUPPORT_HIT")) o.acoustic.support_camera_hit = std::atof(e);
-  if (const char* e = std::getenv("SERDP_SUPPORT_WATER")) o.acoustic.support_camera_water = std::atof(e);
-  if (const char* e = std::getenv("SERDP_SUPPORT_SHARE")) o.acoustic.support_max_share = std::atof(e);
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   if (!a.mcap.empty())
