@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <fstream>
 #include <iterator>
 
@@ -35,6 +37,36 @@ TEST(OculusAdapter, RealPingBecomesAPolarImage) {
   int with_return = 0;
   for (int fr : det.first_return) with_return += fr >= 0;
   EXPECT_GT(with_return, 128);
+}
+
+// The real ping's echoes span the pulse as the simulator's do: requiring runs of
+// min_run_bins = 3 (speckle filter, docs/fusion.md fourth pass) keeps its surfaces.
+TEST(OculusAdapter, RealPingReturnsSurviveTheRunFilter) {
+  SERDP_REQUIRE_SHARED("oculus/one_ping_8bit.raw");
+  std::ifstream in(test::SharedDataDir() / "oculus/one_ping_8bit.raw", std::ios::binary);
+  auto bytes =
+      std::make_shared<std::vector<uint8_t>>(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  const oculus::SonarImage img = ToPolarImage(oculus::PingView(bytes));
+  AcousticOptions single;
+  single.min_run_bins = 1;
+  const BeamDetections one = DetectReturns(img, single), three = DetectReturns(img, AcousticOptions{});
+  size_t strong1 = 0, strong3 = 0;
+  for (size_t i = 0; i < one.strong.size(); ++i) strong1 += one.strong[i], strong3 += three.strong[i];
+  std::vector<int> shift;
+  int with_return = 0;
+  for (int b = 0; b < img.n_beams; ++b) {
+    with_return += three.first_return[b] >= 0;
+    if (one.first_return[b] >= 0 && three.first_return[b] >= 0)
+      shift.push_back(three.first_return[b] - one.first_return[b]);
+  }
+  std::sort(shift.begin(), shift.end());
+  ASSERT_FALSE(shift.empty());
+  std::printf(
+      "real ping: strong bins %zu -> %zu with runs of 3; first return moved by median %d, p90 %d bins; "
+      "%d beams with a return\n",
+      strong1, strong3, shift[shift.size() / 2], shift[shift.size() * 9 / 10], with_return);
+  EXPECT_GT(with_return, 128);
+  EXPECT_GT(static_cast<double>(strong3), 0.8 * static_cast<double>(strong1));
 }
 
 }  // namespace serdp::fusion
