@@ -10,6 +10,16 @@ namespace {
 using test::GantryPose;
 using test::SimCamera;
 
+// Semi-dense GT depth: textured pixels only, as the depth map would hold them.
+void InitializeFromGroundTruth(DepthMap& dm, const FramePtr& f, const ImageF& gt, const Options& opt) {
+  const PinholeCamera& cam = f->camera(0);
+  ImageF var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (f->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
+  dm.InitializeFromDepth(f, gt, var);
+}
+
 // sim tank (gantry pose, floor ~0.85 m away, cinderblock and UXO in view), keyframe with
 // ground-truth depth, second frame moved by 2 cm and 1.5 deg; sim sensor noise in both images.
 TEST(Tracking, RenderedPairWithGroundTruthDepth) {
@@ -25,13 +35,8 @@ TEST(Tracking, RenderedPairWithGroundTruthDepth) {
   Options opt;
   auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
   auto fb = std::make_shared<Frame>(1, 0.033, cam, ib);
-  // Semi-dense GT depth: textured pixels only, as the depth map would hold them.
-  ImageF var(cam.width, cam.height, -1.f);
-  for (int y = 0; y < cam.height; ++y)
-    for (int x = 0; x < cam.width; ++x)
-      if (fa->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
   DepthMap dm(cam, opt);
-  dm.InitializeFromDepth(fa, gt, var);
+  InitializeFromGroundTruth(dm, fa, gt, opt);
   auto ref = MakeTrackingReference(*fa, *fa->depth());
   ASSERT_GT(ref->points[1].size(), 5000u);
   const TrackingResult r = TrackSE3(*ref, *fb, SE3(), opt, {opt.tracking_coarsest_level, opt.tracking_finest_level});
@@ -81,12 +86,8 @@ TEST(Tracking, RightViewWithGroundTruthDepth) {
   const cv::Mat ib = sc.Render(w_from_a * a_from_b, nullptr, 1, 1, &rb);
   Options opt;
   auto fa = std::make_shared<Frame>(0, 0.0, cam, ia);
-  ImageF var(cam.width, cam.height, -1.f);
-  for (int y = 0; y < cam.height; ++y)
-    for (int x = 0; x < cam.width; ++x)
-      if (fa->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
   DepthMap dm(cam, opt);
-  dm.InitializeFromDepth(fa, gt, var);
+  InitializeFromGroundTruth(dm, fa, gt, opt);
   auto ref = MakeTrackingReference(*fa, *fa->depth());
   // The keyframe's own right image confirms most of its points at the true baseline, few at a
   // wrong one (Point::right_ok).
