@@ -7,6 +7,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <cstdio>
+#include <functional>
 #include <map>
 
 #include "lsdslam/tracker.h"
@@ -24,10 +25,13 @@ struct Variant {
   bool both_sides = false;
   bool from_truth = false;  // start at the true pose (else the identity)
   int coarsest = 3, finest = 0;
-  int iterations = 0;               // > 0: this many LM iterations on every level (else the defaults)
-  double blur = 0;                  // Gaussian pre-blur sigma of both images (px)
-  int plain_from = kPyramidLevels;  // levels >= this: every point (no margin)
-  bool noise = false;               // the sim's default pixel noise (read 1.5, shot 0.5), float
+  int iterations = 0;  // > 0: this many LM iterations on every level (else the defaults)
+  double blur = 0;     // Gaussian pre-blur sigma of both images (px)
+  int both_sides_levels = kPyramidLevels;
+  bool noise = false;            // the sim's default pixel noise (read 1.5, shot 0.5), float
+  bool clean_selection = false;  // keyframe points where the noise-free image has gradient
+  double selection_blur = 0;     // > 0: ... where the keyframe blurred by this has gradient
+  std::function<void(Options&)> tweak = nullptr;
 };
 
 class CadHarness {
@@ -115,6 +119,7 @@ PairError MeanError(CadHarness& h, const Variant& v, bool print = false) {
     opt.max_iterations.fill(v.iterations);
     opt.convergence_eps = 0.999999;
   }
+  if (v.tweak) v.tweak(opt);
   const PinholeCamera cam = h.Camera();
   PairError sum;
   int n = 0;
@@ -122,15 +127,21 @@ PairError MeanError(CadHarness& h, const Variant& v, bool print = false) {
     ImageF gt;
     const cv::Mat ik = h.Render(k, v.supersample, v.blur, v.noise, &gt);
     auto kf = std::make_shared<Frame>(k, k / 20.0, cam, ik);
+    cv::Mat sel_img = v.clean_selection ? h.Render(k, v.supersample, v.blur, false) : ik;
+    if (v.selection_blur > 0) cv::GaussianBlur(ik, sel_img, cv::Size(), v.selection_blur, v.selection_blur);
+    const Frame clean(k, k / 20.0, cam, sel_img);
+    const ImageF& sel = clean.max_gradient(0);
     ImageF var(cam.width, cam.height, -1.f);
     for (int y = 0; y < cam.height; ++y)
       for (int x = 0; x < cam.width; ++x)
-        if (kf->max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
+        if (sel(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = opt.var_gt_init_initial;
     kf->SetDepth(gt, var);
     auto ref = std::make_shared<TrackingReference>(
         *MakeTrackingReference(*kf, *kf->depth(), v.margin, nullptr, 0.f, opt.camera_pixel_noise2, v.both_sides));
-    const auto plain = MakeTrackingReference(*kf, *kf->depth());
-    for (int l = v.plain_from; l < kPyramidLevels; ++l) ref->points[l] = plain->points[l];
+    if (v.both_sides_levels < kPyramidLevels) {  // one side only on the coarser levels
+      const auto one = MakeTrackingReference(*kf, *kf->depth(), v.margin);
+      for (int l = v.both_sides_levels; l < kPyramidLevels; ++l) ref->points[l] = one->points[l];
+    }
     for (int d : {3, 6, 10, 15}) {
       const Frame tf(k + d, (k + d) / 20.0, cam, h.Render(k + d, v.supersample, v.blur, v.noise));
       const SE3 t_from_k = ToSE3(h.Pose(k + d).inverse() * h.Pose(k));
@@ -169,14 +180,24 @@ TEST(CadTracking, GroundTruthHarness) {
   const double one = run("clean, margin 0.02", {1, 0.02f});
   const double both = run("clean, margin 0.02 both sides", {1, 0.02f, true});
   const double both02 = run("clean, margin 0.02 both sides on levels 0-2", {1, 0.02f, true, false, 3, 0, 0, 0, 3});
-  const double noisy = run("noise, margin 0.02", {1, 0.02f, false, false, 3, 0, 0, 0, 5, true});
+  Variant v{1, 0.02f, false, false, 3, 0, 0, 0, 5, true};
+  const double noisy = run("noise, margin 0.02", v);
   run("noise, margin 0.02, level 0 only from the truth", {1, 0.02f, false, true, 0, 0, 200, 0, 5, true});
-  const double blur = run("noise, margin 0.02, blur 1", {1, 0.02f, false, false, 3, 0, 0, 1, 5, true});
+  v.clean_selection = true;
+  const double clean_sel = run("noise, margin 0.02, points chosen on the noise-free image", v);
+  v.clean_selection = false;
+  v.selection_blur = 1;
+  run("noise, margin 0.02, points chosen on the keyframe blurred 1 px", v);
+  v.selection_blur = 0;
+  v.blur = 1;
+  const double blur = run("noise, margin 0.02, blur 1", v);
   // The occluded side of silhouettes biases the minimum; both sides on the coarsest level
-  // leaves too few points there; noise moves the coarse levels' minima, a 1 px blur undoes it.
+  // leaves too few points there; under noise, the points that only noise selected (uniform
+  // floor) move the coarse levels' minima, and a 1 px blur undoes it.
   EXPECT_LT(one, 0.6 * plain);
   EXPECT_LT(one, 5.0);
   EXPECT_LT(both02, 0.5 * both);
+  EXPECT_LT(clean_sel, 0.5 * noisy);
   EXPECT_LT(blur, 0.5 * noisy);
   EXPECT_LT(blur, 4.5);
 }
