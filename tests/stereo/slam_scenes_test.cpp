@@ -57,12 +57,12 @@ sim::DatasetOptions& Base(sim::DatasetOptions& o) {
 
 // Flat-shaded untextured boxes and a sphere on a uniform grey floor, 0.3-0.5 m away (the cad
 // preset's close gantry: arm 0.3 m, head 0.25 m up; 0.56 m of path).
-// Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): ATE 28.6 mm =
-// 5.1 % of the path, scale 1.176 (semi-dense matcher 82.9 mm, 1.605; with the options
-// tracking_occluded_margin 0.02 and tracking_blur_px 1, off by default, 12.1 mm, 1.061; with
-// tracking_right_view, off by default, 45.5 mm, 1.303: worse; margin 0.02 with
-// tracking_occluded_both_sides and blur 1, off by default, 7.1 mm, 1.029, the closest yet).
-// Diagnosis: docs/lsdslam.md.
+// Not met yet, so out of the suite (run with --gtest_also_run_disabled_tests): with the stereo
+// defaults (occluded margin 0.02 on both sides of depth edges, tracking blur 1 px) ATE 7.1 mm =
+// 1.27 % of the path, scale 1.029 (before them 28.6 mm, 1.176; semi-dense matcher 82.9 mm,
+// 1.605; with tracking_right_view 17.6 mm, 1.105; without the illumination normalisation 6.5 mm,
+// 1.015, but the tank orbit needs it). Diagnosis and harness: docs/lsdslam.md,
+// tests/lsdslam/cad_tracking_test.cpp.
 TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
     Base(o).head.scene = sim::DefaultCadScene();

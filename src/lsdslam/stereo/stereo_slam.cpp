@@ -58,6 +58,10 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   // upstream keep the fast part of the gantry arc trackable.
   o.tracking_finest_level = 0;
   o.kf_dist_weight = 8.f;
+  // Issue 16 item 3 (docs/lsdslam.md, cad scene): neither side of a depth edge is tracked; with
+  // tracking_blur_px 1 this cut the cad scene 28.6 -> 7.1 mm, every other bound kept.
+  o.tracking_occluded_margin = 0.02f;
+  o.tracking_occluded_both_sides = true;
   return o;
 }
 
