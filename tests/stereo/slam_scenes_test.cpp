@@ -84,7 +84,7 @@ TEST(StereoSlamScenes, CloseTexturedObjects) {
 
 // The same with StereoSlamOptions::tracking_right_view (off by default: it doubles the tracking
 // CPU and does not help cad): every frame also tracked against its own right image. Measured
-// 0.74 mm, scale 1.0005 (defaults: 1.00 mm, 0.9972).
+// 0.70 mm, scale 0.9977 (defaults: 1.06 mm, 0.9948).
 TEST(StereoSlamScenes, CloseTexturedObjectsRightView) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_close", [](sim::DatasetOptions& o) {
     Base(o).head.gantry.arm_radius = 0.3;
@@ -147,8 +147,9 @@ MonoRun RunMono(bool stereo_init, MonoInit init) {
 }
 
 // Honest mono, the default (--mono): the first keyframe's depth from two views of the left
-// camera (lsdslam/stereo/two_view_init.h), the buffered frames tracked from it. Measured 2.7 mm
-// here (6.5 mm at 640x480), docs/lsdslam.md, "Mono under head lights".
+// camera (lsdslam/stereo/two_view_init.h), the buffered frames tracked from it. Measured 3.6 mm
+// here with the stereo defaults' occluded margin (2.7 mm without; 6.5 mm at 640x480),
+// docs/lsdslam.md, "Mono under head lights".
 TEST(StereoSlamMonoHeadLights, TwoViewInitialization) {
   const MonoRun r = RunMono(false, StereoSlamOptions{}.mono_init);
   ASSERT_EQ(StereoSlamOptions{}.mono_init, MonoInit::kTwoView);
