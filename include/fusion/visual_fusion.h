@@ -43,6 +43,17 @@ struct VisualOptions {
   float min_quality_occlusion = 0.5f;  // only depth maps this good mark occlusion
   float min_quality_confident = 0.7f;  // ... and count their hits in Voxel::vision_confident
   float min_quality = 0.05f;           // below this the observation is skipped
+  // Per-pixel quality from the depth map itself: a pixel whose depth agrees (within
+  // local_support_depth) with at least local_support_min other pixels of the
+  // (2 local_support_radius + 1)^2 window around it lies on a surface the stereo resolved, and
+  // counts at least local_support_quality, whatever the frame's quality; isolated depths keep
+  // the frame's. In turbid water (1 /m) such pixels are ~100 % on a true surface while the
+  // frame's hits as a whole are ~45 %, and at 2.5 /m there are none (docs/fusion.md, fifth
+  // pass). 0 local_support_min = off.
+  int local_support_min = 6;
+  int local_support_radius = 3;
+  double local_support_depth = 0.02;  // m
+  float local_support_quality = 0.7f;
   // Thin surface (TSDF-like): every ray also averages its signed distance to the measured
   // surface (in front > 0) over the voxels within the truncation of it; Finish() then keeps a
   // camera hit only where that average crosses zero (a 6-neighbour has the other sign). Hits the averaged surface lies

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -25,6 +26,9 @@ void VisualOptions::Validate() const {
   SERDP_CHECK_ARG(occlusion_depth >= 0, "occlusion_depth must be >= 0, got ", occlusion_depth);
   SERDP_CHECK_ARG(max_depth > 0 && max_sigma_voxels > 0 && default_variance > 0, "visual limits must be positive");
   SERDP_CHECK_ARG(tsdf_truncation_voxels > 0 && tsdf_truncation_sigmas >= 0, "tsdf truncation must be positive");
+  SERDP_CHECK_ARG(local_support_min >= 0 && local_support_radius >= 1 && local_support_depth > 0 &&
+                      local_support_quality >= 0 && local_support_quality <= 1,
+                  "local support options out of range");
 }
 
 void VisualOptions::Describe(YamlWriter& y) const {
@@ -40,6 +44,10 @@ void VisualOptions::Describe(YamlWriter& y) const {
   y.Field("min_quality_occlusion", min_quality_occlusion);
   y.Field("min_quality_confident", min_quality_confident);
   y.Field("min_quality", min_quality);
+  y.Field("local_support_min", local_support_min);
+  y.Field("local_support_radius", local_support_radius);
+  y.Field("local_support_depth", local_support_depth);
+  y.Field("local_support_quality", local_support_quality);
   y.Field("thin_surface", thin_surface);
   y.Field("tsdf_truncation_voxels", tsdf_truncation_voxels);
   y.Field("tsdf_truncation_sigmas", tsdf_truncation_sigmas);
@@ -59,11 +67,27 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     return stats;
   }
   const double vs = grid_.voxel_size();
-  // One update per voxel per observation: a surface hit wins over a ray passing through.
-  std::unordered_map<VoxelKey, float, VoxelKeyHash> delta;
+  // One update per voxel per observation: a surface hit wins over a ray passing through; the
+  // voxel keeps the best pixel quality that reached it.
+  struct Update {
+    float d = 0.f, q = 0.f;
+  };
+  std::unordered_map<VoxelKey, Update, VoxelKeyHash> delta;
   delta.reserve(1 << 16);
   std::vector<VoxelKey> occluded;  // with repeats; made unique below
   const Eigen::Vector3d origin = obs.world_from_camera.translation();
+  // Pixels of the window around (x, y) whose depth lies within local_support_depth of z.
+  const int rad = options_.local_support_radius;
+  auto support = [&](int x, int y, double z) {
+    int n = 0;
+    for (int yy = std::max(0, y - rad); yy <= std::min(obs.height - 1, y + rad); ++yy)
+      for (int xx = std::max(0, x - rad); xx <= std::min(obs.width - 1, x + rad); ++xx) {
+        const float r = obs.inverse_depth[static_cast<size_t>(yy) * obs.width + xx];
+        if ((yy != y || xx != x) && std::isfinite(r) && r > 0 && std::abs(1.0 / r - z) < options_.local_support_depth)
+          if (++n >= options_.local_support_min) return n;
+      }
+    return n;
+  };
   for (int y = 0; y < obs.height; y += options_.pixel_stride)
     for (int x = 0; x < obs.width; x += options_.pixel_stride) {
       const size_t i = static_cast<size_t>(y) * obs.width + x;
@@ -74,14 +98,19 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       const double var = obs.inverse_depth_variance.empty() ? options_.default_variance : obs.inverse_depth_variance[i];
       const double sigma_z = std::sqrt(std::max(var, 0.0)) * z * z;
       if (!(sigma_z <= options_.max_sigma_voxels * vs)) continue;
-      const double w = q * std::min(1.0, vs / std::max(sigma_z, 1e-9));
+      float qp = q;  // this pixel's quality
+      if (options_.local_support_min > 0 && q < options_.local_support_quality &&
+          support(x, y, z) >= options_.local_support_min)
+        qp = std::getenv("SERDP_LSQ") ? static_cast<float>(std::atof(std::getenv("SERDP_LSQ"))) : options_.local_support_quality;
+      const double w = qp * std::min(1.0, vs / std::max(sigma_z, 1e-9));
       const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
       const Eigen::Vector3d pw = obs.world_from_camera * (ray * z);
       ++stats.pixels_used;
       const Eigen::Vector3d dir = (pw - origin).normalized();  // the ray, for every walk below
       if (bounds_.contains(pw)) {
-        float& d = delta[grid_.KeyOf(pw)];
-        d = std::max(d, static_cast<float>(options_.log_odds_occupied * w));
+        Update& u = delta[grid_.KeyOf(pw)];
+        u.q = u.d > 0 ? std::max(u.q, qp) : qp;  // a hit replaces a ray's update, quality included
+        u.d = std::max(u.d, static_cast<float>(options_.log_odds_occupied * w));
       }
       if (options_.thin_surface) {
         const double mu = std::max(options_.tsdf_truncation_voxels * vs, options_.tsdf_truncation_sigmas * sigma_z);
@@ -94,7 +123,11 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
           t.weight += wf;
         }
       }
-      if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion) {
+      static const int mode = std::getenv("SERDP_LS_MODE") ? std::atoi(std::getenv("SERDP_LS_MODE")) : 0;
+      const float qr = (mode & 1) ? qp : q;
+      const float qo = (mode & 2) ? qp : q;
+      const double wr = qr * std::min(1.0, vs / std::max(sigma_z, 1e-9));
+      if (options_.occlusion_depth > 0 && qo >= options_.min_quality_occlusion) {
         for (double s = options_.occlusion_start_voxels * std::max(vs, sigma_z); s <= options_.occlusion_depth;
              s += 0.5 * vs) {
           const Eigen::Vector3d p = pw + s * dir;
@@ -106,12 +139,15 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       if (!options_.carve_free) continue;
       // Walk the ray in half-voxel steps, stopping two voxels (and 2 sigma) short of the surface.
       const double len = (pw - origin).norm() - std::max(2 * vs, 2 * sigma_z);
-      const auto free = static_cast<float>(options_.log_odds_free * w);
+      const auto free = static_cast<float>(options_.log_odds_free * wr);
       for (double s = 0.5 * vs; s < len; s += 0.5 * vs) {
         const Eigen::Vector3d p = origin + s * dir;
         if (!bounds_.contains(p)) continue;
-        auto [it, inserted] = delta.try_emplace(grid_.KeyOf(p), free);
-        if (!inserted && it->second < 0) it->second = std::min(it->second, free);
+        auto [it, inserted] = delta.try_emplace(grid_.KeyOf(p), Update{free, qr});
+        if (!inserted && it->second.d < 0) {
+          it->second.d = std::min(it->second.d, free);
+          it->second.q = std::max(it->second.q, qr);
+        }
       }
     }
   auto less = [](const VoxelKey& a, const VoxelKey& b) {
@@ -123,13 +159,13 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     if (delta.count(k)) continue;  // observed in this depth map through another pixel
     VoxelGrid::AddVisionOccluded(grid_.At(k));
   }
-  const bool confident = q >= options_.min_quality_confident;
-  for (const auto& [k, d] : delta) {
+  for (const auto& [k, u] : delta) {
     Voxel& v = grid_.At(k);
-    grid_.AddVision(v, d);
-    VoxelGrid::NoteVisionQuality(v, q);
-    if (confident) grid_.MarkVisionConfident(k, d > 0 ? Voxel::kConfidentHit : Voxel::kConfidentFree);
-    ++(d > 0 ? stats.voxels_occupied : stats.voxels_free);
+    grid_.AddVision(v, u.d);
+    VoxelGrid::NoteVisionQuality(v, u.q);
+    if (u.q >= options_.min_quality_confident)
+      grid_.MarkVisionConfident(k, u.d > 0 ? Voxel::kConfidentHit : Voxel::kConfidentFree);
+    ++(u.d > 0 ? stats.voxels_occupied : stats.voxels_free);
   }
   return stats;
 }

@@ -4,6 +4,8 @@
 // rendered (turbid) images, not from ground truth.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -227,10 +229,12 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
   VoxelGridOptions go{.voxel_size = kVoxel};
   // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
   if (raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
+  if (std::getenv("SERDP_ISO")) go.sonar_isolation_radius = std::atoi(std::getenv("SERDP_ISO"));
   VisualOptions vo;
   VoxelGrid grid(go);
   AcousticOptions ao;
   ao.support_passes = support_passes;
+  if (std::getenv("SERDP_NOSHADOW")) ao.shadow_from_vision = false;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
   VisualIntegrator visual(grid, vo, tank.bounds);
   if (depths)
@@ -668,7 +672,7 @@ TEST(SimTank, DiagTurbidWhatIf) {
   const double clear_density = MeanDensity(StereoDepths(0.0));
   for (double c : {1.0, 2.5}) {
     const auto depths = StereoDepths(c);
-    VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel});
+    VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel, .sonar_isolation_radius = 0});
     AcousticIntegrator acoustic(grid, AcousticOptions{}, tank.bounds);
     VisualIntegrator visual(grid, VisualOptions{}, tank.bounds);
     for (Depth d : depths) {
@@ -715,6 +719,50 @@ TEST(SimTank, DiagTurbidWhatIf) {
             if (s.count({k.x + dx, k.y + dy, k.z + dz})) return true;
       return false;
     };
+    {
+      // Rule 4 with confident anchors, and with a plane test: a candidate is dropped only when it
+      // lies off the plane fitted to the anchors within r (a ghost in front of / behind the seen
+      // surface), not in it (a continuation the cameras missed).
+      VoxelSet anchor;
+      grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+        if ((v.vision_confident & Voxel::kConfidentHit) && grid.VisionLogOdds(v) > thr) anchor.insert(k);
+      });
+      for (int r : {3, 4})
+        for (double off : {0.0, 2.0})
+        for (double planar : {0.25})
+        for (size_t minpts : {6u})
+        for (float smax : {0.8f, 1.2f, 2.0f, 9.f}) {
+          VoxelSet out = fused;
+          for (const auto& k : fused) {
+            const Voxel* v = grid.Find(k);
+            if (grid.VisionWeight(*v) > 0 || grid.SonarLogOdds(*v) >= smax || within(anchor, k, 1) ||
+                !within(anchor, k, r))
+              continue;
+            if (off == 0.0) {
+              out.erase(k);
+              continue;
+            }
+            std::vector<Eigen::Vector3d> pts;
+            for (int dz = -r; dz <= r; ++dz)
+              for (int dy = -r; dy <= r; ++dy)
+                for (int dx = -r; dx <= r; ++dx)
+                  if (anchor.count({k.x + dx, k.y + dy, k.z + dz})) pts.emplace_back(dx, dy, dz);
+            if (pts.size() < minpts) continue;
+            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+            for (const auto& q : pts) mean += q;
+            mean /= pts.size();
+            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+            for (const auto& q : pts) cov += (q - mean) * (q - mean).transpose();
+            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov / pts.size());
+            if (es.eigenvalues()(0) > planar * es.eigenvalues()(1)) continue;  // not a plane
+            const double dist = std::abs(es.eigenvectors().col(0).dot(-mean));
+            if (dist > off) out.erase(k);
+          }
+          char name[64];
+          std::snprintf(name, sizeof name, "rule 4 r %d, off-plane > %.1f, sonar < %.1f", r, off, smax + 0 * planar * minpts);
+          report(name, out);
+        }
+    }
     // Anchor sets: camera hit voxels whose 27-neighbourhood holds >= m hits (any maps).
     std::vector<std::pair<std::string, VoxelSet>> anchors;
     anchors.emplace_back("hits >= 1", hits[1]);
