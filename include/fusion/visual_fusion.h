@@ -46,11 +46,12 @@ struct VisualOptions {
   // Per-pixel quality from the depth map itself: a pixel whose depth agrees (within
   // local_support_depth) with at least local_support_min other pixels of the
   // (2 local_support_radius + 1)^2 window around it lies on a surface the stereo resolved, and
-  // counts at least local_support_quality, whatever the frame's quality; isolated depths keep
-  // the frame's. In turbid water (1 /m) such pixels are ~100 % on a true surface while the
-  // frame's hits as a whole are ~45 %, and at 2.5 /m there are none (docs/fusion.md, fifth
-  // pass). 0 local_support_min = off.
-  int local_support_min = 6;
+  // counts at least local_support_quality (hit, ray and occlusion), whatever the frame's
+  // quality; isolated depths keep the frame's. In turbid water (1 /m) such pixels are ~100 % on
+  // a true surface while the frame's hits as a whole are ~45 %, and at 2.5 /m there are none.
+  // 0 = off, the default: the sonar already covers what they see, and as rule-4 anchors they
+  // are too sparse (cinderblock -0.2; docs/fusion.md, fifth pass).
+  int local_support_min = 0;
   int local_support_radius = 3;
   double local_support_depth = 0.02;  // m
   float local_support_quality = 0.7f;

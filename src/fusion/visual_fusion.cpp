@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 #include <unordered_map>
 #include <unordered_set>
 
@@ -101,7 +100,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       float qp = q;  // this pixel's quality
       if (options_.local_support_min > 0 && q < options_.local_support_quality &&
           support(x, y, z) >= options_.local_support_min)
-        qp = std::getenv("SERDP_LSQ") ? static_cast<float>(std::atof(std::getenv("SERDP_LSQ"))) : options_.local_support_quality;
+        qp = options_.local_support_quality;
       const double w = qp * std::min(1.0, vs / std::max(sigma_z, 1e-9));
       const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
       const Eigen::Vector3d pw = obs.world_from_camera * (ray * z);
@@ -123,11 +122,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
           t.weight += wf;
         }
       }
-      static const int mode = std::getenv("SERDP_LS_MODE") ? std::atoi(std::getenv("SERDP_LS_MODE")) : 0;
-      const float qr = (mode & 1) ? qp : q;
-      const float qo = (mode & 2) ? qp : q;
-      const double wr = qr * std::min(1.0, vs / std::max(sigma_z, 1e-9));
-      if (options_.occlusion_depth > 0 && qo >= options_.min_quality_occlusion) {
+      if (options_.occlusion_depth > 0 && qp >= options_.min_quality_occlusion) {
         for (double s = options_.occlusion_start_voxels * std::max(vs, sigma_z); s <= options_.occlusion_depth;
              s += 0.5 * vs) {
           const Eigen::Vector3d p = pw + s * dir;
@@ -139,14 +134,14 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       if (!options_.carve_free) continue;
       // Walk the ray in half-voxel steps, stopping two voxels (and 2 sigma) short of the surface.
       const double len = (pw - origin).norm() - std::max(2 * vs, 2 * sigma_z);
-      const auto free = static_cast<float>(options_.log_odds_free * wr);
+      const auto free = static_cast<float>(options_.log_odds_free * w);
       for (double s = 0.5 * vs; s < len; s += 0.5 * vs) {
         const Eigen::Vector3d p = origin + s * dir;
         if (!bounds_.contains(p)) continue;
-        auto [it, inserted] = delta.try_emplace(grid_.KeyOf(p), Update{free, qr});
+        auto [it, inserted] = delta.try_emplace(grid_.KeyOf(p), Update{free, qp});
         if (!inserted && it->second.d < 0) {
           it->second.d = std::min(it->second.d, free);
-          it->second.q = std::max(it->second.q, qr);
+          it->second.q = std::max(it->second.q, qp);
         }
       }
     }

@@ -229,12 +229,10 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
   VoxelGridOptions go{.voxel_size = kVoxel};
   // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
   if (raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
-  if (std::getenv("SERDP_ISO")) go.sonar_isolation_radius = std::atoi(std::getenv("SERDP_ISO"));
   VisualOptions vo;
   VoxelGrid grid(go);
   AcousticOptions ao;
   ao.support_passes = support_passes;
-  if (std::getenv("SERDP_NOSHADOW")) ao.shadow_from_vision = false;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
   VisualIntegrator visual(grid, vo, tank.bounds);
   if (depths)
@@ -550,260 +548,67 @@ TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
 namespace serdp::fusion {
 namespace {
 
-// Diagnostic (SERDP_FUSION_DIAG=1): precision of the cameras' hits and carving by range,
-// depth sigma and frame quality at each turbidity.
-TEST(SimTank, DiagTurbidCameraPrecision) {
-  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP();
+// What turbid stereo gets right (docs/fusion.md, fifth pass): per pixel of every 2nd row and
+// column, whether its depth lies within one voxel of the true surface, split by the depth
+// map's own local support (other pixels of the 7x7 window within 2 cm, as
+// VisualOptions::local_support_*) and by range. The supported pixels are the cameras' reliable
+// part at 1 /m; at 2.5 /m there are (almost) none, so no rule can take anything right from them.
+TEST(SimTank, TurbidStereoLocallySupportedDepthLiesOnTheSurface) {
   Tank& tank = SharedTank();
-  VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel});
-  VoxelSet truth, near2;
-  for (const auto& p : tank.all_surface) {
-    const VoxelKey k = grid.KeyOf(p);
-    truth.insert(k);
-    for (int dz = -2; dz <= 2; ++dz)
-      for (int dy = -2; dy <= 2; ++dy)
-        for (int dx = -2; dx <= 2; ++dx) near2.insert({k.x + dx, k.y + dy, k.z + dz});
-  }
+  const VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel});
+  VoxelSet truth;
+  for (const auto& p : tank.all_surface) truth.insert(grid.KeyOf(p));
+  const VisualOptions vo;
   for (double c : {0.0, 1.0, 2.5}) {
     const auto depths = StereoDepths(c);
-    const double zb[] = {0, 0.4, 0.6, 0.8, 1.0, 1.2, 1.5, 2.0, 4.1};
-    const double sb[] = {0, 0.25, 0.5, 1, 2, 4.1};
-    long hit_t[8] = {}, hit_n[8] = {}, carve_bad[8] = {}, carve_n[8] = {};
-    long s_t[5] = {}, s_n[5] = {}, l_t[6] = {}, l_n[6] = {};
-    std::printf("turbidity %.1f\n", c);
-    std::vector<VoxelSet> frame_keys;
-    std::vector<double> frame_prec;
+    const double zb[] = {0, 0.6, 0.8, 1.0, 4.1};
+    size_t n[2] = {}, t[2] = {}, zn[4] = {}, zt[4] = {};  // [supported]
     for (const Depth& d : depths) {
       const auto& o = d.obs;
-      long ft = 0, fn = 0;
-      frame_keys.emplace_back();
       for (int y = 0; y < o.height; y += 2)
         for (int x = 0; x < o.width; x += 2) {
-          const size_t i = static_cast<size_t>(y) * o.width + x;
-          const float rho = o.inverse_depth[i];
+          const float rho = o.inverse_depth[static_cast<size_t>(y) * o.width + x];
           if (!std::isfinite(rho) || rho <= 0) continue;
           const double z = 1.0 / rho;
-          if (z > 4.0) continue;
-          const double sig = std::sqrt(std::max<double>(o.inverse_depth_variance[i], 0)) * z * z / kVoxel;
-          if (sig > 4) continue;
-          const Eigen::Vector3d ray((x - o.cx) / o.fx, (y - o.cy) / o.fy, 1.0);
-          const Eigen::Vector3d pw = o.world_from_camera * (ray * z);
+          const double sig =
+              std::sqrt(std::max<double>(o.inverse_depth_variance[static_cast<size_t>(y) * o.width + x], 0)) * z * z;
+          if (z > vo.max_depth || sig > vo.max_sigma_voxels * kVoxel) continue;
+          const Eigen::Vector3d pw =
+              o.world_from_camera * (Eigen::Vector3d((x - o.cx) / o.fx, (y - o.cy) / o.fy, 1) * z);
           if (!tank.bounds.contains(pw)) continue;
           const bool ok = WithinOneVoxel(truth, grid.KeyOf(pw));
           int sup = 0;
           for (int yy = std::max(0, y - 3); yy <= std::min(o.height - 1, y + 3); ++yy)
             for (int xx = std::max(0, x - 3); xx <= std::min(o.width - 1, x + 3); ++xx) {
-              const float r2 = o.inverse_depth[static_cast<size_t>(yy) * o.width + xx];
-              if ((yy != y || xx != x) && std::isfinite(r2) && r2 > 0 && std::abs(1.0 / r2 - z) < 0.02) ++sup;
+              const float r = o.inverse_depth[static_cast<size_t>(yy) * o.width + xx];
+              sup += (yy != y || xx != x) && std::isfinite(r) && r > 0 && std::abs(1.0 / r - z) < 0.02;
             }
-          const int li = sup == 0 ? 0 : sup <= 2 ? 1 : sup <= 5 ? 2 : sup <= 10 ? 3 : sup <= 20 ? 4 : 5;
-          l_n[li]++;
-          l_t[li] += ok;
+          const int s = sup >= 6;
+          ++n[s];
+          t[s] += ok;
           int zi = 0;
           while (z >= zb[zi + 1]) ++zi;
-          int si = 0;
-          while (sig >= sb[si + 1]) ++si;
-          hit_n[zi]++;
-          hit_t[zi] += ok;
-          s_n[si]++;
-          s_t[si] += ok;
-          fn++;
-          ft += ok;
-          frame_keys.back().insert(grid.KeyOf(pw));
-          const Eigen::Vector3d origin = o.world_from_camera.translation(), dir = (pw - origin).normalized();
-          const double len = (pw - origin).norm() - std::max(2 * kVoxel, 2 * sig * kVoxel);
-          for (double s = 0.5 * kVoxel; s < len; s += 2 * kVoxel) {
-            const Eigen::Vector3d p = origin + s * dir;
-            if (!tank.bounds.contains(p)) continue;
-            carve_n[zi]++;
-            carve_bad[zi] += near2.count(grid.KeyOf(p)) > 0;
-          }
-        }
-      frame_prec.push_back(fn ? double(ft) / fn : 0.0);
-      (void)d;
-    }
-    // Multi-view consistency per frame: share of its hit voxels with another frame's hit within one voxel.
-    for (size_t f = 0; f < frame_keys.size(); ++f) {
-      VoxelSet others;
-      for (size_t g = 0; g < frame_keys.size(); ++g)
-        if (g != f) others.insert(frame_keys[g].begin(), frame_keys[g].end());
-      size_t conf = 0;
-      for (const auto& k : frame_keys[f]) conf += WithinOneVoxel(others, k);
-      std::printf("  frame %2zu density %.3f: hit voxels %zu precision %.3f consistent %.3f\n", f, depths[f].density,
-                  frame_keys[f].size(), frame_prec[f], double(conf) / std::max<size_t>(1, frame_keys[f].size()));
-    }
-    for (int i = 0; i < 8; ++i)
-      std::printf("  z [%.1f, %.1f): hits %ld precision %.3f; carve cells %ld near-surface %.3f\n", zb[i], zb[i + 1],
-                  hit_n[i], hit_n[i] ? double(hit_t[i]) / hit_n[i] : 0.0, carve_n[i],
-                  carve_n[i] ? double(carve_bad[i]) / carve_n[i] : 0.0);
-    for (int i = 0; i < 5; ++i)
-      std::printf("  sigma [%.2f, %.2f) vox: hits %ld precision %.3f\n", sb[i], sb[i + 1], s_n[i],
-                  s_n[i] ? double(s_t[i]) / s_n[i] : 0.0);
-    const char* ln[] = {"0", "1-2", "3-5", "6-10", "11-20", "21+"};
-    for (int i = 0; i < 6; ++i)
-      std::printf("  local support %s (7x7, 2 cm): hits %ld precision %.3f\n", ln[i], l_n[i],
-                  l_n[i] ? double(l_t[i]) / l_n[i] : 0.0);
-  }
-}
-
-}  // namespace
-}  // namespace serdp::fusion
-
-namespace serdp::fusion {
-namespace {
-
-double SetIou(const VoxelGrid& grid, const VoxelSet& pred, const std::vector<Eigen::Vector3d>& surface,
-              const Eigen::AlignedBox3d& region, double* precision = nullptr) {
-  VoxelSet truth, p;
-  for (const auto& q : surface)
-    if (region.contains(q)) truth.insert(grid.KeyOf(q));
-  for (const auto& k : pred)
-    if (region.contains(grid.CenterOf(k))) p.insert(k);
-  size_t tp = 0, fn = 0;
-  for (const auto& k : p) tp += WithinOneVoxel(truth, k);
-  for (const auto& k : truth) fn += !WithinOneVoxel(p, k);
-  if (precision) *precision = p.empty() ? 0 : double(tp) / p.size();
-  return double(tp) / std::max<size_t>(1, p.size() + fn);
-}
-
-TEST(SimTank, DiagTurbidWhatIf) {
-  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP();
-  Tank& tank = SharedTank();
-  const double clear_density = MeanDensity(StereoDepths(0.0));
-  for (double c : {1.0, 2.5}) {
-    const auto depths = StereoDepths(c);
-    VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel, .sonar_isolation_radius = 0});
-    AcousticIntegrator acoustic(grid, AcousticOptions{}, tank.bounds);
-    VisualIntegrator visual(grid, VisualOptions{}, tank.bounds);
-    for (Depth d : depths) {
-      d.obs.quality = static_cast<float>(std::min(1.0, d.density / clear_density));
-      visual.Integrate(d.obs);
-    }
-    for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
-    VoxelSet truth;
-    for (const auto& p : tank.all_surface) truth.insert(grid.KeyOf(p));
-    const float thr = grid.options().occupied_threshold;
-    VoxelSet fused, sonar;
-    std::vector<VoxelSet> hits(6);  // hits[n]: camera hit by >= n maps
-    long cnt[6][2][2] = {};         // [n][in object][true]
-    auto in_obj = [&](const VoxelKey& k) {
-      const auto ctr = grid.CenterOf(k);
-      return tank.object_region[kCinderblock].contains(ctr) || tank.object_region[kUxo].contains(ctr);
-    };
-    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
-      if (grid.IsOccupied(k, v)) fused.insert(k);
-      if (grid.SonarLogOdds(v) > thr) sonar.insert(k);
-      for (int n = 1; n < 6; ++n)
-        if (v.vision_occupied >= n) {
-          hits[n].insert(k);
-          cnt[n][in_obj(k)][WithinOneVoxel(truth, k)]++;
-        }
-    });
-    std::printf("turbidity %.1f\n", c);
-    for (int n = 1; n < 6; ++n)
-      std::printf("  hit by >= %d maps: objects %ld (precision %.3f), elsewhere %ld (precision %.3f)\n", n,
-                  cnt[n][1][0] + cnt[n][1][1], double(cnt[n][1][1]) / std::max<long>(1, cnt[n][1][0] + cnt[n][1][1]),
-                  cnt[n][0][0] + cnt[n][0][1], double(cnt[n][0][1]) / std::max<long>(1, cnt[n][0][0] + cnt[n][0][1]));
-    auto report = [&](const char* name, const VoxelSet& p) {
-      double pb, pu;
-      const double b = SetIou(grid, p, tank.object_surface[kCinderblock], tank.object_region[kCinderblock], &pb);
-      const double u = SetIou(grid, p, tank.object_surface[kUxo], tank.object_region[kUxo], &pu);
-      std::printf("  %-40s mean %.4f (block %.4f P %.3f, UXO %.4f P %.3f)\n", name, 0.5 * (b + u), b, pb, u, pu);
-    };
-    report("fused (defaults)", fused);
-    report("sonar", sonar);
-    auto within = [&](const VoxelSet& s, const VoxelKey& k, int r) {
-      for (int dz = -r; dz <= r; ++dz)
-        for (int dy = -r; dy <= r; ++dy)
-          for (int dx = -r; dx <= r; ++dx)
-            if (s.count({k.x + dx, k.y + dy, k.z + dz})) return true;
-      return false;
-    };
-    {
-      // Rule 4 with confident anchors, and with a plane test: a candidate is dropped only when it
-      // lies off the plane fitted to the anchors within r (a ghost in front of / behind the seen
-      // surface), not in it (a continuation the cameras missed).
-      VoxelSet anchor;
-      grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
-        if ((v.vision_confident & Voxel::kConfidentHit) && grid.VisionLogOdds(v) > thr) anchor.insert(k);
-      });
-      for (int r : {3, 4})
-        for (double off : {0.0, 2.0})
-        for (double planar : {0.25})
-        for (size_t minpts : {6u})
-        for (float smax : {0.8f, 1.2f, 2.0f, 9.f}) {
-          VoxelSet out = fused;
-          for (const auto& k : fused) {
-            const Voxel* v = grid.Find(k);
-            if (grid.VisionWeight(*v) > 0 || grid.SonarLogOdds(*v) >= smax || within(anchor, k, 1) ||
-                !within(anchor, k, r))
-              continue;
-            if (off == 0.0) {
-              out.erase(k);
-              continue;
-            }
-            std::vector<Eigen::Vector3d> pts;
-            for (int dz = -r; dz <= r; ++dz)
-              for (int dy = -r; dy <= r; ++dy)
-                for (int dx = -r; dx <= r; ++dx)
-                  if (anchor.count({k.x + dx, k.y + dy, k.z + dz})) pts.emplace_back(dx, dy, dz);
-            if (pts.size() < minpts) continue;
-            Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-            for (const auto& q : pts) mean += q;
-            mean /= pts.size();
-            Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-            for (const auto& q : pts) cov += (q - mean) * (q - mean).transpose();
-            Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov / pts.size());
-            if (es.eigenvalues()(0) > planar * es.eigenvalues()(1)) continue;  // not a plane
-            const double dist = std::abs(es.eigenvectors().col(0).dot(-mean));
-            if (dist > off) out.erase(k);
-          }
-          char name[64];
-          std::snprintf(name, sizeof name, "rule 4 r %d, off-plane > %.1f, sonar < %.1f", r, off, smax + 0 * planar * minpts);
-          report(name, out);
+          ++zn[zi];
+          zt[zi] += ok;
         }
     }
-    // Anchor sets: camera hit voxels whose 27-neighbourhood holds >= m hits (any maps).
-    std::vector<std::pair<std::string, VoxelSet>> anchors;
-    anchors.emplace_back("hits >= 1", hits[1]);
-    anchors.emplace_back("hits >= 2", hits[2]);
-    for (int m : {2, 3, 4}) {
-      VoxelSet a;
-      for (const auto& k : hits[1]) {
-        int sum = 0;
-        for (int dz = -1; dz <= 1; ++dz)
-          for (int dy = -1; dy <= 1; ++dy)
-            for (int dx = -1; dx <= 1; ++dx)
-              if (const Voxel* v = grid.Find({k.x + dx, k.y + dy, k.z + dz})) sum += v->vision_occupied;
-        if (sum >= m) a.insert(k);
-      }
-      anchors.emplace_back("nbhd hits >= " + std::to_string(m), a);
-    }
-    for (const auto& [aname, a] : anchors) {
-      size_t at = 0, ao = 0, aot = 0;
-      for (const auto& k : a) {
-        at += WithinOneVoxel(truth, k);
-        if (in_obj(k)) ++ao, aot += WithinOneVoxel(truth, k);
-      }
-      std::printf("  anchors %s: %zu (precision %.3f), in objects %zu (%.3f)\n", aname.c_str(), a.size(),
-                  double(at) / std::max<size_t>(1, a.size()), ao, double(aot) / std::max<size_t>(1, ao));
-      for (int r : {2, 3, 4}) {
-        VoxelSet iso = fused;
-        for (const auto& k : fused)
-          if (!within(a, k, 1) && within(a, k, r)) iso.erase(k);
-        char name[96];
-        std::snprintf(name, sizeof name, "isolation r %d by %s", r, aname.c_str());
-        report(name, iso);
-      }
-    }
-    for (int m : {1, 2, 3, 5}) {
-      VoxelSet w = fused;
-      grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
-        if (v.vision_occupied == 0 && v.vision_free >= m) w.erase(k);
-      });
-      char name[64];
-      std::snprintf(name, sizeof name, "camera water, >= %d rays", m);
-      report(name, w);
+    auto prec = [](size_t a, size_t b) { return b ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
+    std::printf(
+        "turbidity %.1f /m: pixels with depth %zu, precision %.3f; locally supported (>= 6 of 7x7 within 2 cm) %zu, "
+        "precision %.3f; the others %.3f; by range [0, 0.6, 0.8, 1.0, 4] m: %.3f %.3f %.3f %.3f\n",
+        c, n[0] + n[1], prec(t[0] + t[1], n[0] + n[1]), n[1], prec(t[1], n[1]), prec(t[0], n[0]), prec(zt[0], zn[0]),
+        prec(zt[1], zn[1]), prec(zt[2], zn[2]), prec(zt[3], zn[3]));
+    // Measured: clear 46 257 pixels, precision 0.875; supported 34 520, 0.986; the others 0.550.
+    // 1.0 /m: 9 751, 0.486; supported 2 172, 1.000; the others 0.339. 2.5 /m: 5 687, 0.095; supported 0.
+    if (c == 0.0) {
+      EXPECT_GT(prec(t[1], n[1]), 0.97);
+    } else if (c == 1.0) {
+      EXPECT_GT(n[1], 1500u);
+      EXPECT_GT(prec(t[1], n[1]), 0.97);
+      EXPECT_LT(prec(t[0], n[0]), 0.5);
+    } else {
+      EXPECT_LT(n[1], 50u);
+      EXPECT_LT(prec(t[0] + t[1], n[0] + n[1]), 0.2);
     }
   }
 }
