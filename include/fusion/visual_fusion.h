@@ -83,9 +83,10 @@ class VisualIntegrator {
  public:
   VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds);
   VisualUpdateStats Integrate(const DepthObservation& obs);
-  // VisualOptions::thin_surface: after the last depth map (before the sonar, whose shadows
-  // read the camera surfaces), demote the camera hits off the averaged surface to water
-  // (vision log-odds clamp_min). Without thin_surface it does nothing.
+  // After the last depth map (before the sonar, whose shadows read the camera surfaces):
+  // counts, for every camera-occluded voxel, the occlusion-marking depth maps that had it in
+  // view (VoxelGrid::SetViewsOfOccluded), and with VisualOptions::thin_surface demotes the
+  // camera hits off the averaged surface to water (vision log-odds clamp_min).
   ThinSurfaceStats Finish();
   // The averaged signed distance (m, in front > 0) of a voxel; false when no ray reached it.
   bool SignedDistance(const VoxelKey& k, float* d) const;
@@ -94,6 +95,13 @@ class VisualIntegrator {
   struct Tsdf {
     float sum = 0, weight = 0;
   };
+  struct View {  // an occlusion-marking depth map's camera
+    Eigen::Isometry3d camera_from_world;
+    double fx, fy, cx, cy;
+    int width, height;
+  };
+  void CountViewsOfOccluded();
+  std::vector<View> views_;
   VoxelGrid& grid_;
   VisualOptions options_;
   Eigen::AlignedBox3d bounds_;

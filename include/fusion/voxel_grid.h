@@ -81,6 +81,14 @@ struct VoxelGridOptions {
   // orbit) and +0.08 (half orbit) but costs the UXO 0.01-0.08, whose inside and underside lie
   // behind few maps in some runs and many in others (docs/fusion.md, issue 20).
   int sonar_decides_below_occluding_depth_maps = 0;
+  // The same, relative: a voxel that fewer than this share of the depth maps whose view holds
+  // it (VisualIntegrator::Finish, SetViewsOfOccluded) saw occluded is a face the cameras saw
+  // only the front of (a concavity, a far wall: occluded from some viewpoints), not an object's
+  // inside (behind its front surface from every viewpoint that sees it). There the sonar
+  // decides, its log-odds lowered by sonar_margin_where_few_occluded (weak arcs near the floor
+  // are its false ones there). 0 = off.
+  float sonar_decides_below_occluded_share = 0.6f;
+  float sonar_margin_where_few_occluded = 0.15f;
   // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
   // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within
   // this many voxels but none within one voxel: where the cameras mapped the surroundings, a
@@ -137,6 +145,15 @@ class VoxelGrid {
   static void AddVisionOccluded(Voxel& v) {
     if (v.vision_occluded < UINT8_MAX) ++v.vision_occluded;
   }
+  // How many occlusion-marking depth maps had voxel k in view (the denominator of
+  // VoxelGridOptions::sonar_decides_below_occluded_share); set for occluded voxels only.
+  void SetViewsOfOccluded(const VoxelKey& k, int n) {
+    views_of_occluded_[k] = static_cast<uint8_t>(std::min(n, int{UINT8_MAX}));
+  }
+  int ViewsOfOccluded(const VoxelKey& k) const {
+    const auto it = views_of_occluded_.find(k);
+    return it == views_of_occluded_.end() ? 0 : it->second;
+  }
   // The cameras' log-odds of a voxel, with the occlusions of its hits applied.
   float VisionLogOdds(const Voxel& v) const {
     return v.vision_occupied > 0 ? v.vision_log_odds + options_.vision_occluded_log_odds * v.vision_occluded
@@ -181,6 +198,7 @@ class VoxelGrid {
   static int IndexInBlock(const VoxelKey& k);
 
   VoxelGridOptions options_;
+  std::unordered_map<VoxelKey, uint8_t, VoxelKeyHash> views_of_occluded_;
   struct BlockData {
     Block voxels;
     int32_t confident_hits = 0;  // voxels with Voxel::kConfidentHit: most blocks have none

@@ -154,6 +154,8 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     if (delta.count(k)) continue;  // observed in this depth map through another pixel
     VoxelGrid::AddVisionOccluded(grid_.At(k));
   }
+  if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion)
+    views_.push_back({obs.world_from_camera.inverse(), obs.fx, obs.fy, obs.cx, obs.cy, obs.width, obs.height});
   for (const auto& [k, u] : delta) {
     Voxel& v = grid_.At(k);
     grid_.AddVision(v, u.d);
@@ -172,8 +174,28 @@ bool VisualIntegrator::SignedDistance(const VoxelKey& k, float* d) const {
   return true;
 }
 
+void VisualIntegrator::CountViewsOfOccluded() {
+  if (views_.empty()) return;
+  const int min_occluded = std::max(1, grid_.options().min_occluding_depth_maps);
+  std::vector<std::pair<VoxelKey, int>> counts;
+  grid_.ForEach([&](const VoxelKey& k, const Voxel& v) {
+    if (v.vision_occluded < min_occluded) return;
+    const Eigen::Vector3d c = grid_.CenterOf(k);
+    int n = 0;
+    for (const View& w : views_) {
+      const Eigen::Vector3d p = w.camera_from_world * c;
+      if (p.z() <= 0 || p.z() > options_.max_depth) continue;
+      const double u = w.fx * p.x() / p.z() + w.cx, r = w.fy * p.y() / p.z() + w.cy;
+      n += u >= 0 && u < w.width && r >= 0 && r < w.height;
+    }
+    counts.emplace_back(k, n);
+  });
+  for (const auto& [k, n] : counts) grid_.SetViewsOfOccluded(k, n);
+}
+
 ThinSurfaceStats VisualIntegrator::Finish() {
   ThinSurfaceStats st;
+  CountViewsOfOccluded();
   if (!options_.thin_surface) return st;
   // Both voxels of a 6-neighbour pair whose averaged distances differ in sign hold the surface
   // (one voxel of each pair thins it to holes and loses the one-voxel tolerance's support).

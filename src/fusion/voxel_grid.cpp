@@ -18,6 +18,9 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(sonar_carved_pings >= 0, "sonar_carved_pings must be >= 0");
   SERDP_CHECK_ARG(sonar_decides_below_occluding_depth_maps >= 0,
                   "sonar_decides_below_occluding_depth_maps must be >= 0");
+  SERDP_CHECK_ARG(sonar_decides_below_occluded_share >= 0 && sonar_decides_below_occluded_share <= 1 &&
+                      sonar_margin_where_few_occluded >= 0,
+                  "sonar_decides_below_occluded_share in [0, 1], sonar_margin_where_few_occluded >= 0");
   SERDP_CHECK_ARG(sonar_isolation_radius >= 0 && sonar_isolation_radius < VoxelGrid::kBlockSide,
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
@@ -38,6 +41,8 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("sonar_margin_where_occluded", sonar_margin_where_occluded);
   y.Field("min_occluding_depth_maps", min_occluding_depth_maps);
   y.Field("sonar_decides_below_occluding_depth_maps", sonar_decides_below_occluding_depth_maps);
+  y.Field("sonar_decides_below_occluded_share", sonar_decides_below_occluded_share);
+  y.Field("sonar_margin_where_few_occluded", sonar_margin_where_few_occluded);
   y.Field("sonar_isolation_radius", sonar_isolation_radius);
   y.Field("vision_weak_quality", vision_weak_quality);
   y.Field("vision_trusted_quality", vision_trusted_quality);
@@ -109,6 +114,10 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
     if (s <= 0) return s;
     if (v.vision_occluded >= options_.min_occluding_depth_maps) {
       if (v.vision_occluded < options_.sonar_decides_below_occluding_depth_maps) return s;
+      if (options_.sonar_decides_below_occluded_share > 0 &&
+          static_cast<float>(v.vision_occluded) <
+              options_.sonar_decides_below_occluded_share * static_cast<float>(ViewsOfOccluded(k)))
+        return s - options_.sonar_margin_where_few_occluded;
       return s - options_.sonar_margin_where_occluded;
     }
     if (s > options_.occupied_threshold && options_.sonar_isolation_radius > 0 && !VisionSurfaceWithin(k, 1) &&
