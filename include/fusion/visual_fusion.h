@@ -99,6 +99,7 @@ class VisualIntegrator {
     Eigen::Isometry3d camera_from_world;
     double fx, fy, cx, cy;
     int width, height;
+    std::vector<float> inverse_depth;
   };
   void CountViewsOfOccluded();
   std::vector<View> views_;

@@ -81,13 +81,17 @@ struct VoxelGridOptions {
   // orbit) and +0.08 (half orbit) but costs the UXO 0.01-0.08, whose inside and underside lie
   // behind few maps in some runs and many in others (docs/fusion.md, issue 20).
   int sonar_decides_below_occluding_depth_maps = 0;
-  // The same, relative: a voxel that fewer than this share of the depth maps whose view holds
-  // it (VisualIntegrator::Finish, SetViewsOfOccluded) saw occluded is a face the cameras saw
-  // only the front of (a concavity, a far wall: occluded from some viewpoints), not an object's
-  // inside (behind its front surface from every viewpoint that sees it). There the sonar
-  // decides, its log-odds lowered by sonar_margin_where_few_occluded (weak arcs near the floor
-  // are its false ones there). 0 = off.
-  float sonar_decides_below_occluded_share = 0.6f;
+  // The same, relative: a voxel that fewer than this share of the depth maps with a surface in
+  // front of it near its line of sight (VisualIntegrator::Finish, SetViewsOfOccluded) saw
+  // occluded is taken for a face the cameras saw only the front of (a concavity, a far wall:
+  // occluded from some viewpoints), not an object's inside (behind its front surface from
+  // every viewpoint). There the sonar decides, its log-odds lowered by
+  // sonar_margin_where_few_occluded (its false voxels there are weak arcs near the floor).
+  // 0 = off, the default: 0.6 gives the cinderblock +0.05 with SLAM keyframe maps (orbit and
+  // half orbit, UXO unchanged), but with the noisier stereo measurement (GT-pose test, stereo at
+  // keyframes) few maps mark the UXO's inside occluded and it fills (UXO -0.08 / -0.13), and
+  // the half orbit's whole scene loses 0.015 (docs/fusion.md, fifth pass).
+  float sonar_decides_below_occluded_share = 0.0f;
   float sonar_margin_where_few_occluded = 0.15f;
   // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
   // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within

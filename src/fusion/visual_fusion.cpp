@@ -155,7 +155,8 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     VoxelGrid::AddVisionOccluded(grid_.At(k));
   }
   if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion)
-    views_.push_back({obs.world_from_camera.inverse(), obs.fx, obs.fy, obs.cx, obs.cy, obs.width, obs.height});
+    views_.push_back(
+        {obs.world_from_camera.inverse(), obs.fx, obs.fy, obs.cx, obs.cy, obs.width, obs.height, obs.inverse_depth});
   for (const auto& [k, u] : delta) {
     Voxel& v = grid_.At(k);
     grid_.AddVision(v, u.d);
@@ -185,8 +186,18 @@ void VisualIntegrator::CountViewsOfOccluded() {
     for (const View& w : views_) {
       const Eigen::Vector3d p = w.camera_from_world * c;
       if (p.z() <= 0 || p.z() > options_.max_depth) continue;
-      const double u = w.fx * p.x() / p.z() + w.cx, r = w.fy * p.y() / p.z() + w.cy;
-      n += u >= 0 && u < w.width && r >= 0 && r < w.height;
+      const int u = static_cast<int>(std::floor(w.fx * p.x() / p.z() + w.cx)),
+                r = static_cast<int>(std::floor(w.fy * p.y() / p.z() + w.cy));
+      if (u < 0 || u >= w.width || r < 0 || r >= w.height) continue;
+      // In view: the map measured a surface in front of the voxel near its line of sight.
+      const int st = options_.pixel_stride;
+      bool front = false;
+      for (int y = std::max(0, r - st); y <= std::min(w.height - 1, r + st) && !front; ++y)
+        for (int x = std::max(0, u - st); x <= std::min(w.width - 1, u + st) && !front; ++x) {
+          const float rho = w.inverse_depth[static_cast<size_t>(y) * w.width + x];
+          front = std::isfinite(rho) && rho > 0 && 1.0 / rho < p.z();
+        }
+      n += front;
     }
     counts.emplace_back(k, n);
   });

@@ -429,15 +429,16 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_EQ(fused.stats.depth_maps_from_slam, fused.stats.depth_maps_fused);
   const auto traj = test::TempDir("fusion_slam_orbit") / "slam.tum";
   WriteTumTrajectory(traj, fused.trajectory);
-  PipelineOptions so = o, vo = o, fs = o, vs = o, go = o;
-  so.poses = fs.poses = vs.poses = traj;  // poses from a file: stereo measurements at the keyframes
+  PipelineOptions so = o, vo = o, fs = o, vs = o, go = o, sh = o;
+  sh.grid.sonar_decides_below_occluded_share = 0.6f;  // off by default (docs/fusion.md, fifth pass)
+  so.poses = fs.poses = vs.poses = traj;              // poses from a file: stereo measurements at the keyframes
   fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
   vo.sonar = vs.sonar = false;  // vo: the SLAM again (deterministic), the same keyframe depth maps
   go.poses = OrbitDataset() / "groundtruth.tum";
   const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo),
                        fused_st = RunPipeline(OrbitDataset(), fs), vision_st = RunPipeline(OrbitDataset(), vs),
-                       gt = RunPipeline(OrbitDataset(), go);
+                       gt = RunPipeline(OrbitDataset(), go), share = RunPipeline(OrbitDataset(), sh);
   ASSERT_EQ(fused_st.stats.depth_maps_from_slam, 0);
   if (std::getenv("SERDP_FUSION_BREAKDOWN")) {
     Tank& tank = SharedTank();
@@ -461,6 +462,8 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
     std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
                 iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
   std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
+  std::printf("  keyframe maps, sonar decides where < 60 %% of the maps saw it occluded: fused %.3f (%.3f %.3f)\n",
+              MeanIou(share.grid), iou(share, kCinderblock), iou(share, kUxo));
   std::printf("  whole scene (keyframe maps): vision %.3f fused %.3f\n", SceneIou(vision.grid), SceneIou(fused.grid));
   // Measured (issue 16, disparity range from the closest depth): SLAM keyframe maps: vision
   // 0.929 (0.910 0.948), fused 0.926; stereo at keyframes: vision 0.910 (0.862 0.958), fused
@@ -489,6 +492,10 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
   EXPECT_GT(iou(fused_st, kUxo), std::max(iou(vision_st, kUxo), iou(sonar, kUxo)));
   EXPECT_GT(fst, v - 0.01);  // about as good as the best vision we have (0.923 vs 0.924)
+  // The option completes the cinderblock's hidden walls and leaves the UXO's inside empty here.
+  // Measured (fifth pass): 0.944 (0.951 0.937) vs vision (0.898 0.940), fused (0.899 0.937).
+  EXPECT_GT(iou(share, kCinderblock), std::max(iou(vision, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
+  EXPECT_GT(iou(share, kUxo), iou(fused, kUxo) - 0.005);
 }
 
 }  // namespace

@@ -55,6 +55,7 @@ struct FuseArgs {
   double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
   bool voxels_csv = false, thin_surface = false, sonar_support = false;
+  float occluded_share = 0.f;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -84,6 +85,7 @@ int Fuse(const FuseArgs& a) {
   o.topics = a.topics;
   o.visual.thin_surface = a.thin_surface;
   if (a.sonar_support) o.acoustic.support_passes = 1;
+  o.grid.sonar_decides_below_occluded_share = a.occluded_share;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   if (!a.mcap.empty())
@@ -209,6 +211,9 @@ int Run(int argc, char** argv) {
                "camera hits only where the rays' averaged signed distance crosses zero (docs/fusion.md)");
   app.add_flag("--sonar-support", fa.sonar_support,
                "two sonar passes: arcs spread by the first pass's support and the cameras (docs/fusion.md)");
+  app.add_option("--sonar-decides-below-occluded-share", fa.occluded_share,
+                 "the sonar decides where fewer than this share of the depth maps saw a voxel occluded (0 = off)")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
   tools::AddTopicFlags(app, fa.topics);
   app.add_option(
