@@ -154,7 +154,9 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     if (delta.count(k)) continue;  // observed in this depth map through another pixel
     VoxelGrid::AddVisionOccluded(grid_.At(k));
   }
-  if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion)
+  // Only the relative occlusion rule reads the views (VoxelGridOptions::sonar_decides_below_occluded_share).
+  if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion &&
+      grid_.options().sonar_decides_below_occluded_share > 0)
     views_.push_back(
         {obs.world_from_camera.inverse(), obs.fx, obs.fy, obs.cx, obs.cy, obs.width, obs.height, obs.inverse_depth});
   for (const auto& [k, u] : delta) {
