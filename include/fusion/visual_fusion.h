@@ -43,6 +43,18 @@ struct VisualOptions {
   float min_quality_occlusion = 0.5f;  // only depth maps this good mark occlusion
   float min_quality_confident = 0.7f;  // ... and count their hits in Voxel::vision_confident
   float min_quality = 0.05f;           // below this the observation is skipped
+  // Per-pixel quality from the depth map itself: a pixel whose depth agrees (within
+  // local_support_depth) with at least local_support_min other pixels of the
+  // (2 local_support_radius + 1)^2 window around it lies on a surface the stereo resolved, and
+  // counts at least local_support_quality (hit, ray and occlusion), whatever the frame's
+  // quality; isolated depths keep the frame's. In turbid water (1 /m) such pixels are ~100 % on
+  // a true surface while the frame's hits as a whole are ~45 %, and at 2.5 /m there are none.
+  // 0 = off, the default: the sonar already covers what they see, and as rule-4 anchors they
+  // are too sparse (cinderblock -0.2; docs/fusion.md, fifth pass).
+  int local_support_min = 0;
+  int local_support_radius = 3;
+  double local_support_depth = 0.02;  // m
+  float local_support_quality = 0.7f;
   // Thin surface (TSDF-like): every ray also averages its signed distance to the measured
   // surface (in front > 0) over the voxels within the truncation of it; Finish() then keeps a
   // camera hit only where that average crosses zero (a 6-neighbour has the other sign). Hits the averaged surface lies
@@ -71,9 +83,10 @@ class VisualIntegrator {
  public:
   VisualIntegrator(VoxelGrid& grid, const VisualOptions& options, const Eigen::AlignedBox3d& bounds);
   VisualUpdateStats Integrate(const DepthObservation& obs);
-  // VisualOptions::thin_surface: after the last depth map (before the sonar, whose shadows
-  // read the camera surfaces), demote the camera hits off the averaged surface to water
-  // (vision log-odds clamp_min). Without thin_surface it does nothing.
+  // After the last depth map (before the sonar, whose shadows read the camera surfaces):
+  // counts, for every camera-occluded voxel, the occlusion-marking depth maps that had it in
+  // view (VoxelGrid::SetViewsOfOccluded), and with VisualOptions::thin_surface demotes the
+  // camera hits off the averaged surface to water (vision log-odds clamp_min).
   ThinSurfaceStats Finish();
   // The averaged signed distance (m, in front > 0) of a voxel; false when no ray reached it.
   bool SignedDistance(const VoxelKey& k, float* d) const;
@@ -82,6 +95,14 @@ class VisualIntegrator {
   struct Tsdf {
     float sum = 0, weight = 0;
   };
+  struct View {  // an occlusion-marking depth map's camera
+    Eigen::Isometry3d camera_from_world;
+    double fx, fy, cx, cy;
+    int width, height;
+    std::vector<float> inverse_depth;
+  };
+  void CountViewsOfOccluded();
+  std::vector<View> views_;
   VoxelGrid& grid_;
   VisualOptions options_;
   Eigen::AlignedBox3d bounds_;

@@ -4,6 +4,8 @@
 // rendered (turbid) images, not from ground truth.
 #include <gtest/gtest.h>
 
+#include <Eigen/Eigenvalues>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -427,15 +429,16 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_EQ(fused.stats.depth_maps_from_slam, fused.stats.depth_maps_fused);
   const auto traj = test::TempDir("fusion_slam_orbit") / "slam.tum";
   WriteTumTrajectory(traj, fused.trajectory);
-  PipelineOptions so = o, vo = o, fs = o, vs = o, go = o;
-  so.poses = fs.poses = vs.poses = traj;  // poses from a file: stereo measurements at the keyframes
+  PipelineOptions so = o, vo = o, fs = o, vs = o, go = o, sh = o;
+  sh.grid.sonar_decides_below_occluded_share = 0.6f;  // off by default (docs/fusion.md, fifth pass)
+  so.poses = fs.poses = vs.poses = traj;              // poses from a file: stereo measurements at the keyframes
   fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
   vo.sonar = vs.sonar = false;  // vo: the SLAM again (deterministic), the same keyframe depth maps
   go.poses = OrbitDataset() / "groundtruth.tum";
   const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo),
                        fused_st = RunPipeline(OrbitDataset(), fs), vision_st = RunPipeline(OrbitDataset(), vs),
-                       gt = RunPipeline(OrbitDataset(), go);
+                       gt = RunPipeline(OrbitDataset(), go), share = RunPipeline(OrbitDataset(), sh);
   ASSERT_EQ(fused_st.stats.depth_maps_from_slam, 0);
   if (std::getenv("SERDP_FUSION_BREAKDOWN")) {
     Tank& tank = SharedTank();
@@ -459,6 +462,8 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
     std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
                 iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
   std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
+  std::printf("  keyframe maps, sonar decides where < 60 %% of the maps saw it occluded: fused %.3f (%.3f %.3f)\n",
+              MeanIou(share.grid), iou(share, kCinderblock), iou(share, kUxo));
   std::printf("  whole scene (keyframe maps): vision %.3f fused %.3f\n", SceneIou(vision.grid), SceneIou(fused.grid));
   // Measured (issue 16, disparity range from the closest depth): SLAM keyframe maps: vision
   // 0.929 (0.910 0.948), fused 0.926; stereo at keyframes: vision 0.910 (0.862 0.958), fused
@@ -487,6 +492,10 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
   EXPECT_GT(iou(fused_st, kUxo), std::max(iou(vision_st, kUxo), iou(sonar, kUxo)));
   EXPECT_GT(fst, v - 0.01);  // about as good as the best vision we have (0.923 vs 0.924)
+  // The option completes the cinderblock's hidden walls and leaves the UXO's inside empty here.
+  // Measured (fifth pass): 0.944 (0.951 0.937) vs vision (0.898 0.940), fused (0.899 0.937).
+  EXPECT_GT(iou(share, kCinderblock), std::max(iou(vision, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
+  EXPECT_GT(iou(share, kUxo), iou(fused, kUxo) - 0.005);
 }
 
 }  // namespace
@@ -538,6 +547,77 @@ TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
   // The option completes the cinderblock's hidden walls (docs/img/fusion_half_orbit_slice.png).
   EXPECT_GT(iou(hidden, kCinderblock), iou(vision, kCinderblock) + 0.04);
   EXPECT_GT(iou(hidden, kCinderblock), iou(fused, kCinderblock) + 0.03);
+}
+
+}  // namespace
+}  // namespace serdp::fusion
+
+namespace serdp::fusion {
+namespace {
+
+// What turbid stereo gets right (docs/fusion.md, fifth pass): per pixel of every 2nd row and
+// column, whether its depth lies within one voxel of the true surface, split by the depth
+// map's own local support (other pixels of the 7x7 window within 2 cm, as
+// VisualOptions::local_support_*) and by range. The supported pixels are the cameras' reliable
+// part at 1 /m; at 2.5 /m there are (almost) none, so no rule can take anything right from them.
+TEST(SimTank, TurbidStereoLocallySupportedDepthLiesOnTheSurface) {
+  Tank& tank = SharedTank();
+  const VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel});
+  VoxelSet truth;
+  for (const auto& p : tank.all_surface) truth.insert(grid.KeyOf(p));
+  const VisualOptions vo;
+  for (double c : {0.0, 1.0, 2.5}) {
+    const auto depths = StereoDepths(c);
+    const double zb[] = {0, 0.6, 0.8, 1.0, 4.1};
+    size_t n[2] = {}, t[2] = {}, zn[4] = {}, zt[4] = {};  // [supported]
+    for (const Depth& d : depths) {
+      const auto& o = d.obs;
+      for (int y = 0; y < o.height; y += 2)
+        for (int x = 0; x < o.width; x += 2) {
+          const float rho = o.inverse_depth[static_cast<size_t>(y) * o.width + x];
+          if (!std::isfinite(rho) || rho <= 0) continue;
+          const double z = 1.0 / rho;
+          const double sig =
+              std::sqrt(std::max<double>(o.inverse_depth_variance[static_cast<size_t>(y) * o.width + x], 0)) * z * z;
+          if (z > vo.max_depth || sig > vo.max_sigma_voxels * kVoxel) continue;
+          const Eigen::Vector3d pw =
+              o.world_from_camera * (Eigen::Vector3d((x - o.cx) / o.fx, (y - o.cy) / o.fy, 1) * z);
+          if (!tank.bounds.contains(pw)) continue;
+          const bool ok = WithinOneVoxel(truth, grid.KeyOf(pw));
+          int sup = 0;
+          for (int yy = std::max(0, y - 3); yy <= std::min(o.height - 1, y + 3); ++yy)
+            for (int xx = std::max(0, x - 3); xx <= std::min(o.width - 1, x + 3); ++xx) {
+              const float r = o.inverse_depth[static_cast<size_t>(yy) * o.width + xx];
+              sup += (yy != y || xx != x) && std::isfinite(r) && r > 0 && std::abs(1.0 / r - z) < 0.02;
+            }
+          const int s = sup >= 6;
+          ++n[s];
+          t[s] += ok;
+          int zi = 0;
+          while (z >= zb[zi + 1]) ++zi;
+          ++zn[zi];
+          zt[zi] += ok;
+        }
+    }
+    auto prec = [](size_t a, size_t b) { return b ? static_cast<double>(a) / static_cast<double>(b) : 0.0; };
+    std::printf(
+        "turbidity %.1f /m: pixels with depth %zu, precision %.3f; locally supported (>= 6 of 7x7 within 2 cm) %zu, "
+        "precision %.3f; the others %.3f; by range [0, 0.6, 0.8, 1.0, 4] m: %.3f %.3f %.3f %.3f\n",
+        c, n[0] + n[1], prec(t[0] + t[1], n[0] + n[1]), n[1], prec(t[1], n[1]), prec(t[0], n[0]), prec(zt[0], zn[0]),
+        prec(zt[1], zn[1]), prec(zt[2], zn[2]), prec(zt[3], zn[3]));
+    // Measured: clear 46 257 pixels, precision 0.875; supported 34 520, 0.986; the others 0.550.
+    // 1.0 /m: 9 751, 0.486; supported 2 172, 1.000; the others 0.339. 2.5 /m: 5 687, 0.095; supported 0.
+    if (c == 0.0) {
+      EXPECT_GT(prec(t[1], n[1]), 0.97);
+    } else if (c == 1.0) {
+      EXPECT_GT(n[1], 1500u);
+      EXPECT_GT(prec(t[1], n[1]), 0.97);
+      EXPECT_LT(prec(t[0], n[0]), 0.5);
+    } else {
+      EXPECT_LT(n[1], 50u);
+      EXPECT_LT(prec(t[0] + t[1], n[0] + n[1]), 0.2);
+    }
+  }
 }
 
 }  // namespace
