@@ -92,6 +92,12 @@ using detail::MappingJob;
 using detail::MsSince;
 using detail::ThreadCpuMs;
 
+// How long a new keyframe has been due on a frame's keyframe (FrameHealth::keyframe_overdue_*).
+struct KeyframeOverdue {
+  int frames = 0;
+  float s = 0;
+};
+
 struct SlamSystem::Impl {
   Impl(const PinholeCamera& cam, const Options& opt, Observer* obs)
       : camera(cam),
@@ -128,8 +134,6 @@ struct SlamSystem::Impl {
   int reloc_kf = -1;                     // keyframe of the last relocalisation, until tracking leaves it
   int due_kf = -1, due_frames = 0;       // keyframe selection found a new keyframe due on due_kf ...
   double due_t = 0;                      // ... since this frame time (FrameHealth::keyframe_overdue_*)
-  int record_overdue_frames = 0;         // for the next Record()
-  float record_overdue_s = 0;
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;
@@ -202,7 +206,7 @@ struct SlamSystem::Impl {
   // ------------------------------------------------------------------ tracking
   void Track(const FrameInput& in);
   FrameHealth Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res,
-                     const TrackingReference* ref = nullptr, bool relocalized = false);
+                     const TrackingReference* ref = nullptr, bool relocalized = false, KeyframeOverdue overdue = {});
   // Sets job->first_pass_degraded / degraded from the frame's health (the rules of AssessHealth
   // that tracking can apply as it goes).
   void MarkDegraded(const FrameHealth& h, const Keyframe& kf, MappingJob* job);

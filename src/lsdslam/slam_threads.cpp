@@ -1,4 +1,5 @@
 // SlamSystem worker threads (mapping, constraint search, optimisation) and shutdown.
+#include <pthread.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <tbb/task_arena.h>
@@ -9,8 +10,10 @@
 namespace serdp::lsdslam {
 
 namespace {
-// Real time: a worker thread yields to tracking (Options::realtime_worker_nice).
-void LowerThreadPriority(int nice) {
+// Named (per-thread CPU in /proc/PID/task/*/comm); in real time it yields to tracking
+// (Options::realtime_worker_nice).
+void SetUpWorker(const char* name, int nice) {
+  pthread_setname_np(pthread_self(), name);
   if (nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice) != 0)
     spdlog::debug("lsdslam: could not lower a worker thread's priority");
 }
@@ -20,7 +23,7 @@ void SlamSystem::Impl::StartThreads() {
   if (!options.threaded) return;
   const int nice = realtime() ? options.realtime_worker_nice : 0;
   mapping_thread = std::thread([this, nice] {
-    LowerThreadPriority(nice);
+    SetUpWorker("lsd-mapping", nice);
     Guard([this] {
       if (realtime() && options.realtime_mapping_threads > 0) {
         tbb::task_arena arena(options.realtime_mapping_threads);
@@ -33,11 +36,11 @@ void SlamSystem::Impl::StartThreads() {
   // Offline, the mapping thread runs the constraint search itself (before the next keyframe).
   if (options.do_slam && realtime()) {
     constraint_thread = std::thread([this, nice] {
-      LowerThreadPriority(nice);
+      SetUpWorker("lsd-constraints", nice);
       Guard([this] { ConstraintLoop(); });
     });
     optimization_thread = std::thread([this, nice] {
-      LowerThreadPriority(nice);
+      SetUpWorker("lsd-optimize", nice);
       Guard([this] { OptimizationLoop(); });
     });
   }

@@ -111,9 +111,9 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
     due_frames = 0;
   }
   const bool due = due_kf == kf->id;
-  record_overdue_frames = due ? ++due_frames : 0;
-  record_overdue_s = due ? static_cast<float>(frame->timestamp() - due_t) : 0.f;
-  const FrameHealth health = Record(frame, kf->id, kf_from_frame, false, res, ref.get());
+  KeyframeOverdue overdue;
+  if (due) overdue = {++due_frames, static_cast<float>(frame->timestamp() - due_t)};
+  const FrameHealth health = Record(frame, kf->id, kf_from_frame, false, res, ref.get(), false, overdue);
   bool make_kf = false;
   // Real time: the mapping updates the keyframe a few times per second, not every frame.
   const int min_mapped = realtime() ? options.realtime_min_num_mapped : options.min_num_mapped;
@@ -145,7 +145,8 @@ void SlamSystem::Impl::MarkDegraded(const FrameHealth& h, const Keyframe& kf, Ma
 }
 
 FrameHealth SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost,
-                                     const TrackingResult& res, const TrackingReference* ref, bool relocalized) {
+                                     const TrackingResult& res, const TrackingReference* ref, bool relocalized,
+                                     KeyframeOverdue overdue) {
   FrameHealth h;
   h.frame_id = f->id();
   h.keyframe_id = kf_id;
@@ -154,10 +155,8 @@ FrameHealth SlamSystem::Impl::Record(const FramePtr& f, int kf_id, const SE3& kf
   h.relocalized = relocalized;
   h.dropped_before = dropped_since_tracked;
   dropped_since_tracked = 0;
-  h.keyframe_overdue_frames = record_overdue_frames;
-  h.keyframe_overdue_s = record_overdue_s;
-  record_overdue_frames = 0;
-  record_overdue_s = 0;
+  h.keyframe_overdue_frames = overdue.frames;
+  h.keyframe_overdue_s = overdue.s;
   if (ref) {  // no tracking result for the first frame and failed relocalisations
     const int lvl = options.tracking_finest_level;
     const PinholeCamera& c = f->camera(lvl);

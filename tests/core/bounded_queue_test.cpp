@@ -110,4 +110,22 @@ TEST(ReadAhead, EndsAndStops) {
   EXPECT_LE(reads.load(), 5);
 }
 
+// With a limit the source is read exactly that many times, however deep the queue: a consumer
+// stopping at N (lsd_slam_cli --max-frames) leaves the source's counts at N items.
+TEST(ReadAhead, StopsReadingAtTheLimit) {
+  std::atomic<int> reads{0};
+  {
+    ReadAhead<int> r([&]() -> std::optional<int> { return reads++; }, 8, 3);
+    for (int i = 0; i < 3; ++i) EXPECT_EQ(r.Next(), i);
+    EXPECT_FALSE(r.Next());  // the end after the limit, not a fourth item
+    EXPECT_EQ(r.ready(), 0u);
+  }
+  EXPECT_EQ(reads.load(), 3);
+  int n = 0;  // a source shorter than the limit ends as before
+  ReadAhead<int> shorter([&]() -> std::optional<int> { return n < 2 ? std::optional<int>(n++) : std::nullopt; }, 8, 5);
+  EXPECT_EQ(shorter.Next(), 0);
+  EXPECT_EQ(shorter.Next(), 1);
+  EXPECT_FALSE(shorter.Next());
+}
+
 }  // namespace serdp

@@ -398,5 +398,26 @@ TEST(BadFrames, OneUnreadableImageIsSkippedAndCounted) {
   EXPECT_NE(most.err.find("2 of 3 frames could not be read"), std::string::npos) << most.err;
 }
 
+// --max-frames N: the read-ahead stops at N pairs, so a bad pair after them is never read and
+// the counts at the end are those of the pairs used.
+TEST(BadFrames, MaxFramesReadsNoPairBeyondN) {
+  const fs::path d = TempDir(), l = d / "left", r = d / "right", out = d / "slam";
+  fs::copy(TinySimDataset() / "mav0" / "cam0" / "data", l);
+  fs::copy(TinySimDataset() / "mav0" / "cam1" / "data", r);
+  std::vector<fs::path> left;
+  for (const auto& e : fs::directory_iterator(l)) left.push_back(e.path());
+  std::sort(left.begin(), left.end());
+  ASSERT_EQ(left.size(), 3u);
+  RandomFile(left[2], 2000);  // the third pair is unreadable
+  const std::string args = "--left " + l.string() + " --right " + r.string() + " --calib " +
+                           (TinySimDataset() / "calibration.yaml").string() + " --fps 10 -q --max-frames 2 -o ";
+  const Result res = Exec(d, "lsd_slam_cli", args + out.string());
+  EXPECT_EQ(res.code, 0) << res.err;
+  const std::string stats = Slurp(out / "stats.json");
+  EXPECT_NE(stats.find("\"frames_processed\": 2"), std::string::npos) << stats;
+  EXPECT_NE(stats.find("\"frames_unreadable\": 0"), std::string::npos) << stats;  // was 1: read ahead
+  EXPECT_EQ(res.err.find("could not"), std::string::npos) << res.err;
+}
+
 }  // namespace
 }  // namespace serdp::test::cli

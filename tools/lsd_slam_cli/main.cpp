@@ -173,8 +173,9 @@ int Run(int argc, char** argv) {
   const auto view = station::StartSlamView(a.ui, a.ui_token, a.input.empty() ? a.left : a.input);
   if (view) std::fprintf(stderr, "lsd_slam_cli: station: open %s\n", view->url().c_str());
   station::SlamProgress sp{0, total, 0, 0, 0};
-  // Decoding runs ahead on its own thread (as a camera delivers decoded frames).
-  ReadAhead<input::StereoInputFrame> reader([&] { return source->Next(); }, 4);
+  // Decoding runs ahead on its own thread (as a camera delivers decoded frames), never past
+  // --max-frames (the source's unpaired / unreadable counts are those of the pairs used).
+  ReadAhead<input::StereoInputFrame> reader([&] { return source->Next(); }, 4, a.max_frames);
   const auto wall0 = Clock::now();
   bool interrupted = false;
   while (a.max_frames == 0 || read < a.max_frames) {
@@ -187,7 +188,10 @@ int Run(int argc, char** argv) {
     prev_t = last_t = f->timestamp;
     if (a.realtime) {
       const PaceVerdict pace = PaceFrame(wall0, f->timestamp - first_t, period, processed == 0, signals.token());
-      if (pace == PaceVerdict::kStale) {  // behind by more than a frame period: skipped, counted
+      // Behind by more than a frame period, with a newer pair (due too) decoded: skipped, counted.
+      // The newest pair is always taken: decoding that lags under load is playback's cost, not
+      // the camera's, and skipping every pair it delivers late would take none.
+      if (pace == PaceVerdict::kStale && reader.ready() > 0) {
         ++dropped;
         slam.NoteSkippedFrames(1);  // the health's frame-gap rule judges the next pose
         bar.Update(read);
