@@ -33,7 +33,7 @@ namespace serdp::lsdslam {
   X(do_slam) X(max_loop_closure_candidates) X(loop_closure_strictness) X(close_candidate_dist2) \
   X(constraint_search_level_coarse) X(constraint_search_level_fine) X(opt_iterations_per_run) \
   X(opt_min_change) X(final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops) \
-  X(mapping_queue_capacity) X(block_until_mapped) X(realtime_worker_nice) X(realtime_mapping_threads) X(realtime_min_num_mapped) X(relocalization_candidates_per_frame) \
+  X(mapping_queue_capacity) X(block_until_mapped) X(realtime_worker_nice) X(realtime_boost_overdue_frames) X(realtime_mapping_threads) X(realtime_min_num_mapped) X(relocalization_candidates_per_frame) \
   X(relocalization_max_jump_keyframes) X(relocalization_far_residual_factor) \
   X(cloud_scaled_depth_var_th) X(cloud_abs_depth_var_th) X(cloud_min_near_support) \
   X(cloud_cut_first_n_kf) X(cloud_voxel_size) X(test_mapping_delay_ms) X(test_mapping_delay_from_s) \
@@ -114,6 +114,7 @@ void Options::Validate() const {
   check(opt_iterations_per_run > 0 && final_opt_iterations >= 0 && opt_min_change > 0, "optimisation settings");
   check(mapping_queue_capacity > 0, "mapping_queue_capacity must be > 0");
   check(realtime_worker_nice >= 0 && realtime_worker_nice <= 19, "realtime_worker_nice must be in 0..19");
+  check(realtime_boost_overdue_frames >= 0, "realtime_boost_overdue_frames must be >= 0");
   check(realtime_mapping_threads >= 0 && realtime_min_num_mapped >= 0,
         "realtime_mapping_threads and realtime_min_num_mapped must be >= 0");
   check(test_mapping_delay_ms >= 0, "test_mapping_delay_ms must be >= 0");

@@ -165,6 +165,12 @@ struct SlamSystem::Impl {
   BoundedQueue<int> constraint_queue;    // finalised keyframe ids
   BoundedQueue<int> optimization_queue;  // "graph changed" tokens (coalesced)
   std::thread mapping_thread, constraint_thread, optimization_thread;
+  // Real-time mapping priority (Options::realtime_boost_overdue_frames), set by tracking.
+  std::atomic<int> mapping_tid{0};
+  int caller_nice = 0, worker_nice = 0;
+  bool mapping_boosted = false, boost_denied = false;
+  int mapping_boosts = 0;
+  void BoostMapping(bool on);
   std::mutex mapped_mutex;
   std::condition_variable mapped_cv;
   int jobs_pushed = 0, jobs_done = 0;

@@ -21,8 +21,11 @@ void SetUpWorker(const char* name, int nice) {
 
 void SlamSystem::Impl::StartThreads() {
   if (!options.threaded) return;
+  caller_nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
   const int nice = realtime() ? options.realtime_worker_nice : 0;
+  worker_nice = nice;  // SetUpWorker sets this absolute value
   mapping_thread = std::thread([this, nice] {
+    mapping_tid = static_cast<int>(syscall(SYS_gettid));
     SetUpWorker("lsd-mapping", nice);
     Guard([this] {
       if (realtime() && options.realtime_mapping_threads > 0) {
@@ -44,6 +47,17 @@ void SlamSystem::Impl::StartThreads() {
       Guard([this] { OptimizationLoop(); });
     });
   }
+}
+
+void SlamSystem::Impl::BoostMapping(bool on) {
+  if (on == mapping_boosted || boost_denied || mapping_tid == 0 || worker_nice == caller_nice) return;
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(mapping_tid.load()), on ? caller_nice : worker_nice) != 0) {
+    boost_denied = true;  // no right to lower a nice value: the static priorities stay
+    spdlog::debug("lsdslam: cannot raise the mapping thread's priority (keyframe overdue)");
+    return;
+  }
+  mapping_boosted = on;
+  if (on) ++mapping_boosts;
 }
 
 void SlamSystem::Impl::MappingLoop() {

@@ -113,6 +113,8 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   const bool due = due_kf == kf->id;
   KeyframeOverdue overdue;
   if (due) overdue = {++due_frames, static_cast<float>(frame->timestamp() - due_t)};
+  if (realtime() && options.realtime_boost_overdue_frames > 0)
+    BoostMapping(overdue.frames > options.realtime_boost_overdue_frames);
   const FrameHealth health = Record(frame, kf->id, kf_from_frame, false, res, ref.get(), false, overdue);
   bool make_kf = false;
   // Real time: the mapping updates the keyframe a few times per second, not every frame.
