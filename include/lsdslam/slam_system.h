@@ -101,6 +101,10 @@ struct TimingStats {
       frames_not_mapped = 0;  // tracked, never mapped: real time, the mapping took a newer frame (0 offline)
   int frames_dropped = 0;     // dropped before tracking: 0 (real time tracks every frame; kept for sums)
   int frames_remapped = 0;    // real time: tracked on a keyframe left meanwhile, mapped re-expressed
+  // Real time: times the mapping thread ran at the caller's priority for an overdue keyframe
+  // (Options::realtime_boost_overdue_frames); denied: the process may not lower a nice value.
+  int mapping_boosts = 0;
+  bool mapping_boost_denied = false;
   // Totals (ms): the caller waiting for the mapping before tracking a frame (offline), and the
   // mapping thread waiting for a tracked frame.
   double tracking_wait_ms = 0, mapping_wait_ms = 0;

@@ -168,8 +168,7 @@ struct SlamSystem::Impl {
   // Real-time mapping priority (Options::realtime_boost_overdue_frames), set by tracking.
   std::atomic<int> mapping_tid{0};
   int caller_nice = 0, worker_nice = 0;
-  bool mapping_boosted = false, boost_denied = false;
-  int mapping_boosts = 0;
+  bool mapping_boosted = false;  // tracking thread only; the count is in `counts`
   void BoostMapping(bool on);
   std::mutex mapped_mutex;
   std::condition_variable mapped_cv;

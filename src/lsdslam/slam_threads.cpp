@@ -50,14 +50,16 @@ void SlamSystem::Impl::StartThreads() {
 }
 
 void SlamSystem::Impl::BoostMapping(bool on) {
-  if (on == mapping_boosted || boost_denied || mapping_tid == 0 || worker_nice == caller_nice) return;
+  if (on == mapping_boosted || mapping_tid == 0 || worker_nice == caller_nice) return;
+  std::lock_guard lock(timing_mutex);
+  if (counts.mapping_boost_denied) return;
   if (setpriority(PRIO_PROCESS, static_cast<id_t>(mapping_tid.load()), on ? caller_nice : worker_nice) != 0) {
-    boost_denied = true;  // no right to lower a nice value: the static priorities stay
+    counts.mapping_boost_denied = true;  // no right to lower a nice value: the static priorities stay
     spdlog::debug("lsdslam: cannot raise the mapping thread's priority (keyframe overdue)");
     return;
   }
   mapping_boosted = on;
-  if (on) ++mapping_boosts;
+  if (on) ++counts.mapping_boosts;
 }
 
 void SlamSystem::Impl::MappingLoop() {

@@ -147,6 +147,9 @@ void StarvedMapperRun(size_t hogs_n) {
   // Real time tracks every frame; the starved mapping skips most of the stretch's frames.
   EXPECT_EQ(tm.slam.frames_dropped, 0);
   EXPECT_GT(tm.slam.frames_not_mapped, 10);
+  // The starved stretch leaves a keyframe overdue: tracking raises the mapping thread to its own
+  // priority (Options::realtime_boost_overdue_frames), or is refused and says so.
+  EXPECT_TRUE(tm.slam.mapping_boosts > 0 || tm.slam.mapping_boost_denied);
   EXPECT_NE(h.verdict, HealthVerdict::kOk);
   bool flagged = false;
   for (const auto& s : h.segments) flagged |= s.t1 >= t_first + kFrom && s.t0 <= t_first + kTo + 1.0;

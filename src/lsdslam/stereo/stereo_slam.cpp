@@ -542,6 +542,8 @@ std::string StereoSlam::StatsJson(const HealthReport& health) const {
      << ",\n  \"tracking_losses\": " << s.frames_lost << ",\n  \"relocalizations\": " << s.relocalizations
      << ",\n  \"mapping_updates\": " << s.mapping_updates << ",\n  \"frames_not_mapped\": " << s.frames_not_mapped
      << ",\n  \"frames_remapped\": " << s.frames_remapped
+     << ",\n  \"mapping_priority\": {\"boosts\": " << s.mapping_boosts
+     << ", \"denied\": " << (s.mapping_boost_denied ? "true" : "false") << "}"
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(s.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << JsonNumber(s.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
      << ",\n  \"disparity\": " << disparity_stats().Json() << ",\n  \"stereo_frames\": " << t.stereo_frames
