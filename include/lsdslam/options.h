@@ -104,7 +104,7 @@ struct Options {
   // frames, the mapping thread runs at the caller's nice (the keyframe switch first), back to
   // realtime_worker_nice once it is made. Needs the right to lower a nice value (CAP_SYS_NICE or
   // RLIMIT_NICE); without it the priority stays put. 0 = off.
-  int realtime_boost_overdue_frames = 3;
+  int realtime_boost_overdue_frames = 8;
   int realtime_mapping_threads = 1;  // TBB concurrency of the mapping thread's loops (0 = TBB's)
   // Real time: keyframe selection waits for this many mapping updates of the keyframe
   // (min_num_mapped otherwise). The mapping takes a few frames per second there, and a stereo
