@@ -25,8 +25,8 @@ void SlamSystem::Impl::StartThreads() {
   const int nice = realtime() ? options.realtime_worker_nice : 0;
   worker_nice = nice;  // SetUpWorker sets this absolute value
   mapping_thread = std::thread([this, nice] {
-    mapping_tid = static_cast<int>(syscall(SYS_gettid));
     SetUpWorker("lsd-mapping", nice);
+    mapping_tid = static_cast<int>(syscall(SYS_gettid));  // after its nice: boosts come after
     Guard([this] {
       if (realtime() && options.realtime_mapping_threads > 0) {
         tbb::task_arena arena(options.realtime_mapping_threads);
