@@ -92,6 +92,12 @@ using detail::MappingJob;
 using detail::MsSince;
 using detail::ThreadCpuMs;
 
+// How long a new keyframe has been due on a frame's keyframe (FrameHealth::keyframe_overdue_*).
+struct KeyframeOverdue {
+  int frames = 0;
+  float s = 0;
+};
+
 struct SlamSystem::Impl {
   Impl(const PinholeCamera& cam, const Options& opt, Observer* obs)
       : camera(cam),
@@ -128,8 +134,6 @@ struct SlamSystem::Impl {
   int reloc_kf = -1;                     // keyframe of the last relocalisation, until tracking leaves it
   int due_kf = -1, due_frames = 0;       // keyframe selection found a new keyframe due on due_kf ...
   double due_t = 0;                      // ... since this frame time (FrameHealth::keyframe_overdue_*)
-  int record_overdue_frames = 0;         // for the next Record()
-  float record_overdue_s = 0;
 
   // ---- shared: current keyframe (written by mapping, read by tracking)
   mutable std::mutex current_mutex;
@@ -161,6 +165,11 @@ struct SlamSystem::Impl {
   BoundedQueue<int> constraint_queue;    // finalised keyframe ids
   BoundedQueue<int> optimization_queue;  // "graph changed" tokens (coalesced)
   std::thread mapping_thread, constraint_thread, optimization_thread;
+  // Real-time mapping priority (Options::realtime_boost_overdue_frames), set by tracking.
+  std::atomic<int> mapping_tid{0};
+  int caller_nice = 0, worker_nice = 0;
+  bool mapping_boosted = false;  // tracking thread only; the count is in `counts`
+  void BoostMapping(bool on);
   std::mutex mapped_mutex;
   std::condition_variable mapped_cv;
   int jobs_pushed = 0, jobs_done = 0;
@@ -202,7 +211,7 @@ struct SlamSystem::Impl {
   // ------------------------------------------------------------------ tracking
   void Track(const FrameInput& in);
   FrameHealth Record(const FramePtr& f, int kf_id, const SE3& kf_from_frame, bool is_lost, const TrackingResult& res,
-                     const TrackingReference* ref = nullptr, bool relocalized = false);
+                     const TrackingReference* ref = nullptr, bool relocalized = false, KeyframeOverdue overdue = {});
   // Sets job->first_pass_degraded / degraded from the frame's health (the rules of AssessHealth
   // that tracking can apply as it goes).
   void MarkDegraded(const FrameHealth& h, const Keyframe& kf, MappingJob* job);

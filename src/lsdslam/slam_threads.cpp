@@ -1,4 +1,5 @@
 // SlamSystem worker threads (mapping, constraint search, optimisation) and shutdown.
+#include <pthread.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <tbb/task_arena.h>
@@ -9,8 +10,10 @@
 namespace serdp::lsdslam {
 
 namespace {
-// Real time: a worker thread yields to tracking (Options::realtime_worker_nice).
-void LowerThreadPriority(int nice) {
+// Named (per-thread CPU in /proc/PID/task/*/comm); in real time it yields to tracking
+// (Options::realtime_worker_nice).
+void SetUpWorker(const char* name, int nice) {
+  pthread_setname_np(pthread_self(), name);
   if (nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice) != 0)
     spdlog::debug("lsdslam: could not lower a worker thread's priority");
 }
@@ -18,9 +21,12 @@ void LowerThreadPriority(int nice) {
 
 void SlamSystem::Impl::StartThreads() {
   if (!options.threaded) return;
+  caller_nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
   const int nice = realtime() ? options.realtime_worker_nice : 0;
+  worker_nice = nice;  // SetUpWorker sets this absolute value
   mapping_thread = std::thread([this, nice] {
-    LowerThreadPriority(nice);
+    SetUpWorker("lsd-mapping", nice);
+    mapping_tid = static_cast<int>(syscall(SYS_gettid));  // after its nice: boosts come after
     Guard([this] {
       if (realtime() && options.realtime_mapping_threads > 0) {
         tbb::task_arena arena(options.realtime_mapping_threads);
@@ -33,14 +39,27 @@ void SlamSystem::Impl::StartThreads() {
   // Offline, the mapping thread runs the constraint search itself (before the next keyframe).
   if (options.do_slam && realtime()) {
     constraint_thread = std::thread([this, nice] {
-      LowerThreadPriority(nice);
+      SetUpWorker("lsd-constraints", nice);
       Guard([this] { ConstraintLoop(); });
     });
     optimization_thread = std::thread([this, nice] {
-      LowerThreadPriority(nice);
+      SetUpWorker("lsd-optimize", nice);
       Guard([this] { OptimizationLoop(); });
     });
   }
+}
+
+void SlamSystem::Impl::BoostMapping(bool on) {
+  if (on == mapping_boosted || mapping_tid == 0 || worker_nice == caller_nice) return;
+  std::lock_guard lock(timing_mutex);
+  if (counts.mapping_boost_denied) return;
+  if (setpriority(PRIO_PROCESS, static_cast<id_t>(mapping_tid.load()), on ? caller_nice : worker_nice) != 0) {
+    counts.mapping_boost_denied = true;  // no right to lower a nice value: the static priorities stay
+    spdlog::debug("lsdslam: cannot raise the mapping thread's priority (keyframe overdue)");
+    return;
+  }
+  mapping_boosted = on;
+  if (on) ++counts.mapping_boosts;
 }
 
 void SlamSystem::Impl::MappingLoop() {
