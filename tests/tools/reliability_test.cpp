@@ -375,25 +375,35 @@ TEST(Stdout, AFailedResultWriteIsNotSuccess) {
 
 // --- bad frames ------------------------------------------------------------------------------
 
-TEST(BadFrames, OneUnreadableImageIsSkippedAndCounted) {
-  const fs::path d = TempDir(), l = d / "left", r = d / "right", out = d / "slam";
-  fs::copy(TinySimDataset() / "mav0" / "cam0" / "data", l);
-  fs::copy(TinySimDataset() / "mav0" / "cam1" / "data", r);
+// The tiny sim set's three pairs copied to d/left and d/right (lsd_slam_cli --left/--right),
+// with the left images in frame order.
+struct CopiedPairs {
+  fs::path d = TempDir(), out = d / "slam";
   std::vector<fs::path> left;
-  for (const auto& e : fs::directory_iterator(l)) left.push_back(e.path());
-  std::sort(left.begin(), left.end());
-  ASSERT_EQ(left.size(), 3u);
-  RandomFile(left[1], 2000);  // one frame's left image: random bytes
-  const std::string args = "--left " + l.string() + " --right " + r.string() + " --calib " +
-                           (TinySimDataset() / "calibration.yaml").string() + " --fps 10 -q -o ";
-  const Result res = Exec(d, "lsd_slam_cli", args + out.string());
+  CopiedPairs() {
+    fs::copy(TinySimDataset() / "mav0" / "cam0" / "data", d / "left");
+    fs::copy(TinySimDataset() / "mav0" / "cam1" / "data", d / "right");
+    for (const auto& e : fs::directory_iterator(d / "left")) left.push_back(e.path());
+    std::sort(left.begin(), left.end());
+  }
+  std::string Args(const std::string& more) const {
+    return "--left " + (d / "left").string() + " --right " + (d / "right").string() + " --calib " +
+           (TinySimDataset() / "calibration.yaml").string() + " --fps 10 -q " + more + "-o ";
+  }
+};
+
+TEST(BadFrames, OneUnreadableImageIsSkippedAndCounted) {
+  const CopiedPairs p;
+  ASSERT_EQ(p.left.size(), 3u);
+  RandomFile(p.left[1], 2000);  // one frame's left image: random bytes
+  const Result res = Exec(p.d, "lsd_slam_cli", p.Args("") + p.out.string());
   EXPECT_EQ(res.code, 0) << res.err;
-  const std::string stats = Slurp(out / "stats.json");
+  const std::string stats = Slurp(p.out / "stats.json");
   EXPECT_NE(stats.find("\"frames_unreadable\": 1"), std::string::npos) << stats;
   EXPECT_NE(stats.find("\"frames_processed\": 2"), std::string::npos) << stats;
   // Two of three unreadable: too little is left, and the error says how much.
-  RandomFile(left[2], 2000);
-  const Result most = Exec(d, "lsd_slam_cli", args + (d / "slam2").string());
+  RandomFile(p.left[2], 2000);
+  const Result most = Exec(p.d, "lsd_slam_cli", p.Args("") + (p.d / "slam2").string());
   EXPECT_EQ(most.code, 65) << most.err;  // after one warning per skipped frame
   EXPECT_NE(most.err.find("2 of 3 frames could not be read"), std::string::npos) << most.err;
 }
@@ -401,19 +411,12 @@ TEST(BadFrames, OneUnreadableImageIsSkippedAndCounted) {
 // --max-frames N: the read-ahead stops at N pairs, so a bad pair after them is never read and
 // the counts at the end are those of the pairs used.
 TEST(BadFrames, MaxFramesReadsNoPairBeyondN) {
-  const fs::path d = TempDir(), l = d / "left", r = d / "right", out = d / "slam";
-  fs::copy(TinySimDataset() / "mav0" / "cam0" / "data", l);
-  fs::copy(TinySimDataset() / "mav0" / "cam1" / "data", r);
-  std::vector<fs::path> left;
-  for (const auto& e : fs::directory_iterator(l)) left.push_back(e.path());
-  std::sort(left.begin(), left.end());
-  ASSERT_EQ(left.size(), 3u);
-  RandomFile(left[2], 2000);  // the third pair is unreadable
-  const std::string args = "--left " + l.string() + " --right " + r.string() + " --calib " +
-                           (TinySimDataset() / "calibration.yaml").string() + " --fps 10 -q --max-frames 2 -o ";
-  const Result res = Exec(d, "lsd_slam_cli", args + out.string());
+  const CopiedPairs p;
+  ASSERT_EQ(p.left.size(), 3u);
+  RandomFile(p.left[2], 2000);  // the third pair is unreadable
+  const Result res = Exec(p.d, "lsd_slam_cli", p.Args("--max-frames 2 ") + p.out.string());
   EXPECT_EQ(res.code, 0) << res.err;
-  const std::string stats = Slurp(out / "stats.json");
+  const std::string stats = Slurp(p.out / "stats.json");
   EXPECT_NE(stats.find("\"frames_processed\": 2"), std::string::npos) << stats;
   EXPECT_NE(stats.find("\"frames_unreadable\": 0"), std::string::npos) << stats;  // was 1: read ahead
   EXPECT_EQ(res.err.find("could not"), std::string::npos) << res.err;
