@@ -449,15 +449,32 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   AcousticIntegrator acoustic(res.grid, options.acoustic, st.bounds);
   std::optional<SonarScaleCheck> scale_check;
   if (!slam_map.empty()) scale_check.emplace(slam_map);
-  // Elevation from consistency (AcousticOptions::support_passes): pass 1 as below, its sonar
-  // log-odds kept as the support, then the sonar model cleared and every ping integrated again.
+  // One pass over the pings. Only the last one feeds the scale check and reports progress.
+  auto sonar_pass = [&](PipelineStats& s, bool last) {
+    ForEachPing(in, options, "sonar", &s, [&](double t, const oculus::PingView& ping) {
+      const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
+      if (!pose) {
+        ++s.pings_without_pose;
+        return;
+      }
+      const oculus::SonarImage img = ToPolarImage(ping);
+      acoustic.Integrate(img, *pose * left_from_sonar);
+      ++s.pings_fused;
+      if (!last) return;
+      if (scale_check) {
+        if (const auto slam_pose = InterpolatePose(slam_traj, t, options.max_pose_gap))
+          scale_check->AddPing(*slam_pose * left_from_sonar, img, DetectReturns(img, options.acoustic));
+      }
+      Progress(options, "sonar", s.pings, -1);
+    });
+  };
+  // Elevation from consistency (AcousticOptions::support_passes): pass 1 (its counts discarded),
+  // its sonar log-odds kept as the support, then the sonar model cleared and every ping
+  // integrated again.
   std::optional<SonarSupport> support;
   if (options.sonar && !st.interrupted && options.acoustic.support_passes > 0) {
     PipelineStats scratch = st;
-    ForEachPing(in, options, "sonar", &scratch, [&](double t, const oculus::PingView& ping) {
-      if (const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap))
-        acoustic.Integrate(ToPolarImage(ping), *pose * left_from_sonar);
-    });
+    sonar_pass(scratch, false);
     st.interrupted = scratch.interrupted;
     st.interrupted_in = scratch.interrupted_in;
     support.emplace(res.grid);
@@ -465,22 +482,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     acoustic.SetSupport(&*support);
     spdlog::info("sonar: support pass done ({:.1f} s)", Seconds(t0));
   }
-  if (options.sonar && !st.interrupted)
-    ForEachPing(in, options, "sonar", &st, [&](double t, const oculus::PingView& ping) {
-      const auto pose = InterpolatePose(res.trajectory, t, options.max_pose_gap);
-      if (!pose) {
-        ++st.pings_without_pose;
-        return;
-      }
-      const oculus::SonarImage img = ToPolarImage(ping);
-      acoustic.Integrate(img, *pose * left_from_sonar);
-      if (scale_check) {
-        if (const auto slam_pose = InterpolatePose(slam_traj, t, options.max_pose_gap))
-          scale_check->AddPing(*slam_pose * left_from_sonar, img, DetectReturns(img, options.acoustic));
-      }
-      ++st.pings_fused;
-      Progress(options, "sonar", st.pings, -1);
-    });
+  if (options.sonar && !st.interrupted) sonar_pass(st, true);
   if (scale_check) {
     st.scale_check = scale_check->Result();
     spdlog::info("scale check: sonar / map range {:.4f} (quartiles {:.4f} {:.4f}) over {} beam groups in {} pings",
