@@ -1,6 +1,8 @@
 #pragma once
 // A camera frame: 5-level intensity pyramid, gradients, max-gradient map (semi-dense pixel
-// selection), and per-level inverse depth + variance once it is (or was) a keyframe.
+// selection), and per-level inverse depth + variance once it is (or was) a keyframe. Optionally
+// a second pyramid for the tracking alone (e.g. a pre-blurred image); without one the tracking
+// reads the mapping's pyramid (no copy).
 // A Frame's image data is immutable after construction; the depth levels are written only by
 // the mapping owner through SetDepth() and read through a shared snapshot (DepthLevels).
 #include <opencv2/core/mat.hpp>
@@ -86,20 +88,32 @@ struct DepthMeasurementImage {
   ImageF idepth, var;
 };
 
+// Level 0 given, levels 1.. as inverse-variance weighted 2x2 means (Frame::SetDepth).
+std::shared_ptr<DepthLevels> MakeDepthLevels(const ImageF& idepth0, const ImageF& var0);
+
 class Frame {
  public:
   // `image` is 8-bit grey (CV_8UC1) or float (CV_32FC1, 0..255) of the camera's size.
-  Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image);
+  // `tracking_image` (the same, optional): the tracking's own pyramid; empty = share `image`'s.
+  Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image,
+        const cv::Mat& tracking_image = cv::Mat());
 
   int id() const { return id_; }
   double timestamp() const { return timestamp_; }
   const PinholeCamera& camera(int level = 0) const { return cameras_[level]; }
   int width(int level = 0) const { return cameras_[level].width; }
   int height(int level = 0) const { return cameras_[level].height; }
-  const ImageF& image(int level) const { return image_[level]; }
-  const ImageF& gx(int level) const { return gx_[level]; }
-  const ImageF& gy(int level) const { return gy_[level]; }
-  const ImageF& max_gradient(int level) const { return max_grad_[level]; }
+  // The mapping's pyramid: depth refinement, pixel selection, point-cloud intensities.
+  const ImageF& image(int level) const { return map_.image[level]; }
+  const ImageF& gx(int level) const { return map_.gx[level]; }
+  const ImageF& gy(int level) const { return map_.gy[level]; }
+  const ImageF& max_gradient(int level) const { return map_.max_grad[level]; }
+  // The tracking's pyramid: alignment targets and a keyframe's TrackingReference intensities.
+  bool has_tracking_pyramid() const { return track_ != nullptr; }
+  const ImageF& tracking_image(int level) const { return Tracking().image[level]; }
+  const ImageF& tracking_gx(int level) const { return Tracking().gx[level]; }
+  const ImageF& tracking_gy(int level) const { return Tracking().gy[level]; }
+  const ImageF& tracking_max_gradient(int level) const { return Tracking().max_grad[level]; }
 
   // Depth snapshot (null until the frame became a keyframe). Thread-safe.
   std::shared_ptr<const DepthLevels> depth() const;
@@ -107,7 +121,8 @@ class Frame {
   void SetDepth(const ImageF& idepth0, const ImageF& var0);
 
   // Extension payloads, set before the frame enters the system.
-  cv::Mat right_image;  // e.g. for lsdslam/stereo
+  cv::Mat right_image;           // e.g. for lsdslam/stereo (the mapping's, like `image`)
+  cv::Mat right_tracking_image;  // the right view's tracking image (empty = right_image)
   // The rectified right image's pyramid while the frame is tracked (Options::tracking_right_baseline).
   std::shared_ptr<const Frame> right_view;
   std::shared_ptr<const DepthMeasurementImage> measurements;  // fused by the mapping
@@ -116,10 +131,16 @@ class Frame {
   std::function<std::shared_ptr<const DepthMeasurementImage>()> measure;
 
  private:
+  struct Pyramid {
+    std::array<ImageF, kPyramidLevels> image, gx, gy, max_grad;
+  };
+  const Pyramid& Tracking() const { return track_ ? *track_ : map_; }
+
   int id_;
   double timestamp_;
   std::array<PinholeCamera, kPyramidLevels> cameras_;
-  std::array<ImageF, kPyramidLevels> image_, gx_, gy_, max_grad_;
+  Pyramid map_;
+  std::unique_ptr<const Pyramid> track_;
   mutable std::mutex depth_mutex_;
   std::shared_ptr<const DepthLevels> depth_;
 };

@@ -39,6 +39,9 @@ struct FrameInput {
   // Or (real time) a function that makes them: called on the mapping thread only if the
   // mapping uses the frame (Frame::measure). Ignored when `measurements` is set.
   std::function<std::shared_ptr<const DepthMeasurementImage>()> measure = nullptr;
+  // Optional images for the tracking alone (Frame::tracking_image; the right view's with
+  // Options::tracking_right_baseline); empty = the tracking uses `image` / `right`.
+  cv::Mat tracking_image = cv::Mat(), right_tracking = cv::Mat();
 };
 
 struct KeyframePose {

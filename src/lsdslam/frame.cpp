@@ -116,18 +116,13 @@ void Gradients(const ImageF& img, ImageF* gx, ImageF* gy, ImageF* maxg) {
   }
 }
 
-}  // namespace
-
-Frame::Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image)
-    : id_(id), timestamp_(timestamp) {
-  camera.Validate(kPyramidLevels);
-  SERDP_CHECK_ARG(image.cols == camera.width && image.rows == camera.height, "image is ", image.cols, "x", image.rows,
-                  " but the camera is ", camera.width, "x", camera.height);
-  SERDP_CHECK_ARG(image.type() == CV_8UC1 || image.type() == CV_32FC1, "image must be CV_8UC1 or CV_32FC1");
-  for (int l = 0; l < kPyramidLevels; ++l) cameras_[l] = camera.Level(l);
-  image_[0] = ImageF(camera.width, camera.height);
+// The image (checked by the caller) as level 0, the rest by 2x2 means, all with gradients.
+void BuildPyramid(const PinholeCamera& camera, const cv::Mat& image, std::array<ImageF, kPyramidLevels>* img,
+                  std::array<ImageF, kPyramidLevels>* gx, std::array<ImageF, kPyramidLevels>* gy,
+                  std::array<ImageF, kPyramidLevels>* maxg) {
+  (*img)[0] = ImageF(camera.width, camera.height);
   for (int y = 0; y < camera.height; ++y) {
-    float* dst = &image_[0].data[static_cast<size_t>(y) * camera.width];
+    float* dst = &(*img)[0].data[static_cast<size_t>(y) * camera.width];
     if (image.type() == CV_8UC1) {
       const uint8_t* src = image.ptr<uint8_t>(y);
       for (int x = 0; x < camera.width; ++x) dst[x] = src[x];
@@ -135,8 +130,30 @@ Frame::Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Ma
       std::copy_n(image.ptr<float>(y), camera.width, dst);
     }
   }
-  for (int l = 1; l < kPyramidLevels; ++l) Downsample(image_[l - 1], &image_[l]);
-  for (int l = 0; l < kPyramidLevels; ++l) Gradients(image_[l], &gx_[l], &gy_[l], &max_grad_[l]);
+  for (int l = 1; l < kPyramidLevels; ++l) Downsample((*img)[l - 1], &(*img)[l]);
+  for (int l = 0; l < kPyramidLevels; ++l) Gradients((*img)[l], &(*gx)[l], &(*gy)[l], &(*maxg)[l]);
+}
+
+void CheckImage(const PinholeCamera& camera, const cv::Mat& image) {
+  SERDP_CHECK_ARG(image.cols == camera.width && image.rows == camera.height, "image is ", image.cols, "x", image.rows,
+                  " but the camera is ", camera.width, "x", camera.height);
+  SERDP_CHECK_ARG(image.type() == CV_8UC1 || image.type() == CV_32FC1, "image must be CV_8UC1 or CV_32FC1");
+}
+
+}  // namespace
+
+Frame::Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image, const cv::Mat& tracking_image)
+    : id_(id), timestamp_(timestamp) {
+  camera.Validate(kPyramidLevels);
+  CheckImage(camera, image);
+  for (int l = 0; l < kPyramidLevels; ++l) cameras_[l] = camera.Level(l);
+  BuildPyramid(camera, image, &map_.image, &map_.gx, &map_.gy, &map_.max_grad);
+  if (!tracking_image.empty()) {
+    CheckImage(camera, tracking_image);
+    auto t = std::make_unique<Pyramid>();
+    BuildPyramid(camera, tracking_image, &t->image, &t->gx, &t->gy, &t->max_grad);
+    track_ = std::move(t);
+  }
 }
 
 std::shared_ptr<const DepthLevels> Frame::depth() const {
@@ -144,7 +161,7 @@ std::shared_ptr<const DepthLevels> Frame::depth() const {
   return depth_;
 }
 
-void Frame::SetDepth(const ImageF& idepth0, const ImageF& var0) {
+std::shared_ptr<DepthLevels> MakeDepthLevels(const ImageF& idepth0, const ImageF& var0) {
   auto d = std::make_shared<DepthLevels>();
   d->idepth[0] = idepth0;
   d->var[0] = var0;
@@ -181,6 +198,11 @@ void Frame::SetDepth(const ImageF& idepth0, const ImageF& var0) {
     d->idepth[l] = std::move(od);
     d->var[l] = std::move(ov);
   }
+  return d;
+}
+
+void Frame::SetDepth(const ImageF& idepth0, const ImageF& var0) {
+  std::shared_ptr<const DepthLevels> d = MakeDepthLevels(idepth0, var0);
   std::lock_guard lock(depth_mutex_);
   depth_ = std::move(d);
 }

@@ -59,7 +59,7 @@ Workspace& ThreadWorkspace() {
 }
 
 void Interleave(const Frame& f, int level, std::vector<float>* tex) {
-  const ImageF &img = f.image(level), &gx = f.gx(level), &gy = f.gy(level);
+  const ImageF &img = f.tracking_image(level), &gx = f.tracking_gx(level), &gy = f.tracking_gy(level);
   const size_t n = img.data.size();
   tex->resize(4 * n);
   float* t = tex->data();

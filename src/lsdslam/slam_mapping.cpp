@@ -5,10 +5,13 @@ namespace serdp::lsdslam {
 
 std::shared_ptr<const TrackingReference> SlamSystem::Impl::MakeRef(Keyframe& kf, const DepthLevels& depth) {
   const float b = options.tracking_right_baseline;
-  if (b > 0 && !kf.right && !kf.frame->right_image.empty())
-    kf.right = std::make_shared<const Frame>(kf.frame->id(), kf.frame->timestamp(), camera, kf.frame->right_image);
-  return MakeTrackingReference(*kf.frame, depth, options.tracking_occluded_margin, b > 0 ? kf.right.get() : nullptr, b,
-                               options.camera_pixel_noise2, options.tracking_occluded_both_sides);
+  const Frame& f = *kf.frame;
+  if (b > 0 && !kf.right && !f.right_image.empty())
+    kf.right = std::make_shared<const Frame>(f.id(), f.timestamp(), camera,
+                                             f.right_tracking_image.empty() ? f.right_image : f.right_tracking_image);
+  return MakeTrackingReference(f, depth, options.tracking_occluded_margin, b > 0 ? kf.right.get() : nullptr, b,
+                               options.camera_pixel_noise2, options.tracking_occluded_both_sides,
+                               options.tracking_points_on_tracking_image ? options.min_use_grad : 0.f);
 }
 
 void SlamSystem::Impl::PublishCurrent(const KeyframePtr& kf, bool reset_count) {

@@ -32,14 +32,25 @@ bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, floa
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
                                                                float occluded_margin, const Frame* right,
                                                                float baseline, float pixel_noise2,
-                                                               bool occluded_both_sides) {
+                                                               bool occluded_both_sides, float min_tracking_grad) {
   if (baseline <= 0) right = nullptr;
   auto ref = std::make_shared<TrackingReference>();
   ref->frame_id = keyframe.id();
   ref->mean_idepth = depth.mean_idepth;
+  // The mapping selects its pixels on its own (unblurred) image; keep the level-0 points whose
+  // tracking image has the gradient too, and build the coarser levels from those alone.
+  std::shared_ptr<const DepthLevels> masked;
+  if (min_tracking_grad > 0 && keyframe.has_tracking_pyramid()) {
+    ImageF var0 = depth.var[0];
+    const ImageF& g = keyframe.tracking_max_gradient(0);
+    for (size_t i = 0; i < var0.data.size(); ++i)
+      if (g.data[i] < min_tracking_grad) var0.data[i] = -1.f;
+    masked = MakeDepthLevels(depth.idepth[0], var0);
+  }
+  const DepthLevels& dl = masked ? *masked : depth;
   for (int l = 0; l < kPyramidLevels; ++l) {
     const PinholeCamera& cam = keyframe.camera(l);
-    const ImageF &id = depth.idepth[l], &var = depth.var[l], &img = keyframe.image(l);
+    const ImageF &id = dl.idepth[l], &var = dl.var[l], &img = keyframe.tracking_image(l);
     auto& pts = ref->points[l];
     for (int y = 2; y < cam.height - 2; ++y)
       for (int x = 2; x < cam.width - 2; ++x) {
@@ -53,8 +64,8 @@ std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyf
           const float fb = static_cast<float>(cam.fx) * baseline, ur = static_cast<float>(x) - fb * rho;
           bool ok = ur >= 1.f && ur < static_cast<float>(cam.width) - 2.f;
           if (ok) {
-            const float r = img(x, y) - right->image(l).Interp(ur, static_cast<float>(y));
-            const float g = right->gx(l).Interp(ur, static_cast<float>(y)) * fb;
+            const float r = img(x, y) - right->tracking_image(l).Interp(ur, static_cast<float>(y));
+            const float g = right->tracking_gx(l).Interp(ur, static_cast<float>(y)) * fb;
             ok = r * r <= 9.f * (pixel_noise2 + v * g * g);
           }
           pts.back().right_ok = ok;
@@ -91,7 +102,7 @@ inline double HuberCost(double rn, double k) {
 void Evaluate(const TrackingReference& ref, const Frame& target, const DepthLevels* tdepth, int level, const Sim3& T,
               float aff_a, float aff_b, const Options& opt, bool sim3, std::vector<uint8_t>* bad_flags, Eval* e) {
   const PinholeCamera& cam = target.camera(level);
-  const ImageF &img = target.image(level), &gx = target.gx(level), &gy = target.gy(level);
+  const ImageF &img = target.tracking_image(level), &gx = target.tracking_gx(level), &gy = target.tracking_gy(level);
   const Eigen::Matrix3f sR = (T.scale() * T.rotationMatrix()).cast<float>();
   const Eigen::Vector3f t = T.translation().cast<float>();
   const float fx = cam.fx, fy = cam.fy, cx = cam.cx, cy = cam.cy;

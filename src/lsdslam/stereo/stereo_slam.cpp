@@ -29,22 +29,37 @@ cv::Mat Grey(const cv::Mat& img) {
   return g;
 }
 
-// The tracking image: Gaussian pre-blur (StereoSlamOptions::tracking_blur_px), then the
-// local-mean division (illumination_sigma_px); float 0..255, mean ~100 when normalised.
-cv::Mat TrackingImage(const cv::Mat& grey8, double sigma, double blur_px) {
-  cv::Mat f, out;
-  grey8.convertTo(f, CV_32F);
-  if (blur_px > 0) {
-    cv::GaussianBlur(f, out, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
-  } else {
-    out = f;
+// The SLAM's images, float 0..255 (mean ~100 when normalised): the mapping's is the local-mean
+// division (illumination_sigma_px) of the rectified image; the tracking's divides the image
+// pre-blurred by tracking_blur_px by the same mean, and is empty without a blur (shared).
+struct SlamImages {
+  cv::Mat mapping, tracking;
+};
+SlamImages NormalisedImages(const cv::Mat& grey8, double sigma, double blur_px) {
+  SlamImages out;
+  if (sigma <= 0 && blur_px <= 0) {
+    out.mapping = grey8;
+    return out;
   }
-  if (sigma <= 0) return out;
-  cv::Mat blur;
-  cv::GaussianBlur(f, blur, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
-  cv::Mat n = out / (blur + 1.0f) * 100.0f;
-  cv::min(n, 255.0f, n);
-  return n;
+  cv::Mat f, blurred;
+  grey8.convertTo(f, CV_32F);
+  if (blur_px > 0) cv::GaussianBlur(f, blurred, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
+  if (sigma <= 0) {
+    out.mapping = grey8;
+    out.tracking = blurred;
+    return out;
+  }
+  cv::Mat mean;
+  cv::GaussianBlur(f, mean, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
+  mean += 1.0f;
+  auto normalise = [&](const cv::Mat& img) {
+    cv::Mat n = img / mean * 100.0f;
+    cv::min(n, 255.0f, n);
+    return n;
+  };
+  out.mapping = normalise(f);
+  if (blur_px > 0) out.tracking = normalise(blurred);
+  return out;
 }
 
 }  // namespace
@@ -355,11 +370,13 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   const double t_rect = MsSince(t0);
   FrameInput in;
   in.timestamp = timestamp;
-  in.image = lr;
   const double sigma = s.opt.illumination_sigma_px * lr.cols / 320.0;
   const double blur_px = s.opt.mono ? 0.0 : s.opt.tracking_blur_px * lr.cols / 320.0;
-  const bool filtered = sigma > 0 || blur_px > 0;
-  if (filtered) in.image = TrackingImage(lr, sigma, blur_px);
+  {
+    SlamImages li = NormalisedImages(lr, sigma, blur_px);
+    in.image = li.mapping;
+    in.tracking_image = li.tracking;
+  }
   double t_stereo = -1;
   if (defer) {
     cv::Mat rg = need_right ? rr : Grey(right);
@@ -381,8 +398,13 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
     t_stereo = MsSince(t1);
   }
   // Frames without a measurement keep the right image for the keyframe extension, which
-  // matches Frame::image against it: both normalised alike (and so does the right view).
-  if (!s.opt.mono && (!measure || right_view)) in.right = filtered ? TrackingImage(rr, sigma, blur_px) : rr;
+  // matches Frame::image (the mapping's) against it: both normalised alike. The right view is
+  // tracked, so it gets the tracking's image.
+  if (!s.opt.mono && (!measure || right_view)) {
+    SlamImages ri = NormalisedImages(rr, sigma, right_view ? blur_px : 0.0);
+    in.right = ri.mapping;
+    in.right_tracking = ri.tracking;
+  }
   {
     std::lock_guard lock(s.timing_mutex);
     s.rectify_ms += t_rect;
