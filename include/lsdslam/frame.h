@@ -88,9 +88,6 @@ struct DepthMeasurementImage {
   ImageF idepth, var;
 };
 
-// Level 0 given, levels 1.. as inverse-variance weighted 2x2 means (Frame::SetDepth).
-std::shared_ptr<DepthLevels> MakeDepthLevels(const ImageF& idepth0, const ImageF& var0);
-
 class Frame {
  public:
   // `image` is 8-bit grey (CV_8UC1) or float (CV_32FC1, 0..255) of the camera's size.

@@ -38,10 +38,6 @@ struct Options {
   // and 3 sigma). Both sides of a silhouette move unlike their depth says (docs/lsdslam.md, the
   // cad scene's third diagnosis). Off by default.
   bool tracking_occluded_both_sides = false;
-  // Frames with a separate tracking pyramid (FrameInput::tracking_image): a keyframe's tracking
-  // points are only its depth pixels whose tracking image passes min_use_grad as well, so the
-  // tracking sees the points it would have had if the mapping had used its image.
-  bool tracking_points_on_tracking_image = true;
   // > 0: SE(3) tracking also aligns the keyframe points with the frame's second view
   // (Frame::right_view, a rectified right image with the same intrinsics whose camera sits at
   // x = +this in the frame's camera, in map units): both photometric residuals in one system, so

@@ -31,12 +31,13 @@ struct TrackingReference {
 // right (the keyframe's rectified right view at x = +baseline): Point::right_ok = the right image
 // at the point's disparity matches within 3 sigma (pixel noise + depth variance); points on
 // occluding contours and half-occluded background fail it. Without it every point is right_ok.
-// min_tracking_grad > 0 and a keyframe with its own tracking pyramid: only level-0 points whose
-// tracking_max_gradient reaches it, coarser levels built from those (Options::
-// tracking_points_on_tracking_image). The intensities are always the tracking image's.
-std::shared_ptr<const TrackingReference> MakeTrackingReference(
-    const Frame& keyframe, const DepthLevels& depth, float occluded_margin = 0.f, const Frame* right = nullptr,
-    float baseline = 0.f, float pixel_noise2 = 16.f, bool occluded_both_sides = false, float min_tracking_grad = 0.f);
+// The points' intensities are the keyframe's tracking image (Frame::tracking_image): the frames
+// it is aligned with are compared on theirs.
+std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
+                                                               float occluded_margin = 0.f,
+                                                               const Frame* right = nullptr, float baseline = 0.f,
+                                                               float pixel_noise2 = 16.f,
+                                                               bool occluded_both_sides = false);
 
 struct TrackingResult {
   Sim3 target_from_ref;  // scale 1 for SE(3) tracking

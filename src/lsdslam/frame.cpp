@@ -161,7 +161,7 @@ std::shared_ptr<const DepthLevels> Frame::depth() const {
   return depth_;
 }
 
-std::shared_ptr<DepthLevels> MakeDepthLevels(const ImageF& idepth0, const ImageF& var0) {
+void Frame::SetDepth(const ImageF& idepth0, const ImageF& var0) {
   auto d = std::make_shared<DepthLevels>();
   d->idepth[0] = idepth0;
   d->var[0] = var0;
@@ -198,11 +198,6 @@ std::shared_ptr<DepthLevels> MakeDepthLevels(const ImageF& idepth0, const ImageF
     d->idepth[l] = std::move(od);
     d->var[l] = std::move(ov);
   }
-  return d;
-}
-
-void Frame::SetDepth(const ImageF& idepth0, const ImageF& var0) {
-  std::shared_ptr<const DepthLevels> d = MakeDepthLevels(idepth0, var0);
   std::lock_guard lock(depth_mutex_);
   depth_ = std::move(d);
 }

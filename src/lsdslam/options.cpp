@@ -18,7 +18,7 @@ namespace serdp::lsdslam {
   X(convergence_eps) X(step_size_min) X(lambda_initial) X(lambda_success_fac) X(lambda_fail_fac) \
   X(huber_d) X(max_diff_constant) X(max_diff_grad_mult) X(min_good_per_all) \
   X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) \
-  X(tracking_occluded_margin) X(tracking_occluded_both_sides) X(tracking_points_on_tracking_image) X(tracking_right_baseline) \
+  X(tracking_occluded_margin) X(tracking_occluded_both_sides) X(tracking_right_baseline) \
   X(kf_dist_weight) X(kf_usage_weight) X(min_num_mapped) X(initialization_phase_count) \
   X(do_kf_reactivation) X(relocalization_th) X(reactivation_max_pose_diff) X(rescale_mean_idepth) \
   X(max_var) X(var_random_init_initial) X(var_gt_init_initial) X(succ_var_inc_fac) \

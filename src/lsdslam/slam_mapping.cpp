@@ -10,8 +10,7 @@ std::shared_ptr<const TrackingReference> SlamSystem::Impl::MakeRef(Keyframe& kf,
     kf.right = std::make_shared<const Frame>(f.id(), f.timestamp(), camera,
                                              f.right_tracking_image.empty() ? f.right_image : f.right_tracking_image);
   return MakeTrackingReference(f, depth, options.tracking_occluded_margin, b > 0 ? kf.right.get() : nullptr, b,
-                               options.camera_pixel_noise2, options.tracking_occluded_both_sides,
-                               options.tracking_points_on_tracking_image ? options.min_use_grad : 0.f);
+                               options.camera_pixel_noise2, options.tracking_occluded_both_sides);
 }
 
 void SlamSystem::Impl::PublishCurrent(const KeyframePtr& kf, bool reset_count) {

@@ -32,25 +32,14 @@ bool NextToNearer(const ImageF& id, const ImageF& var, int x, int y, int r, floa
 std::shared_ptr<const TrackingReference> MakeTrackingReference(const Frame& keyframe, const DepthLevels& depth,
                                                                float occluded_margin, const Frame* right,
                                                                float baseline, float pixel_noise2,
-                                                               bool occluded_both_sides, float min_tracking_grad) {
+                                                               bool occluded_both_sides) {
   if (baseline <= 0) right = nullptr;
   auto ref = std::make_shared<TrackingReference>();
   ref->frame_id = keyframe.id();
   ref->mean_idepth = depth.mean_idepth;
-  // The mapping selects its pixels on its own (unblurred) image; keep the level-0 points whose
-  // tracking image has the gradient too, and build the coarser levels from those alone.
-  std::shared_ptr<const DepthLevels> masked;
-  if (min_tracking_grad > 0 && keyframe.has_tracking_pyramid()) {
-    ImageF var0 = depth.var[0];
-    const ImageF& g = keyframe.tracking_max_gradient(0);
-    for (size_t i = 0; i < var0.data.size(); ++i)
-      if (g.data[i] < min_tracking_grad) var0.data[i] = -1.f;
-    masked = MakeDepthLevels(depth.idepth[0], var0);
-  }
-  const DepthLevels& dl = masked ? *masked : depth;
   for (int l = 0; l < kPyramidLevels; ++l) {
     const PinholeCamera& cam = keyframe.camera(l);
-    const ImageF &id = dl.idepth[l], &var = dl.var[l], &img = keyframe.tracking_image(l);
+    const ImageF &id = depth.idepth[l], &var = depth.var[l], &img = keyframe.tracking_image(l);
     auto& pts = ref->points[l];
     for (int y = 2; y < cam.height - 2; ++y)
       for (int x = 2; x < cam.width - 2; ++x) {

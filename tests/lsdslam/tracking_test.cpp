@@ -1,5 +1,7 @@
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include "lsdslam/depth_map.h"
 #include "lsdslam/tracker.h"
 #include "sim_sequence.h"
@@ -251,6 +253,76 @@ TEST(Tracking, OccludedSideOfADepthEdgeIsNotTracked) {
   f->SetDepth(id, var);
   EXPECT_EQ(MakeTrackingReference(*f, *f->depth(), 0.02f)->points[0].size(),
             MakeTrackingReference(*f, *f->depth())->points[0].size());
+}
+
+// A Frame with a tracking image (FrameInput::tracking_image, the stereo SLAM's tracking-only
+// blur) keeps two pyramids: the mapping reads `image`, the tracker `tracking_image`, for the
+// target frame and for a keyframe's reference intensities alike. Without one they are the same
+// pyramid (no copy).
+TEST(Tracking, TrackerSeesTheTrackingPyramidAndTheMappingItsOwn) {
+  const SimCamera sc(320, 240);
+  const PinholeCamera& cam = sc.cam;
+  const SE3 w_from_a = GantryPose(20);
+  const SE3 a_from_b = SE3::Exp((Vector6d() << 0.01, -0.008, 0.006, 0.008, -0.015, 0.01).finished());
+  ImageF gt;
+  const cv::Mat ia = sc.Render(w_from_a, &gt, 1, 0), ib = sc.Render(w_from_a * a_from_b, nullptr, 1, 1);
+  cv::Mat ia_blur, ib_blur;
+  ia.convertTo(ia_blur, CV_32F);
+  ib.convertTo(ib_blur, CV_32F);
+  cv::GaussianBlur(ia_blur, ia_blur, cv::Size(), 1.0, 1.0, cv::BORDER_REFLECT);
+  cv::GaussianBlur(ib_blur, ib_blur, cv::Size(), 1.0, 1.0, cv::BORDER_REFLECT);
+  const cv::Mat flat(cam.height, cam.width, CV_8UC1, cv::Scalar(100));
+
+  const Frame shared(0, 0.0, cam, ia);
+  EXPECT_FALSE(shared.has_tracking_pyramid());
+  for (int l = 0; l < kPyramidLevels; ++l) {
+    EXPECT_EQ(&shared.tracking_image(l), &shared.image(l));
+    EXPECT_EQ(&shared.tracking_gx(l), &shared.gx(l));
+    EXPECT_EQ(&shared.tracking_max_gradient(l), &shared.max_gradient(l));
+  }
+  const Frame two(0, 0.0, cam, ia, ia_blur);
+  ASSERT_TRUE(two.has_tracking_pyramid());
+  float d_img = 0, d_track = 0;
+  int mapping_grad = 0, tracking_grad = 0;
+  const Options opt;
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x) {
+      d_img = std::max(d_img, std::abs(two.image(0)(x, y) - ia.at<uint8_t>(y, x)));
+      d_track = std::max(d_track, std::abs(two.tracking_image(0)(x, y) - ia_blur.at<float>(y, x)));
+      mapping_grad += two.max_gradient(0)(x, y) >= opt.min_use_grad;
+      tracking_grad += two.tracking_max_gradient(0)(x, y) >= opt.min_use_grad;
+    }
+  EXPECT_EQ(d_img, 0.f);    // the mapping's level 0 is the unblurred input
+  EXPECT_EQ(d_track, 0.f);  // the tracking's is the blurred one
+  std::printf("pixels passing min_use_grad: mapping image %d, tracking image %d\n", mapping_grad, tracking_grad);
+  EXPECT_GT(mapping_grad, tracking_grad);  // the blur removes gradient the mapping keeps
+
+  // The keyframe's depth on the tracking image's gradient pixels; its mapping image is flat, so
+  // only the tracking pyramid carries the texture. The target the same way round.
+  auto fa = std::make_shared<Frame>(0, 0.0, cam, flat, ia_blur);
+  ImageF var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (fa->tracking_max_gradient(0)(x, y) > opt.min_use_grad && gt(x, y) > 0) var(x, y) = 1e-4f;
+  fa->SetDepth(gt, var);
+  const auto ref = MakeTrackingReference(*fa, *fa->depth());
+  ASSERT_GT(ref->points[0].size(), 5000u);
+  for (const auto& pt : ref->points[0]) ASSERT_EQ(pt.intensity, fa->tracking_image(0).data[pt.pixel]);
+  const AlignmentLevels levels{3, 0};
+  const Frame fb(1, 0.05, cam, flat, ib_blur);
+  for (bool reference : {false, true}) {
+    const TrackingResult r =
+        reference ? TrackSE3Reference(*ref, fb, SE3(), opt, levels) : TrackSE3(*ref, fb, SE3(), opt, levels);
+    ASSERT_FALSE(r.diverged);
+    const SE3 err = r.target_from_ref.Rigid() * a_from_b;
+    std::printf("%s: tracked on the tracking pyramids, error %.3f mm\n", reference ? "reference" : "fast",
+                err.translation().norm() * 1e3);
+    EXPECT_LT(err.translation().norm(), 2e-3);
+  }
+  // Swapped (the texture in the mapping image only): nothing to align on.
+  const Frame fb_swapped(1, 0.05, cam, ib_blur, flat);
+  const TrackingResult bad = TrackSE3(*ref, fb_swapped, SE3(), opt, levels);
+  EXPECT_TRUE(bad.diverged || !bad.good || (bad.target_from_ref.Rigid() * a_from_b).translation().norm() > 2e-3);
 }
 
 }  // namespace

@@ -113,6 +113,32 @@ TEST(StereoSlamScenes, NarrowFieldOfView) {
   ExpectIssueBounds(RunOn(d));
 }
 
+// StereoSlamOptions::tracking_blur_maps false: the blur is the tracking's alone and the mapping
+// keeps the unblurred normalised image, so more pixels pass min_use_grad and the keyframe maps
+// are denser (the fusion demo's vision IoU 0.708 -> 0.719). The tank orbit, 40 frames: measured
+// 20 408 -> 26 708 cloud points, ATE 0.39 -> 0.48 mm.
+TEST(StereoSlamScenes, TrackingOnlyBlurKeepsTheMapsDense) {
+  const fs::path& d = serdp::test::SimDataset("slam_scene_tracking_blur", [](sim::DatasetOptions& o) {
+    o.head.sonar_rate = 0;
+    o.frames = 40;
+  });
+  StereoSlamOptions o;
+  ASSERT_TRUE(o.tracking_blur_maps);
+  ASSERT_GT(o.tracking_blur_px, 0);
+  auto src = OpenEurocSource(d / "mav0");
+  const RunResult shared = RunSequential(*src, o);
+  o.tracking_blur_maps = false;
+  src = OpenEurocSource(d / "mav0");
+  const RunResult split = RunSequential(*src, o);
+  const GtScore a = ScoreAgainst(d / "groundtruth.tum", shared.traj),
+                b = ScoreAgainst(d / "groundtruth.tum", split.traj);
+  spdlog::info("blur in the maps: {} cloud points, ATE {:.5f} m; tracking only: {} points, ATE {:.5f} m",
+               shared.cloud.size(), a.ate_se3, split.cloud.size(), b.ate_se3);
+  EXPECT_GT(split.cloud.size(), shared.cloud.size() * 23 / 20);
+  EXPECT_EQ(b.pairs, a.pairs);
+  EXPECT_LT(b.ate_se3, 7.5e-3);  // the orbit's bound
+}
+
 // Issue 16, item 5: mono under the simulator's default head lights (lights ride on the head, so
 // the shading of every surface changes with the pose). The tank orbit at 30 fps, 300 frames
 // (10 s, 120 deg of arm, 1.57 m of path), reduced to 320x240. Bound: Sim(3) ATE < 20 mm over

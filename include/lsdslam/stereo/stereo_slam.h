@@ -70,11 +70,16 @@ struct StereoSlamOptions {
   // of width (scaled with the image); 0 = off. The matcher always sees the plain images.
   double illumination_sigma_px = 4.0;
   // Stereo only: Gaussian pre-blur of the tracking image (sigma px per 320 px of width, before
-  // the normalisation; 0 = off; mono ignores it). The tracking alone sees it (the Frame's
-  // tracking pyramid, FrameInput::tracking_image); the mapping keeps the unblurred image. With the stereo defaults'
+  // the normalisation; 0 = off; mono ignores it). With the stereo defaults'
   // occluded margin (both sides) 1 px cut the cad scene's SE(3) ATE 19.3 -> 7.1 mm (0.7 or 1.4 px: worse) and cost the
   // tank orbit 0.84 -> 1.11 mm, bound 7.5 (docs/lsdslam.md, "Scenes unlike ours").
   double tracking_blur_px = 1.0;
+  // The blurred image also feeds the mapping (depth refinement, pixel selection, point-cloud
+  // intensities, the keyframe extension): the Frame has one pyramid. false = the tracking alone
+  // sees the blur (a second pyramid) and the mapping the unblurred normalised image: denser maps
+  // (fusion demo vision IoU 0.708 -> 0.719) but the cad scene 7.1 -> 20.5 mm, which needs the
+  // blurred pixel selection and depth refinement (docs/lsdslam.md, "Fifth pass").
+  bool tracking_blur_maps = true;
   // Stereo only: track every frame against its rectified right image as well as its left one
   // (slam.tracking_right_baseline = the rectified baseline): the keyframe points are projected
   // into both, the photometric residuals solved together, so translation is constrained by the

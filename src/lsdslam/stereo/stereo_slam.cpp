@@ -128,6 +128,7 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
   y.Field("illumination_sigma_px", illumination_sigma_px);
   y.Field("tracking_blur_px", tracking_blur_px);
+  y.Field("tracking_blur_maps", tracking_blur_maps);
   y.Field("tracking_right_view", tracking_right_view);
   y.Field("tracking_max_width_px", tracking_max_width_px);
   y.Field("realtime_tracking_max_width_px", realtime_tracking_max_width_px);
@@ -372,11 +373,14 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   in.timestamp = timestamp;
   const double sigma = s.opt.illumination_sigma_px * lr.cols / 320.0;
   const double blur_px = s.opt.mono ? 0.0 : s.opt.tracking_blur_px * lr.cols / 320.0;
-  {
-    SlamImages li = NormalisedImages(lr, sigma, blur_px);
-    in.image = li.mapping;
-    in.tracking_image = li.tracking;
-  }
+  // One pyramid unless the blur is the tracking's alone (tracking_blur_maps false).
+  const bool shared = s.opt.tracking_blur_maps;
+  auto images = [&](const cv::Mat& grey8, double blur, cv::Mat* mapping, cv::Mat* tracking) {
+    SlamImages im = NormalisedImages(grey8, sigma, blur);
+    *mapping = shared && !im.tracking.empty() ? im.tracking : im.mapping;
+    if (!shared) *tracking = im.tracking;
+  };
+  images(lr, blur_px, &in.image, &in.tracking_image);
   double t_stereo = -1;
   if (defer) {
     cv::Mat rg = need_right ? rr : Grey(right);
@@ -400,11 +404,8 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   // Frames without a measurement keep the right image for the keyframe extension, which
   // matches Frame::image (the mapping's) against it: both normalised alike. The right view is
   // tracked, so it gets the tracking's image.
-  if (!s.opt.mono && (!measure || right_view)) {
-    SlamImages ri = NormalisedImages(rr, sigma, right_view ? blur_px : 0.0);
-    in.right = ri.mapping;
-    in.right_tracking = ri.tracking;
-  }
+  if (!s.opt.mono && (!measure || right_view))
+    images(rr, shared || right_view ? blur_px : 0.0, &in.right, &in.right_tracking);
   {
     std::lock_guard lock(s.timing_mutex);
     s.rectify_ms += t_rect;
