@@ -29,36 +29,39 @@ cv::Mat Grey(const cv::Mat& img) {
   return g;
 }
 
-// The SLAM's images, float 0..255 (mean ~100 when normalised): the mapping's is the local-mean
-// division (illumination_sigma_px) of the rectified image; the tracking's divides the image
-// pre-blurred by tracking_blur_px by the same mean, and is empty without a blur (shared).
+// The SLAM's images, float 0..255: the local-mean division by illumination_sigma_px (the mean
+// of the unblurred image; ~100 after it) of the image, pre-blurred by blur_px. `split`: the
+// mapping gets the unblurred image and the tracking the blurred one; else the blurred one serves
+// both (tracking empty: the Frame shares one pyramid).
 struct SlamImages {
   cv::Mat mapping, tracking;
 };
-SlamImages NormalisedImages(const cv::Mat& grey8, double sigma, double blur_px) {
+SlamImages NormalisedImages(const cv::Mat& grey8, double sigma, double blur_px, bool split) {
   SlamImages out;
   if (sigma <= 0 && blur_px <= 0) {
     out.mapping = grey8;
     return out;
   }
-  cv::Mat f, blurred;
+  cv::Mat f, mean;
   grey8.convertTo(f, CV_32F);
-  if (blur_px > 0) cv::GaussianBlur(f, blurred, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
-  if (sigma <= 0) {
-    out.mapping = grey8;
-    out.tracking = blurred;
-    return out;
+  if (sigma > 0) {
+    cv::GaussianBlur(f, mean, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
+    mean += 1.0f;
   }
-  cv::Mat mean;
-  cv::GaussianBlur(f, mean, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
-  mean += 1.0f;
   auto normalise = [&](const cv::Mat& img) {
+    if (mean.empty()) return img;
     cv::Mat n = img / mean * 100.0f;
     cv::min(n, 255.0f, n);
     return n;
   };
-  out.mapping = normalise(f);
-  if (blur_px > 0) out.tracking = normalise(blurred);
+  if (blur_px <= 0) {
+    out.mapping = normalise(f);
+    return out;
+  }
+  cv::Mat blurred;
+  cv::GaussianBlur(f, blurred, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
+  if (split) out.mapping = normalise(f);
+  (split ? out.tracking : out.mapping) = normalise(blurred);
   return out;
 }
 
@@ -374,11 +377,11 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   const double sigma = s.opt.illumination_sigma_px * lr.cols / 320.0;
   const double blur_px = s.opt.mono ? 0.0 : s.opt.tracking_blur_px * lr.cols / 320.0;
   // One pyramid unless the blur is the tracking's alone (tracking_blur_maps false).
-  const bool shared = s.opt.tracking_blur_maps;
+  const bool split = !s.opt.tracking_blur_maps;
   auto images = [&](const cv::Mat& grey8, double blur, cv::Mat* mapping, cv::Mat* tracking) {
-    SlamImages im = NormalisedImages(grey8, sigma, blur);
-    *mapping = shared && !im.tracking.empty() ? im.tracking : im.mapping;
-    if (!shared) *tracking = im.tracking;
+    SlamImages im = NormalisedImages(grey8, sigma, blur, split);
+    *mapping = im.mapping;
+    *tracking = im.tracking;
   };
   images(lr, blur_px, &in.image, &in.tracking_image);
   double t_stereo = -1;
@@ -405,7 +408,7 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   // matches Frame::image (the mapping's) against it: both normalised alike. The right view is
   // tracked, so it gets the tracking's image.
   if (!s.opt.mono && (!measure || right_view))
-    images(rr, shared || right_view ? blur_px : 0.0, &in.right, &in.right_tracking);
+    images(rr, !split || right_view ? blur_px : 0.0, &in.right, &in.right_tracking);
   {
     std::lock_guard lock(s.timing_mutex);
     s.rectify_ms += t_rect;
