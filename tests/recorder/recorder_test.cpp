@@ -241,7 +241,7 @@ TEST_F(RecorderTest, SimStereoWithSonarMatchesSummaryAndPairsWithin120thSecond) 
 
   // serdp_player extracts every frame of both tracks and the sonar messages.
   const fs::path player = test::ToolDir() / "serdp_player";
-  if (!fs::exists(player)) GTEST_SKIP() << "serdp_player not built";
+  ASSERT_TRUE(fs::exists(player)) << player << " not built (the suite builds every tool)";
   const fs::path ex = dir_ / "extract";
   std::string out;
   ASSERT_EQ(test::RunCommand(player.string() + " -q " + file.string() + " --extract " + ex.string(), &out), 0) << out;
