@@ -32,6 +32,20 @@ bool SharedRequired() {
   return (req && std::string(req) == "1") || (ci && std::string(ci) == "true");
 }
 
+double TestTimeScale() {
+  if (const char* e = std::getenv("SERDP_TEST_TIME_SCALE")) {
+    const double v = std::atof(e);
+    if (v > 0) return v;
+  }
+#if defined(__SANITIZE_THREAD__)
+  return 10.0;  // 5 starved the mapping of the real-time load test (39 of > 40 confident poses)
+#elif defined(__SANITIZE_ADDRESS__)
+  return 2.0;
+#else
+  return 1.0;
+#endif
+}
+
 std::filesystem::path OptionalSharedFile(const std::string& relpath) {
   const auto dir = SharedDataDir();
   if (!dir.empty() && std::filesystem::exists(dir / relpath)) return dir / relpath;

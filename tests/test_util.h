@@ -23,6 +23,11 @@ bool SharedRequired();
 // SharedRequired(), a test failure). For tests that use real data when present, else synthetic.
 std::filesystem::path OptionalSharedFile(const std::string& relpath);
 
+// How much slower than real time a paced test plays its input: 1, or under a sanitizer its
+// typical slowdown (ThreadSanitizer 10, AddressSanitizer 2), so a real-time test checks the same
+// logic instead of the sanitizer's cost; $SERDP_TEST_TIME_SCALE (> 0) overrides.
+double TestTimeScale();
+
 // Skips the current test with a clear message when a shared data file is missing; fails it
 // instead under SharedRequired(), so CI cannot go green without the reference data.
 #define SERDP_REQUIRE_SHARED(relpath)                                                                                  \

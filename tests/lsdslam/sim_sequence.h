@@ -5,7 +5,6 @@
 // noise, 1 % gain jitter) and z-depth ground truth; poses from the gantry (radial arm orbiting the tank centre).
 #include <Eigen/Geometry>
 #include <opencv2/core.hpp>
-#include <tbb/global_control.h>
 
 #include <cmath>
 #include <memory>
@@ -18,6 +17,7 @@
 #include "sim/camera_renderer.h"
 #include "sim/motion.h"
 #include "sim/scene.h"
+#include "tbb_test_util.h"
 
 namespace serdp::lsdslam::test {
 
@@ -29,20 +29,10 @@ inline Eigen::Isometry3d ToIso(const SE3& p) {
   return o;
 }
 
-// Under TSan the test data is generated on the calling thread only: the sim's tbb::parallel_for
-// loops (texture baking, rendering) join inside the uninstrumented libtbb, so TSan reports the
-// caller's reuse of stack slots a worker read (a false positive in the test-data generation, not
-// in lsdslam, whose own TBB loops stay parallel).
-#if defined(__SANITIZE_THREAD__)
-inline constexpr bool kParallelRender = false;
-#else
-inline constexpr bool kParallelRender = true;
-#endif
-inline std::optional<tbb::global_control> SerialTbbUnderTsan() {
-  std::optional<tbb::global_control> c;
-  if (!kParallelRender) c.emplace(tbb::global_control::max_allowed_parallelism, 1);
-  return c;
-}
+// Under TSan the test data is generated on the calling thread only (tbb_test_util.h: the sim's
+// texture baking and rendering loops), lsdslam's own TBB loops stay parallel.
+inline constexpr bool kParallelRender = serdp::test::kParallelTbb;
+using serdp::test::SerialTbbUnderTsan;
 
 struct SimCamera {
   explicit SimCamera(int w = 320, int h = 240, bool head_lights = true)

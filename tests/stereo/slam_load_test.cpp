@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "slam_test_util.h"
+#include "tbb_test_util.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -120,7 +121,11 @@ void StarvedMapperRun(size_t hogs_n) {
   StereoSlamOptions o;
   o.slam.threaded = true;
   o.slam.block_until_mapped = false;
-  o.slam.test_mapping_delay_ms = 600;
+  // Under TSan: the input and the mapping delay slowed alike (the same logic, not the
+  // sanitizer's cost), and the matcher's TBB loops serial (their joins are invisible to it).
+  const double time_scale = test::TestTimeScale();
+  const auto serial = test::SerialTbbUnderTsan();
+  o.slam.test_mapping_delay_ms = static_cast<int>(600 * time_scale);
   o.slam.test_mapping_delay_from_s = kFrom;
   o.slam.test_mapping_delay_to_s = kTo;
   auto src = OpenEurocSource(LoadOrbit() / "mav0");
@@ -135,7 +140,7 @@ void StarvedMapperRun(size_t hogs_n) {
   while (auto f = src->Next()) {
     if (std::isnan(t_first)) t_first = f->timestamp;
     std::this_thread::sleep_until(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                              std::chrono::duration<double>(f->timestamp - t_first)));
+                                              std::chrono::duration<double>(time_scale * (f->timestamp - t_first))));
     slam.ProcessFrame(f->timestamp, f->left, f->right);
     ++frames;
   }
