@@ -115,7 +115,7 @@ TEST(StereoSlamScenes, NarrowFieldOfView) {
 
 // StereoSlamOptions::tracking_blur_maps false: the blur is the tracking's alone and the mapping
 // keeps the unblurred normalised image, so more pixels pass min_use_grad and the keyframe maps
-// are denser (the fusion demo's vision IoU 0.708 -> 0.719). The tank orbit, 40 frames: measured
+// are denser (the fusion demo's vision IoU 0.708 -> 0.725). The tank orbit, 40 frames: measured
 // 20 408 -> 26 708 cloud points, ATE 0.39 -> 0.48 mm.
 TEST(StereoSlamScenes, TrackingOnlyBlurKeepsTheMapsDense) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_tracking_blur", [](sim::DatasetOptions& o) {

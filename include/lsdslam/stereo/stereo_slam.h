@@ -77,7 +77,7 @@ struct StereoSlamOptions {
   // The blurred image also feeds the mapping (depth refinement, pixel selection, point-cloud
   // intensities, the keyframe extension): the Frame has one pyramid. false = the tracking alone
   // sees the blur (a second pyramid) and the mapping the unblurred normalised image: denser maps
-  // (fusion demo vision IoU 0.708 -> 0.719) but the cad scene 7.1 -> 20.5 mm, which needs the
+  // (fusion demo vision IoU 0.708 -> 0.725) but the cad scene 7.1 -> 20.1 mm, which needs the
   // blurred pixel selection and depth refinement (docs/lsdslam.md, "Fifth pass").
   bool tracking_blur_maps = true;
   // Stereo only: track every frame against its rectified right image as well as its left one
