@@ -32,6 +32,13 @@
 
 namespace serdp::input {
 
+// A frame's images before decoding (InputOptions::defer_decode): what its input kind needs
+// to decode them later (file paths, encoded packets). Opaque outside the input layer.
+class EncodedFrame {
+ public:
+  virtual ~EncodedFrame() = default;
+};
+
 // One capture instant of the cameras.
 struct Frame {
   int64_t index = 0;    // left frame number in the input, 0-based (EuRoC: cam0/data.csv row)
@@ -39,8 +46,10 @@ struct Frame {
   bool stereo = false;  // right holds the partner
   int64_t right_index = -1;
   Timestamp t_right;
-  // 8-bit (see ImageMode), as recorded (distorted). Empty when InputOptions::decode is false.
+  // 8-bit (see ImageMode), as recorded (distorted). Empty when InputOptions::decode is false,
+  // or until Input::Decode when `encoded` is set (InputOptions::defer_decode).
   cv::Mat left, right;
+  std::shared_ptr<const EncodedFrame> encoded;
 };
 
 // One sonar ping as recorded.
@@ -75,7 +84,11 @@ struct InputOptions {
   bool frames = true;  // yield camera frames
   bool stereo = true;  // frames are left/right pairs; false: the left camera only (mono)
   bool decode = true;  // false: frames carry timestamps only (fast scans)
-  bool pings = true;   // yield sonar pings
+  // With decode: frames carry their encoded images (Frame::encoded), decoded by Input::Decode
+  // only for the frames a consumer takes. Kinds that cannot defer (see Input::Decode) decode
+  // at once and leave Frame::encoded empty.
+  bool defer_decode = false;
+  bool pings = true;  // yield sonar pings
   ImageMode image = ImageMode::kAsRecorded;
   void Validate() const;
   // The decoded left camera only, no pings (what calibration reads frame by frame).
@@ -120,8 +133,14 @@ class Input {
   // pings are the reader's to count (Ping::View).
   virtual int64_t corrupt_pings() const { return 0; }
   // Frames (images) that could not be read or decoded so far: skipped with a warning and
-  // counted, never the end of the stream (a job decides how many it can lose).
+  // counted, never the end of the stream (a job decides how many it can lose). With
+  // defer_decode a frame counts when Decode fails, never for a frame that is not decoded.
   virtual int64_t bad_frames() const { return 0; }
+  // Decodes a deferred frame's images into frame.left / right (a frame without `encoded` is
+  // left as it is); false when they cannot be decoded (warned, counted in bad_frames). Safe to
+  // call from another thread than Next(), one call per frame. Deferring kinds: the EuRoC / sim
+  // folders and two image folders (docs/architecture.md).
+  virtual bool Decode(Frame& frame) { return frame.encoded == nullptr; }
   // The stereo calibration the input carries: its calibration file when present, else what
   // is embedded (EuRoC sensor.yaml pair, the .mov's serdp_calibration tag).
   virtual std::optional<StereoCalibration> Calibration() const;

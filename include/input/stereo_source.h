@@ -4,6 +4,7 @@
 // (docs/stereo.md). Pings are not read.
 #include <opencv2/core.hpp>
 
+#include <atomic>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -20,11 +21,27 @@ struct StereoInputFrame {
   cv::Mat left, right;   // 8-bit grey or BGR, as recorded (distorted)
 };
 
+// A pair as read, paired but not yet decoded (for the inputs that defer decoding: image
+// folders; other kinds hand it decoded). Cheap to read, copy and drop.
+struct StereoRecord {
+  double timestamp = 0;  // seconds
+  Frame frame;
+};
+
 class StereoSource {
  public:
-  // `input` must have been opened with frames and stereo on (pings are skipped).
+  // `input` must have been opened with frames and stereo on (pings are skipped); with
+  // defer_decode (StereoOptions) pairs are decoded only by Decode.
   explicit StereoSource(std::unique_ptr<Input> input);
+  // The next pair decoded; unreadable pairs are skipped and counted (bad_frames).
   std::optional<StereoInputFrame> Next();
+  // Two steps, for a consumer that decodes only the pairs it takes (lsd_slam_cli --realtime):
+  // the next pair's record, then its images. Decode returns nullopt for an unreadable pair
+  // (warned, counted in bad_frames); a record never decoded counts nowhere. Decode may run on
+  // another thread than NextRecord, one call per record.
+  std::optional<StereoRecord> NextRecord();
+  std::optional<StereoInputFrame> Decode(const StereoRecord& record);
+  int64_t decoded() const { return decoded_.load(); }          // pairs Decode (or Next) delivered
   int64_t size() const { return input_->frame_count(); }       // pairs, -1 = unknown
   int64_t unpaired() const { return input_->unpaired(); }      // frames without a partner (skipped, counted)
   int64_t bad_frames() const { return input_->bad_frames(); }  // unreadable frames (skipped, counted)
@@ -35,9 +52,10 @@ class StereoSource {
 
  private:
   std::unique_ptr<Input> input_;
+  std::atomic<int64_t> decoded_{0};
 };
 
-// What StereoSource reads: frames as stereo pairs, as recorded, no pings.
+// What StereoSource reads: frames as stereo pairs, as recorded, no pings, decoding deferred.
 InputOptions StereoOptions();
 
 // mav0 folder (or its parent). Pairs = cam0/data.csv entries whose image exists in both

@@ -44,12 +44,19 @@ struct RecoveryInfo {
   std::string ToString() const;
 };
 
+// A video sample's encoded packet (ReaderOptions::defer_decode); valid while its reader lives.
+struct EncodedVideo;
+
 struct ReaderOptions {
   bool decode_video = true;  // false: video samples carry no image (fast scans)
   int depth = 8;             // 8 -> CV_8UC3, 16 -> CV_16UC3 (BGR)
   bool sonar = true;         // include sonar samples
   bool video = true;         // include video samples (false: sonar-only scans never read video)
   int decoder_threads = 0;   // 0 = auto
+  // With decode_video: tracks of an intra-only codec (ProRes, what our recorder writes: every
+  // frame decodes alone) hand out their packets (VideoSample::packet) for MovReader::Decode,
+  // so a consumer decodes only the frames it uses. Other codecs decode in order as before.
+  bool defer_decode = false;
   void Validate() const;
 };
 
@@ -57,7 +64,9 @@ struct VideoSample {
   int track = 0;      // index into MovReader::video_tracks()
   int64_t index = 0;  // sample number within the track
   Timestamp pts;      // file time (ns since the recording's time zero)
-  cv::Mat image;      // empty if decode_video is false
+  cv::Mat image;      // empty if decode_video is false, or until MovReader::Decode(*packet)
+  // Set when the track defers decoding (ReaderOptions::defer_decode).
+  std::shared_ptr<const EncodedVideo> packet;
 };
 
 struct SonarSample {
@@ -92,6 +101,12 @@ class MovReader {
   std::optional<Sample> Next();
   // Positions every track at its first sample with pts >= t.
   void Seek(Timestamp t);
+  // Whether video track `video` (index into video_tracks()) hands out packets: defer_decode
+  // asked and its codec intra-only.
+  bool deferred(int video) const;
+  // A deferred sample's image (as ReaderOptions::depth); empty when it does not decode (warned,
+  // counted in corrupt_frames). Safe to call from another thread than Next().
+  cv::Mat Decode(const EncodedVideo& packet);
   // Sonar payloads that could not be parsed (skipped with a warning).
   int64_t corrupt_samples() const;
   // Video samples that did not decode (so far): returned with an empty image, counted, warned

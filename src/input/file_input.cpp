@@ -79,6 +79,34 @@ std::optional<StereoCalibration> FileInput::Calibration() const {
   return std::nullopt;
 }
 
+namespace {
+struct Encoded : EncodedFrame {
+  explicit Encoded(FileFrame f) : frame(std::move(f)) {}
+  FileFrame frame;
+};
+}  // namespace
+
+bool FileInput::ReadImages(const FileFrame& f, Frame& out) {
+  try {
+    out.left = ReadImage(f.left, options_.image);
+    if (options_.stereo) out.right = ReadImage(f.right, options_.image);
+  } catch (const IoError& e) {
+    ++bad_frames_;  // one unreadable image costs its frame, not the job
+    spdlog::warn("{}: frame {} skipped: {}", what_, f.index, e.what());
+    return false;
+  }
+  return true;
+}
+
+bool FileInput::Decode(Frame& frame) {
+  if (!frame.encoded) return true;
+  const auto* e = dynamic_cast<const Encoded*>(frame.encoded.get());
+  SERDP_CHECK_ARG(e != nullptr, what_, ": Decode of a frame another input read");
+  if (!ReadImages(e->frame, frame)) return false;
+  frame.encoded.reset();
+  return true;
+}
+
 Ping FileInput::ReadPing(size_t i) {
   const euroc::PingRow& r = pings_->rows[i];
   oculus::Bytes b(static_cast<size_t>(r.size));
@@ -102,15 +130,10 @@ std::optional<Sample> FileInput::Next() {
   if (have_frame && (!have_ping || frames_[next_frame_].t_ns <= pings_->rows[next_ping_].t_ns)) {
     const FileFrame& f = frames_[next_frame_++];
     Frame out;
-    if (options_.decode) {
-      try {
-        out.left = ReadImage(f.left, options_.image);
-        if (options_.stereo) out.right = ReadImage(f.right, options_.image);
-      } catch (const IoError& e) {
-        ++bad_frames_;  // one unreadable image costs its frame, not the job
-        spdlog::warn("{}: frame {} skipped: {}", what_, f.index, e.what());
-        return Next();
-      }
+    if (options_.decode && options_.defer_decode) {
+      out.encoded = std::make_shared<const Encoded>(f);  // read when taken (Decode)
+    } else if (options_.decode && !ReadImages(f, out)) {
+      return Next();
     }
     out.index = f.index;
     out.t = Timestamp(f.t_ns);

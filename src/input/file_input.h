@@ -1,6 +1,7 @@
 #pragma once
 // An input made of image files (and, for serdp_sim data sets, the sonar ping index and its
 // raw file): what the EuRoC / sim folder kind and the two-folder input are built on.
+#include <atomic>
 #include <filesystem>
 #include <fstream>
 #include <optional>
@@ -51,17 +52,20 @@ class FileInput : public Input {
   int cameras() const override { return cameras_; }
   bool has_pings() const override { return pings_.has_value(); }
   int64_t unpaired() const override { return unpaired_; }
-  int64_t bad_frames() const override { return bad_frames_; }
+  int64_t bad_frames() const override { return bad_frames_.load(); }
+  bool Decode(Frame& frame) override;
   std::optional<StereoCalibration> Calibration() const override;
 
  private:
   Ping ReadPing(size_t i);
+  // Reads the images of `f` into `out`; false (warned, counted) when one cannot be read.
+  bool ReadImages(const FileFrame& f, Frame& out);
 
   std::string kind_, what_;
   std::vector<FileFrame> frames_;
   int cameras_;
   int64_t unpaired_;
-  int64_t bad_frames_ = 0;
+  std::atomic<int64_t> bad_frames_{0};  // Decode may run on another thread
   std::optional<Pings> pings_;
   std::filesystem::path mav0_;
   InputOptions options_;

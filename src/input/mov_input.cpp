@@ -4,6 +4,10 @@
 #include <opencv2/imgproc.hpp>
 #include <spdlog/spdlog.h>
 
+#include <atomic>
+#include <climits>
+#include <map>
+
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "input/file_input.h"
@@ -25,6 +29,7 @@ class MovInput : public Input {
     videoencoder::ReaderOptions ro;
     ro.video = options.frames;
     ro.decode_video = ro_decode_ = options.frames && options.decode;
+    ro.defer_decode = ro_decode_ && options.defer_decode;  // ProRes: decoded only when taken
     ro.sonar = options.pings;
     reader_ = std::make_unique<videoencoder::MovReader>(path, ro);
     const size_t videos = reader_->video_tracks().size();
@@ -60,7 +65,7 @@ class MovInput : public Input {
   bool has_pings() const override { return reader_->sonar_track() >= 0; }
   int64_t unpaired() const override { return pairs_.unpaired(); }
   int64_t corrupt_pings() const override { return reader_->corrupt_samples(); }
-  int64_t bad_frames() const override { return bad_frames_; }
+  int64_t bad_frames() const override { return bad_frames_.load(); }
   std::optional<int64_t> WallEpochNs() const override { return wall_epoch_ns_; }
   std::optional<StereoCalibration> Calibration() const override {
     if (fs::exists(files_.calibration)) return ReadStereoCalibration(files_.calibration);
@@ -77,7 +82,9 @@ class MovInput : public Input {
         continue;
       }
       if (auto* v = std::get_if<videoencoder::VideoSample>(&*s)) {
-        if (ro_decode_ && v->image.empty()) {  // did not decode: skipped (the reader warned), counted
+        if (v->packet) {  // deferred: the pair's packets are attached when it comes out
+          packets_[{v->track, v->index}] = std::move(v->packet);
+        } else if (ro_decode_ && v->image.empty()) {  // did not decode: skipped (the reader warned), counted
           ++bad_frames_;
           continue;
         }
@@ -87,16 +94,52 @@ class MovInput : public Input {
         pairs_.AddPing(Ping{sonar.index, sonar.pts, std::move(sonar.bytes)});
       }
     }
-    return pairs_.Pop();
+    Sample s = pairs_.Pop();
+    if (auto* f = std::get_if<Frame>(&s); f && !packets_.empty()) Attach(*f);
+    return s;
+  }
+
+  bool Decode(Frame& frame) override {
+    if (!frame.encoded) return true;
+    const auto* e = dynamic_cast<const Encoded*>(frame.encoded.get());
+    SERDP_CHECK_ARG(e != nullptr, path_.string(), ": Decode of a frame another input read");
+    cv::Mat* out[2] = {&frame.left, &frame.right};
+    for (int side = 0; side < 2; ++side) {
+      if (!e->packet[side]) continue;
+      *out[side] = Convert(reader_->Decode(*e->packet[side]));
+      if (out[side]->empty()) {  // the reader warned
+        ++bad_frames_;
+        return false;
+      }
+    }
+    frame.encoded.reset();
+    return true;
   }
 
   void Seek(Timestamp t) override {
     reader_->Seek(t);
     pairs_.Reset();
+    packets_.clear();
     ended_ = false;
   }
 
  private:
+  struct Encoded : EncodedFrame {
+    std::shared_ptr<const videoencoder::EncodedVideo> packet[2];  // left, right
+  };
+  // Moves the packets of f's frames (and of older, unpaired ones: dropped) into f.encoded.
+  void Attach(Frame& f) {
+    auto e = std::make_shared<Encoded>();
+    const int64_t index[2] = {f.index, f.stereo ? f.right_index : -1};
+    for (int side = 0; side < 2; ++side) {
+      if (index[side] < 0) continue;
+      auto it = packets_.find({side, index[side]});
+      if (it != packets_.end()) e->packet[side] = it->second;
+      packets_.erase(packets_.lower_bound({side, INT64_MIN}), packets_.upper_bound({side, index[side]}));
+    }
+    if (e->packet[0] || e->packet[1]) f.encoded = std::move(e);
+  }
+
   // The reader decodes to 8-bit BGR.
   cv::Mat Convert(cv::Mat bgr) const {
     if (bgr.empty() || options_.image != ImageMode::kGrey) return bgr;
@@ -109,7 +152,8 @@ class MovInput : public Input {
   InputOptions options_;
   std::unique_ptr<videoencoder::MovReader> reader_;
   bool ro_decode_ = false;
-  int64_t bad_frames_ = 0;
+  std::atomic<int64_t> bad_frames_{0};  // Decode may run on another thread
+  std::map<std::pair<int, int64_t>, std::shared_ptr<const videoencoder::EncodedVideo>> packets_;  // (track, index)
   int cameras_ = 0;
   int64_t frame_count_ = -1;
   std::optional<StereoCalibration> embedded_;

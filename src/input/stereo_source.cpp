@@ -13,6 +13,7 @@ InputOptions StereoOptions() {
   o.frames = true;
   o.stereo = true;
   o.pings = false;
+  o.defer_decode = true;
   return o;
 }
 
@@ -21,12 +22,25 @@ StereoSource::StereoSource(std::unique_ptr<Input> input) : input_(std::move(inpu
 }
 
 std::optional<StereoInputFrame> StereoSource::Next() {
+  while (auto r = NextRecord())
+    if (auto f = Decode(*r)) return f;
+  return std::nullopt;
+}
+
+std::optional<StereoRecord> StereoSource::NextRecord() {
   while (auto s = input_->Next()) {
     auto* f = std::get_if<Frame>(&*s);
     if (!f || !f->stereo) continue;
-    return StereoInputFrame{static_cast<double>(f->t.ns) * 1e-9, std::move(f->left), std::move(f->right)};
+    return StereoRecord{static_cast<double>(f->t.ns) * 1e-9, std::move(*f)};
   }
   return std::nullopt;
+}
+
+std::optional<StereoInputFrame> StereoSource::Decode(const StereoRecord& record) {
+  Frame f = record.frame;  // shares the encoded images; the record stays as it was
+  if (!input_->Decode(f)) return std::nullopt;
+  ++decoded_;
+  return StereoInputFrame{record.timestamp, std::move(f.left), std::move(f.right)};
 }
 
 std::unique_ptr<StereoSource> OpenEurocSource(const fs::path& dir) {

@@ -3,8 +3,10 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <cstring>
+#include <mutex>
 #include <set>
 #include <sstream>
 
@@ -76,6 +78,12 @@ int EnumValue(const E& e) {
   return v;
 }
 
+struct EncodedVideo {
+  detail::PacketPtr pkt;
+  int video = -1;  // the lane's video track
+  int64_t index = 0;
+};
+
 struct MovReader::Impl {
   struct Lane {
     int track = -1;  // index into tracks
@@ -92,6 +100,8 @@ struct MovReader::Impl {
     detail::SwsPtr sws;
     AVPixelFormat sws_fmt = AV_PIX_FMT_NONE;
     detail::FramePtr frame;
+    bool deferred = false;    // intra-only codec with defer_decode: packets handed out
+    std::mutex decode_mutex;  // the decoder of a deferred lane runs on the caller's thread
     // A lane whose decoder fails to open is dropped before it joins `lanes`: it must close its
     // demuxer itself (found by fuzz_mov: LeakSanitizer on a file with an unknown video codec).
     Lane() = default;
@@ -109,7 +119,7 @@ struct MovReader::Impl {
   std::map<std::string, std::string> metadata;
   std::vector<std::unique_ptr<Lane>> lanes;  // video lanes first (in order), then sonar
   int64_t corrupt = 0;
-  int64_t corrupt_frames = 0;
+  std::atomic<int64_t> corrupt_frames{0};
 
   AVFormatContext* OpenCtx(AVIOContext** io) {
     AVFormatContext* fmt = avformat_alloc_context();
@@ -242,6 +252,8 @@ struct MovReader::Impl {
       int ret = avcodec_open2(lane->dec.get(), codec, nullptr);
       SERDP_CHECK_THROW(ret >= 0, FormatError, path, ": cannot open decoder: ", AvErr(ret));
       lane->frame.reset(av_frame_alloc());
+      const AVCodecDescriptor* desc = avcodec_descriptor_get(st->codecpar->codec_id);
+      lane->deferred = opt.defer_decode && desc && (desc->props & AV_CODEC_PROP_INTRA_ONLY);
     }
     lanes.push_back(std::move(lane));
   }
@@ -266,12 +278,24 @@ struct MovReader::Impl {
     }
   }
 
-  cv::Mat Decode(Lane& l, AVPacket* pkt) {
+  // Decodes one packet (the lane's decode_mutex held); empty Mat, warned and counted, if it fails.
+  cv::Mat DecodeOrSkip(Lane& l, const AVPacket* pkt, int64_t index) {
+    try {
+      return Decode(l, pkt, index);
+    } catch (const FormatError& e) {
+      ++corrupt_frames;
+      spdlog::warn("{}: video frame skipped: {}", path, e.what());
+      avcodec_flush_buffers(l.dec.get());
+      return {};
+    }
+  }
+
+  cv::Mat Decode(Lane& l, const AVPacket* pkt, int64_t index) {
     int ret = avcodec_send_packet(l.dec.get(), pkt);
-    SERDP_CHECK_THROW(ret >= 0, FormatError, path, ": decoding frame ", l.next_index, " of track ",
+    SERDP_CHECK_THROW(ret >= 0, FormatError, path, ": decoding frame ", index, " of track ",
                       tracks[static_cast<size_t>(l.track)].role, " failed: ", AvErr(ret));
     ret = avcodec_receive_frame(l.dec.get(), l.frame.get());
-    SERDP_CHECK_THROW(ret >= 0, FormatError, path, ": no picture for frame ", l.next_index, " of track ",
+    SERDP_CHECK_THROW(ret >= 0, FormatError, path, ": no picture for frame ", index, " of track ",
                       tracks[static_cast<size_t>(l.track)].role, ": ", AvErr(ret));
     AVFrame* f = l.frame.get();
     const AVPixelFormat src = static_cast<AVPixelFormat>(f->format);
@@ -316,14 +340,11 @@ struct MovReader::Impl {
         v.track = best->video;
         v.index = index;
         v.pts = pts;
-        if (best->dec) {
-          try {
-            v.image = Decode(*best, pkt.get());
-          } catch (const FormatError& e) {
-            ++corrupt_frames;
-            spdlog::warn("{}: video frame skipped: {}", path, e.what());
-            avcodec_flush_buffers(best->dec.get());
-          }
+        if (best->deferred) {
+          v.packet = std::make_shared<const EncodedVideo>(EncodedVideo{std::move(pkt), best->video, index});
+        } else if (best->dec) {
+          std::lock_guard lock(best->decode_mutex);
+          v.image = DecodeOrSkip(*best, pkt.get(), index);
         }
         return v;
       }
@@ -348,7 +369,10 @@ struct MovReader::Impl {
       int ret = av_seek_frame(l->fmt, l->stream, ts, AVSEEK_FLAG_BACKWARD);
       if (ret < 0) ret = av_seek_frame(l->fmt, l->stream, ts, AVSEEK_FLAG_ANY);
       SERDP_CHECK_THROW(ret >= 0, Error, path, ": seek to ", t.seconds(), " s failed: ", AvErr(ret));
-      if (l->dec) avcodec_flush_buffers(l->dec.get());
+      if (l->dec) {
+        std::lock_guard lock(l->decode_mutex);
+        avcodec_flush_buffers(l->dec.get());
+      }
       l->head.reset();
       l->eof = false;
       // Re-derive the sample number from the index so extraction names stay stable.
@@ -385,6 +409,19 @@ const std::map<std::string, std::string>& MovReader::metadata() const { return i
 std::optional<Sample> MovReader::Next() { return impl_->Next(); }
 void MovReader::Seek(Timestamp t) { impl_->Seek(t); }
 int64_t MovReader::corrupt_samples() const { return impl_->corrupt; }
-int64_t MovReader::corrupt_frames() const { return impl_->corrupt_frames; }
+int64_t MovReader::corrupt_frames() const { return impl_->corrupt_frames.load(); }
+bool MovReader::deferred(int video) const {
+  for (const auto& l : impl_->lanes)
+    if (l->video == video) return l->deferred;
+  return false;
+}
+cv::Mat MovReader::Decode(const EncodedVideo& packet) {
+  for (const auto& l : impl_->lanes) {
+    if (l->video != packet.video || !l->deferred) continue;
+    std::lock_guard lock(l->decode_mutex);
+    return impl_->DecodeOrSkip(*l, packet.pkt.get(), packet.index);
+  }
+  throw InvalidArgument(impl_->path + ": Decode of a packet this reader did not defer");
+}
 
 }  // namespace serdp::videoencoder

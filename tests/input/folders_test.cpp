@@ -5,6 +5,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <fstream>
+#include <vector>
 
 #include "core/calibration_io.h"
 #include "core/error.h"
@@ -203,6 +204,45 @@ TEST(Folders, TwoFoldersPairByName) {
   EXPECT_NEAR(src->Next()->timestamp, 0.1, 1e-12);
   EXPECT_THROW(OpenFolderPair(d / "l", d / "missing"), IoError);
   EXPECT_THROW(OpenFolderPair(d / "l", d / "r", 0), InvalidArgument);
+}
+
+// Deferred decoding (StereoSource::NextRecord / Decode): records carry no images; only the
+// pairs decoded count, so an unreadable pair that is never decoded is not a bad frame, and one
+// that is decoded counts as before (Next() keeps skipping it).
+TEST(Folders, StereoRecordsDecodeOnlyWhenAsked) {
+  const fs::path d = test::TempDir("pair_records");
+  fs::remove_all(d);
+  fs::create_directories(d / "l");
+  fs::create_directories(d / "r");
+  for (const char* n : {"a.png", "b.png", "c.png"}) {
+    cv::imwrite((d / "l" / n).string(), Img(1));
+    cv::imwrite((d / "r" / n).string(), Img(2));
+  }
+  std::ofstream(d / "l" / "b.png") << "not a png";
+  auto src = OpenFolderPairSource(d / "l", d / "r", 10.0);
+  std::vector<StereoRecord> recs;
+  while (auto r = src->NextRecord()) recs.push_back(*r);
+  ASSERT_EQ(recs.size(), 3u);
+  for (const auto& r : recs) EXPECT_TRUE(r.frame.left.empty() && r.frame.encoded);
+  EXPECT_EQ(src->decoded(), 0);
+  EXPECT_EQ(src->bad_frames(), 0);  // b is unreadable, but read as a record only
+  auto c = src->Decode(recs[2]);
+  ASSERT_TRUE(c);
+  EXPECT_NEAR(c->timestamp, 0.2, 1e-12);
+  EXPECT_EQ(c->left.at<uint8_t>(0, 0), 1);
+  EXPECT_EQ(c->right.at<uint8_t>(0, 0), 2);
+  EXPECT_TRUE(recs[2].frame.encoded);  // the record is unchanged: it can be decoded again
+  EXPECT_EQ(src->decoded(), 1);
+  EXPECT_EQ(src->bad_frames(), 0);
+  EXPECT_FALSE(src->Decode(recs[1]));  // taken and unreadable: counted as before
+  EXPECT_EQ(src->bad_frames(), 1);
+  EXPECT_EQ(src->decoded(), 1);
+  auto again = OpenFolderPairSource(d / "l", d / "r", 10.0);  // Next(): b skipped and counted
+  EXPECT_DOUBLE_EQ(again->Next()->timestamp, 0.0);
+  EXPECT_NEAR(again->Next()->timestamp, 0.2, 1e-12);
+  EXPECT_FALSE(again->Next());
+  EXPECT_EQ(again->bad_frames(), 1);
+  EXPECT_EQ(again->decoded(), 2);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <sstream>
+#include <vector>
 
 #include "core/calibration_io.h"
 #include "core/error.h"
@@ -160,6 +161,36 @@ TEST(Mov, MonoScanAndCalibration) {
   EXPECT_NEAR(OpenMovSource(path)->Calibration()->Baseline(), 0.2, 1e-12);
   EXPECT_EQ(OpenStereoSource(path)->size(), 9);
   EXPECT_THROW(OpenMovSource(dir / "missing.mov"), IoError);
+}
+
+// Our recorder writes ProRes, an intra-only codec: each frame decodes alone, so the stereo
+// source hands out undecoded records and decodes only those asked for, in any order (pairs
+// skipped by lsd_slam_cli --realtime cost no decode). Pairing and counts are those of Next().
+TEST(Mov, ProResPairsDecodeOnlyWhenAsked) {
+  const auto path = test::TempDir() / "deferred.mov";
+  const Written w = Write(path, 12, [](int i) { return i == 4 ? 9'000'000 : 300'000; });
+  auto src = OpenMovSource(path);
+  std::vector<StereoRecord> recs;
+  while (auto r = src->NextRecord()) recs.push_back(*r);
+  ASSERT_EQ(recs.size(), 11u);  // frame 4's right is 9 ms late: unpaired, as with Next()
+  EXPECT_EQ(src->unpaired(), 2);
+  for (const auto& r : recs) EXPECT_TRUE(r.frame.left.empty() && r.frame.encoded);
+  EXPECT_EQ(src->decoded(), 0);
+  for (size_t k : {9u, 2u}) {  // out of order, most never decoded
+    auto f = src->Decode(recs[k]);
+    ASSERT_TRUE(f);
+    const auto i = static_cast<size_t>(recs[k].frame.index);
+    EXPECT_NEAR(f->timestamp, static_cast<double>(w.left_t[i] - kStart) * 1e-9, 1e-4);
+    EXPECT_GE(Psnr(f->left, w.left[i]), 40.0);
+    EXPECT_EQ(f->right.size(), f->left.size());
+  }
+  EXPECT_EQ(src->decoded(), 2);
+  EXPECT_EQ(src->bad_frames(), 0);
+  auto all = OpenMovSource(path);  // Next() decodes every pair, as before
+  int pairs = 0;
+  while (auto f = all->Next()) pairs += f->left.empty() ? 0 : 1;
+  EXPECT_EQ(pairs, 11);
+  EXPECT_EQ(all->decoded(), 11);
 }
 
 }  // namespace

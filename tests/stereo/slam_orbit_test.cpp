@@ -78,6 +78,9 @@ TEST(StereoSlam, SimulatedOrbitRealtimeCli) {
   // Real-time drops are allowed (counted): every pair read is either taken or dropped.
   const double processed = JsonNumber(js, "frames_processed");
   EXPECT_EQ(processed + dropped, frames);
+  // Only the pairs taken are decoded (plus a prefetch guess the pacing then skipped, counted).
+  EXPECT_EQ(JsonNumber(js, "pairs_decoded") - JsonNumber(js, "pairs_decoded_unused"), processed);
+  EXPECT_LE(JsonNumber(js, "pairs_decoded_unused"), dropped);
   const Trajectory traj = ReadTumTrajectory(out / "trajectory.tum");
   EXPECT_EQ(static_cast<double>(traj.size()) + dropped + JsonNumber(js, "tracking_losses"), frames);
   // Tracking latency of the taken frames (item 7): present and ordered.

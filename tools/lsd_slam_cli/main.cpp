@@ -16,13 +16,13 @@
 #include "common/signals.h"
 #include "common/topic_flags.h"
 #include "core/calibration_io.h"
+#include "core/decode_ahead.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
 #include "core/output.h"
 #include "core/progress.h"
-#include "core/read_ahead.h"
 #include "core/trajectory.h"
 #include "core/yaml.h"
 #include "eval/report.h"
@@ -173,33 +173,49 @@ int Run(int argc, char** argv) {
   const auto view = station::StartSlamView(a.ui, a.ui_token, a.input.empty() ? a.left : a.input);
   if (view) std::fprintf(stderr, "lsd_slam_cli: station: open %s\n", view->url().c_str());
   station::SlamProgress sp{0, total, 0, 0, 0};
-  // Decoding runs ahead on its own thread (as a camera delivers decoded frames), never past
-  // --max-frames (the source's unpaired / unreadable counts are those of the pairs used).
-  ReadAhead<input::StereoInputFrame> reader([&] { return source->Next(); }, 4, a.max_frames);
+  // Records (paths, packets) are read ahead on their own thread, never past --max-frames (the
+  // source's unpaired / unreadable counts are those of the pairs used). Offline every pair is
+  // decoded there in order; in real time only the pair the loop expects to take next is, and
+  // a pair skipped as stale is never decoded (as a camera delivers only the frames taken).
+  using Reader = DecodeAhead<input::StereoRecord, input::StereoInputFrame>;
+  Reader reader([&] { return source->NextRecord(); }, [&](const input::StereoRecord& r) { return source->Decode(r); },
+                8, a.max_frames, a.realtime ? Reader::Mode::kOnRequest : Reader::Mode::kAll);
   const auto wall0 = Clock::now();
   bool interrupted = false;
+  double busy_s = 0;  // the last frame's processing time: when the loop will want the next pair
   while (a.max_frames == 0 || read < a.max_frames) {
     if ((interrupted = signals.interrupted())) break;
-    auto f = reader.Next();
-    if (!f) break;
-    ++read;
-    if (std::isnan(first_t)) first_t = f->timestamp;
-    if (!std::isnan(prev_t)) period = f->timestamp - prev_t;
-    prev_t = last_t = f->timestamp;
+    const input::StereoRecord* r = reader.Front();
+    if (!r) break;
+    const double t = r->timestamp;
     if (a.realtime) {
-      const PaceVerdict pace = PaceFrame(wall0, f->timestamp - first_t, period, processed == 0, signals.token());
-      // Behind by more than a frame period, with a newer pair (due too) decoded: skipped, counted.
-      // The newest pair is always taken: decoding that lags under load is playback's cost, not
-      // the camera's, and skipping every pair it delivers late would take none.
+      const double t0 = std::isnan(first_t) ? t : first_t;
+      const PaceVerdict pace =
+          PaceFrame(wall0, t - t0, std::isnan(prev_t) ? 0 : t - prev_t, processed == 0, signals.token());
+      // Behind by more than a frame period, with a newer pair read: skipped undecoded, counted.
+      // The newest pair is always taken, however late.
       if (pace == PaceVerdict::kStale && reader.ready() > 0) {
-        ++dropped;
+        reader.Skip();
+        ++read, ++dropped;
+        if (std::isnan(first_t)) first_t = t;
+        if (!std::isnan(prev_t)) period = t - prev_t;
+        prev_t = last_t = t;
         slam.NoteSkippedFrames(1);  // the health's frame-gap rule judges the next pose
         bar.Update(read);
         continue;
       }
       if (pace == PaceVerdict::kStopped) continue;  // stopped while waiting: the loop ends
     }
+    auto f = reader.Take();
+    if (!f) continue;  // unreadable: warned and counted by the source, not a frame read
+    ++read;
+    if (std::isnan(first_t)) first_t = f->timestamp;
+    if (!std::isnan(prev_t)) period = f->timestamp - prev_t;
+    prev_t = last_t = f->timestamp;
+    const auto taken = Clock::now();
+    if (a.realtime) reader.Prefetch(first_t + std::chrono::duration<double>(taken - wall0).count() + busy_s);
     slam.ProcessFrame(f->timestamp, f->left, f->right);
+    busy_s = std::chrono::duration<double>(Clock::now() - taken).count();
     ++processed;
     bar.Update(read);
     sp = {read, total, processed, dropped, f->timestamp - first_t};
@@ -210,6 +226,7 @@ int Run(int argc, char** argv) {
   if (view) view->Finish(slam, {read, total, processed, dropped, sp.t});
   bar.Finish();
   const double wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
+  const Reader::Stats ds = reader.stats();
   const int64_t bad = source->bad_frames();  // skipped, counted; the run fails when they are the majority
   if (bad > processed && !interrupted)
     throw InvalidData(source->Describe() + ": " + std::to_string(bad) + " of " + std::to_string(bad + read) +
@@ -245,7 +262,8 @@ int Run(int argc, char** argv) {
      << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
      << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
      << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
-     << ",\n  \"frames_unreadable\": " << bad << ",\n  \"trajectory_poses\": " << traj.size()
+     << ",\n  \"frames_unreadable\": " << bad << ",\n  \"pairs_decoded\": " << ds.decoded
+     << ",\n  \"pairs_decoded_unused\": " << ds.unused << ",\n  \"trajectory_poses\": " << traj.size()
      << ",\n  \"keyframes\": " << kfs.size() << ",\n  " << slam.StatsJson(health)
      << ",\n  \"wall_s\": " << JsonNumber(wall_s) << ",\n  \"sequence_s\": " << JsonNumber(duration)
      << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
