@@ -14,6 +14,7 @@
 // `read` is rethrown from Front() after the records read before it; one in `decode` from Take().
 #include <pthread.h>
 
+#include <chrono>
 #include <condition_variable>
 #include <cstdint>
 #include <deque>
@@ -97,6 +98,16 @@ class DecodeAhead {
     request_ = t;
     changed_.notify_all();
   }
+  // True when the front record is not decoded while the one behind it is (or is being decoded
+  // ahead) and comes up at `t` plus a decode's mean wall time at the latest: a real-time
+  // consumer then skips the front and waits for that one, fresher and sooner than decoding
+  // the front would be.
+  bool NextDecodedBy(double t) const {
+    std::lock_guard lock(mutex_);
+    if (entries_.size() < 2 || entries_[0].state != State::kEncoded) return false;
+    const Entry& next = entries_[1];
+    return (next.state == State::kDecoding || next.state == State::kDecoded) && next.record.timestamp <= t + decode_s_;
+  }
   Stats stats() const {
     std::lock_guard lock(mutex_);
     return stats_;
@@ -144,12 +155,15 @@ class DecodeAhead {
   void DecodeEntry(Entry& e, bool ahead) {
     std::optional<Item> item;
     std::exception_ptr error;
+    const auto start = std::chrono::steady_clock::now();
     try {
       item = decode_(e.record);
     } catch (...) {
       error = std::current_exception();
     }
+    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::lock_guard lock(mutex_);
+    decode_s_ = stats_.decoded == 0 ? took : 0.8 * decode_s_ + 0.2 * took;
     ++stats_.decoded;
     if (ahead) ++stats_.ahead;
     if (!item) ++stats_.failed;
@@ -159,7 +173,7 @@ class DecodeAhead {
     changed_.notify_all();
   }
   // Records that decode (or may) reached the limit; failed ones make room for more.
-  bool LimitReached() const { return limit_ > 0 && read_ - stats_.failed >= limit_; }
+  bool LimitReached() const { return limit_ > 0 && records_ - stats_.failed >= limit_; }
   bool CanRead() const { return !ended_ && entries_.size() < depth_ && !LimitReached(); }
   // The entry the reader thread should decode now, or nullptr.
   Entry* Candidate() {
@@ -193,8 +207,8 @@ class DecodeAhead {
         }
         lock.lock();
         if (r) {
-          entries_.push_back(Entry{std::move(*r)});
-          ++read_;
+          entries_.push_back(Entry{std::move(*r), State::kEncoded, std::nullopt, nullptr});
+          ++records_;
         } else {
           ended_ = true;
           error_ = error;
@@ -230,7 +244,8 @@ class DecodeAhead {
   // kOnRequest starts with a request for the oldest record (the first one is always taken).
   std::optional<double> request_ = -std::numeric_limits<double>::infinity();
   Stats stats_;
-  int64_t read_ = 0;
+  int64_t records_ = 0;  // records read
+  double decode_s_ = 0;  // wall time of a decode, running mean
   bool ended_ = false, stop_ = false;
   std::exception_ptr error_;
   std::thread thread_;

@@ -23,6 +23,7 @@ struct Rec {
 
 // A source of `n` records 0.1 s apart; decode fails for the ids in `bad`, records what it decoded.
 struct Source {
+  explicit Source(int count, std::set<int> undecodable = {}) : n(count), bad(std::move(undecodable)) {}
   int n = 0, next = 0;
   std::set<int> bad;
   std::mutex m;
@@ -59,7 +60,7 @@ Reader Make(Source& s, Reader::Mode mode, int64_t limit = 0, size_t depth = 8) {
 }
 
 TEST(DecodeAhead, OfflineDecodesEveryRecordInOrder) {
-  Source s{.n = 20};
+  Source s(20);
   auto r = Make(s, Reader::Mode::kAll, 0, 3);
   for (int i = 0; i < 20; ++i) {
     ASSERT_NE(r.Front(), nullptr);
@@ -75,7 +76,7 @@ TEST(DecodeAhead, OfflineDecodesEveryRecordInOrder) {
 // The real-time case: the consumer skips records 1-5 and 7-8 and takes 0, 6 and 9. Only the
 // taken ones are decoded, whether prefetched (the request names them) or on demand.
 TEST(DecodeAhead, SkippedRecordsAreNeverDecoded) {
-  Source s{.n = 10};
+  Source s(10);
   auto r = Make(s, Reader::Mode::kOnRequest);
   EXPECT_EQ(r.Take(), 0);  // the first record is requested from the start
   r.Prefetch(0.65);        // the consumer expects to want the record at 0.6 s next
@@ -99,7 +100,7 @@ TEST(DecodeAhead, SkippedRecordsAreNeverDecoded) {
 // A request is answered with the newest record at or before its time (here 4 of 0-9 at 0.45 s),
 // decoded ahead on the reader thread; a guess that the consumer then skips is counted unused.
 TEST(DecodeAhead, PrefetchDecodesTheNewestDueRecordAhead) {
-  Source s{.n = 10};
+  Source s(10);
   auto r = Make(s, Reader::Mode::kOnRequest);
   EXPECT_EQ(r.Take(), 0);
   r.Prefetch(0.45);
@@ -117,7 +118,7 @@ TEST(DecodeAhead, PrefetchDecodesTheNewestDueRecordAhead) {
 // further than that.
 TEST(DecodeAhead, UndecodableRecordsAreSkippedAndTheLimitCountsTheRest) {
   for (auto mode : {Reader::Mode::kAll, Reader::Mode::kOnRequest}) {
-    Source s{.n = 10, .bad = {1}};
+    Source s(10, {1});
     {
       auto r = Make(s, mode, 3);
       EXPECT_EQ(r.Take(), 0);

@@ -192,9 +192,11 @@ int Run(int argc, char** argv) {
       const double t0 = std::isnan(first_t) ? t : first_t;
       const PaceVerdict pace =
           PaceFrame(wall0, t - t0, std::isnan(prev_t) ? 0 : t - prev_t, processed == 0, signals.token());
-      // Behind by more than a frame period, with a newer pair read: skipped undecoded, counted.
-      // The newest pair is always taken, however late.
-      if (pace == PaceVerdict::kStale && reader.ready() > 0) {
+      // Behind by more than a frame period, with a newer pair read, or the next pair decoded
+      // and due before this one would be: skipped undecoded, counted. The newest is always taken.
+      const double now_t = t0 + std::chrono::duration<double>(Clock::now() - wall0).count();
+      if ((pace == PaceVerdict::kStale && reader.ready() > 0) ||
+          (pace == PaceVerdict::kDue && processed > 0 && reader.NextDecodedBy(now_t))) {
         reader.Skip();
         ++read, ++dropped;
         if (std::isnan(first_t)) first_t = t;
@@ -263,9 +265,10 @@ int Run(int argc, char** argv) {
      << "},\n  \"frames\": " << read << ",\n  \"frames_processed\": " << processed
      << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
      << ",\n  \"frames_unreadable\": " << bad << ",\n  \"pairs_decoded\": " << ds.decoded
-     << ",\n  \"pairs_decoded_unused\": " << ds.unused << ",\n  \"trajectory_poses\": " << traj.size()
-     << ",\n  \"keyframes\": " << kfs.size() << ",\n  " << slam.StatsJson(health)
-     << ",\n  \"wall_s\": " << JsonNumber(wall_s) << ",\n  \"sequence_s\": " << JsonNumber(duration)
+     << ",\n  \"pairs_decoded_ahead\": " << ds.ahead << ",\n  \"pairs_decoded_unused\": " << ds.unused
+     << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size() << ",\n  "
+     << slam.StatsJson(health) << ",\n  \"wall_s\": " << JsonNumber(wall_s)
+     << ",\n  \"sequence_s\": " << JsonNumber(duration)
      << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
