@@ -38,6 +38,7 @@ class DecodeAhead {
     int64_t ahead = 0;    // of those, on the reader thread
     int64_t unused = 0;   // decoded ahead, then skipped (the only wasted decodes)
     int64_t failed = 0;   // decode returned nullopt
+    double wait_s = 0;    // the consumer's time in Skip/Take waiting for a decode ahead
   };
 
   DecodeAhead(std::function<std::optional<Record>()> read, std::function<std::optional<Item>(const Record&)> decode,
@@ -66,7 +67,7 @@ class DecodeAhead {
     std::unique_lock lock(mutex_);
     Entry* e = WaitFront(lock);
     if (!e) return;
-    changed_.wait(lock, [&] { return e->state != State::kDecoding; });
+    WaitDecoded(lock, *e);
     if (e->state == State::kDecoded) ++stats_.unused;
     Pop();
   }
@@ -76,7 +77,7 @@ class DecodeAhead {
     std::unique_lock lock(mutex_);
     Entry* e = WaitFront(lock);
     if (!e) return std::nullopt;
-    changed_.wait(lock, [&] { return e->state != State::kDecoding; });
+    WaitDecoded(lock, *e);
     if (e->state == State::kEncoded) {
       e->state = State::kDecoding;  // claimed: the reader thread leaves it alone
       lock.unlock();
@@ -108,6 +109,15 @@ class DecodeAhead {
     const Entry& next = entries_[1];
     return (next.state == State::kDecoding || next.state == State::kDecoded) && next.record.timestamp <= t + decode_s_;
   }
+  // True when the front record is decoded (or being decoded ahead) and no record behind it is:
+  // a real-time consumer may take it a little late rather than decode a newer one itself.
+  bool FrontIsNewestDecoded() const {
+    std::lock_guard lock(mutex_);
+    if (entries_.empty() || !Decoded(entries_[0])) return false;
+    for (size_t i = 1; i < entries_.size(); ++i)
+      if (Decoded(entries_[i])) return false;
+    return true;
+  }
   Stats stats() const {
     std::lock_guard lock(mutex_);
     return stats_;
@@ -131,6 +141,13 @@ class DecodeAhead {
     std::exception_ptr error;
   };
 
+  void WaitDecoded(std::unique_lock<std::mutex>& lock, Entry& e) {
+    if (e.state != State::kDecoding) return;
+    const auto start = std::chrono::steady_clock::now();
+    changed_.wait(lock, [&] { return e.state != State::kDecoding; });
+    stats_.wait_s += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  }
+  static bool Decoded(const Entry& e) { return e.state == State::kDecoding || e.state == State::kDecoded; }
   // Front entry, moving past records that failed to decode ahead; nullptr at the end.
   Entry* WaitFront(std::unique_lock<std::mutex>& lock) {
     for (;;) {

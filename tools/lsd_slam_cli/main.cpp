@@ -193,9 +193,11 @@ int Run(int argc, char** argv) {
       const PaceVerdict pace =
           PaceFrame(wall0, t - t0, std::isnan(prev_t) ? 0 : t - prev_t, processed == 0, signals.token());
       // Behind by more than a frame period, with a newer pair read, or the next pair decoded
-      // and due before this one would be: skipped undecoded, counted. The newest is always taken.
+      // and due before this one would be: skipped undecoded, counted. The newest is always
+      // taken, and the one decoded ahead when it is at most two periods late.
       const double now_t = t0 + std::chrono::duration<double>(Clock::now() - wall0).count();
-      if ((pace == PaceVerdict::kStale && reader.ready() > 0) ||
+      const bool late_ok = now_t - t <= 2 * (t - prev_t) && reader.FrontIsNewestDecoded();
+      if ((pace == PaceVerdict::kStale && reader.ready() > 0 && !late_ok) ||
           (pace == PaceVerdict::kDue && processed > 0 && reader.NextDecodedBy(now_t))) {
         reader.Skip();
         ++read, ++dropped;
@@ -266,9 +268,9 @@ int Run(int argc, char** argv) {
      << ",\n  \"frames_dropped\": " << dropped << ",\n  \"frames_unpaired\": " << source->unpaired()
      << ",\n  \"frames_unreadable\": " << bad << ",\n  \"pairs_decoded\": " << ds.decoded
      << ",\n  \"pairs_decoded_ahead\": " << ds.ahead << ",\n  \"pairs_decoded_unused\": " << ds.unused
-     << ",\n  \"trajectory_poses\": " << traj.size() << ",\n  \"keyframes\": " << kfs.size() << ",\n  "
-     << slam.StatsJson(health) << ",\n  \"wall_s\": " << JsonNumber(wall_s)
-     << ",\n  \"sequence_s\": " << JsonNumber(duration)
+     << ",\n  \"pairs_wait_ms\": " << JsonNumber(1e3 * ds.wait_s) << ",\n  \"trajectory_poses\": " << traj.size()
+     << ",\n  \"keyframes\": " << kfs.size() << ",\n  " << slam.StatsJson(health)
+     << ",\n  \"wall_s\": " << JsonNumber(wall_s) << ",\n  \"sequence_s\": " << JsonNumber(duration)
      << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
   std::string summary;
