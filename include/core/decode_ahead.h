@@ -99,16 +99,6 @@ class DecodeAhead {
     request_ = t;
     changed_.notify_all();
   }
-  // True when the front record is not decoded while the one behind it is (or is being decoded
-  // ahead) and comes up at `t` plus a decode's mean wall time at the latest: a real-time
-  // consumer then skips the front and waits for that one, fresher and sooner than decoding
-  // the front would be.
-  bool NextDecodedBy(double t) const {
-    std::lock_guard lock(mutex_);
-    if (entries_.size() < 2 || entries_[0].state != State::kEncoded) return false;
-    const Entry& next = entries_[1];
-    return (next.state == State::kDecoding || next.state == State::kDecoded) && next.record.timestamp <= t + decode_s_;
-  }
   // True when the front record is decoded (or being decoded ahead) and no record behind it is:
   // a real-time consumer may take it a little late rather than decode a newer one itself.
   bool FrontIsNewestDecoded() const {
@@ -172,15 +162,12 @@ class DecodeAhead {
   void DecodeEntry(Entry& e, bool ahead) {
     std::optional<Item> item;
     std::exception_ptr error;
-    const auto start = std::chrono::steady_clock::now();
     try {
       item = decode_(e.record);
     } catch (...) {
       error = std::current_exception();
     }
-    const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     std::lock_guard lock(mutex_);
-    decode_s_ = stats_.decoded == 0 ? took : 0.8 * decode_s_ + 0.2 * took;
     ++stats_.decoded;
     if (ahead) ++stats_.ahead;
     if (!item) ++stats_.failed;
@@ -262,7 +249,6 @@ class DecodeAhead {
   std::optional<double> request_ = -std::numeric_limits<double>::infinity();
   Stats stats_;
   int64_t records_ = 0;  // records read
-  double decode_s_ = 0;  // wall time of a decode, running mean
   bool ended_ = false, stop_ = false;
   std::exception_ptr error_;
   std::thread thread_;

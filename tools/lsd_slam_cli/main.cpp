@@ -192,13 +192,11 @@ int Run(int argc, char** argv) {
       const double t0 = std::isnan(first_t) ? t : first_t;
       const PaceVerdict pace =
           PaceFrame(wall0, t - t0, std::isnan(prev_t) ? 0 : t - prev_t, processed == 0, signals.token());
-      // Behind by more than a frame period, with a newer pair read, or the next pair decoded
-      // and due before this one would be: skipped undecoded, counted. The newest is always
-      // taken, and the one decoded ahead when it is at most two periods late.
+      // Behind by more than a frame period, with a newer pair read: skipped undecoded, counted.
+      // The newest is always taken, and the one decoded ahead when at most two periods late.
       const double now_t = t0 + std::chrono::duration<double>(Clock::now() - wall0).count();
       const bool late_ok = now_t - t <= 2 * (t - prev_t) && reader.FrontIsNewestDecoded();
-      if ((pace == PaceVerdict::kStale && reader.ready() > 0 && !late_ok) ||
-          (pace == PaceVerdict::kDue && processed > 0 && reader.NextDecodedBy(now_t))) {
+      if (pace == PaceVerdict::kStale && reader.ready() > 0 && !late_ok) {
         reader.Skip();
         ++read, ++dropped;
         if (std::isnan(first_t)) first_t = t;
