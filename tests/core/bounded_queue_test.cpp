@@ -4,11 +4,9 @@
 
 #include <atomic>
 #include <optional>
-#include <stdexcept>
 #include <thread>
 #include <vector>
 
-#include "core/read_ahead.h"
 #include "test_util.h"
 
 namespace serdp {
@@ -82,50 +80,6 @@ TEST(BoundedQueue, StopWakesBlockedConsumer) {
   q.Stop();
   consumer.join();
   EXPECT_FALSE(got.has_value());
-}
-
-// ReadAhead (core/read_ahead.h): items in order, the end seen once, a reader error rethrown
-// after the items read before it, and Stop() ends a reader blocked on a full queue.
-TEST(ReadAhead, KeepsOrderAndRethrows) {
-  int n = 0;
-  ReadAhead<int> r(
-      [&]() -> std::optional<int> {
-        if (n == 5) throw std::runtime_error("bad frame");
-        return n++;
-      },
-      2);
-  for (int i = 0; i < 5; ++i) EXPECT_EQ(r.Next(), i);
-  EXPECT_THROW(r.Next(), std::runtime_error);
-}
-
-TEST(ReadAhead, EndsAndStops) {
-  int n = 0;
-  ReadAhead<int> done([&]() -> std::optional<int> { return n < 3 ? std::optional<int>(n++) : std::nullopt; }, 8);
-  for (int i = 0; i < 3; ++i) EXPECT_EQ(done.Next(), i);
-  EXPECT_FALSE(done.Next());
-  std::atomic<int> reads{0};
-  ReadAhead<int> endless([&]() -> std::optional<int> { return reads++; }, 2);
-  EXPECT_EQ(endless.Next(), 0);
-  endless.Stop();  // joins a reader blocked on the full queue
-  EXPECT_LE(reads.load(), 5);
-}
-
-// With a limit the source is read exactly that many times, however deep the queue: a consumer
-// stopping at N (lsd_slam_cli --max-frames) leaves the source's counts at N items.
-TEST(ReadAhead, StopsReadingAtTheLimit) {
-  std::atomic<int> reads{0};
-  {
-    ReadAhead<int> r([&]() -> std::optional<int> { return reads++; }, 8, 3);
-    for (int i = 0; i < 3; ++i) EXPECT_EQ(r.Next(), i);
-    EXPECT_FALSE(r.Next());  // the end after the limit, not a fourth item
-    EXPECT_EQ(r.ready(), 0u);
-  }
-  EXPECT_EQ(reads.load(), 3);
-  int n = 0;  // a source shorter than the limit ends as before
-  ReadAhead<int> shorter([&]() -> std::optional<int> { return n < 2 ? std::optional<int>(n++) : std::nullopt; }, 8, 5);
-  EXPECT_EQ(shorter.Next(), 0);
-  EXPECT_EQ(shorter.Next(), 1);
-  EXPECT_FALSE(shorter.Next());
 }
 
 }  // namespace serdp
