@@ -24,6 +24,10 @@ struct ScaleCheckOptions {
   // leading edge). Measured on the sim tank, correct calibration: 1.0 (the peak) gives a median
   // ratio of 1.052, 0.5 1.010, 0.25 1.005.
   double edge_fraction = 0.25;
+  // A group's map range is its k-th nearest map point, not the nearest: a lone point in front
+  // of the surface (depth noise of a dense map) must not set it. Demo orbit with dense keyframe
+  // maps: k 1 gives a median ratio of 1.046 (a false warning), k 3 see docs/fusion.md.
+  int map_rank = 3;
   int min_groups = 100;          // fewer comparisons than this: no verdict
   double warn_deviation = 0.03;  // |median - 1| above this: warn
   size_t max_map_points = 60000;

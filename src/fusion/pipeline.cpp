@@ -242,6 +242,10 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   } else {
     lsdslam::stereo::StereoSlamOptions so;
     so.slam.threaded = false;  // deterministic, and no frame dropped
+    // The keyframe maps are the vision input here: the tracking blur stays out of the mapping,
+    // which keeps them dense (demo vision IoU 0.708 -> 0.725, fused 0.700 -> 0.723; the stereo
+    // default keeps it in the maps for the flat-shaded cad scene, docs/lsdslam.md "Fifth pass").
+    so.tracking_blur_maps = false;
     lsdslam::stereo::StereoSlam slam(*calib, so);
     while (auto f = src->Next()) {
       if (options.max_frames > 0 && st.frames >= options.max_frames) break;

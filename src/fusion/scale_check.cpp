@@ -38,6 +38,7 @@ void ScaleCheckOptions::Validate() const {
   SERDP_CHECK_ARG(min_groups >= 1, "ScaleCheckOptions.min_groups must be >= 1");
   SERDP_CHECK_ARG(std::isfinite(warn_deviation) && warn_deviation > 0, "ScaleCheckOptions.warn_deviation must be > 0");
   SERDP_CHECK_ARG(max_map_points >= 1, "ScaleCheckOptions.max_map_points must be >= 1");
+  SERDP_CHECK_ARG(map_rank >= 1, "ScaleCheckOptions.map_rank must be >= 1");
 }
 
 std::string ScaleCheck::Json() const {
@@ -75,7 +76,9 @@ void SonarScaleCheck::AddPing(const Eigen::Isometry3d& world_from_sonar, const o
   const double max_range = img.range_start + img.n_ranges * img.range_resolution;
   const double half_beam = 0.5 * (img.bearings.back() - img.bearings.front()) / (img.n_beams - 1);
   const int n_groups = (img.n_beams + opt_.beams_per_group - 1) / opt_.beams_per_group;
-  std::vector<double> map_min(static_cast<size_t>(n_groups), std::numeric_limits<double>::infinity());
+  // Per group the map_rank nearest ranges, ascending (the last is the group's map range).
+  const size_t k = static_cast<size_t>(opt_.map_rank);
+  std::vector<double> nearest(static_cast<size_t>(n_groups) * k, std::numeric_limits<double>::infinity());
   const Eigen::Isometry3f sonar_from_world = world_from_sonar.inverse().cast<float>();
   for (const auto& p : points_) {
     const Eigen::Vector3f q = sonar_from_world * p;
@@ -85,13 +88,17 @@ void SonarScaleCheck::AddPing(const Eigen::Isometry3d& world_from_sonar, const o
     const auto it = std::lower_bound(img.bearings.begin(), img.bearings.end(), s.bearing);
     int b = static_cast<int>(it - img.bearings.begin());
     if (b == img.n_beams || (b > 0 && s.bearing - img.bearings[b - 1] < img.bearings[b] - s.bearing)) --b;
-    double& m = map_min[static_cast<size_t>(b / opt_.beams_per_group)];
-    m = std::min(m, s.range);
+    double* g = &nearest[static_cast<size_t>(b / opt_.beams_per_group) * k];
+    if (s.range >= g[k - 1]) continue;
+    size_t i = k - 1;
+    for (; i > 0 && g[i - 1] > s.range; --i) g[i] = g[i - 1];
+    g[i] = s.range;
   }
   const int min_bin = static_cast<int>(std::ceil((opt_.min_range - img.range_start) / img.range_resolution));
   bool any = false;
   for (int g = 0; g < n_groups; ++g) {
-    if (!std::isfinite(map_min[static_cast<size_t>(g)])) continue;
+    const double map_range = nearest[static_cast<size_t>(g) * k + k - 1];
+    if (!std::isfinite(map_range)) continue;
     double sonar = std::numeric_limits<double>::infinity();
     for (int b = g * opt_.beams_per_group; b < std::min(img.n_beams, (g + 1) * opt_.beams_per_group); ++b) {
       const int r = LeadingEdge(img, det, b, min_bin, opt_.edge_fraction);
@@ -99,7 +106,7 @@ void SonarScaleCheck::AddPing(const Eigen::Isometry3d& world_from_sonar, const o
       sonar = std::min(sonar, img.range_start + (r + 0.5) * img.range_resolution);
     }
     if (!std::isfinite(sonar)) continue;
-    ratios_.push_back(sonar / map_min[static_cast<size_t>(g)]);
+    ratios_.push_back(sonar / map_range);
     any = true;
   }
   pings_ += any ? 1 : 0;
