@@ -44,7 +44,7 @@ TEST(ScaleCheck, RightCalibrationPasses) {
   const ScaleCheck c = RunCheck(std::nullopt);
   std::printf("right calibration: ratio %.4f (%.4f .. %.4f), %lld groups in %lld pings\n", c.ratio_median, c.ratio_q25,
               c.ratio_q75, static_cast<long long>(c.groups), static_cast<long long>(c.pings));
-  // Measured: 1.0052 (1.0000 .. 1.0112), 3709 groups in 60 pings.
+  // Measured: 0.9929 (0.9890 .. 0.9967), 3718 groups in 60 pings (map_rank 3, dense maps).
   EXPECT_GT(c.groups, 1000);
   EXPECT_GT(c.pings, 50);
   EXPECT_TRUE(c.valid);
@@ -57,7 +57,7 @@ TEST(ScaleCheck, RightCalibrationPasses) {
 TEST(ScaleCheck, CatchesWrongBaseline) {
   const ScaleCheck c = RunCheck(Distorted("baseline", 1.10, 1.0));
   std::printf("baseline x1.10: ratio %.4f (%.4f .. %.4f)\n", c.ratio_median, c.ratio_q25, c.ratio_q75);
-  // Measured: 0.9024 (0.8978 .. 0.9072); 1 / 1.1 = 0.909.
+  // Measured: 0.8939 (0.8907 .. 0.8973); 1 / 1.1 = 0.909.
   EXPECT_TRUE(c.valid);
   EXPECT_FALSE(c.ok);
   EXPECT_NEAR(c.ratio_median, 1 / 1.10, 0.02);
@@ -68,7 +68,7 @@ TEST(ScaleCheck, CatchesWrongBaseline) {
 TEST(ScaleCheck, CatchesWrongFocalLength) {
   const ScaleCheck c = RunCheck(Distorted("focal", 1.0, 290.0 / 272.0));
   std::printf("focal x1.066: ratio %.4f (%.4f .. %.4f)\n", c.ratio_median, c.ratio_q25, c.ratio_q75);
-  // Measured: 0.9527 (0.9474 .. 0.9586).
+  // Measured: 0.9405 (0.9365 .. 0.9447).
   EXPECT_TRUE(c.valid);
   EXPECT_FALSE(c.ok);
   EXPECT_LT(c.ratio_median, 0.97);
