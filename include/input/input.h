@@ -139,7 +139,7 @@ class Input {
   // Decodes a deferred frame's images into frame.left / right (a frame without `encoded` is
   // left as it is); false when they cannot be decoded (warned, counted in bad_frames). Safe to
   // call from another thread than Next(), one call per frame. Deferring kinds: the EuRoC / sim
-  // folders and two image folders (docs/architecture.md).
+  // folders, two image folders and a .mov with intra-only (ProRes) tracks (docs/architecture.md).
   virtual bool Decode(Frame& frame) { return frame.encoded == nullptr; }
   // The stereo calibration the input carries: its calibration file when present, else what
   // is embedded (EuRoC sensor.yaml pair, the .mov's serdp_calibration tag).

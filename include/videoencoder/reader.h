@@ -101,9 +101,6 @@ class MovReader {
   std::optional<Sample> Next();
   // Positions every track at its first sample with pts >= t.
   void Seek(Timestamp t);
-  // Whether video track `video` (index into video_tracks()) hands out packets: defer_decode
-  // asked and its codec intra-only.
-  bool deferred(int video) const;
   // A deferred sample's image (as ReaderOptions::depth); empty when it does not decode (warned,
   // counted in corrupt_frames). Safe to call from another thread than Next().
   cv::Mat Decode(const EncodedVideo& packet);

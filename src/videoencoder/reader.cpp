@@ -410,11 +410,6 @@ std::optional<Sample> MovReader::Next() { return impl_->Next(); }
 void MovReader::Seek(Timestamp t) { impl_->Seek(t); }
 int64_t MovReader::corrupt_samples() const { return impl_->corrupt; }
 int64_t MovReader::corrupt_frames() const { return impl_->corrupt_frames.load(); }
-bool MovReader::deferred(int video) const {
-  for (const auto& l : impl_->lanes)
-    if (l->video == video) return l->deferred;
-  return false;
-}
 cv::Mat MovReader::Decode(const EncodedVideo& packet) {
   for (const auto& l : impl_->lanes) {
     if (l->video != packet.video || !l->deferred) continue;
