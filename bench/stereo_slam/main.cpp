@@ -102,16 +102,17 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
       "{\"mode\": \"%s\", \"load_avg\": [%s, %s], \"frames\": %zu, \"processed\": %d, \"dropped\": %d, "
       "\"processed_share\": %.3f, \"keyframes_created\": %d,\n \"wall_s\": %.2f, \"fps\": %.2f, "
       "\"cpu_ms_per_processed_frame\": %.1f, \"latency_ms\": {\"p50\": %.1f, \"p99\": %.1f},\n \"stage_ms\": "
-      "{\"rectify\": %.1f, \"stereo\": %.1f, \"frame_build\": %.1f, \"tracking\": %.1f, \"tracking_cpu\": %.1f, "
+      "{\"rectify\": %.1f, \"normalise\": %.1f, \"stereo\": %.1f, \"frame_build\": %.1f, \"tracking\": %.1f, "
+      "\"tracking_cpu\": %.1f, "
       "\"mapping\": %.1f, \"mapping_cpu\": %.1f, \"keyframe_create\": %.1f, \"keyframe_finalize\": %.1f, "
       "\"constraint_search\": %.1f},\n \"sgbm3way_ms\": %.1f, \"sgbm3way_cpu_ms\": %.1f, "
       "\"cpu_per_frame_over_sgbm3way_cpu\": %.2f}\n",
       mode.c_str(), load0.c_str(), LoadAverage().c_str(), in.size(), tracked, dropped,
       static_cast<double>(tracked) / std::max<size_t>(in.size(), 1), t.slam.keyframes_created, wall_s,
-      tracked / std::max(wall_s, 1e-9), per_frame, t.latency_p50_ms, t.latency_p99_ms, t.rectify_ms, t.stereo_ms,
-      t.slam.frame_build_ms, t.slam.tracking_ms, t.slam.tracking_cpu_ms, t.slam.mapping_ms, t.slam.mapping_cpu_ms,
-      t.slam.keyframe_create_ms, t.slam.keyframe_finalize_ms, t.slam.constraint_search_ms, sgbm.wall, sgbm.cpu,
-      per_frame / std::max(sgbm.cpu, 1e-9));
+      tracked / std::max(wall_s, 1e-9), per_frame, t.latency_p50_ms, t.latency_p99_ms, t.rectify_ms, t.normalise_ms,
+      t.stereo_ms, t.slam.frame_build_ms, t.slam.tracking_ms, t.slam.tracking_cpu_ms, t.slam.mapping_ms,
+      t.slam.mapping_cpu_ms, t.slam.keyframe_create_ms, t.slam.keyframe_finalize_ms, t.slam.constraint_search_ms,
+      sgbm.wall, sgbm.cpu, per_frame / std::max(sgbm.cpu, 1e-9));
   std::fflush(stdout);
 }
 

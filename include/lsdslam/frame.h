@@ -3,12 +3,16 @@
 // selection), and per-level inverse depth + variance once it is (or was) a keyframe. Optionally
 // a second pyramid for the tracking alone (e.g. a pre-blurred image); without one the tracking
 // reads the mapping's pyramid (no copy).
-// A Frame's image data is immutable after construction; the depth levels are written only by
-// the mapping owner through SetDepth() and read through a shared snapshot (DepthLevels).
+// The intensity levels are built in the constructor; a level's gradients and its max-gradient
+// map on first access (once, thread-safe): the tracking reads levels 1..3 of most frames and the
+// mapping level 0 of a few, so most frames never pay for level 0's gradients. Values are those
+// of an eager build. The depth levels are written only by the mapping owner through SetDepth()
+// and read through a shared snapshot (DepthLevels).
 #include <opencv2/core/mat.hpp>
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -101,16 +105,16 @@ class Frame {
   int width(int level = 0) const { return cameras_[level].width; }
   int height(int level = 0) const { return cameras_[level].height; }
   // The mapping's pyramid: depth refinement, pixel selection, point-cloud intensities.
-  const ImageF& image(int level) const { return map_.image[level]; }
-  const ImageF& gx(int level) const { return map_.gx[level]; }
-  const ImageF& gy(int level) const { return map_.gy[level]; }
-  const ImageF& max_gradient(int level) const { return map_.max_grad[level]; }
+  const ImageF& image(int level) const { return map_.image(level); }
+  const ImageF& gx(int level) const { return map_.gx(level); }
+  const ImageF& gy(int level) const { return map_.gy(level); }
+  const ImageF& max_gradient(int level) const { return map_.max_grad(level); }
   // The tracking's pyramid: alignment targets and a keyframe's TrackingReference intensities.
   bool has_tracking_pyramid() const { return track_ != nullptr; }
-  const ImageF& tracking_image(int level) const { return Tracking().image[level]; }
-  const ImageF& tracking_gx(int level) const { return Tracking().gx[level]; }
-  const ImageF& tracking_gy(int level) const { return Tracking().gy[level]; }
-  const ImageF& tracking_max_gradient(int level) const { return Tracking().max_grad[level]; }
+  const ImageF& tracking_image(int level) const { return Tracking().image(level); }
+  const ImageF& tracking_gx(int level) const { return Tracking().gx(level); }
+  const ImageF& tracking_gy(int level) const { return Tracking().gy(level); }
+  const ImageF& tracking_max_gradient(int level) const { return Tracking().max_grad(level); }
 
   // Depth snapshot (null until the frame became a keyframe). Thread-safe.
   std::shared_ptr<const DepthLevels> depth() const;
@@ -128,8 +132,36 @@ class Frame {
   std::function<std::shared_ptr<const DepthMeasurementImage>()> measure;
 
  private:
-  struct Pyramid {
-    std::array<ImageF, kPyramidLevels> image, gx, gy, max_grad;
+  // Intensities eager; gradients and max-gradient per level on first access (the flags are the
+  // fast path: accessors sit in per-pixel loops).
+  class Pyramid {
+   public:
+    explicit Pyramid(const cv::Mat& image);
+    const ImageF& image(int l) const { return image_[l]; }
+    const ImageF& gx(int l) const { return Grad(l).gx; }
+    const ImageF& gy(int l) const { return Grad(l).gy; }
+    const ImageF& max_grad(int l) const {
+      Gradients& g = grad_[l];
+      if (!g.max_ready.load(std::memory_order_acquire)) BuildMaxGrad(l);
+      return g.max_grad;
+    }
+
+   private:
+    struct Gradients {
+      ImageF gx, gy, max_grad;
+      std::once_flag grad_once, max_once;
+      std::atomic<bool> grad_ready{false}, max_ready{false};
+    };
+    Gradients& Grad(int l) const {
+      Gradients& g = grad_[l];
+      if (!g.grad_ready.load(std::memory_order_acquire)) BuildGrad(l);
+      return g;
+    }
+    void BuildGrad(int l) const;
+    void BuildMaxGrad(int l) const;
+
+    std::array<ImageF, kPyramidLevels> image_;
+    mutable std::array<Gradients, kPyramidLevels> grad_;
   };
   const Pyramid& Tracking() const { return track_ ? *track_ : map_; }
 

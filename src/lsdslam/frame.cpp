@@ -78,16 +78,11 @@ void Downsample(const ImageF& in, ImageF* out) {
   }
 }
 
-// Central differences / 2 (zero on the border) and their magnitude passed through a separable
-// 3x3 max filter (zero on the border rows/columns the filter cannot cover).
-void Gradients(const ImageF& img, ImageF* gx, ImageF* gy, ImageF* maxg) {
+// Central differences / 2 (zero on the border).
+void ComputeGradients(const ImageF& img, ImageF* gx, ImageF* gy) {
   const int w = img.width, h = img.height;
   *gx = ImageF(w, h);
   *gy = ImageF(w, h);
-  *maxg = ImageF(w, h);
-  ImageF mag_img(w, h), tmp_img(w, h);
-  std::vector<float>& mag = mag_img.data;
-  std::vector<float>& tmp = tmp_img.data;
   for (int y = 1; y < h - 1; ++y) {
     const size_t o = static_cast<size_t>(y) * w;
     const float* c = &img.data[o];
@@ -95,19 +90,27 @@ void Gradients(const ImageF& img, ImageF* gx, ImageF* gy, ImageF* maxg) {
     const float* dn = c + w;
     float* ox = &gx->data[o];
     float* oy = &gy->data[o];
-    float* om = &mag[o];
     for (int x = 1; x < w - 1; ++x) {
-      const float dx = 0.5f * (c[x + 1] - c[x - 1]);
-      const float dy = 0.5f * (dn[x] - up[x]);
-      ox[x] = dx;
-      oy[x] = dy;
-      om[x] = std::sqrt(dx * dx + dy * dy);
+      ox[x] = 0.5f * (c[x + 1] - c[x - 1]);
+      oy[x] = 0.5f * (dn[x] - up[x]);
     }
   }
+}
+
+// The gradient magnitude passed through a separable 3x3 max filter (zero on the border
+// rows/columns the filter cannot cover).
+void MaxGradient(const ImageF& gx, const ImageF& gy, ImageF* maxg) {
+  const int w = gx.width, h = gx.height;
+  *maxg = ImageF(w, h);
+  ImageF tmp_img(w, h);
+  std::vector<float>& tmp = tmp_img.data;
+  std::vector<float> mag(static_cast<size_t>(w));
   for (int y = 0; y < h; ++y) {
-    const float* m = &mag[static_cast<size_t>(y) * w];
+    const float* ox = &gx.data[static_cast<size_t>(y) * w];
+    const float* oy = &gy.data[static_cast<size_t>(y) * w];
+    for (int x = 0; x < w; ++x) mag[static_cast<size_t>(x)] = std::sqrt(ox[x] * ox[x] + oy[x] * oy[x]);
     float* t = &tmp[static_cast<size_t>(y) * w];
-    for (int x = 1; x < w - 1; ++x) t[x] = std::max(std::max(m[x - 1], m[x]), m[x + 1]);
+    for (int x = 1; x < w - 1; ++x) t[x] = std::max(std::max(mag[x - 1], mag[x]), mag[x + 1]);
   }
   for (int y = 1; y < h - 1; ++y) {
     const float* t = &tmp[static_cast<size_t>(y) * w];
@@ -116,44 +119,56 @@ void Gradients(const ImageF& img, ImageF* gx, ImageF* gy, ImageF* maxg) {
   }
 }
 
-// The image (checked by the caller) as level 0, the rest by 2x2 means, all with gradients.
-void BuildPyramid(const PinholeCamera& camera, const cv::Mat& image, std::array<ImageF, kPyramidLevels>* img,
-                  std::array<ImageF, kPyramidLevels>* gx, std::array<ImageF, kPyramidLevels>* gy,
-                  std::array<ImageF, kPyramidLevels>* maxg) {
-  (*img)[0] = ImageF(camera.width, camera.height);
-  for (int y = 0; y < camera.height; ++y) {
-    float* dst = &(*img)[0].data[static_cast<size_t>(y) * camera.width];
-    if (image.type() == CV_8UC1) {
-      const uint8_t* src = image.ptr<uint8_t>(y);
-      for (int x = 0; x < camera.width; ++x) dst[x] = src[x];
-    } else {
-      std::copy_n(image.ptr<float>(y), camera.width, dst);
-    }
-  }
-  for (int l = 1; l < kPyramidLevels; ++l) Downsample((*img)[l - 1], &(*img)[l]);
-  for (int l = 0; l < kPyramidLevels; ++l) Gradients((*img)[l], &(*gx)[l], &(*gy)[l], &(*maxg)[l]);
-}
-
 void CheckImage(const PinholeCamera& camera, const cv::Mat& image) {
   SERDP_CHECK_ARG(image.cols == camera.width && image.rows == camera.height, "image is ", image.cols, "x", image.rows,
                   " but the camera is ", camera.width, "x", camera.height);
   SERDP_CHECK_ARG(image.type() == CV_8UC1 || image.type() == CV_32FC1, "image must be CV_8UC1 or CV_32FC1");
 }
 
-}  // namespace
-
-Frame::Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image, const cv::Mat& tracking_image)
-    : id_(id), timestamp_(timestamp) {
+const cv::Mat& Checked(const PinholeCamera& camera, const cv::Mat& image) {
   camera.Validate(kPyramidLevels);
   CheckImage(camera, image);
-  for (int l = 0; l < kPyramidLevels; ++l) cameras_[l] = camera.Level(l);
-  BuildPyramid(camera, image, &map_.image, &map_.gx, &map_.gy, &map_.max_grad);
-  if (!tracking_image.empty()) {
-    CheckImage(camera, tracking_image);
-    auto t = std::make_unique<Pyramid>();
-    BuildPyramid(camera, tracking_image, &t->image, &t->gx, &t->gy, &t->max_grad);
-    track_ = std::move(t);
+  return image;
+}
+
+}  // namespace
+
+// The image (checked) as level 0, the rest by 2x2 means.
+Frame::Pyramid::Pyramid(const cv::Mat& image) {
+  const int w = image.cols, h = image.rows;
+  image_[0] = ImageF(w, h);
+  for (int y = 0; y < h; ++y) {
+    float* dst = &image_[0].data[static_cast<size_t>(y) * w];
+    if (image.type() == CV_8UC1) {
+      const uint8_t* src = image.ptr<uint8_t>(y);
+      for (int x = 0; x < w; ++x) dst[x] = src[x];
+    } else {
+      std::copy_n(image.ptr<float>(y), w, dst);
+    }
   }
+  for (int l = 1; l < kPyramidLevels; ++l) Downsample(image_[l - 1], &image_[l]);
+}
+
+void Frame::Pyramid::BuildGrad(int l) const {
+  Gradients& g = grad_[l];
+  std::call_once(g.grad_once, [&] {
+    ComputeGradients(image_[l], &g.gx, &g.gy);
+    g.grad_ready.store(true, std::memory_order_release);
+  });
+}
+
+void Frame::Pyramid::BuildMaxGrad(int l) const {
+  Gradients& g = Grad(l);
+  std::call_once(g.max_once, [&] {
+    MaxGradient(g.gx, g.gy, &g.max_grad);
+    g.max_ready.store(true, std::memory_order_release);
+  });
+}
+
+Frame::Frame(int id, double timestamp, const PinholeCamera& camera, const cv::Mat& image, const cv::Mat& tracking_image)
+    : id_(id), timestamp_(timestamp), map_(Checked(camera, image)) {
+  for (int l = 0; l < kPyramidLevels; ++l) cameras_[l] = camera.Level(l);
+  if (!tracking_image.empty()) track_ = std::make_unique<const Pyramid>(Checked(camera, tracking_image));
 }
 
 std::shared_ptr<const DepthLevels> Frame::depth() const {

@@ -144,6 +144,7 @@ struct DisparityStats {
 
 struct StereoTiming {
   double rectify_ms = 0, stereo_ms = 0;  // means per frame (stereo: frames that ran the matcher)
+  double normalise_ms = 0;               // illumination normalisation + tracking blur, mean per frame
   int frames = 0, stereo_frames = 0;
   // Per processed frame, ProcessFrame's entry to its pose (rectify, match, track, and any wait
   // for the mapping): median and 99th percentile.

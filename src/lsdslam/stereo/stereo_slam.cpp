@@ -200,7 +200,7 @@ struct StereoSlam::Impl {
   int frames = 0;
   bool realtime = false;  // threaded, not blocking until mapped
   mutable std::mutex timing_mutex;
-  double rectify_ms = 0, stereo_ms = 0;
+  double rectify_ms = 0, stereo_ms = 0, normalise_ms = 0;
   int stereo_frames = 0;
   DisparityStats disparity;       // guarded by timing_mutex (Measure runs on both threads)
   std::vector<float> latency_ms;  // per processed frame, guarded by timing_mutex
@@ -383,7 +383,9 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
     *mapping = im.mapping;
     *tracking = im.tracking;
   };
+  const auto tn = Clock::now();
   images(lr, blur_px, &in.image, &in.tracking_image);
+  double t_norm = MsSince(tn);
   double t_stereo = -1;
   if (defer) {
     cv::Mat rg = need_right ? rr : Grey(right);
@@ -407,11 +409,15 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   // Frames without a measurement keep the right image for the keyframe extension, which
   // matches Frame::image (the mapping's) against it: both normalised alike. The right view is
   // tracked, so it gets the tracking's image.
-  if (!s.opt.mono && (!measure || right_view))
+  if (!s.opt.mono && (!measure || right_view)) {
+    const auto tr = Clock::now();
     images(rr, !split || right_view ? blur_px : 0.0, &in.right, &in.right_tracking);
+    t_norm += MsSince(tr);
+  }
   {
     std::lock_guard lock(s.timing_mutex);
     s.rectify_ms += t_rect;
+    s.normalise_ms += t_norm;
     if (t_stereo >= 0) {
       s.stereo_ms += t_stereo;
       ++s.stereo_frames;
@@ -546,6 +552,7 @@ StereoTiming StereoSlam::timing() const {
     t.frames = impl_->frames;
     t.stereo_frames = impl_->stereo_frames;
     t.rectify_ms = t.frames ? impl_->rectify_ms / t.frames : 0;
+    t.normalise_ms = t.frames ? impl_->normalise_ms / t.frames : 0;
     t.stereo_ms = t.stereo_frames ? impl_->stereo_ms / t.stereo_frames : 0;
     if (!impl_->latency_ms.empty()) {
       t.latency_p50_ms = Quantile(impl_->latency_ms, 0.5);
@@ -577,7 +584,8 @@ std::string StereoSlam::StatsJson(const HealthReport& health) const {
      << ",\n  \"waits_ms\": {\"tracking_for_mapping\": " << JsonNumber(s.tracking_wait_ms)
      << ", \"mapping_for_tracking\": " << JsonNumber(s.mapping_wait_ms) << "},\n  \"health\": " << health.Json()
      << ",\n  \"disparity\": " << disparity_stats().Json() << ",\n  \"stereo_frames\": " << t.stereo_frames
-     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
+     << ",\n  \"timing_ms\": {\"rectify\": " << JsonNumber(t.rectify_ms)
+     << ", \"normalise\": " << JsonNumber(t.normalise_ms) << ", \"stereo\": " << JsonNumber(t.stereo_ms)
      << ", \"frame_build\": " << JsonNumber(s.frame_build_ms) << ", \"tracking\": " << JsonNumber(s.tracking_ms)
      << ", \"tracking_cpu\": " << JsonNumber(s.tracking_cpu_ms) << ", \"mapping\": " << JsonNumber(s.mapping_ms)
      << ", \"mapping_cpu\": " << JsonNumber(s.mapping_cpu_ms)
