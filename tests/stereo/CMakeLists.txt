@@ -1,5 +1,6 @@
 serdp_add_test(NAME stereo/middlebury SRCS middlebury_test.cpp LIBS serdp::lsdslam_stereo opencv_imgcodecs)
 serdp_add_test(NAME stereo/euroc SRCS euroc_test.cpp LIBS serdp::lsdslam_stereo opencv_imgcodecs opencv_features2d)
+serdp_add_test(NAME stereo/illumination SRCS illumination_test.cpp LIBS serdp::lsdslam_stereo opencv_imgproc)
 serdp_add_test(NAME stereo/formats SRCS formats_test.cpp LIBS serdp::lsdslam_stereo)
 if(TARGET serdp_stereo)
   add_dependencies(test_stereo_formats serdp_stereo)

@@ -15,6 +15,7 @@
 #include "core/json.h"
 #include "core/stats.h"
 #include "core/yaml.h"
+#include "lsdslam/stereo/illumination.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -29,41 +30,8 @@ cv::Mat Grey(const cv::Mat& img) {
   return g;
 }
 
-// The SLAM's images, float 0..255: the local-mean division by illumination_sigma_px (the mean
-// of the unblurred image; ~100 after it) of the image, pre-blurred by blur_px. `split`: the
-// mapping gets the unblurred image and the tracking the blurred one; else the blurred one serves
-// both (tracking empty: the Frame shares one pyramid).
-struct SlamImages {
-  cv::Mat mapping, tracking;
-};
-SlamImages NormalisedImages(const cv::Mat& grey8, double sigma, double blur_px, bool split) {
-  SlamImages out;
-  if (sigma <= 0 && blur_px <= 0) {
-    out.mapping = grey8;
-    return out;
-  }
-  cv::Mat f, mean;
-  grey8.convertTo(f, CV_32F);
-  if (sigma > 0) {
-    cv::GaussianBlur(f, mean, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
-    mean += 1.0f;
-  }
-  auto normalise = [&](const cv::Mat& img) {
-    if (mean.empty()) return img;
-    cv::Mat n = img / mean * 100.0f;
-    cv::min(n, 255.0f, n);
-    return n;
-  };
-  if (blur_px <= 0) {
-    out.mapping = normalise(f);
-    return out;
-  }
-  cv::Mat blurred;
-  cv::GaussianBlur(f, blurred, cv::Size(), blur_px, blur_px, cv::BORDER_REFLECT);
-  if (split) out.mapping = normalise(f);
-  (split ? out.tracking : out.mapping) = normalise(blurred);
-  return out;
-}
+using detail::NormalisedImages;
+using detail::SlamImages;
 
 }  // namespace
 
