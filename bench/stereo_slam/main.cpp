@@ -7,6 +7,11 @@
 // the ratio holds on a loaded machine; wall times do not).
 //   serdp_bench_stereo_slam MAV0 [--frames N] [--repeat R] [--modes sequential,threaded,realtime]
 //                           [--options options.yaml]
+// Then (--modes ... ,stages) the real-time tracking path's per-frame stages on the caller thread,
+// thread CPU ms per frame, each against its peer in the same loop (frames alternate): left
+// rectify, normalisation (peer: the OpenCV-expression reference), frame build with the gradients
+// of the tracked levels (peer: every level's gradients and max-gradient, the eager build). The
+// tracker itself against its reference: serdp_bench_lsdslam.
 // stdout: one JSON object per mode. Exit codes as every tool (docs/cli.md): 66 input missing.
 #include <CLI/CLI.hpp>
 #include <sys/resource.h>
@@ -14,6 +19,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
+#include <ctime>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -25,8 +31,10 @@
 #include "core/output.h"
 #include "core/stats.h"
 #include "input/stereo_source.h"
+#include "lsdslam/frame.h"
 #include "lsdslam/options.h"
 #include "lsdslam/stereo/disparity.h"
+#include "lsdslam/stereo/illumination.h"
 #include "lsdslam/stereo/rectifier.h"
 #include "lsdslam/stereo/stereo_slam.h"
 
@@ -40,6 +48,12 @@ double ProcessCpuMs() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
   return (u.ru_utime.tv_sec + u.ru_stime.tv_sec) * 1e3 + (u.ru_utime.tv_usec + u.ru_stime.tv_usec) * 1e-3;
+}
+
+double ThreadCpuMs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return ts.tv_sec * 1e3 + ts.tv_nsec * 1e-6;
 }
 
 std::string LoadAverage() {
@@ -116,16 +130,69 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
   std::fflush(stdout);
 }
 
+// Thread CPU ms per frame of the real-time tracking path's stages before the tracker, each with
+// its peer on the same frame right after it.
+void RunStages(const StereoCalibration& calib, const std::vector<input::StereoInputFrame>& in) {
+  const StereoSlamOptions so;
+  const StereoRectifier rect(calib);
+  const RectifiedGeometry& g = rect.Geometry();
+  lsdslam::PinholeCamera cam{g.width, g.height, g.f, g.f, g.cx, g.cy};
+  const double sigma = so.illumination_sigma_px * g.width / 320.0, blur = so.tracking_blur_px * g.width / 320.0;
+  const bool split = !so.tracking_blur_maps;
+  int finest = so.slam.tracking_finest_level;  // as StereoSlam in real time
+  while (finest < so.slam.tracking_coarsest_level && (g.width >> finest) >= 2 * so.realtime_tracking_max_width_px)
+    ++finest;
+  double rect_ms = 0, norm_ms = 0, norm_ref_ms = 0, build_ms = 0, build_eager_ms = 0;
+  float sink = 0;  // keeps the lazy builds observable
+  const std::string load0 = LoadAverage();
+  for (size_t i = 0; i < in.size(); ++i) {
+    double c = ThreadCpuMs();
+    cv::Mat lr;
+    rect.Rectify(in[i].left, cv::Mat(), &lr, nullptr);
+    rect_ms += ThreadCpuMs() - c;
+    c = ThreadCpuMs();
+    const lsdslam::stereo::detail::SlamImages a = lsdslam::stereo::detail::NormalisedImages(lr, sigma, blur, split);
+    norm_ms += ThreadCpuMs() - c;
+    c = ThreadCpuMs();
+    const lsdslam::stereo::detail::SlamImages b =
+        lsdslam::stereo::detail::NormalisedImagesReference(lr, sigma, blur, split);
+    norm_ref_ms += ThreadCpuMs() - c;
+    c = ThreadCpuMs();
+    {
+      lsdslam::Frame f(static_cast<int>(i), in[i].timestamp, cam, a.mapping, a.tracking);
+      for (int l = so.slam.tracking_coarsest_level; l >= finest; --l) sink += f.tracking_gx(l).data[0];
+      build_ms += ThreadCpuMs() - c;
+    }
+    c = ThreadCpuMs();
+    {
+      lsdslam::Frame f(static_cast<int>(i), in[i].timestamp, cam, b.mapping, b.tracking);
+      for (int l = 0; l < lsdslam::kPyramidLevels; ++l)
+        sink += f.tracking_gx(l).data[0] + f.max_gradient(l).data[0] + f.tracking_max_gradient(l).data[0];
+      build_eager_ms += ThreadCpuMs() - c;
+    }
+  }
+  const double n = static_cast<double>(in.size());
+  std::printf(
+      "{\"mode\": \"stages\", \"load_avg\": [%s, %s], \"frames\": %zu, \"size\": [%d, %d], \"tracked_levels\": "
+      "[%d, %d],\n \"thread_cpu_ms\": {\"rectify_left\": %.3f, \"normalise\": %.3f, \"normalise_reference\": %.3f, "
+      "\"frame_build\": %.3f, \"frame_build_eager\": %.3f},\n \"normalise_over_reference\": %.3f, "
+      "\"frame_build_over_eager\": %.3f, \"sink\": %g}\n",
+      load0.c_str(), LoadAverage().c_str(), in.size(), g.width, g.height, so.slam.tracking_coarsest_level, finest,
+      rect_ms / n, norm_ms / n, norm_ref_ms / n, build_ms / n, build_eager_ms / n,
+      norm_ms / std::max(norm_ref_ms, 1e-9), build_ms / std::max(build_eager_ms, 1e-9), static_cast<double>(sink));
+  std::fflush(stdout);
+}
+
 int Run(int argc, char** argv) {
   CLI::App app{"serdp_bench_stereo_slam: stereo SLAM fps and stage ms vs OpenCV SGBM_3WAY, same run"};
-  std::string dir, modes = "sequential,threaded,realtime", options_yaml;
+  std::string dir, modes = "sequential,threaded,realtime,stages", options_yaml;
   int frames = 0, repeat = 5;
   app.add_option("MAV0", dir, "EuRoC mav0 folder (e.g. serdp_sim -o DIR: DIR/mav0)")->required();
   app.add_option("--frames", frames, "first N pairs only (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_option("--repeat", repeat, "SGBM_3WAY runs per measurement (median)")->check(CLI::Range(1, 100));
   app.add_option("--options", options_yaml, "lsdslam options YAML (an options.yaml of lsd_slam_cli, edited)")
       ->check(CLI::ExistingFile);
-  app.add_option("--modes", modes, "comma list of sequential, threaded, realtime")->capture_default_str();
+  app.add_option("--modes", modes, "comma list of sequential, threaded, realtime, stages")->capture_default_str();
   tools::Parse(app, argc, argv);
   auto src = input::OpenEurocSource(dir);
   const auto calib = src->Calibration();
@@ -143,6 +210,10 @@ int Run(int argc, char** argv) {
   const int max_disp = MaxDisparityForDepth(g.f, g.baseline, StereoSlamOptions{}.min_depth_m, l.cols);
   std::stringstream ms(modes);
   for (std::string m; std::getline(ms, m, ',');) {
+    if (m == "stages") {
+      RunStages(*calib, in);
+      continue;
+    }
     if (m != "sequential" && m != "threaded" && m != "realtime") throw InvalidArgument("unknown mode " + m);
     RunMode(m, *calib, in, options_yaml, SgbmMs(l, r, max_disp, repeat));
   }
