@@ -132,9 +132,15 @@ int Run(int argc, char** argv) {
     const int nt = std::min(track_frames, frames - 1);
     for (int i = 1; i <= nt; ++i)
       tf.push_back(std::make_shared<Frame>(i, i / 30.0, cam, images[static_cast<size_t>(i)]));
-    // Frame construction in steady state (buffers recycled, as in the running system).
+    // Frame construction in steady state (buffers recycled, as in the running system), with the
+    // gradients of the tracked levels (built on first access; level 0's only if tracked).
     const double fb0 = WallMs(), fc0 = ThreadCpuMs();
-    for (int i = 1; i <= nt; ++i) Frame f(i, i / 30.0, cam, images[static_cast<size_t>(i)]);
+    float sink = 0;
+    for (int i = 1; i <= nt; ++i) {
+      Frame f(i, i / 30.0, cam, images[static_cast<size_t>(i)]);
+      for (int l = base.tracking_coarsest_level; l >= base.tracking_finest_level; --l) sink += f.tracking_gx(l).data[0];
+    }
+    if (sink != 0) std::printf("(unexpected border gradient %g)\n", static_cast<double>(sink));
     const double frame_wall = (WallMs() - fb0) / nt, frame_cpu = (ThreadCpuMs() - fc0) / nt;
     TrackBench fast = BenchTracking(*ref, tf, base, passes, TrackSE3);
     TrackBench refp = BenchTracking(*ref, tf, base, passes, TrackSE3Reference);

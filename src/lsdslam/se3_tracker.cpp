@@ -10,6 +10,7 @@
 //    also warped into the right image at T_right = [I | (-b, 0, 0)] * T and both residual sets
 //    enter one system; the quality figures (good / bad, usage, residual) stay the left view's.
 #include <Eigen/Cholesky>
+#include <xmmintrin.h>
 
 #include <algorithm>
 #include <cmath>
@@ -83,6 +84,10 @@ struct LevelContext {
 };
 
 // Warp + residual pass at pose (R, t): fills the buffers with the points that land inside.
+// The projection runs 4 points at a time (SSE, the scalar operations in the same order:
+// (R0 x + (R1 y + R2 z)) + t as Eigen 3.4 evaluates R * p + t here, so the values are the scalar
+// pass's: --sequential trajectories bit-identical); the
+// sampling and compaction per point, in point order.
 void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f& t, float aff_a, float aff_b,
           WarpBuffers* B) {
   B->Reserve(c.pts->size());
@@ -94,13 +99,8 @@ void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f
   int n = 0;
   float usage = 0;  // summed in float per block, then double
   double usage_d = 0;
-  for (const auto& pt : *c.pts) {
-    if (c.right_view && !pt.right_ok) continue;
-    const Eigen::Vector3f q = R * pt.p + t;
-    if (q.z() <= 1e-6f) continue;
-    const float iz = 1.f / q.z();
-    const float u = c.fx * q.x() * iz + c.cx, v = c.fy * q.y() * iz + c.cy;
-    if (!(u > 1.f && v > 1.f && u < w_max && v < h_max)) continue;
+  // One point that projects inside at (u, v) from q (iz = 1 / q.z).
+  auto emit = [&](const TrackingReference::Point& pt, float qx, float qy, float qz, float iz, float u, float v) {
     const int ix = static_cast<int>(u), iy = static_cast<int>(v);
     const float dx = u - ix, dy = v - iy;
     const float* p = c.tex + static_cast<size_t>(iy) * stride + 4 * ix;
@@ -121,9 +121,9 @@ void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f
       B->sxx += double(pt.intensity) * pt.intensity;
       B->syy += double(I) * I;
     }
-    B->qx[n] = q.x();
-    B->qy[n] = q.y();
-    B->qz[n] = q.z();
+    B->qx[n] = qx;
+    B->qy[n] = qy;
+    B->qz[n] = qz;
     B->gx[n] = g_x;
     B->gy[n] = g_y;
     B->r[n] = r;
@@ -132,17 +132,69 @@ void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f
     B->pixel[n] = pt.pixel;
     B->good[n] = good;
     ++n;
+  };
+  const std::vector<TrackingReference::Point>& pts = *c.pts;
+  const size_t np = pts.size();
+  const __m128 r00 = _mm_set1_ps(R(0, 0)), r01 = _mm_set1_ps(R(0, 1)), r02 = _mm_set1_ps(R(0, 2));
+  const __m128 r10 = _mm_set1_ps(R(1, 0)), r11 = _mm_set1_ps(R(1, 1)), r12 = _mm_set1_ps(R(1, 2));
+  const __m128 r20 = _mm_set1_ps(R(2, 0)), r21 = _mm_set1_ps(R(2, 1)), r22 = _mm_set1_ps(R(2, 2));
+  const __m128 tx = _mm_set1_ps(t.x()), ty = _mm_set1_ps(t.y()), tz = _mm_set1_ps(t.z());
+  const __m128 fx = _mm_set1_ps(c.fx), fy = _mm_set1_ps(c.fy), cx = _mm_set1_ps(c.cx), cy = _mm_set1_ps(c.cy);
+  const __m128 one = _mm_set1_ps(1.f), zmin = _mm_set1_ps(1e-6f);
+  const __m128 wm = _mm_set1_ps(w_max), hm = _mm_set1_ps(h_max);
+  alignas(16) float qx[4], qy[4], qz[4], iz[4], u[4], v[4];
+  size_t i = 0;
+  for (; i + 4 <= np; i += 4) {
+    // [x y z idepth] of 4 points, transposed.
+    __m128 x = _mm_loadu_ps(pts[i].p.data()), y = _mm_loadu_ps(pts[i + 1].p.data());
+    __m128 z = _mm_loadu_ps(pts[i + 2].p.data()), w = _mm_loadu_ps(pts[i + 3].p.data());
+    _MM_TRANSPOSE4_PS(x, y, z, w);
+    const __m128 vqx =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(r00, x), _mm_add_ps(_mm_mul_ps(r01, y), _mm_mul_ps(r02, z))), tx);
+    const __m128 vqy =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(r10, x), _mm_add_ps(_mm_mul_ps(r11, y), _mm_mul_ps(r12, z))), ty);
+    const __m128 vqz =
+        _mm_add_ps(_mm_add_ps(_mm_mul_ps(r20, x), _mm_add_ps(_mm_mul_ps(r21, y), _mm_mul_ps(r22, z))), tz);
+    const __m128 viz = _mm_div_ps(one, vqz);
+    const __m128 vu = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(fx, vqx), viz), cx);
+    const __m128 vv = _mm_add_ps(_mm_mul_ps(_mm_mul_ps(fy, vqy), viz), cy);
+    const __m128 in =
+        _mm_and_ps(_mm_and_ps(_mm_cmpgt_ps(vqz, zmin), _mm_and_ps(_mm_cmpgt_ps(vu, one), _mm_cmpgt_ps(vv, one))),
+                   _mm_and_ps(_mm_cmplt_ps(vu, wm), _mm_cmplt_ps(vv, hm)));
+    int mask = _mm_movemask_ps(in);
+    if (c.right_view)
+      for (int k = 0; k < 4; ++k)
+        if (!pts[i + k].right_ok) mask &= ~(1 << k);
+    if (!mask) continue;
+    _mm_store_ps(qx, vqx);
+    _mm_store_ps(qy, vqy);
+    _mm_store_ps(qz, vqz);
+    _mm_store_ps(iz, viz);
+    _mm_store_ps(u, vu);
+    _mm_store_ps(v, vv);
+    for (int k = 0; k < 4; ++k)
+      if (mask & (1 << k)) emit(pts[i + k], qx[k], qy[k], qz[k], iz[k], u[k], v[k]);
+  }
+  for (; i < np; ++i) {
+    const auto& pt = pts[i];
+    if (c.right_view && !pt.right_ok) continue;
+    const Eigen::Vector3f q = R * pt.p + t;
+    if (q.z() <= 1e-6f) continue;
+    const float izs = 1.f / q.z();
+    const float us = c.fx * q.x() * izs + c.cx, vs = c.fy * q.y() * izs + c.cy;
+    if (!(us > 1.f && vs > 1.f && us < w_max && vs < h_max)) continue;
+    emit(pt, q.x(), q.y(), q.z(), izs, us, vs);
   }
   B->n = B->inside = n;
   B->bad_count = n - B->good_count;
   B->usage = usage_d + usage;
   B->sw = n;
   B->padded = (n + 3) / 4 * 4;
-  for (int i = n; i < B->padded; ++i) {
-    B->qx[i] = B->qy[i] = 0.f;
-    B->qz[i] = 1.f;
-    B->gx[i] = B->gy[i] = B->r[i] = B->var[i] = 0.f;
-    B->idepth[i] = 1.f;
+  for (int j = n; j < B->padded; ++j) {
+    B->qx[j] = B->qy[j] = 0.f;
+    B->qz[j] = 1.f;
+    B->gx[j] = B->gy[j] = B->r[j] = B->var[j] = 0.f;
+    B->idepth[j] = 1.f;
   }
 }
 
