@@ -9,7 +9,8 @@
 //                           [--options options.yaml]
 // Then (--modes ... ,stages) the real-time tracking path's per-frame stages on the caller thread,
 // thread CPU ms per frame, each against its peer in the same loop (frames alternate): left
-// rectify, normalisation (peer: the OpenCV-expression reference), frame build with the gradients
+// rectify, normalisation with the real-time mean (and with the exact one; peer: the OpenCV-
+// expression reference, exact), frame build with the gradients
 // of the tracked levels (peer: every level's gradients and max-gradient, the eager build). The
 // tracker itself against its reference: serdp_bench_lsdslam.
 // stdout: one JSON object per mode. Exit codes as every tool (docs/cli.md): 66 input missing.
@@ -142,7 +143,7 @@ void RunStages(const StereoCalibration& calib, const std::vector<input::StereoIn
   int finest = so.slam.tracking_finest_level;  // as StereoSlam in real time
   while (finest < so.slam.tracking_coarsest_level && (g.width >> finest) >= 2 * so.realtime_tracking_max_width_px)
     ++finest;
-  double rect_ms = 0, norm_ms = 0, norm_ref_ms = 0, build_ms = 0, build_eager_ms = 0;
+  double rect_ms = 0, norm_ms = 0, norm_exact_ms = 0, norm_ref_ms = 0, build_ms = 0, build_eager_ms = 0;
   float sink = 0;  // keeps the lazy builds observable
   const std::string load0 = LoadAverage();
   for (size_t i = 0; i < in.size(); ++i) {
@@ -151,8 +152,12 @@ void RunStages(const StereoCalibration& calib, const std::vector<input::StereoIn
     rect.Rectify(in[i].left, cv::Mat(), &lr, nullptr);
     rect_ms += ThreadCpuMs() - c;
     c = ThreadCpuMs();
-    const lsdslam::stereo::detail::SlamImages a = lsdslam::stereo::detail::NormalisedImages(lr, sigma, blur, split);
+    const lsdslam::stereo::detail::SlamImages a =
+        lsdslam::stereo::detail::NormalisedImages(lr, sigma, blur, split, so.realtime_illumination_mean_downsample);
     norm_ms += ThreadCpuMs() - c;
+    c = ThreadCpuMs();
+    lsdslam::stereo::detail::NormalisedImages(lr, sigma, blur, split, 1);
+    norm_exact_ms += ThreadCpuMs() - c;
     c = ThreadCpuMs();
     const lsdslam::stereo::detail::SlamImages b =
         lsdslam::stereo::detail::NormalisedImagesReference(lr, sigma, blur, split);
@@ -174,12 +179,15 @@ void RunStages(const StereoCalibration& calib, const std::vector<input::StereoIn
   const double n = static_cast<double>(in.size());
   std::printf(
       "{\"mode\": \"stages\", \"load_avg\": [%s, %s], \"frames\": %zu, \"size\": [%d, %d], \"tracked_levels\": "
-      "[%d, %d],\n \"thread_cpu_ms\": {\"rectify_left\": %.3f, \"normalise\": %.3f, \"normalise_reference\": %.3f, "
-      "\"frame_build\": %.3f, \"frame_build_eager\": %.3f},\n \"normalise_over_reference\": %.3f, "
+      "[%d, %d], \"mean_downsample\": %d,\n \"thread_cpu_ms\": {\"rectify_left\": %.3f, \"normalise\": %.3f, "
+      "\"normalise_exact_mean\": %.3f, \"normalise_reference\": %.3f, \"frame_build\": %.3f, "
+      "\"frame_build_eager\": %.3f},\n \"normalise_over_reference\": %.3f, \"normalise_exact_over_reference\": %.3f, "
       "\"frame_build_over_eager\": %.3f, \"sink\": %g}\n",
       load0.c_str(), LoadAverage().c_str(), in.size(), g.width, g.height, so.slam.tracking_coarsest_level, finest,
-      rect_ms / n, norm_ms / n, norm_ref_ms / n, build_ms / n, build_eager_ms / n,
-      norm_ms / std::max(norm_ref_ms, 1e-9), build_ms / std::max(build_eager_ms, 1e-9), static_cast<double>(sink));
+      so.realtime_illumination_mean_downsample, rect_ms / n, norm_ms / n, norm_exact_ms / n, norm_ref_ms / n,
+      build_ms / n, build_eager_ms / n, norm_ms / std::max(norm_ref_ms, 1e-9),
+      norm_exact_ms / std::max(norm_ref_ms, 1e-9), build_ms / std::max(build_eager_ms, 1e-9),
+      static_cast<double>(sink));
   std::fflush(stdout);
 }
 

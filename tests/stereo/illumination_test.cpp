@@ -51,6 +51,27 @@ TEST(Illumination, FusedEqualsReferenceBitForBit) {
   }
 }
 
+double MaxRelativeDifference(const cv::Mat& a, const cv::Mat& b) {
+  cv::Mat d = cv::abs(a - b) / (cv::abs(b) + 1.f);
+  double mn = 0, mx = 0;
+  cv::minMaxLoc(d, &mn, &mx);
+  return mx;
+}
+
+TEST(Illumination, DownsampledMeanIsCloseToTheExactOne) {
+  const cv::Mat img = Textured(640, 480);
+  const cv::Mat exact = NormalisedImagesReference(img, 8.0, 2.0, false).mapping;
+  const double d2 = MaxRelativeDifference(NormalisedImages(img, 8.0, 2.0, false, 2).mapping, exact);
+  const double d4 = MaxRelativeDifference(NormalisedImages(img, 8.0, 2.0, false, 4).mapping, exact);
+  EXPECT_GT(d2, 0.0);  // the reduced path ran
+  EXPECT_LT(d2, 0.005);
+  EXPECT_LT(d4, 0.02);
+  // A size the factor does not divide: the exact mean.
+  const cv::Mat odd = Textured(643, 97);
+  EXPECT_TRUE(BitEqual(NormalisedImages(odd, 8.0, 2.0, false, 2).mapping,
+                       NormalisedImagesReference(odd, 8.0, 2.0, false).mapping));
+}
+
 TEST(Illumination, OutputsAreNotSharedAcrossCalls) {
   const cv::Mat img = Textured(320, 240);
   const SlamImages first = NormalisedImages(img, 8.0, 2.0, true);

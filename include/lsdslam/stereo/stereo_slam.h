@@ -69,6 +69,13 @@ struct StereoSlamOptions {
   // shading that is smooth over the window. sigma in pixels of the rectified image per 320 px
   // of width (scaled with the image); 0 = off. The matcher always sees the plain images.
   double illumination_sigma_px = 4.0;
+  // The local mean computed on a k x k-reduced image (box mean down, Gaussian of the remaining
+  // sigma, bilinear up): 1 = exact; 2 at 640x480 takes ~1/6 of the exact blur's CPU, the mean
+  // within 0.3 % of the exact one (docs/lsdslam.md, "Tracking path cost"). 1, 2 or 4; image
+  // sizes not divisible by k use 1. Offline and sequential runs use illumination_mean_downsample,
+  // real time (slam.threaded, not block_until_mapped) realtime_illumination_mean_downsample.
+  int illumination_mean_downsample = 1;
+  int realtime_illumination_mean_downsample = 2;
   // Stereo only: Gaussian pre-blur of the tracking image (sigma px per 320 px of width, before
   // the normalisation; 0 = off; mono ignores it). With the stereo defaults'
   // occluded margin (both sides) 1 px cut the cad scene's SE(3) ATE 19.3 -> 7.1 mm (0.7 or 1.4 px: worse) and cost the

@@ -4,6 +4,7 @@
 #include <opencv2/imgproc.hpp>
 
 #include <algorithm>
+#include <cmath>
 
 namespace serdp::lsdslam::stereo::detail {
 namespace {
@@ -29,15 +30,24 @@ cv::Mat Normalise(const cv::Mat& img, const cv::Mat& mean) {
 
 }  // namespace
 
-SlamImages NormalisedImages(const cv::Mat& grey8, double sigma, double blur_px, bool split) {
+SlamImages NormalisedImages(const cv::Mat& grey8, double sigma, double blur_px, bool split, int mean_downsample) {
   SlamImages out;
   if (sigma <= 0 && blur_px <= 0) {
     out.mapping = grey8;
     return out;
   }
-  thread_local cv::Mat f, mean, blurred;  // no per-frame allocation but the outputs
+  thread_local cv::Mat f, mean, blurred, small, small_mean;  // no per-frame allocation but the outputs
   grey8.convertTo(f, CV_32F);
-  if (sigma > 0) cv::GaussianBlur(f, mean, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
+  const int k = mean_downsample;
+  if (sigma > 0 && k > 1 && f.cols % k == 0 && f.rows % k == 0) {
+    const double rest = sigma * sigma - (k * k - 1) / 12.0 - k * k / 6.0;
+    const double s = std::sqrt(std::max(rest, 0.25)) / k;
+    cv::resize(f, small, cv::Size(f.cols / k, f.rows / k), 0, 0, cv::INTER_AREA);
+    cv::GaussianBlur(small, small_mean, cv::Size(), s, s, cv::BORDER_REFLECT);
+    cv::resize(small_mean, mean, f.size(), 0, 0, cv::INTER_LINEAR);
+  } else if (sigma > 0) {
+    cv::GaussianBlur(f, mean, cv::Size(), sigma, sigma, cv::BORDER_REFLECT);
+  }
   auto normalise = [&](const cv::Mat& img) { return sigma > 0 ? Normalise(img, mean) : img.clone(); };
   if (blur_px <= 0) {
     out.mapping = normalise(f);

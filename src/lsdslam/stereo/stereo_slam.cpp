@@ -77,6 +77,9 @@ void StereoSlamOptions::Validate() const {
   SERDP_CHECK_ARG(stereo_every_n_frames >= 0, "StereoSlamOptions.stereo_every_n_frames must be >= 0");
   SERDP_CHECK_ARG(illumination_sigma_px >= 0 && std::isfinite(illumination_sigma_px),
                   "StereoSlamOptions.illumination_sigma_px must be >= 0");
+  for (const int k : {illumination_mean_downsample, realtime_illumination_mean_downsample})
+    SERDP_CHECK_ARG(k == 1 || k == 2 || k == 4,
+                    "StereoSlamOptions.(realtime_)illumination_mean_downsample must be 1, 2 or 4, got ", k);
   SERDP_CHECK_ARG(tracking_blur_px >= 0 && std::isfinite(tracking_blur_px),
                   "StereoSlamOptions.tracking_blur_px must be >= 0");
   SERDP_CHECK_ARG(mono_init_max_frames >= 2, "StereoSlamOptions.mono_init_max_frames must be >= 2");
@@ -98,6 +101,8 @@ void StereoSlamOptions::Describe(YamlWriter& y) const {
   y.Field("min_confidence", min_confidence);
   y.Field("stereo_every_n_frames", stereo_every_n_frames);
   y.Field("illumination_sigma_px", illumination_sigma_px);
+  y.Field("illumination_mean_downsample", illumination_mean_downsample);
+  y.Field("realtime_illumination_mean_downsample", realtime_illumination_mean_downsample);
   y.Field("tracking_blur_px", tracking_blur_px);
   y.Field("tracking_blur_maps", tracking_blur_maps);
   y.Field("tracking_right_view", tracking_right_view);
@@ -343,11 +348,12 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   FrameInput in;
   in.timestamp = timestamp;
   const double sigma = s.opt.illumination_sigma_px * lr.cols / 320.0;
+  const int mean_k = s.realtime ? s.opt.realtime_illumination_mean_downsample : s.opt.illumination_mean_downsample;
   const double blur_px = s.opt.mono ? 0.0 : s.opt.tracking_blur_px * lr.cols / 320.0;
   // One pyramid unless the blur is the tracking's alone (tracking_blur_maps false).
   const bool split = !s.opt.tracking_blur_maps;
   auto images = [&](const cv::Mat& grey8, double blur, cv::Mat* mapping, cv::Mat* tracking) {
-    SlamImages im = NormalisedImages(grey8, sigma, blur, split);
+    SlamImages im = NormalisedImages(grey8, sigma, blur, split, mean_k);
     *mapping = im.mapping;
     *tracking = im.tracking;
   };
