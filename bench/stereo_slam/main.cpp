@@ -6,7 +6,7 @@
 // mode prints its process CPU ms per processed frame over SGBM's CPU ms per pair (CPU time, so
 // the ratio holds on a loaded machine; wall times do not).
 //   serdp_bench_stereo_slam MAV0 [--frames N] [--repeat R] [--modes sequential,threaded,realtime]
-//                           [--options options.yaml]
+//                           [--options options.yaml] [--gt groundtruth.tum] [--mean-downsample K]
 // Then (--modes ... ,stages) the real-time tracking path's per-frame stages on the caller thread,
 // thread CPU ms per frame, each against its peer in the same loop (frames alternate): left
 // rectify, normalisation with the real-time mean (and with the exact one; peer: the OpenCV-
@@ -31,6 +31,7 @@
 #include "core/exit_codes.h"
 #include "core/output.h"
 #include "core/stats.h"
+#include "eval/report.h"
 #include "input/stereo_source.h"
 #include "lsdslam/frame.h"
 #include "lsdslam/options.h"
@@ -83,9 +84,17 @@ PeerMs SgbmMs(const cv::Mat& l, const cv::Mat& r, int max_disp, int repeat) {
   return {Median(ms), (ProcessCpuMs() - c0) / repeat};
 }
 
+struct BenchArgs {
+  std::string options_yaml, gt;
+  int mean_downsample = 0;  // 0 = the defaults
+};
+
 void RunMode(const std::string& mode, const StereoCalibration& calib, const std::vector<input::StereoInputFrame>& in,
-             const std::string& options_yaml, const PeerMs& sgbm) {
+             const BenchArgs& args, const PeerMs& sgbm) {
   StereoSlamOptions so;
+  const std::string& options_yaml = args.options_yaml;
+  if (args.mean_downsample > 0)
+    so.illumination_mean_downsample = so.realtime_illumination_mean_downsample = args.mean_downsample;
   if (!options_yaml.empty()) so.slam = lsdslam::LoadOptions(options_yaml);
   so.slam.threaded = mode != "sequential";
   so.slam.block_until_mapped = mode != "realtime";
@@ -128,6 +137,7 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
       t.stereo_ms, t.slam.frame_build_ms, t.slam.tracking_ms, t.slam.tracking_cpu_ms, t.slam.mapping_ms,
       t.slam.mapping_cpu_ms, t.slam.keyframe_create_ms, t.slam.keyframe_finalize_ms, t.slam.constraint_search_ms,
       sgbm.wall, sgbm.cpu, per_frame / std::max(sgbm.cpu, 1e-9));
+  if (!args.gt.empty()) std::printf(" %s\n", eval::EvaluateTrajectory(args.gt, slam.GetTrajectory()).summary.c_str());
   std::fflush(stdout);
 }
 
@@ -193,12 +203,18 @@ void RunStages(const StereoCalibration& calib, const std::vector<input::StereoIn
 
 int Run(int argc, char** argv) {
   CLI::App app{"serdp_bench_stereo_slam: stereo SLAM fps and stage ms vs OpenCV SGBM_3WAY, same run"};
-  std::string dir, modes = "sequential,threaded,realtime,stages", options_yaml;
+  std::string dir, modes = "sequential,threaded,realtime,stages";
+  BenchArgs args;
   int frames = 0, repeat = 5;
   app.add_option("MAV0", dir, "EuRoC mav0 folder (e.g. serdp_sim -o DIR: DIR/mav0)")->required();
   app.add_option("--frames", frames, "first N pairs only (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_option("--repeat", repeat, "SGBM_3WAY runs per measurement (median)")->check(CLI::Range(1, 100));
-  app.add_option("--options", options_yaml, "lsdslam options YAML (an options.yaml of lsd_slam_cli, edited)")
+  app.add_option("--gt", args.gt, "ground truth (TUM): print each mode's trajectory evaluation")
+      ->check(CLI::ExistingFile);
+  app.add_option("--mean-downsample", args.mean_downsample,
+                 "illumination_mean_downsample for every mode (1, 2 or 4; 0 = the defaults)")
+      ->check(CLI::IsMember({0, 1, 2, 4}));
+  app.add_option("--options", args.options_yaml, "lsdslam options YAML (an options.yaml of lsd_slam_cli, edited)")
       ->check(CLI::ExistingFile);
   app.add_option("--modes", modes, "comma list of sequential, threaded, realtime, stages")->capture_default_str();
   tools::Parse(app, argc, argv);
@@ -223,7 +239,7 @@ int Run(int argc, char** argv) {
       continue;
     }
     if (m != "sequential" && m != "threaded" && m != "realtime") throw InvalidArgument("unknown mode " + m);
-    RunMode(m, *calib, in, options_yaml, SgbmMs(l, r, max_disp, repeat));
+    RunMode(m, *calib, in, args, SgbmMs(l, r, max_disp, repeat));
   }
   return exit_code::kOk;
 }
