@@ -1,32 +1,32 @@
 // SlamSystem worker threads (mapping, constraint search, optimisation) and shutdown.
 #include <pthread.h>
-#include <sys/resource.h>
-#include <sys/syscall.h>
 #include <tbb/task_arena.h>
-#include <unistd.h>
 
+#include "core/thread_priority.h"
 #include "slam_system_impl.h"
 
 namespace serdp::lsdslam {
 
 namespace {
 // Named (per-thread CPU in /proc/PID/task/*/comm); in real time it yields to tracking
-// (Options::realtime_worker_nice).
+// (Options::realtime_worker_nice above the caller's nice, which it inherited). A worker is
+// never in the real-time class, even when its caller is (lsd_slam_cli --rt-priority).
 void SetUpWorker(const char* name, int nice) {
   pthread_setname_np(pthread_self(), name);
-  if (nice > 0 && setpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)), nice) != 0)
+  if (ThreadRealtimePriority() > 0 && !SetThreadNormal()) spdlog::warn("lsdslam: a worker thread stays real-time");
+  if (nice != ThreadNice() && !SetThreadNice(nice))
     spdlog::debug("lsdslam: could not lower a worker thread's priority");
 }
 }  // namespace
 
 void SlamSystem::Impl::StartThreads() {
   if (!options.threaded) return;
-  caller_nice = getpriority(PRIO_PROCESS, static_cast<id_t>(syscall(SYS_gettid)));
-  const int nice = realtime() ? options.realtime_worker_nice : 0;
+  caller_nice = ThreadNice();
+  const int nice = std::min(19, caller_nice + (realtime() ? options.realtime_worker_nice : 0));
   worker_nice = nice;  // SetUpWorker sets this absolute value
   mapping_thread = std::thread([this, nice] {
     SetUpWorker("lsd-mapping", nice);
-    mapping_tid = static_cast<int>(syscall(SYS_gettid));  // after its nice: boosts come after
+    mapping_tid = ThreadId();  // after its nice: boosts come after
     Guard([this] {
       if (realtime() && options.realtime_mapping_threads > 0) {
         tbb::task_arena arena(options.realtime_mapping_threads);
@@ -49,11 +49,18 @@ void SlamSystem::Impl::StartThreads() {
   }
 }
 
+// Called on the tracking thread. A real-time tracker (lsd_slam_cli --rt-priority) raises the
+// mapping into the real-time class one below its own priority, else to its own nice.
 void SlamSystem::Impl::BoostMapping(bool on) {
-  if (on == mapping_boosted || mapping_tid == 0 || worker_nice == caller_nice) return;
+  if (on == mapping_boosted || mapping_tid == 0) return;
+  const int rt = ThreadRealtimePriority();
+  if (rt == 0 && worker_nice == caller_nice) return;
   std::lock_guard lock(timing_mutex);
   if (counts.mapping_boost_denied) return;
-  if (setpriority(PRIO_PROCESS, static_cast<id_t>(mapping_tid.load()), on ? caller_nice : worker_nice) != 0) {
+  const int tid = mapping_tid.load();
+  const bool ok = rt > 0 ? (on ? SetThreadRealtime(tid, std::max(1, rt - 1)) : SetThreadNormal(tid))
+                         : SetThreadNice(tid, on ? caller_nice : worker_nice);
+  if (!ok) {
     counts.mapping_boost_denied = true;  // no right to lower a nice value: the static priorities stay
     spdlog::debug("lsdslam: cannot raise the mapping thread's priority (keyframe overdue)");
     return;

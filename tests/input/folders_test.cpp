@@ -4,12 +4,15 @@
 
 #include <opencv2/imgcodecs.hpp>
 
+#include <chrono>
 #include <fstream>
+#include <thread>
 #include <vector>
 
 #include "core/calibration_io.h"
 #include "core/error.h"
 #include "input/input.h"
+#include "input/stereo_feed.h"
 #include "input/stereo_source.h"
 #include "test_util.h"
 
@@ -243,6 +246,80 @@ TEST(Folders, StereoRecordsDecodeOnlyWhenAsked) {
   EXPECT_FALSE(again->Next());
   EXPECT_EQ(again->bad_frames(), 1);
   EXPECT_EQ(again->decoded(), 2);
+}
+
+// Folder pairs named by their nanosecond timestamps (`fps` apart), 8x8 grey.
+fs::path WritePairs(const std::string& name, int n, double fps) {
+  const fs::path d = test::TempDir(name);
+  fs::remove_all(d);
+  fs::create_directories(d / "l");
+  fs::create_directories(d / "r");
+  for (int i = 0; i < n; ++i) {
+    const std::string f = std::to_string(static_cast<long long>(i * 1e9 / fps)) + ".png";
+    cv::imwrite((d / "l" / f).string(), Img(1));
+    cv::imwrite((d / "r" / f).string(), Img(2));
+  }
+  return d;
+}
+
+// Offline the feed hands out every pair in order, stops at max_frames and never reads past it.
+TEST(StereoFeed, OfflineEveryPairInOrderUpToMaxFrames) {
+  const fs::path d = WritePairs("feed_offline", 6, 10.0);
+  auto src = OpenFolderPairSource(d / "l", d / "r", 10.0);
+  StereoFeed feed(*src, {false, 4});
+  std::vector<double> t;
+  while (auto f = feed.Next()) t.push_back(f->timestamp);
+  ASSERT_EQ(t.size(), 4u);
+  for (size_t i = 0; i < t.size(); ++i) EXPECT_NEAR(t[i], 0.1 * static_cast<double>(i), 1e-9);
+  EXPECT_EQ(feed.counts().read, 4);
+  EXPECT_EQ(feed.counts().taken, 4);
+  EXPECT_EQ(feed.counts().skipped, 0);
+  EXPECT_NEAR(feed.counts().duration(), 0.4, 1e-9);
+  feed.Stop();
+  EXPECT_EQ(src->decoded(), 4);
+  EXPECT_THROW(StereoFeed(*src, {false, -1}), InvalidArgument);
+}
+
+// Real time: pairs are handed out at their timestamps; a consumer slower than the frame rate
+// gets the newest pairs, the stale ones are skipped without being decoded (counted, on_skip per
+// pair), and every pair read is taken or skipped.
+TEST(StereoFeed, RealtimeSkipsStalePairsUndecoded) {
+  const fs::path d = WritePairs("feed_realtime", 20, 50.0);  // 20 ms apart, 0.4 s
+  auto src = OpenFolderPairSource(d / "l", d / "r", 50.0);
+  StereoFeed feed(*src, {true, 0});
+  int on_skip = 0;
+  std::vector<double> t;
+  const auto wall0 = std::chrono::steady_clock::now();
+  while (auto f = feed.Next({}, [&] { ++on_skip; })) {
+    t.push_back(f->timestamp);
+    std::this_thread::sleep_for(std::chrono::milliseconds(70));  // 3.5 frame periods per frame
+  }
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  const StereoFeedCounts n = feed.counts();
+  feed.Stop();
+  EXPECT_EQ(n.read, 20);
+  EXPECT_EQ(n.taken + n.skipped, 20);
+  EXPECT_EQ(on_skip, n.skipped);
+  EXPECT_GE(n.skipped, 10) << "a consumer at a third of the rate took " << n.taken;
+  EXPECT_EQ(static_cast<int64_t>(t.size()), n.taken);
+  for (size_t i = 1; i < t.size(); ++i) EXPECT_GT(t[i], t[i - 1]);
+  EXPECT_NEAR(t.back(), 0.38, 0.021) << "the last pair is always taken";
+  // The skipped pairs are not decoded (a prefetch guess the pacing then skipped may be).
+  const auto ds = feed.decode_stats();
+  EXPECT_EQ(ds.decoded - ds.unused, n.taken);
+  EXPECT_LE(ds.unused, n.skipped);
+  EXPECT_EQ(src->decoded(), ds.decoded);
+  EXPECT_GE(wall, 0.38);  // paced: not faster than the recording
+
+  // A fast consumer takes every pair, at the recording's pace.
+  auto src2 = OpenFolderPairSource(d / "l", d / "r", 50.0);
+  StereoFeed fast(*src2, {true, 0});
+  const auto w0 = std::chrono::steady_clock::now();
+  int taken = 0;
+  while (fast.Next()) ++taken;
+  EXPECT_EQ(taken, 20);
+  EXPECT_EQ(fast.counts().skipped, 0);
+  EXPECT_GE(std::chrono::duration<double>(std::chrono::steady_clock::now() - w0).count(), 0.38);
 }
 
 }  // namespace

@@ -6,10 +6,12 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <fstream>
 #include <map>
 #include <set>
 #include <thread>
 
+#include "core/thread_priority.h"
 #include "slam_test_util.h"
 #include "tbb_test_util.h"
 
@@ -204,6 +206,95 @@ void StarvedMapperRun(size_t hogs_n) {
   // into the confident frames before it (5.2 cm).
   EXPECT_LT(ape.errors[worst_i], 0.05) << "a confident pose 5 cm off, at t " << confident[worst_i].t - t_first;
   EXPECT_LT(ape.stats.rmse, 0.05);
+}
+
+// This process's threads by name: their scheduling policy (0 normal, 2 round robin), from
+// /proc/self/task/TID/stat (field 41; fields counted after the name's closing parenthesis).
+std::map<std::string, int> ThreadPolicies() {
+  std::map<std::string, int> out;
+  for (const auto& e : fs::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(e.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    const std::string stat = serdp::test::ReadAll(e.path() / "stat");
+    const size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream fields(stat.substr(close + 2));
+    std::string f;
+    for (int i = 3; i <= 41 && fields >> f; ++i)
+      if (i == 41) out[name] = std::stoi(f);
+  }
+  return out;
+}
+
+// lsd_slam_cli --rt-priority puts the caller in the real-time class: the SLAM's workers must
+// not inherit it (a busy mapping thread in that class would starve every normal process, the
+// recorder too); the tracking thread raises the mapping into it only while a keyframe is overdue.
+TEST(StereoSlamLoad, RealtimeWorkersLeaveTheCallersRealtimeClass) {
+  std::map<std::string, int> policies;
+  int caller = -1;
+  std::thread t([&] {
+    ASSERT_TRUE(SetThreadRealtime(5)) << "SCHED_RR not allowed here (needs CAP_SYS_NICE)";
+    StereoSlamOptions o;
+    o.slam.threaded = true;
+    o.slam.block_until_mapped = false;
+    auto src = OpenEurocSource(LoadOrbit() / "mav0");
+    StereoSlam slam(*src->Calibration(), o);
+    for (int i = 0; i < 4; ++i) {
+      auto f = src->Next();
+      ASSERT_TRUE(f);
+      slam.ProcessFrame(f->timestamp, f->left, f->right);
+    }
+    policies = ThreadPolicies();
+    caller = ThreadRealtimePriority();
+    slam.Finish();
+  });
+  t.join();
+  EXPECT_EQ(caller, 5);
+  for (const char* w : {"lsd-mapping", "lsd-constraints", "lsd-optimize"}) {
+    ASSERT_TRUE(policies.count(w)) << w << " not running";
+    EXPECT_EQ(policies[w], 0) << w << " is in the real-time class";
+  }
+}
+
+// Issue 16 item 7 on a busy machine: 640x480 stereo at 30 fps beside three busy loops. Normal
+// priority takes 32-82 of 150 frames there (docs/lsdslam.md); with --rt-priority the tracking
+// and reading threads run first and take >= 95 % within the accuracy bound. Under a sanitizer
+// the input's rate is divided by test::TestTimeScale() (the same logic, not its cost).
+TEST(StereoSlamLoad, RtPriorityKeepsVideoRateBesideThreeBusyLoops) {
+  const fs::path d = serdp::test::TempDir("slam_load_rt640");
+  const double fps = 30.0 / test::TestTimeScale();
+  const std::string sim = (serdp::test::ToolDir() / "serdp_sim").string() + " --frames 150 --fps " +
+                          std::to_string(fps) + " --size 640x480 --sonar-rate 0 --no-ply --no-depth -q -o " +
+                          d.string();
+  std::string text;
+  ASSERT_EQ(serdp::test::RunCommand(sim, &text), 0) << sim << "\n" << text;
+  const std::string cli = (serdp::test::ToolDir() / "lsd_slam_cli").string() + " " + (d / "mav0").string() + " --gt " +
+                          (d / "groundtruth.tum").string() + " --realtime -q";
+  const fs::path out = d / "out";
+  {
+    CpuHogs hogs(3);
+    ASSERT_EQ(hogs.size(), 3u);
+    const std::string cmd = cli + " --rt-priority 10 -o " + out.string();
+    ASSERT_EQ(serdp::test::RunCommand(cmd + " 2>&1", &text), 0) << cmd << "\n" << text;
+  }
+  const std::string js = serdp::test::ReadAll(out / "stats.json");
+  spdlog::info("rt-priority beside 3 busy loops: {} of 150 frames, ATE {:.5f} m, latency p50 {:.1f} p99 {:.1f} ms",
+               serdp::test::JsonNumber(js, "frames_processed"), serdp::test::JsonNumber(js, "rmse"),
+               serdp::test::JsonNumber(js, "p50"), serdp::test::JsonNumber(js, "p99"));
+  EXPECT_EQ(serdp::test::JsonNumber(js, "rt_priority"), 10) << text;
+  EXPECT_EQ(serdp::test::JsonNumber(js, "frames"), 150);
+  // Measured 148-150 at load 7-8 (three loops and other jobs).
+  EXPECT_GE(serdp::test::JsonNumber(js, "frames_processed"), 143);
+  EXPECT_LT(serdp::test::JsonNumber(js, "rmse"), 0.0049);  // the first "rmse" is the SE(3) ATE's
+
+  // Without the right (the capability dropped): one warning line, a normal run, exit 0.
+  const fs::path out2 = d / "out_denied";
+  const std::string denied = "setpriv --bounding-set=-sys_nice --inh-caps=-sys_nice " + cli +
+                             " --max-frames 20 --rt-priority 10 -o " + out2.string();
+  ASSERT_EQ(serdp::test::RunCommand(denied + " 2>&1", &text), 0) << denied << "\n" << text;
+  EXPECT_NE(text.find("lsd_slam_cli: warning: --rt-priority 10 not allowed"), std::string::npos) << text;
+  EXPECT_EQ(serdp::test::JsonNumber(serdp::test::ReadAll(out2 / "stats.json"), "rt_priority"), 0);
 }
 
 TEST(StereoSlamLoad, RealtimeStarvedMapperIsFlaggedNotWrong) { StarvedMapperRun(0); }

@@ -16,17 +16,17 @@
 #include "common/signals.h"
 #include "common/topic_flags.h"
 #include "core/calibration_io.h"
-#include "core/decode_ahead.h"
 #include "core/error.h"
 #include "core/exit_codes.h"
 #include "core/json.h"
 #include "core/logging.h"
 #include "core/output.h"
 #include "core/progress.h"
+#include "core/thread_priority.h"
 #include "core/trajectory.h"
 #include "core/yaml.h"
 #include "eval/report.h"
-#include "input/stereo_source.h"
+#include "input/stereo_feed.h"
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
 #include "lsdslam/stereo/stereo_slam.h"
@@ -47,6 +47,7 @@ struct Args {
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, init_frames = 150, tracking_max_width = 0;
   std::string mono_init = "two-view";
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
+  int rt_priority = 0;
 };
 
 int Run(int argc, char** argv) {
@@ -73,6 +74,9 @@ int Run(int argc, char** argv) {
   app.add_option("-o,--output", a.out, "output folder")->capture_default_str();
   app.add_flag("--force", a.force, "write into a non-empty output folder (replacing its files)");
   app.add_flag("--realtime", a.realtime, "pace input at its timestamps, skip stale frames (counted)");
+  app.add_option("--rt-priority", a.rt_priority,
+                 "real-time priority (1-99) of the tracking and reading threads; needs CAP_SYS_NICE or RLIMIT_RTPRIO")
+      ->check(CLI::Range(0, 99));
   app.add_option("--gt", a.gt, "ground-truth trajectory (TUM, EuRoC CSV, KITTI) to evaluate against");
   app.add_option("--config", a.config, "lsdslam options YAML (keys of options.yaml; missing keys = defaults)");
   app.add_option("--fps", a.fps, "frame rate for image folders without ns file names")->capture_default_str();
@@ -157,6 +161,12 @@ int Run(int argc, char** argv) {
   if (ec || !fs::is_directory(a.out)) throw serdp::CantCreateError("cannot create output folder " + a.out);
   const fs::path out(a.out);
   StereoSlam slam(calib, so);
+  // After the SLAM's workers started (they stay normal threads), before the reader's (it
+  // inherits the class): tracking and decoding then run first whatever else loads the machine.
+  if (a.rt_priority > 0 && !SetThreadRealtime(a.rt_priority))
+    std::fprintf(stderr, "lsd_slam_cli: warning: --rt-priority %d not allowed (needs CAP_SYS_NICE or RLIMIT_RTPRIO)\n",
+                 a.rt_priority);
+  const int rt_priority = ThreadRealtimePriority();
   lsdslam::SaveOptions(out / "options.yaml", slam.options().slam);
   YamlWriter stereo_yaml;  // rectifier, matcher and the stereo depth options
   stereo_yaml.Field("input", source->Describe()).Field("calib", a.calib).Field("realtime", a.realtime);
@@ -167,68 +177,31 @@ int Run(int argc, char** argv) {
   const int64_t total = a.max_frames > 0 && source->size() > 0 ? std::min<int64_t>(a.max_frames, source->size())
                                                                : (a.max_frames > 0 ? a.max_frames : source->size());
   ProgressBar bar(total > 0 ? total : 0, "lsd_slam", a.quiet);
-  int64_t read = 0, processed = 0, dropped = 0;
-  double first_t = NAN, last_t = NAN, prev_t = NAN, period = 0;
   // The page: after the outputs are checked, before the run (its address is on stderr).
   const auto view = station::StartSlamView(a.ui, a.ui_token, a.input.empty() ? a.left : a.input);
   if (view) std::fprintf(stderr, "lsd_slam_cli: station: open %s\n", view->url().c_str());
   station::SlamProgress sp{0, total, 0, 0, 0};
-  // Records (paths, packets) are read ahead on their own thread, never past --max-frames (the
-  // source's unpaired / unreadable counts are those of the pairs used). Offline every pair is
-  // decoded there in order; in real time only the pair the loop expects to take next is, and
-  // a pair skipped as stale is never decoded (as a camera delivers only the frames taken).
-  using Reader = DecodeAhead<input::StereoRecord, input::StereoInputFrame>;
-  Reader reader([&] { return source->NextRecord(); }, [&](const input::StereoRecord& r) { return source->Decode(r); },
-                8, a.max_frames, a.realtime ? Reader::Mode::kOnRequest : Reader::Mode::kAll);
+  // Pairs read ahead; in real time paced, stale ones skipped undecoded (input/stereo_feed.h).
+  input::StereoFeed feed(*source, {a.realtime, a.max_frames});
+  const input::StereoFeedCounts& n = feed.counts();
   const auto wall0 = Clock::now();
-  bool interrupted = false;
-  double busy_s = 0;  // the last frame's processing time: when the loop will want the next pair
-  while (a.max_frames == 0 || read < a.max_frames) {
-    if ((interrupted = signals.interrupted())) break;
-    const input::StereoRecord* r = reader.Front();
-    if (!r) break;
-    const double t = r->timestamp;
-    if (a.realtime) {
-      const double t0 = std::isnan(first_t) ? t : first_t;
-      const PaceVerdict pace =
-          PaceFrame(wall0, t - t0, std::isnan(prev_t) ? 0 : t - prev_t, processed == 0, signals.token());
-      // Behind by more than a frame period, with a newer pair read: skipped undecoded, counted.
-      // The newest is always taken, and the one decoded ahead when at most two periods late.
-      const double now_t = t0 + std::chrono::duration<double>(Clock::now() - wall0).count();
-      const bool late_ok = now_t - t <= 2 * (t - prev_t) && reader.FrontIsNewestDecoded();
-      if (pace == PaceVerdict::kStale && reader.ready() > 0 && !late_ok) {
-        reader.Skip();
-        ++read, ++dropped;
-        if (std::isnan(first_t)) first_t = t;
-        if (!std::isnan(prev_t)) period = t - prev_t;
-        prev_t = last_t = t;
-        slam.NoteSkippedFrames(1);  // the health's frame-gap rule judges the next pose
-        bar.Update(read);
-        continue;
-      }
-      if (pace == PaceVerdict::kStopped) continue;  // stopped while waiting: the loop ends
-    }
-    auto f = reader.Take();
-    if (!f) continue;  // unreadable: warned and counted by the source, not a frame read
-    ++read;
-    if (std::isnan(first_t)) first_t = f->timestamp;
-    if (!std::isnan(prev_t)) period = f->timestamp - prev_t;
-    prev_t = last_t = f->timestamp;
-    const auto taken = Clock::now();
-    if (a.realtime) reader.Prefetch(first_t + std::chrono::duration<double>(taken - wall0).count() + busy_s);
+  while (auto f = feed.Next(signals.token(), [&] {
+    slam.NoteSkippedFrames(1);  // the health's frame-gap rule judges the next pose
+    bar.Update(n.read);
+  })) {
     slam.ProcessFrame(f->timestamp, f->left, f->right);
-    busy_s = std::chrono::duration<double>(Clock::now() - taken).count();
-    ++processed;
-    bar.Update(read);
-    sp = {read, total, processed, dropped, f->timestamp - first_t};
+    bar.Update(n.read);
+    sp = {n.read, total, n.taken, n.skipped, f->timestamp - n.first_t};
     if (view) view->Update(slam, sp);
   }
-  reader.Stop();  // the source's counts below
+  const bool interrupted = signals.interrupted();
+  feed.Stop();  // the source's counts below
   slam.Finish();
-  if (view) view->Finish(slam, {read, total, processed, dropped, sp.t});
+  if (view) view->Finish(slam, {n.read, total, n.taken, n.skipped, sp.t});
   bar.Finish();
   const double wall_s = std::chrono::duration<double>(Clock::now() - wall0).count();
-  const Reader::Stats ds = reader.stats();
+  const auto ds = feed.decode_stats();
+  const int64_t read = n.read, processed = n.taken, dropped = n.skipped;
   const int64_t bad = source->bad_frames();  // skipped, counted; the run fails when they are the majority
   if (bad > processed && !interrupted)
     throw InvalidData(source->Describe() + ": " + std::to_string(bad) + " of " + std::to_string(bad + read) +
@@ -252,13 +225,13 @@ int Run(int argc, char** argv) {
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
   const lsdslam::stereo::DisparityStats disp = slam.disparity_stats();
   if (!a.mono && !disp.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", disp.Warning().c_str());
-  const double duration = std::isnan(first_t) ? 0 : last_t - first_t + (period > 0 ? period : 0);
+  const double duration = n.duration();
   const auto& g = slam.geometry();
   std::ostringstream js;
   js << "{\n  \"input\": " << JsonString(source->Describe())
      << ",\n  \"mode\": " << JsonString(a.mono ? "mono" : "stereo")
      << ",\n  \"realtime\": " << (a.realtime ? "true" : "false")
-     << ",\n  \"interrupted\": " << (interrupted ? "true" : "false")
+     << ",\n  \"interrupted\": " << (interrupted ? "true" : "false") << ",\n  \"rt_priority\": " << rt_priority
      << ",\n  \"threaded\": " << (slam.options().slam.threaded ? "true" : "false")
      << ",\n  \"rectified\": {\"width\": " << g.width << ", \"height\": " << g.height
      << ", \"f_px\": " << JsonNumber(g.f) << ", \"baseline_m\": " << JsonNumber(g.baseline)
