@@ -2,7 +2,8 @@
 // in tracker.cpp (TrackSE3Reference), organised for speed:
 //  - the target's intensity and gradients are interleaved per pixel ([I, gx, gy, 0]), so one
 //    bilinear interpolation of four 4-float vectors gives all three values;
-//  - an evaluation = a scalar warp pass (gather, compaction into structure-of-arrays buffers)
+//  - an evaluation = a warp pass (projection 4 points at a time, gather and compaction into
+//    structure-of-arrays buffers per point)
 //    plus a 4-wide weight/cost pass; the normal equations are built only for accepted poses;
 //  - the final evaluation of a level is the accepted one (no extra pass);
 //  - buffers live in a per-thread workspace (no allocation once warmed up);
@@ -86,8 +87,8 @@ struct LevelContext {
 // Warp + residual pass at pose (R, t): fills the buffers with the points that land inside.
 // The projection runs 4 points at a time (SSE, the scalar operations in the same order:
 // (R0 x + (R1 y + R2 z)) + t as Eigen 3.4 evaluates R * p + t here, so the values are the scalar
-// pass's: --sequential trajectories bit-identical); the
-// sampling and compaction per point, in point order.
+// pass's: --sequential trajectories bit-identical); sampling and compaction per point, in order.
+// The transposing loads read [x y z idepth] of a Point (p is its first member).
 void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f& t, float aff_a, float aff_b,
           WarpBuffers* B) {
   B->Reserve(c.pts->size());
