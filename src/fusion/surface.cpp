@@ -118,7 +118,9 @@ void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid) {
        "lo\n";
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
     const float lo = grid.LogOdds(k, v);
-    if (v.sonar_occupied == 0 && v.vision_occupied == 0 && lo <= grid.options().occupied_threshold) return;
+    // Carved-only voxels too: what-ifs ask what the sonar observed at all, not only its returns.
+    if (v.sonar_occupied == 0 && v.sonar_free == 0 && v.vision_occupied == 0 && lo <= grid.options().occupied_threshold)
+      return;
     const Eigen::Vector3d c = grid.CenterOf(k);
     f << c.x() << ',' << c.y() << ',' << c.z() << ',' << grid.SonarLogOdds(v) << ',' << v.sonar_occupied << ','
       << v.sonar_free << ',' << v.vision_log_odds << ',' << int{v.vision_occupied} << ',' << int{v.vision_free} << ','
