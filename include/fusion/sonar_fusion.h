@@ -82,6 +82,21 @@ struct AcousticOptions {
   double support_camera_hit = 1.0;
   double support_camera_water = 1.0;
   double support_max_share = 8.0;
+  // Elevation from the echo's shape ("Issue 20, sixth pass"). Per beam, the
+  // first return is taken as a locally planar surface entering the fan at its lower aperture
+  // edge and the end of that contiguous run (gaps up to echo_plane_gap_bins) as where it leaves
+  // at the upper edge: the beam pattern is 0.5 at the edges and zero outside. Each bin of the
+  // run then has one predicted elevation; its arc cells within echo_plane_tolerance_voxels of it
+  // get the arc's evidence, the rest echo_plane_off_weight of their share (normalised like the
+  // support, at most support_max_share x the even share; 0 measured best: 0.1 and 0.3 cost the
+  // demo 0.002 and 0.005). Runs shorter than
+  // echo_plane_min_span_voxels in range, or whose range would not grow along the plane, are
+  // spread evenly as before.
+  bool echo_plane = true;
+  int echo_plane_gap_bins = 4;
+  double echo_plane_min_span_voxels = 3.0;
+  double echo_plane_tolerance_voxels = 1.0;
+  double echo_plane_off_weight = 0.0;
   bool parallel = true;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml

@@ -40,6 +40,9 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(arc_beam_window >= 0, "arc_beam_window must be >= 0");
   SERDP_CHECK_ARG(shadow_elevation_bins >= 1 && shadow_elevation_bins <= 1024, "shadow_elevation_bins in [1, 1024]");
   SERDP_CHECK_ARG(shadow_margin_voxels >= 0 && self_shadow_margin_voxels >= 0, "shadow margins must be >= 0");
+  SERDP_CHECK_ARG(echo_plane_gap_bins >= 0 && echo_plane_min_span_voxels >= 0 && echo_plane_tolerance_voxels > 0 &&
+                      echo_plane_off_weight >= 0 && echo_plane_off_weight <= 1,
+                  "echo plane options out of range");
 }
 
 void AcousticOptions::Describe(YamlWriter& y) const {
@@ -68,6 +71,11 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("support_camera_hit", support_camera_hit);
   y.Field("support_camera_water", support_camera_water);
   y.Field("support_max_share", support_max_share);
+  y.Field("echo_plane", echo_plane);
+  y.Field("echo_plane_gap_bins", echo_plane_gap_bins);
+  y.Field("echo_plane_min_span_voxels", echo_plane_min_span_voxels);
+  y.Field("echo_plane_tolerance_voxels", echo_plane_tolerance_voxels);
+  y.Field("echo_plane_off_weight", echo_plane_off_weight);
   y.Field("parallel", parallel);
 }
 
@@ -258,6 +266,42 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   const Eigen::Isometry3d sonar_from_world = world_from_sonar.inverse();
   const Eigen::Matrix3d Rsw = sonar_from_world.linear();
   const Eigen::Vector3d step_x = Rsw.col(0) * vs, step_y = Rsw.col(1) * vs, step_z = Rsw.col(2) * vs;
+  // Echo plane (AcousticOptions::echo_plane): per (bin, beam) of each beam's first run, the
+  // predicted y / h (the voxel's tan of elevation as classify computes it) of the plane that
+  // enters the fan at the lower edge at the first return and leaves it at the upper edge at the
+  // run's end; NaN elsewhere. Edge points in the beam's (h, y) plane: rho (cos a, +-sin a).
+  const bool echo = options_.echo_plane;
+  std::vector<float> echo_tan;
+  if (echo) {
+    echo_tan.assign(static_cast<size_t>(img.n_ranges) * img.n_beams, std::numeric_limits<float>::quiet_NaN());
+    const double s_low = (Rsw * Eigen::Vector3d(0, 0, -1)).y() >= 0 ? 1.0 : -1.0;  // +y down: lower edge y > 0
+    const double ca = std::cos(half_ap), sa = std::sin(half_ap);
+    for (int b = 0; b < img.n_beams; ++b) {
+      const int r0 = det.first_return[b];
+      if (r0 < 0) continue;
+      int r1 = r0;
+      for (int r = r0 + 1, gap = 0; r < img.n_ranges; ++r) {
+        if (det.strong[static_cast<size_t>(r) * img.n_beams + b]) {
+          r1 = r;
+          gap = 0;
+        } else if (++gap > options_.echo_plane_gap_bins) {
+          break;
+        }
+      }
+      if ((r1 - r0) * img.range_resolution < options_.echo_plane_min_span_voxels * vs) continue;
+      const double rho0 = (r0 + 0.5) * img.range_resolution, rho1 = (r1 + 0.5) * img.range_resolution;
+      const Eigen::Vector2d p0(rho0 * ca, s_low * rho0 * sa), d = Eigen::Vector2d(rho1 * ca, -s_low * rho1 * sa) - p0;
+      const double dd = d.squaredNorm(), pd = p0.dot(d);
+      if (pd < 0 || dd <= 0) continue;  // the range would shrink along the plane: not one surface
+      for (int r = r0; r <= r1; ++r) {
+        const double rho = (r + 0.5) * img.range_resolution;
+        const double disc = pd * pd - dd * (rho0 * rho0 - rho * rho);
+        const double t = std::clamp((-pd + std::sqrt(std::max(0.0, disc))) / dd, 0.0, 1.0);
+        const Eigen::Vector2d q = p0 + t * d;
+        echo_tan[static_cast<size_t>(r) * img.n_beams + b] = static_cast<float>(q.y() / q.x());
+      }
+    }
+  }
   const double block_radius = 0.5 * std::sqrt(3.0) * B * vs;
   const double sin_half_ap = std::sin(half_ap);
   // Cheap bounding-sphere cull of a block (key of its first voxel) against the fan.
@@ -331,7 +375,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
   constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
-  std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);  // elevation bin of each arc cell
+  std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);          // elevation bin of each arc cell
+  std::vector<std::array<float, VoxelGrid::kBlockVoxels>> tans(echo ? nblocks : 0);  // y / h of each arc cell
   const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;
   std::vector<int32_t> arc_total(n_cells, 0), arc_known_free(n_cells, 0);
   const bool resolve = options_.known_free_pings > 0;
@@ -362,6 +407,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
           const int j = (z * B + y) * B + x;
           const int eb = elevation_bin(p.y() / h);
           ebins[i][j] = static_cast<uint8_t>(eb);
+          if (echo) tans[i][j] = static_cast<float>(p.y() / h);
           // Water a good depth map saw (and no camera hit) casts no shadow, however the arcs filled it.
           if (self_shadow && block_first[i] && grid_.SonarLogOdds(block_first[i][j]) > self_threshold &&
               (block_first[i][j].vision_occupied > 0 ||
@@ -418,20 +464,27 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   };
 
   // Pass 2 (support_): each unresolved arc cell's weight, and the weights summed per (bin, beam).
-  const bool weigh = support_ != nullptr;
+  const bool weigh = support_ != nullptr || echo;
   std::vector<std::array<float, VoxelGrid::kBlockVoxels>> weights(weigh ? nblocks : 0);
   std::vector<float> arc_weight(weigh ? n_cells : 0, 0.f);
   std::vector<int32_t> arc_open(weigh ? n_cells : 0, 0);
   const float gain = static_cast<float>(options_.support_gain);
   const float cam_hit = static_cast<float>(options_.support_camera_hit),
               cam_water = static_cast<float>(options_.support_camera_water);
+  const auto echo_tol = static_cast<float>(options_.echo_plane_tolerance_voxels * vs);
+  const auto echo_off = static_cast<float>(options_.echo_plane_off_weight);
   auto weigh_block = [&](size_t i) {
-    const float* sup = support_->Block(block_keys[i]);
+    const float* sup = support_ ? support_->Block(block_keys[i]) : nullptr;
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
       const int32_t c = cls[i][j];
       if (c < 0 || (c & kKnownFreeBit)) continue;
-      float w = std::exp(gain * (sup ? sup[j] : 0.f));
-      if (block_first[i]) {
+      float w = support_ ? std::exp(gain * (sup ? sup[j] : 0.f)) : 1.f;
+      if (echo) {
+        const float pred = echo_tan[c];
+        const auto rho = static_cast<float>((c / img.n_beams + 0.5) * img.range_resolution);
+        if (!std::isnan(pred) && std::abs(tans[i][j] - pred) * rho > echo_tol) w *= echo_off;
+      }
+      if (support_ && block_first[i]) {
         const Voxel& v = block_first[i][j];
         if ((v.vision_confident & Voxel::kConfidentHit) && grid_.VisionLogOdds(v) > grid_.options().occupied_threshold)
           w *= cam_hit;

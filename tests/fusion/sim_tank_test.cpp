@@ -224,7 +224,8 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
 }
 
 Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
-            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes) {
+            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes,
+            bool echo_plane = AcousticOptions{}.echo_plane) {
   Tank& tank = SharedTank();
   VoxelGridOptions go{.voxel_size = kVoxel};
   // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
@@ -233,6 +234,7 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
   VoxelGrid grid(go);
   AcousticOptions ao;
   ao.support_passes = support_passes;
+  ao.echo_plane = echo_plane;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
   VisualIntegrator visual(grid, vo, tank.bounds);
   if (depths)
@@ -295,9 +297,11 @@ TEST(SimTank, SonarAloneReconstructsObjectsAndCarvesFreeSpace) {
 }
 
 // Elevation from consistency (AcousticOptions::support_passes, off by default): scene-wide the
-// second pass puts the arcs' evidence where other pings confirm it.
+// second pass puts the arcs' evidence where other pings confirm it. Measured with the arcs
+// spread evenly (echo_plane off), as it was built.
 TEST(SimTank, SupportPassRaisesTheSonarsScenePrecision) {
-  const Result one = Fuse(true, nullptr, 1, false, false, 0), two = Fuse(true, nullptr, 1, false, false, 1);
+  const Result one = Fuse(true, nullptr, 1, false, false, 0, false),
+               two = Fuse(true, nullptr, 1, false, false, 1, false);
   std::printf(
       "sonar only, scene (tank bounds): one pass IoU %.3f P %.3f R %.3f; two passes IoU %.3f P %.3f R %.3f; "
       "cinderblock %.3f -> %.3f, UXO %.3f -> %.3f\n",
@@ -305,6 +309,24 @@ TEST(SimTank, SupportPassRaisesTheSonarsScenePrecision) {
       one.block.iou, two.block.iou, one.uxo.iou, two.uxo.iou);
   EXPECT_GT(two.scene.precision, one.scene.precision + 0.03);
   EXPECT_GT(two.scene.iou, one.scene.iou + 0.02);
+}
+
+// Elevation from the echo's shape (AcousticOptions::echo_plane, sixth pass): each beam's first
+// run of returns read as one plane crossing the aperture from its lower to its upper edge puts
+// the floor's evidence on the floor instead of a band around it.
+TEST(SimTank, EchoPlaneRaisesTheSonarsScenePrecision) {
+  const Result even = Fuse(true, nullptr, 1, false, false, 0, false),
+               echo = Fuse(true, nullptr, 1, false, false, 0, true);
+  std::printf(
+      "sonar only, scene (tank bounds): arcs spread evenly IoU %.3f P %.3f R %.3f; echo plane IoU %.3f P %.3f R %.3f; "
+      "cinderblock %.3f -> %.3f, UXO %.3f -> %.3f\n",
+      even.scene.iou, even.scene.precision, even.scene.recall, echo.scene.iou, echo.scene.precision, echo.scene.recall,
+      even.block.iou, echo.block.iou, even.uxo.iou, echo.uxo.iou);
+  // Measured: BOUNDS_TBD
+  EXPECT_GT(echo.scene.precision, even.scene.precision + 0.05);
+  EXPECT_GT(echo.scene.iou, even.scene.iou + 0.05);
+  EXPECT_GT(echo.block.iou, even.block.iou - 0.01);
+  EXPECT_GT(echo.uxo.iou, even.uxo.iou - 0.01);
 }
 
 TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {

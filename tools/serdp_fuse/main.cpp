@@ -54,7 +54,7 @@ struct FuseArgs {
   bool quiet = false, force = false;
   double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
-  bool voxels_csv = false, thin_surface = false, sonar_support = false;
+  bool voxels_csv = false, thin_surface = false, sonar_support = false, no_echo_plane = false;
   float occluded_share = 0.f;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
@@ -85,6 +85,7 @@ int Fuse(const FuseArgs& a) {
   o.topics = a.topics;
   o.visual.thin_surface = a.thin_surface;
   if (a.sonar_support) o.acoustic.support_passes = 1;
+  if (a.no_echo_plane) o.acoustic.echo_plane = false;
   o.grid.sonar_decides_below_occluded_share = a.occluded_share;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
@@ -211,6 +212,9 @@ int Run(int argc, char** argv) {
                "camera hits only where the rays' averaged signed distance crosses zero (docs/fusion.md)");
   app.add_flag("--sonar-support", fa.sonar_support,
                "two sonar passes: arcs spread by the first pass's support and the cameras (docs/fusion.md)");
+  app.add_flag("--no-sonar-echo-plane", fa.no_echo_plane,
+               "spread every return evenly along its elevation arc (default: a beam's first run of returns is read "
+               "as one plane across the aperture; docs/fusion.md)");
   app.add_option("--sonar-decides-below-occluded-share", fa.occluded_share,
                  "the sonar decides where fewer than this share of the depth maps saw a voxel occluded (0 = off)")
       ->check(CLI::Range(0.0, 1.0));
