@@ -160,12 +160,15 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
   // Measured (default flags, load ~10 on 2 cores): 60 pings in 6 s (the configured 10 Hz), ATE
   // 4.9 mm; fused 0.622 / 0.839 / 0.653, vision 0.629 / 0.887 / 0.634, sonar 0.187 / 0.261 /
   // 0.299 (before the sonar's own shadow: fused 0.596 / 0.782 / 0.662). Before the renderer's speed-up, under the same
-  // load, 13-29 pings were recorded and the recall gain shrank to +0.001. Scene-wide (floor and walls included) fused
-  // is below vision alone: docs/fusion.md.
+  // load, 13-29 pings were recorded and the recall gain shrank to +0.001. Sixth pass, with the
+  // echo plane (AcousticOptions::echo_plane): ATE 3.1 mm, fused 0.658 / 0.851 / 0.696, vision
+  // 0.640 / 0.856 / 0.674, sonar 0.427 / 0.705 / 0.371: fused above vision scene-wide (the #20
+  // recorder row; the 8 s recording of docs/fusion.md: 0.725 vs 0.706).
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.01);
+  EXPECT_GE(JsonNumber(fused, "iou"), JsonNumber(vision, "iou"));
   EXPECT_GT(JsonNumber(fused, "iou"), JsonNumber(sonar, "iou") + 0.2);
-  EXPECT_GT(JsonNumber(fused, "precision"), JsonNumber(sonar, "precision") + 0.2);
+  EXPECT_GT(JsonNumber(fused, "precision"), JsonNumber(sonar, "precision") + 0.1);
 }
 
 TEST(SerdpFuse, Errors) {
