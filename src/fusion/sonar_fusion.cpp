@@ -373,12 +373,15 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   // Pass 1 classifies each voxel once for this ping: free, or a cell of a return arc (range bin
   // x beam), noting whether it is already known free; arc cells are counted per (bin, beam).
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
-  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29;
+  // kOnPlaneBit: an arc cell within the echo plane's tolerance of its bin's predicted elevation.
+  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29, kOnPlaneBit = 1 << 28,
+                    kCellMask = kOnPlaneBit - 1;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
-  std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);          // elevation bin of each arc cell
-  std::vector<std::array<float, VoxelGrid::kBlockVoxels>> tans(echo ? nblocks : 0);  // y / h of each arc cell
+  std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);  // elevation bin of each arc cell
   const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;
   std::vector<int32_t> arc_total(n_cells, 0), arc_known_free(n_cells, 0);
+  std::vector<int32_t> arc_on(echo ? n_cells : 0, 0);  // open arc cells on the echo plane
+  const auto echo_tol = static_cast<float>(options_.echo_plane_tolerance_voxels * vs);
   const bool resolve = options_.known_free_pings > 0;
 
   auto classify = [&](size_t i) {
@@ -407,7 +410,6 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
           const int j = (z * B + y) * B + x;
           const int eb = elevation_bin(p.y() / h);
           ebins[i][j] = static_cast<uint8_t>(eb);
-          if (echo) tans[i][j] = static_cast<float>(p.y() / h);
           // Water a good depth map saw (and no camera hit) casts no shadow, however the arcs filled it.
           if (self_shadow && block_first[i] && grid_.SonarLogOdds(block_first[i][j]) > self_threshold &&
               (block_first[i][j].vision_occupied > 0 ||
@@ -434,7 +436,15 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
                 }
                 // Shadows (behind a camera or sonar surface) are resolved in pass 1b.
                 c[j] = cell | (known_free ? kKnownFreeBit : 0);
-                if (resolve || !shadow.empty()) {
+                if (echo && !known_free) {
+                  const float pred = echo_tan[cell];
+                  if (!std::isnan(pred) &&
+                      std::abs(static_cast<float>(p.y() / h) - pred) * static_cast<float>(std::sqrt(r2)) <= echo_tol) {
+                    c[j] |= kOnPlaneBit;
+                    std::atomic_ref<int32_t>(arc_on[cell]).fetch_add(1, std::memory_order_relaxed);
+                  }
+                }
+                if (resolve || echo || !shadow.empty()) {
                   std::atomic_ref<int32_t>(arc_total[cell]).fetch_add(1, std::memory_order_relaxed);
                   if (known_free)
                     std::atomic_ref<int32_t>(arc_known_free[cell]).fetch_add(1, std::memory_order_relaxed);
@@ -447,44 +457,49 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   };
 
   // Occupied increment of an unresolved arc cell: the per-cell share of the whole arc, grown
-  // by the fraction of the arc (pooled over neighbouring beams) already known free.
-  auto arc_delta = [&](int32_t cell) {
+  // by the fraction of the arc (pooled over neighbouring beams) already known free; on a bin of
+  // an echo plane, the cell's weight (1 on the plane, echo_plane_off_weight off it) over the
+  // mean weight of the arc's open cells (pooled likewise; evenly when none is on the plane).
+  const double echo_off = options_.echo_plane_off_weight;
+  auto arc_delta = [&](int32_t cell, bool on_plane) {
     const int bin = cell / img.n_beams, beam = cell % img.n_beams;
     float d = occ_delta[bin];
-    if (!resolve) return d;
-    int64_t total = 0, known = 0;
+    const bool plane = echo && !std::isnan(echo_tan[cell]);
+    if (!resolve && !plane) return d;
+    int64_t total = 0, known = 0, on = 0;
     const int b_lo = std::max(0, beam - options_.arc_beam_window),
               b_hi = std::min(img.n_beams - 1, beam + options_.arc_beam_window);
     for (int b = b_lo; b <= b_hi; ++b) {
-      total += arc_total[static_cast<size_t>(bin) * img.n_beams + b];
-      known += arc_known_free[static_cast<size_t>(bin) * img.n_beams + b];
+      const size_t k = static_cast<size_t>(bin) * img.n_beams + b;
+      total += arc_total[k];
+      known += arc_known_free[k];
+      if (plane) on += arc_on[k];
     }
-    const double boost = static_cast<double>(total) / static_cast<double>(std::max<int64_t>(1, total - known));
-    return static_cast<float>(d * std::min(boost, options_.max_arc_boost));
+    const int64_t open = std::max<int64_t>(1, total - known);
+    double f = resolve ? std::min(static_cast<double>(total) / static_cast<double>(open), options_.max_arc_boost) : 1.0;
+    if (plane && on > 0) {
+      const double mean_w =
+          (static_cast<double>(on) + echo_off * static_cast<double>(open - on)) / static_cast<double>(open);
+      f *= std::min(options_.support_max_share, (on_plane ? 1.0 : echo_off) / mean_w);
+    }
+    return static_cast<float>(d * f);
   };
 
   // Pass 2 (support_): each unresolved arc cell's weight, and the weights summed per (bin, beam).
-  const bool weigh = support_ != nullptr || echo;
+  const bool weigh = support_ != nullptr;
   std::vector<std::array<float, VoxelGrid::kBlockVoxels>> weights(weigh ? nblocks : 0);
   std::vector<float> arc_weight(weigh ? n_cells : 0, 0.f);
   std::vector<int32_t> arc_open(weigh ? n_cells : 0, 0);
   const float gain = static_cast<float>(options_.support_gain);
   const float cam_hit = static_cast<float>(options_.support_camera_hit),
               cam_water = static_cast<float>(options_.support_camera_water);
-  const auto echo_tol = static_cast<float>(options_.echo_plane_tolerance_voxels * vs);
-  const auto echo_off = static_cast<float>(options_.echo_plane_off_weight);
   auto weigh_block = [&](size_t i) {
-    const float* sup = support_ ? support_->Block(block_keys[i]) : nullptr;
+    const float* sup = support_->Block(block_keys[i]);
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
-      const int32_t c = cls[i][j];
-      if (c < 0 || (c & kKnownFreeBit)) continue;
-      float w = support_ ? std::exp(gain * (sup ? sup[j] : 0.f)) : 1.f;
-      if (echo) {
-        const float pred = echo_tan[c];
-        const auto rho = static_cast<float>((c / img.n_beams + 0.5) * img.range_resolution);
-        if (!std::isnan(pred) && std::abs(tans[i][j] - pred) * rho > echo_tol) w *= echo_off;
-      }
-      if (support_ && block_first[i]) {
+      const int32_t c = cls[i][j] & kCellMask;
+      if (cls[i][j] < 0 || (cls[i][j] & kKnownFreeBit)) continue;
+      float w = std::exp(gain * (sup ? sup[j] : 0.f));
+      if (block_first[i]) {
         const Voxel& v = block_first[i][j];
         if ((v.vision_confident & Voxel::kConfidentHit) && grid_.VisionLogOdds(v) > grid_.options().occupied_threshold)
           w *= cam_hit;
@@ -525,8 +540,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
         if (c & kKnownFreeBit) {
           ++counts[i][(c & kShadowBit) ? 3 : 2];
         } else {
-          d = arc_delta(c);
-          if (weigh) d *= share(i, j, c);
+          d = arc_delta(c & kCellMask, (c & kOnPlaneBit) != 0);
+          if (weigh) d *= share(i, j, c & kCellMask);
         }
       }
       delta[j] = d;
@@ -561,10 +576,12 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
       int32_t& c = cls[i][j];
       if (c < 0 || (c & kKnownFreeBit)) continue;
-      const int bin = c / img.n_beams, beam = c % img.n_beams;
+      const int32_t cell = c & kCellMask;
+      const int bin = cell / img.n_beams, beam = cell % img.n_beams;
       if (!shadowed(beam, ebins[i][j], (bin + 0.5) * img.range_resolution)) continue;
-      std::atomic_ref<int32_t>(arc_known_free[c]).fetch_add(1, std::memory_order_relaxed);
-      c |= kKnownFreeBit | kShadowBit;
+      std::atomic_ref<int32_t>(arc_known_free[cell]).fetch_add(1, std::memory_order_relaxed);
+      if (c & kOnPlaneBit) std::atomic_ref<int32_t>(arc_on[cell]).fetch_add(-1, std::memory_order_relaxed);
+      c = cell | kKnownFreeBit | kShadowBit;
     }
   };
   run(classify);
