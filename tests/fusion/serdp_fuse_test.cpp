@@ -163,7 +163,7 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
   // load, 13-29 pings were recorded and the recall gain shrank to +0.001. Sixth pass, with the
   // echo plane (AcousticOptions::echo_plane): ATE 3.1 mm, fused 0.658 / 0.851 / 0.696, vision
   // 0.640 / 0.856 / 0.674, sonar 0.427 / 0.705 / 0.371: fused above vision scene-wide (the #20
-  // recorder row; the 8 s recording of docs/fusion.md: 0.725 vs 0.706).
+  // recorder row; the 8 s recording of docs/fusion.md: 0.726 vs 0.706).
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.01);
   EXPECT_GE(JsonNumber(fused, "iou"), JsonNumber(vision, "iou"));

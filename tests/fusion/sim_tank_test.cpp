@@ -290,7 +290,7 @@ TEST(SimTank, SonarAloneReconstructsObjectsAndCarvesFreeSpace) {
   // Fourth pass: before runs of min_run_bins were required, a speckle bin 0.5 m before the
   // surface was most beams' first return and the ping carved nothing beyond it; now carved
   // 0.9970 of 233 800, IoU 0.702 / 0.669 (scene-wide in the tank's bounds: see below).
-  // Sixth pass, with the echo plane (default): carved 0.9982, IoU 0.714 / 0.710.
+  // Sixth pass, with the echo plane (default): carved 0.9982, IoU 0.716 / 0.705.
   EXPECT_GT(r.carved_n, 200000u);
   EXPECT_GT(r.carved, 0.99);
   EXPECT_GT(r.block.iou, 0.65);
@@ -323,8 +323,8 @@ TEST(SimTank, EchoPlaneRaisesTheSonarsScenePrecision) {
       "cinderblock %.3f -> %.3f, UXO %.3f -> %.3f\n",
       even.scene.iou, even.scene.precision, even.scene.recall, echo.scene.iou, echo.scene.precision, echo.scene.recall,
       even.block.iou, echo.block.iou, even.uxo.iou, echo.uxo.iou);
-  // Measured: scene IoU 0.541 -> 0.667, precision 0.654 -> 0.763, recall 0.621 -> 0.762;
-  // cinderblock 0.702 -> 0.714, UXO 0.669 -> 0.710.
+  // Measured: scene IoU 0.541 -> 0.672, precision 0.654 -> 0.763, recall 0.621 -> 0.773;
+  // cinderblock 0.702 -> 0.716, UXO 0.669 -> 0.705.
   EXPECT_GT(echo.scene.precision, even.scene.precision + 0.07);
   EXPECT_GT(echo.scene.iou, even.scene.iou + 0.08);
   EXPECT_GT(echo.block.iou, even.block.iou);
