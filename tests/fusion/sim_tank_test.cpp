@@ -646,3 +646,99 @@ TEST(SimTank, TurbidStereoLocallySupportedDepthLiesOnTheSurface) {
 
 }  // namespace
 }  // namespace serdp::fusion
+
+// TMP diagnostic (sixth pass, step 3): rule 4 with a plane test at 1.0 / 2.5 /m, echo plane on.
+namespace serdp::fusion {
+namespace {
+double SetIou6(const VoxelGrid& grid, const VoxelSet& pred, const std::vector<Eigen::Vector3d>& surface,
+               const Eigen::AlignedBox3d& region, double* precision = nullptr) {
+  VoxelSet truth, p;
+  for (const auto& q : surface)
+    if (region.contains(q)) truth.insert(grid.KeyOf(q));
+  for (const auto& k : pred)
+    if (region.contains(grid.CenterOf(k))) p.insert(k);
+  size_t tp = 0, fn = 0;
+  for (const auto& k : p) tp += WithinOneVoxel(truth, k);
+  for (const auto& k : truth) fn += !WithinOneVoxel(p, k);
+  if (precision) *precision = p.empty() ? 0 : double(tp) / p.size();
+  return double(tp) / std::max<size_t>(1, p.size() + fn);
+}
+
+TEST(SimTank, DiagTurbidWhatIf6) {
+  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP();
+  Tank& tank = SharedTank();
+  const double clear_density = MeanDensity(StereoDepths(0.0));
+  for (double c : {1.0, 2.5}) {
+    const auto depths = StereoDepths(c);
+    VoxelGrid grid(VoxelGridOptions{.voxel_size = kVoxel, .sonar_isolation_radius = 0});
+    AcousticIntegrator acoustic(grid, AcousticOptions{}, tank.bounds);
+    VisualIntegrator visual(grid, VisualOptions{}, tank.bounds);
+    for (Depth d : depths) {
+      d.obs.quality = static_cast<float>(std::min(1.0, d.density / clear_density));
+      visual.Integrate(d.obs);
+    }
+    visual.Finish();
+    for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
+    const float thr = grid.options().occupied_threshold;
+    VoxelSet fused;
+    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+      if (grid.IsOccupied(k, v)) fused.insert(k);
+    });
+    auto report = [&](const char* name, const VoxelSet& p) {
+      double pb, pu;
+      const double b = SetIou6(grid, p, tank.object_surface[kCinderblock], tank.object_region[kCinderblock], &pb);
+      const double u = SetIou6(grid, p, tank.object_surface[kUxo], tank.object_region[kUxo], &pu);
+      std::printf("  %.1f /m %-44s mean %.4f (block %.4f P %.3f, UXO %.4f P %.3f)\n", c, name, 0.5 * (b + u), b, pb, u,
+                  pu);
+    };
+    report("fused, rule 4 off", fused);
+    auto within = [&](const VoxelSet& s, const VoxelKey& k, int r) {
+      for (int dz = -r; dz <= r; ++dz)
+        for (int dy = -r; dy <= r; ++dy)
+          for (int dx = -r; dx <= r; ++dx)
+            if (s.count({k.x + dx, k.y + dy, k.z + dz})) return true;
+      return false;
+    };
+    VoxelSet anchor;
+    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+      if (v.vision_occupied > 0 && grid.VisionLogOdds(v) > thr) anchor.insert(k);
+    });
+    for (int r : {3, 4})
+      for (double off : {0.0, 1.0, 2.0, 3.0})
+        for (double planar : {0.25, 0.1})
+          for (float smax : {0.8f, 1.2f, 9.f}) {
+            if (off == 0.0 && planar != 0.25) continue;
+            VoxelSet out = fused;
+            for (const auto& k : fused) {
+              const Voxel* v = grid.Find(k);
+              if (grid.VisionWeight(*v) > 0 || grid.SonarLogOdds(*v) >= smax || within(anchor, k, 1) ||
+                  !within(anchor, k, r))
+                continue;
+              if (off == 0.0) {
+                out.erase(k);
+                continue;
+              }
+              std::vector<Eigen::Vector3d> pts;
+              for (int dz = -r; dz <= r; ++dz)
+                for (int dy = -r; dy <= r; ++dy)
+                  for (int dx = -r; dx <= r; ++dx)
+                    if (anchor.count({k.x + dx, k.y + dy, k.z + dz})) pts.emplace_back(dx, dy, dz);
+              if (pts.size() < 6) continue;
+              Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+              for (const auto& q : pts) mean += q;
+              mean /= static_cast<double>(pts.size());
+              Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+              for (const auto& q : pts) cov += (q - mean) * (q - mean).transpose();
+              Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(cov / static_cast<double>(pts.size()));
+              if (es.eigenvalues()(0) > planar * es.eigenvalues()(1)) continue;
+              if (std::abs(es.eigenvectors().col(0).dot(-mean)) > off) out.erase(k);
+            }
+            char name[96];
+            std::snprintf(name, sizeof name, "rule 4 r %d, off-plane > %.1f, planar %.2f, sonar < %.1f", r, off, planar,
+                          smax);
+            report(name, out);
+          }
+  }
+}
+}  // namespace
+}  // namespace serdp::fusion
