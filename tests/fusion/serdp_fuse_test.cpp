@@ -162,7 +162,8 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
   // 0.299 (before the sonar's own shadow: fused 0.596 / 0.782 / 0.662). Before the renderer's speed-up, under the same
   // load, 13-29 pings were recorded and the recall gain shrank to +0.001. Sixth pass, with the
   // echo plane (AcousticOptions::echo_plane): ATE 3.1 mm, fused 0.658 / 0.851 / 0.696, vision
-  // 0.640 / 0.856 / 0.674, sonar 0.427 / 0.705 / 0.371: fused above vision scene-wide (the #20
+  // 0.640 / 0.856 / 0.674, sonar 0.427 / 0.705 / 0.371 (another recording: fused 0.658 / 0.852 /
+  // 0.696, vision 0.637 / 0.856 / 0.671, sonar 0.429 / 0.708 / 0.373): fused above vision scene-wide (the #20
   // recorder row; the 8 s recording of docs/fusion.md: 0.726 vs 0.706).
   EXPECT_LT(ate, 0.02);
   EXPECT_GT(JsonNumber(fused, "recall"), JsonNumber(vision, "recall") + 0.01);
