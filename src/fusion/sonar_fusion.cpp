@@ -40,6 +40,9 @@ void AcousticOptions::Validate() const {
   SERDP_CHECK_ARG(arc_beam_window >= 0, "arc_beam_window must be >= 0");
   SERDP_CHECK_ARG(shadow_elevation_bins >= 1 && shadow_elevation_bins <= 1024, "shadow_elevation_bins in [1, 1024]");
   SERDP_CHECK_ARG(shadow_margin_voxels >= 0 && self_shadow_margin_voxels >= 0, "shadow margins must be >= 0");
+  SERDP_CHECK_ARG(echo_plane_gap_bins >= 0 && echo_plane_min_span_voxels >= 0 && echo_plane_tolerance_voxels > 0 &&
+                      echo_plane_off_weight >= 0 && echo_plane_off_weight <= 1,
+                  "echo plane options out of range");
 }
 
 void AcousticOptions::Describe(YamlWriter& y) const {
@@ -68,6 +71,11 @@ void AcousticOptions::Describe(YamlWriter& y) const {
   y.Field("support_camera_hit", support_camera_hit);
   y.Field("support_camera_water", support_camera_water);
   y.Field("support_max_share", support_max_share);
+  y.Field("echo_plane", echo_plane);
+  y.Field("echo_plane_gap_bins", echo_plane_gap_bins);
+  y.Field("echo_plane_min_span_voxels", echo_plane_min_span_voxels);
+  y.Field("echo_plane_tolerance_voxels", echo_plane_tolerance_voxels);
+  y.Field("echo_plane_off_weight", echo_plane_off_weight);
   y.Field("parallel", parallel);
 }
 
@@ -258,6 +266,42 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   const Eigen::Isometry3d sonar_from_world = world_from_sonar.inverse();
   const Eigen::Matrix3d Rsw = sonar_from_world.linear();
   const Eigen::Vector3d step_x = Rsw.col(0) * vs, step_y = Rsw.col(1) * vs, step_z = Rsw.col(2) * vs;
+  // Echo plane (AcousticOptions::echo_plane): per (bin, beam) of each beam's first run, the
+  // predicted y / h (the voxel's tan of elevation as classify computes it) of the plane that
+  // enters the fan at the lower edge at the first return and leaves it at the upper edge at the
+  // run's end; NaN elsewhere. Edge points in the beam's (h, y) plane: rho (cos a, +-sin a).
+  const bool echo = options_.echo_plane;
+  std::vector<float> echo_tan;
+  if (echo) {
+    echo_tan.assign(static_cast<size_t>(img.n_ranges) * img.n_beams, std::numeric_limits<float>::quiet_NaN());
+    const double s_low = (Rsw * Eigen::Vector3d(0, 0, -1)).y() >= 0 ? 1.0 : -1.0;  // +y down: lower edge y > 0
+    const double ca = std::cos(half_ap), sa = std::sin(half_ap);
+    for (int b = 0; b < img.n_beams; ++b) {
+      const int r0 = det.first_return[b];
+      if (r0 < 0) continue;
+      int r1 = r0;
+      for (int r = r0 + 1, gap = 0; r < img.n_ranges; ++r) {
+        if (det.strong[static_cast<size_t>(r) * img.n_beams + b]) {
+          r1 = r;
+          gap = 0;
+        } else if (++gap > options_.echo_plane_gap_bins) {
+          break;
+        }
+      }
+      if ((r1 - r0) * img.range_resolution < options_.echo_plane_min_span_voxels * vs) continue;
+      const double rho0 = (r0 + 0.5) * img.range_resolution, rho1 = (r1 + 0.5) * img.range_resolution;
+      const Eigen::Vector2d p0(rho0 * ca, s_low * rho0 * sa), d = Eigen::Vector2d(rho1 * ca, -s_low * rho1 * sa) - p0;
+      const double dd = d.squaredNorm(), pd = p0.dot(d);
+      if (pd < 0 || dd <= 0) continue;  // the range would shrink along the plane: not one surface
+      for (int r = r0; r <= r1; ++r) {
+        const double rho = (r + 0.5) * img.range_resolution;
+        const double disc = pd * pd - dd * (rho0 * rho0 - rho * rho);
+        const double t = std::clamp((-pd + std::sqrt(std::max(0.0, disc))) / dd, 0.0, 1.0);
+        const Eigen::Vector2d q = p0 + t * d;
+        echo_tan[static_cast<size_t>(r) * img.n_beams + b] = static_cast<float>(q.y() / q.x());
+      }
+    }
+  }
   const double block_radius = 0.5 * std::sqrt(3.0) * B * vs;
   const double sin_half_ap = std::sin(half_ap);
   // Cheap bounding-sphere cull of a block (key of its first voxel) against the fan.
@@ -329,11 +373,15 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   // Pass 1 classifies each voxel once for this ping: free, or a cell of a return arc (range bin
   // x beam), noting whether it is already known free; arc cells are counted per (bin, beam).
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
-  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29;
+  // kOnPlaneBit: an arc cell within the echo plane's tolerance of its bin's predicted elevation.
+  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29, kOnPlaneBit = 1 << 28,
+                    kCellMask = kOnPlaneBit - 1;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
   std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);  // elevation bin of each arc cell
   const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;
   std::vector<int32_t> arc_total(n_cells, 0), arc_known_free(n_cells, 0);
+  std::vector<int32_t> arc_on(echo ? n_cells : 0, 0);  // open arc cells on the echo plane
+  const auto echo_tol = static_cast<float>(options_.echo_plane_tolerance_voxels * vs);
   const bool resolve = options_.known_free_pings > 0;
 
   auto classify = [&](size_t i) {
@@ -388,7 +436,15 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
                 }
                 // Shadows (behind a camera or sonar surface) are resolved in pass 1b.
                 c[j] = cell | (known_free ? kKnownFreeBit : 0);
-                if (resolve || !shadow.empty()) {
+                if (echo && !known_free) {
+                  const float pred = echo_tan[cell];
+                  if (!std::isnan(pred) &&
+                      std::abs(static_cast<float>(p.y() / h) - pred) * static_cast<float>(std::sqrt(r2)) <= echo_tol) {
+                    c[j] |= kOnPlaneBit;
+                    std::atomic_ref<int32_t>(arc_on[cell]).fetch_add(1, std::memory_order_relaxed);
+                  }
+                }
+                if (resolve || echo || !shadow.empty()) {
                   std::atomic_ref<int32_t>(arc_total[cell]).fetch_add(1, std::memory_order_relaxed);
                   if (known_free)
                     std::atomic_ref<int32_t>(arc_known_free[cell]).fetch_add(1, std::memory_order_relaxed);
@@ -401,20 +457,32 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   };
 
   // Occupied increment of an unresolved arc cell: the per-cell share of the whole arc, grown
-  // by the fraction of the arc (pooled over neighbouring beams) already known free.
-  auto arc_delta = [&](int32_t cell) {
+  // by the fraction of the arc (pooled over neighbouring beams) already known free; on a bin of
+  // an echo plane, the cell's weight (1 on the plane, echo_plane_off_weight off it) over the
+  // mean weight of the arc's open cells (pooled likewise; evenly when none is on the plane).
+  const double echo_off = options_.echo_plane_off_weight;
+  auto arc_delta = [&](int32_t cell, bool on_plane) {
     const int bin = cell / img.n_beams, beam = cell % img.n_beams;
     float d = occ_delta[bin];
-    if (!resolve) return d;
-    int64_t total = 0, known = 0;
+    const bool plane = echo && !std::isnan(echo_tan[cell]);
+    if (!resolve && !plane) return d;
+    int64_t total = 0, known = 0, on = 0;
     const int b_lo = std::max(0, beam - options_.arc_beam_window),
               b_hi = std::min(img.n_beams - 1, beam + options_.arc_beam_window);
     for (int b = b_lo; b <= b_hi; ++b) {
-      total += arc_total[static_cast<size_t>(bin) * img.n_beams + b];
-      known += arc_known_free[static_cast<size_t>(bin) * img.n_beams + b];
+      const size_t k = static_cast<size_t>(bin) * img.n_beams + b;
+      total += arc_total[k];
+      known += arc_known_free[k];
+      if (plane) on += arc_on[k];
     }
-    const double boost = static_cast<double>(total) / static_cast<double>(std::max<int64_t>(1, total - known));
-    return static_cast<float>(d * std::min(boost, options_.max_arc_boost));
+    const int64_t open = std::max<int64_t>(1, total - known);
+    double f = resolve ? std::min(static_cast<double>(total) / static_cast<double>(open), options_.max_arc_boost) : 1.0;
+    if (plane && on > 0) {
+      const double mean_w =
+          (static_cast<double>(on) + echo_off * static_cast<double>(open - on)) / static_cast<double>(open);
+      f *= std::min(options_.support_max_share, (on_plane ? 1.0 : echo_off) / mean_w);
+    }
+    return static_cast<float>(d * f);
   };
 
   // Pass 2 (support_): each unresolved arc cell's weight, and the weights summed per (bin, beam).
@@ -428,8 +496,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   auto weigh_block = [&](size_t i) {
     const float* sup = support_->Block(block_keys[i]);
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
-      const int32_t c = cls[i][j];
-      if (c < 0 || (c & kKnownFreeBit)) continue;
+      const int32_t c = cls[i][j] & kCellMask;
+      if (cls[i][j] < 0 || (cls[i][j] & kKnownFreeBit)) continue;
       float w = std::exp(gain * (sup ? sup[j] : 0.f));
       if (block_first[i]) {
         const Voxel& v = block_first[i][j];
@@ -472,8 +540,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
         if (c & kKnownFreeBit) {
           ++counts[i][(c & kShadowBit) ? 3 : 2];
         } else {
-          d = arc_delta(c);
-          if (weigh) d *= share(i, j, c);
+          d = arc_delta(c & kCellMask, (c & kOnPlaneBit) != 0);
+          if (weigh) d *= share(i, j, c & kCellMask);
         }
       }
       delta[j] = d;
@@ -508,10 +576,12 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
     for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
       int32_t& c = cls[i][j];
       if (c < 0 || (c & kKnownFreeBit)) continue;
-      const int bin = c / img.n_beams, beam = c % img.n_beams;
+      const int32_t cell = c & kCellMask;
+      const int bin = cell / img.n_beams, beam = cell % img.n_beams;
       if (!shadowed(beam, ebins[i][j], (bin + 0.5) * img.range_resolution)) continue;
-      std::atomic_ref<int32_t>(arc_known_free[c]).fetch_add(1, std::memory_order_relaxed);
-      c |= kKnownFreeBit | kShadowBit;
+      std::atomic_ref<int32_t>(arc_known_free[cell]).fetch_add(1, std::memory_order_relaxed);
+      if (c & kOnPlaneBit) std::atomic_ref<int32_t>(arc_on[cell]).fetch_add(-1, std::memory_order_relaxed);
+      c = cell | kKnownFreeBit | kShadowBit;
     }
   };
   run(classify);
