@@ -124,6 +124,9 @@ class Frame {
   // Extension payloads, set before the frame enters the system.
   cv::Mat right_image;           // e.g. for lsdslam/stereo (the mapping's, like `image`)
   cv::Mat right_tracking_image;  // the right view's tracking image (empty = right_image)
+  const cv::Mat& right_for_tracking() const {
+    return right_tracking_image.empty() ? right_image : right_tracking_image;
+  }
   // The rectified right image's pyramid while the frame is tracked (Options::tracking_right_baseline).
   std::shared_ptr<const Frame> right_view;
   std::shared_ptr<const DepthMeasurementImage> measurements;  // fused by the mapping

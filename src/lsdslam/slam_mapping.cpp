@@ -7,8 +7,7 @@ std::shared_ptr<const TrackingReference> SlamSystem::Impl::MakeRef(Keyframe& kf,
   const float b = options.tracking_right_baseline;
   const Frame& f = *kf.frame;
   if (b > 0 && !kf.right && !f.right_image.empty())
-    kf.right = std::make_shared<const Frame>(f.id(), f.timestamp(), camera,
-                                             f.right_tracking_image.empty() ? f.right_image : f.right_tracking_image);
+    kf.right = std::make_shared<const Frame>(f.id(), f.timestamp(), camera, f.right_for_tracking());
   return MakeTrackingReference(f, depth, options.tracking_occluded_margin, b > 0 ? kf.right.get() : nullptr, b,
                                options.camera_pixel_noise2, options.tracking_occluded_both_sides);
 }

@@ -7,16 +7,15 @@ namespace serdp::lsdslam {
 void SlamSystem::Impl::Track(const FrameInput& in) {
   const auto tf = Clock::now();
   auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image, in.tracking_image);
+  frame->right_image = in.right;
+  frame->right_tracking_image = in.right_tracking;
   if (initialized && options.tracking_right_baseline > 0 && !in.right.empty())
-    frame->right_view = std::make_shared<const Frame>(frame->id(), in.timestamp, camera,
-                                                      in.right_tracking.empty() ? in.right : in.right_tracking);
+    frame->right_view = std::make_shared<const Frame>(frame->id(), in.timestamp, camera, frame->right_for_tracking());
   {
     const double ms = MsSince(tf);
     std::lock_guard lock(timing_mutex);
     t_frame.Add(ms);
   }
-  frame->right_image = in.right;
-  frame->right_tracking_image = in.right_tracking;
   frame->measurements = in.measurements;
   if (!in.measurements) frame->measure = in.measure;
   if (!initialized) {

@@ -161,8 +161,8 @@ int Run(int argc, char** argv) {
   if (ec || !fs::is_directory(a.out)) throw serdp::CantCreateError("cannot create output folder " + a.out);
   const fs::path out(a.out);
   StereoSlam slam(calib, so);
-  // After the SLAM's workers started (they stay normal threads), before the reader's (it
-  // inherits the class): tracking and decoding then run first whatever else loads the machine.
+  // Before the reader's thread starts (it inherits the class): tracking and decoding then run
+  // first whatever else loads the machine. The SLAM's workers leave the class as they start.
   if (a.rt_priority > 0 && !SetThreadRealtime(a.rt_priority))
     std::fprintf(stderr, "lsd_slam_cli: warning: --rt-priority %d not allowed (needs CAP_SYS_NICE or RLIMIT_RTPRIO)\n",
                  a.rt_priority);
