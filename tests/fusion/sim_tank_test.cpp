@@ -297,17 +297,22 @@ TEST(SimTank, SonarAloneReconstructsObjectsAndCarvesFreeSpace) {
   EXPECT_GT(r.uxo.iou, 0.60);
 }
 
+// Sonar alone, two variants: scene-wide (tank bounds) and per object.
+void PrintSonarScene(const char* a_name, const Result& a, const char* b_name, const Result& b) {
+  std::printf(
+      "sonar only, scene (tank bounds): %s IoU %.3f P %.3f R %.3f; %s IoU %.3f P %.3f R %.3f; cinderblock %.3f -> "
+      "%.3f, UXO %.3f -> %.3f\n",
+      a_name, a.scene.iou, a.scene.precision, a.scene.recall, b_name, b.scene.iou, b.scene.precision, b.scene.recall,
+      a.block.iou, b.block.iou, a.uxo.iou, b.uxo.iou);
+}
+
 // Elevation from consistency (AcousticOptions::support_passes, off by default): scene-wide the
 // second pass puts the arcs' evidence where other pings confirm it. Measured with the arcs
 // spread evenly (echo_plane off), as it was built.
 TEST(SimTank, SupportPassRaisesTheSonarsScenePrecision) {
   const Result one = Fuse(true, nullptr, 1, false, false, 0, false),
                two = Fuse(true, nullptr, 1, false, false, 1, false);
-  std::printf(
-      "sonar only, scene (tank bounds): one pass IoU %.3f P %.3f R %.3f; two passes IoU %.3f P %.3f R %.3f; "
-      "cinderblock %.3f -> %.3f, UXO %.3f -> %.3f\n",
-      one.scene.iou, one.scene.precision, one.scene.recall, two.scene.iou, two.scene.precision, two.scene.recall,
-      one.block.iou, two.block.iou, one.uxo.iou, two.uxo.iou);
+  PrintSonarScene("one pass", one, "two passes", two);
   EXPECT_GT(two.scene.precision, one.scene.precision + 0.03);
   EXPECT_GT(two.scene.iou, one.scene.iou + 0.02);
 }
@@ -318,11 +323,7 @@ TEST(SimTank, SupportPassRaisesTheSonarsScenePrecision) {
 TEST(SimTank, EchoPlaneRaisesTheSonarsScenePrecision) {
   const Result even = Fuse(true, nullptr, 1, false, false, 0, false),
                echo = Fuse(true, nullptr, 1, false, false, 0, true);
-  std::printf(
-      "sonar only, scene (tank bounds): arcs spread evenly IoU %.3f P %.3f R %.3f; echo plane IoU %.3f P %.3f R %.3f; "
-      "cinderblock %.3f -> %.3f, UXO %.3f -> %.3f\n",
-      even.scene.iou, even.scene.precision, even.scene.recall, echo.scene.iou, echo.scene.precision, echo.scene.recall,
-      even.block.iou, echo.block.iou, even.uxo.iou, echo.uxo.iou);
+  PrintSonarScene("arcs spread evenly", even, "echo plane", echo);
   // Measured: scene IoU 0.541 -> 0.672, precision 0.654 -> 0.763, recall 0.621 -> 0.773;
   // cinderblock 0.702 -> 0.716, UXO 0.669 -> 0.705.
   EXPECT_GT(echo.scene.precision, even.scene.precision + 0.07);
