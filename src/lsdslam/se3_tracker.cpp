@@ -15,6 +15,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 
 #include "affine_brightness.h"
 #include "lsdslam/tracker.h"
@@ -134,7 +135,10 @@ void Warp(const LevelContext& c, const Eigen::Matrix3f& R, const Eigen::Vector3f
     B->good[n] = good;
     ++n;
   };
-  const std::vector<TrackingReference::Point>& pts = *c.pts;
+  using Point = TrackingReference::Point;
+  static_assert(offsetof(Point, p) == 0 && offsetof(Point, idepth) == 3 * sizeof(float) && sizeof(Point) >= 16,
+                "the 4-wide loads read [x y z idepth] at the start of each Point");
+  const std::vector<Point>& pts = *c.pts;
   const size_t np = pts.size();
   const __m128 r00 = _mm_set1_ps(R(0, 0)), r01 = _mm_set1_ps(R(0, 1)), r02 = _mm_set1_ps(R(0, 2));
   const __m128 r10 = _mm_set1_ps(R(1, 0)), r11 = _mm_set1_ps(R(1, 1)), r12 = _mm_set1_ps(R(1, 2));
