@@ -2,7 +2,6 @@
 
 #include <gtest/gtest.h>
 
-#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -16,6 +15,8 @@
 #include <regex>
 #include <sstream>
 #include <thread>
+
+#include "core/thread_priority.h"
 
 namespace serdp::test {
 
@@ -117,7 +118,7 @@ std::vector<std::vector<std::string>> ReadCsv(const std::filesystem::path& path)
   return rows;
 }
 
-pid_t ThreadId() { return static_cast<pid_t>(::syscall(SYS_gettid)); }
+pid_t ThreadId() { return static_cast<pid_t>(serdp::ThreadId()); }  // core/thread_priority.h
 
 bool WaitUntilBlocked(pid_t tid) {
   // /proc/self/task/TID/syscall: the number of the system call the thread sleeps in, first.
