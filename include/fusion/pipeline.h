@@ -70,6 +70,8 @@ struct PipelineOptions {
   // The grid may grow to every block of the working volume: refused before fusing when that
   // could exceed this (serdp_fuse --max-memory-mb), e.g. a 1 mm voxel over a few m^3.
   double max_memory_mb = 4096;
+  // Diagnostics: count the sonar's shadowed voxels (PipelineResult::shadow_log, voxels.csv).
+  bool log_sonar_shadow = false;
   // Called as the work advances: stage "slam" / "vision" (stereo frames) or "sonar" (pings),
   // items done, items in the stage (-1 = unknown). For a progress bar; never required.
   std::function<void(const char* stage, int64_t done, int64_t total)> progress;
@@ -109,6 +111,7 @@ struct PipelineResult {
   std::optional<Trajectory> groundtruth;      // when the input has one
   std::vector<Eigen::Vector3d> true_surface;  // scene.ply samples when the input has them
   int64_t wall_epoch_ns = 0;                  // the input's (Input::WallEpochNs), 0 when it has none
+  std::optional<ShadowLog> shadow_log;        // PipelineOptions::log_sonar_shadow (the last sonar pass)
 };
 
 // Throws IoError (missing input or side file), FormatError (malformed data), InvalidArgument.

@@ -145,6 +145,11 @@ class SonarSupport {
   std::unordered_map<VoxelKey, std::unique_ptr<std::array<float, VoxelGrid::kBlockVoxels>>, VoxelKeyHash> blocks_;
 };
 
+// Diagnostics (serdp_fuse --voxels): per voxel, how many pings left it unknown because of a
+// shadow. [0]: a return-arc cell behind a nearer camera or sonar surface (no update); [1]: in
+// the fan beyond its beam's first return and on no strong bin (behind what the sound met first).
+using ShadowLog = std::unordered_map<VoxelKey, std::array<uint16_t, 2>, VoxelKeyHash>;
+
 class AcousticIntegrator {
  public:
   // bounds: the working volume in the world frame; nothing outside it is touched.
@@ -152,8 +157,11 @@ class AcousticIntegrator {
   PingUpdateStats Integrate(const oculus::SonarImage& image, const Eigen::Isometry3d& world_from_sonar);
   // Pass 2 of AcousticOptions::support_passes: arcs are spread by this support (nullptr: evenly).
   void SetSupport(const SonarSupport* support) { support_ = support; }
+  // Counts shadowed voxels into *log (nullptr: off, the default; costs a serial pass per ping).
+  void SetShadowLog(ShadowLog* log) { shadow_log_ = log; }
 
  private:
+  ShadowLog* shadow_log_ = nullptr;
   const SonarSupport* support_ = nullptr;
   VoxelGrid& grid_;
   AcousticOptions options_;

@@ -9,6 +9,7 @@
 #include <unordered_set>
 #include <vector>
 
+#include "fusion/sonar_fusion.h"
 #include "fusion/voxel_grid.h"
 
 namespace serdp::fusion {
@@ -28,8 +29,9 @@ Mesh ExtractSurface(const VoxelGrid& grid);
 void WriteOccupiedPly(const std::filesystem::path& path, const VoxelGrid& grid);
 void WriteMeshPly(const std::filesystem::path& path, const Mesh& mesh);
 // Diagnostics (serdp_fuse --voxels): one CSV row per voxel with any positive evidence or
-// occupied: centre, both sensors' log-odds and counters, the vision flags, the fused log-odds.
-void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid);
+// occupied: centre, both sensors' log-odds and counters, the vision flags, the fused log-odds,
+// and the shadow counts of `shadows` (ShadowLog; 0 without one).
+void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid, const ShadowLog* shadows = nullptr);
 
 using VoxelSet = std::unordered_set<VoxelKey, VoxelKeyHash>;
 // k or one of its 26 neighbours is in the set (the "within one voxel" of EvaluateSurface).

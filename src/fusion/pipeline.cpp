@@ -70,6 +70,7 @@ void PipelineOptions::Describe(YamlWriter& y) const {
   y.Field("max_volume_m3", max_volume_m3);
   y.Field("max_pose_gap", max_pose_gap);
   y.Field("max_memory_mb", max_memory_mb);
+  y.Field("log_sonar_shadow", log_sonar_shadow);
 }
 
 std::vector<Eigen::Vector3d> ReadPlyVertices(const fs::path& path) {
@@ -214,7 +215,7 @@ void AnchorToGroundTruth(const Trajectory& gt, Trajectory* traj, PipelineStats* 
 PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options) {
   options.Validate();
   const Inputs in = Resolve(input, options);
-  PipelineResult res{VoxelGrid(options.grid), {}, {}, {}, {}, {}};
+  PipelineResult res{VoxelGrid(options.grid), {}, {}, {}, {}, {}, {}, {}};
   PipelineStats& st = res.stats;
   st.input_kind = in.kind;
   res.wall_epoch_ns = in.wall_epoch_ns;
@@ -486,6 +487,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
     acoustic.SetSupport(&*support);
     spdlog::info("sonar: support pass done ({:.1f} s)", Seconds(t0));
   }
+  if (options.log_sonar_shadow) acoustic.SetShadowLog(&res.shadow_log.emplace());
   if (options.sonar && !st.interrupted) sonar_pass(st, true);
   if (scale_check) {
     st.scale_check = scale_check->Result();

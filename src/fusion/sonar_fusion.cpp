@@ -374,7 +374,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   // x beam), noting whether it is already known free; arc cells are counted per (bin, beam).
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
   // kOnPlaneBit: an arc cell within the echo plane's tolerance of its bin's predicted elevation.
-  constexpr int32_t kNone = -1, kFree = -2, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29, kOnPlaneBit = 1 << 28,
+  constexpr int32_t kNone = -1, kFree = -2, kBehind = -3, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29, kOnPlaneBit = 1 << 28,
                     kCellMask = kOnPlaneBit - 1;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
   std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);  // elevation bin of each arc cell
@@ -451,6 +451,7 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
                 }
                 break;
               }
+            if (c[j] == kNone && first >= 0 && bin > first) c[j] = kBehind;
           }
         }
       }
@@ -601,6 +602,16 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
       if (d != 0.f) grid_.AddSonar(first[j], d);
     }
   }
+  if (shadow_log_)
+    for (size_t i = 0; i < nblocks; ++i)
+      for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {
+        const int32_t c = cls[i][j];
+        const int kind = c == kBehind ? 1 : (c >= 0 && (c & kShadowBit)) ? 0 : -1;
+        if (kind < 0) continue;
+        const VoxelKey& bk = block_keys[i];
+        uint16_t& n = (*shadow_log_)[{bk.x + j % B, bk.y + (j / B) % B, bk.z + j / (B * B)}][kind];
+        if (n < UINT16_MAX) ++n;
+      }
   stats.voxels_considered = stats.voxels_free + stats.voxels_occupied + stats.voxels_explained + stats.voxels_shadowed;
   return stats;
 }

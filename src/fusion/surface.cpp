@@ -111,11 +111,11 @@ Mesh ExtractSurface(const VoxelGrid& grid) {
   return mesh;
 }
 
-void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid) {
+void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid, const ShadowLog* shadows) {
   std::ofstream f(path);
   if (!f) throw CantCreateError("cannot write " + path.string());
   f << "x,y,z,sonar_lo,sonar_occ,sonar_free,vision_lo,vision_occ,vision_free,vision_occluded,vision_confident,fused_"
-       "lo\n";
+       "lo,sonar_shadowed,sonar_behind\n";
   grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
     const float lo = grid.LogOdds(k, v);
     // Carved-only voxels too: what-ifs ask what the sonar observed at all, not only its returns.
@@ -124,7 +124,11 @@ void WriteVoxelsCsv(const std::filesystem::path& path, const VoxelGrid& grid) {
     const Eigen::Vector3d c = grid.CenterOf(k);
     f << c.x() << ',' << c.y() << ',' << c.z() << ',' << grid.SonarLogOdds(v) << ',' << v.sonar_occupied << ','
       << v.sonar_free << ',' << v.vision_log_odds << ',' << int{v.vision_occupied} << ',' << int{v.vision_free} << ','
-      << int{v.vision_occluded} << ',' << int{v.vision_confident} << ',' << lo << '\n';
+      << int{v.vision_occluded} << ',' << int{v.vision_confident} << ',' << lo;
+    std::array<uint16_t, 2> n{0, 0};
+    if (shadows)
+      if (const auto it = shadows->find(k); it != shadows->end()) n = it->second;
+    f << ',' << n[0] << ',' << n[1] << '\n';
   });
   if (!f) throw WriteError("write error on " + path.string());
 }

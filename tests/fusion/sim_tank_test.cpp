@@ -223,18 +223,23 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
                 tp[c][1], tp[c][2], fp[c][0], fp[c][1], fp[c][2]);
 }
 
-Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
-            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes,
-            bool echo_plane = AcousticOptions{}.echo_plane) {
+struct FuseOptions {
+  bool raw_vision = false;  // the cameras' model as they give it, however weak the depth maps (no quality weight)
+  int support_passes = AcousticOptions{}.support_passes;
+  bool echo_plane = AcousticOptions{}.echo_plane;
+  VoxelGridOptions grid{.voxel_size = kVoxel};
+  ShadowLog* shadow_log = nullptr;
+};
+
+VoxelGrid FuseGrid(bool sonar, const std::vector<Depth>* depths, double clear_density, const FuseOptions& fo) {
   Tank& tank = SharedTank();
-  VoxelGridOptions go{.voxel_size = kVoxel};
-  // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
-  if (raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
+  VoxelGridOptions go = fo.grid;
+  if (fo.raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
   VisualOptions vo;
   VoxelGrid grid(go);
   AcousticOptions ao;
-  ao.support_passes = support_passes;
-  ao.echo_plane = echo_plane;
+  ao.support_passes = fo.support_passes;
+  ao.echo_plane = fo.echo_plane;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
   VisualIntegrator visual(grid, vo, tank.bounds);
   if (depths)
@@ -245,6 +250,7 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
     }
   visual.Finish();
   // After the depth maps: their surfaces cast the acoustic shadows.
+  acoustic.SetShadowLog(fo.shadow_log);
   if (sonar)
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
   // Elevation from consistency: the second pass, as RunPipeline does it.
@@ -253,8 +259,19 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
     support.emplace(grid);
     grid.ClearSonar();
     acoustic.SetSupport(&*support);
+    if (fo.shadow_log) fo.shadow_log->clear();
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
   }
+  return grid;
+}
+
+Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
+            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes,
+            bool echo_plane = AcousticOptions{}.echo_plane) {
+  Tank& tank = SharedTank();
+  const VoxelGrid grid = FuseGrid(sonar, depths, clear_density,
+                                  FuseOptions{.raw_vision = raw_vision, .support_passes = support_passes,
+                                              .echo_plane = echo_plane});
   if (sonar && depths && std::getenv("SERDP_FUSION_BREAKDOWN")) {
     PrintErrorBreakdown("cinderblock", grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
     PrintErrorBreakdown("uxo", grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
@@ -643,6 +660,78 @@ TEST(SimTank, TurbidStereoLocallySupportedDepthLiesOnTheSurface) {
       EXPECT_LT(prec(t[0] + t[1], n[0] + n[1]), 0.2);
     }
   }
+}
+
+}  // namespace
+}  // namespace serdp::fusion
+
+namespace serdp::fusion {
+namespace {
+
+// Diagnostics for the seventh pass's upper bounds (scripts/fusion/oracle_objects.py): with
+// SERDP_FUSION_DUMP=DIR, writes the objects' true surfaces and regions and, for the turbid GT-pose
+// runs and the SLAM orbit, voxels.csv of the fused grids (with the sonar's shadow counts) and the
+// occupied voxels of fused, vision alone and sonar alone.
+TEST(SimTank, DiagDumpForOracles) {
+  const char* env = std::getenv("SERDP_FUSION_DUMP");
+  if (!env) GTEST_SKIP() << "diagnostics: set SERDP_FUSION_DUMP=DIR";
+  const std::filesystem::path dir(env);
+  std::filesystem::create_directories(dir);
+  Tank& tank = SharedTank();
+  {
+    std::ofstream f(dir / "objects.csv"), r(dir / "regions.csv");
+    f << "obj,x,y,z\n";
+    r << "obj,xmin,ymin,zmin,xmax,ymax,zmax\n";
+    for (int obj : {kCinderblock, kUxo}) {
+      for (const auto& p : tank.object_surface[obj]) f << obj << ',' << p.x() << ',' << p.y() << ',' << p.z() << '\n';
+      const auto& b = tank.object_region[obj];
+      r << obj << ',' << b.min().x() << ',' << b.min().y() << ',' << b.min().z() << ',' << b.max().x() << ','
+        << b.max().y() << ',' << b.max().z() << '\n';
+    }
+  }
+  auto occupied = [&](const std::string& name, const VoxelGrid& grid) {
+    std::ofstream f(dir / (name + "_occ.csv"));
+    f << "x,y,z\n";
+    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+      if (!grid.IsOccupied(k, v)) return;
+      const Eigen::Vector3d c = grid.CenterOf(k);
+      f << c.x() << ',' << c.y() << ',' << c.z() << '\n';
+    });
+    auto iou = [&](int obj) {
+      return EvaluateSurface(grid, tank.object_surface[obj], tank.object_region[obj]).iou;
+    };
+    std::printf("%s: cinderblock %.4f UXO %.4f\n", name.c_str(), iou(kCinderblock), iou(kUxo));
+  };
+  occupied("gt_sonar", FuseGrid(true, nullptr, 1, {}));
+  const double clear_density = MeanDensity(StereoDepths(0.0));
+  for (double c : {1.0, 2.5}) {
+    const auto depths = StereoDepths(c);
+    const std::string name = c == 1.0 ? "t10" : "t25";
+    ShadowLog log;
+    const VoxelGrid fused = FuseGrid(true, &depths, clear_density, {.shadow_log = &log});
+    WriteVoxelsCsv(dir / (name + "_fused_voxels.csv"), fused, &log);
+    occupied(name + "_fused", fused);
+    occupied(name + "_vision", FuseGrid(false, &depths, clear_density, {.raw_vision = true}));
+  }
+  PipelineOptions o;
+  o.bounds = tank.bounds;
+  o.log_sonar_shadow = true;
+  const PipelineResult fused = RunPipeline(OrbitDataset(), o);
+  const auto traj = dir / "slam.tum";
+  WriteTumTrajectory(traj, fused.trajectory);
+  PipelineOptions so = o, vo = o, sh = o;
+  so.poses = traj;
+  so.vision = false;
+  vo.sonar = false;
+  sh.grid.sonar_decides_below_occluded_share = 0.6f;
+  const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo),
+                       share = RunPipeline(OrbitDataset(), sh);
+  WriteVoxelsCsv(dir / "slam_fused_voxels.csv", fused.grid, &*fused.shadow_log);
+  WriteVoxelsCsv(dir / "slam_share_voxels.csv", share.grid, &*share.shadow_log);
+  occupied("slam_fused", fused.grid);
+  occupied("slam_share", share.grid);
+  occupied("slam_vision", vision.grid);
+  occupied("slam_sonar", sonar.grid);
 }
 
 }  // namespace

@@ -87,6 +87,7 @@ int Fuse(const FuseArgs& a) {
   if (a.sonar_support) o.acoustic.support_passes = 1;
   if (a.no_echo_plane) o.acoustic.echo_plane = false;
   o.grid.sonar_decides_below_occluded_share = a.occluded_share;
+  o.log_sonar_shadow = a.voxels_csv;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
   if (!a.mcap.empty())
@@ -110,7 +111,7 @@ int Fuse(const FuseArgs& a) {
   bar.reset();
   const auto t1 = std::chrono::steady_clock::now();
   fusion::WriteOccupiedPly(out / "occupied.ply", r.grid);
-  if (a.voxels_csv) fusion::WriteVoxelsCsv(out / "voxels.csv", r.grid);
+  if (a.voxels_csv) fusion::WriteVoxelsCsv(out / "voxels.csv", r.grid, r.shadow_log ? &*r.shadow_log : nullptr);
   if (!a.mcap.empty()) {  // occupied.ply's voxels, in its order, and the poses used
     ros::ResultsMcap rm{r.trajectory, {}, "/fusion/occupied", "source", "map", r.wall_epoch_ns};
     r.grid.ForEach([&](const fusion::VoxelKey& k, const fusion::Voxel& v) {
