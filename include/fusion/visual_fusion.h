@@ -55,6 +55,9 @@ struct VisualOptions {
   int local_support_radius = 3;
   double local_support_depth = 0.02;  // m
   float local_support_quality = 0.7f;
+  // Only the supported pixel's ray takes local_support_quality (its hit and occlusion keep the
+  // frame's): its water is trusted, its hit neither anchors rule 4 nor casts acoustic shadows.
+  bool local_support_rays_only = false;
   // Thin surface (TSDF-like): every ray also averages its signed distance to the measured
   // surface (in front > 0) over the voxels within the truncation of it; Finish() then keeps a
   // camera hit only where that average crosses zero (a 6-neighbour has the other sign). Hits the averaged surface lies
@@ -103,6 +106,7 @@ class VisualIntegrator {
   };
   void CountViewsOfOccluded();
   std::vector<View> views_;
+  int occluding_maps_ = 0;  // depth maps fused at quality >= min_quality_occlusion
   VoxelGrid& grid_;
   VisualOptions options_;
   Eigen::AlignedBox3d bounds_;

@@ -112,6 +112,16 @@ struct VoxelGridOptions {
   // (demo orbit, whole scene: vision 0.718 -> 0.796 with -0.1), but so are the walls of a
   // cinderblock's holes (cinderblock -0.07). 0 = off, the default.
   float vision_occluded_log_odds = 0.0f;
+  // Camera hits the sonar hears only from behind ("Issue 20, seventh pass"): a hit voxel few of
+  // the depth maps that saw it put a surface in (hits <= behind_hit_max_share x (hits +
+  // occluded)), behind a surface in at least behind_min_occluded_share of the occlusion-marking
+  // depth maps, and behind a nearer surface along the sonar's ray in at least this share of the
+  // pings whose return arc covered it (the shadowed arc cells over those plus the lit ones) is
+  // depth noise behind a surface: the cameras' say is dropped there and the sonar's rules decide
+  // (with the occlusion margin: not occupied). 0 = off.
+  float behind_sonar_shadow_share = 0.0f;
+  float behind_hit_max_share = 0.2f;
+  float behind_min_occluded_share = 0.7f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -158,6 +168,15 @@ class VoxelGrid {
     const auto it = views_of_occluded_.find(k);
     return it == views_of_occluded_.end() ? 0 : it->second;
   }
+  // behind_sonar_shadow_share: marks the hit voxels that qualify on the cameras' counts, given
+  // how many occlusion-marking depth maps were fused (VisualIntegrator::Finish), and counts, per
+  // ping, those a return arc reached only from behind a nearer surface (AcousticIntegrator).
+  void MarkBehindCandidates(int occluding_depth_maps);
+  // The shadow counts of the candidates of block `block_first` (key of its first voxel), in the
+  // block's voxel order, kNotCandidate elsewhere; nullptr when the block holds none.
+  static constexpr uint16_t kNotCandidate = UINT16_MAX;
+  uint16_t* BehindShadowCounts(const VoxelKey& block_first);
+  bool HasBehindCandidates() const { return !behind_.empty(); }
   // The cameras' log-odds of a voxel, with the occlusions of its hits applied.
   float VisionLogOdds(const Voxel& v) const {
     return v.vision_occupied > 0 ? v.vision_log_odds + options_.vision_occluded_log_odds * v.vision_occluded
@@ -201,8 +220,11 @@ class VoxelGrid {
   static VoxelKey BlockOf(const VoxelKey& k);
   static int IndexInBlock(const VoxelKey& k);
 
+  bool HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v) const;
+
   VoxelGridOptions options_;
   std::unordered_map<VoxelKey, uint8_t, VoxelKeyHash> views_of_occluded_;
+  std::unordered_map<VoxelKey, std::unique_ptr<std::array<uint16_t, kBlockVoxels>>, VoxelKeyHash> behind_;
   struct BlockData {
     Block voxels;
     int32_t confident_hits = 0;  // voxels with Voxel::kConfidentHit: most blocks have none

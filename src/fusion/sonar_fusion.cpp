@@ -602,6 +602,14 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
       if (d != 0.f) grid_.AddSonar(first[j], d);
     }
   }
+  // Camera hits heard only from behind (VoxelGridOptions::behind_sonar_shadow_share).
+  if (grid_.HasBehindCandidates())
+    for (size_t i = 0; i < nblocks; ++i) {
+      uint16_t* behind = grid_.BehindShadowCounts(block_keys[i]);
+      if (!behind) continue;
+      for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j)
+        if (behind[j] < VoxelGrid::kNotCandidate - 1 && cls[i][j] >= 0 && (cls[i][j] & kShadowBit)) ++behind[j];
+    }
   if (shadow_log_)
     for (size_t i = 0; i < nblocks; ++i)
       for (int j = 0; j < VoxelGrid::kBlockVoxels; ++j) {

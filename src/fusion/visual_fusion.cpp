@@ -47,6 +47,7 @@ void VisualOptions::Describe(YamlWriter& y) const {
   y.Field("local_support_radius", local_support_radius);
   y.Field("local_support_depth", local_support_depth);
   y.Field("local_support_quality", local_support_quality);
+  y.Field("local_support_rays_only", local_support_rays_only);
   y.Field("thin_surface", thin_surface);
   y.Field("tsdf_truncation_voxels", tsdf_truncation_voxels);
   y.Field("tsdf_truncation_sigmas", tsdf_truncation_sigmas);
@@ -101,15 +102,17 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
       if (options_.local_support_min > 0 && q < options_.local_support_quality &&
           support(x, y, z) >= options_.local_support_min)
         qp = options_.local_support_quality;
-      const double w = qp * std::min(1.0, vs / std::max(sigma_z, 1e-9));
+      const float qh = options_.local_support_rays_only ? q : qp;  // the hit's and the occlusion's
+      const double w = qp * std::min(1.0, vs / std::max(sigma_z, 1e-9)),
+                   wh = qh * std::min(1.0, vs / std::max(sigma_z, 1e-9));
       const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
       const Eigen::Vector3d pw = obs.world_from_camera * (ray * z);
       ++stats.pixels_used;
       const Eigen::Vector3d dir = (pw - origin).normalized();  // the ray, for every walk below
       if (bounds_.contains(pw)) {
         Update& u = delta[grid_.KeyOf(pw)];
-        u.q = u.d > 0 ? std::max(u.q, qp) : qp;  // a hit replaces a ray's update, quality included
-        u.d = std::max(u.d, static_cast<float>(options_.log_odds_occupied * w));
+        u.q = u.d > 0 ? std::max(u.q, qh) : qh;  // a hit replaces a ray's update, quality included
+        u.d = std::max(u.d, static_cast<float>(options_.log_odds_occupied * wh));
       }
       if (options_.thin_surface) {
         const double mu = std::max(options_.tsdf_truncation_voxels * vs, options_.tsdf_truncation_sigmas * sigma_z);
@@ -122,7 +125,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
           t.weight += wf;
         }
       }
-      if (options_.occlusion_depth > 0 && qp >= options_.min_quality_occlusion) {
+      if (options_.occlusion_depth > 0 && qh >= options_.min_quality_occlusion) {
         for (double s = options_.occlusion_start_voxels * std::max(vs, sigma_z); s <= options_.occlusion_depth;
              s += 0.5 * vs) {
           const Eigen::Vector3d p = pw + s * dir;
@@ -154,6 +157,7 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
     if (delta.count(k)) continue;  // observed in this depth map through another pixel
     VoxelGrid::AddVisionOccluded(grid_.At(k));
   }
+  if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion) ++occluding_maps_;
   // Only the relative occlusion rule reads the views (VoxelGridOptions::sonar_decides_below_occluded_share).
   if (options_.occlusion_depth > 0 && q >= options_.min_quality_occlusion &&
       grid_.options().sonar_decides_below_occluded_share > 0)
@@ -209,6 +213,7 @@ void VisualIntegrator::CountViewsOfOccluded() {
 ThinSurfaceStats VisualIntegrator::Finish() {
   ThinSurfaceStats st;
   CountViewsOfOccluded();
+  grid_.MarkBehindCandidates(occluding_maps_);
   if (!options_.thin_surface) return st;
   // Both voxels of a 6-neighbour pair whose averaged distances differ in sign hold the surface
   // (one voxel of each pair thins it to holes and loses the one-voxel tolerance's support).

@@ -25,6 +25,9 @@ void VoxelGridOptions::Validate() const {
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
   SERDP_CHECK_ARG(vision_occluded_log_odds <= 0, "vision_occluded_log_odds must be <= 0");
+  SERDP_CHECK_ARG(behind_sonar_shadow_share >= 0 && behind_sonar_shadow_share <= 1 && behind_hit_max_share >= 0 &&
+                      behind_hit_max_share <= 1 && behind_min_occluded_share >= 0 && behind_min_occluded_share <= 1,
+                  "behind_* shares must be in [0, 1]");
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
   SERDP_CHECK_ARG(
       vision_weak_quality >= 0 && vision_trusted_quality <= 1 && vision_weak_quality <= vision_trusted_quality,
@@ -47,6 +50,9 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("vision_weak_quality", vision_weak_quality);
   y.Field("vision_trusted_quality", vision_trusted_quality);
   y.Field("vision_occluded_log_odds", vision_occluded_log_odds);
+  y.Field("behind_sonar_shadow_share", behind_sonar_shadow_share);
+  y.Field("behind_hit_max_share", behind_hit_max_share);
+  y.Field("behind_min_occluded_share", behind_min_occluded_share);
 }
 
 VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
@@ -107,6 +113,40 @@ float VoxelGrid::VisionWeight(const Voxel& v) const {
   return (q - lo) / (hi - lo);
 }
 
+void VoxelGrid::MarkBehindCandidates(int occluding_depth_maps) {
+  behind_.clear();
+  if (options_.behind_sonar_shadow_share <= 0 || occluding_depth_maps <= 0) return;
+  const float min_occluded = options_.behind_min_occluded_share * static_cast<float>(occluding_depth_maps);
+  for (const auto& [bk, block] : blocks_)
+    for (int j = 0; j < kBlockVoxels; ++j) {
+      const Voxel& v = block->voxels[j];
+      if (v.vision_occupied == 0 || static_cast<float>(v.vision_occluded) < min_occluded ||
+          static_cast<float>(v.vision_occupied) >
+              options_.behind_hit_max_share * static_cast<float>(v.vision_occupied + v.vision_occluded))
+        continue;
+      auto& counts = behind_[bk];
+      if (!counts) {
+        counts = std::make_unique<std::array<uint16_t, kBlockVoxels>>();
+        counts->fill(kNotCandidate);
+      }
+      (*counts)[j] = 0;
+    }
+}
+
+uint16_t* VoxelGrid::BehindShadowCounts(const VoxelKey& block_first) {
+  const auto it = behind_.find(BlockOf(block_first));
+  return it == behind_.end() ? nullptr : it->second->data();
+}
+
+bool VoxelGrid::HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v) const {
+  const auto it = behind_.find(BlockOf(k));
+  if (it == behind_.end()) return false;
+  const uint16_t shadowed = (*it->second)[IndexInBlock(k)];
+  if (shadowed == kNotCandidate || shadowed == 0) return false;
+  return static_cast<float>(shadowed) >=
+         options_.behind_sonar_shadow_share * static_cast<float>(shadowed + v.sonar_occupied);
+}
+
 float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   const float s = SonarLogOdds(v);
   // The sonar's rules where the cameras did not (or only weakly) observe the voxel.
@@ -127,6 +167,7 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   };
   const float w = VisionWeight(v);
   if (w <= 0.f) return sonar_alone();
+  if (v.vision_occupied > 0 && !behind_.empty() && HeardOnlyFromBehind(k, v)) return sonar_alone();
   // A voxel the cameras only ever saw as water, at least once in a good depth map, stays
   // theirs; elsewhere the sonar supports them.
   const float cam = v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)
@@ -187,6 +228,9 @@ size_t VoxelGrid::BytesPerBlock() {
 size_t VoxelGrid::MemoryBytes() const { return blocks_.size() * BytesPerBlock(); }
 
 void VoxelGrid::ClearSonar() {
+  for (auto& [key, counts] : behind_)
+    for (uint16_t& c : *counts)
+      if (c != kNotCandidate) c = 0;
   for (auto& [key, block] : blocks_)
     for (Voxel& v : block->voxels) {
       v.sonar_log_odds = 0.f;

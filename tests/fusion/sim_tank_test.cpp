@@ -229,13 +229,14 @@ struct FuseOptions {
   bool echo_plane = AcousticOptions{}.echo_plane;
   VoxelGridOptions grid{.voxel_size = kVoxel};
   ShadowLog* shadow_log = nullptr;
+  VisualOptions visual{};
 };
 
 VoxelGrid FuseGrid(bool sonar, const std::vector<Depth>* depths, double clear_density, const FuseOptions& fo) {
   Tank& tank = SharedTank();
   VoxelGridOptions go = fo.grid;
   if (fo.raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
-  VisualOptions vo;
+  const VisualOptions& vo = fo.visual;
   VoxelGrid grid(go);
   AcousticOptions ao;
   ao.support_passes = fo.support_passes;
@@ -680,6 +681,8 @@ TEST(SimTank, DiagDumpForOracles) {
   Tank& tank = SharedTank();
   {
     std::ofstream f(dir / "objects.csv"), r(dir / "regions.csv");
+    f.precision(10);
+    r.precision(10);
     f << "obj,x,y,z\n";
     r << "obj,xmin,ymin,zmin,xmax,ymax,zmax\n";
     for (int obj : {kCinderblock, kUxo}) {
@@ -691,6 +694,7 @@ TEST(SimTank, DiagDumpForOracles) {
   }
   auto occupied = [&](const std::string& name, const VoxelGrid& grid) {
     std::ofstream f(dir / (name + "_occ.csv"));
+    f.precision(10);
     f << "x,y,z\n";
     grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
       if (!grid.IsOccupied(k, v)) return;
@@ -732,6 +736,34 @@ TEST(SimTank, DiagDumpForOracles) {
   occupied("slam_share", share.grid);
   occupied("slam_vision", vision.grid);
   occupied("slam_sonar", sonar.grid);
+}
+
+}  // namespace
+}  // namespace serdp::fusion
+
+namespace serdp::fusion {
+namespace {
+
+TEST(SimTank, DiagTurbidRays) {
+  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP() << "diagnostics: set SERDP_FUSION_DIAG=1";
+  Tank& tank = SharedTank();
+  const double clear_density = MeanDensity(StereoDepths(0.0));
+  for (double c : {1.0, 2.5}) {
+    const auto depths = StereoDepths(c);
+    for (int min : {0, 4, 6, 8})
+      for (float q : {0.7f, 1.0f}) {
+        if (min == 0 && q > 0.7f) continue;
+        FuseOptions fo;
+        fo.visual.local_support_min = min;
+        fo.visual.local_support_quality = q;
+        fo.visual.local_support_rays_only = true;
+        const VoxelGrid g = FuseGrid(true, &depths, clear_density, fo);
+        const double b = EvaluateSurface(g, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]).iou,
+                     u = EvaluateSurface(g, tank.object_surface[kUxo], tank.object_region[kUxo]).iou;
+        std::printf("turbidity %.1f, supported rays (min %d, quality %.2f): mean %.4f (%.4f %.4f)\n", c, min, q,
+                    0.5 * (b + u), b, u);
+      }
+  }
 }
 
 }  // namespace

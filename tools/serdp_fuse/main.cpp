@@ -56,6 +56,7 @@ struct FuseArgs {
   std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
   bool voxels_csv = false, thin_surface = false, sonar_support = false, no_echo_plane = false;
   float occluded_share = 0.f;
+  float behind_share = fusion::VoxelGridOptions{}.behind_sonar_shadow_share;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -87,6 +88,7 @@ int Fuse(const FuseArgs& a) {
   if (a.sonar_support) o.acoustic.support_passes = 1;
   if (a.no_echo_plane) o.acoustic.echo_plane = false;
   o.grid.sonar_decides_below_occluded_share = a.occluded_share;
+  o.grid.behind_sonar_shadow_share = a.behind_share;
   o.log_sonar_shadow = a.voxels_csv;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
@@ -219,6 +221,11 @@ int Run(int argc, char** argv) {
   app.add_option("--sonar-decides-below-occluded-share", fa.occluded_share,
                  "the sonar decides where fewer than this share of the depth maps saw a voxel occluded (0 = off)")
       ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--behind-sonar-shadow-share", fa.behind_share,
+                 "drop camera hits behind the cameras' own surfaces that the sonar hears from behind a nearer surface "
+                 "in at least this share of its pings (0 = off)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
   tools::AddTopicFlags(app, fa.topics);
   app.add_option(
