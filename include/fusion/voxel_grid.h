@@ -119,7 +119,7 @@ struct VoxelGridOptions {
   // pings whose return arc covered it (the shadowed arc cells over those plus the lit ones) is
   // depth noise behind a surface: the cameras' say is dropped there and the sonar's rules decide
   // (with the occlusion margin: not occupied). 0 = off.
-  float behind_sonar_shadow_share = 0.0f;
+  float behind_sonar_shadow_share = 0.3f;
   float behind_hit_max_share = 0.2f;
   float behind_min_occluded_share = 0.7f;
   void Validate() const;

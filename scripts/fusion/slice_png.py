@@ -3,8 +3,10 @@
 
 slice_png.py SCENE.ply ZMIN ZMAX XMIN XMAX YMIN YMAX OUT.png A/occupied.ply [B/occupied.ply ...]
 One panel per model, left to right. Each panel: true surface samples in the z band grey; occupied voxels in the band green where
-a true voxel lies within one voxel, red where none does (false positives). No dependencies."""
+a true voxel lies within one voxel, red where none does (false positives). SLICE_SCALE=N: N pixels per voxel
+(default 3). No dependencies."""
 import math
+import os
 import struct
 import sys
 import zlib
@@ -12,7 +14,7 @@ import zlib
 sys.path.insert(0, __file__.rsplit("/", 1)[0])
 from breakdown import read_ply, key, near, VOX  # noqa: E402
 
-S = 3  # pixels per voxel
+S = int(os.environ.get("SLICE_SCALE", "3"))  # pixels per voxel
 
 
 def png(path, w, h, rows):

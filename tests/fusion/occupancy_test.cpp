@@ -320,6 +320,40 @@ TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
   EXPECT_FALSE(occupied({40, 0, 0}));
 }
 
+// Camera hits heard only from behind (VoxelGridOptions::behind_sonar_shadow_share), hand-set:
+// hits few of the depth maps put there, behind a surface in most of them, go to the sonar's rules
+// once enough of the pings whose arcs covered them reached them only from behind a nearer surface.
+TEST(Occupancy, CameraHitsHeardOnlyFromBehindGoToTheSonar) {
+  for (const float share : {0.3f, 0.0f}) {
+    VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01, .behind_sonar_shadow_share = share});
+    // x = 0..3: one hit, occluded in 9 of 10 maps; x = 4: five hits (a surface seen from many views).
+    for (int x = 0; x <= 4; ++x) {
+      Voxel& v = grid.At({x, 0, 0});
+      for (int i = 0; i < (x == 4 ? 5 : 1); ++i) grid.AddVision(v, 0.85f);
+      VoxelGrid::NoteVisionQuality(v, 1.0f);
+      for (int i = 0; i < 9; ++i) VoxelGrid::AddVisionOccluded(v);
+    }
+    grid.MarkBehindCandidates(10);
+    uint16_t* shadowed = grid.BehindShadowCounts({0, 0, 0});
+    ASSERT_EQ(shadowed == nullptr, share == 0.0f);
+    // (shadowed pings, lit pings): 0 / 0 never heard; 3 / 1 mostly from behind; 1 / 9 mostly lit.
+    const int sh[5] = {0, 3, 1, 3, 3}, lit[5] = {0, 1, 9, 7, 1};
+    for (int x = 0; x <= 4; ++x) {
+      for (int i = 0; i < lit[x]; ++i) grid.AddSonar(grid.At({x, 0, 0}), 0.05f);
+      if (shadowed && shadowed[x] != VoxelGrid::kNotCandidate) shadowed[x] = static_cast<uint16_t>(sh[x]);
+    }
+    auto occupied = [&](int x) { return grid.IsOccupied({x, 0, 0}, *grid.Find({x, 0, 0})); };
+    EXPECT_TRUE(occupied(0));
+    EXPECT_EQ(occupied(1), share == 0.0f);  // 3 >= 0.3 x 4: the sonar's rules (occluded: not occupied)
+    EXPECT_TRUE(occupied(2));               // 1 < 0.3 x 10
+    EXPECT_EQ(occupied(3), share == 0.0f);  // 3 >= 0.3 x 10
+    EXPECT_TRUE(occupied(4));               // not a candidate: 5 hits > 0.2 x 14
+    if (shadowed) {
+      EXPECT_EQ(shadowed[4], VoxelGrid::kNotCandidate);
+    }
+  }
+}
+
 // Never worse than the better sensor, per voxel: a camera surface from depth maps of low quality
 // (turbid, sparse stereo) does not outvote the sonar's free space, and a weak camera ray does not
 // erase a sonar surface; from good depth maps the cameras decide.
