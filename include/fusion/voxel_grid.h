@@ -91,8 +91,12 @@ struct VoxelGridOptions {
   // half orbit, UXO unchanged), but with the noisier stereo measurement (GT-pose test, stereo at
   // keyframes) few maps mark the UXO's inside occluded and it fills (UXO -0.08 / -0.13), and
   // the half orbit's whole scene loses 0.015 (docs/fusion.md, fifth pass).
-  float sonar_decides_below_occluded_share = 0.0f;
+  float sonar_decides_below_occluded_share = 0.6f;
   float sonar_margin_where_few_occluded = 0.15f;
+  // ... only where fewer than this share of the pings whose return arcs covered the voxel reached
+  // it from behind a nearer surface (an object's inside is heard from behind, a hidden wall is lit
+  // from some side). 1 = no such check.
+  float sonar_decides_below_shadow_share = 0.3f;
   // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
   // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within
   // this many voxels but none within one voxel: where the cameras mapped the surroundings, a
@@ -220,7 +224,8 @@ class VoxelGrid {
   static VoxelKey BlockOf(const VoxelKey& k);
   static int IndexInBlock(const VoxelKey& k);
 
-  bool HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v) const;
+  // A candidate of MarkBehindCandidates whose shadowed pings are at least `share` of those plus its lit ones.
+  bool HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v, float share) const;
 
   VoxelGridOptions options_;
   std::unordered_map<VoxelKey, uint8_t, VoxelKeyHash> views_of_occluded_;

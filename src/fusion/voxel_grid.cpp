@@ -21,6 +21,8 @@ void VoxelGridOptions::Validate() const {
   SERDP_CHECK_ARG(sonar_decides_below_occluded_share >= 0 && sonar_decides_below_occluded_share <= 1 &&
                       sonar_margin_where_few_occluded >= 0,
                   "sonar_decides_below_occluded_share in [0, 1], sonar_margin_where_few_occluded >= 0");
+  SERDP_CHECK_ARG(sonar_decides_below_shadow_share >= 0 && sonar_decides_below_shadow_share <= 1,
+                  "sonar_decides_below_shadow_share in [0, 1]");
   SERDP_CHECK_ARG(sonar_isolation_radius >= 0 && sonar_isolation_radius < VoxelGrid::kBlockSide,
                   "sonar_isolation_radius must be in [0, ", VoxelGrid::kBlockSide, ") voxels, got ",
                   sonar_isolation_radius);
@@ -46,6 +48,7 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("sonar_decides_below_occluding_depth_maps", sonar_decides_below_occluding_depth_maps);
   y.Field("sonar_decides_below_occluded_share", sonar_decides_below_occluded_share);
   y.Field("sonar_margin_where_few_occluded", sonar_margin_where_few_occluded);
+  y.Field("sonar_decides_below_shadow_share", sonar_decides_below_shadow_share);
   y.Field("sonar_isolation_radius", sonar_isolation_radius);
   y.Field("vision_weak_quality", vision_weak_quality);
   y.Field("vision_trusted_quality", vision_trusted_quality);
@@ -115,15 +118,18 @@ float VoxelGrid::VisionWeight(const Voxel& v) const {
 
 void VoxelGrid::MarkBehindCandidates(int occluding_depth_maps) {
   behind_.clear();
-  if (options_.behind_sonar_shadow_share <= 0 || occluding_depth_maps <= 0) return;
+  const bool hits = options_.behind_sonar_shadow_share > 0 && occluding_depth_maps > 0;
+  const bool few = options_.sonar_decides_below_occluded_share > 0 && options_.sonar_decides_below_shadow_share < 1;
+  if (!hits && !few) return;
   const float min_occluded = options_.behind_min_occluded_share * static_cast<float>(occluding_depth_maps);
   for (const auto& [bk, block] : blocks_)
     for (int j = 0; j < kBlockVoxels; ++j) {
       const Voxel& v = block->voxels[j];
-      if (v.vision_occupied == 0 || static_cast<float>(v.vision_occluded) < min_occluded ||
-          static_cast<float>(v.vision_occupied) >
-              options_.behind_hit_max_share * static_cast<float>(v.vision_occupied + v.vision_occluded))
-        continue;
+      const bool hit = hits && v.vision_occupied > 0 && static_cast<float>(v.vision_occluded) >= min_occluded &&
+                       static_cast<float>(v.vision_occupied) <=
+                           options_.behind_hit_max_share * static_cast<float>(v.vision_occupied + v.vision_occluded);
+      const bool hidden = few && v.vision_occupied == 0 && v.vision_occluded >= options_.min_occluding_depth_maps;
+      if (!hit && !hidden) continue;
       auto& counts = behind_[bk];
       if (!counts) {
         counts = std::make_unique<std::array<uint16_t, kBlockVoxels>>();
@@ -138,13 +144,12 @@ uint16_t* VoxelGrid::BehindShadowCounts(const VoxelKey& block_first) {
   return it == behind_.end() ? nullptr : it->second->data();
 }
 
-bool VoxelGrid::HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v) const {
+bool VoxelGrid::HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v, float share) const {
   const auto it = behind_.find(BlockOf(k));
   if (it == behind_.end()) return false;
   const uint16_t shadowed = (*it->second)[IndexInBlock(k)];
   if (shadowed == kNotCandidate || shadowed == 0) return false;
-  return static_cast<float>(shadowed) >=
-         options_.behind_sonar_shadow_share * static_cast<float>(shadowed + v.sonar_occupied);
+  return static_cast<float>(shadowed) >= share * static_cast<float>(shadowed + v.sonar_occupied);
 }
 
 float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
@@ -156,7 +161,9 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
       if (v.vision_occluded < options_.sonar_decides_below_occluding_depth_maps) return s;
       if (options_.sonar_decides_below_occluded_share > 0 &&
           static_cast<float>(v.vision_occluded) <
-              options_.sonar_decides_below_occluded_share * static_cast<float>(ViewsOfOccluded(k)))
+              options_.sonar_decides_below_occluded_share * static_cast<float>(ViewsOfOccluded(k)) &&
+          !(options_.sonar_decides_below_shadow_share < 1 &&
+            HeardOnlyFromBehind(k, v, options_.sonar_decides_below_shadow_share)))
         return s - options_.sonar_margin_where_few_occluded;
       return s - options_.sonar_margin_where_occluded;
     }
@@ -167,7 +174,9 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   };
   const float w = VisionWeight(v);
   if (w <= 0.f) return sonar_alone();
-  if (v.vision_occupied > 0 && !behind_.empty() && HeardOnlyFromBehind(k, v)) return sonar_alone();
+  if (v.vision_occupied > 0 && options_.behind_sonar_shadow_share > 0 && !behind_.empty() &&
+      HeardOnlyFromBehind(k, v, options_.behind_sonar_shadow_share))
+    return sonar_alone();
   // A voxel the cameras only ever saw as water, at least once in a good depth map, stays
   // theirs; elsewhere the sonar supports them.
   const float cam = v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)

@@ -473,7 +473,9 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   const auto traj = test::TempDir("fusion_slam_orbit") / "slam.tum";
   WriteTumTrajectory(traj, fused.trajectory);
   PipelineOptions so = o, vo = o, fs = o, vs = o, go = o, sh = o;
-  sh.grid.sonar_decides_below_occluded_share = 0.6f;  // off by default (docs/fusion.md, fifth pass)
+  // sh: the sixth pass's rules (no rule 5, the sonar not deciding in few-occluded voxels).
+  sh.grid.sonar_decides_below_occluded_share = 0.f;
+  sh.grid.behind_sonar_shadow_share = 0.f;
   so.poses = fs.poses = vs.poses = traj;              // poses from a file: stereo measurements at the keyframes
   fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
@@ -505,7 +507,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
     std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
                 iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
   std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
-  std::printf("  keyframe maps, sonar decides where < 60 %% of the maps saw it occluded: fused %.3f (%.3f %.3f)\n",
+  std::printf("  keyframe maps, the sixth pass's rules (rule 5 and the occluded share off): fused %.3f (%.3f %.3f)\n",
               MeanIou(share.grid), iou(share, kCinderblock), iou(share, kUxo));
   std::printf("  whole scene (keyframe maps): vision %.3f fused %.3f\n", SceneIou(vision.grid), SceneIou(fused.grid));
   // Measured (issue 16, disparity range from the closest depth): SLAM keyframe maps: vision
@@ -525,7 +527,10 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // to issue 16 they were clearly better (0.924 vs 0.887), partly because this pipeline's own
   // matcher searched a fixed 96 px; with the range from the closest depth: 0.929 vs 0.910.
   EXPECT_GT(v, vst - 0.01);
-  EXPECT_GT(f, v - 0.01);  // NOT better than vision alone here (see above)
+  // Seventh pass: the issue's row, fused >= max + 0.01 for each object. Measured: cinderblock
+  // 0.9245 vs vision 0.9035, UXO 0.9668 vs 0.9428 (sonar 0.565 / 0.559).
+  for (int obj : {kCinderblock, kUxo})
+    EXPECT_GT(iou(fused, obj), std::max(iou(vision, obj), iou(sonar, obj)) + 0.01) << "object " << obj;
   // Whole scene, the tank's bounds (issue 20's first row, there with serdp_fuse's automatic
   // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705.
   EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.01);
@@ -535,10 +540,11 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
   EXPECT_GT(iou(fused_st, kUxo), std::max(iou(vision_st, kUxo), iou(sonar, kUxo)));
   EXPECT_GT(fst, v - 0.01);  // about as good as the best vision we have (0.923 vs 0.924)
-  // The option completes the cinderblock's hidden walls and leaves the UXO's inside empty here.
-  // Measured (fifth pass): 0.944 (0.951 0.937) vs vision (0.898 0.940), fused (0.899 0.937).
-  EXPECT_GT(iou(share, kCinderblock), std::max(iou(vision, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
-  EXPECT_GT(iou(share, kUxo), iou(fused, kUxo) - 0.005);
+  // What the seventh pass's two rules give over the sixth's: the sonar decides in the hidden walls
+  // it lights (cinderblock, 0.9050 -> 0.9245) and the camera hits it hears only from behind go
+  // (the UXO's inside, 0.9398 -> 0.9668).
+  EXPECT_GT(iou(fused, kCinderblock), iou(share, kCinderblock) + 0.01);
+  EXPECT_GT(iou(fused, kUxo), iou(share, kUxo) + 0.02);
 }
 
 }  // namespace
@@ -764,6 +770,49 @@ TEST(SimTank, DiagTurbidRays) {
                     0.5 * (b + u), b, u);
       }
   }
+}
+
+}  // namespace
+}  // namespace serdp::fusion
+
+namespace serdp::fusion {
+namespace {
+
+TEST(SimTank, DiagShareShadow) {
+  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP() << "diagnostics: set SERDP_FUSION_DIAG=1";
+  Tank& tank = SharedTank();
+  auto iou = [&](const VoxelGrid& g, int obj) {
+    return EvaluateSurface(g, tank.object_surface[obj], tank.object_region[obj]).iou;
+  };
+  const auto clear = StereoDepths(0.0);
+  const double clear_density = MeanDensity(clear);
+  PipelineOptions o;
+  o.bounds = tank.bounds;
+  const PipelineResult base = RunPipeline(OrbitDataset(), o);
+  const auto traj = test::TempDir("fusion_diag_share") / "slam.tum";
+  WriteTumTrajectory(traj, base.trajectory);
+  for (const float share : {0.0f, 0.6f})
+    for (const float shadow : {1.0f, 0.7f, 0.5f, 0.3f}) {
+      if (share == 0.0f && shadow < 1.0f) continue;
+      FuseOptions fo;
+      fo.grid.sonar_decides_below_occluded_share = share;
+      fo.grid.sonar_decides_below_shadow_share = shadow;
+      const VoxelGrid gt = FuseGrid(true, &clear, clear_density, fo);
+      PipelineOptions a = o;
+      a.grid = fo.grid;
+      PipelineOptions st = a;
+      st.poses = traj;
+      st.depth_times = base.depth_times;
+      const PipelineResult kf = RunPipeline(OrbitDataset(), a), sm = RunPipeline(OrbitDataset(), st),
+                           half = RunPipeline(HalfOrbitDataset(), a);
+      std::printf(
+          "share %.1f shadow %.1f: GT clear %.4f %.4f; SLAM keyframes %.4f %.4f; SLAM stereo %.4f %.4f; half %.4f "
+          "%.4f scene %.4f\n",
+          share, shadow, iou(gt, kCinderblock), iou(gt, kUxo), iou(kf.grid, kCinderblock), iou(kf.grid, kUxo),
+          iou(sm.grid, kCinderblock), iou(sm.grid, kUxo), iou(half.grid, kCinderblock), iou(half.grid, kUxo),
+          SceneIou(half.grid));
+      std::fflush(stdout);
+    }
 }
 
 }  // namespace

@@ -55,7 +55,7 @@ struct FuseArgs {
   double max_memory_mb = 4096;
   std::string input, out, poses, extrinsic, calib, scene, bounds, mcap;
   bool voxels_csv = false, thin_surface = false, sonar_support = false, no_echo_plane = false;
-  float occluded_share = 0.f;
+  float occluded_share = fusion::VoxelGridOptions{}.sonar_decides_below_occluded_share;
   float behind_share = fusion::VoxelGridOptions{}.behind_sonar_shadow_share;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
@@ -220,7 +220,8 @@ int Run(int argc, char** argv) {
                "as one plane across the aperture; docs/fusion.md)");
   app.add_option("--sonar-decides-below-occluded-share", fa.occluded_share,
                  "the sonar decides where fewer than this share of the depth maps saw a voxel occluded (0 = off)")
-      ->check(CLI::Range(0.0, 1.0));
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
   app.add_option("--behind-sonar-shadow-share", fa.behind_share,
                  "drop camera hits behind the cameras' own surfaces that the sonar hears from behind a nearer surface "
                  "in at least this share of its pings (0 = off)")
