@@ -2,9 +2,10 @@
 """Per-object upper bounds of what the sonar (or the turbid cameras) could add to a fused model.
 
 oracle_objects.py DUMP_DIR CASE [BASE]
-DUMP_DIR: what `SERDP_FUSION_DUMP=DIR test_fusion_sim_tank --gtest_filter='*DiagDumpForOracles*'`
-writes (objects.csv, regions.csv, CASE_fused_voxels.csv, CASE_{fused,vision,sonar}_occ.csv;
-CASE = slam, slam_share, t10, t25). Scored per object like fusion::EvaluateSurface in the test's
+DUMP_DIR: what `SERDP_FUSION_DUMP=DIR test_fusion_sim_tank --gtest_also_run_disabled_tests
+--gtest_filter='*DiagDumpForOracles*'` writes with the sixth pass's rules (objects.csv,
+regions.csv, CASE_fused_voxels.csv, CASE_{fused,vision,sonar}_occ.csv; CASE = slam, slam_share,
+t10, t25). Scored per object like fusion::EvaluateSurface in the test's
 regions. Oracles on the fused model (BASE = fused, or vision):
   (a)  add every true voxel the model misses that lay on a sonar return arc (sonar_occ > 0);
   (c)  remove every false voxel the sonar carved (sonar_free > 0) or shadowed (an arc cell

@@ -679,12 +679,16 @@ namespace {
 // SERDP_FUSION_DUMP=DIR, writes the objects' true surfaces and regions and, for the turbid GT-pose
 // runs and the SLAM orbit, voxels.csv of the fused grids (with the sonar's shadow counts) and the
 // occupied voxels of fused, vision alone and sonar alone.
-TEST(SimTank, DiagDumpForOracles) {
+TEST(SimTank, DISABLED_DiagDumpForOracles) {
   const char* env = std::getenv("SERDP_FUSION_DUMP");
-  if (!env) GTEST_SKIP() << "diagnostics: set SERDP_FUSION_DUMP=DIR";
+  ASSERT_TRUE(env) << "diagnostics: set SERDP_FUSION_DUMP=DIR";
   const std::filesystem::path dir(env);
   std::filesystem::create_directories(dir);
   Tank& tank = SharedTank();
+  // The rules the bounds were measured on (the sixth pass's: rule 5 and the occluded share off).
+  VoxelGridOptions sixth{.voxel_size = kVoxel};
+  sixth.sonar_decides_below_occluded_share = 0.f;
+  sixth.behind_sonar_shadow_share = 0.f;
   {
     std::ofstream f(dir / "objects.csv"), r(dir / "regions.csv");
     f.precision(10);
@@ -712,19 +716,20 @@ TEST(SimTank, DiagDumpForOracles) {
     };
     std::printf("%s: cinderblock %.4f UXO %.4f\n", name.c_str(), iou(kCinderblock), iou(kUxo));
   };
-  occupied("gt_sonar", FuseGrid(true, nullptr, 1, {}));
+  occupied("gt_sonar", FuseGrid(true, nullptr, 1, {.grid = sixth}));
   const double clear_density = MeanDensity(StereoDepths(0.0));
   for (double c : {1.0, 2.5}) {
     const auto depths = StereoDepths(c);
     const std::string name = c == 1.0 ? "t10" : "t25";
     ShadowLog log;
-    const VoxelGrid fused = FuseGrid(true, &depths, clear_density, {.shadow_log = &log});
+    const VoxelGrid fused = FuseGrid(true, &depths, clear_density, {.grid = sixth, .shadow_log = &log});
     WriteVoxelsCsv(dir / (name + "_fused_voxels.csv"), fused, &log);
     occupied(name + "_fused", fused);
-    occupied(name + "_vision", FuseGrid(false, &depths, clear_density, {.raw_vision = true}));
+    occupied(name + "_vision", FuseGrid(false, &depths, clear_density, {.raw_vision = true, .grid = sixth}));
   }
   PipelineOptions o;
   o.bounds = tank.bounds;
+  o.grid = sixth;
   o.log_sonar_shadow = true;
   const PipelineResult fused = RunPipeline(OrbitDataset(), o);
   const auto traj = dir / "slam.tum";
@@ -733,7 +738,7 @@ TEST(SimTank, DiagDumpForOracles) {
   so.poses = traj;
   so.vision = false;
   vo.sonar = false;
-  sh.grid.sonar_decides_below_occluded_share = 0.6f;
+  sh.grid.sonar_decides_below_occluded_share = 0.6f;  // the sixth pass's option
   const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo),
                        share = RunPipeline(OrbitDataset(), sh);
   WriteVoxelsCsv(dir / "slam_fused_voxels.csv", fused.grid, &*fused.shadow_log);
@@ -742,77 +747,6 @@ TEST(SimTank, DiagDumpForOracles) {
   occupied("slam_share", share.grid);
   occupied("slam_vision", vision.grid);
   occupied("slam_sonar", sonar.grid);
-}
-
-}  // namespace
-}  // namespace serdp::fusion
-
-namespace serdp::fusion {
-namespace {
-
-TEST(SimTank, DiagTurbidRays) {
-  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP() << "diagnostics: set SERDP_FUSION_DIAG=1";
-  Tank& tank = SharedTank();
-  const double clear_density = MeanDensity(StereoDepths(0.0));
-  for (double c : {1.0, 2.5}) {
-    const auto depths = StereoDepths(c);
-    for (int min : {0, 4, 6, 8})
-      for (float q : {0.7f, 1.0f}) {
-        if (min == 0 && q > 0.7f) continue;
-        FuseOptions fo;
-        fo.visual.local_support_min = min;
-        fo.visual.local_support_quality = q;
-        fo.visual.local_support_rays_only = true;
-        const VoxelGrid g = FuseGrid(true, &depths, clear_density, fo);
-        const double b = EvaluateSurface(g, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]).iou,
-                     u = EvaluateSurface(g, tank.object_surface[kUxo], tank.object_region[kUxo]).iou;
-        std::printf("turbidity %.1f, supported rays (min %d, quality %.2f): mean %.4f (%.4f %.4f)\n", c, min, q,
-                    0.5 * (b + u), b, u);
-      }
-  }
-}
-
-}  // namespace
-}  // namespace serdp::fusion
-
-namespace serdp::fusion {
-namespace {
-
-TEST(SimTank, DiagShareShadow) {
-  if (!std::getenv("SERDP_FUSION_DIAG")) GTEST_SKIP() << "diagnostics: set SERDP_FUSION_DIAG=1";
-  Tank& tank = SharedTank();
-  auto iou = [&](const VoxelGrid& g, int obj) {
-    return EvaluateSurface(g, tank.object_surface[obj], tank.object_region[obj]).iou;
-  };
-  const auto clear = StereoDepths(0.0);
-  const double clear_density = MeanDensity(clear);
-  PipelineOptions o;
-  o.bounds = tank.bounds;
-  const PipelineResult base = RunPipeline(OrbitDataset(), o);
-  const auto traj = test::TempDir("fusion_diag_share") / "slam.tum";
-  WriteTumTrajectory(traj, base.trajectory);
-  for (const float share : {0.0f, 0.6f})
-    for (const float shadow : {1.0f, 0.7f, 0.5f, 0.3f}) {
-      if (share == 0.0f && shadow < 1.0f) continue;
-      FuseOptions fo;
-      fo.grid.sonar_decides_below_occluded_share = share;
-      fo.grid.sonar_decides_below_shadow_share = shadow;
-      const VoxelGrid gt = FuseGrid(true, &clear, clear_density, fo);
-      PipelineOptions a = o;
-      a.grid = fo.grid;
-      PipelineOptions st = a;
-      st.poses = traj;
-      st.depth_times = base.depth_times;
-      const PipelineResult kf = RunPipeline(OrbitDataset(), a), sm = RunPipeline(OrbitDataset(), st),
-                           half = RunPipeline(HalfOrbitDataset(), a);
-      std::printf(
-          "share %.1f shadow %.1f: GT clear %.4f %.4f; SLAM keyframes %.4f %.4f; SLAM stereo %.4f %.4f; half %.4f "
-          "%.4f scene %.4f\n",
-          share, shadow, iou(gt, kCinderblock), iou(gt, kUxo), iou(kf.grid, kCinderblock), iou(kf.grid, kUxo),
-          iou(sm.grid, kCinderblock), iou(sm.grid, kUxo), iou(half.grid, kCinderblock), iou(half.grid, kUxo),
-          SceneIou(half.grid));
-      std::fflush(stdout);
-    }
 }
 
 }  // namespace
