@@ -87,15 +87,14 @@ struct VoxelGridOptions {
   // occluded from some viewpoints), not an object's inside (behind its front surface from
   // every viewpoint). There the sonar decides, its log-odds lowered by
   // sonar_margin_where_few_occluded (its false voxels there are weak arcs near the floor).
-  // 0 = off, the default: 0.6 gives the cinderblock +0.05 with SLAM keyframe maps (orbit and
-  // half orbit, UXO unchanged), but with the noisier stereo measurement (GT-pose test, stereo at
-  // keyframes) few maps mark the UXO's inside occluded and it fills (UXO -0.08 / -0.13), and
-  // the half orbit's whole scene loses 0.015 (docs/fusion.md, fifth pass).
+  // 0 = off. Alone it gives the cinderblock +0.05 with SLAM keyframe maps, but with the noisier
+  // stereo measurement few maps mark the UXO's inside occluded and it fills (UXO -0.05 / -0.13;
+  // docs/fusion.md, fifth and seventh passes), hence the shadow check below.
   float sonar_decides_below_occluded_share = 0.6f;
   float sonar_margin_where_few_occluded = 0.15f;
   // ... only where fewer than this share of the pings whose return arcs covered the voxel reached
   // it from behind a nearer surface (an object's inside is heard from behind, a hidden wall is lit
-  // from some side). 1 = no such check.
+  // from some side). 1 = no such check; 0.3 keeps every UXO within 0.005 of the share off.
   float sonar_decides_below_shadow_share = 0.3f;
   // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
   // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within
