@@ -374,8 +374,8 @@ PingUpdateStats AcousticIntegrator::Integrate(const oculus::SonarImage& img,
   // x beam), noting whether it is already known free; arc cells are counted per (bin, beam).
   // Pass 2 applies the updates, spreading each arc's increment over its unresolved cells.
   // kOnPlaneBit: an arc cell within the echo plane's tolerance of its bin's predicted elevation.
-  constexpr int32_t kNone = -1, kFree = -2, kBehind = -3, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29, kOnPlaneBit = 1 << 28,
-                    kCellMask = kOnPlaneBit - 1;
+  constexpr int32_t kNone = -1, kFree = -2, kBehind = -3, kKnownFreeBit = 1 << 30, kShadowBit = 1 << 29,
+                    kOnPlaneBit = 1 << 28, kCellMask = kOnPlaneBit - 1;
   std::vector<std::array<int32_t, VoxelGrid::kBlockVoxels>> cls(nblocks);
   std::vector<std::array<uint8_t, VoxelGrid::kBlockVoxels>> ebins(nblocks);  // elevation bin of each arc cell
   const size_t n_cells = static_cast<size_t>(img.n_ranges) * img.n_beams;

@@ -270,9 +270,9 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
             bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes,
             bool echo_plane = AcousticOptions{}.echo_plane) {
   Tank& tank = SharedTank();
-  const VoxelGrid grid = FuseGrid(sonar, depths, clear_density,
-                                  FuseOptions{.raw_vision = raw_vision, .support_passes = support_passes,
-                                              .echo_plane = echo_plane});
+  const VoxelGrid grid =
+      FuseGrid(sonar, depths, clear_density,
+               FuseOptions{.raw_vision = raw_vision, .support_passes = support_passes, .echo_plane = echo_plane});
   if (sonar && depths && std::getenv("SERDP_FUSION_BREAKDOWN")) {
     PrintErrorBreakdown("cinderblock", grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
     PrintErrorBreakdown("uxo", grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
@@ -375,6 +375,7 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
       EXPECT_GT(f, std::max(v, s) + 0.03);
       EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.07);
       // Fourth pass (speckle no longer a first return): sonar UXO 0.479 -> 0.669, fused 0.917.
+      // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.889 (0.865 0.912).
       EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.2);
       EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.02);
       // The mesh (marching tetrahedra on the same field): vertex-to-surface distance and the
@@ -386,7 +387,8 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
             name, r->block_mesh.median_m, r->block_mesh.p90_m, r->block_mesh.completeness, r->uxo_mesh.median_m,
             r->uxo_mesh.p90_m, r->uxo_mesh.completeness);
       // Measured: vision median 6.9 / 8.2 mm, p90 12.8 / 21.1 mm, complete 0.749 / 0.837; fused
-      // 7.8 / 9.5 mm, 15.8 / 31.0 mm, 0.791 / 0.864: more of the objects, a little less tight.
+      // 7.8 / 9.5 mm, 15.8 / 31.0 mm, 0.791 / 0.864: more of the objects, a little less tight
+      // (seventh pass: fused 7.9 / 9.3 mm, 15.2 / 28.8 mm, 0.800 / 0.874).
       EXPECT_GT(fused.block_mesh.completeness, vision.block_mesh.completeness + 0.03);
       EXPECT_GT(fused.uxo_mesh.completeness, vision.uxo_mesh.completeness + 0.02);
       for (const MeshMetrics& m : {fused.block_mesh, fused.uxo_mesh}) {
@@ -476,7 +478,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // sh: the sixth pass's rules (no rule 5, the sonar not deciding in few-occluded voxels).
   sh.grid.sonar_decides_below_occluded_share = 0.f;
   sh.grid.behind_sonar_shadow_share = 0.f;
-  so.poses = fs.poses = vs.poses = traj;              // poses from a file: stereo measurements at the keyframes
+  so.poses = fs.poses = vs.poses = traj;  // poses from a file: stereo measurements at the keyframes
   fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
   vo.sonar = vs.sonar = false;  // vo: the SLAM again (deterministic), the same keyframe depth maps
@@ -532,7 +534,8 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   for (int obj : {kCinderblock, kUxo})
     EXPECT_GT(iou(fused, obj), std::max(iou(vision, obj), iou(sonar, obj)) + 0.01) << "object " << obj;
   // Whole scene, the tank's bounds (issue 20's first row, there with serdp_fuse's automatic
-  // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705.
+  // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705 (seventh pass: 0.709,
+  // 0.744). Stereo at keyframes, seventh pass: vision 0.899 (0.861 0.936), fused 0.942 (0.939 0.946).
   EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.01);
   EXPECT_GT(f, s + 0.3);  // sonar 0.408 -> 0.562 since speckle is no longer a first return
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
@@ -587,6 +590,8 @@ TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
   for (const auto& [name, r] : {std::pair{"vision", &vision}, std::pair{"fused", &fused},
                                 std::pair{"fused, sonar decides where occluded < 15", &hidden}})
     std::printf("  %s: %.3f / %.3f / %.3f\n", name, SceneIou(r->grid), iou(*r, kCinderblock), iou(*r, kUxo));
+  // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.615 / 0.691 / 0.837,
+  // with the count option 0.617 / 0.745 / 0.793 (vision 0.590 / 0.651 / 0.822).
   // Measured: ATE 6.8 mm, 13 keyframes; scene vision 0.591, fused 0.591, with the option 0.579;
   // cinderblock 0.646 / 0.662 / 0.723; UXO 0.829 / 0.829 / 0.784. The issue's target (scene fused
   // >= vision + 0.05) is NOT met: where the cameras never looked the sonar's surfaces stay below
@@ -711,9 +716,7 @@ TEST(SimTank, DISABLED_DiagDumpForOracles) {
       const Eigen::Vector3d c = grid.CenterOf(k);
       f << c.x() << ',' << c.y() << ',' << c.z() << '\n';
     });
-    auto iou = [&](int obj) {
-      return EvaluateSurface(grid, tank.object_surface[obj], tank.object_region[obj]).iou;
-    };
+    auto iou = [&](int obj) { return EvaluateSurface(grid, tank.object_surface[obj], tank.object_region[obj]).iou; };
     std::printf("%s: cinderblock %.4f UXO %.4f\n", name.c_str(), iou(kCinderblock), iou(kUxo));
   };
   occupied("gt_sonar", FuseGrid(true, nullptr, 1, {.grid = sixth}));
