@@ -1,6 +1,7 @@
 // serdp_bench_stereo_slam: metric stereo SLAM throughput on a recorded (e.g. serdp_sim) EuRoC
-// set, frames preloaded: sequential, threaded offline and real time (paced at the timestamps,
-// dropping as lsd_slam_cli --realtime), each with fps, process CPU ms per frame, per-stage ms and
+// set: sequential and threaded offline on preloaded frames, and real time read from the files
+// through input::StereoFeed as lsd_slam_cli --realtime (paced at the timestamps, stale pairs
+// skipped undecoded, decoding included), each with fps, process CPU ms per frame, per-stage ms and
 // p50/p99 tracking latency. The peer, measured before each mode in the same run: OpenCV
 // SGBM_3WAY (issue 16's settings, the SLAM's disparity range) on the first rectified pair; each
 // mode prints its process CPU ms per processed frame over SGBM's CPU ms per pair (CPU time, so
@@ -32,6 +33,7 @@
 #include "core/output.h"
 #include "core/stats.h"
 #include "eval/report.h"
+#include "input/stereo_feed.h"
 #include "input/stereo_source.h"
 #include "lsdslam/frame.h"
 #include "lsdslam/options.h"
@@ -85,7 +87,8 @@ PeerMs SgbmMs(const cv::Mat& l, const cv::Mat& r, int max_disp, int repeat) {
 }
 
 struct BenchArgs {
-  std::string options_yaml, gt;
+  std::string dir, options_yaml, gt;
+  int frames = 0;           // 0 = all
   int mean_downsample = 0;  // 0 = the defaults
 };
 
@@ -103,17 +106,20 @@ void RunMode(const std::string& mode, const StereoCalibration& calib, const std:
   const double c0 = ProcessCpuMs();
   const auto w0 = Clock::now();
   int processed = 0, paced_drops = 0;
-  for (size_t i = 0; i < in.size(); ++i) {
-    if (mode == "realtime") {  // as lsd_slam_cli --realtime
-      const double period = i > 0 ? in[i].timestamp - in[i - 1].timestamp : 0;
-      if (PaceFrame(w0, in[i].timestamp - in[0].timestamp, period, processed == 0) == PaceVerdict::kStale) {
-        ++paced_drops;
-        slam.NoteSkippedFrames(1);
-        continue;
-      }
+  if (mode == "realtime") {  // lsd_slam_cli --realtime's feed: the same pacing and skipping rules
+    auto src = input::OpenEurocSource(args.dir);
+    input::StereoFeed feed(*src, {true, args.frames});
+    while (auto f = feed.Next({}, [&] { slam.NoteSkippedFrames(1); })) {
+      slam.ProcessFrame(f->timestamp, f->left, f->right);
+      ++processed;
     }
-    slam.ProcessFrame(in[i].timestamp, in[i].left, in[i].right);
-    ++processed;
+    feed.Stop();
+    paced_drops = static_cast<int>(feed.counts().skipped);
+  } else {
+    for (const auto& f : in) {
+      slam.ProcessFrame(f.timestamp, f.left, f.right);
+      ++processed;
+    }
   }
   slam.Finish();
   const double wall_s = std::chrono::duration<double>(Clock::now() - w0).count();
@@ -203,9 +209,11 @@ void RunStages(const StereoCalibration& calib, const std::vector<input::StereoIn
 
 int Run(int argc, char** argv) {
   CLI::App app{"serdp_bench_stereo_slam: stereo SLAM fps and stage ms vs OpenCV SGBM_3WAY, same run"};
-  std::string dir, modes = "sequential,threaded,realtime,stages";
+  std::string modes = "sequential,threaded,realtime,stages";
   BenchArgs args;
-  int frames = 0, repeat = 5;
+  int repeat = 5;
+  std::string& dir = args.dir;
+  int& frames = args.frames;
   app.add_option("MAV0", dir, "EuRoC mav0 folder (e.g. serdp_sim -o DIR: DIR/mav0)")->required();
   app.add_option("--frames", frames, "first N pairs only (0 = all)")->check(CLI::NonNegativeNumber);
   app.add_option("--repeat", repeat, "SGBM_3WAY runs per measurement (median)")->check(CLI::Range(1, 100));
