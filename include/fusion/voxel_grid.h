@@ -203,7 +203,7 @@ class VoxelGrid {
   static Source SourceOf(const Voxel& v);
 
   size_t num_blocks() const { return blocks_.size(); }
-  size_t MemoryBytes() const;
+  size_t MemoryBytes() const;     // blocks and side tables
   static size_t BytesPerBlock();  // what MemoryBytes counts for one allocated block
 
   // Calls f(key, voxel) for every confident camera surface voxel (Voxel::kConfidentHit, vision

@@ -234,7 +234,10 @@ size_t VoxelGrid::BytesPerBlock() {
   return sizeof(BlockData) + sizeof(VoxelKey) + 4 * sizeof(void*);
 }
 
-size_t VoxelGrid::MemoryBytes() const { return blocks_.size() * BytesPerBlock(); }
+size_t VoxelGrid::MemoryBytes() const {
+  // The behind-candidates' side table: one shadow count per voxel of a block that holds any.
+  return blocks_.size() * BytesPerBlock() + behind_.size() * (sizeof(std::array<uint16_t, kBlockVoxels>) + 64);
+}
 
 void VoxelGrid::ClearSonar() {
   for (auto& [key, counts] : behind_)
