@@ -217,24 +217,32 @@ def slam_checks(se3, sim3, radius):
     return c
 
 
-def fusion_checks(fused, vision, sonar, bench):
+def fusion_checks(fused, vision, sonar, bench, rec=None, rec_vision=None):
+    """Issue 20's rows the demo measures (docs/fusion.md): the orbit's fused model against each
+    sensor alone, scene-wide, and the recorder's .mov against its vision alone."""
     if fused is None:
         return [Check("fusion", "fusion stats", None, "present", False, "serdp_fuse failed")]
     c = []
     src = "tests/fusion/serdp_fuse_test.cpp (scene-wide: the floor and walls count)"
+    f, v = num(fused, "iou"), num(vision, "iou")
+    if f is not None and v is not None:
+        c.append(Check("fusion", "IoU fused vs vision alone", "%s vs %s" % (fmt_num(f), fmt_num(v)),
+                       "fused >= vision + 0.02", f >= v + 0.02,
+                       "issue 20, demo orbit: the sonar adds what the cameras miss (docs/fusion.md)"))
     for key in ("iou", "precision"):
         f, so = num(fused, key), num(sonar, key)
         if f is not None and so is not None:
             c.append(Check("fusion", "%s fused vs sonar alone" % key, "%s vs %s" % (fmt_num(f), fmt_num(so)),
-                           "fused > sonar + 0.2", f > so + 0.2, src))
+                           "fused > sonar", f > so, src + ": never worse than the better sensor"))
     f, v = num(fused, "recall"), num(vision, "recall")
     if f is not None and v is not None:
         c.append(Check("fusion", "recall fused vs vision alone", "%s vs %s" % (fmt_num(f), fmt_num(v)),
                        "fused > vision + 0.01", f > v + 0.01, src + ": the sonar adds surface"))
-    f, v = num(fused, "iou"), num(vision, "iou")
+    f, v = num(rec, "iou"), num(rec_vision, "iou")
     if f is not None and v is not None:
-        c.append(Check("fusion", "IoU fused vs vision alone", "%s vs %s" % (fmt_num(f), fmt_num(v)), "(no target)",
-                       None, "docs/fusion.md: scene-wide fused stays a little below vision alone"))
+        c.append(Check("fusion", "recording: IoU fused vs vision alone", "%s vs %s" % (fmt_num(f), fmt_num(v)),
+                       "fused >= vision", f >= v,
+                       "issue 20: serdp_fuse rec.mov, the recorder's default --sim (its sonar sees the cameras' tank)"))
     npose = num(fused, "pings_without_pose")
     if npose is not None:
         c.append(Check("fusion", "pings without a pose", int(npose), "0", npose == 0))
@@ -471,7 +479,8 @@ def build(demo, out_html, three_path, max_points):
     if os.path.isdir(j("extract")):
         extract = {r: count_files(j("extract", r)) for r in ("left", "right", "cam0") if os.path.isdir(j("extract", r))}
     se3, sim3 = read_kv(j("ate_se3.txt")), read_kv(j("ate_sim3.txt"))
-    fused, vision, sonar = (read_json(j(d, "stats.json")) for d in ("fusion", "fusion_vision", "fusion_sonar"))
+    fused, vision, sonar, rec_fused, rec_vision = (
+        read_json(j(d, "stats.json")) for d in ("fusion", "fusion_vision", "fusion_sonar", "fusion_rec", "fusion_rec_vision"))
     bench = read_json(j("fusion_bench.json"))
     radius = 0.75
     meta = read_json(j("report_meta.json")) or {}
@@ -483,7 +492,7 @@ def build(demo, out_html, three_path, max_points):
               ("3. Stereo SLAM", "lsd_slam_cli on the recording, scored by serdp_eval against ground truth",
                slam_checks(se3, sim3, radius)),
               ("4. Fusion", "serdp_fuse: sonar + vision occupancy on a simulated orbit of the tank",
-               fusion_checks(fused, vision, sonar, bench))]
+               fusion_checks(fused, vision, sonar, bench, rec_fused, rec_vision))]
     allc = [c for _, _, cs in stages for c in cs if c.ok is not None]
     n_ok = sum(1 for c in allc if c.ok)
 

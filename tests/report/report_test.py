@@ -97,14 +97,18 @@ class Generator(unittest.TestCase):
         self.assertEqual([c.name for c in R.recording_checks(rec) if not c.ok], ["capture drops (all reasons)"])
         self.assertTrue(all(c.ok for c in R.playback_checks(rec, {"left": 45, "right": 45})))
         self.assertFalse(all(c.ok for c in R.playback_checks(rec, {"left": 45, "right": 44})))
-        f = R.fusion_checks({"iou": 0.76, "precision": 0.81, "recall": 0.86, "pings_without_pose": 0},
-                            {"iou": 0.79, "recall": 0.84}, {"iou": 0.19, "precision": 0.19},
-                            {"pings_per_s_parallel": 55.0})
-        self.assertEqual([c.ok for c in f], [True, True, True, None, True, True], [(c.name, c.ok) for c in f])
-        f = R.fusion_checks({"iou": 0.30, "precision": 0.3, "recall": 0.845, "pings_without_pose": 3},
-                            {"iou": 0.79, "recall": 0.84}, {"iou": 0.19, "precision": 0.19},
-                            {"pings_per_s_parallel": 20.0})
-        self.assertEqual([c.ok for c in f], [False, False, False, None, False, False])
+        # Issue 20's rows: fused >= vision + 0.02 and above the sonar; the recording's fused >= its vision.
+        f = R.fusion_checks({"iou": 0.76, "precision": 0.80, "recall": 0.88, "pings_without_pose": 0},
+                            {"iou": 0.725, "recall": 0.86}, {"iou": 0.60, "precision": 0.65},
+                            {"pings_per_s_parallel": 55.0}, {"iou": 0.727}, {"iou": 0.70})
+        self.assertEqual([c.ok for c in f], [True, True, True, True, True, True, True], [(c.name, c.ok) for c in f])
+        f = R.fusion_checks({"iou": 0.74, "precision": 0.6, "recall": 0.865, "pings_without_pose": 3},
+                            {"iou": 0.725, "recall": 0.86}, {"iou": 0.75, "precision": 0.65},
+                            {"pings_per_s_parallel": 20.0}, {"iou": 0.69}, {"iou": 0.70})
+        self.assertEqual([c.ok for c in f], [False, False, False, False, False, False, False],
+                         [(c.name, c.ok) for c in f])
+        # Without the recording's stats there is no recording row.
+        self.assertEqual(len(R.fusion_checks({"iou": 0.76}, {"iou": 0.72}, None, None)), 1)
 
     def test_report_of_a_partial_run_says_what_is_missing(self):
         d = os.path.join(self.dir, "demo")
