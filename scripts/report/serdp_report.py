@@ -229,10 +229,10 @@ def fusion_checks(fused, vision, sonar, bench, rec=None, rec_vision=None):
         c.append(Check("fusion", "IoU fused vs vision alone", "%s vs %s" % (fmt_num(f), fmt_num(v)),
                        "fused >= vision + 0.02", f >= v + 0.02,
                        "issue 20, demo orbit: the sonar adds what the cameras miss (docs/fusion.md)"))
-    for key in ("iou", "precision"):
+    for key, label in (("iou", "IoU"), ("precision", "precision")):
         f, so = num(fused, key), num(sonar, key)
         if f is not None and so is not None:
-            c.append(Check("fusion", "%s fused vs sonar alone" % key, "%s vs %s" % (fmt_num(f), fmt_num(so)),
+            c.append(Check("fusion", "%s fused vs sonar alone" % label, "%s vs %s" % (fmt_num(f), fmt_num(so)),
                            "fused > sonar", f > so, src + ": never worse than the better sensor"))
     f, v = num(fused, "recall"), num(vision, "recall")
     if f is not None and v is not None:
