@@ -34,3 +34,5 @@ serdp_add_test(NAME stereo/slam_scenes SRCS slam_scenes_test.cpp LIBS serdp::inp
 serdp_add_test(NAME stereo/slam_turbid SRCS slam_turbid_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 240)
 # Issue 16 item 5: the mono two-view initialisation against the simulator's ground truth.
 serdp_add_test(NAME stereo/two_view_init SRCS two_view_init_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim opencv_imgcodecs TIMEOUT 240)
+# Issue 16 item 3, third pass: sparse stereo features between the cad scene's keyframes.
+serdp_add_test(NAME stereo/cad_features SRCS cad_features_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 300)
