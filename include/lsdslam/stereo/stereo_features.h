@@ -17,19 +17,27 @@ struct StereoFeatureOptions {
   int max_corners = 400;
   double corner_quality = 0.01;   // cv::goodFeaturesToTrack qualityLevel
   double min_distance_px = 4;     // between corners, per 320 px of width
+  double corner_window_px = 4;    // cv::cornerSubPix half window, per 320 px
   int patch_radius = 4;           // NCC patch (2r + 1)^2
   double stereo_max_dy_px = 1.0;  // |y_left - y_right| of a stereo pair (rectified)
-  double min_ncc = 0.85;          // stereo and temporal patch agreement
-  double min_ncc_margin = 0.03;   // best - second best among the candidates
-  double search_radius_px = 8;    // temporal: around the prior's prediction, per 320 px
-  double inlier_px = 1.0;         // each of (x_left, y, x_right) after the fit
-  int min_inliers = 12;
+  // The right x from the left patch slid along the row (parabola peak), not the right corner's.
+  bool row_subpixel = true;
+  double min_ncc = 0.5;         // stereo and temporal patch agreement
+  double min_ncc_margin = 0;    // best - second best among the candidates
+  double search_radius_px = 8;  // temporal: around the prior's prediction, per 320 px
+  // Temporal: a's corners tracked into b by pyramidal Lucas-Kanade from the prior's prediction
+  // (forward-backward within 0.5 px; b's right x by the row match), instead of matched to b's
+  // own corners by NCC.
+  bool temporal_klt = false;
+  double inlier_px = 2.0;  // each of (x_left, y, x_right) after the fit
+  int min_inliers = 8;
 };
 
 struct StereoFeatures {
-  std::vector<Eigen::Vector3d> xyr;  // x_left, y, x_right (rectified pixels)
-  std::vector<Eigen::Vector3d> p;    // the 3D point in the rectified left camera (m)
+  std::vector<Eigen::Vector3d> xyr;       // x_left, y, x_right (rectified pixels)
+  std::vector<Eigen::Vector3d> p;         // the 3D point in the rectified left camera (m)
   std::vector<std::vector<float>> patch;  // zero-mean, unit-norm left patch
+  cv::Mat left, right;                    // the float images (temporal tracking)
   size_t size() const { return p.size(); }
 };
 
@@ -44,9 +52,9 @@ StereoFeatures ExtractStereoFeatures(const cv::Mat& left, const cv::Mat& right, 
 
 struct FeatureRelativePose {
   bool ok = false;
-  SE3 b_from_a;               // maps a's points into b's camera
+  SE3 b_from_a;  // maps a's points into b's camera
   int matches = 0, inliers = 0;
-  double rms_px = 0;          // of the inliers' residuals (x_left, y, x_right, both directions)
+  double rms_px = 0;                        // of the inliers' residuals (x_left, y, x_right, both directions)
   Matrix6d information = Matrix6d::Zero();  // J^T J / sigma^2, left perturbation [v w] of b_from_a
 };
 

@@ -3,6 +3,7 @@
 #include <Eigen/Cholesky>
 #include <opencv2/calib3d.hpp>
 #include <opencv2/imgproc.hpp>
+#include <opencv2/video/tracking.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -41,7 +42,7 @@ std::vector<cv::Point2f> Corners(const cv::Mat& img, const StereoFeatureOptions&
   std::vector<cv::Point2f> c;
   cv::goodFeaturesToTrack(img, c, o.max_corners, o.corner_quality, o.min_distance_px * scale, cv::noArray(), 5);
   if (c.empty()) return c;
-  const int w = std::max(2, static_cast<int>(std::lround(2 * scale)));
+  const int w = std::max(1, static_cast<int>(std::lround(o.corner_window_px * scale)));
   cv::cornerSubPix(img, c, cv::Size(w, w), cv::Size(-1, -1),
                    cv::TermCriteria(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01));
   return c;
@@ -81,6 +82,29 @@ void KeepDistinct(const std::vector<Cand>& all, int n_i, const StereoFeatureOpti
     if (b.j >= 0 && b.score >= o.min_ncc && b.score - second[static_cast<size_t>(i)].score >= o.min_ncc_margin)
       out->push_back(b);
   }
+}
+
+// Sub-pixel x in `right` on row y where the left patch at (x, y) matches best, searched within
+// +-sr px of xr_guess; the NCC score in *score.
+double RowMatch(const cv::Mat& left, const cv::Mat& right, const cv::Point2f& l, double xr_guess, int hr, int sr,
+                double* score) {
+  cv::Mat tpl, strip, res;
+  cv::getRectSubPix(left, cv::Size(2 * hr + 1, 2 * hr + 1), l, tpl, CV_32F);
+  const double x0 = std::round(xr_guess);
+  cv::getRectSubPix(right, cv::Size(2 * (hr + sr) + 1, 2 * hr + 1), cv::Point2f(static_cast<float>(x0), l.y), strip,
+                    CV_32F);
+  cv::matchTemplate(strip, tpl, res, cv::TM_CCOEFF_NORMED);
+  cv::Point mx;
+  double best = 0;
+  cv::minMaxLoc(res, nullptr, &best, nullptr, &mx);
+  double off = mx.x - sr;
+  if (mx.x > 0 && mx.x < res.cols - 1) {
+    const float c0 = res.at<float>(0, mx.x - 1), c1 = res.at<float>(0, mx.x), c2 = res.at<float>(0, mx.x + 1);
+    const float den = c0 - 2 * c1 + c2;
+    if (den < 0) off += 0.5 * (c0 - c2) / den;
+  }
+  *score = best;
+  return x0 + off;
 }
 
 Eigen::Vector3d Project(const Eigen::Vector3d& q, const StereoGeometry& g) {
@@ -151,11 +175,19 @@ StereoFeatures ExtractStereoFeatures(const cv::Mat& left_in, const cv::Mat& righ
   std::vector<Cand> kept;
   KeepDistinct(all, static_cast<int>(cl.size()), o, &kept);
   StereoFeatures out;
+  out.left = left;
+  out.right = right;
   for (const auto& [i, j] : Assign(kept)) {
     const cv::Point2f& l = cl[static_cast<size_t>(i)];
     const cv::Point2f& r = cr[static_cast<size_t>(j)];
-    const double y = 0.5 * (l.y + r.y), z = g.f * g.baseline / (l.x - r.x);
-    out.xyr.push_back({l.x, y, r.x});
+    double xr = r.x, y = 0.5 * (l.y + r.y);
+    if (o.row_subpixel) {
+      double sc = 0;
+      xr = RowMatch(left, right, l, r.x, o.patch_radius, 3, &sc);
+      y = l.y;
+    }
+    const double z = g.f * g.baseline / (l.x - xr);
+    out.xyr.push_back({l.x, y, xr});
     out.p.push_back({(l.x - g.cx) * z / g.f, (y - g.cy) * z / g.f, z});
     out.patch.push_back(pl[static_cast<size_t>(i)]);
   }
@@ -181,6 +213,47 @@ FeatureRelativePose EstimateRelativePose(const StereoFeatures& a, const StereoFe
   KeepDistinct(all, static_cast<int>(a.size()), o, &kept);
   std::vector<Match> m;
   for (const auto& [i, j] : Assign(kept)) m.push_back({i, j});
+  StereoFeatures tracked;  // a's points tracked into b (temporal_klt)
+  if (o.temporal_klt && !a.left.empty() && !b.left.empty()) {
+    m.clear();
+    std::vector<cv::Point2f> pa, pb, back;
+    std::vector<double> xr_guess;
+    std::vector<int> idx;
+    for (size_t i = 0; i < a.size(); ++i) {
+      const Eigen::Vector3d q = prior * a.p[i];
+      if (q.z() <= 1e-6) continue;
+      const Eigen::Vector3d u = Project(q, g);
+      pa.emplace_back(static_cast<float>(a.xyr[i].x()), static_cast<float>(a.xyr[i].y()));
+      pb.emplace_back(static_cast<float>(u.x()), static_cast<float>(u.y()));
+      xr_guess.push_back(u.z());
+      idx.push_back(static_cast<int>(i));
+    }
+    if (!pa.empty()) {
+      cv::Mat a8, b8;
+      a.left.convertTo(a8, CV_8U);
+      b.left.convertTo(b8, CV_8U);
+      std::vector<uchar> st, st2;
+      std::vector<float> err;
+      const int win = 2 * o.patch_radius + 3;
+      const cv::TermCriteria tc(cv::TermCriteria::COUNT | cv::TermCriteria::EPS, 30, 0.01);
+      cv::calcOpticalFlowPyrLK(a8, b8, pa, pb, st, err, cv::Size(win, win), 1, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+      back = pa;
+      cv::calcOpticalFlowPyrLK(b8, a8, pb, back, st2, err, cv::Size(win, win), 1, tc, cv::OPTFLOW_USE_INITIAL_FLOW);
+      for (size_t k = 0; k < pa.size(); ++k) {
+        if (!st[k] || !st2[k] || cv::norm(back[k] - pa[k]) > 0.5) continue;
+        double sc = 0;
+        const double xr =
+            RowMatch(b.left, b.right, pb[k], xr_guess[k], o.patch_radius, static_cast<int>(std::ceil(radius)), &sc);
+        const double disp = pb[k].x - xr;
+        if (sc < o.min_ncc || disp < 0.5) continue;
+        const double z = g.f * g.baseline / disp;
+        m.push_back({idx[k], static_cast<int>(tracked.size())});
+        tracked.xyr.push_back({pb[k].x, pb[k].y, xr});
+        tracked.p.push_back({(pb[k].x - g.cx) * z / g.f, (pb[k].y - g.cy) * z / g.f, z});
+      }
+    }
+  }
+  const StereoFeatures& bf = tracked.p.empty() ? b : tracked;
   res.matches = static_cast<int>(m.size());
   if (res.matches < o.min_inliers) return res;
   // RANSAC on a's points against b's left pixels, seeded by the prior.
@@ -188,7 +261,7 @@ FeatureRelativePose EstimateRelativePose(const StereoFeatures& a, const StereoFe
   std::vector<cv::Point2f> img;
   for (const Match& k : m) {
     const Eigen::Vector3d& p = a.p[static_cast<size_t>(k.a)];
-    const Eigen::Vector3d& x = b.xyr[static_cast<size_t>(k.b)];
+    const Eigen::Vector3d& x = bf.xyr[static_cast<size_t>(k.b)];
     obj.emplace_back(static_cast<float>(p.x()), static_cast<float>(p.y()), static_cast<float>(p.z()));
     img.emplace_back(static_cast<float>(x.x()), static_cast<float>(x.y()));
   }
@@ -200,8 +273,8 @@ FeatureRelativePose EstimateRelativePose(const StereoFeatures& a, const StereoFe
   cv::Rodrigues(R0, rvec);
   for (int r = 0; r < 3; ++r) tvec.at<double>(r) = prior.translation()(r);
   std::vector<int> inl;
-  if (!cv::solvePnPRansac(obj, img, K, cv::noArray(), rvec, tvec, true, 200, static_cast<float>(2 * o.inlier_px),
-                          0.999, inl, cv::SOLVEPNP_ITERATIVE) ||
+  if (!cv::solvePnPRansac(obj, img, K, cv::noArray(), rvec, tvec, true, 200, static_cast<float>(2 * o.inlier_px), 0.999,
+                          inl, cv::SOLVEPNP_ITERATIVE) ||
       static_cast<int>(inl.size()) < o.min_inliers)
     return res;
   cv::Mat R;
@@ -214,16 +287,16 @@ FeatureRelativePose EstimateRelativePose(const StereoFeatures& a, const StereoFe
   // and then at the final threshold.
   std::vector<Match> in;
   for (int k : inl) in.push_back(m[static_cast<size_t>(k)]);
-  Matrix6d H = Refine(&T, a, b, in, g);
+  Matrix6d H = Refine(&T, a, bf, in, g);
   for (double thr : {2 * o.inlier_px, o.inlier_px}) {
-    const Eigen::VectorXd r = Residuals(T, a, b, m, g);
+    const Eigen::VectorXd r = Residuals(T, a, bf, m, g);
     in.clear();
     for (size_t k = 0; k < m.size(); ++k)
       if (r.segment<6>(static_cast<Eigen::Index>(6 * k)).cwiseAbs().maxCoeff() < thr) in.push_back(m[k]);
     if (static_cast<int>(in.size()) < o.min_inliers) return res;
-    H = Refine(&T, a, b, in, g);
+    H = Refine(&T, a, bf, in, g);
   }
-  const Eigen::VectorXd r = Residuals(T, a, b, in, g);
+  const Eigen::VectorXd r = Residuals(T, a, bf, in, g);
   const double dof = std::max(1.0, static_cast<double>(r.size()) - 6.0);
   const double sigma2 = std::max(r.squaredNorm() / dof, 0.05 * 0.05);
   res.ok = true;
