@@ -61,8 +61,9 @@ sim::DatasetOptions& Base(sim::DatasetOptions& o) {
 // defaults (occluded margin 0.02 on both sides of depth edges, tracking blur 1 px) ATE 7.1 mm =
 // 1.27 % of the path, scale 1.029 (before them 28.6 mm, 1.176; semi-dense matcher 82.9 mm,
 // 1.605; with tracking_right_view 17.6 mm, 1.105; without the illumination normalisation 6.5 mm,
-// 1.015, but the tank orbit needs it). Diagnosis and harness: docs/lsdslam.md,
-// tests/lsdslam/cad_tracking_test.cpp.
+// 1.015, but the tank orbit needs it). Metric stereo features between keyframes are no fix:
+// their relative poses are worse than the direct chain's here (stereo/cad_features). Diagnosis
+// and harnesses: docs/lsdslam.md, tests/lsdslam/cad_tracking_test.cpp.
 TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
     Base(o).head.scene = sim::DefaultCadScene();
