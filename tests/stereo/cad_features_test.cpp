@@ -18,12 +18,22 @@ namespace {
 
 using namespace testing;
 
-const fs::path& CadDataset() {
-  return serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
+// The suite's cad data set (stereo/slam_scenes), or the same without pixel noise and with
+// constant light (head lights off, ambient 0.8, exposure 1).
+fs::path CadDataset(bool clean) {
+  return serdp::test::SimDataset(clean ? "slam_scene_cad_clean" : "slam_scene_cad", [clean](sim::DatasetOptions& o) {
     o.head.sonar_rate = 0;
     o.frames = 150;
     o.head.scene = sim::DefaultCadScene();
     sim::ApplyScenePreset("cad", &o.head);
+    if (clean) {
+      o.head.cameras.read_noise = 0;
+      o.head.cameras.shot_noise = 0;
+      o.head.cameras.gain_jitter = 0;
+      o.head.cameras.light_power = 0;
+      o.head.cameras.ambient = 0.8;
+      o.head.cameras.exposure = 1;
+    }
   });
 }
 
@@ -49,8 +59,8 @@ struct Summary {
 // The cad data set, its rectified pairs, and a SLAM run's keyframe chain (stereo defaults).
 class CadKeyframes {
  public:
-  CadKeyframes() {
-    const fs::path d = CadDataset();
+  explicit CadKeyframes(bool clean = false) {
+    const fs::path d = CadDataset(clean);
     auto src = OpenEurocSource(d / "mav0");
     const auto calib = src->Calibration();
     SERDP_CHECK_THROW(calib.has_value(), ::serdp::Error, "cad data set without calibration");
@@ -171,6 +181,21 @@ TEST(CadFeatures, KeyframePairsAgainstGroundTruth) {
   EXPECT_LT(klt.feat.ratio, 0.99);
   EXPECT_LT(klt.direct.ratio, 0.99);
   EXPECT_GT(klt.feat_ratio_dev, klt.direct_ratio_dev);
+}
+
+// Without pixel noise and under constant light the features barely improve (so noise is not
+// what limits them) while the SLAM's direct chain gets worse; there the features win, but are
+// still short by several per cent, far from the 1 % the scale bound needs.
+TEST(CadFeatures, NoiseFreeConstantLight) {
+  CadKeyframes h(true);
+  const Summary def = h.Run("noise-free, constant light: defaults", {}, false, true);
+  StereoFeatureOptions v;
+  v.temporal_klt = true;
+  const Summary klt = h.Run("noise-free, constant light: temporal Lucas-Kanade", v);
+  for (const Summary* s : {&def, &klt}) EXPECT_GE(s->ok, 5);
+  EXPECT_LT(klt.feat.t_mm, klt.direct.t_mm);
+  EXPECT_GT(klt.feat.t_mm, 3.0);
+  EXPECT_LT(klt.feat.ratio, 0.97);
 }
 
 }  // namespace
