@@ -122,9 +122,8 @@ class Frame {
   void SetDepth(const ImageF& idepth0, const ImageF& var0);
 
   // Extension payloads, set before the frame enters the system.
-  cv::Mat right_image;                         // e.g. for lsdslam/stereo (the mapping's, like `image`)
-  std::shared_ptr<const void> extension_data;  // opaque, for MappingExtension (FrameInput's)
-  cv::Mat right_tracking_image;                // the right view's tracking image (empty = right_image)
+  cv::Mat right_image;           // e.g. for lsdslam/stereo (the mapping's, like `image`)
+  cv::Mat right_tracking_image;  // the right view's tracking image (empty = right_image)
   const cv::Mat& right_for_tracking() const {
     return right_tracking_image.empty() ? right_image : right_tracking_image;
   }

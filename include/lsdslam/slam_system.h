@@ -42,7 +42,6 @@ struct FrameInput {
   // Optional images for the tracking alone (Frame::tracking_image; the right view's with
   // Options::tracking_right_baseline); empty = the tracking uses `image` / `right`.
   cv::Mat tracking_image = cv::Mat(), right_tracking = cv::Mat();
-  std::shared_ptr<const void> extension_data = nullptr;  // kept on the Frame for extensions
 };
 
 struct KeyframePose {
@@ -92,12 +91,6 @@ class MappingExtension {
   virtual ~MappingExtension() = default;
   virtual void OnNewKeyframe(DepthMap&, const Frame&) {}
   virtual void OnFrameMapped(DepthMap&, const MappingFrame&) {}
-  // A new keyframe `id` joined the graph; `previous`: earlier keyframes (id, graph pose of that
-  // keyframe relative to the new one: prev_from_new). Returned edges are added to the graph.
-  virtual std::vector<PoseGraphEdge> KeyframeEdges(int /*id*/, const Frame&,
-                                                   const std::vector<std::pair<int, Sim3>>& /*previous*/) {
-    return {};
-  }
 };
 
 struct TimingStats {

@@ -1,5 +1,3 @@
-#include <cstdio>
-#include <cstdlib>
 // SlamSystem mapping stage: depth-map updates, keyframe finalisation and keyframe switches.
 #include "slam_system_impl.h"
 
@@ -210,24 +208,7 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
     if (job.degraded || DepthRatioBad(depth_ratio, options) || DepthCheckWeak(depth_check_share, options))
       e.information *= options.health_degraded_edge_weight;
     e.odometry = true;
-    if (std::getenv("CAD_DBG"))
-      std::fprintf(stderr, "odometry edge %d-%d info trace t %.3g r %.3g\n", parent, kf->id,
-                   e.information.topLeftCorner<3, 3>().trace(), e.information.block<3, 3>(3, 3).trace());
-    if (const char* w = std::getenv("CAD_ODOW")) e.information *= std::atof(w);
     graph.AddEdge(e);
-  }
-  if (!extensions.empty()) {
-    std::vector<std::pair<int, Sim3>> prev;
-    {
-      std::lock_guard lock(graph_mutex);
-      for (int p = kf->id - 1; p >= 0 && p >= kf->id - 3; --p)
-        prev.push_back({p, KfPose(p).Inverse() * KfPose(kf->id)});
-    }
-    for (auto* x : extensions) {
-      const auto edges = x->KeyframeEdges(kf->id, *kf->frame, prev);
-      std::lock_guard lock(graph_mutex);
-      for (const auto& e : edges) graph.AddEdge(e);
-    }
   }
   map_kf = kf->id;
   PublishCurrent(kf, true);

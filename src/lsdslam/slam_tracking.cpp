@@ -9,7 +9,6 @@ void SlamSystem::Impl::Track(const FrameInput& in) {
   auto frame = std::make_shared<Frame>(next_frame_id++, in.timestamp, camera, in.image, in.tracking_image);
   frame->right_image = in.right;
   frame->right_tracking_image = in.right_tracking;
-  frame->extension_data = in.extension_data;
   if (initialized && options.tracking_right_baseline > 0 && !in.right.empty())
     frame->right_view = std::make_shared<const Frame>(frame->id(), in.timestamp, camera, frame->right_for_tracking());
   {

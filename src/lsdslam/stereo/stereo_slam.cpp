@@ -8,8 +8,6 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
-#include <cstdlib>
-#include <map>
 #include <mutex>
 #include <sstream>
 
@@ -18,7 +16,6 @@
 #include "core/stats.h"
 #include "core/yaml.h"
 #include "lsdslam/stereo/illumination.h"
-#include "lsdslam/stereo/stereo_features.h"
 
 namespace serdp::lsdslam::stereo {
 namespace {
@@ -149,56 +146,6 @@ class KeyframeStereoExtension final : public MappingExtension {
   const StereoSlam* owner_;
 };
 
-// Local experiment (third pass): metric feature edges between keyframes; CAD_W = weight.
-struct FeaturePair {
-  cv::Mat left, right;
-};
-class KeyframeFeatureExtension final : public MappingExtension {
- public:
-  KeyframeFeatureExtension(const StereoGeometry& g, double w) : g_(g), w_(w) {
-    if (const char* e = std::getenv("CAD_KLT")) o_.temporal_klt = std::atoi(e) != 0;
-    if (const char* e = std::getenv("CAD_NPREV")) nprev_ = std::atoi(e);
-  }
-  std::vector<PoseGraphEdge> KeyframeEdges(int id, const Frame& frame,
-                                           const std::vector<std::pair<int, Sim3>>& previous) override {
-    std::vector<PoseGraphEdge> out;
-    auto d = std::static_pointer_cast<const FeaturePair>(frame.extension_data);
-    if (!d) return out;
-    feats_[id] = ExtractStereoFeatures(d->left, d->right, g_, o_);
-    int n = 0;
-    for (const auto& [p, prev_from_new] : previous) {
-      if (n++ >= nprev_) break;
-      auto it = feats_.find(p);
-      if (it == feats_.end()) continue;
-      const FeatureRelativePose r = EstimateRelativePose(feats_[id], it->second, g_, prev_from_new.Rigid(), o_);
-      if (!r.ok) continue;
-      PoseGraphEdge e;
-      e.from = p;
-      e.to = id;
-      e.from_from_to = Sim3(r.b_from_a);
-      e.information.setZero();
-      e.information.topLeftCorner<6, 6>() = w_ * r.information;
-      e.information(6, 6) = 1e6;
-      out.push_back(e);
-      if (std::getenv("CAD_DBG")) {
-        const Vector6d dx = (r.b_from_a * prev_from_new.Rigid().Inverse()).Log();
-        std::fprintf(stderr,
-                     "feature edge %d-%d: %d inliers, rms %.2f, vs graph %.2f mm %.2f deg, info trace t %.3g r %.3g\n",
-                     p, id, r.inliers, r.rms_px, dx.head<3>().norm() * 1e3, dx.tail<3>().norm() * 57.3,
-                     r.information.topLeftCorner<3, 3>().trace(), r.information.bottomRightCorner<3, 3>().trace());
-      }
-    }
-    return out;
-  }
-
- private:
-  StereoGeometry g_;
-  StereoFeatureOptions o_;
-  double w_;
-  int nprev_ = 1;
-  std::map<int, StereoFeatures> feats_;
-};
-
 struct StereoSlam::Impl {
   StereoSlamOptions opt;
   StereoRectifier rectifier;
@@ -206,7 +153,6 @@ struct StereoSlam::Impl {
   PinholeCamera camera;
   Eigen::Matrix3d R_rect;  // rect_left_from_cam_left
   std::unique_ptr<KeyframeStereoExtension> extension;
-  std::unique_ptr<KeyframeFeatureExtension> feature_extension;
   std::unique_ptr<SlamSystem> system;
   Observer* observer = nullptr;
   // Mono initialisation (StereoSlamOptions::mono_init): until `system` starts, the frames
@@ -312,12 +258,6 @@ StereoSlam::StereoSlam(const StereoCalibration& calibration, const StereoSlamOpt
   if (!impl_->opt.mono) {
     impl_->extension = std::make_unique<KeyframeStereoExtension>(this);
     impl_->Sys().AddMappingExtension(impl_->extension.get());
-    if (const char* w = std::getenv("CAD_W")) {
-      const auto& rg = impl_->rectifier.Geometry();
-      impl_->feature_extension = std::make_unique<KeyframeFeatureExtension>(
-          StereoGeometry{rg.f, rg.cx, rg.cy, rg.baseline, impl_->opt.matcher.max_disparity}, std::atof(w));
-      impl_->Sys().AddMappingExtension(impl_->feature_extension.get());
-    }
   }
   const auto& g = impl_->rectifier.Geometry();
   spdlog::info("stereo_slam: {} {}x{}, f {:.3f} px, baseline {:.6f} m, sigma_rho {:.5f} 1/m",
@@ -443,7 +383,6 @@ void StereoSlam::ProcessFrame(double timestamp, const cv::Mat& left, const cv::M
   // Frames without a measurement keep the right image for the keyframe extension, which
   // matches Frame::image (the mapping's) against it: both normalised alike. The right view is
   // tracked, so it gets the tracking's image.
-  if (s.feature_extension && !rr.empty()) in.extension_data = std::make_shared<const FeaturePair>(FeaturePair{lr, rr});
   if (!s.opt.mono && (!measure || right_view)) {
     const auto tr = Clock::now();
     images(rr, !split || right_view ? blur_px : 0.0, &in.right, &in.right_tracking);
