@@ -1,9 +1,9 @@
 #pragma once
 // Sparse metric stereo features of a rectified pair (corners matched along the row, so each one
-// is a 3D point in the left camera) and the relative SE(3) between two such sets: the
-// keyframe-to-keyframe constraint of StereoSlamOptions::feature_edges (issue 16 item 3, the cad
-// scene: docs/lsdslam.md, "Third pass"). Stereo is metric, so the estimate has scale 1 and does
-// not share the direct tracking's bias.
+// is a 3D point in the left camera) and the relative SE(3) between two such sets, built as a
+// keyframe-to-keyframe constraint for the cad scene (issue 16 item 3). Not used by the SLAM: on
+// cad these relative poses are worse than the direct tracking's and short as well
+// (docs/lsdslam.md, "Third pass on cad"; harness tests/stereo/cad_features_test.cpp).
 #include <Eigen/Core>
 #include <opencv2/core.hpp>
 
