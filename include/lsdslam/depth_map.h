@@ -19,6 +19,7 @@ namespace serdp::lsdslam {
 
 struct DepthHypothesis {
   bool valid = false;
+  bool measured = false;                        // fused a static-stereo measurement
   float idepth = 0, var = 0;                    // EKF state
   float idepth_smoothed = 0, var_smoothed = 0;  // regularised (used by tracking and output)
   int validity = 0;

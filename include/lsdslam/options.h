@@ -65,6 +65,12 @@ struct Options {
   float gradient_sample_dist = 1.f, sample_point_to_border = 7.f;
   float max_error_stereo = 1300.f, min_distance_error_stereo = 1.5f;
   float stereo_epl_var_fac = 2.f;
+  // Stereo: the variance of a temporal (line-stereo) observation is multiplied by this on
+  // pixels that carry a static-stereo measurement (DepthMap::FuseMeasurement); 0 = no temporal
+  // update there. Temporal stereo reads the tracked pose, so where the metric measurement
+  // exists it can only pull the depth towards that pose's error (docs/lsdslam.md, cad). 1 = as
+  // upstream.
+  float temporal_var_fac_measured = 1.f;
   float min_epl_grad_squared = 4.f, min_epl_length_squared = 1.f, min_epl_angle_squared = 0.09f;
   float depth_smoothing_factor = 1.f;  // regularisation distance variance = (0.075 f)^2
   float diff_fac_smoothing = 1.f, diff_fac_observe = 1.f, diff_fac_prop_merge = 1.f, diff_fac_inconsistent = 1.f;

@@ -66,6 +66,7 @@ void DepthMap::InitializeFromDepth(FramePtr keyframe, const ImageF& idepth, cons
       h.idepth = h.idepth_smoothed = d;
       h.var = h.var_smoothed = v;
       h.validity = validity;
+      h.measured = true;  // a given depth counts as measured (temporal_var_fac_measured)
     }
   num_updates_ = 0;
   reactivated_ = false;
@@ -305,6 +306,11 @@ void DepthMap::ObservePixel(int x, int y, const std::vector<MappingFrame>& frame
     ++st->skipped;
     return;
   }
+  const float measured_fac = h.measured ? opt_.temporal_var_fac_measured : 1.f;
+  if (measured_fac <= 0) {
+    ++st->skipped;
+    return;
+  }
   const float sv = std::sqrt(h.var_smoothed) * opt_.stereo_epl_var_fac;
   float min_id = h.idepth_smoothed - sv, max_idp = std::min(h.idepth_smoothed + sv, max_id);
   if (!opt_.allow_negative_idepths) min_id = std::max(min_id, 0.f);
@@ -323,6 +329,7 @@ void DepthMap::ObservePixel(int x, int y, const std::vector<MappingFrame>& frame
     ++st->failed;
     return;
   }
+  var *= measured_fac;
   const float diff = rho - h.idepth;
   if (opt_.diff_fac_observe * diff * diff > var + h.var) {
     h.var *= opt_.fail_var_inc_fac;
@@ -390,8 +397,10 @@ void DepthMap::FuseMeasurement(int x, int y, float idepth, float var) {
     h.idepth = h.idepth_smoothed = idepth;
     h.var = h.var_smoothed = var;
     h.validity = opt_.validity_counter_initial_observe;
+    h.measured = true;
     return;
   }
+  h.measured = true;
   const float diff = idepth - h.idepth;
   if (opt_.diff_fac_observe * diff * diff > var + h.var) {
     // Inconsistent: a more certain measurement replaces the hypothesis, else lose confidence.

@@ -26,7 +26,7 @@ namespace serdp::lsdslam {
   X(validity_counter_inc) X(validity_counter_dec) X(validity_counter_initial_observe) \
   X(val_sum_min_for_create) X(val_sum_min_for_keep) X(val_sum_min_for_unblacklist) X(min_blacklist) \
   X(min_depth) X(max_epl_length_crop) X(min_epl_length_crop) X(gradient_sample_dist) \
-  X(sample_point_to_border) X(max_error_stereo) X(min_distance_error_stereo) X(stereo_epl_var_fac) \
+  X(sample_point_to_border) X(max_error_stereo) X(min_distance_error_stereo) X(stereo_epl_var_fac) X(temporal_var_fac_measured) \
   X(min_epl_grad_squared) X(min_epl_length_squared) X(min_epl_angle_squared) \
   X(depth_smoothing_factor) X(diff_fac_smoothing) X(diff_fac_observe) X(diff_fac_prop_merge) \
   X(diff_fac_inconsistent) X(use_subpixel_stereo) X(allow_negative_idepths) X(random_seed) \
@@ -105,6 +105,8 @@ void Options::Validate() const {
         "gradient_sample_dist > 0, sample_point_to_border >= 3");
   check(max_error_stereo > 0 && min_distance_error_stereo >= 1, "max_error_stereo > 0, min_distance_error_stereo >= 1");
   check(stereo_epl_var_fac > 0, "stereo_epl_var_fac must be > 0");
+  check(temporal_var_fac_measured >= 0 && std::isfinite(temporal_var_fac_measured),
+        "temporal_var_fac_measured must be >= 0");
   check(depth_smoothing_factor > 0, "depth_smoothing_factor must be > 0");
   check(max_loop_closure_candidates >= 0 && loop_closure_strictness > 0 && close_candidate_dist2 > 0,
         "loop-closure parameters must be positive");

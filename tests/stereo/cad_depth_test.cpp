@@ -1,0 +1,172 @@
+// Issue 16 item 3, fourth pass on cad: where does the direct chain come out short, and what
+// does the keyframe depth look like there? The suite's cad data set (stereo/slam_scenes) with the
+// simulator's ground-truth depth, a sequential SLAM run per option variant, and per keyframe pair
+// the direct estimate against the ground truth plus the keyframe's depth against the sim's.
+// docs/lsdslam.md, "Fourth pass on cad".
+#include <opencv2/imgcodecs.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <string>
+
+#include "core/stats.h"
+#include "sim/dataset.h"
+#include "sim/sensor_head.h"
+#include "slam_test_util.h"
+#include "test_util_sim.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using namespace testing;
+
+// The suite's cad data set (the same render) with mav0/depth0.
+fs::path CadDatasetWithDepth() {
+  return serdp::test::SimDataset("slam_scene_cad_depth", [](sim::DatasetOptions& o) {
+    o.head.sonar_rate = 0;
+    o.frames = 150;
+    o.write_depth = true;
+    o.head.scene = sim::DefaultCadScene();
+    sim::ApplyScenePreset("cad", &o.head);
+  });
+}
+
+// mav0/depth0: timestamp (s) -> depth (m, z of the original left camera, 0 = none).
+std::map<double, cv::Mat> ReadDepth(const fs::path& mav0) {
+  std::map<double, cv::Mat> out;
+  std::ifstream csv(mav0 / "depth0" / "data.csv");
+  SERDP_CHECK_THROW(csv.good(), ::serdp::Error, "no depth0/data.csv in " + mav0.string());
+  std::string line;
+  while (std::getline(csv, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const size_t c = line.find(',');
+    const double t = std::stod(line.substr(0, c)) * 1e-9;
+    cv::Mat d16 = cv::imread((mav0 / "depth0" / "data" / line.substr(c + 1)).string(), cv::IMREAD_UNCHANGED);
+    SERDP_CHECK_THROW(!d16.empty(), ::serdp::Error, "unreadable depth " + line);
+    cv::Mat d;
+    d16.convertTo(d, CV_32F, 1e-4);
+    out[t] = d;
+  }
+  return out;
+}
+
+struct PairError {
+  double true_mm = 0, t_mm = 0, ratio = 0;
+};
+
+struct KfDepth {
+  int valid = 0;         // level-0 pixels with depth
+  int scored = 0;        // of them with ground truth
+  double median = 0;     // median of estimated / true inverse depth
+  double within3 = 0;    // share within 3 sigma of the truth
+  double median_z = 0;   // median true depth of the scored pixels (m)
+  double lower_share = 0;  // share of scored pixels in the lower half of the image (floor)
+};
+
+struct CadRun {
+  GtScore score;
+  size_t keyframes = 0;
+  std::vector<PairError> pairs;
+  std::vector<KfDepth> depth;
+};
+
+// A sequential SLAM run with `configure` applied to the stereo defaults.
+CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& configure = {}) {
+  const fs::path d = CadDatasetWithDepth();
+  static const std::map<double, cv::Mat> gt_depth = ReadDepth(d / "mav0");
+  auto src = OpenEurocSource(d / "mav0");
+  const auto calib = src->Calibration();
+  SERDP_CHECK_THROW(calib.has_value(), ::serdp::Error, "cad data set without calibration");
+  StereoSlamOptions so;
+  if (configure) configure(so);
+  so.slam.threaded = false;
+  StereoSlam slam(*calib, so);
+  while (auto f = src->Next()) slam.ProcessFrame(f->timestamp, f->left, f->right);
+  slam.Finish();
+  CadRun run;
+  run.score = ScoreAgainst(d / "groundtruth.tum", slam.GetTrajectory());
+  const Trajectory kf = slam.GetKeyframeTrajectory();
+  const Trajectory gt = ReadTumTrajectory(d / "groundtruth.tum");
+  run.keyframes = kf.size();
+  for (size_t k = 1; k < kf.size(); ++k) {
+    const auto ga = InterpolatePose(gt, kf[k - 1].t), gb = InterpolatePose(gt, kf[k].t);
+    SERDP_CHECK_THROW(ga && gb, ::serdp::Error, "keyframe outside the ground truth");
+    const Eigen::Isometry3d true_ba = gb->inverse() * *ga;
+    const Eigen::Isometry3d est_ba = kf[k].Pose().inverse() * kf[k - 1].Pose();
+    const Eigen::Isometry3d e = est_ba * true_ba.inverse();
+    run.pairs.push_back({true_ba.translation().norm() * 1e3, e.translation().norm() * 1e3,
+                         est_ba.translation().norm() / true_ba.translation().norm()});
+  }
+  // Keyframe depth (rectified left camera) against the sim's (original left camera).
+  const Eigen::Matrix3d cam_from_rect = slam.geometry().R_left.transpose();
+  for (const auto& m : slam.GetKeyframeDepthMaps()) {
+    KfDepth s;
+    auto it = gt_depth.lower_bound(m.timestamp - 1e-4);
+    SERDP_CHECK_THROW(it != gt_depth.end() && std::abs(it->first - m.timestamp) < 1e-3, ::serdp::Error,
+                      "no ground-truth depth for a keyframe");
+    const cv::Mat& z = it->second;
+    const ImageF& id = m.depth->idepth[0];
+    const ImageF& var = m.depth->var[0];
+    std::vector<double> ratios, zs;
+    int within = 0, lower = 0;
+    for (int y = 0; y < id.height; ++y)
+      for (int x = 0; x < id.width; ++x) {
+        if (!(var(x, y) > 0) || !(id(x, y) > 0)) continue;
+        ++s.valid;
+        const Eigen::Vector3d ray = cam_from_rect * m.camera.Ray(x, y);
+        const Eigen::Vector2d u = calib->left.Project(ray);
+        const int ix = static_cast<int>(std::lround(u.x())), iy = static_cast<int>(std::lround(u.y()));
+        if (ix < 0 || iy < 0 || ix >= z.cols || iy >= z.rows) continue;
+        const float zo = z.at<float>(iy, ix);
+        if (!(zo > 0)) continue;
+        const Eigen::Vector3d p = ray / ray.z() * zo;
+        const double rho_true = 1.0 / (slam.geometry().R_left * p).z();
+        ratios.push_back(id(x, y) / rho_true);
+        zs.push_back(1.0 / rho_true);
+        within += std::abs(id(x, y) - rho_true) <= 3 * std::sqrt(var(x, y));
+        lower += y >= id.height / 2;
+      }
+    s.scored = static_cast<int>(ratios.size());
+    if (s.scored > 0) {
+      s.median = Quantile(ratios, 0.5);
+      s.median_z = Quantile(zs, 0.5);
+      s.within3 = static_cast<double>(within) / s.scored;
+      s.lower_share = static_cast<double>(lower) / s.scored;
+    }
+    run.depth.push_back(s);
+  }
+  std::printf("%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes\n", what, run.score.ate_se3 * 1e3,
+              run.score.scale, run.score.path_ratio, run.keyframes);
+  for (size_t k = 0; k < run.pairs.size(); ++k) {
+    const PairError& p = run.pairs[k];
+    const KfDepth& a = run.depth[k];
+    std::printf(
+        "  kf %2zu (%5.1f mm): %6.2f mm ratio %.3f | kf %2zu depth: %5d px, est/true idepth %.3f, within 3 sigma "
+        "%.2f, median z %.3f m, lower half %.2f\n",
+        k + 1, p.true_mm, p.t_mm, p.ratio, k, a.valid, a.median, a.within3, a.median_z, a.lower_share);
+  }
+  return run;
+}
+
+double MeanAbsRatioDev(const CadRun& r) {
+  double s = 0;
+  for (const auto& p : r.pairs) s += std::abs(p.ratio - 1);
+  return r.pairs.empty() ? 0 : s / static_cast<double>(r.pairs.size());
+}
+
+TEST(CadDepth, KeyframeDepthAndPairsAgainstGroundTruth) {
+  const CadRun def = RunCad("stereo defaults");
+  EXPECT_GT(def.keyframes, 8u);
+  for (const KfDepth& k : def.depth) EXPECT_GT(k.scored, 100);
+  const CadRun off = RunCad("temporal stereo off on measured pixels",
+                            [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 0; });
+  const CadRun w = RunCad("temporal stereo variance x 10 on measured pixels",
+                          [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 10; });
+  std::printf("mean |ratio - 1|: defaults %.3f, off %.3f, x 10 %.3f\n", MeanAbsRatioDev(def), MeanAbsRatioDev(off),
+              MeanAbsRatioDev(w));
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo
