@@ -149,5 +149,49 @@ TEST(DepthMap, FuseMeasurementIsAnEkfUpdate) {
   EXPECT_FLOAT_EQ(dm.at(10, 10).idepth, 3.f);
 }
 
+// temporal_var_fac_measured: 0 leaves pixels with a static measurement (here the seed) to it,
+// 1 refines them by temporal stereo (upstream). Seed: the truth x 1.05 on textured pixels.
+TEST(DepthMap, TemporalStereoOnMeasuredPixelsFollowsItsFactor) {
+  const SimCamera sc(320, 240);
+  const PinholeCamera& cam = sc.cam;
+  const SE3 w_from_kf = GantryPose(20);
+  ImageF gt;
+  const cv::Mat img = sc.Render(w_from_kf, &gt, 1, 0);
+  ImageF seed(cam.width, cam.height, 0.f), var(cam.width, cam.height, -1.f);
+  for (int y = 0; y < cam.height; ++y)
+    for (int x = 0; x < cam.width; ++x)
+      if (gt(x, y) > 0) {
+        seed(x, y) = 1.05f * gt(x, y);
+        var(x, y) = 1e-2f;
+      }
+  auto run = [&](float fac, std::vector<DepthHypothesis>* before) {
+    Options opt;
+    opt.rescale_mean_idepth = false;
+    opt.temporal_var_fac_measured = fac;
+    auto kf = std::make_shared<Frame>(0, 0.0, cam, img);
+    DepthMap dm(cam, opt);
+    dm.InitializeFromDepth(kf, seed, var);
+    *before = dm.hypotheses();
+    DepthMapStats total;
+    for (int i = 1; i <= 8; ++i) {
+      const SE3 kf_from_f = SE3::Exp((Vector6d() << 0.004 * i, 0.001 * i, 0.0, 0.0, 0.0015 * i, 0.0).finished());
+      const cv::Mat fi = sc.Render(w_from_kf * kf_from_f, nullptr, 1, i);
+      const DepthMapStats st =
+          dm.Update({MappingFrame{std::make_shared<Frame>(i, 0.033 * i, cam, fi), kf_from_f.Inverse(), {}, 0.f}});
+      total.updated += st.updated;
+    }
+    return std::make_pair(total.updated, Compare(dm, gt).median_rel);
+  };
+  std::vector<DepthHypothesis> b0, b1;
+  const auto [updated0, err0] = run(0.f, &b0);
+  const auto [updated1, err1] = run(1.f, &b1);
+  std::printf("seed 5 %% off: factor 0: %d temporal updates, median rel err %.4f; factor 1: %d, %.4f\n", updated0, err0,
+              updated1, err1);
+  EXPECT_EQ(updated0, 0);
+  EXPECT_GT(updated1, 1000);
+  EXPECT_NEAR(err0, 0.05, 0.005);  // the seed stays as measured
+  EXPECT_LT(err1, 0.046);          // temporal stereo pulls it towards the (here true) motion: measured 0.044
+}
+
 }  // namespace
 }  // namespace serdp::lsdslam

@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <map>
@@ -54,14 +55,18 @@ std::map<double, cv::Mat> ReadDepth(const fs::path& mav0) {
 
 struct PairError {
   double true_mm = 0, t_mm = 0, ratio = 0;
+  // The span's frames (after kf k-1, up to kf k): mean tracking residual, inlier share, point
+  // usage, and how many the health marks degraded or lost.
+  double residual = 0, inliers = 0, usage = 0;
+  int frames = 0, unsure = 0;
 };
 
 struct KfDepth {
-  int valid = 0;         // level-0 pixels with depth
-  int scored = 0;        // of them with ground truth
-  double median = 0;     // median of estimated / true inverse depth
-  double within3 = 0;    // share within 3 sigma of the truth
-  double median_z = 0;   // median true depth of the scored pixels (m)
+  int valid = 0;           // level-0 pixels with depth
+  int scored = 0;          // of them with ground truth
+  double median = 0;       // median of estimated / true inverse depth
+  double within3 = 0;      // share within 3 sigma of the truth
+  double median_z = 0;     // median true depth of the scored pixels (m)
   double lower_share = 0;  // share of scored pixels in the lower half of the image (floor)
 };
 
@@ -90,14 +95,49 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
   const Trajectory kf = slam.GetKeyframeTrajectory();
   const Trajectory gt = ReadTumTrajectory(d / "groundtruth.tum");
   run.keyframes = kf.size();
+  // Within the first and the last two spans: each frame against its keyframe (every 6th frame).
+  const Trajectory traj = slam.GetTrajectory();
+  const std::vector<FrameHealth> fh = slam.GetFrameHealth();
+  const HealthReport health = slam.GetHealth();
   for (size_t k = 1; k < kf.size(); ++k) {
-    const auto ga = InterpolatePose(gt, kf[k - 1].t), gb = InterpolatePose(gt, kf[k].t);
+    if (k != 1 && k + 2 < kf.size()) continue;
+    std::printf("  span kf %zu -> %zu, per frame |est t| / |true t| (error mm):", k - 1, k);
+    const auto ga = InterpolatePose(gt, kf[k - 1].t);
+    int i = 0;
+    for (const auto& p : traj) {
+      if (p.t <= kf[k - 1].t || p.t > kf[k].t) continue;
+      if (i++ % 6 != 5 && p.t != kf[k].t) continue;
+      const auto gp = InterpolatePose(gt, p.t);
+      const Eigen::Isometry3d tr = gp->inverse() * *ga, es = p.Pose().inverse() * kf[k - 1].Pose();
+      std::printf(" %.3f (%.1f)", es.translation().norm() / tr.translation().norm(),
+                  (es * tr.inverse()).translation().norm() * 1e3);
+    }
+    std::printf("\n");
+  }
+  for (size_t k = 1; k < kf.size(); ++k) {
+    const auto ga = InterpolatePose(gt, kf[k - 1].t, 0.1), gb = InterpolatePose(gt, kf[k].t, 0.1);
     SERDP_CHECK_THROW(ga && gb, ::serdp::Error, "keyframe outside the ground truth");
     const Eigen::Isometry3d true_ba = gb->inverse() * *ga;
     const Eigen::Isometry3d est_ba = kf[k].Pose().inverse() * kf[k - 1].Pose();
     const Eigen::Isometry3d e = est_ba * true_ba.inverse();
-    run.pairs.push_back({true_ba.translation().norm() * 1e3, e.translation().norm() * 1e3,
-                         est_ba.translation().norm() / true_ba.translation().norm()});
+    PairError pe;
+    pe.true_mm = true_ba.translation().norm() * 1e3;
+    pe.t_mm = e.translation().norm() * 1e3;
+    pe.ratio = est_ba.translation().norm() / true_ba.translation().norm();
+    for (size_t i = 0; i < fh.size(); ++i) {
+      if (fh[i].timestamp <= kf[k - 1].t || fh[i].timestamp > kf[k].t || fh[i].lost) continue;
+      ++pe.frames;
+      pe.residual += fh[i].residual;
+      pe.inliers += fh[i].inlier_share;
+      pe.usage += fh[i].point_usage;
+      pe.unsure += i < health.frame_verdicts.size() && health.frame_verdicts[i] != HealthVerdict::kOk;
+    }
+    if (pe.frames > 0) {
+      pe.residual /= pe.frames;
+      pe.inliers /= pe.frames;
+      pe.usage /= pe.frames;
+    }
+    run.pairs.push_back(pe);
   }
   // Keyframe depth (rectified left camera) against the sim's (original left camera).
   const Eigen::Matrix3d cam_from_rect = slam.geometry().R_left.transpose();
@@ -137,15 +177,20 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     }
     run.depth.push_back(s);
   }
-  std::printf("%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes\n", what, run.score.ate_se3 * 1e3,
-              run.score.scale, run.score.path_ratio, run.keyframes);
+  std::printf("%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes; health %s, %d of %d frames ok", what,
+              run.score.ate_se3 * 1e3, run.score.scale, run.score.path_ratio, run.keyframes, ToString(health.verdict),
+              health.frames_ok, health.frames);
+  for (const auto& seg : health.segments)
+    std::printf(" [%d-%d %s]", seg.first_frame, seg.last_frame, seg.reason.c_str());
+  std::printf("\n");
   for (size_t k = 0; k < run.pairs.size(); ++k) {
     const PairError& p = run.pairs[k];
     const KfDepth& a = run.depth[k];
     std::printf(
-        "  kf %2zu (%5.1f mm): %6.2f mm ratio %.3f | kf %2zu depth: %5d px, est/true idepth %.3f, within 3 sigma "
-        "%.2f, median z %.3f m, lower half %.2f\n",
-        k + 1, p.true_mm, p.t_mm, p.ratio, k, a.valid, a.median, a.within3, a.median_z, a.lower_share);
+        "  kf %2zu (%5.1f mm): %6.2f mm ratio %.3f | %2d frames: residual %.2f, inliers %.3f, usage %.2f, %d not ok | "
+        "kf %2zu depth: %5d px, est/true idepth %.3f, within 3 sigma %.2f, median z %.3f m, lower half %.2f\n",
+        k + 1, p.true_mm, p.t_mm, p.ratio, p.frames, p.residual, p.inliers, p.usage, p.unsure, k, a.valid, a.median,
+        a.within3, a.median_z, a.lower_share);
   }
   return run;
 }
@@ -166,6 +211,29 @@ TEST(CadDepth, KeyframeDepthAndPairsAgainstGroundTruth) {
                           [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 10; });
   std::printf("mean |ratio - 1|: defaults %.3f, off %.3f, x 10 %.3f\n", MeanAbsRatioDev(def), MeanAbsRatioDev(off),
               MeanAbsRatioDev(w));
+  RunCad("static stereo on keyframes only", [](StereoSlamOptions& o) { o.stereo_every_n_frames = 0; });
+  RunCad("static stereo every 3rd frame", [](StereoSlamOptions& o) { o.stereo_every_n_frames = 3; });
+  if (std::getenv("CAD_SWEEP")) {
+    for (int n : {2, 4, 5, 8, 10})
+      RunCad(("static stereo every " + std::to_string(n)).c_str(),
+             [n](StereoSlamOptions& o) { o.stereo_every_n_frames = n; });
+    RunCad("keyframes only, temporal off on measured", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.temporal_var_fac_measured = 0;
+    });
+    RunCad("keyframes only, temporal x 10 on measured", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.temporal_var_fac_measured = 10;
+    });
+    RunCad("keyframes only, kf_dist_weight 12", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.kf_dist_weight = 12;
+    });
+    RunCad("keyframes only, kf_dist_weight 6", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.kf_dist_weight = 6;
+    });
+  }
 }
 
 }  // namespace
