@@ -4,6 +4,7 @@
 // the direct estimate against the ground truth plus the keyframe's depth against the sim's.
 // docs/lsdslam.md, "Fourth pass on cad".
 #include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
 
 #include <cstdio>
 #include <cstdlib>
@@ -62,12 +63,14 @@ struct PairError {
 };
 
 struct KfDepth {
-  int valid = 0;           // level-0 pixels with depth
-  int scored = 0;          // of them with ground truth
-  double median = 0;       // median of estimated / true inverse depth
-  double within3 = 0;      // share within 3 sigma of the truth
-  double median_z = 0;     // median true depth of the scored pixels (m)
-  double lower_share = 0;  // share of scored pixels in the lower half of the image (floor)
+  int valid = 0;             // level-0 pixels with depth
+  int scored = 0;            // of them with ground truth
+  double median = 0;         // median of estimated / true inverse depth
+  double q10 = 0, q90 = 0;   // its 10th and 90th percentiles
+  double far = 0, near = 0;  // shares with that ratio < 0.8 (too far) and > 1.25 (too near)
+  double within3 = 0;        // share within 3 sigma of the truth
+  double median_z = 0;       // median true depth of the scored pixels (m)
+  double lower_share = 0;    // share of scored pixels in the lower half of the image (floor)
 };
 
 struct CadRun {
@@ -88,7 +91,18 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
   if (configure) configure(so);
   so.slam.threaded = false;
   StereoSlam slam(*calib, so);
-  while (auto f = src->Next()) slam.ProcessFrame(f->timestamp, f->left, f->right);
+  static int runs = 0;  // keyframe ratio images of the first run, a diagnosis aid
+  const char* png_dir = runs++ == 0 ? std::getenv("CAD_PNG") : nullptr;
+  std::map<double, cv::Mat> left_rect;
+  while (auto f = src->Next()) {
+    slam.ProcessFrame(f->timestamp, f->left, f->right);
+    if (png_dir) {
+      cv::Mat l;
+      StereoRectifier r(*calib, RectifierOptions{0, calib->left.width / 16 * 16, calib->left.height / 16 * 16});
+      r.Rectify(f->left, cv::Mat(), &l, nullptr);
+      left_rect[f->timestamp] = l;
+    }
+  }
   slam.Finish();
   CadRun run;
   run.score = ScoreAgainst(d / "groundtruth.tum", slam.GetTrajectory());
@@ -150,6 +164,8 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     const ImageF& id = m.depth->idepth[0];
     const ImageF& var = m.depth->var[0];
     std::vector<double> ratios, zs;
+    cv::Mat vis;
+    if (png_dir) cv::cvtColor(left_rect[m.timestamp], vis, cv::COLOR_GRAY2BGR);
     int within = 0, lower = 0;
     for (int y = 0; y < id.height; ++y)
       for (int x = 0; x < id.width; ++x) {
@@ -164,6 +180,12 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
         const Eigen::Vector3d p = ray / ray.z() * zo;
         const double rho_true = 1.0 / (slam.geometry().R_left * p).z();
         ratios.push_back(id(x, y) / rho_true);
+        if (png_dir) {
+          const double r = ratios.back();
+          vis.at<cv::Vec3b>(y, x) = r < 0.8    ? cv::Vec3b(0, 0, 255)
+                                    : r > 1.25 ? cv::Vec3b(255, 0, 0)
+                                               : cv::Vec3b(0, 200, 0);
+        }
         zs.push_back(1.0 / rho_true);
         within += std::abs(id(x, y) - rho_true) <= 3 * std::sqrt(var(x, y));
         lower += y >= id.height / 2;
@@ -171,11 +193,21 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     s.scored = static_cast<int>(ratios.size());
     if (s.scored > 0) {
       s.median = Quantile(ratios, 0.5);
+      s.q10 = Quantile(ratios, 0.1);
+      s.q90 = Quantile(ratios, 0.9);
+      for (const double r : ratios) {
+        s.far += r < 0.8;
+        s.near += r > 1.25;
+      }
+      s.far /= s.scored;
+      s.near /= s.scored;
       s.median_z = Quantile(zs, 0.5);
       s.within3 = static_cast<double>(within) / s.scored;
       s.lower_share = static_cast<double>(lower) / s.scored;
     }
     run.depth.push_back(s);
+    if (png_dir)
+      cv::imwrite((fs::path(png_dir) / ("kf" + std::to_string(run.depth.size() - 1) + ".png")).string(), vis);
   }
   std::printf("%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes; health %s, %d of %d frames ok", what,
               run.score.ate_se3 * 1e3, run.score.scale, run.score.path_ratio, run.keyframes, ToString(health.verdict),
@@ -188,9 +220,11 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     const KfDepth& a = run.depth[k];
     std::printf(
         "  kf %2zu (%5.1f mm): %6.2f mm ratio %.3f | %2d frames: residual %.2f, inliers %.3f, usage %.2f, %d not ok | "
-        "kf %2zu depth: %5d px, est/true idepth %.3f, within 3 sigma %.2f, median z %.3f m, lower half %.2f\n",
+        "kf %2zu depth: %5d px, est/true idepth %.3f (q10 %.3f, q90 %.3f; far %.2f, near %.2f), within 3 sigma %.2f, "
+        "median z %.3f m, lower "
+        "half %.2f\n",
         k + 1, p.true_mm, p.t_mm, p.ratio, p.frames, p.residual, p.inliers, p.usage, p.unsure, k, a.valid, a.median,
-        a.within3, a.median_z, a.lower_share);
+        a.q10, a.q90, a.within3, a.median_z, a.lower_share);
   }
   return run;
 }
@@ -205,14 +239,31 @@ TEST(CadDepth, KeyframeDepthAndPairsAgainstGroundTruth) {
   const CadRun def = RunCad("stereo defaults");
   EXPECT_GT(def.keyframes, 8u);
   for (const KfDepth& k : def.depth) EXPECT_GT(k.scored, 100);
+  // The finding (docs/lsdslam.md, "Fourth pass on cad"): the keyframe depth is right in the
+  // median on every keyframe, the short pairs included (so no depth bias pulls the scale), but
+  // carries gross outliers on both sides (the left image border and the dark far floor).
+  for (const KfDepth& k : def.depth) {
+    EXPECT_NEAR(k.median, 1.0, 0.05);
+    EXPECT_GT(k.far + k.near, 0.05);
+  }
+  if (std::getenv("CAD_ONLY_DEFAULTS")) return;
   const CadRun off = RunCad("temporal stereo off on measured pixels",
                             [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 0; });
   const CadRun w = RunCad("temporal stereo variance x 10 on measured pixels",
                           [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 10; });
   std::printf("mean |ratio - 1|: defaults %.3f, off %.3f, x 10 %.3f\n", MeanAbsRatioDev(def), MeanAbsRatioDev(off),
               MeanAbsRatioDev(w));
+  // Temporal stereo is not what shortens the chain: weighted down or off where a static
+  // measurement exists, the run gets worse (measured 10.0 / 11.5 mm against 7.1 mm).
+  EXPECT_GT(off.score.ate_se3, def.score.ate_se3);
+  EXPECT_GT(w.score.ate_se3, def.score.ate_se3);
+  EXPECT_GT(std::abs(off.score.scale - 1), 0.01);
   RunCad("static stereo on keyframes only", [](StereoSlamOptions& o) { o.stereo_every_n_frames = 0; });
   RunCad("static stereo every 3rd frame", [](StereoSlamOptions& o) { o.stereo_every_n_frames = 3; });
+  if (std::getenv("CAD_SIGMA")) {
+    for (double sd : {1.0, 2.0, 4.0})
+      RunCad(("sigma_d_px " + std::to_string(sd)).c_str(), [sd](StereoSlamOptions& o) { o.sigma_d_px = sd; });
+  }
   if (std::getenv("CAD_SWEEP")) {
     for (int n : {2, 4, 5, 8, 10})
       RunCad(("static stereo every " + std::to_string(n)).c_str(),
