@@ -221,10 +221,9 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     std::printf(
         "  kf %2zu (%5.1f mm): %6.2f mm ratio %.3f | %2d frames: residual %.2f, inliers %.3f, usage %.2f, %d not ok | "
         "kf %2zu depth: %5d px, est/true idepth %.3f (q10 %.3f, q90 %.3f; far %.2f, near %.2f), within 3 sigma %.2f, "
-        "median z %.3f m, lower "
-        "half %.2f\n",
+        "median z %.3f m, lower half %.2f\n",
         k + 1, p.true_mm, p.t_mm, p.ratio, p.frames, p.residual, p.inliers, p.usage, p.unsure, k, a.valid, a.median,
-        a.q10, a.q90, a.within3, a.median_z, a.lower_share);
+        a.q10, a.q90, a.far, a.near, a.within3, a.median_z, a.lower_share);
   }
   return run;
 }
