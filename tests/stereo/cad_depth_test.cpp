@@ -56,6 +56,7 @@ std::map<double, cv::Mat> ReadDepth(const fs::path& mav0) {
 
 struct PairError {
   double true_mm = 0, t_mm = 0, ratio = 0;
+  double true_deg = 0;  // true rotation
   // The span's frames (after kf k-1, up to kf k): mean tracking residual, inlier share, point
   // usage, and how many the health marks degraded or lost.
   double residual = 0, inliers = 0, usage = 0;
@@ -136,6 +137,7 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     const Eigen::Isometry3d e = est_ba * true_ba.inverse();
     PairError pe;
     pe.true_mm = true_ba.translation().norm() * 1e3;
+    pe.true_deg = Eigen::AngleAxisd(true_ba.rotation()).angle() * 180 / M_PI;
     pe.t_mm = e.translation().norm() * 1e3;
     pe.ratio = est_ba.translation().norm() / true_ba.translation().norm();
     for (size_t i = 0; i < fh.size(); ++i) {
@@ -219,11 +221,13 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     const PairError& p = run.pairs[k];
     const KfDepth& a = run.depth[k];
     std::printf(
-        "  kf %2zu (%5.1f mm): %6.2f mm ratio %.3f | %2d frames: residual %.2f, inliers %.3f, usage %.2f, %d not ok | "
+        "  kf %2zu (%5.1f mm, %4.2f deg, t / (angle z) %.2f): %6.2f mm ratio %.3f | %2d frames: residual %.2f, inliers "
+        "%.3f, usage %.2f, %d not ok | "
         "kf %2zu depth: %5d px, est/true idepth %.3f (q10 %.3f, q90 %.3f; far %.2f, near %.2f), within 3 sigma %.2f, "
         "median z %.3f m, lower half %.2f\n",
-        k + 1, p.true_mm, p.t_mm, p.ratio, p.frames, p.residual, p.inliers, p.usage, p.unsure, k, a.valid, a.median,
-        a.q10, a.q90, a.far, a.near, a.within3, a.median_z, a.lower_share);
+        k + 1, p.true_mm, p.true_deg, p.true_mm * 1e-3 / (p.true_deg * M_PI / 180 * a.median_z), p.t_mm, p.ratio,
+        p.frames, p.residual, p.inliers, p.usage, p.unsure, k, a.valid, a.median, a.q10, a.q90, a.far, a.near,
+        a.within3, a.median_z, a.lower_share);
   }
   return run;
 }
