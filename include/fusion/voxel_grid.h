@@ -87,12 +87,15 @@ struct VoxelGridOptions {
   // occluded from some viewpoints), not an object's inside (behind its front surface from
   // every viewpoint). There the sonar decides, its log-odds lowered by
   // sonar_margin_where_few_occluded (its false voxels there are weak arcs near the floor).
-  // 0 = off, the default: 0.6 gives the cinderblock +0.05 with SLAM keyframe maps (orbit and
-  // half orbit, UXO unchanged), but with the noisier stereo measurement (GT-pose test, stereo at
-  // keyframes) few maps mark the UXO's inside occluded and it fills (UXO -0.08 / -0.13), and
-  // the half orbit's whole scene loses 0.015 (docs/fusion.md, fifth pass).
-  float sonar_decides_below_occluded_share = 0.0f;
+  // 0 = off. Alone it gives the cinderblock +0.05 with SLAM keyframe maps, but with the noisier
+  // stereo measurement few maps mark the UXO's inside occluded and it fills (UXO -0.05 / -0.13;
+  // docs/fusion.md, fifth and seventh passes), hence the shadow check below.
+  float sonar_decides_below_occluded_share = 0.6f;
   float sonar_margin_where_few_occluded = 0.15f;
+  // ... only where fewer than this share of the pings whose return arcs covered the voxel reached
+  // it from behind a nearer surface (an object's inside is heard from behind, a hidden wall is lit
+  // from some side). 1 = no such check; 0.3 keeps every UXO within 0.005 of the share off.
+  float sonar_decides_below_shadow_share = 0.3f;
   // Sonar-only evidence in a voxel the cameras never observed is dropped when a confident
   // camera surface (Voxel::vision_confident, vision log-odds above the threshold) lies within
   // this many voxels but none within one voxel: where the cameras mapped the surroundings, a
@@ -112,6 +115,16 @@ struct VoxelGridOptions {
   // (demo orbit, whole scene: vision 0.718 -> 0.796 with -0.1), but so are the walls of a
   // cinderblock's holes (cinderblock -0.07). 0 = off, the default.
   float vision_occluded_log_odds = 0.0f;
+  // Camera hits the sonar hears only from behind ("Issue 20, seventh pass"): a hit voxel few of
+  // the depth maps that saw it put a surface in (hits <= behind_hit_max_share x (hits +
+  // occluded)), behind a surface in at least behind_min_occluded_share of the occlusion-marking
+  // depth maps, and behind a nearer surface along the sonar's ray in at least this share of the
+  // pings whose return arc covered it (the shadowed arc cells over those plus the lit ones) is
+  // depth noise behind a surface: the cameras' say is dropped there and the sonar's rules decide
+  // (with the occlusion margin: not occupied). 0 = off.
+  float behind_sonar_shadow_share = 0.3f;
+  float behind_hit_max_share = 0.2f;
+  float behind_min_occluded_share = 0.7f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -158,6 +171,15 @@ class VoxelGrid {
     const auto it = views_of_occluded_.find(k);
     return it == views_of_occluded_.end() ? 0 : it->second;
   }
+  // behind_sonar_shadow_share: marks the hit voxels that qualify on the cameras' counts, given
+  // how many occlusion-marking depth maps were fused (VisualIntegrator::Finish), and counts, per
+  // ping, those a return arc reached only from behind a nearer surface (AcousticIntegrator).
+  void MarkBehindCandidates(int occluding_depth_maps);
+  // The shadow counts of the candidates of block `block_first` (key of its first voxel), in the
+  // block's voxel order, kNotCandidate elsewhere; nullptr when the block holds none.
+  static constexpr uint16_t kNotCandidate = UINT16_MAX;
+  uint16_t* BehindShadowCounts(const VoxelKey& block_first);
+  bool HasBehindCandidates() const { return !behind_.empty(); }
   // The cameras' log-odds of a voxel, with the occlusions of its hits applied.
   float VisionLogOdds(const Voxel& v) const {
     return v.vision_occupied > 0 ? v.vision_log_odds + options_.vision_occluded_log_odds * v.vision_occluded
@@ -181,7 +203,7 @@ class VoxelGrid {
   static Source SourceOf(const Voxel& v);
 
   size_t num_blocks() const { return blocks_.size(); }
-  size_t MemoryBytes() const;
+  size_t MemoryBytes() const;     // blocks and side tables
   static size_t BytesPerBlock();  // what MemoryBytes counts for one allocated block
 
   // Calls f(key, voxel) for every confident camera surface voxel (Voxel::kConfidentHit, vision
@@ -201,8 +223,12 @@ class VoxelGrid {
   static VoxelKey BlockOf(const VoxelKey& k);
   static int IndexInBlock(const VoxelKey& k);
 
+  // A candidate of MarkBehindCandidates whose shadowed pings are at least `share` of those plus its lit ones.
+  bool HeardOnlyFromBehind(const VoxelKey& k, const Voxel& v, float share) const;
+
   VoxelGridOptions options_;
   std::unordered_map<VoxelKey, uint8_t, VoxelKeyHash> views_of_occluded_;
+  std::unordered_map<VoxelKey, std::unique_ptr<std::array<uint16_t, kBlockVoxels>>, VoxelKeyHash> behind_;
   struct BlockData {
     Block voxels;
     int32_t confident_hits = 0;  // voxels with Voxel::kConfidentHit: most blocks have none

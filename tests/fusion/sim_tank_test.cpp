@@ -223,18 +223,24 @@ void PrintErrorBreakdown(const char* name, const VoxelGrid& grid, const std::vec
                 tp[c][1], tp[c][2], fp[c][0], fp[c][1], fp[c][2]);
 }
 
-Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
-            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes,
-            bool echo_plane = AcousticOptions{}.echo_plane) {
+struct FuseOptions {
+  bool raw_vision = false;  // the cameras' model as they give it, however weak the depth maps (no quality weight)
+  int support_passes = AcousticOptions{}.support_passes;
+  bool echo_plane = AcousticOptions{}.echo_plane;
+  VoxelGridOptions grid{.voxel_size = kVoxel};
+  ShadowLog* shadow_log = nullptr;
+  VisualOptions visual{};
+};
+
+VoxelGrid FuseGrid(bool sonar, const std::vector<Depth>* depths, double clear_density, const FuseOptions& fo) {
   Tank& tank = SharedTank();
-  VoxelGridOptions go{.voxel_size = kVoxel};
-  // raw_vision: the cameras' model as they give it, however weak the depth maps (no quality weight).
-  if (raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
-  VisualOptions vo;
+  VoxelGridOptions go = fo.grid;
+  if (fo.raw_vision) go.vision_weak_quality = go.vision_trusted_quality = 0.f;
+  const VisualOptions& vo = fo.visual;
   VoxelGrid grid(go);
   AcousticOptions ao;
-  ao.support_passes = support_passes;
-  ao.echo_plane = echo_plane;
+  ao.support_passes = fo.support_passes;
+  ao.echo_plane = fo.echo_plane;
   AcousticIntegrator acoustic(grid, ao, tank.bounds);
   VisualIntegrator visual(grid, vo, tank.bounds);
   if (depths)
@@ -245,6 +251,7 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
     }
   visual.Finish();
   // After the depth maps: their surfaces cast the acoustic shadows.
+  acoustic.SetShadowLog(fo.shadow_log);
   if (sonar)
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
   // Elevation from consistency: the second pass, as RunPipeline does it.
@@ -253,8 +260,19 @@ Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, 
     support.emplace(grid);
     grid.ClearSonar();
     acoustic.SetSupport(&*support);
+    if (fo.shadow_log) fo.shadow_log->clear();
     for (const auto& [img, pose] : Pings()) acoustic.Integrate(img, pose);
   }
+  return grid;
+}
+
+Result Fuse(bool sonar, const std::vector<Depth>* depths, double clear_density, bool with_mesh = false,
+            bool raw_vision = false, int support_passes = AcousticOptions{}.support_passes,
+            bool echo_plane = AcousticOptions{}.echo_plane) {
+  Tank& tank = SharedTank();
+  const VoxelGrid grid =
+      FuseGrid(sonar, depths, clear_density,
+               FuseOptions{.raw_vision = raw_vision, .support_passes = support_passes, .echo_plane = echo_plane});
   if (sonar && depths && std::getenv("SERDP_FUSION_BREAKDOWN")) {
     PrintErrorBreakdown("cinderblock", grid, tank.object_surface[kCinderblock], tank.object_region[kCinderblock]);
     PrintErrorBreakdown("uxo", grid, tank.object_surface[kUxo], tank.object_region[kUxo]);
@@ -357,6 +375,7 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
       EXPECT_GT(f, std::max(v, s) + 0.03);
       EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.07);
       // Fourth pass (speckle no longer a first return): sonar UXO 0.479 -> 0.669, fused 0.917.
+      // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.889 (0.865 0.912).
       EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.2);
       EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.02);
       // The mesh (marching tetrahedra on the same field): vertex-to-surface distance and the
@@ -368,7 +387,8 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
             name, r->block_mesh.median_m, r->block_mesh.p90_m, r->block_mesh.completeness, r->uxo_mesh.median_m,
             r->uxo_mesh.p90_m, r->uxo_mesh.completeness);
       // Measured: vision median 6.9 / 8.2 mm, p90 12.8 / 21.1 mm, complete 0.749 / 0.837; fused
-      // 7.8 / 9.5 mm, 15.8 / 31.0 mm, 0.791 / 0.864: more of the objects, a little less tight.
+      // 7.8 / 9.5 mm, 15.8 / 31.0 mm, 0.791 / 0.864: more of the objects, a little less tight
+      // (seventh pass: fused 7.9 / 9.3 mm, 15.2 / 28.8 mm, 0.800 / 0.874).
       EXPECT_GT(fused.block_mesh.completeness, vision.block_mesh.completeness + 0.03);
       EXPECT_GT(fused.uxo_mesh.completeness, vision.uxo_mesh.completeness + 0.02);
       for (const MeshMetrics& m : {fused.block_mesh, fused.uxo_mesh}) {
@@ -455,8 +475,10 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   const auto traj = test::TempDir("fusion_slam_orbit") / "slam.tum";
   WriteTumTrajectory(traj, fused.trajectory);
   PipelineOptions so = o, vo = o, fs = o, vs = o, go = o, sh = o;
-  sh.grid.sonar_decides_below_occluded_share = 0.6f;  // off by default (docs/fusion.md, fifth pass)
-  so.poses = fs.poses = vs.poses = traj;              // poses from a file: stereo measurements at the keyframes
+  // sh: the sixth pass's rules (no rule 5, the sonar not deciding in few-occluded voxels).
+  sh.grid.sonar_decides_below_occluded_share = 0.f;
+  sh.grid.behind_sonar_shadow_share = 0.f;
+  so.poses = fs.poses = vs.poses = traj;  // poses from a file: stereo measurements at the keyframes
   fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
   vo.sonar = vs.sonar = false;  // vo: the SLAM again (deterministic), the same keyframe depth maps
@@ -487,7 +509,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
     std::printf("  %s: vision %.3f (%.3f %.3f) fused %.3f (%.3f %.3f)\n", name, MeanIou(v->grid), iou(*v, kCinderblock),
                 iou(*v, kUxo), MeanIou(f->grid), iou(*f, kCinderblock), iou(*f, kUxo));
   std::printf("  stereo at keyframes, ground-truth poses: fused %.3f\n", MeanIou(gt.grid));
-  std::printf("  keyframe maps, sonar decides where < 60 %% of the maps saw it occluded: fused %.3f (%.3f %.3f)\n",
+  std::printf("  keyframe maps, the sixth pass's rules (rule 5 and the occluded share off): fused %.3f (%.3f %.3f)\n",
               MeanIou(share.grid), iou(share, kCinderblock), iou(share, kUxo));
   std::printf("  whole scene (keyframe maps): vision %.3f fused %.3f\n", SceneIou(vision.grid), SceneIou(fused.grid));
   // Measured (issue 16, disparity range from the closest depth): SLAM keyframe maps: vision
@@ -507,9 +529,13 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // to issue 16 they were clearly better (0.924 vs 0.887), partly because this pipeline's own
   // matcher searched a fixed 96 px; with the range from the closest depth: 0.929 vs 0.910.
   EXPECT_GT(v, vst - 0.01);
-  EXPECT_GT(f, v - 0.01);  // NOT better than vision alone here (see above)
+  // Seventh pass: the issue's row, fused >= max + 0.01 for each object. Measured: cinderblock
+  // 0.9245 vs vision 0.9035, UXO 0.9668 vs 0.9428 (sonar 0.565 / 0.559).
+  for (int obj : {kCinderblock, kUxo})
+    EXPECT_GT(iou(fused, obj), std::max(iou(vision, obj), iou(sonar, obj)) + 0.01) << "object " << obj;
   // Whole scene, the tank's bounds (issue 20's first row, there with serdp_fuse's automatic
-  // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705.
+  // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705 (seventh pass: 0.709,
+  // 0.744). Stereo at keyframes, seventh pass: vision 0.899 (0.861 0.936), fused 0.942 (0.939 0.946).
   EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.01);
   EXPECT_GT(f, s + 0.3);  // sonar 0.408 -> 0.562 since speckle is no longer a first return
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
@@ -517,10 +543,11 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   EXPECT_GT(iou(fused_st, kCinderblock), std::max(iou(vision_st, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
   EXPECT_GT(iou(fused_st, kUxo), std::max(iou(vision_st, kUxo), iou(sonar, kUxo)));
   EXPECT_GT(fst, v - 0.01);  // about as good as the best vision we have (0.923 vs 0.924)
-  // The option completes the cinderblock's hidden walls and leaves the UXO's inside empty here.
-  // Measured (fifth pass): 0.944 (0.951 0.937) vs vision (0.898 0.940), fused (0.899 0.937).
-  EXPECT_GT(iou(share, kCinderblock), std::max(iou(vision, kCinderblock), iou(sonar, kCinderblock)) + 0.03);
-  EXPECT_GT(iou(share, kUxo), iou(fused, kUxo) - 0.005);
+  // What the seventh pass's two rules give over the sixth's: the sonar decides in the hidden walls
+  // it lights (cinderblock, 0.9050 -> 0.9245) and the camera hits it hears only from behind go
+  // (the UXO's inside, 0.9398 -> 0.9668).
+  EXPECT_GT(iou(fused, kCinderblock), iou(share, kCinderblock) + 0.01);
+  EXPECT_GT(iou(fused, kUxo), iou(share, kUxo) + 0.02);
 }
 
 }  // namespace
@@ -563,6 +590,8 @@ TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
   for (const auto& [name, r] : {std::pair{"vision", &vision}, std::pair{"fused", &fused},
                                 std::pair{"fused, sonar decides where occluded < 15", &hidden}})
     std::printf("  %s: %.3f / %.3f / %.3f\n", name, SceneIou(r->grid), iou(*r, kCinderblock), iou(*r, kUxo));
+  // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.615 / 0.691 / 0.837,
+  // with the count option 0.617 / 0.745 / 0.793 (vision 0.590 / 0.651 / 0.822).
   // Measured: ATE 6.8 mm, 13 keyframes; scene vision 0.591, fused 0.591, with the option 0.579;
   // cinderblock 0.646 / 0.662 / 0.723; UXO 0.829 / 0.829 / 0.784. The issue's target (scene fused
   // >= vision + 0.05) is NOT met: where the cameras never looked the sonar's surfaces stay below
@@ -643,6 +672,84 @@ TEST(SimTank, TurbidStereoLocallySupportedDepthLiesOnTheSurface) {
       EXPECT_LT(prec(t[0] + t[1], n[0] + n[1]), 0.2);
     }
   }
+}
+
+}  // namespace
+}  // namespace serdp::fusion
+
+namespace serdp::fusion {
+namespace {
+
+// Diagnostics for the seventh pass's upper bounds (scripts/fusion/oracle_objects.py): with
+// SERDP_FUSION_DUMP=DIR, writes the objects' true surfaces and regions and, for the turbid GT-pose
+// runs and the SLAM orbit, voxels.csv of the fused grids (with the sonar's shadow counts) and the
+// occupied voxels of fused, vision alone and sonar alone.
+TEST(SimTank, DISABLED_DiagDumpForOracles) {
+  const char* env = std::getenv("SERDP_FUSION_DUMP");
+  ASSERT_TRUE(env) << "diagnostics: set SERDP_FUSION_DUMP=DIR";
+  const std::filesystem::path dir(env);
+  std::filesystem::create_directories(dir);
+  Tank& tank = SharedTank();
+  // The rules the bounds were measured on (the sixth pass's: rule 5 and the occluded share off).
+  VoxelGridOptions sixth{.voxel_size = kVoxel};
+  sixth.sonar_decides_below_occluded_share = 0.f;
+  sixth.behind_sonar_shadow_share = 0.f;
+  {
+    std::ofstream f(dir / "objects.csv"), r(dir / "regions.csv");
+    f.precision(10);
+    r.precision(10);
+    f << "obj,x,y,z\n";
+    r << "obj,xmin,ymin,zmin,xmax,ymax,zmax\n";
+    for (int obj : {kCinderblock, kUxo}) {
+      for (const auto& p : tank.object_surface[obj]) f << obj << ',' << p.x() << ',' << p.y() << ',' << p.z() << '\n';
+      const auto& b = tank.object_region[obj];
+      r << obj << ',' << b.min().x() << ',' << b.min().y() << ',' << b.min().z() << ',' << b.max().x() << ','
+        << b.max().y() << ',' << b.max().z() << '\n';
+    }
+  }
+  auto occupied = [&](const std::string& name, const VoxelGrid& grid) {
+    std::ofstream f(dir / (name + "_occ.csv"));
+    f.precision(10);
+    f << "x,y,z\n";
+    grid.ForEach([&](const VoxelKey& k, const Voxel& v) {
+      if (!grid.IsOccupied(k, v)) return;
+      const Eigen::Vector3d c = grid.CenterOf(k);
+      f << c.x() << ',' << c.y() << ',' << c.z() << '\n';
+    });
+    auto iou = [&](int obj) { return EvaluateSurface(grid, tank.object_surface[obj], tank.object_region[obj]).iou; };
+    std::printf("%s: cinderblock %.4f UXO %.4f\n", name.c_str(), iou(kCinderblock), iou(kUxo));
+  };
+  occupied("gt_sonar", FuseGrid(true, nullptr, 1, {.grid = sixth}));
+  const double clear_density = MeanDensity(StereoDepths(0.0));
+  for (double c : {1.0, 2.5}) {
+    const auto depths = StereoDepths(c);
+    const std::string name = c == 1.0 ? "t10" : "t25";
+    ShadowLog log;
+    const VoxelGrid fused = FuseGrid(true, &depths, clear_density, {.grid = sixth, .shadow_log = &log});
+    WriteVoxelsCsv(dir / (name + "_fused_voxels.csv"), fused, &log);
+    occupied(name + "_fused", fused);
+    occupied(name + "_vision", FuseGrid(false, &depths, clear_density, {.raw_vision = true, .grid = sixth}));
+  }
+  PipelineOptions o;
+  o.bounds = tank.bounds;
+  o.grid = sixth;
+  o.log_sonar_shadow = true;
+  const PipelineResult fused = RunPipeline(OrbitDataset(), o);
+  const auto traj = dir / "slam.tum";
+  WriteTumTrajectory(traj, fused.trajectory);
+  PipelineOptions so = o, vo = o, sh = o;
+  so.poses = traj;
+  so.vision = false;
+  vo.sonar = false;
+  sh.grid.sonar_decides_below_occluded_share = 0.6f;  // the sixth pass's option
+  const PipelineResult sonar = RunPipeline(OrbitDataset(), so), vision = RunPipeline(OrbitDataset(), vo),
+                       share = RunPipeline(OrbitDataset(), sh);
+  WriteVoxelsCsv(dir / "slam_fused_voxels.csv", fused.grid, &*fused.shadow_log);
+  WriteVoxelsCsv(dir / "slam_share_voxels.csv", share.grid, &*share.shadow_log);
+  occupied("slam_fused", fused.grid);
+  occupied("slam_share", share.grid);
+  occupied("slam_vision", vision.grid);
+  occupied("slam_sonar", sonar.grid);
 }
 
 }  // namespace
