@@ -1,0 +1,294 @@
+// Issue 16 item 3, fourth pass on cad: where does the direct chain come out short, and what
+// does the keyframe depth look like there? The suite's cad data set (stereo/slam_scenes) with the
+// simulator's ground-truth depth, a sequential SLAM run per option variant, and per keyframe pair
+// the direct estimate against the ground truth plus the keyframe's depth against the sim's.
+// docs/lsdslam.md, "Fourth pass on cad".
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+#include <map>
+#include <string>
+
+#include "core/stats.h"
+#include "sim/dataset.h"
+#include "sim/sensor_head.h"
+#include "slam_test_util.h"
+#include "test_util_sim.h"
+
+namespace serdp::lsdslam::stereo {
+namespace {
+
+using namespace testing;
+
+// The suite's cad data set (the same render) with mav0/depth0.
+fs::path CadDatasetWithDepth() {
+  return serdp::test::SimDataset("slam_scene_cad_depth", [](sim::DatasetOptions& o) {
+    o.head.sonar_rate = 0;
+    o.frames = 150;
+    o.write_depth = true;
+    o.head.scene = sim::DefaultCadScene();
+    sim::ApplyScenePreset("cad", &o.head);
+  });
+}
+
+// mav0/depth0: timestamp (s) -> depth (m, z of the original left camera, 0 = none).
+std::map<double, cv::Mat> ReadDepth(const fs::path& mav0) {
+  std::map<double, cv::Mat> out;
+  std::ifstream csv(mav0 / "depth0" / "data.csv");
+  SERDP_CHECK_THROW(csv.good(), ::serdp::Error, "no depth0/data.csv in " + mav0.string());
+  std::string line;
+  while (std::getline(csv, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    const size_t c = line.find(',');
+    const double t = std::stod(line.substr(0, c)) * 1e-9;
+    cv::Mat d16 = cv::imread((mav0 / "depth0" / "data" / line.substr(c + 1)).string(), cv::IMREAD_UNCHANGED);
+    SERDP_CHECK_THROW(!d16.empty(), ::serdp::Error, "unreadable depth " + line);
+    cv::Mat d;
+    d16.convertTo(d, CV_32F, 1e-4);
+    out[t] = d;
+  }
+  return out;
+}
+
+struct PairError {
+  double true_mm = 0, t_mm = 0, ratio = 0;
+  double true_deg = 0;  // true rotation
+  // The span's frames (after kf k-1, up to kf k): mean tracking residual, inlier share, point
+  // usage, and how many the health marks degraded or lost.
+  double residual = 0, inliers = 0, usage = 0;
+  int frames = 0, unsure = 0;
+};
+
+struct KfDepth {
+  int valid = 0;             // level-0 pixels with depth
+  int scored = 0;            // of them with ground truth
+  double median = 0;         // median of estimated / true inverse depth
+  double q10 = 0, q90 = 0;   // its 10th and 90th percentiles
+  double far = 0, near = 0;  // shares with that ratio < 0.8 (too far) and > 1.25 (too near)
+  double within3 = 0;        // share within 3 sigma of the truth
+  double median_z = 0;       // median true depth of the scored pixels (m)
+  double lower_share = 0;    // share of scored pixels in the lower half of the image (floor)
+};
+
+struct CadRun {
+  GtScore score;
+  size_t keyframes = 0;
+  std::vector<PairError> pairs;
+  std::vector<KfDepth> depth;
+};
+
+// A sequential SLAM run with `configure` applied to the stereo defaults.
+CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& configure = {}) {
+  const fs::path d = CadDatasetWithDepth();
+  static const std::map<double, cv::Mat> gt_depth = ReadDepth(d / "mav0");
+  auto src = OpenEurocSource(d / "mav0");
+  const auto calib = src->Calibration();
+  SERDP_CHECK_THROW(calib.has_value(), ::serdp::Error, "cad data set without calibration");
+  StereoSlamOptions so;
+  if (configure) configure(so);
+  so.slam.threaded = false;
+  StereoSlam slam(*calib, so);
+  static int runs = 0;  // keyframe ratio images of the first run, a diagnosis aid
+  const char* png_dir = runs++ == 0 ? std::getenv("CAD_PNG") : nullptr;
+  std::map<double, cv::Mat> left_rect;
+  while (auto f = src->Next()) {
+    slam.ProcessFrame(f->timestamp, f->left, f->right);
+    if (png_dir) {
+      cv::Mat l;
+      StereoRectifier r(*calib, RectifierOptions{0, calib->left.width / 16 * 16, calib->left.height / 16 * 16});
+      r.Rectify(f->left, cv::Mat(), &l, nullptr);
+      left_rect[f->timestamp] = l;
+    }
+  }
+  slam.Finish();
+  CadRun run;
+  run.score = ScoreAgainst(d / "groundtruth.tum", slam.GetTrajectory());
+  const Trajectory kf = slam.GetKeyframeTrajectory();
+  const Trajectory gt = ReadTumTrajectory(d / "groundtruth.tum");
+  run.keyframes = kf.size();
+  // Within the first and the last two spans: each frame against its keyframe (every 6th frame).
+  const Trajectory traj = slam.GetTrajectory();
+  const std::vector<FrameHealth> fh = slam.GetFrameHealth();
+  const HealthReport health = slam.GetHealth();
+  for (size_t k = 1; k < kf.size(); ++k) {
+    if (k != 1 && k + 2 < kf.size()) continue;
+    std::printf("  span kf %zu -> %zu, per frame |est t| / |true t| (error mm):", k - 1, k);
+    const auto ga = InterpolatePose(gt, kf[k - 1].t);
+    int i = 0;
+    for (const auto& p : traj) {
+      if (p.t <= kf[k - 1].t || p.t > kf[k].t) continue;
+      if (i++ % 6 != 5 && p.t != kf[k].t) continue;
+      const auto gp = InterpolatePose(gt, p.t);
+      const Eigen::Isometry3d tr = gp->inverse() * *ga, es = p.Pose().inverse() * kf[k - 1].Pose();
+      std::printf(" %.3f (%.1f)", es.translation().norm() / tr.translation().norm(),
+                  (es * tr.inverse()).translation().norm() * 1e3);
+    }
+    std::printf("\n");
+  }
+  for (size_t k = 1; k < kf.size(); ++k) {
+    const auto ga = InterpolatePose(gt, kf[k - 1].t, 0.1), gb = InterpolatePose(gt, kf[k].t, 0.1);
+    SERDP_CHECK_THROW(ga && gb, ::serdp::Error, "keyframe outside the ground truth");
+    const Eigen::Isometry3d true_ba = gb->inverse() * *ga;
+    const Eigen::Isometry3d est_ba = kf[k].Pose().inverse() * kf[k - 1].Pose();
+    const Eigen::Isometry3d e = est_ba * true_ba.inverse();
+    PairError pe;
+    pe.true_mm = true_ba.translation().norm() * 1e3;
+    pe.true_deg = Eigen::AngleAxisd(true_ba.rotation()).angle() * 180 / M_PI;
+    pe.t_mm = e.translation().norm() * 1e3;
+    pe.ratio = est_ba.translation().norm() / true_ba.translation().norm();
+    for (size_t i = 0; i < fh.size(); ++i) {
+      if (fh[i].timestamp <= kf[k - 1].t || fh[i].timestamp > kf[k].t || fh[i].lost) continue;
+      ++pe.frames;
+      pe.residual += fh[i].residual;
+      pe.inliers += fh[i].inlier_share;
+      pe.usage += fh[i].point_usage;
+      pe.unsure += i < health.frame_verdicts.size() && health.frame_verdicts[i] != HealthVerdict::kOk;
+    }
+    if (pe.frames > 0) {
+      pe.residual /= pe.frames;
+      pe.inliers /= pe.frames;
+      pe.usage /= pe.frames;
+    }
+    run.pairs.push_back(pe);
+  }
+  // Keyframe depth (rectified left camera) against the sim's (original left camera).
+  const Eigen::Matrix3d cam_from_rect = slam.geometry().R_left.transpose();
+  for (const auto& m : slam.GetKeyframeDepthMaps()) {
+    KfDepth s;
+    auto it = gt_depth.lower_bound(m.timestamp - 1e-4);
+    SERDP_CHECK_THROW(it != gt_depth.end() && std::abs(it->first - m.timestamp) < 1e-3, ::serdp::Error,
+                      "no ground-truth depth for a keyframe");
+    const cv::Mat& z = it->second;
+    const ImageF& id = m.depth->idepth[0];
+    const ImageF& var = m.depth->var[0];
+    std::vector<double> ratios, zs;
+    cv::Mat vis;
+    if (png_dir) cv::cvtColor(left_rect[m.timestamp], vis, cv::COLOR_GRAY2BGR);
+    int within = 0, lower = 0;
+    for (int y = 0; y < id.height; ++y)
+      for (int x = 0; x < id.width; ++x) {
+        if (!(var(x, y) > 0) || !(id(x, y) > 0)) continue;
+        ++s.valid;
+        const Eigen::Vector3d ray = cam_from_rect * m.camera.Ray(x, y);
+        const Eigen::Vector2d u = calib->left.Project(ray);
+        const int ix = static_cast<int>(std::lround(u.x())), iy = static_cast<int>(std::lround(u.y()));
+        if (ix < 0 || iy < 0 || ix >= z.cols || iy >= z.rows) continue;
+        const float zo = z.at<float>(iy, ix);
+        if (!(zo > 0)) continue;
+        const Eigen::Vector3d p = ray / ray.z() * zo;
+        const double rho_true = 1.0 / (slam.geometry().R_left * p).z();
+        ratios.push_back(id(x, y) / rho_true);
+        if (png_dir) {
+          const double r = ratios.back();
+          vis.at<cv::Vec3b>(y, x) = r < 0.8    ? cv::Vec3b(0, 0, 255)
+                                    : r > 1.25 ? cv::Vec3b(255, 0, 0)
+                                               : cv::Vec3b(0, 200, 0);
+        }
+        zs.push_back(1.0 / rho_true);
+        within += std::abs(id(x, y) - rho_true) <= 3 * std::sqrt(var(x, y));
+        lower += y >= id.height / 2;
+      }
+    s.scored = static_cast<int>(ratios.size());
+    if (s.scored > 0) {
+      s.median = Quantile(ratios, 0.5);
+      s.q10 = Quantile(ratios, 0.1);
+      s.q90 = Quantile(ratios, 0.9);
+      for (const double r : ratios) {
+        s.far += r < 0.8;
+        s.near += r > 1.25;
+      }
+      s.far /= s.scored;
+      s.near /= s.scored;
+      s.median_z = Quantile(zs, 0.5);
+      s.within3 = static_cast<double>(within) / s.scored;
+      s.lower_share = static_cast<double>(lower) / s.scored;
+    }
+    run.depth.push_back(s);
+    if (png_dir)
+      cv::imwrite((fs::path(png_dir) / ("kf" + std::to_string(run.depth.size() - 1) + ".png")).string(), vis);
+  }
+  std::printf("%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes; health %s, %d of %d frames ok", what,
+              run.score.ate_se3 * 1e3, run.score.scale, run.score.path_ratio, run.keyframes, ToString(health.verdict),
+              health.frames_ok, health.frames);
+  for (const auto& seg : health.segments)
+    std::printf(" [%d-%d %s]", seg.first_frame, seg.last_frame, seg.reason.c_str());
+  std::printf("\n");
+  for (size_t k = 0; k < run.pairs.size(); ++k) {
+    const PairError& p = run.pairs[k];
+    const KfDepth& a = run.depth[k];
+    std::printf(
+        "  kf %2zu (%5.1f mm, %4.2f deg, t / (angle z) %.2f): %6.2f mm ratio %.3f | %2d frames: residual %.2f, inliers "
+        "%.3f, usage %.2f, %d not ok | "
+        "kf %2zu depth: %5d px, est/true idepth %.3f (q10 %.3f, q90 %.3f; far %.2f, near %.2f), within 3 sigma %.2f, "
+        "median z %.3f m, lower half %.2f\n",
+        k + 1, p.true_mm, p.true_deg, p.true_mm * 1e-3 / (p.true_deg * M_PI / 180 * a.median_z), p.t_mm, p.ratio,
+        p.frames, p.residual, p.inliers, p.usage, p.unsure, k, a.valid, a.median, a.q10, a.q90, a.far, a.near,
+        a.within3, a.median_z, a.lower_share);
+  }
+  return run;
+}
+
+double MeanAbsRatioDev(const CadRun& r) {
+  double s = 0;
+  for (const auto& p : r.pairs) s += std::abs(p.ratio - 1);
+  return r.pairs.empty() ? 0 : s / static_cast<double>(r.pairs.size());
+}
+
+TEST(CadDepth, KeyframeDepthAndPairsAgainstGroundTruth) {
+  const CadRun def = RunCad("stereo defaults");
+  EXPECT_GT(def.keyframes, 8u);
+  for (const KfDepth& k : def.depth) EXPECT_GT(k.scored, 100);
+  // The finding (docs/lsdslam.md, "Fourth pass on cad"): the keyframe depth is right in the
+  // median on every keyframe, the short pairs included (so no depth bias pulls the scale), but
+  // carries gross outliers on both sides (the left image border and the dark far floor).
+  for (const KfDepth& k : def.depth) {
+    EXPECT_NEAR(k.median, 1.0, 0.05);
+    EXPECT_GT(k.far + k.near, 0.05);
+  }
+  if (std::getenv("CAD_ONLY_DEFAULTS")) return;
+  const CadRun off = RunCad("temporal stereo off on measured pixels",
+                            [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 0; });
+  const CadRun w = RunCad("temporal stereo variance x 10 on measured pixels",
+                          [](StereoSlamOptions& o) { o.slam.temporal_var_fac_measured = 10; });
+  std::printf("mean |ratio - 1|: defaults %.3f, off %.3f, x 10 %.3f\n", MeanAbsRatioDev(def), MeanAbsRatioDev(off),
+              MeanAbsRatioDev(w));
+  // Temporal stereo is not what shortens the chain: weighted down or off where a static
+  // measurement exists, the run gets worse (measured 10.0 / 11.5 mm against 7.1 mm).
+  EXPECT_GT(off.score.ate_se3, def.score.ate_se3);
+  EXPECT_GT(w.score.ate_se3, def.score.ate_se3);
+  EXPECT_GT(std::abs(off.score.scale - 1), 0.01);
+  RunCad("static stereo on keyframes only", [](StereoSlamOptions& o) { o.stereo_every_n_frames = 0; });
+  RunCad("static stereo every 3rd frame", [](StereoSlamOptions& o) { o.stereo_every_n_frames = 3; });
+  if (std::getenv("CAD_SIGMA")) {
+    for (double sd : {1.0, 2.0, 4.0})
+      RunCad(("sigma_d_px " + std::to_string(sd)).c_str(), [sd](StereoSlamOptions& o) { o.sigma_d_px = sd; });
+  }
+  if (std::getenv("CAD_SWEEP")) {
+    for (int n : {2, 4, 5, 8, 10})
+      RunCad(("static stereo every " + std::to_string(n)).c_str(),
+             [n](StereoSlamOptions& o) { o.stereo_every_n_frames = n; });
+    RunCad("keyframes only, temporal off on measured", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.temporal_var_fac_measured = 0;
+    });
+    RunCad("keyframes only, temporal x 10 on measured", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.temporal_var_fac_measured = 10;
+    });
+    RunCad("keyframes only, kf_dist_weight 12", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.kf_dist_weight = 12;
+    });
+    RunCad("keyframes only, kf_dist_weight 6", [](StereoSlamOptions& o) {
+      o.stereo_every_n_frames = 0;
+      o.slam.kf_dist_weight = 6;
+    });
+  }
+}
+
+}  // namespace
+}  // namespace serdp::lsdslam::stereo
