@@ -35,6 +35,6 @@ serdp_add_test(NAME stereo/slam_turbid SRCS slam_turbid_test.cpp LIBS serdp::inp
 # Issue 16 item 5: the mono two-view initialisation against the simulator's ground truth.
 serdp_add_test(NAME stereo/two_view_init SRCS two_view_init_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim opencv_imgcodecs TIMEOUT 240)
 # Issue 16 item 3, third pass: sparse stereo features between the cad scene's keyframes.
-serdp_add_test(NAME stereo/cad_features SRCS cad_features_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim TIMEOUT 300)
+serdp_add_test(NAME stereo/cad_features SRCS cad_features_test.cpp stereo_features.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim opencv_imgproc opencv_calib3d opencv_video TIMEOUT 300)
 # Issue 16 item 3, fourth pass: the cad scene's keyframe depth and pairs against the sim's truth.
 serdp_add_test(NAME stereo/cad_depth SRCS cad_depth_test.cpp LIBS serdp::input serdp::lsdslam_stereo serdp::eval serdp::sim serdp_test_sim opencv_imgcodecs TIMEOUT 300)

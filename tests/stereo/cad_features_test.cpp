@@ -7,7 +7,7 @@
 #include <map>
 #include <memory>
 
-#include "lsdslam/stereo/stereo_features.h"
+#include "stereo_features.h"
 #include "sim/dataset.h"
 #include "sim/sensor_head.h"
 #include "slam_test_util.h"

@@ -1,7 +1,7 @@
 # Stereo front end for LSD-SLAM (rectification, matching, depth measurements) and the metric
 # stereo SLAM built on serdp::lsdslam; it takes frames (its inputs are serdp::input).
 serdp_add_library(NAME lsdslam/stereo
-  SRCS rectifier.cpp census.cpp disparity.cpp sgm.cpp sgm_sse2.cpp sgm_avx2.cpp depth.cpp pfm.cpp illumination.cpp stereo_slam.cpp stereo_features.cpp two_view_init.cpp
+  SRCS rectifier.cpp census.cpp disparity.cpp sgm.cpp sgm_sse2.cpp sgm_avx2.cpp depth.cpp pfm.cpp illumination.cpp stereo_slam.cpp two_view_init.cpp
   PUBLIC_LIBS serdp::core serdp::lsdslam opencv_core
   PRIVATE_LIBS opencv_imgproc opencv_imgcodecs opencv_calib3d opencv_video TBB::tbb spdlog::spdlog
   PACKAGES OpenCV)

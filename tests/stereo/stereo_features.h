@@ -1,7 +1,7 @@
 #pragma once
 // Sparse metric stereo features of a rectified pair (corners matched along the row, so each one
 // is a 3D point in the left camera) and the relative SE(3) between two such sets, built as a
-// keyframe-to-keyframe constraint for the cad scene (issue 16 item 3). Not used by the SLAM: on
+// keyframe-to-keyframe constraint for the cad scene (issue 16 item 3). Harness code, not in the library: on
 // cad these relative poses are worse than the direct tracking's and short as well
 // (docs/lsdslam.md, "Third pass on cad"; harness tests/stereo/cad_features_test.cpp).
 #include <Eigen/Core>

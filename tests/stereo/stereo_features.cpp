@@ -1,4 +1,4 @@
-#include "lsdslam/stereo/stereo_features.h"
+#include "stereo_features.h"
 
 #include <Eigen/Cholesky>
 #include <opencv2/calib3d.hpp>
