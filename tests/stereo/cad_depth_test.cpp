@@ -271,22 +271,17 @@ TEST(CadDepth, KeyframeDepthAndPairsAgainstGroundTruth) {
     for (int n : {2, 4, 5, 8, 10})
       RunCad(("static stereo every " + std::to_string(n)).c_str(),
              [n](StereoSlamOptions& o) { o.stereo_every_n_frames = n; });
-    RunCad("keyframes only, temporal off on measured", [](StereoSlamOptions& o) {
-      o.stereo_every_n_frames = 0;
-      o.slam.temporal_var_fac_measured = 0;
-    });
-    RunCad("keyframes only, temporal x 10 on measured", [](StereoSlamOptions& o) {
-      o.stereo_every_n_frames = 0;
-      o.slam.temporal_var_fac_measured = 10;
-    });
-    RunCad("keyframes only, kf_dist_weight 12", [](StereoSlamOptions& o) {
-      o.stereo_every_n_frames = 0;
-      o.slam.kf_dist_weight = 12;
-    });
-    RunCad("keyframes only, kf_dist_weight 6", [](StereoSlamOptions& o) {
-      o.stereo_every_n_frames = 0;
-      o.slam.kf_dist_weight = 6;
-    });
+    // Static stereo on keyframes only, with one other setting each.
+    const std::pair<const char*, std::function<void(Options&)>> kf_only[] = {
+        {"keyframes only, temporal off on measured", [](Options& o) { o.temporal_var_fac_measured = 0; }},
+        {"keyframes only, temporal x 10 on measured", [](Options& o) { o.temporal_var_fac_measured = 10; }},
+        {"keyframes only, kf_dist_weight 12", [](Options& o) { o.kf_dist_weight = 12; }},
+        {"keyframes only, kf_dist_weight 6", [](Options& o) { o.kf_dist_weight = 6; }}};
+    for (const auto& [name, set] : kf_only)
+      RunCad(name, [&set](StereoSlamOptions& o) {
+        o.stereo_every_n_frames = 0;
+        set(o.slam);
+      });
   }
 }
 
