@@ -145,11 +145,6 @@ class SonarSupport {
   std::unordered_map<VoxelKey, std::unique_ptr<std::array<float, VoxelGrid::kBlockVoxels>>, VoxelKeyHash> blocks_;
 };
 
-// Diagnostics (serdp_fuse --voxels): per voxel, how many pings left it unknown because of a
-// shadow. [0]: a return-arc cell behind a nearer camera or sonar surface (no update); [1]: in
-// the fan beyond its beam's first return and on no strong bin (behind what the sound met first).
-using ShadowLog = std::unordered_map<VoxelKey, std::array<uint16_t, 2>, VoxelKeyHash>;
-
 class AcousticIntegrator {
  public:
   // bounds: the working volume in the world frame; nothing outside it is touched.

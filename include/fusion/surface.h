@@ -9,7 +9,6 @@
 #include <unordered_set>
 #include <vector>
 
-#include "fusion/sonar_fusion.h"
 #include "fusion/voxel_grid.h"
 
 namespace serdp::fusion {

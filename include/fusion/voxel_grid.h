@@ -30,6 +30,11 @@ struct VoxelKeyHash {
   }
 };
 
+// Diagnostics (serdp_fuse --voxels, AcousticIntegrator::SetShadowLog): per voxel, how many pings left it unknown
+// because of a shadow. [0]: a return-arc cell behind a nearer camera or sonar surface (no update); [1]: in the fan
+// beyond its beam's first return and on no strong bin (behind what the sound met first).
+using ShadowLog = std::unordered_map<VoxelKey, std::array<uint16_t, 2>, VoxelKeyHash>;
+
 // Sonar and vision keep separate log-odds: where the cameras have observed a voxel they decide
 // (sonar evidence only supports them, weighted by VoxelGridOptions::sonar_weight_where_seen),
 // elsewhere the sonar does. The sonar's elevation ambiguity so never outvotes a camera that saw

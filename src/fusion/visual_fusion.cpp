@@ -103,8 +103,8 @@ VisualUpdateStats VisualIntegrator::Integrate(const DepthObservation& obs) {
           support(x, y, z) >= options_.local_support_min)
         qp = options_.local_support_quality;
       const float qh = options_.local_support_rays_only ? q : qp;  // the hit's and the occlusion's
-      const double w = qp * std::min(1.0, vs / std::max(sigma_z, 1e-9)),
-                   wh = qh * std::min(1.0, vs / std::max(sigma_z, 1e-9));
+      const double sharp = std::min(1.0, vs / std::max(sigma_z, 1e-9));  // a voxel over the depth's sigma
+      const double w = qp * sharp, wh = qh * sharp;
       const Eigen::Vector3d ray((x - obs.cx) / obs.fx, (y - obs.cy) / obs.fy, 1.0);
       const Eigen::Vector3d pw = obs.world_from_camera * (ray * z);
       ++stats.pixels_used;
