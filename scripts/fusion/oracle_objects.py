@@ -20,18 +20,15 @@ import math
 import os
 import sys
 
-VOX = 0.01
-N26 = [(a, b, c) for a in (-1, 0, 1) for b in (-1, 0, 1) for c in (-1, 0, 1)]
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from breakdown import VOX, near  # noqa: E402
+
 # DefaultTankScene(): centre (x, y) and yaw of each object; floor z.
 OBJ = {1: ("cinderblock", 0.30, 0.32, 25.0), 2: ("UXO", -0.22, 0.30, -60.0)}
 
 
 def key(x, y, z):
     return (math.floor(x / VOX), math.floor(y / VOX), math.floor(z / VOX))
-
-
-def near(s, k):
-    return any((k[0] + a, k[1] + b, k[2] + c) in s for a, b, c in N26)
 
 
 def centre(k):
