@@ -13,6 +13,7 @@
 #include <map>
 #include <string>
 
+#include "cad_dataset.h"
 #include "core/stats.h"
 #include "sim/dataset.h"
 #include "sim/sensor_head.h"
@@ -27,11 +28,8 @@ using namespace testing;
 // The suite's cad data set (the same render) with mav0/depth0.
 fs::path CadDatasetWithDepth() {
   return serdp::test::SimDataset("slam_scene_cad_depth", [](sim::DatasetOptions& o) {
-    o.head.sonar_rate = 0;
-    o.frames = 150;
+    CadDatasetOptions(o);
     o.write_depth = true;
-    o.head.scene = sim::DefaultCadScene();
-    sim::ApplyScenePreset("cad", &o.head);
   });
 }
 

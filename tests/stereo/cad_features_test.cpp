@@ -7,10 +7,11 @@
 #include <map>
 #include <memory>
 
-#include "stereo_features.h"
+#include "cad_dataset.h"
 #include "sim/dataset.h"
 #include "sim/sensor_head.h"
 #include "slam_test_util.h"
+#include "stereo_features.h"
 #include "test_util_sim.h"
 
 namespace serdp::lsdslam::stereo {
@@ -22,10 +23,7 @@ using namespace testing;
 // constant light (head lights off, ambient 0.8, exposure 1).
 fs::path CadDataset(bool clean) {
   return serdp::test::SimDataset(clean ? "slam_scene_cad_clean" : "slam_scene_cad", [clean](sim::DatasetOptions& o) {
-    o.head.sonar_rate = 0;
-    o.frames = 150;
-    o.head.scene = sim::DefaultCadScene();
-    sim::ApplyScenePreset("cad", &o.head);
+    CadDatasetOptions(o);
     if (clean) {
       o.head.cameras.read_noise = 0;
       o.head.cameras.shot_noise = 0;

@@ -4,6 +4,7 @@
 // wider baseline, another focal length. Bounds: Sim(3) scale within 1 %, SE(3) ATE below 0.5 %
 // of the path (the issue's), on reduced runs (320x240, 20 fps, 150 frames). Measured numbers and
 // the cad failure analysis: docs/lsdslam.md, "Scenes unlike ours".
+#include "cad_dataset.h"
 #include "sim/dataset.h"
 #include "sim/sensor_head.h"
 #include "slam_test_util.h"
@@ -66,8 +67,8 @@ sim::DatasetOptions& Base(sim::DatasetOptions& o) {
 // and harnesses: docs/lsdslam.md, tests/lsdslam/cad_tracking_test.cpp.
 TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   const fs::path& d = serdp::test::SimDataset("slam_scene_cad", [](sim::DatasetOptions& o) {
-    Base(o).head.scene = sim::DefaultCadScene();
-    sim::ApplyScenePreset("cad", &o.head);
+    CadDatasetOptions(o);
+    ASSERT_EQ(o.frames, kFrames);
   });
   ExpectIssueBounds(RunOn(d));
 }
