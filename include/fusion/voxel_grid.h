@@ -130,6 +130,14 @@ struct VoxelGridOptions {
   float behind_sonar_shadow_share = 0.3f;
   float behind_hit_max_share = 0.2f;
   float behind_min_occluded_share = 0.7f;
+  // Lone camera hits ("Issue 20, eighth pass"): a hit voxel that a single depth map put a surface
+  // in, with the hit share above, behind a surface in at least behind_lone_min_occluded_share of
+  // the occlusion-marking depth maps and heard from behind in at least this share of its pings,
+  // is dropped the same way. The floor's depth noise 1-4 cm under it on a half orbit, whose few
+  // maps leave it short of behind_min_occluded_share; the stricter sonar share keeps the
+  // surfaces the cameras hit once that are lit from some side. 0 = off.
+  float behind_lone_shadow_share = 0.6f;
+  float behind_lone_min_occluded_share = 0.3f;
   void Validate() const;
   void Describe(YamlWriter& y) const;  // every field, for options.yaml
 };
@@ -234,6 +242,10 @@ class VoxelGrid {
   VoxelGridOptions options_;
   std::unordered_map<VoxelKey, uint8_t, VoxelKeyHash> views_of_occluded_;
   std::unordered_map<VoxelKey, std::unique_ptr<std::array<uint16_t, kBlockVoxels>>, VoxelKeyHash> behind_;
+  int behind_maps_ = 0;  // occlusion-marking depth maps (MarkBehindCandidates)
+  // Which camera-hit rule a voxel qualifies for on the cameras' counts: the sonar share it needs
+  // (behind_sonar_shadow_share or behind_lone_shadow_share), 0 for none.
+  float BehindShareNeeded(const Voxel& v) const;
   struct BlockData {
     Block voxels;
     int32_t confident_hits = 0;  // voxels with Voxel::kConfidentHit: most blocks have none

@@ -28,7 +28,9 @@ void VoxelGridOptions::Validate() const {
                   sonar_isolation_radius);
   SERDP_CHECK_ARG(vision_occluded_log_odds <= 0, "vision_occluded_log_odds must be <= 0");
   SERDP_CHECK_ARG(behind_sonar_shadow_share >= 0 && behind_sonar_shadow_share <= 1 && behind_hit_max_share >= 0 &&
-                      behind_hit_max_share <= 1 && behind_min_occluded_share >= 0 && behind_min_occluded_share <= 1,
+                      behind_hit_max_share <= 1 && behind_min_occluded_share >= 0 && behind_min_occluded_share <= 1 &&
+                      behind_lone_shadow_share >= 0 && behind_lone_shadow_share <= 1 &&
+                      behind_lone_min_occluded_share >= 0 && behind_lone_min_occluded_share <= 1,
                   "behind_* shares must be in [0, 1]");
   SERDP_CHECK_ARG(sonar_weight_where_seen >= 0 && sonar_weight_where_seen <= 1, "sonar_weight_where_seen in [0, 1]");
   SERDP_CHECK_ARG(
@@ -56,6 +58,8 @@ void VoxelGridOptions::Describe(YamlWriter& y) const {
   y.Field("behind_sonar_shadow_share", behind_sonar_shadow_share);
   y.Field("behind_hit_max_share", behind_hit_max_share);
   y.Field("behind_min_occluded_share", behind_min_occluded_share);
+  y.Field("behind_lone_shadow_share", behind_lone_shadow_share);
+  y.Field("behind_lone_min_occluded_share", behind_lone_min_occluded_share);
 }
 
 VoxelGrid::VoxelGrid(const VoxelGridOptions& options) : options_(options) { options_.Validate(); }
@@ -116,18 +120,31 @@ float VoxelGrid::VisionWeight(const Voxel& v) const {
   return (q - lo) / (hi - lo);
 }
 
+float VoxelGrid::BehindShareNeeded(const Voxel& v) const {
+  if (v.vision_occupied == 0 || behind_maps_ <= 0 ||
+      static_cast<float>(v.vision_occupied) >
+          options_.behind_hit_max_share * static_cast<float>(v.vision_occupied + v.vision_occluded))
+    return 0.f;
+  const auto occluded = static_cast<float>(v.vision_occluded), maps = static_cast<float>(behind_maps_);
+  if (options_.behind_sonar_shadow_share > 0 && occluded >= options_.behind_min_occluded_share * maps)
+    return options_.behind_sonar_shadow_share;
+  if (options_.behind_lone_shadow_share > 0 && v.vision_occupied == 1 &&
+      occluded >= options_.behind_lone_min_occluded_share * maps)
+    return options_.behind_lone_shadow_share;
+  return 0.f;
+}
+
 void VoxelGrid::MarkBehindCandidates(int occluding_depth_maps) {
   behind_.clear();
-  const bool hits = options_.behind_sonar_shadow_share > 0 && occluding_depth_maps > 0;
+  behind_maps_ = occluding_depth_maps;
+  const bool hits =
+      (options_.behind_sonar_shadow_share > 0 || options_.behind_lone_shadow_share > 0) && occluding_depth_maps > 0;
   const bool few = options_.sonar_decides_below_occluded_share > 0 && options_.sonar_decides_below_shadow_share < 1;
   if (!hits && !few) return;
-  const float min_occluded = options_.behind_min_occluded_share * static_cast<float>(occluding_depth_maps);
   for (const auto& [bk, block] : blocks_)
     for (int j = 0; j < kBlockVoxels; ++j) {
       const Voxel& v = block->voxels[j];
-      const bool hit = hits && v.vision_occupied > 0 && static_cast<float>(v.vision_occluded) >= min_occluded &&
-                       static_cast<float>(v.vision_occupied) <=
-                           options_.behind_hit_max_share * static_cast<float>(v.vision_occupied + v.vision_occluded);
+      const bool hit = hits && BehindShareNeeded(v) > 0;
       const bool hidden = few && v.vision_occupied == 0 && v.vision_occluded >= options_.min_occluding_depth_maps;
       if (!hit && !hidden) continue;
       auto& counts = behind_[bk];
@@ -174,9 +191,8 @@ float VoxelGrid::LogOdds(const VoxelKey& k, const Voxel& v) const {
   };
   const float w = VisionWeight(v);
   if (w <= 0.f) return sonar_alone();
-  if (v.vision_occupied > 0 && options_.behind_sonar_shadow_share > 0 && !behind_.empty() &&
-      HeardOnlyFromBehind(k, v, options_.behind_sonar_shadow_share))
-    return sonar_alone();
+  if (v.vision_occupied > 0 && !behind_.empty())
+    if (const float share = BehindShareNeeded(v); share > 0 && HeardOnlyFromBehind(k, v, share)) return sonar_alone();
   // A voxel the cameras only ever saw as water, at least once in a good depth map, stays
   // theirs; elsewhere the sonar supports them.
   const float cam = v.vision_occupied == 0 && (v.vision_confident & Voxel::kConfidentFree)

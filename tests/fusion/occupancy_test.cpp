@@ -325,7 +325,8 @@ TEST(Occupancy, SonarOnlyEvidenceNearCameraSurfacesAndInCameraWater) {
 // once enough of the pings whose arcs covered them reached them only from behind a nearer surface.
 TEST(Occupancy, CameraHitsHeardOnlyFromBehindGoToTheSonar) {
   for (const float share : {0.3f, 0.0f}) {
-    VoxelGrid grid(VoxelGridOptions{.voxel_size = 0.01, .behind_sonar_shadow_share = share});
+    VoxelGrid grid(
+        VoxelGridOptions{.voxel_size = 0.01, .behind_sonar_shadow_share = share, .behind_lone_shadow_share = 0});
     // x = 0..3: one hit, occluded in 9 of 10 maps; x = 4: five hits (a surface seen from many views).
     for (int x = 0; x <= 4; ++x) {
       Voxel& v = grid.At({x, 0, 0});
@@ -349,6 +350,45 @@ TEST(Occupancy, CameraHitsHeardOnlyFromBehindGoToTheSonar) {
     EXPECT_EQ(occupied(3), share == 0.0f);  // 3 >= 0.3 x 10
     EXPECT_TRUE(occupied(4));               // not a candidate: 5 hits > 0.2 x 14
     if (shadowed) {
+      EXPECT_EQ(shadowed[4], VoxelGrid::kNotCandidate);
+    }
+  }
+}
+
+// Lone camera hits (VoxelGridOptions::behind_lone_shadow_share, eighth pass), hand-set: one depth
+// map's hit behind a surface in 4 of 10 maps (short of behind_min_occluded_share) goes to the
+// sonar's rules only when at least 0.6 of its pings heard it from behind.
+TEST(Occupancy, LoneCameraHitsHeardFromBehindGoToTheSonar) {
+  for (const float share : {0.6f, 0.0f}) {
+    VoxelGrid grid(
+        VoxelGridOptions{.voxel_size = 0.01, .behind_min_occluded_share = 0.9f, .behind_lone_shadow_share = share});
+    // x = 0..2: one hit, occluded in 4 of 10 maps; x = 3: two hits, occluded in 8 (a hit share of 0.2,
+    // short of 0.9 x 10, and not lone); x = 4: one hit, occluded in 2 (below 0.3 x 10).
+    const int hits[5] = {1, 1, 1, 2, 1}, occl[5] = {4, 4, 4, 8, 2};
+    for (int x = 0; x <= 4; ++x) {
+      Voxel& v = grid.At({x, 0, 0});
+      for (int i = 0; i < hits[x]; ++i) grid.AddVision(v, 0.85f);
+      VoxelGrid::NoteVisionQuality(v, 1.0f);
+      for (int i = 0; i < occl[x]; ++i) VoxelGrid::AddVisionOccluded(v);
+    }
+    grid.MarkBehindCandidates(10);
+    uint16_t* shadowed = grid.BehindShadowCounts({0, 0, 0});
+    ASSERT_EQ(shadowed == nullptr, share == 0.0f);  // no voxel qualifies for the seventh pass's rule
+    // (shadowed pings, lit pings): 3 / 1 (0.75), 3 / 3 (0.5), 0 / 0, 9 / 1, 9 / 1.
+    const int sh[5] = {3, 3, 0, 9, 9}, lit[5] = {1, 3, 0, 1, 1};
+    for (int x = 0; x <= 4; ++x) {
+      for (int i = 0; i < lit[x]; ++i) grid.AddSonar(grid.At({x, 0, 0}), 0.05f);
+      if (shadowed && shadowed[x] != VoxelGrid::kNotCandidate) shadowed[x] = static_cast<uint16_t>(sh[x]);
+    }
+    auto occupied = [&](int x) { return grid.IsOccupied({x, 0, 0}, *grid.Find({x, 0, 0})); };
+    EXPECT_EQ(occupied(0), share == 0.0f);  // 3 >= 0.6 x 4
+    EXPECT_TRUE(occupied(1));               // 3 < 0.6 x 6: lit from some side
+    EXPECT_TRUE(occupied(2));               // never heard
+    EXPECT_TRUE(occupied(3));               // two depth maps put a surface there
+    EXPECT_TRUE(occupied(4));               // 2 < 0.3 x 10 maps saw it behind a surface
+    if (shadowed) {
+      EXPECT_NE(shadowed[0], VoxelGrid::kNotCandidate);
+      EXPECT_EQ(shadowed[3], VoxelGrid::kNotCandidate);
       EXPECT_EQ(shadowed[4], VoxelGrid::kNotCandidate);
     }
   }

@@ -375,7 +375,8 @@ TEST(SimTank, TurbiditySweepFusedNeverWorseThanTheBetterSensor) {
       EXPECT_GT(f, std::max(v, s) + 0.03);
       EXPECT_GT(fused.block.iou, std::max(vision.block.iou, sonar.block.iou) + 0.07);
       // Fourth pass (speckle no longer a first return): sonar UXO 0.479 -> 0.669, fused 0.917.
-      // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.889 (0.865 0.912).
+      // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.889 (0.865 0.912);
+      // eighth (lone camera hits heard from behind): 0.888 (0.863 0.914), vision UXO 0.907.
       EXPECT_GT(fused.uxo.iou, sonar.uxo.iou + 0.2);
       EXPECT_GT(fused.uxo.iou, vision.uxo.iou - 0.02);
       // The mesh (marching tetrahedra on the same field): vertex-to-surface distance and the
@@ -478,6 +479,7 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // sh: the sixth pass's rules (no rule 5, the sonar not deciding in few-occluded voxels).
   sh.grid.sonar_decides_below_occluded_share = 0.f;
   sh.grid.behind_sonar_shadow_share = 0.f;
+  sh.grid.behind_lone_shadow_share = 0.f;
   so.poses = fs.poses = vs.poses = traj;  // poses from a file: stereo measurements at the keyframes
   fs.depth_times = vs.depth_times = go.depth_times = fused.depth_times;
   so.vision = false;
@@ -529,14 +531,14 @@ TEST(SimTank, SlamPosesFusedAgainstEitherSensor) {
   // to issue 16 they were clearly better (0.924 vs 0.887), partly because this pipeline's own
   // matcher searched a fixed 96 px; with the range from the closest depth: 0.929 vs 0.910.
   EXPECT_GT(v, vst - 0.01);
-  // Seventh pass: the issue's row, fused >= max + 0.01 for each object. Measured: cinderblock
-  // 0.9245 vs vision 0.9035, UXO 0.9668 vs 0.9428 (sonar 0.565 / 0.559).
+  // The issue's row, fused >= max + 0.01 for each object. Measured, eighth pass: cinderblock
+  // 0.919 vs vision 0.903, UXO 0.967 vs 0.943 (sonar 0.565 / 0.559); seventh pass 0.9245, 0.9668.
   for (int obj : {kCinderblock, kUxo})
     EXPECT_GT(iou(fused, obj), std::max(iou(vision, obj), iou(sonar, obj)) + 0.01) << "object " << obj;
-  // Whole scene, the tank's bounds (issue 20's first row, there with serdp_fuse's automatic
-  // bounds: fused 0.712, vision 0.718): measured vision 0.702, fused 0.705 (seventh pass: 0.709,
-  // 0.744). Stereo at keyframes, seventh pass: vision 0.899 (0.861 0.936), fused 0.942 (0.939 0.946).
-  EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.01);
+  // Whole scene, the tank's bounds (issue 20's first row is measured with serdp_fuse's automatic
+  // bounds): eighth pass vision 0.709, fused 0.765 (seventh pass 0.744; sixth 0.705). Stereo at
+  // keyframes, eighth pass: vision 0.899 (0.861 0.936), fused 0.940 (0.939 0.942).
+  EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) + 0.04);
   EXPECT_GT(f, s + 0.3);  // sonar 0.408 -> 0.562 since speckle is no longer a first return
   EXPECT_NEAR(fst, MeanIou(gt.grid), 0.03);
   EXPECT_GT(fst, std::max(vst, s) + 0.02);
@@ -590,13 +592,12 @@ TEST(SimTank, HalfOrbitSonarCompletesTheHiddenSide) {
   for (const auto& [name, r] : {std::pair{"vision", &vision}, std::pair{"fused", &fused},
                                 std::pair{"fused, sonar decides where occluded < 15", &hidden}})
     std::printf("  %s: %.3f / %.3f / %.3f\n", name, SceneIou(r->grid), iou(*r, kCinderblock), iou(*r, kUxo));
-  // Seventh pass (rule 5, the occluded share with its shadow check): fused 0.615 / 0.691 / 0.837,
-  // with the count option 0.617 / 0.745 / 0.793 (vision 0.590 / 0.651 / 0.822).
-  // Measured: ATE 6.8 mm, 13 keyframes; scene vision 0.591, fused 0.591, with the option 0.579;
-  // cinderblock 0.646 / 0.662 / 0.723; UXO 0.829 / 0.829 / 0.784. The issue's target (scene fused
-  // >= vision + 0.05) is NOT met: where the cameras never looked the sonar's surfaces stay below
-  // their precision, and the option's gain on the cinderblock is paid on the UXO.
-  EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) - 0.02);
+  // Eighth pass (lone camera hits heard from behind): fused 0.626 / 0.689 / 0.839, with the count
+  // option 0.626 / 0.744 / 0.795 (vision 0.590 / 0.651 / 0.822). Seventh pass: fused 0.615 / 0.691 /
+  // 0.837. The issue's row (fused >= vision + 0.05) is measured with serdp_fuse's automatic bounds
+  // (docs/fusion.md, eighth pass: 0.776 vs 0.723); these tank bounds hold more of the floor no
+  // camera and no ping reached, so the gain is smaller here.
+  EXPECT_GT(SceneIou(fused.grid), SceneIou(vision.grid) + 0.03);
   EXPECT_GT(iou(fused, kCinderblock), iou(vision, kCinderblock) - 0.01);
   // The option completes the cinderblock's hidden walls (docs/img/fusion_half_orbit_slice.png).
   EXPECT_GT(iou(hidden, kCinderblock), iou(vision, kCinderblock) + 0.04);
@@ -694,6 +695,7 @@ TEST(SimTank, DISABLED_DiagDumpForOracles) {
   VoxelGridOptions sixth{.voxel_size = kVoxel};
   sixth.sonar_decides_below_occluded_share = 0.f;
   sixth.behind_sonar_shadow_share = 0.f;
+  sixth.behind_lone_shadow_share = 0.f;
   {
     std::ofstream f(dir / "objects.csv"), r(dir / "regions.csv");
     f.precision(10);

@@ -57,6 +57,9 @@ struct FuseArgs {
   bool voxels_csv = false, thin_surface = false, sonar_support = false, no_echo_plane = false;
   float occluded_share = fusion::VoxelGridOptions{}.sonar_decides_below_occluded_share;
   float behind_share = fusion::VoxelGridOptions{}.behind_sonar_shadow_share;
+  float behind_hit_share = fusion::VoxelGridOptions{}.behind_hit_max_share;
+  float behind_occluded_share = fusion::VoxelGridOptions{}.behind_min_occluded_share;
+  float behind_lone_share = fusion::VoxelGridOptions{}.behind_lone_shadow_share;
   double voxel = 0.01;
   bool no_vision = false, no_sonar = false;
   int max_frames = 0;
@@ -89,6 +92,9 @@ int Fuse(const FuseArgs& a) {
   if (a.no_echo_plane) o.acoustic.echo_plane = false;
   o.grid.sonar_decides_below_occluded_share = a.occluded_share;
   o.grid.behind_sonar_shadow_share = a.behind_share;
+  o.grid.behind_hit_max_share = a.behind_hit_share;
+  o.grid.behind_min_occluded_share = a.behind_occluded_share;
+  o.grid.behind_lone_shadow_share = a.behind_lone_share;
   o.log_sonar_shadow = a.voxels_csv;
   const fs::path out(a.out);
   CheckOutput(out, OutputKind::kFolder, a.force, {a.input, a.poses, a.extrinsic, a.calib, a.scene}, "-o");
@@ -225,6 +231,19 @@ int Run(int argc, char** argv) {
   app.add_option("--behind-sonar-shadow-share", fa.behind_share,
                  "drop camera hits behind the cameras' own surfaces that the sonar hears from behind a nearer surface "
                  "in at least this share of its pings (0 = off)")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--behind-hit-max-share", fa.behind_hit_share,
+                 "... and that at most this share of the depth maps seeing them put a surface in")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--behind-min-occluded-share", fa.behind_occluded_share,
+                 "... and that at least this share of the occlusion-marking depth maps saw behind a surface")
+      ->check(CLI::Range(0.0, 1.0))
+      ->capture_default_str();
+  app.add_option("--behind-lone-shadow-share", fa.behind_lone_share,
+                 "drop camera hits a single depth map made, behind the cameras' surfaces in fewer maps, that the sonar "
+                 "hears from behind in at least this share of its pings (0 = off)")
       ->check(CLI::Range(0.0, 1.0))
       ->capture_default_str();
   app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
