@@ -3,7 +3,7 @@ serdp_add_test(NAME fusion/oculus_adapter SRCS oculus_adapter_test.cpp LIBS serd
 if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
   serdp_add_test(NAME fusion/sim_tank SRCS sim_tank_test.cpp LIBS serdp::fusion serdp::sim serdp::lsdslam_stereo serdp_test_sim TIMEOUT 600)
   serdp_add_test(NAME fusion/serdp_fuse SRCS serdp_fuse_test.cpp LIBS serdp::sim serdp_test_sim TIMEOUT 300)
-  add_dependencies(test_fusion_serdp_fuse serdp_fuse serdp_recorder_tool)
+  add_dependencies(test_fusion_serdp_fuse serdp_fuse serdp_recorder_tool serdp_sim_tool)
 endif()
 if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
   # Issue 16: the sonar-vs-map scale check (no ground truth) on a sim data set.

@@ -172,6 +172,37 @@ TEST(SerdpFuse, RecorderMovStereoSlamAndSonar) {
   EXPECT_GT(JsonNumber(fused, "precision"), JsonNumber(sonar, "precision") + 0.1);
 }
 
+// Issue 20's half-orbit row, as docs/fusion.md measures it: serdp_sim renders half an orbit of
+// the tank (the cameras see one side of each object), serdp_fuse fuses it with the stereo SLAM's
+// poses and keyframe maps, and the whole scene (automatic working volume) is scored against
+// scene.ply, fused against vision alone (--no-sonar) on the same input.
+TEST(SerdpFuse, HalfOrbitFusedAboveVisionByTheIssuesMargin) {
+  const fs::path dir = test::TempDir("serdp_fuse_half_orbit");
+  const fs::path data = dir / "half";
+  std::string so;
+  const std::string sim = (test::ToolDir() / "serdp_sim").string() +
+                          " --scene tank --trajectory orbit --orbit-deg 180 --frames 96 --fps 8 --size 320x240"
+                          " --sonar-rate 8 --beams 256 --turbidity 0 --seed 1 -q -o " +
+                          data.string();
+  ASSERT_EQ(test::RunCommand(sim, &so), 0) << sim << "\n" << so;
+  auto fuse = [&](const std::string& name, const std::string& extra) {
+    const fs::path out = dir / name;
+    const std::string cmd = Tool() + " " + data.string() + " -q -o " + out.string() + extra;
+    std::string o;
+    EXPECT_EQ(test::RunCommand(cmd, &o), 0) << cmd << "\n" << o;
+    return ReadAll(out / "stats.json");
+  };
+  const std::string fused = fuse("fused", ""), vision = fuse("vision", " --no-sonar");
+  const double f = JsonNumber(fused, "iou"), v = JsonNumber(vision, "iou");
+  std::printf("half orbit, whole scene: fused %.4f (P %.3f R %.3f), vision %.4f (P %.3f R %.3f), fused - vision %+.4f\n",
+              f, JsonNumber(fused, "precision"), JsonNumber(fused, "recall"), v, JsonNumber(vision, "precision"),
+              JsonNumber(vision, "recall"), f - v);
+  // Measured (eighth pass): fused 0.7762, vision 0.7226 (+0.054; noise seeds 2 and 3: +0.055,
+  // +0.056). Seventh pass 0.7521 (+0.029): the lone camera hits under the floor were kept.
+  EXPECT_GE(f, v + 0.05);
+  EXPECT_EQ(JsonNumber(fused, "pings_fused"), 96);
+}
+
 TEST(SerdpFuse, Errors) {
   std::string o;
   const std::string out = (test::TempDir("serdp_fuse_err") / "x").string();
