@@ -83,8 +83,19 @@ struct Options {
   float loop_closure_strictness = 1.5f;
   float close_candidate_dist2 = 15.f;  // (dist * mean idepth)^2 * kf_dist_weight^2 < this
   int constraint_search_level_coarse = 3, constraint_search_level_fine = 1;
-  int opt_iterations_per_run = 5;  // Ceres iterations per chunk
-  double opt_min_change = 0.02;    // stop chunks when the largest pose change is below
+  // Keyframe window (docs/lsdslam.md, "Fifth pass on cad"): each finalised keyframe is also
+  // aligned with the keyframes constraint_window_first..constraint_window back along its parent
+  // chain, whatever the closeness test says (the linearised form of a windowed pose bundle
+  // adjustment with fixed depths). 0 = off (upstream). Measured on cad, not a default.
+  int constraint_window = 0;
+  int constraint_window_first = 2;           // 1 = the parent too
+  bool constraint_window_se3 = false;        // TrackSE3 on the tracking levels, not TrackSim3
+  bool constraint_window_reciprocal = true;  // an edge must pass the reciprocal test
+  // x health_degraded_edge_weight when an odometry edge of the chain it spans was downweighted
+  bool constraint_window_health_weight = true;
+  bool constraint_window_add = true;  // false: aligned and logged (GetConstraintAttempts) only
+  int opt_iterations_per_run = 5;     // Ceres iterations per chunk
+  double opt_min_change = 0.02;       // stop chunks when the largest pose change is below
   int final_opt_iterations = 50;
   bool pose_graph_scale_fixed = false;  // SE(3) graph (stereo); Sim(3) when false (mono)
 

@@ -14,6 +14,7 @@ struct PoseGraphEdge {
   Sim3 from_from_to;
   Matrix7d information = Matrix7d::Identity();
   bool odometry = false;
+  bool degraded = false;  // its information was multiplied by Options::health_degraded_edge_weight
 };
 
 struct PoseGraphOptions {

@@ -59,6 +59,31 @@ struct KeyframeDepthMap {
   std::shared_ptr<const DepthLevels> depth;
 };
 
+// One keyframe pair the constraint search looked at (a diagnosis log, GetConstraintAttempts):
+// `to` = the new keyframe, `from` = the candidate; an accepted pair is the edge from -> to.
+struct ConstraintAttempt {
+  enum class Outcome {
+    kNotClose,    // failed the closeness test (close_candidate_dist2, field of view)
+    kNotTested,   // beyond max_loop_closure_candidates
+    kConnected,   // a non-odometry edge already links the pair
+    kDiverged,    // one of the two alignments diverged
+    kFewInliers,  // good / (good + bad) < 0.5 in one direction
+    kReciprocal,  // the two directions disagree (ReciprocalMahalanobis)
+    kAccepted,    // edge added
+    kMeasured     // window pair aligned, not added (constraint_window_add off)
+  } outcome = Outcome::kNotClose;
+  int from = -1, to = -1;
+  int span = 0;          // keyframes between them along `to`'s parent chain (0: not on it)
+  bool window = false;   // a keyframe-window pair (Options::constraint_window)
+  double closeness = 0;  // (|t| mean idepth kf_dist_weight)^2, against close_candidate_dist2
+  double angle = 0;      // rad, against the field of view
+  float good_ab = 0, good_ba = 0;
+  double reciprocal = 0;                    // Mahalanobis norm; the bound is 6000 x strictness
+  Sim3 from_from_to;                        // the from -> to alignment (identity when not aligned)
+  Matrix7d information = Matrix7d::Zero();  // as added to the graph (health weight included)
+};
+const char* ToString(ConstraintAttempt::Outcome o);
+
 struct TrackedFrameEvent {
   int frame_id = -1;
   double timestamp = 0;
@@ -139,6 +164,7 @@ class SlamSystem {
   // Keyframes that have a depth map (all but a failed initialisation), in creation order.
   std::vector<KeyframeDepthMap> GetKeyframeDepthMaps() const;
   std::vector<PoseGraphEdge> GetGraphEdges() const;
+  std::vector<ConstraintAttempt> GetConstraintAttempts() const;
   // Keyframe clouds merged in the world frame, variance-filtered and voxel-downsampled.
   PointCloud GetPointCloud() const;
   TimingStats timing() const;

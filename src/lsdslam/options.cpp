@@ -31,7 +31,9 @@ namespace serdp::lsdslam {
   X(depth_smoothing_factor) X(diff_fac_smoothing) X(diff_fac_observe) X(diff_fac_prop_merge) \
   X(diff_fac_inconsistent) X(use_subpixel_stereo) X(allow_negative_idepths) X(random_seed) \
   X(do_slam) X(max_loop_closure_candidates) X(loop_closure_strictness) X(close_candidate_dist2) \
-  X(constraint_search_level_coarse) X(constraint_search_level_fine) X(opt_iterations_per_run) \
+  X(constraint_search_level_coarse) X(constraint_search_level_fine) X(constraint_window) \
+  X(constraint_window_first) X(constraint_window_se3) X(constraint_window_reciprocal) \
+  X(constraint_window_health_weight) X(constraint_window_add) X(opt_iterations_per_run) \
   X(opt_min_change) X(final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops) \
   X(mapping_queue_capacity) X(block_until_mapped) X(realtime_worker_nice) X(realtime_boost_overdue_frames) X(realtime_mapping_threads) X(realtime_min_num_mapped) X(relocalization_candidates_per_frame) \
   X(relocalization_max_jump_keyframes) X(relocalization_far_residual_factor) \
@@ -113,6 +115,8 @@ void Options::Validate() const {
   check(constraint_search_level_fine >= 0 && constraint_search_level_coarse < kPyramidLevels &&
             constraint_search_level_fine <= constraint_search_level_coarse,
         "need 0 <= constraint_search_level_fine <= constraint_search_level_coarse < 5");
+  check(constraint_window >= 0 && constraint_window_first >= 1,
+        "constraint_window must be >= 0 and constraint_window_first >= 1");
   check(opt_iterations_per_run > 0 && final_opt_iterations >= 0 && opt_min_change > 0, "optimisation settings");
   check(mapping_queue_capacity > 0, "mapping_queue_capacity must be > 0");
   check(realtime_worker_nice >= 0 && realtime_worker_nice <= 19, "realtime_worker_nice must be in 0..19");

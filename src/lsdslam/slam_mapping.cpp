@@ -205,8 +205,10 @@ void SlamSystem::Impl::SwitchKeyframe(const MappingJob& job) {
     e.information = EdgeInformation(job.mf.tracking_hessian, Sim3(job.mf.frame_from_kf.Inverse()), 1e6);
     // Degraded tracking measured this edge: let a loop closure correct it rather than the
     // confident chain before it.
-    if (job.degraded || DepthRatioBad(depth_ratio, options) || DepthCheckWeak(depth_check_share, options))
+    if (job.degraded || DepthRatioBad(depth_ratio, options) || DepthCheckWeak(depth_check_share, options)) {
       e.information *= options.health_degraded_edge_weight;
+      e.degraded = true;
+    }
     e.odometry = true;
     graph.AddEdge(e);
   }

@@ -92,7 +92,10 @@ void SlamSystem::Impl::AddReactivationEdge(int y, int x, const MappingFrame& mf,
   e.to = x;
   e.from_from_to = A * Sim3(on_x.target_from_ref.Rigid());
   e.information = EdgeInformation(on_x.hessian, A, 1e2);
-  if (degraded) e.information *= options.health_degraded_edge_weight;
+  if (degraded) {
+    e.information *= options.health_degraded_edge_weight;
+    e.degraded = true;
+  }
   graph.AddEdge(e);
   std::lock_guard tl(timing_mutex);
   ++counts.constraints_added;

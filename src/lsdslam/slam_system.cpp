@@ -139,6 +139,11 @@ std::vector<PoseGraphEdge> SlamSystem::GetGraphEdges() const {
   return impl_->graph.edges();
 }
 
+std::vector<ConstraintAttempt> SlamSystem::GetConstraintAttempts() const {
+  std::lock_guard lock(impl_->timing_mutex);
+  return impl_->constraint_log;
+}
+
 PointCloud SlamSystem::GetPointCloud() const {
   std::vector<std::shared_ptr<const DepthLevels>> depths;
   std::vector<KeyframeCloudInput> in;

@@ -159,6 +159,7 @@ struct SlamSystem::Impl {
   Acc t_track, t_map, t_create, t_finalize, t_constraint, t_opt, t_frame, c_track, c_map;
   double wait_tracking_ms = 0, wait_mapping_ms = 0;
   TimingStats counts;
+  std::vector<ConstraintAttempt> constraint_log;  // every pair the constraint search looked at
 
   // ---- threads
   BoundedQueue<MappingJob> mapping_queue;
@@ -266,8 +267,9 @@ struct SlamSystem::Impl {
   // ------------------------------------------------------------------ constraints
   void ConstraintLoop();
 
-  // Reciprocal Sim(3) test between keyframes a (new) and b. Adds an edge b -> a on success.
-  bool TestConstraint(const KeyframePtr& a, const KeyframePtr& b, bool parent_edge);
+  // Reciprocal test between keyframes a (new) and b. Adds an edge b -> a on success; *at gets
+  // the outcome (ConstraintAttempt; `at->window` selects the keyframe-window settings).
+  bool TestConstraint(const KeyframePtr& a, const KeyframePtr& b, bool parent_edge, ConstraintAttempt* at);
   void FindConstraints(int id);
 
   // ------------------------------------------------------------------ optimisation

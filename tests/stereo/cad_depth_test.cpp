@@ -72,12 +72,98 @@ struct KfDepth {
   double lower_share = 0;    // share of scored pixels in the lower half of the image (floor)
 };
 
+// Keyframe-to-keyframe alignments of one span (keyframes apart along the parent chain), from
+// the constraint search's log, against the ground truth.
+struct SpanStats {
+  int aligned = 0, accepted = 0;
+  double true_mm = 0, t_mm = 0, ratio = 0;  // means
+  double rel = 0;                           // mean error / true length
+};
+
 struct CadRun {
   GtScore score;
+  GtScore kf_score;  // the keyframe poses alone
   size_t keyframes = 0;
   std::vector<PairError> pairs;
   std::vector<KfDepth> depth;
+  std::map<int, SpanStats> spans;
 };
+
+// est (rectified left camera) -> original left camera.
+Eigen::Isometry3d FromRect(const Eigen::Matrix3d& rect_from_cam, const Sim3& z) {
+  Eigen::Isometry3d r = Eigen::Isometry3d::Identity();
+  r.linear() = rect_from_cam;
+  return r.inverse() * z.Rigid().Isometry() * r;
+}
+
+// Translation information of an edge: mean of the three eigenvalues' sqrt, as 1 / mm.
+double InfoSigmaMm(const Matrix7d& info) {
+  const Eigen::Matrix3d h = info.topLeftCorner<3, 3>();
+  return h.trace() > 0 ? 1e3 * std::sqrt(3.0 / h.trace()) : INFINITY;
+}
+
+// Per edge of the pose graph and per pair the constraint search looked at: span, outcome,
+// information and the measured transform against the ground truth (the fifth pass on cad).
+void ReportGraph(const StereoSlam& slam, const Trajectory& kf, const Trajectory& gt, CadRun* run) {
+  const Eigen::Matrix3d R = slam.geometry().R_left;
+  auto truth = [&](int from, int to) {
+    const auto ga = InterpolatePose(gt, kf.at(static_cast<size_t>(from)).t, 0.1);
+    const auto gb = InterpolatePose(gt, kf.at(static_cast<size_t>(to)).t, 0.1);
+    SERDP_CHECK_THROW(ga && gb, ::serdp::Error, "keyframe outside the ground truth");
+    return Eigen::Isometry3d(ga->inverse() * *gb);
+  };
+  const auto edges = slam.GetGraphEdges();
+  std::printf("  pose graph: %zu edges (sigma = sqrt(3 / trace of the translation information))\n", edges.size());
+  for (const auto& e : edges) {
+    const Eigen::Isometry3d tr = truth(e.from, e.to), es = FromRect(R, e.from_from_to);
+    const Eigen::Isometry3d now =
+        kf[static_cast<size_t>(e.from)].Pose().inverse() * kf[static_cast<size_t>(e.to)].Pose();
+    std::printf(
+        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f) of %5.1f mm | graph now %6.2f mm\n",
+        e.from, e.to, e.odometry ? "odometry" : "loop    ", e.degraded ? " degraded" : "         ",
+        InfoSigmaMm(e.information), (es * tr.inverse()).translation().norm() * 1e3,
+        es.translation().norm() / tr.translation().norm(), tr.translation().norm() * 1e3,
+        (now * tr.inverse()).translation().norm() * 1e3);
+  }
+  const auto log = slam.GetConstraintAttempts();
+  std::printf("  constraint search: %zu pairs looked at\n", log.size());
+  for (const auto& a : log) {
+    const Eigen::Isometry3d tr = truth(a.from, a.to);
+    std::printf("    %2d -> %2d span %d%s: %-11s closeness %7.1f (< %.0f) angle %5.1f deg", a.from, a.to, a.span,
+                a.window ? " window" : "       ", ToString(a.outcome), a.closeness,
+                slam.options().slam.close_candidate_dist2, a.angle * 180 / M_PI);
+    const bool aligned = a.outcome != ConstraintAttempt::Outcome::kNotClose &&
+                         a.outcome != ConstraintAttempt::Outcome::kNotTested &&
+                         a.outcome != ConstraintAttempt::Outcome::kConnected;
+    if (aligned) {
+      const Eigen::Isometry3d es = FromRect(R, a.from_from_to);
+      const double err = (es * tr.inverse()).translation().norm() * 1e3, len = tr.translation().norm() * 1e3;
+      const double ratio = es.translation().norm() / tr.translation().norm();
+      std::printf(" | good %.2f / %.2f, reciprocal %9.1f, sigma %7.3f mm | %6.2f mm (ratio %.3f) of %5.1f mm",
+                  a.good_ab, a.good_ba, a.reciprocal, InfoSigmaMm(a.information), err, ratio, len);
+      if (a.span > 0 && a.good_ab > 0 && a.outcome != ConstraintAttempt::Outcome::kDiverged) {
+        SpanStats& st = run->spans[a.window ? a.span : -a.span];  // window pairs > 0, the search's < 0
+        ++st.aligned;
+        st.accepted += a.outcome == ConstraintAttempt::Outcome::kAccepted;
+        st.true_mm += len;
+        st.t_mm += err;
+        st.ratio += ratio;
+        st.rel += err / len;
+      }
+    }
+    std::printf("\n");
+  }
+  for (auto& [span, st] : run->spans) {
+    if (st.aligned == 0) continue;
+    st.true_mm /= st.aligned;
+    st.t_mm /= st.aligned;
+    st.ratio /= st.aligned;
+    st.rel /= st.aligned;
+    std::printf(
+        "  %s span %d: %d aligned (%d accepted), true %.1f mm, error %.2f mm, ratio %.3f, error / length %.3f\n",
+        span > 0 ? "window" : "search", std::abs(span), st.aligned, st.accepted, st.true_mm, st.t_mm, st.ratio, st.rel);
+  }
+}
 
 // A sequential SLAM run with `configure` applied to the stereo defaults.
 CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& configure = {}) {
@@ -108,6 +194,7 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
   const Trajectory kf = slam.GetKeyframeTrajectory();
   const Trajectory gt = ReadTumTrajectory(d / "groundtruth.tum");
   run.keyframes = kf.size();
+  run.kf_score = ScoreAgainst(d / "groundtruth.tum", kf);
   // Within the first and the last two spans: each frame against its keyframe (every 6th frame).
   const Trajectory traj = slam.GetTrajectory();
   const std::vector<FrameHealth> fh = slam.GetFrameHealth();
@@ -153,6 +240,7 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     }
     run.pairs.push_back(pe);
   }
+  ReportGraph(slam, kf, gt, &run);
   // Keyframe depth (rectified left camera) against the sim's (original left camera).
   const Eigen::Matrix3d cam_from_rect = slam.geometry().R_left.transpose();
   for (const auto& m : slam.GetKeyframeDepthMaps()) {
@@ -209,9 +297,12 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
     if (png_dir)
       cv::imwrite((fs::path(png_dir) / ("kf" + std::to_string(run.depth.size() - 1) + ".png")).string(), vis);
   }
-  std::printf("%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes; health %s, %d of %d frames ok", what,
-              run.score.ate_se3 * 1e3, run.score.scale, run.score.path_ratio, run.keyframes, ToString(health.verdict),
-              health.frames_ok, health.frames);
+  std::printf(
+      "%s: SE(3) ATE %.2f mm, scale %.4f, path ratio %.3f, %zu keyframes (alone: %.2f mm, scale %.4f); health %s, %d "
+      "of "
+      "%d frames ok",
+      what, run.score.ate_se3 * 1e3, run.score.scale, run.score.path_ratio, run.keyframes, run.kf_score.ate_se3 * 1e3,
+      run.kf_score.scale, ToString(health.verdict), health.frames_ok, health.frames);
   for (const auto& seg : health.segments)
     std::printf(" [%d-%d %s]", seg.first_frame, seg.last_frame, seg.reason.c_str());
   std::printf("\n");
@@ -280,6 +371,45 @@ TEST(CadDepth, KeyframeDepthAndPairsAgainstGroundTruth) {
         o.stereo_every_n_frames = 0;
         set(o.slam);
       });
+  }
+}
+
+// Fifth pass on cad: keyframe-window edges (Options::constraint_window), docs/lsdslam.md.
+void Window(Options& o, int n, int first, bool se3, bool health, bool add, bool reciprocal = true) {
+  o.constraint_window = n;
+  o.constraint_window_first = first;
+  o.constraint_window_se3 = se3;
+  o.constraint_window_health_weight = health;
+  o.constraint_window_add = add;
+  o.constraint_window_reciprocal = reciprocal;
+}
+
+TEST(CadDepth, KeyframeWindowEdges) {
+  const char* only = std::getenv("CAD_WINDOW");  // a variant name's prefix, for a single run
+  const std::pair<const char*, std::function<void(Options&)>> variants[] = {
+      {"defaults", [](Options&) {}},
+      {"measured spans 1-4 sim3", [](Options& o) { Window(o, 4, 1, false, true, false); }},
+      {"measured spans 1-4 se3", [](Options& o) { Window(o, 4, 1, true, true, false); }},
+      {"a: window 2-4 sim3, health weight", [](Options& o) { Window(o, 4, 2, false, true, true); }},
+      {"a: window 2-4 se3, health weight", [](Options& o) { Window(o, 4, 2, true, true, true); }},
+      {"b: window 2-4 sim3, full weight", [](Options& o) { Window(o, 4, 2, false, false, true); }},
+      {"b: window 2-4 se3, full weight", [](Options& o) { Window(o, 4, 2, true, false, true); }},
+      {"chain only (no constraint search)", [](Options& o) { o.max_loop_closure_candidates = 0; }},
+      {"chain at full weight (health_degraded_edge_weight 1)", [](Options& o) { o.health_degraded_edge_weight = 1; }},
+      {"window 1-4 sim3, full weight", [](Options& o) { Window(o, 4, 1, false, false, true); }},
+      {"window 2-4 sim3, full weight, no reciprocal test",
+       [](Options& o) { Window(o, 4, 2, false, false, true, false); }},
+      {"window 2-6 sim3, full weight", [](Options& o) { Window(o, 6, 2, false, false, true); }},
+      {"window 2-3 sim3, full weight", [](Options& o) { Window(o, 3, 2, false, false, true); }},
+      {"window 2-4 sim3 level 0, full weight",
+       [](Options& o) {
+         Window(o, 4, 2, false, false, true);
+         o.constraint_search_level_fine = 0;
+       }},
+  };
+  for (const auto& [name, set] : variants) {
+    if (only && std::string(name).rfind(only, 0) != 0) continue;
+    RunCad(name, [&set](StereoSlamOptions& o) { set(o.slam); });
   }
 }
 

@@ -196,6 +196,11 @@ class StereoSlam {
     std::shared_ptr<const DepthLevels> depth;  // idepth[0], var[0]: inverse depth and its variance
   };
   std::vector<KeyframeDepth> GetKeyframeDepthMaps() const;
+  // The pose graph's edges and the constraint search's log (SlamSystem), in the rectified left
+  // camera (geometry().R_left rotates the original camera into it); keyframe ids index
+  // GetKeyframeTrajectory().
+  std::vector<PoseGraphEdge> GetGraphEdges() const;
+  std::vector<ConstraintAttempt> GetConstraintAttempts() const;
   StereoTiming timing() const;
   // lsd_slam_cli's stats.json members about the run (comma-separated `"key": value` pairs, no
   // braces): mono_init, frames_tracked, keyframe scales, losses, frames_not_mapped, waits,

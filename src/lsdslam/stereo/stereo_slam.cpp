@@ -501,6 +501,11 @@ std::vector<StereoSlam::KeyframeDepth> StereoSlam::GetKeyframeDepthMaps() const 
   return out;
 }
 
+std::vector<PoseGraphEdge> StereoSlam::GetGraphEdges() const { return impl_->Sys().GetGraphEdges(); }
+std::vector<ConstraintAttempt> StereoSlam::GetConstraintAttempts() const {
+  return impl_->Sys().GetConstraintAttempts();
+}
+
 std::vector<double> StereoSlam::GetKeyframeScales() const {
   std::vector<double> s;
   for (const auto& k : impl_->Sys().GetKeyframePoses()) s.push_back(k.world_from_kf.scale());
