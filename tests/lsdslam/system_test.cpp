@@ -250,6 +250,61 @@ TEST(System, ConstraintSearchFindsEdgeWhenTheCameraReturns) {
   EXPECT_LT(worst_rot_deg, 0.5);  // stated bound
 }
 
+// Options::constraint_window: every keyframe is aligned with its 2nd and 3rd ancestor whatever
+// the closeness test says (here set so that it passes nothing); measured only, no edge is added
+// and the graph is the window-off run's.
+TEST(System, KeyframeWindowAlignsTheChainsAncestors) {
+  const Sequence& seq = Orbit(90.0, 1.5);
+  Options opt = SequentialOptions();
+  opt.do_kf_reactivation = false;
+  opt.close_candidate_dist2 = 1e-9f;
+  auto run = [&](const Options& o, std::vector<PoseGraphEdge>* edges, std::vector<ConstraintAttempt>* log) {
+    SlamSystem slam(seq.cam, o);
+    for (size_t i = 0; i < seq.images.size(); ++i)
+      slam.TrackFrame({seq.t[i], seq.images[i], {}, i == 0 ? seq.first_depth : nullptr});
+    slam.Finish();
+    *edges = slam.GetGraphEdges();
+    *log = slam.GetConstraintAttempts();
+    return slam.GetTrajectory();
+  };
+  std::vector<PoseGraphEdge> e_off, e_win, e_meas;
+  std::vector<ConstraintAttempt> l_off, l_win, l_meas;
+  const Trajectory t_off = run(opt, &e_off, &l_off);
+  Options w = opt;
+  w.constraint_window = 3;
+  run(w, &e_win, &l_win);
+  w.constraint_window_add = false;
+  const Trajectory t_meas = run(w, &e_meas, &l_meas);
+  using O = ConstraintAttempt::Outcome;
+  int loops_off = 0, window_edges = 0, window_pairs = 0, accepted = 0, measured = 0, kf_with_ancestors = 0;
+  for (const auto& e : e_off) loops_off += !e.odometry;
+  for (const auto& a : l_off) EXPECT_FALSE(a.window);
+  for (const auto& a : l_off) EXPECT_NE(a.outcome, O::kAccepted);  // nothing is close enough
+  for (const auto& a : l_win) {
+    if (!a.window) continue;
+    ++window_pairs;
+    EXPECT_GE(a.span, 2);
+    EXPECT_LE(a.span, 3);
+    EXPECT_EQ(a.to - a.from, a.span);  // no re-activation: the chain is the creation order
+    accepted += a.outcome == O::kAccepted;
+  }
+  for (const auto& e : e_win) window_edges += !e.odometry;
+  for (const auto& a : l_meas) measured += a.window && a.outcome == O::kMeasured;
+  const int kfs = static_cast<int>(e_off.size()) + 1;  // a chain: one odometry edge per keyframe after the first
+  for (int k = 2; k < kfs; ++k) kf_with_ancestors += std::min(k, 3) - 1;
+  std::printf("keyframes %d, window pairs %d (of %d), accepted %d, edges %d; measured only: %d\n", kfs, window_pairs,
+              kf_with_ancestors, accepted, window_edges, measured);
+  EXPECT_EQ(loops_off, 0);
+  EXPECT_GE(kfs, 5);
+  EXPECT_EQ(window_pairs, kf_with_ancestors);
+  EXPECT_GT(accepted, kf_with_ancestors / 2);  // a smooth orbit: most pairs pass the reciprocal test
+  EXPECT_EQ(window_edges, accepted);
+  EXPECT_GT(measured, kf_with_ancestors / 2);  // logged only
+  EXPECT_EQ(e_meas.size(), e_off.size());
+  ASSERT_EQ(t_meas.size(), t_off.size());
+  for (size_t i = 0; i < t_off.size(); ++i) EXPECT_EQ(t_meas[i].p, t_off[i].p);
+}
+
 // Tracking is lost on blank frames (camera covered) and the system relocalises against a stored
 // keyframe when the view comes back near the start; the relocalised poses are accurate.
 TEST(System, RelocalizesAfterBlankFrames) {

@@ -87,6 +87,7 @@ struct CadRun {
   std::vector<PairError> pairs;
   std::vector<KfDepth> depth;
   std::map<int, SpanStats> spans;
+  double edge_vs_truth_mm = 0, edge_vs_graph_mm = 0;  // mean over the graph's edges
 };
 
 // est (rectified left camera) -> original left camera.
@@ -114,17 +115,28 @@ void ReportGraph(const StereoSlam& slam, const Trajectory& kf, const Trajectory&
   };
   const auto edges = slam.GetGraphEdges();
   std::printf("  pose graph: %zu edges (sigma = sqrt(3 / trace of the translation information))\n", edges.size());
+  // Per edge: its error against the truth and its residual in the optimised graph (how well
+  // the edges agree with each other).
+  double vs_truth = 0, vs_graph = 0;
   for (const auto& e : edges) {
     const Eigen::Isometry3d tr = truth(e.from, e.to), es = FromRect(R, e.from_from_to);
     const Eigen::Isometry3d now =
         kf[static_cast<size_t>(e.from)].Pose().inverse() * kf[static_cast<size_t>(e.to)].Pose();
+    const double err = (es * tr.inverse()).translation().norm() * 1e3;
+    const double res = (es * now.inverse()).translation().norm() * 1e3;
+    vs_truth += err / static_cast<double>(edges.size());
+    vs_graph += res / static_cast<double>(edges.size());
     std::printf(
-        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f) of %5.1f mm | graph now %6.2f mm\n",
+        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f) of %5.1f mm | graph now %6.2f mm, "
+        "residual %5.2f mm\n",
         e.from, e.to, e.odometry ? "odometry" : "loop    ", e.degraded ? " degraded" : "         ",
-        InfoSigmaMm(e.information), (es * tr.inverse()).translation().norm() * 1e3,
-        es.translation().norm() / tr.translation().norm(), tr.translation().norm() * 1e3,
-        (now * tr.inverse()).translation().norm() * 1e3);
+        InfoSigmaMm(e.information), err, es.translation().norm() / tr.translation().norm(),
+        tr.translation().norm() * 1e3, (now * tr.inverse()).translation().norm() * 1e3, res);
   }
+  std::printf("  edges: mean error against the truth %.2f mm, residual in the optimised graph %.2f mm\n", vs_truth,
+              vs_graph);
+  run->edge_vs_truth_mm = vs_truth;
+  run->edge_vs_graph_mm = vs_graph;
   const auto log = slam.GetConstraintAttempts();
   std::printf("  constraint search: %zu pairs looked at\n", log.size());
   for (const auto& a : log) {
