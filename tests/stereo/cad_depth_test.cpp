@@ -88,6 +88,8 @@ struct CadRun {
   std::vector<KfDepth> depth;
   std::map<int, SpanStats> spans;
   double edge_vs_truth_mm = 0, edge_vs_graph_mm = 0;  // mean over the graph's edges
+  int odometry = 0, odometry_degraded = 0, loops = 0, loops_degraded = 0;
+  double odometry_sigma_mm = 0, loop_sigma_mm = 0;  // means (InfoSigmaMm)
 };
 
 // est (rectified left camera) -> original left camera.
@@ -124,6 +126,9 @@ void ReportGraph(const StereoSlam& slam, const Trajectory& kf, const Trajectory&
         kf[static_cast<size_t>(e.from)].Pose().inverse() * kf[static_cast<size_t>(e.to)].Pose();
     const double err = (es * tr.inverse()).translation().norm() * 1e3;
     const double res = (es * now.inverse()).translation().norm() * 1e3;
+    (e.odometry ? run->odometry : run->loops) += 1;
+    (e.odometry ? run->odometry_degraded : run->loops_degraded) += e.degraded;
+    (e.odometry ? run->odometry_sigma_mm : run->loop_sigma_mm) += InfoSigmaMm(e.information);
     vs_truth += err / static_cast<double>(edges.size());
     vs_graph += res / static_cast<double>(edges.size());
     std::printf(
@@ -135,6 +140,8 @@ void ReportGraph(const StereoSlam& slam, const Trajectory& kf, const Trajectory&
   }
   std::printf("  edges: mean error against the truth %.2f mm, residual in the optimised graph %.2f mm\n", vs_truth,
               vs_graph);
+  if (run->odometry > 0) run->odometry_sigma_mm /= run->odometry;
+  if (run->loops > 0) run->loop_sigma_mm /= run->loops;
   run->edge_vs_truth_mm = vs_truth;
   run->edge_vs_graph_mm = vs_graph;
   const auto log = slam.GetConstraintAttempts();
@@ -397,31 +404,69 @@ void Window(Options& o, int n, int first, bool se3, bool health, bool add, bool 
 }
 
 TEST(CadDepth, KeyframeWindowEdges) {
-  const char* only = std::getenv("CAD_WINDOW");  // a variant name's prefix, for a single run
-  const std::pair<const char*, std::function<void(Options&)>> variants[] = {
-      {"defaults", [](Options&) {}},
-      {"measured spans 1-4 sim3", [](Options& o) { Window(o, 4, 1, false, true, false); }},
-      {"measured spans 1-4 se3", [](Options& o) { Window(o, 4, 1, true, true, false); }},
-      {"a: window 2-4 sim3, health weight", [](Options& o) { Window(o, 4, 2, false, true, true); }},
-      {"a: window 2-4 se3, health weight", [](Options& o) { Window(o, 4, 2, true, true, true); }},
-      {"b: window 2-4 sim3, full weight", [](Options& o) { Window(o, 4, 2, false, false, true); }},
-      {"b: window 2-4 se3, full weight", [](Options& o) { Window(o, 4, 2, true, false, true); }},
-      {"chain only (no constraint search)", [](Options& o) { o.max_loop_closure_candidates = 0; }},
-      {"chain at full weight (health_degraded_edge_weight 1)", [](Options& o) { o.health_degraded_edge_weight = 1; }},
-      {"window 1-4 sim3, full weight", [](Options& o) { Window(o, 4, 1, false, false, true); }},
+  const char* only = std::getenv("CAD_WINDOW");  // a variant name's prefix: that one only
+  const bool sweep = std::getenv("CAD_WINDOW_SWEEP") != nullptr;
+  struct Variant {
+    const char* name;
+    std::function<void(Options&)> set;
+    bool in_sweep_only;
+  };
+  const Variant variants[] = {
+      {"defaults", [](Options&) {}, false},
+      {"measured spans 1-4 sim3", [](Options& o) { Window(o, 4, 1, false, true, false); }, false},
+      {"measured spans 1-4 se3", [](Options& o) { Window(o, 4, 1, true, true, false); }, false},
+      {"a: window 2-4 sim3, health weight", [](Options& o) { Window(o, 4, 2, false, true, true); }, false},
+      {"a: window 2-4 se3, health weight", [](Options& o) { Window(o, 4, 2, true, true, true); }, true},
+      {"b: window 2-4 sim3, full weight", [](Options& o) { Window(o, 4, 2, false, false, true); }, false},
+      {"b: window 2-4 se3, full weight", [](Options& o) { Window(o, 4, 2, true, false, true); }, true},
+      {"chain only (no constraint search)", [](Options& o) { o.max_loop_closure_candidates = 0; }, false},
+      {"chain at full weight (health_degraded_edge_weight 1)", [](Options& o) { o.health_degraded_edge_weight = 1; },
+       true},
+      {"window 1-4 sim3, full weight", [](Options& o) { Window(o, 4, 1, false, false, true); }, true},
       {"window 2-4 sim3, full weight, no reciprocal test",
-       [](Options& o) { Window(o, 4, 2, false, false, true, false); }},
-      {"window 2-6 sim3, full weight", [](Options& o) { Window(o, 6, 2, false, false, true); }},
-      {"window 2-3 sim3, full weight", [](Options& o) { Window(o, 3, 2, false, false, true); }},
+       [](Options& o) { Window(o, 4, 2, false, false, true, false); }, true},
+      {"window 2-6 sim3, full weight", [](Options& o) { Window(o, 6, 2, false, false, true); }, true},
+      {"window 2-3 sim3, full weight", [](Options& o) { Window(o, 3, 2, false, false, true); }, true},
       {"window 2-4 sim3 level 0, full weight",
        [](Options& o) {
          Window(o, 4, 2, false, false, true);
          o.constraint_search_level_fine = 0;
-       }},
+       },
+       true},
   };
-  for (const auto& [name, set] : variants) {
-    if (only && std::string(name).rfind(only, 0) != 0) continue;
-    RunCad(name, [&set](StereoSlamOptions& o) { set(o.slam); });
+  std::map<std::string, CadRun> runs;
+  for (const auto& v : variants) {
+    if (only ? std::string(v.name).rfind(only, 0) != 0 : v.in_sweep_only && !sweep) continue;
+    runs[v.name] = RunCad(v.name, [&v](StereoSlamOptions& o) { v.set(o.slam); });
+  }
+  if (only) return;
+  // The findings (docs/lsdslam.md, "Fifth pass on cad"). The defaults already have a window:
+  // the constraint search ties every keyframe to its 2nd and 3rd ancestor (closeness < 15), at
+  // full weight, while every chain edge is downweighted as degraded, so those edges carry the
+  // graph.
+  const CadRun& def = runs.at("defaults");
+  ASSERT_GE(def.keyframes, 8u);
+  const int n = static_cast<int>(def.keyframes);
+  EXPECT_EQ(def.odometry_degraded, def.odometry);
+  EXPECT_EQ(def.loops_degraded, 0);
+  EXPECT_EQ(def.spans.at(-2).accepted, n - 2);
+  EXPECT_EQ(def.spans.at(-3).accepted, n - 3);
+  EXPECT_LT(def.loop_sigma_mm, 0.5 * def.odometry_sigma_mm);
+  // The edges agree with each other far better than with the truth: a bias they share (measured
+  // 1.2 against 6.2 mm), which no further edge between the same keyframes can remove.
+  EXPECT_LT(def.edge_vs_graph_mm, 0.3 * def.edge_vs_truth_mm);
+  // (c) The error grows with the span (4.2 -> 9.6 mm from span 1 to 4); relative to the length
+  // it falls far less than 1 / span (0.093 -> 0.055).
+  const CadRun& m = runs.at("measured spans 1-4 sim3");
+  EXPECT_NEAR(m.score.ate_se3, def.score.ate_se3, 1e-9);  // measured only: the graph is the defaults'
+  EXPECT_GT(m.spans.at(4).t_mm, 1.5 * m.spans.at(1).t_mm);
+  EXPECT_GT(m.spans.at(4).rel, 0.4 * m.spans.at(1).rel);
+  // Dropping the search's edges costs a little (measured 8.0 against 7.1 mm); no window variant
+  // reaches the scene's bound (2.8 mm, scale within 1 %).
+  EXPECT_GT(runs.at("chain only (no constraint search)").score.ate_se3, def.score.ate_se3);
+  for (const auto& [name, r] : runs) {
+    EXPECT_GT(r.score.ate_se3, 2.8e-3) << name;
+    EXPECT_GT(std::abs(r.score.scale - 1), 0.01) << name;
   }
 }
 
