@@ -116,6 +116,10 @@ bool SlamSystem::Impl::TestConstraint(const KeyframePtr& a, const KeyframePtr& b
   return true;
 }
 
+namespace {
+constexpr int kLogNotCloseSpan = 8;  // GetConstraintAttempts: "not close" pairs up to this span
+}  // namespace
+
 void SlamSystem::Impl::FindConstraints(int id) {
   using O = ConstraintAttempt::Outcome;
   const auto t0 = Clock::now();
@@ -162,8 +166,10 @@ void SlamSystem::Impl::FindConstraints(int id) {
           at.window = false;
         }
       }
-      if (!connected && !at.window && at.closeness < options.close_candidate_dist2 && at.angle < fov)
-        cands.push_back({d, log.size()});
+      const bool close = at.closeness < options.close_candidate_dist2 && at.angle < fov;
+      if (!connected && !at.window && close) cands.push_back({d, log.size()});
+      // The log stays O(keyframes): pairs failing the closeness test only near the chain.
+      if (!connected && !at.window && !close && (at.span == 0 || at.span > kLogNotCloseSpan)) continue;
       log.push_back(at);
     }
   }
