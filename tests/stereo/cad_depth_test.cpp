@@ -132,11 +132,13 @@ void ReportGraph(const StereoSlam& slam, const Trajectory& kf, const Trajectory&
     vs_truth += err / static_cast<double>(edges.size());
     vs_graph += res / static_cast<double>(edges.size());
     std::printf(
-        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f) of %5.1f mm | graph now %6.2f mm, "
-        "residual %5.2f mm\n",
+        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f) of %5.1f mm, rotation %5.2f of %5.2f deg "
+        "| "
+        "graph now %6.2f mm, residual %5.2f mm\n",
         e.from, e.to, e.odometry ? "odometry" : "loop    ", e.degraded ? " degraded" : "         ",
         InfoSigmaMm(e.information), err, es.translation().norm() / tr.translation().norm(),
-        tr.translation().norm() * 1e3, (now * tr.inverse()).translation().norm() * 1e3, res);
+        tr.translation().norm() * 1e3, Eigen::AngleAxisd(es.rotation()).angle() * 180 / M_PI,
+        Eigen::AngleAxisd(tr.rotation()).angle() * 180 / M_PI, (now * tr.inverse()).translation().norm() * 1e3, res);
   }
   std::printf("  edges: mean error against the truth %.2f mm, residual in the optimised graph %.2f mm\n", vs_truth,
               vs_graph);
