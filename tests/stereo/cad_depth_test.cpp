@@ -6,6 +6,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
@@ -132,11 +133,11 @@ void ReportGraph(const StereoSlam& slam, const Trajectory& kf, const Trajectory&
     vs_truth += err / static_cast<double>(edges.size());
     vs_graph += res / static_cast<double>(edges.size());
     std::printf(
-        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f) of %5.1f mm, rotation %5.2f of %5.2f deg "
-        "| "
-        "graph now %6.2f mm, residual %5.2f mm\n",
+        "    %2d -> %2d %s%s: sigma %7.3f mm | measured %6.2f mm (ratio %.3f, direction off %4.1f deg) of %5.1f mm, "
+        "rotation %5.2f of %5.2f deg | graph now %6.2f mm, residual %5.2f mm\n",
         e.from, e.to, e.odometry ? "odometry" : "loop    ", e.degraded ? " degraded" : "         ",
         InfoSigmaMm(e.information), err, es.translation().norm() / tr.translation().norm(),
+        std::acos(std::clamp(es.translation().normalized().dot(tr.translation().normalized()), -1.0, 1.0)) * 180 / M_PI,
         tr.translation().norm() * 1e3, Eigen::AngleAxisd(es.rotation()).angle() * 180 / M_PI,
         Eigen::AngleAxisd(tr.rotation()).angle() * 180 / M_PI, (now * tr.inverse()).translation().norm() * 1e3, res);
   }
