@@ -194,9 +194,10 @@ TEST(SerdpFuse, HalfOrbitFusedAboveVisionByTheIssuesMargin) {
   };
   const std::string fused = fuse("fused", ""), vision = fuse("vision", " --no-sonar");
   const double f = JsonNumber(fused, "iou"), v = JsonNumber(vision, "iou");
-  std::printf("half orbit, whole scene: fused %.4f (P %.3f R %.3f), vision %.4f (P %.3f R %.3f), fused - vision %+.4f\n",
-              f, JsonNumber(fused, "precision"), JsonNumber(fused, "recall"), v, JsonNumber(vision, "precision"),
-              JsonNumber(vision, "recall"), f - v);
+  std::printf(
+      "half orbit, whole scene: fused %.4f (P %.3f R %.3f), vision %.4f (P %.3f R %.3f), fused - vision %+.4f\n", f,
+      JsonNumber(fused, "precision"), JsonNumber(fused, "recall"), v, JsonNumber(vision, "precision"),
+      JsonNumber(vision, "recall"), f - v);
   // Measured (eighth pass): fused 0.7762, vision 0.7226 (+0.054; noise seeds 2 and 3: +0.055,
   // +0.056). Seventh pass 0.7521 (+0.029): the lone camera hits under the floor were kept.
   EXPECT_GE(f, v + 0.05);
