@@ -117,6 +117,33 @@ struct PipelineResult {
 // Throws IoError (missing input or side file), FormatError (malformed data), InvalidArgument.
 PipelineResult RunPipeline(const std::filesystem::path& input, const PipelineOptions& options);
 
+// The sonar scale check (scale_check.h) on a finished SLAM run, what lsd_slam_cli runs after
+// it: the input's pings (the same ping loop and side-file rules as RunPipeline) against the
+// SLAM's map, each ping at the SLAM pose interpolated at its time x the camera-to-sonar
+// extrinsic. Offline work on the result, after the run also in real-time mode.
+struct SonarCheckOptions {
+  ScaleCheckOptions check;
+  AcousticOptions acoustic;   // the returns' detection: serdp_fuse's defaults
+  double max_pose_gap = 0.2;  // s; pings farther than this outside the trajectory are skipped
+  input::RosTopics topics;    // ROS recordings: the topics to read (empty = docs/ros.md defaults)
+  // Unset = the extrinsic beside the input or carried by it (PipelineOptions::extrinsic).
+  std::optional<std::filesystem::path> extrinsic;
+  std::stop_token stop;  // stop requested: the check ends at the next ping (its result so far)
+};
+
+struct SonarCheckResult {
+  std::optional<ScaleCheck> check;  // unset: not run
+  // Why it did not run although the input has pings (no extrinsic, no map points); "" when it
+  // ran or when the input has no sonar (nothing to check against).
+  std::string skipped;
+};
+
+// slam_poses: world_from_left (seconds on the input's clock), world_points: the SLAM's map in
+// that world. Throws IoError (input or given extrinsic missing), FormatError (malformed data).
+SonarCheckResult CheckScaleAgainstSonar(const std::filesystem::path& input, const Trajectory& slam_poses,
+                                        const std::vector<Eigen::Vector3f>& world_points,
+                                        const SonarCheckOptions& options = {});
+
 // x y z of every vertex of a binary little-endian or ASCII PLY (other properties skipped).
 std::vector<Eigen::Vector3d> ReadPlyVertices(const std::filesystem::path& path);
 

@@ -104,6 +104,18 @@ input::InputOptions PingsOnly(const input::RosTopics& topics) {
   return o;
 }
 
+// The camera-to-sonar extrinsic: the file given, else the one beside the input or what it
+// carries; nullopt when there is none.
+std::optional<SonarExtrinsic> FindExtrinsic(const input::Input& probe, const std::optional<fs::path>& file) {
+  if (file) return ReadSonarExtrinsic(*file);
+  return probe.Extrinsic();
+}
+
+std::string NoExtrinsic(const input::Input& probe) {
+  const std::string carried = probe.kind() == "mcap" || probe.kind() == "bag" ? " and no tf_static to the sonar" : "";
+  return "no camera-to-sonar extrinsic: " + probe.files().extrinsic.string() + carried;
+}
+
 Inputs Resolve(const fs::path& path, const PipelineOptions& o) {
   Inputs in;
   in.path = path;
@@ -120,15 +132,10 @@ Inputs Resolve(const fs::path& path, const PipelineOptions& o) {
     in.wall_epoch_ns = probe->WallEpochNs().value_or(0);
     in.groundtruth = probe->files().groundtruth;
     if (in.kind == "sim") in.scene_ply = probe->files().root / "scene.ply";
-    if (o.extrinsic) {
-      in.extrinsic = ReadSonarExtrinsic(*o.extrinsic);
-    } else if (auto e = probe->Extrinsic()) {
+    if (auto e = FindExtrinsic(*probe, o.extrinsic))
       in.extrinsic = *e;
-    } else {
-      const std::string carried = in.kind == "mcap" || in.kind == "bag" ? " and no tf_static to the sonar" : "";
-      throw IoError("no camera-to-sonar extrinsic: " + probe->files().extrinsic.string() + carried +
-                    " (give --extrinsic)");
-    }
+    else
+      throw IoError(NoExtrinsic(*probe) + " (give --extrinsic)");
   }
   if (o.calibration) in.calibration = *o.calibration;
   if (o.scene) {
@@ -163,24 +170,37 @@ bool Stopped(const PipelineOptions& o, PipelineStats* stats, const char* stage) 
   return true;
 }
 
-void ForEachPing(const Inputs& in, const PipelineOptions& o, const char* stage, PipelineStats* stats,
-                 const std::function<void(double, const oculus::PingView&)>& fn) {
-  const auto pings = input::Open(in.path, PingsOnly(in.topics));
+// Calls fn(t_seconds, ping) for every parsable ping of the input, in time order, until stop()
+// or fn returns false; counts the pings read and the unparsable ones (warned).
+void ForEachPingOf(const fs::path& path, const input::RosTopics& topics, const std::function<bool()>& stop,
+                   int64_t* pings_read, int64_t* unparsable,
+                   const std::function<bool(double, const oculus::PingView&)>& fn) {
+  const auto pings = input::Open(path, PingsOnly(topics));
   while (auto s = pings->Next()) {
-    if (Stopped(o, stats, stage)) break;
+    if (stop()) break;
     const auto* p = std::get_if<input::Ping>(&*s);
     if (!p) continue;
-    ++stats->pings;
+    ++*pings_read;
     std::string err;
     const auto view = p->View(&err);
     if (!view) {
-      ++stats->pings_unparsable;
-      spdlog::warn("{}: ping {} not parsable: {}", in.path.string(), p->index, err);
+      ++*unparsable;
+      spdlog::warn("{}: ping {} not parsable: {}", path.string(), p->index, err);
       continue;
     }
-    fn(static_cast<double>(p->t.ns) * 1e-9, *view);
+    if (!fn(static_cast<double>(p->t.ns) * 1e-9, *view)) break;
   }
-  stats->pings_unparsable += pings->corrupt_pings();
+  *unparsable += pings->corrupt_pings();
+}
+
+void ForEachPing(const Inputs& in, const PipelineOptions& o, const char* stage, PipelineStats* stats,
+                 const std::function<void(double, const oculus::PingView&)>& fn) {
+  ForEachPingOf(
+      in.path, in.topics, [&] { return Stopped(o, stats, stage); }, &stats->pings, &stats->pings_unparsable,
+      [&](double t, const oculus::PingView& ping) {
+        fn(t, ping);
+        return true;
+      });
 }
 
 Eigen::Isometry3d LeftFromSonar(const SonarExtrinsic& e) {
@@ -208,6 +228,18 @@ void AnchorToGroundTruth(const Trajectory& gt, Trajectory* traj, PipelineStats* 
   }
   stats->aligned_to_groundtruth = true;
   if (n) stats->slam_ate_m = std::sqrt(se / n);
+}
+
+// One ping into the scale check, at the SLAM pose interpolated at its time (none: skipped).
+void AddScaleCheckPing(SonarScaleCheck& check, const Trajectory& slam_poses, const Eigen::Isometry3d& left_from_sonar,
+                       double t, const oculus::SonarImage& img, const AcousticOptions& acoustic, double max_pose_gap) {
+  if (const auto slam_pose = InterpolatePose(slam_poses, t, max_pose_gap))
+    check.AddPing(*slam_pose * left_from_sonar, img, DetectReturns(img, acoustic));
+}
+
+void LogScaleCheck(const ScaleCheck& c) {
+  spdlog::info("scale check: sonar / map range {:.4f} (quartiles {:.4f} {:.4f}) over {} beam groups in {} pings",
+               c.ratio_median, c.ratio_q25, c.ratio_q75, c.groups, c.pings);
 }
 
 }  // namespace
@@ -466,10 +498,8 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
       acoustic.Integrate(img, *pose * left_from_sonar);
       ++s.pings_fused;
       if (!last) return;
-      if (scale_check) {
-        if (const auto slam_pose = InterpolatePose(slam_traj, t, options.max_pose_gap))
-          scale_check->AddPing(*slam_pose * left_from_sonar, img, DetectReturns(img, options.acoustic));
-      }
+      if (scale_check)
+        AddScaleCheckPing(*scale_check, slam_traj, left_from_sonar, t, img, options.acoustic, options.max_pose_gap);
       Progress(options, "sonar", s.pings, -1);
     });
   };
@@ -491,9 +521,7 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
   if (options.sonar && !st.interrupted) sonar_pass(st, true);
   if (scale_check) {
     st.scale_check = scale_check->Result();
-    spdlog::info("scale check: sonar / map range {:.4f} (quartiles {:.4f} {:.4f}) over {} beam groups in {} pings",
-                 st.scale_check->ratio_median, st.scale_check->ratio_q25, st.scale_check->ratio_q75,
-                 st.scale_check->groups, st.scale_check->pings);
+    LogScaleCheck(*st.scale_check);
     if (!st.scale_check->Warning().empty()) spdlog::warn("{}", st.scale_check->Warning());
   }
   st.seconds_sonar = Seconds(t0);
@@ -501,6 +529,46 @@ PipelineResult RunPipeline(const fs::path& input, const PipelineOptions& options
                st.pings_without_pose, st.pings_unparsable, st.seconds_sonar);
 
   return res;
+}
+
+SonarCheckResult CheckScaleAgainstSonar(const fs::path& input, const Trajectory& slam_poses,
+                                        const std::vector<Eigen::Vector3f>& world_points,
+                                        const SonarCheckOptions& options) {
+  options.check.Validate();
+  options.acoustic.Validate();
+  SERDP_CHECK_ARG(std::isfinite(options.max_pose_gap) && options.max_pose_gap >= 0, "max_pose_gap must be >= 0");
+  if (options.extrinsic && !fs::exists(*options.extrinsic))
+    throw IoError("sonar extrinsic not found: " + options.extrinsic->string());
+  SonarCheckResult r;
+  std::optional<SonarExtrinsic> extrinsic;
+  {
+    const auto probe = input::Open(input, PingsOnly(options.topics));
+    if (!probe->has_pings()) return r;  // no sonar: nothing to check against
+    extrinsic = FindExtrinsic(*probe, options.extrinsic);
+    if (!extrinsic) r.skipped = NoExtrinsic(*probe);
+  }
+  if (extrinsic && (slam_poses.size() < 2 || world_points.empty()))
+    r.skipped = "the SLAM gave " + std::to_string(slam_poses.size()) + " poses and " +
+                std::to_string(world_points.size()) + " map points";
+  if (!r.skipped.empty()) return r;
+  const auto t0 = std::chrono::steady_clock::now();
+  Trajectory poses = slam_poses;  // InterpolatePose wants them in time order
+  std::sort(poses.begin(), poses.end(), [](const StampedPose& a, const StampedPose& b) { return a.t < b.t; });
+  const Eigen::Isometry3d left_from_sonar = LeftFromSonar(*extrinsic);
+  SonarScaleCheck check(world_points, options.check);
+  const double t_end = poses.back().t + options.max_pose_gap;
+  int64_t read = 0, unparsable = 0;
+  ForEachPingOf(
+      input, options.topics, [&] { return options.stop.stop_requested(); }, &read, &unparsable,
+      [&](double t, const oculus::PingView& ping) {
+        if (t > t_end) return false;  // time order: no later ping has a pose
+        AddScaleCheckPing(check, poses, left_from_sonar, t, ToPolarImage(ping), options.acoustic, options.max_pose_gap);
+        return true;
+      });
+  r.check = check.Result();
+  LogScaleCheck(*r.check);
+  spdlog::debug("scale check: {} pings read ({} unparsable) in {:.2f} s", read, unparsable, Seconds(t0));
+  return r;
 }
 
 }  // namespace serdp::fusion

@@ -7,7 +7,10 @@ if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
 endif()
 if(TARGET serdp::sim AND TARGET serdp::lsdslam_stereo)
   # Issue 16: the sonar-vs-map scale check (no ground truth) on a sim data set.
-  serdp_add_test(NAME fusion/scale_check SRCS scale_check_test.cpp LIBS serdp::fusion serdp::sim serdp_test_sim TIMEOUT 300)
+  serdp_add_test(NAME fusion/scale_check SRCS scale_check_test.cpp LIBS serdp::fusion serdp::sim serdp_test_sim TIMEOUT 600)
+  if(TARGET lsd_slam_cli)
+    add_dependencies(test_fusion_scale_check lsd_slam_cli)  # the check in lsd_slam_cli
+  endif()
 endif()
 if(TARGET serdp::sim)
   # Issue 20, fourth pass: the sonar returns the fusion integrates land on the true surfaces.

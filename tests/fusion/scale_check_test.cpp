@@ -3,6 +3,8 @@
 // the calibration (docs/fusion.md, "Scale check").
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include "core/camera.h"
 #include "core/error.h"
 #include "fusion/pipeline.h"
@@ -73,6 +75,84 @@ TEST(ScaleCheck, CatchesWrongFocalLength) {
   EXPECT_FALSE(c.ok);
   EXPECT_LT(c.ratio_median, 0.97);
   EXPECT_GT(c.ratio_median, 0.90);
+}
+
+// lsd_slam_cli runs the same check after its SLAM when the input has a sonar: stats.json
+// "scale_check" (ScaleCheck::Json) and a warning line on stderr when it is off.
+struct CliRun {
+  int status = -1;
+  std::string output, stats, check;  // stderr + stdout, stats.json, its "scale_check" object ("" = none)
+};
+
+CliRun RunCli(const std::string& name, const fs::path& input, const std::string& args) {
+  const fs::path out = test::TempDir(name) / "out";
+  const std::string cmd = (test::ToolDir() / "lsd_slam_cli").string() + " " + input.string() + " --sequential -q -o " +
+                          out.string() + " " + args + " 2>&1";
+  CliRun r;
+  r.status = test::RunCommand(cmd, &r.output);
+  r.stats = test::ReadAll(out / "stats.json");
+  const size_t at = r.stats.find("\"scale_check\": {");
+  if (at != std::string::npos) r.check = r.stats.substr(at, r.stats.find('}', at) - at + 1);
+  std::printf("%s: %s\n", name.c_str(), r.check.c_str());
+  return r;
+}
+
+TEST(ScaleCheck, LsdSlamCliRightCalibrationPasses) {
+  const CliRun r = RunCli("cli_right", Dataset() / "mav0", "");
+  ASSERT_EQ(r.status, 0) << r.output;
+  ASSERT_FALSE(r.check.empty()) << r.stats;
+  // Measured: see docs/fusion.md "Scale check" (lsd_slam_cli's own map).
+  EXPECT_NE(r.check.find("\"valid\": true"), std::string::npos) << r.check;
+  EXPECT_NE(r.check.find("\"ok\": true"), std::string::npos) << r.check;
+  EXPECT_GT(test::JsonNumber(r.check, "groups"), 1000);
+  EXPECT_GT(test::JsonNumber(r.check, "pings"), 50);
+  EXPECT_NEAR(test::JsonNumber(r.check, "ratio_median"), 1.0, 0.02);
+  EXPECT_EQ(r.output.find("scale check"), std::string::npos) << r.output;
+}
+
+TEST(ScaleCheck, LsdSlamCliWarnsOnWrongBaseline) {
+  const fs::path calib = Distorted("cli_baseline", 1.10, 1.0);
+  const CliRun r = RunCli("cli_baseline_run", Dataset() / "mav0", "--calib " + calib.string());
+  ASSERT_EQ(r.status, 0) << r.output;  // a warning, not a failure: the outputs are written
+  ASSERT_FALSE(r.check.empty()) << r.stats;
+  EXPECT_NE(r.check.find("\"valid\": true"), std::string::npos) << r.check;
+  EXPECT_NE(r.check.find("\"ok\": false"), std::string::npos) << r.check;
+  EXPECT_NEAR(test::JsonNumber(r.check, "ratio_median"), 1 / 1.10, 0.02);
+  EXPECT_NE(r.output.find("lsd_slam_cli: warning: scale check: the sonar's ranges are 0."), std::string::npos)
+      << r.output;
+  EXPECT_NE(r.output.find("too large"), std::string::npos) << r.output;
+  // --no-sonar-check: no check, no member, no warning.
+  const CliRun off =
+      RunCli("cli_baseline_off", Dataset() / "mav0", "--max-frames 10 --no-sonar-check --calib " + calib.string());
+  ASSERT_EQ(off.status, 0) << off.output;
+  EXPECT_FALSE(off.stats.empty());
+  EXPECT_EQ(off.stats.find("\"scale_check\""), std::string::npos) << off.stats;
+  EXPECT_EQ(off.output.find("scale check"), std::string::npos) << off.output;
+}
+
+// The cameras of the same data set without its sonar (mav0 and the calibration only).
+TEST(ScaleCheck, LsdSlamCliWithoutSonarHasNoCheck) {
+  const fs::path dir = test::TempDir("no_sonar_data");
+  fs::copy(Dataset() / "mav0", dir / "mav0", fs::copy_options::recursive);
+  fs::copy_file(Dataset() / "calibration.yaml", dir / "calibration.yaml");
+  const CliRun r = RunCli("cli_no_sonar", dir, "--max-frames 20");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_FALSE(r.stats.empty());
+  EXPECT_EQ(r.stats.find("\"scale_check\""), std::string::npos) << r.stats;
+  EXPECT_EQ(r.output.find("scale check"), std::string::npos) << r.output;
+  // The sonar without its extrinsic: the run succeeds, the check says why it did not run.
+  const fs::path dir2 = test::TempDir("no_extrinsic_data");
+  fs::copy(Dataset(), dir2, fs::copy_options::recursive);
+  fs::remove(dir2 / "sonar_extrinsic.yaml");
+  const CliRun r2 = RunCli("cli_no_extrinsic", dir2 / "mav0", "--max-frames 10");
+  ASSERT_EQ(r2.status, 0) << r2.output;
+  EXPECT_EQ(r2.stats.find("\"scale_check\""), std::string::npos) << r2.stats;
+  EXPECT_NE(r2.output.find("lsd_slam_cli: warning: scale check skipped: no camera-to-sonar extrinsic"),
+            std::string::npos)
+      << r2.output;
+  // A --sonar-extrinsic that does not exist is refused before the run (66, input missing).
+  const CliRun r3 = RunCli("cli_bad_extrinsic", Dataset() / "mav0", "--sonar-extrinsic /nonexistent.yaml");
+  EXPECT_EQ(r3.status, 66) << r3.output;
 }
 
 TEST(ScaleCheck, NoVerdictWithoutEvidence) {

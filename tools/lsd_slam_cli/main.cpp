@@ -26,6 +26,7 @@
 #include "core/trajectory.h"
 #include "core/yaml.h"
 #include "eval/report.h"
+#include "fusion/pipeline.h"
 #include "input/stereo_feed.h"
 #include "lsdslam/options.h"
 #include "lsdslam/point_cloud.h"
@@ -41,9 +42,11 @@ using namespace serdp::lsdslam::stereo;
 using Clock = std::chrono::steady_clock;
 
 struct Args {
-  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token, depth_matcher = "dense";
+  std::string input, calib, out = "lsd_slam_out", gt, config, left, right, mcap, ui, ui_token, depth_matcher = "dense",
+                            sonar_extrinsic;
   input::RosTopics topics;
-  bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false;
+  bool mono = false, mono_stereo_init = false, realtime = false, quiet = false, sequential = false, force = false,
+       no_sonar_check = false;
   int verbosity = 0, max_frames = 0, stereo_every = 1, max_disp = 0, init_frames = 150, tracking_max_width = 0;
   std::string mono_init = "two-view";
   double fps = 30, sigma_d = 0.5, illumination_sigma = 4.0, min_depth = 0.25;
@@ -101,6 +104,8 @@ int Run(int argc, char** argv) {
                  "tracking image = image / blur(sigma px per 320 px width) against head-light shading; 0 = off")
       ->capture_default_str();
   app.add_flag("--sequential", a.sequential, "deterministic single-thread mode (not with --realtime)");
+  app.add_flag("--no-sonar-check", a.no_sonar_check, "skip the scale check against the input's sonar (docs/stereo.md)");
+  app.add_option("--sonar-extrinsic", a.sonar_extrinsic, "camera-to-sonar extrinsic (default: beside / in the input)");
   tools::AddTopicFlags(app, a.topics);
   app.add_option("--export-mcap", a.mcap, "also write /slam/pose, /slam/path, /slam/cloud as MCAP (docs/ros.md)");
   auto* ui = app.add_option("--ui", a.ui, "[ADDR:]PORT: the live 3D view in a browser (docs/station.md)");
@@ -119,6 +124,8 @@ int Run(int argc, char** argv) {
   if (a.fps <= 0 || a.sigma_d <= 0 || a.illumination_sigma < 0)
     throw InvalidArgument("--fps and --sigma-d must be > 0, --illumination-sigma >= 0");
   if (!a.gt.empty() && !fs::is_regular_file(a.gt)) throw serdp::NoInputError("ground truth not found: " + a.gt);
+  if (!a.sonar_extrinsic.empty() && !fs::is_regular_file(a.sonar_extrinsic))
+    throw serdp::NoInputError("sonar extrinsic not found: " + a.sonar_extrinsic);
 
   // --- input and calibration
   std::unique_ptr<input::StereoSource> source =
@@ -133,7 +140,8 @@ int Run(int argc, char** argv) {
   }
 
   // After the inputs opened (a missing one is reported as such), before any work.
-  CheckOutput(a.out, OutputKind::kFolder, a.force, {a.input, a.left, a.right, a.calib, a.gt, a.config});
+  CheckOutput(a.out, OutputKind::kFolder, a.force,
+              {a.input, a.left, a.right, a.calib, a.gt, a.config, a.sonar_extrinsic});
   StereoSlamOptions so;
   if (!a.config.empty()) {
     if (!fs::exists(a.config)) throw serdp::NoInputError("config not found: " + a.config);
@@ -225,6 +233,22 @@ int Run(int argc, char** argv) {
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
   const lsdslam::stereo::DisparityStats disp = slam.disparity_stats();
   if (!a.mono && !disp.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", disp.Warning().c_str());
+  // The map's scale against the sonar's time of flight (docs/fusion.md "Scale check"), after the run in every mode;
+  // not in mono mode without --mono-stereo-init (its scale is arbitrary) nor after a stop.
+  fusion::SonarCheckResult sonar;
+  if (!a.no_sonar_check && !folders && !interrupted && (!a.mono || a.mono_stereo_init)) {
+    fusion::SonarCheckOptions sco;
+    sco.topics = a.topics;
+    sco.stop = signals.token();
+    if (!a.sonar_extrinsic.empty()) sco.extrinsic = a.sonar_extrinsic;
+    std::vector<Eigen::Vector3f> map;
+    for (const auto& p : cloud) map.emplace_back(p.x, p.y, p.z);
+    sonar = fusion::CheckScaleAgainstSonar(a.input, traj, map, sco);
+    const std::string w = !sonar.skipped.empty() ? "scale check skipped: " + sonar.skipped
+                          : sonar.check          ? sonar.check->Warning()
+                                                 : "";
+    if (!w.empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", w.c_str());
+  }
   const double duration = n.duration();
   const auto& g = slam.geometry();
   std::ostringstream js;
@@ -244,6 +268,7 @@ int Run(int argc, char** argv) {
      << ",\n  \"wall_s\": " << JsonNumber(wall_s) << ",\n  \"sequence_s\": " << JsonNumber(duration)
      << ",\n  \"fps\": " << JsonNumber(processed / std::max(wall_s, 1e-9))
      << ",\n  \"realtime_factor\": " << JsonNumber(duration / std::max(wall_s, 1e-9));
+  if (sonar.check) js << ",\n  \"scale_check\": " << sonar.check->Json();
   std::string summary;
   if (!a.gt.empty()) {  // an estimate that cannot be evaluated (lost tracking) still writes its stats
     const eval::TrajectoryReport rep = eval::EvaluateTrajectory(a.gt, traj);
