@@ -202,7 +202,7 @@ int Run(int argc, char** argv) {
     sp = {n.read, total, n.taken, n.skipped, f->timestamp - n.first_t};
     if (view) view->Update(slam, sp);
   }
-  const bool interrupted = signals.interrupted();
+  bool interrupted = signals.interrupted();
   feed.Stop();  // the source's counts below
   slam.Finish();
   if (view) view->Finish(slam, {n.read, total, n.taken, n.skipped, sp.t});
@@ -244,6 +244,7 @@ int Run(int argc, char** argv) {
     std::vector<Eigen::Vector3f> map;
     for (const auto& p : cloud) map.emplace_back(p.x, p.y, p.z);
     sonar = fusion::CheckScaleAgainstSonar(a.input, traj, map, sco);
+    if ((interrupted = signals.interrupted())) sonar = {};  // stopped during the check: no verdict
     const std::string w = !sonar.skipped.empty() ? "scale check skipped: " + sonar.skipped
                           : sonar.check          ? sonar.check->Warning()
                                                  : "";
