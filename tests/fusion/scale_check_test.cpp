@@ -150,6 +150,13 @@ TEST(ScaleCheck, LsdSlamCliWithoutSonarHasNoCheck) {
   EXPECT_NE(r2.output.find("lsd_slam_cli: warning: scale check skipped: no camera-to-sonar extrinsic"),
             std::string::npos)
       << r2.output;
+  // A malformed extrinsic: the SLAM's outputs are written, the check says why it did not run.
+  std::ofstream(dir2 / "sonar_extrinsic.yaml") << "%YAML:1.0\nR: [1, 2\n";
+  const CliRun r4 = RunCli("cli_malformed_extrinsic", dir2 / "mav0", "--max-frames 10");
+  ASSERT_EQ(r4.status, 0) << r4.output;
+  EXPECT_NE(r4.stats.find("\"frames_processed\": 10"), std::string::npos) << r4.stats;
+  EXPECT_EQ(r4.stats.find("\"scale_check\""), std::string::npos) << r4.stats;
+  EXPECT_NE(r4.output.find("lsd_slam_cli: warning: scale check skipped: "), std::string::npos) << r4.output;
   // A --sonar-extrinsic that does not exist is refused before the run (66, input missing).
   const CliRun r3 = RunCli("cli_bad_extrinsic", Dataset() / "mav0", "--sonar-extrinsic /nonexistent.yaml");
   EXPECT_EQ(r3.status, 66) << r3.output;

@@ -233,8 +233,7 @@ int Run(int argc, char** argv) {
   if (!health.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", health.Warning().c_str());
   const lsdslam::stereo::DisparityStats disp = slam.disparity_stats();
   if (!a.mono && !disp.Warning().empty()) std::fprintf(stderr, "lsd_slam_cli: warning: %s\n", disp.Warning().c_str());
-  // The map's scale against the sonar's time of flight (docs/fusion.md "Scale check"), after the run in every mode;
-  // not in mono mode without --mono-stereo-init (its scale is arbitrary) nor after a stop.
+  // The map's scale against the sonar's time of flight (docs/fusion.md "Scale check"); not for an arbitrary-scale mono.
   fusion::SonarCheckResult sonar;
   if (!a.no_sonar_check && !folders && !interrupted && (!a.mono || a.mono_stereo_init)) {
     fusion::SonarCheckOptions sco;
@@ -243,7 +242,11 @@ int Run(int argc, char** argv) {
     if (!a.sonar_extrinsic.empty()) sco.extrinsic = a.sonar_extrinsic;
     std::vector<Eigen::Vector3f> map;
     for (const auto& p : cloud) map.emplace_back(p.x, p.y, p.z);
-    sonar = fusion::CheckScaleAgainstSonar(a.input, traj, map, sco);
+    try {  // a bad sonar costs the check, not the SLAM's results (stats.json below)
+      sonar = fusion::CheckScaleAgainstSonar(a.input, traj, map, sco);
+    } catch (const serdp::Error& e) {
+      sonar.skipped = e.what();
+    }
     if ((interrupted = signals.interrupted())) sonar = {};  // stopped during the check: no verdict
     const std::string w = !sonar.skipped.empty() ? "scale check skipped: " + sonar.skipped
                           : sonar.check          ? sonar.check->Warning()
