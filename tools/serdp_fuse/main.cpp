@@ -224,28 +224,22 @@ int Run(int argc, char** argv) {
   app.add_flag("--no-sonar-echo-plane", fa.no_echo_plane,
                "spread every return evenly along its elevation arc (default: a beam's first run of returns is read "
                "as one plane across the aperture; docs/fusion.md)");
-  app.add_option("--sonar-decides-below-occluded-share", fa.occluded_share,
-                 "the sonar decides where fewer than this share of the depth maps saw a voxel occluded (0 = off)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  app.add_option("--behind-sonar-shadow-share", fa.behind_share,
-                 "drop camera hits behind the cameras' own surfaces that the sonar hears from behind a nearer surface "
-                 "in at least this share of its pings (0 = off)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  app.add_option("--behind-hit-max-share", fa.behind_hit_share,
-                 "... and that at most this share of the depth maps seeing them put a surface in")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  app.add_option("--behind-min-occluded-share", fa.behind_occluded_share,
-                 "... and that at least this share of the occlusion-marking depth maps saw behind a surface")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
-  app.add_option("--behind-lone-shadow-share", fa.behind_lone_share,
-                 "drop camera hits a single depth map made, behind the cameras' surfaces in fewer maps, that the sonar "
-                 "hears from behind in at least this share of its pings (0 = off)")
-      ->check(CLI::Range(0.0, 1.0))
-      ->capture_default_str();
+  // Shares in [0, 1] (0 = off), docs/fusion.md "serdp_fuse".
+  auto share = [&](const char* name, float& v, const std::string& help) {
+    app.add_option(name, v, help)->check(CLI::Range(0.0, 1.0))->capture_default_str();
+  };
+  share("--sonar-decides-below-occluded-share", fa.occluded_share,
+        "the sonar decides where fewer than this share of the depth maps saw a voxel occluded (0 = off)");
+  share("--behind-sonar-shadow-share", fa.behind_share,
+        "drop camera hits behind the cameras' own surfaces that the sonar hears from behind a nearer surface "
+        "in at least this share of its pings (0 = off)");
+  share("--behind-hit-max-share", fa.behind_hit_share,
+        "... and that at most this share of the depth maps seeing them put a surface in");
+  share("--behind-min-occluded-share", fa.behind_occluded_share,
+        "... and that at least this share of the occlusion-marking depth maps saw behind a surface");
+  share("--behind-lone-shadow-share", fa.behind_lone_share,
+        "drop camera hits a single depth map made, behind the cameras' surfaces in fewer maps, that the sonar "
+        "hears from behind in at least this share of its pings (0 = off)");
   app.add_flag("--voxels", fa.voxels_csv, "also write DIR/voxels.csv (per-voxel evidence, for diagnostics)");
   tools::AddTopicFlags(app, fa.topics);
   app.add_option(
