@@ -15,6 +15,14 @@ struct Options {
   // --- Frame / pixel selection
   float min_use_grad = 5.f;          // min 3x3-max gradient magnitude for a depth hypothesis
   float camera_pixel_noise2 = 16.f;  // sigma_I^2 (intensity units^2)
+  // > 0: the gradient thresholds (min_use_grad, min_epl_grad_squared) are given for an image
+  // this many pixels wide; a depth map of a W px wide image uses min_use_grad x ref / W and
+  // min_epl_grad_squared x (ref / W)^2 (ScaledToWidth). An edge blurred in proportion to the
+  // width (the stereo tracking blur) has a gradient per pixel that falls as 1 / W: with fixed
+  // thresholds fewer of its pixels got a depth, and at 960x720 and 1280x960 the depth-pixel share
+  // fell under min_good_per_all and tracking was lost on the cad scene (docs/lsdslam.md, "Sixth
+  // pass on cad"). 0 = as given at any width (upstream). The stereo defaults use 320.
+  int gradient_reference_width = 0;
 
   // --- Tracking (SE(3) direct alignment)
   int tracking_coarsest_level = 3;  // upstream zeroes the iterations of level 4
@@ -171,5 +179,9 @@ struct Options {
 // default; unknown keys are rejected (FormatError) so typos do not pass silently.
 Options LoadOptions(const std::filesystem::path& path);
 void SaveOptions(const std::filesystem::path& path, const Options& options);
+
+// The options a depth map of a `width` px wide image works with: the gradient thresholds scaled
+// by gradient_reference_width / width (see there); unchanged when gradient_reference_width is 0.
+Options ScaledToWidth(const Options& options, int width);
 
 }  // namespace serdp::lsdslam

@@ -28,7 +28,7 @@ void ForRows(bool parallel, int y0, int y1, F&& f) {
 
 DepthMap::DepthMap(const PinholeCamera& camera, const Options& options)
     : camera_(camera),
-      opt_(options),
+      opt_(ScaledToWidth(options, camera.width)),
       width_(camera.width),
       height_(camera.height),
       hyp_(static_cast<size_t>(camera.width) * camera.height),

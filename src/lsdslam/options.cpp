@@ -14,7 +14,7 @@ namespace serdp::lsdslam {
 // clang-format reflows this list differently on every run.
 // clang-format off
 #define LSDSLAM_OPTION_FIELDS(X) \
-  X(min_use_grad) X(camera_pixel_noise2) X(tracking_coarsest_level) X(tracking_finest_level) \
+  X(min_use_grad) X(camera_pixel_noise2) X(gradient_reference_width) X(tracking_coarsest_level) X(tracking_finest_level) \
   X(convergence_eps) X(step_size_min) X(lambda_initial) X(lambda_success_fac) X(lambda_fail_fac) \
   X(huber_d) X(max_diff_constant) X(max_diff_grad_mult) X(min_good_per_all) \
   X(min_good_per_good_bad) X(min_abs_good_per_all) X(use_affine_lighting) X(use_motion_model) \
@@ -75,6 +75,7 @@ void Options::Validate() const {
   auto check = [](bool ok, const char* what) { SERDP_CHECK_ARG(ok, "lsdslam options: ", what); };
   check(min_use_grad >= 0, "min_use_grad must be >= 0");
   check(camera_pixel_noise2 > 0, "camera_pixel_noise2 must be > 0");
+  check(gradient_reference_width >= 0, "gradient_reference_width must be >= 0");
   check(tracking_occluded_margin >= 0 && std::isfinite(tracking_occluded_margin),
         "tracking_occluded_margin must be >= 0");
   check(tracking_right_baseline >= 0 && std::isfinite(tracking_right_baseline), "tracking_right_baseline must be >= 0");
@@ -135,6 +136,16 @@ void Options::Validate() const {
         "relocalization_max_jump_keyframes and relocalization_far_residual_factor must be > 0");
   check(cloud_min_near_support >= 0 && cloud_min_near_support <= 8, "cloud_min_near_support must be in [0, 8]");
   check(cloud_cut_first_n_kf >= 0 && cloud_voxel_size >= 0, "cloud settings must be >= 0");
+}
+
+Options ScaledToWidth(const Options& options, int width) {
+  Options o = options;
+  if (options.gradient_reference_width > 0 && width > 0) {
+    const float k = static_cast<float>(options.gradient_reference_width) / static_cast<float>(width);
+    o.min_use_grad = options.min_use_grad * k;
+    o.min_epl_grad_squared = options.min_epl_grad_squared * k * k;
+  }
+  return o;
 }
 
 Options LoadOptions(const std::filesystem::path& path) {

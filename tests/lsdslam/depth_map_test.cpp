@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <opencv2/imgproc.hpp>
+
 #include <cmath>
 
 #include "sim_sequence.h"
@@ -53,6 +55,61 @@ DepthErrors Compare(const DepthMap& dm, const ImageF& gt) {
     out.median_rel_converged = rel_conv[rel_conv.size() / 2];
   }
   return out;
+}
+
+// The same flat-shaded view (two boxes and a disc on a uniform floor, contrast 20-60 grey levels, sensor
+// noise 2 grey levels) at width W, blurred by 1 px per 320 px of width as the stereo tracking
+// blur does: the share of pixels that get a depth hypothesis.
+double HypothesisShare(int w, const Options& o) {
+  const int h = w * 3 / 4;
+  const double s = w / 320.0;
+  cv::Mat img(h, w, CV_32FC1, cv::Scalar(60));
+  cv::rectangle(img,
+                cv::Rect(cv::Point(static_cast<int>(40 * s), static_cast<int>(50 * s)),
+                         cv::Point(static_cast<int>(120 * s), static_cast<int>(150 * s))),
+                cv::Scalar(120), cv::FILLED);
+  cv::rectangle(img,
+                cv::Rect(cv::Point(static_cast<int>(150 * s), static_cast<int>(90 * s)),
+                         cv::Point(static_cast<int>(230 * s), static_cast<int>(200 * s))),
+                cv::Scalar(80), cv::FILLED);
+  cv::circle(img, cv::Point(static_cast<int>(270 * s), static_cast<int>(70 * s)), static_cast<int>(30 * s),
+             cv::Scalar(100), cv::FILLED);
+  cv::Mat noise(h, w, CV_32FC1);
+  cv::setRNGSeed(7);
+  cv::randn(noise, 0, 2);
+  img += noise;
+  cv::GaussianBlur(img, img, cv::Size(), s);
+  const PinholeCamera cam{w, h, 272 * s, 272 * s, w / 2.0 - 0.5, h / 2.0 - 0.5};
+  auto f = std::make_shared<Frame>(0, 0.0, cam, img);
+  DepthMap dm(cam, o);
+  dm.InitializeRandom(f);
+  return static_cast<double>(dm.NumValid()) / (static_cast<double>(w) * h);
+}
+
+// Issue 16 item 3 (docs/lsdslam.md, "Sixth pass on cad"): with gradient_reference_width the
+// depth map's gradient thresholds follow the width, so a view blurred with the width gives
+// about the same share of depth pixels at any resolution; fixed thresholds lose most of them at
+// 1280x960 (the cad scene then fell under min_good_per_all and lost tracking).
+TEST(DepthMap, GradientThresholdsFollowTheWidth) {
+  Options fixed;
+  Options scaled;
+  scaled.gradient_reference_width = 320;
+  EXPECT_EQ(ScaledToWidth(scaled, 320).min_use_grad, scaled.min_use_grad);
+  EXPECT_FLOAT_EQ(ScaledToWidth(scaled, 1280).min_use_grad, scaled.min_use_grad / 4);
+  EXPECT_FLOAT_EQ(ScaledToWidth(scaled, 1280).min_epl_grad_squared, scaled.min_epl_grad_squared / 16);
+  EXPECT_EQ(ScaledToWidth(fixed, 1280).min_use_grad, fixed.min_use_grad);
+  const double at320 = HypothesisShare(320, scaled);
+  EXPECT_EQ(at320, HypothesisShare(320, fixed));  // nothing changes at the reference width
+  for (int w : {640, 960, 1280}) {
+    const double a = HypothesisShare(w, scaled), b = HypothesisShare(w, fixed);
+    std::printf("width %d: depth-pixel share %.4f scaled, %.4f fixed (320: %.4f)\n", w, a, b, at320);
+    // Measured: 0.78 / 0.67 / 0.64 of the 320 px share scaled, 0.43 / 0.26 / 0.11 fixed (the 3x3
+    // maximum of the gradient widens each edge by 1 px, which counts more at 320 px).
+    EXPECT_GT(a, 0.55 * at320) << w;
+    EXPECT_LT(a, 1.2 * at320) << w;
+    EXPECT_GT(a, 1.5 * b) << w;
+  }
+  EXPECT_LT(HypothesisShare(1280, fixed), 0.2 * at320);
 }
 
 // Known motion (ground-truth poses), random initialisation: the EKF must converge.

@@ -48,6 +48,11 @@ Options StereoSlamOptions::DefaultStereoSlamOptions() {
   // tracking_blur_px 1 this cut the cad scene 28.6 -> 7.1 mm, every other bound kept.
   o.tracking_occluded_margin = 0.02f;
   o.tracking_occluded_both_sides = true;
+  // The tracking blur (tracking_blur_px, per 320 px of width) also feeds the maps: an edge's
+  // gradient per pixel falls as 320 / width, and so do the map's gradient thresholds. At 320 px
+  // nothing changes; without it the cad scene lost tracking at 960x720 and 1280x960 (too few
+  // depth pixels for min_good_per_all, docs/lsdslam.md, "Sixth pass on cad").
+  o.gradient_reference_width = 320;
   return o;
 }
 
