@@ -73,6 +73,28 @@ TEST(StereoSlamScenes, DISABLED_CadFlatShadedNearObjects) {
   ExpectIssueBounds(RunOn(d));
 }
 
+// The cad scene at 960x720, the first 90 frames: every frame tracked. The depth map's gradient
+// thresholds follow the width (Options::gradient_reference_width, stereo default 320); with fixed
+// ones the depth-pixel share fell under min_good_per_all and tracking was lost at frame 76 for
+// good (and at 1280x960 11 times; docs/lsdslam.md, "Sixth pass on cad"). Accuracy is not
+// asserted here: the full 150 frames give 4.75 mm, scale 1.015 (the cad case above is the bound).
+TEST(StereoSlamScenes, CadAt960x720TracksEveryFrame) {
+  constexpr int kCadFrames = 90;
+  const fs::path& d = serdp::test::SimDataset("slam_scene_cad960", [](sim::DatasetOptions& o) {
+    CadDatasetOptions(o);
+    o.frames = kCadFrames;
+    o.head.cameras.width = 960;
+    o.head.cameras.height = 720;
+  });
+  auto src = OpenEurocSource(d / "mav0");
+  const RunResult r = RunSequential(*src, StereoSlamOptions{});
+  const GtScore score = ScoreAgainst(d / "groundtruth.tum", r.traj);
+  spdlog::info("cad 960x720: {} of {} frames tracked, {} keyframes, health {}, ATE(SE3) {:.5f} m, sim3 scale {:.5f}",
+               r.traj.size(), kCadFrames, r.keyframes.size(), ToString(r.health.verdict), score.ate_se3, score.scale);
+  EXPECT_EQ(r.traj.size(), static_cast<size_t>(kCadFrames)) << "frames lost";
+  EXPECT_NE(r.health.verdict, HealthVerdict::kLost);
+}
+
 // The textured tank from a close gantry (arm 0.3 m, head 0.33 m up): the floor and objects
 // 0.33-0.5 m away for most of the arc (median depth 0.46-0.49 m; the cinderblock's top comes to
 // 0.18 m at the end, beyond the default --min-depth 0.25 m). 0.56 m of path.
