@@ -102,8 +102,11 @@ struct Options {
   // x health_degraded_edge_weight when an odometry edge of the chain it spans was downweighted
   bool constraint_window_health_weight = true;
   bool constraint_window_add = true;  // false: aligned and logged (GetConstraintAttempts) only
-  int opt_iterations_per_run = 5;     // Ceres iterations per chunk
-  double opt_min_change = 0.02;       // stop chunks when the largest pose change is below
+  // Keep every pair the constraint search looked at for GetConstraintAttempts (a diagnosis log:
+  // ~10 kB per keyframe, kept for the whole run, so off unless a harness asks for it).
+  bool log_constraint_attempts = false;
+  int opt_iterations_per_run = 5;  // Ceres iterations per chunk
+  double opt_min_change = 0.02;    // stop chunks when the largest pose change is below
   int final_opt_iterations = 50;
   bool pose_graph_scale_fixed = false;  // SE(3) graph (stereo); Sim(3) when false (mono)
 

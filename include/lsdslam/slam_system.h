@@ -61,8 +61,9 @@ struct KeyframeDepthMap {
 
 // One keyframe pair the constraint search looked at (a diagnosis log, GetConstraintAttempts):
 // `to` = the new keyframe, `from` = the candidate; an accepted pair is the edge from -> to.
-// Every aligned pair is logged; pairs failing the closeness test only within 8 keyframes along
-// the parent chain (the log grows with the keyframes, not their square).
+// Kept only with Options::log_constraint_attempts. Every aligned pair is logged; pairs failing
+// the closeness test only within 8 keyframes along the parent chain (the log grows with the
+// keyframes, not their square).
 struct ConstraintAttempt {
   enum class Outcome {
     kNotClose,    // failed the closeness test (close_candidate_dist2, field of view)

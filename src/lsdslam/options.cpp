@@ -33,7 +33,7 @@ namespace serdp::lsdslam {
   X(do_slam) X(max_loop_closure_candidates) X(loop_closure_strictness) X(close_candidate_dist2) \
   X(constraint_search_level_coarse) X(constraint_search_level_fine) X(constraint_window) \
   X(constraint_window_first) X(constraint_window_se3) X(constraint_window_reciprocal) \
-  X(constraint_window_health_weight) X(constraint_window_add) X(opt_iterations_per_run) \
+  X(constraint_window_health_weight) X(constraint_window_add) X(log_constraint_attempts) X(opt_iterations_per_run) \
   X(opt_min_change) X(final_opt_iterations) X(pose_graph_scale_fixed) X(threaded) X(parallel_loops) \
   X(mapping_queue_capacity) X(block_until_mapped) X(realtime_worker_nice) X(realtime_boost_overdue_frames) X(realtime_mapping_threads) X(realtime_min_num_mapped) X(relocalization_candidates_per_frame) \
   X(relocalization_max_jump_keyframes) X(relocalization_far_residual_factor) \

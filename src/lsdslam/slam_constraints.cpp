@@ -186,6 +186,7 @@ void SlamSystem::Impl::FindConstraints(int id) {
     TestConstraint(a, kfs.at(static_cast<size_t>(at.from)), false, &at);
   }
   AddTiming(&t_constraint, MsSince(t0), [](TimingStats& c) { ++c.constraint_searches; });
+  if (!options.log_constraint_attempts) return;
   std::lock_guard lock(timing_mutex);
   constraint_log.insert(constraint_log.end(), log.begin(), log.end());
 }

@@ -258,6 +258,7 @@ TEST(System, KeyframeWindowAlignsTheChainsAncestors) {
   Options opt = SequentialOptions();
   opt.do_kf_reactivation = false;
   opt.close_candidate_dist2 = 1e-9f;
+  opt.log_constraint_attempts = true;
   auto run = [&](const Options& o, std::vector<PoseGraphEdge>* edges, std::vector<ConstraintAttempt>* log) {
     SlamSystem slam(seq.cam, o);
     for (size_t i = 0; i < seq.images.size(); ++i)

@@ -197,6 +197,7 @@ CadRun RunCad(const char* what, const std::function<void(StereoSlamOptions&)>& c
   StereoSlamOptions so;
   if (configure) configure(so);
   so.slam.threaded = false;
+  so.slam.log_constraint_attempts = true;  // the constraint search's pairs, printed below
   StereoSlam slam(*calib, so);
   static int runs = 0;  // keyframe ratio images of the first run, a diagnosis aid
   const char* png_dir = runs++ == 0 ? std::getenv("CAD_PNG") : nullptr;
